@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.22)
+project(flexarm VERSION 0.1.0 LANGUAGES C CXX)
+
+# flexarm: composite sliding-mode control firmware for a free-floating rigid-flexible
+# manipulator, with a software-in-the-loop plant. See README.md.
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(FLEXARM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+set(FLEXARM_PYTHON "" CACHE FILEPATH "Python interpreter of the project venv (tools, gain generation, pytest)")
+set(FLEXARM_GAINS_CONFIG "${CMAKE_SOURCE_DIR}/config/paper.toml" CACHE FILEPATH
+    "Configuration whose [controller] AVSC weights and modal model are compiled into the firmware")
+
+# Floating point is deliberately strict so that Release and sanitizer builds, and every
+# process, compute bit-identical trajectories: no FMA contraction, no fast-math.
+set(FLEXARM_FP_FLAGS -ffp-contract=off -fno-fast-math)
+set(FLEXARM_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
+    -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wnull-dereference
+    -Werror)
+
+add_library(flexarm_options INTERFACE)
+target_compile_options(flexarm_options INTERFACE ${FLEXARM_FP_FLAGS}
+    $<$<COMPILE_LANGUAGE:CXX>:${FLEXARM_WARNINGS}>)
+if(FLEXARM_SANITIZE)
+  target_compile_options(flexarm_options INTERFACE -fsanitize=address,undefined
+      -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(flexarm_options INTERFACE -fsanitize=address,undefined)
+  target_compile_definitions(flexarm_options INTERFACE FLEXARM_SANITIZE=1)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(tomlplusplus REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+include(cmake/FlexarmLcm.cmake)
+
+enable_testing()
+
+add_subdirectory(lcm_types)
+add_subdirectory(firmware)
+add_subdirectory(plant_sil)
+add_subdirectory(tests)

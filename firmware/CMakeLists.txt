@@ -1,0 +1,6 @@
+# Onboard model shared with the plant (same equations, nominal parameters).
+add_library(flexarm_model STATIC
+  model/arm_model.cpp
+  model/inverse_kinematics.cpp)
+target_include_directories(flexarm_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(flexarm_model PUBLIC Eigen3::Eigen flexarm_options)
