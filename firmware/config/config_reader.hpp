@@ -1,0 +1,81 @@
+#pragma once
+// Validated reading of the TOML configuration (init time only; may allocate and throw
+// internally, never used in the control loop). Every read names its full key path, checks
+// type and range, and every key a reader did not consume is reported as unknown.
+
+#include <string>
+#include <vector>
+
+namespace toml {
+inline namespace v3 {
+class table;
+}
+}  // namespace toml
+
+namespace flexarm {
+
+// Accumulates human-readable errors such as "controller.ntsmc.p: must be odd".
+struct ConfigErrors {
+  std::vector<std::string> messages;
+  void add(const std::string& path, const std::string& what) { messages.push_back(path + ": " + what); }
+  bool ok() const { return messages.empty(); }
+  std::string joined() const;
+};
+
+class TableReader {
+ public:
+  // `table` may be null (section absent): every read then returns its default.
+  TableReader(const toml::table* table, std::string path, ConfigErrors& errors);
+  ~TableReader();
+  TableReader(const TableReader&) = delete;
+  TableReader& operator=(const TableReader&) = delete;
+
+  double number(const char* key, double def, double min, double max);
+  long integer(const char* key, long def, long min, long max);
+  bool boolean(const char* key, bool def);
+  std::string choice(const char* key, const std::string& def, const std::vector<std::string>& allowed);
+  std::string text(const char* key, const std::string& def);
+  // Fixed-length array of numbers; out holds the defaults on entry.
+  void numbers(const char* key, double* out, int n, double min, double max);
+
+  const toml::table* subtable(const char* key);  // marks key as known; null when absent
+  const std::string& path() const { return path_; }
+
+  // Reports keys present in the table but never read. Call after all reads.
+  void finish();
+
+ private:
+  const void* node(const char* key);
+  std::string key_path(const char* key) const;
+  const toml::table* table_;
+  std::string path_;
+  ConfigErrors& errors_;
+  std::vector<std::string> known_;
+  bool finished_ = false;
+};
+
+// Parses a TOML file or string. On failure returns false and fills errors.
+struct ParsedConfig;
+class ConfigDocument {
+ public:
+  ConfigDocument();
+  ~ConfigDocument();
+  ConfigDocument(const ConfigDocument&) = delete;
+  ConfigDocument& operator=(const ConfigDocument&) = delete;
+
+  bool load_file(const std::string& path, ConfigErrors& errors);
+  bool load_string(const std::string& text, ConfigErrors& errors);
+  const toml::table& root() const;
+  // The exact text that was loaded (for run-info messages and replay).
+  const std::string& text() const { return text_; }
+
+ private:
+  struct Impl;
+  Impl* impl_;
+  std::string text_;
+};
+
+// Checks that the document has only the known top-level sections.
+void check_sections(const toml::table& root, ConfigErrors& errors);
+
+}  // namespace flexarm

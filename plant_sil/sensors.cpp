@@ -1,0 +1,47 @@
+#include "sensors.hpp"
+
+#include <cmath>
+
+namespace flexarm {
+namespace {
+
+// SplitMix64 finalizer: a good 64-bit mix, used as a counter-based generator.
+inline std::uint64_t mix64(std::uint64_t z) {
+  z += 0x9E3779B97F4A7C15ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+inline double unit_open(std::uint64_t bits) {  // (0, 1)
+  return (static_cast<double>(bits >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+}
+
+inline double quantize(double v, double q) { return q > 0.0 ? q * std::nearbyint(v / q) : v; }
+
+}  // namespace
+
+double SensorModel::gaussian(std::int64_t tick, int channel) const {
+  const std::uint64_t key = mix64(p_.seed ^ mix64(static_cast<std::uint64_t>(tick) * 64u + static_cast<std::uint64_t>(channel)));
+  const double u1 = unit_open(key);
+  const double u2 = unit_open(mix64(key));
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);  // Box-Muller
+}
+
+void SensorModel::measure(const Plant& plant, const PlantState& s, std::int64_t tick, double t_s, SensorSample& o) const {
+  o.tick = tick;
+  o.t_s = t_s;
+  int ch = 0;
+  auto noisy = [&](double v, double sigma) { return sigma > 0.0 ? v + sigma * gaussian(tick, ch++) : (ch++, v); };
+  for (int i = 0; i < 3; ++i) o.base_pose[i] = noisy(s.q(kXb + i), p_.base_pose_noise);
+  for (int i = 0; i < 3; ++i) o.base_rate[i] = noisy(s.qd(kXb + i), p_.base_rate_noise);
+  for (int i = 0; i < 3; ++i) o.joint_angle[i] = quantize(noisy(s.q(kTh1 + i), p_.joint_angle_noise), p_.joint_angle_quantum_rad);
+  for (int i = 0; i < 3; ++i) o.joint_rate[i] = noisy(s.qd(kTh1 + i), p_.joint_rate_noise);
+  for (int i = 0; i < 2; ++i) o.modal_coord[i] = quantize(noisy(s.q(kEta1 + i), p_.modal_noise), p_.modal_quantum_m);
+  for (int i = 0; i < 2; ++i) o.modal_rate[i] = noisy(s.qd(kEta1 + i), p_.modal_rate_noise);
+  o.grip_force_N = quantize(noisy(plant.contact_force(s.q, s.qd), p_.grip_force_noise_N), p_.grip_force_quantum_N);
+  o.hook_pos_m = noisy(s.q(kSj), p_.hook_noise_m);
+  o.hook_rate_mps = s.qd(kSj);
+}
+
+}  // namespace flexarm
