@@ -79,8 +79,8 @@ void Plant::derivative(const Vec9& q, const Vec9& qd, const PlantInput& u, doubl
   Q(kSj) = fc_spring - g.actuator_gain * u.uj_N;
   Qnc(kSj) = (fc - fc_spring) - g.hook_damping_Ns_m * qd(kSj);
 
-  ldlt_.compute(M);
-  out.qdd = ldlt_.solve(Q + Qnc - h);
+  llt_.compute(M);
+  out.qdd = llt_.solve(Q + Qnc - h);
   out.power_actuators_W = u.tau_Nm.dot(qd.segment<3>(kTh1)) + u.fm_N.dot(qd.segment<2>(kEta1)) -
                           g.actuator_gain * u.uj_N * qd(kSj);
   out.power_nonconservative_W = Qnc.dot(qd);

@@ -96,7 +96,7 @@ class Plant {
   ArmModel model_;
   double modal_damping_[kNModes];
   double h_;
-  mutable Eigen::LDLT<Mat9> ldlt_;  // preallocated factorization workspace (fixed size)
+  mutable Eigen::LLT<Mat9> llt_;  // M is SPD: Cholesky without pivoting, fixed size
 };
 
 }  // namespace flexarm

@@ -1,5 +1,6 @@
 include(GoogleTest)
 
+# flexarm_gtest(name SOURCES ... LIBS ... [LABELS ...])
 function(flexarm_gtest name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -8,3 +9,11 @@ function(flexarm_gtest name)
 endfunction()
 
 flexarm_gtest(test_plant_physics SOURCES test_plant_physics.cpp LIBS flexarm_plant)
+flexarm_gtest(test_config SOURCES test_config.cpp LIBS flexarm_plant)
+target_compile_definitions(test_config PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Malloc counting interposes malloc: not under ASan, which owns it.
+if(NOT FLEXARM_SANITIZE)
+  flexarm_gtest(test_no_allocation SOURCES test_no_allocation.cpp malloc_counter.cpp LIBS flexarm_plant
+                LABELS no_asan)
+endif()

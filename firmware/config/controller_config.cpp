@@ -1,0 +1,105 @@
+#include "config/controller_config.hpp"
+
+#include <cinttypes>
+#include <cstdio>
+#include <toml++/toml.h>
+
+namespace flexarm {
+
+void read_controller_config(const toml::table& root, ControllerParams& c, ConfigErrors& errors) {
+  check_sections(root, errors);
+  read_scenario(root, c.scenario, errors);
+  TableReader r(root["controller"].as_table(), "controller", errors);
+  c.law = r.choice("law", "ntsmc", {"ntsmc", "smc"}) == "smc" ? TrackingLaw::kSmc : TrackingLaw::kNtsmc;
+  const std::string sw = r.choice("switching", "fuzzy", {"fuzzy", "sat", "sgn"});
+  c.switching.kind = sw == "sgn" ? SwitchingKind::kSgn : (sw == "sat" ? SwitchingKind::kSat : SwitchingKind::kFuzzy);
+  c.avsc_enabled = r.boolean("avsc", c.avsc_enabled);
+  c.f1_hat_scale = r.number("f1_hat_scale", c.f1_hat_scale, 0.0, 2.0);
+  read_arm_params(r, "arm", c.arm, errors);
+  {
+    TableReader t(r.subtable("smc"), "controller.smc", errors);
+    t.numbers("K1", c.smc.K1.data(), 3, 1e-6, 1e4);
+    t.finish();
+  }
+  {
+    TableReader t(r.subtable("ntsmc"), "controller.ntsmc", errors);
+    c.ntsmc.p = static_cast<int>(t.integer("p", c.ntsmc.p, 1, 99));
+    c.ntsmc.q = static_cast<int>(t.integer("q", c.ntsmc.q, 1, 99));
+    if (c.ntsmc.p % 2 == 0 || c.ntsmc.q % 2 == 0 || !(c.ntsmc.q < c.ntsmc.p && c.ntsmc.p < 2 * c.ntsmc.q))
+      errors.add("controller.ntsmc", "p and q must be odd with q < p < 2q (paper eq. 26)");
+    t.numbers("Ke", c.ntsmc.Ke.data(), 3, 1e-6, 1e4);
+    c.ntsmc.regularized = t.boolean("regularized", c.ntsmc.regularized);
+    c.ntsmc.eps = t.number("eps", c.ntsmc.eps, 0.0, 1.0);
+    if (c.ntsmc.regularized && !(c.ntsmc.eps > 0.0)) errors.add("controller.ntsmc.eps", "must be > 0 when regularized");
+    t.finish();
+  }
+  {
+    TableReader t(r.subtable("switching_term"), "controller.switching_term", errors);
+    c.switching.Ks = t.number("Ks", c.switching.Ks, 0.0, 1e4);
+    c.switching.delta = t.number("delta", c.switching.delta, 1e-9, 1e3);
+    t.numbers("fuzzy_centres", c.switching.rules.centre, kFuzzySets, -1e3, 1e3);
+    t.numbers("fuzzy_half_widths", c.switching.rules.half_width, kFuzzySets, 0.0, 1e3);
+    t.numbers("fuzzy_outputs", c.switching.rules.output, kFuzzySets, -1e3, 1e3);
+    const char* why = nullptr;
+    if (!fuzzy_rule_base_valid(c.switching.rules, &why)) errors.add("controller.switching_term", why);
+    t.finish();
+  }
+  {
+    TableReader t(r.subtable("grasp"), "controller.grasp", errors);
+    c.grasp.force_desired_N = t.number("force_desired_N", c.grasp.force_desired_N, 0.0, 1e4);
+    c.grasp.KI = t.number("KI", c.grasp.KI, 0.0, 1e4);
+    c.grasp.uj_min_N = t.number("uj_min_N", c.grasp.uj_min_N, 0.0, 1e4);
+    c.grasp.uj_max_N = t.number("uj_max_N", c.grasp.uj_max_N, 0.0, 1e4);
+    if (!(c.grasp.uj_min_N < c.grasp.uj_max_N)) errors.add("controller.grasp", "uj_min_N must be < uj_max_N");
+    t.finish();
+  }
+  {
+    TableReader t(r.subtable("lqr"), "controller.lqr", errors);
+    t.numbers("W_diag", c.avsc_design.W_diag, 4, 1e-12, 1e12);
+    t.numbers("R_diag", c.avsc_design.R_diag, 2, 1e-12, 1e12);
+    c.avsc_design.modal_damping_ratio = t.number("modal_damping_ratio", c.avsc_design.modal_damping_ratio, 0.0, 1.0);
+    t.finish();
+  }
+  c.avsc_design.link3_EI_Nm2 = c.arm.link3_EI_Nm2;
+  c.avsc_design.link3_mass_kg = c.arm.link_mass_kg[2];
+  c.avsc_design.link3_length_m = c.arm.link_length_m[2];
+  {
+    TableReader t(r.subtable("limits"), "controller.limits", errors);
+    t.numbers("tau_max_Nm", c.tau_max_Nm.data(), 3, 0.0, 1e6);
+    t.numbers("fm_max_N", c.fm_max_N.data(), 2, 0.0, 1e6);
+    t.finish();
+  }
+  r.finish();
+}
+
+void check_compiled_gain(const ControllerParams& p, ConfigErrors& errors) {
+  const std::uint64_t want = avsc_design_hash(p.avsc_design);
+  const std::uint64_t have = compiled_avsc_design_hash();
+  if (want != have) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "the AVSC design (W, R, modal model) hashes to %016" PRIx64
+                  " but this firmware was built with the gain of design %016" PRIx64
+                  "; rebuild with -DFLEXARM_GAINS_CONFIG=<this file>",
+                  want, have);
+    errors.add("controller.lqr", buf);
+  }
+}
+
+bool load_controller_config_text(const std::string& text, ControllerParams& out, ConfigErrors& errors) {
+  ConfigDocument doc;
+  if (!doc.load_string(text, errors)) return false;
+  read_controller_config(doc.root(), out, errors);
+  if (errors.ok()) check_compiled_gain(out, errors);
+  return errors.ok();
+}
+
+bool load_controller_config(const std::string& path, ControllerParams& out, ConfigErrors& errors) {
+  ConfigDocument doc;
+  if (path.empty() ? !doc.load_string("", errors) : !doc.load_file(path, errors)) return false;
+  read_controller_config(doc.root(), out, errors);
+  if (errors.ok()) check_compiled_gain(out, errors);
+  return errors.ok();
+}
+
+}  // namespace flexarm

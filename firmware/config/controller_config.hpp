@@ -1,0 +1,22 @@
+#pragma once
+// [scenario] and [controller] sections: the controller's parameters, read and validated
+// at boot, never in the loop. Also refuses a configuration whose AVSC design does not
+// match the gain compiled into this firmware.
+
+#include <string>
+
+#include "control/composite_controller.hpp"
+
+namespace flexarm {
+
+void read_controller_config(const toml::table& root, ControllerParams& out, ConfigErrors& errors);
+
+// Loads a file ("" = built-in defaults: the `paper` scenario) and checks the compiled-in
+// gain. False with errors filled (each line names the key) otherwise.
+bool load_controller_config(const std::string& path, ControllerParams& out, ConfigErrors& errors);
+bool load_controller_config_text(const std::string& text, ControllerParams& out, ConfigErrors& errors);
+
+// Adds an error when the design hash differs from the compiled-in one.
+void check_compiled_gain(const ControllerParams& p, ConfigErrors& errors);
+
+}  // namespace flexarm

@@ -1,0 +1,15 @@
+# Tests: C++ unit and physics tests (tests/cpp), benchmarks (tests/bench), and the Python
+# tests (tests/py) that run as one ctest test through the venv's pytest.
+
+add_subdirectory(cpp)
+add_subdirectory(bench)
+
+# Labelled no_asan: the Python tests drive the release binaries, so running them again in
+# the sanitizer tree would only duplicate them (tools/flexarm runs that tree with -LE no_asan).
+add_test(NAME pytest
+  # -p no:cacheprovider: keep the source tree free of .pytest_cache.
+  COMMAND "${FLEXARM_PYTHON}" -m pytest -q -p no:cacheprovider "${CMAKE_SOURCE_DIR}/tests/py"
+  WORKING_DIRECTORY "${CMAKE_BINARY_DIR}")
+set_tests_properties(pytest PROPERTIES
+  LABELS "python;no_asan"
+  ENVIRONMENT "FLEXARM_BUILD_DIR=${CMAKE_BINARY_DIR};FLEXARM_LCM_PY=${FLEXARM_LCM_PY_DIR};FLEXARM_REPO=${CMAKE_SOURCE_DIR}")

@@ -1,0 +1,42 @@
+// The real-time paths allocate nothing after init: counted, not read from the code.
+
+#include <gtest/gtest.h>
+
+#include "malloc_counter.hpp"
+#include "plant_config.hpp"
+
+namespace flexarm {
+namespace {
+
+using testing::MallocCounter;
+
+TEST(NoAllocation, CounterSeesAllocations) { EXPECT_TRUE(testing::malloc_counter_works()); }
+
+TEST(NoAllocation, PlantStepAndSensorsInSteadyState) {
+  PlantConfig cfg;
+  ConfigErrors errors;
+  ASSERT_TRUE(load_plant_config("", cfg, errors)) << errors.joined();
+  cfg.sensors.joint_angle_noise = 1e-6;  // exercise the noise path too
+  cfg.sensors.modal_quantum_m = 1e-7;
+  const Plant plant(cfg.params);
+  const SensorModel sensors(cfg.sensors);
+  PlantState s;
+  std::string err;
+  ASSERT_TRUE(make_initial_state(cfg, s, err));
+  SensorSample sample;
+  PlantInput in;
+  in.uj_N = 12.0;
+  for (int k = 0; k < 10; ++k) plant.step(s, in, k);  // warm up
+  MallocCounter counter;
+  for (int k = 10; k < 10010; ++k) {
+    in.tau_Nm(0) = 0.1 * std::sin(0.01 * k);
+    plant.step(s, in, k);
+    sensors.measure(plant, s, k, cfg.scenario.tick_time(k), sample);
+  }
+  EXPECT_EQ(counter.allocations(), 0u);
+  EXPECT_EQ(counter.frees(), 0u);
+  EXPECT_TRUE(s.q.allFinite());
+}
+
+}  // namespace
+}  // namespace flexarm

@@ -1,0 +1,90 @@
+"""`flexarm test`: bootstrap, build the release and ASan trees, run ctest in both."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import time
+from dataclasses import dataclass
+from typing import Optional
+
+from .build import ensure_built
+from .errors import FlexarmError
+from .paths import build_dir
+from .proc import log, run_tee
+
+# Trees in test order, with extra ctest arguments. Tests labelled no_asan (malloc
+# counting, Python tests that drive the release binaries) are skipped under ASan.
+_TREES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("release", ()),
+    ("asan", ("-LE", "no_asan")),
+)
+# Backstop against a hung test (e.g. an LCM self-test blocking): a test's own TIMEOUT
+# property takes precedence.
+_DEFAULT_TEST_TIMEOUT_S = 600
+
+_CTEST_SUMMARY = re.compile(r"(\d+)% tests passed, (\d+) tests? failed out of (\d+)")
+
+
+@dataclass
+class Result:
+    tree: str
+    passed: int
+    failed: int
+    ok: bool
+    note: str = ""
+
+
+def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    p = subparsers.add_parser(
+        "test", help="bootstrap, build build/release and build/asan, run ctest in both",
+        description="Install missing Debian packages (root) or say which, create/update "
+        ".venv from requirements.txt, configure and build build/release (Release) and "
+        "build/asan (RelWithDebInfo + ASan/UBSan) with Ninja, then run ctest in both "
+        "(tests labelled no_asan are skipped in build/asan). Idempotent; a re-run with "
+        "nothing changed only re-runs the tests.")
+    p.add_argument("--release-only", action="store_true",
+                   help="build and test build/release only")
+    p.add_argument("-R", dest="regex", metavar="REGEX",
+                   help="run only tests matching REGEX (forwarded to ctest -R)")
+    p.set_defaults(func=run, needs_venv=False)
+
+
+def _ctest(tree: str, extra: tuple[str, ...], regex: Optional[str]) -> Result:
+    cmd = ["ctest", "--output-on-failure", "-j2", "--timeout", str(_DEFAULT_TEST_TIMEOUT_S),
+           *extra]
+    if regex is not None:
+        cmd += ["-R", regex]
+    # The release tree always has tests; an empty selection there means something broke.
+    # The ASan tree may legitimately select none (e.g. with -R matching only no_asan tests).
+    cmd += ["--no-tests=error" if tree == "release" and regex is None else "--no-tests=ignore"]
+    start = time.monotonic()
+    rc, out = run_tee(cmd, cwd=build_dir(tree))
+    seconds = time.monotonic() - start
+    log(f"build/{tree}: ctest exit {rc} after {seconds:.1f} s")
+    summaries = list(_CTEST_SUMMARY.finditer(out))
+    if not summaries:
+        return Result(tree, 0, 0, rc == 0, note="no tests selected" if rc == 0
+                      else f"ctest exit {rc}")
+    failed, total = int(summaries[-1].group(2)), int(summaries[-1].group(3))
+    return Result(tree, total - failed, failed, rc == 0)
+
+
+def run(args: argparse.Namespace) -> int:
+    trees = _TREES[:1] if args.release_only else _TREES
+    for name, _ in trees:
+        try:
+            ensure_built(name)
+        except FlexarmError as e:
+            raise FlexarmError(f"build of build/{name} failed: {e}", e.exit_code or 1)
+    results = [_ctest(name, extra, args.regex) for name, extra in trees]
+
+    # One summary line per tree, then the total, as plain "N passed, N failed" lines.
+    print()
+    for r in results:
+        if r.note:
+            log(f"build/{r.tree}: {r.note}")
+        print(f"{r.tree}: {r.passed} passed, {r.failed} failed")
+    print(f"total: {sum(r.passed for r in results)} passed, "
+          f"{sum(r.failed for r in results)} failed")
+    return 0 if all(r.ok for r in results) else 1

@@ -1,0 +1,155 @@
+"""AVSC gain design (paper eq. 36-39, plant-model.md section 6): the LQR of the modal model
+x = [eta, eta_dot], x_dot = A x + B u2, A = [[0, I], [-K, -C]], B = [0; I] (modal mass 1),
+K_ii = EI (i pi / L)^4 L / 2, C = diag(2 zeta sqrt(K_ii)). P solves the CARE
+A^T P + P A - P B R^-1 B^T P + W = 0; gain G = R^-1 B^T P, u2 = -G x.
+
+The design inputs are hashed (FNV-1a 64 over their IEEE-754 little-endian bytes, in the order
+of AvscDesign in firmware/control/avsc.hpp) so the firmware can refuse a configuration that
+does not match the gain compiled into it.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+import scipy.linalg
+
+from .errors import FlexarmError
+
+
+@dataclass
+class AvscDesign:
+    W_diag: list[float] = field(default_factory=lambda: [6.0, 6.0, 6.0, 6.0])
+    R_diag: list[float] = field(default_factory=lambda: [1.5, 1.5])
+    modal_damping_ratio: float = 0.005
+    link3_EI_Nm2: float = 200.0
+    link3_mass_kg: float = 2.0
+    link3_length_m: float = 2.0
+
+    def values(self) -> list[float]:
+        return [*self.W_diag, *self.R_diag, self.modal_damping_ratio, self.link3_EI_Nm2,
+                self.link3_mass_kg, self.link3_length_m]
+
+
+def design_hash(d: AvscDesign) -> int:
+    h = 0xCBF29CE484222325
+    for v in d.values():
+        for byte in struct.pack("<d", float(v)):
+            h ^= byte
+            h = (h * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def _number(table: dict[str, Any], key: str, default: float, path: str, lo: float, hi: float) -> float:
+    if key not in table:
+        return default
+    v = table[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+        raise FlexarmError(f"{path}.{key}: expected a number in [{lo}, {hi}], got {v!r}")
+    return float(v)
+
+
+def _numbers(table: dict[str, Any], key: str, default: list[float], path: str, lo: float, hi: float) -> list[float]:
+    if key not in table:
+        return default
+    v = table[key]
+    if not isinstance(v, list) or len(v) != len(default):
+        raise FlexarmError(f"{path}.{key}: expected an array of {len(default)} numbers")
+    return [_number({"x": x}, "x", 0.0, f"{path}.{key}[{i}]", lo, hi) for i, x in enumerate(v)]
+
+
+def _table(root: dict[str, Any], dotted: str) -> dict[str, Any]:
+    t: Any = root
+    for part in dotted.split("."):
+        t = t.get(part, {}) if isinstance(t, dict) else {}
+        if not isinstance(t, dict):
+            raise FlexarmError(f"{dotted}: expected a table")
+    return t
+
+
+def read_design(config: Optional[Path]) -> AvscDesign:
+    """The design of [controller.lqr] and [controller.arm] (paper defaults when absent)."""
+    root: dict[str, Any] = {}
+    if config is not None:
+        try:
+            root = tomllib.loads(config.read_text())
+        except OSError as e:
+            raise FlexarmError(f"{config}: cannot read: {e.strerror}") from e
+        except tomllib.TOMLDecodeError as e:
+            raise FlexarmError(f"{config}: invalid TOML: {e}") from e
+    d = AvscDesign()
+    lqr = _table(root, "controller.lqr")
+    unknown = set(lqr) - {"W_diag", "R_diag", "modal_damping_ratio"}
+    if unknown:
+        raise FlexarmError(f"controller.lqr.{sorted(unknown)[0]}: unknown key")
+    d.W_diag = _numbers(lqr, "W_diag", d.W_diag, "controller.lqr", 1e-12, 1e12)
+    d.R_diag = _numbers(lqr, "R_diag", d.R_diag, "controller.lqr", 1e-12, 1e12)
+    d.modal_damping_ratio = _number(lqr, "modal_damping_ratio", d.modal_damping_ratio, "controller.lqr", 0.0, 1.0)
+    arm = _table(root, "controller.arm")
+    d.link3_EI_Nm2 = _number(arm, "link3_EI_Nm2", d.link3_EI_Nm2, "controller.arm", 1e-3, 1e12)
+    d.link3_mass_kg = _numbers(arm, "link_mass_kg", [2.0, 2.0, d.link3_mass_kg], "controller.arm", 1e-3, 1e9)[2]
+    d.link3_length_m = _numbers(arm, "link_length_m", [2.0, 2.0, d.link3_length_m], "controller.arm", 1e-2, 100.0)[2]
+    return d
+
+
+def modal_model(d: AvscDesign) -> tuple[np.ndarray, np.ndarray]:
+    L = d.link3_length_m
+    k = np.array([d.link3_EI_Nm2 * ((i + 1) * math.pi / L) ** 4 * L / 2.0 for i in range(2)])
+    c = 2.0 * d.modal_damping_ratio * np.sqrt(k)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.diag(k), -np.diag(c)]])
+    B = np.vstack([np.zeros((2, 2)), np.eye(2)])
+    return A, B
+
+
+@dataclass
+class GainResult:
+    P: np.ndarray
+    gain: np.ndarray
+    poles: np.ndarray
+    riccati_residual: float
+    design: AvscDesign
+    hash: int
+
+
+def design_gain(d: AvscDesign) -> GainResult:
+    A, B = modal_model(d)
+    W = np.diag(d.W_diag)
+    R = np.diag(d.R_diag)
+    P = scipy.linalg.solve_continuous_are(A, B, W, R)
+    P = 0.5 * (P + P.T)
+    G = np.linalg.solve(R, B.T @ P)
+    residual = A.T @ P + P @ A - P @ B @ np.linalg.solve(R, B.T @ P) + W
+    poles = np.linalg.eigvals(A - B @ G)
+    poles = poles[np.lexsort((poles.imag, np.abs(poles)))]
+    return GainResult(P, G, poles, float(np.abs(residual).max() / max(1.0, np.abs(P).max())), d, design_hash(d))
+
+
+def to_json(r: GainResult, source: str) -> dict[str, Any]:
+    return {
+        "P": r.P.tolist(),
+        "gain": r.gain.tolist(),
+        "poles": [[float(p.real), float(p.imag)] for p in r.poles],
+        "riccati_residual_rel": r.riccati_residual,
+        "design": asdict(r.design),
+        "design_hash": f"{r.hash:016x}",
+        "source": source,
+    }
+
+
+def to_header(r: GainResult, source: str) -> str:
+    rows = ",\n    ".join("{" + ", ".join(f"{v:.17g}" for v in row) + "}" for row in r.gain)
+    return (
+        "#pragma once\n"
+        f"// Generated by `tools/flexarm gains` from {source}. Do not edit.\n"
+        "// AVSC LQR gain G (u2 = -G [eta; eta_dot]) and the hash of its design inputs.\n"
+        "#include <cstdint>\n\n"
+        "namespace flexarm::generated {\n\n"
+        f"constexpr double kAvscGain[2][4] = {{\n    {rows}}};\n"
+        f"constexpr std::uint64_t kAvscDesignHash = 0x{r.hash:016x}ull;\n\n"
+        "}  // namespace flexarm::generated\n")

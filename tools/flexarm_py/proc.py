@@ -1,0 +1,63 @@
+"""Running external commands, echoing them first."""
+
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+from typing import Mapping, Optional, Sequence, Tuple, Union
+
+from .errors import FlexarmError
+
+Arg = Union[str, Path]
+
+
+def log(message: str) -> None:
+    print(f"flexarm: {message}", file=sys.stderr, flush=True)
+
+
+def _argv(cmd: Sequence[Arg]) -> list[str]:
+    return [str(c) for c in cmd]
+
+
+def _env(extra: Optional[Mapping[str, str]]) -> Optional[dict[str, str]]:
+    return None if extra is None else {**os.environ, **extra}
+
+
+def run(cmd: Sequence[Arg], *, cwd: Optional[Path] = None,
+        env: Optional[Mapping[str, str]] = None, check: bool = True) -> int:
+    """Run cmd with inherited stdio; raise FlexarmError on failure when check."""
+    argv = _argv(cmd)
+    print(f"+ {shlex.join(argv)}", file=sys.stderr, flush=True)
+    rc = subprocess.run(argv, cwd=cwd, env=_env(env)).returncode
+    if check and rc != 0:
+        raise FlexarmError(f"command failed (exit {rc}): {shlex.join(argv)}", rc)
+    return rc
+
+
+def run_tee(cmd: Sequence[Arg], *, cwd: Optional[Path] = None,
+            env: Optional[Mapping[str, str]] = None) -> Tuple[int, str]:
+    """Run cmd, streaming its stdout+stderr to our stdout, and also return it."""
+    argv = _argv(cmd)
+    print(f"+ {shlex.join(argv)}", file=sys.stderr, flush=True)
+    lines: list[str] = []
+    with subprocess.Popen(argv, cwd=cwd, env=_env(env), stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, errors="replace") as p:
+        assert p.stdout is not None
+        for line in p.stdout:
+            sys.stdout.write(line)
+            sys.stdout.flush()
+            lines.append(line)
+    return p.returncode, "".join(lines)
+
+
+def capture(cmd: Sequence[Arg]) -> str:
+    """stdout of cmd (stripped); raise FlexarmError on failure."""
+    argv = _argv(cmd)
+    r = subprocess.run(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if r.returncode != 0:
+        raise FlexarmError(f"command failed (exit {r.returncode}): {shlex.join(argv)}\n"
+                           f"{r.stderr.strip()}")
+    return r.stdout.strip()
