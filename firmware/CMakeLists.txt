@@ -38,3 +38,8 @@ add_library(flexarm_control STATIC
 add_dependencies(flexarm_control flexarm_avsc_gain)
 target_include_directories(flexarm_control PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} "${FLEXARM_GENERATED_DIR}")
 target_link_libraries(flexarm_control PUBLIC flexarm_model flexarm_config)
+
+# LCM message conversions (header-only).
+add_library(flexarm_io INTERFACE)
+target_include_directories(flexarm_io INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(flexarm_io INTERFACE flexarm_control flexarm_lcm_types)

@@ -9,3 +9,11 @@ target_link_libraries(flexarm_plant PUBLIC flexarm_model flexarm_config)
 # Open-loop driver behind `tools/flexarm plant`.
 add_executable(flexarm_plant_open open_loop_main.cpp)
 target_link_libraries(flexarm_plant_open PRIVATE flexarm_plant)
+
+# In-process closed loop (controller + plant, no transport): the reference for the SIL.
+add_library(flexarm_closed_loop STATIC closed_loop.cpp)
+target_include_directories(flexarm_closed_loop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(flexarm_closed_loop PUBLIC flexarm_plant flexarm_control)
+
+add_executable(flexarm_sim sim_main.cpp)
+target_link_libraries(flexarm_sim PRIVATE flexarm_closed_loop flexarm_io)

@@ -29,7 +29,7 @@ struct ControllerParams {
   GraspParams grasp;
   bool avsc_enabled = true;
   AvscDesign avsc_design;        // must match the compiled-in gain
-  Vec3 tau_max_Nm = Vec3::Constant(100.0);
+  Vec3 tau_max_Nm = Vec3::Constant(500.0);
   Vec2 fm_max_N = Vec2::Constant(50.0);
 };
 

@@ -21,6 +21,7 @@ TYPES = [
     "actuator_cmd_t",
     "ctrl_telemetry_t",
     "timing_telemetry_t",
+    "plant_truth_t",
     "run_control_t",
     "run_info_t",
 ]

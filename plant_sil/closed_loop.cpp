@@ -1,0 +1,23 @@
+#include "closed_loop.hpp"
+
+namespace flexarm {
+
+ClosedLoop::ClosedLoop(const PlantConfig& plant_cfg, const ControllerParams& ctrl, const AvscGain& gain)
+    : plant_cfg_(plant_cfg), plant_(plant_cfg.params), sensors_(plant_cfg.sensors), controller_(ctrl, gain) {
+  if (!make_initial_state(plant_cfg_, state_, error_) && error_.empty()) error_ = "initial state";
+}
+
+void ClosedLoop::step() {
+  const std::int64_t k = tick_;
+  state_k_ = state_;
+  sensors_.measure(plant_, state_, k, plant_cfg_.scenario.tick_time(k), sample_);
+  controller_.step(ctrl_state_, sample_, command_, telemetry_);
+  PlantInput in;
+  in.tau_Nm = Vec3(command_.tau_Nm[0], command_.tau_Nm[1], command_.tau_Nm[2]);
+  in.fm_N = Vec2(command_.fm_N[0], command_.fm_N[1]);
+  in.uj_N = command_.uj_N;
+  plant_.step(state_, in, k);
+  ++tick_;
+}
+
+}  // namespace flexarm

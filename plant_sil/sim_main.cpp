@@ -1,0 +1,208 @@
+// flexarm_sim: the in-process closed-loop harness behind `tools/flexarm sim`. Writes an LCM
+// event log (DIR/sim.lcmlog: run info, then per tick truth, sample, command, telemetry,
+// stamped with simulated time so the file is bit-reproducible) and DIR/sim_info.json.
+
+#include <lcm/eventlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <flexarm/plant_truth_t.hpp>
+#include <flexarm/run_info_t.hpp>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "closed_loop.hpp"
+#include "config/controller_config.hpp"
+#include "io/lcm_messages.hpp"
+
+namespace {
+
+int fail(const std::string& msg) {
+  std::fprintf(stderr, "flexarm sim: error: %s\n", msg.c_str());
+  return 2;
+}
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: flexarm_sim --out DIR [--config FILE] [--controller ntsmc|smc]\n"
+               "                   [--switching fuzzy|sat|sgn] [--avsc on|off] [--duration T]\n"
+               "                   [--git-commit SHA] [--tool-versions TEXT] [--quiet]\n");
+}
+
+class LogWriter {
+ public:
+  explicit LogWriter(const std::string& path) : log_(lcm_eventlog_create(path.c_str(), "w")), buf_(1 << 16) {}
+  ~LogWriter() {
+    if (log_) lcm_eventlog_destroy(log_);
+  }
+  bool ok() const { return log_ != nullptr && ok_; }
+  template <typename Msg>
+  void write(const char* channel, const Msg& msg, std::int64_t utime) {
+    const int n = msg.getEncodedSize();
+    if (static_cast<size_t>(n) > buf_.size()) buf_.resize(static_cast<size_t>(n));
+    if (msg.encode(buf_.data(), 0, n) != n) {
+      ok_ = false;
+      return;
+    }
+    lcm_eventlog_event_t ev;
+    ev.eventnum = 0;
+    ev.timestamp = utime;
+    ev.channellen = static_cast<int32_t>(std::strlen(channel));
+    ev.datalen = n;
+    ev.channel = const_cast<char*>(channel);
+    ev.data = buf_.data();
+    if (lcm_eventlog_write_event(log_, &ev) != 0) ok_ = false;
+  }
+
+ private:
+  lcm_eventlog_t* log_;
+  std::vector<std::uint8_t> buf_;
+  bool ok_ = true;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string out_dir, config, controller, switching, avsc, git_commit = "unknown", tool_versions;
+  double duration = 10.0;
+  bool quiet = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](std::string& dst) {
+      if (i + 1 >= argc) return false;
+      dst = argv[++i];
+      return true;
+    };
+    std::string tmp;
+    if (a == "--out") {
+      if (!value(out_dir)) return fail("--out needs a directory");
+    } else if (a == "--config") {
+      if (!value(config)) return fail("--config needs a file");
+    } else if (a == "--controller") {
+      if (!value(controller) || (controller != "ntsmc" && controller != "smc")) return fail("--controller: ntsmc or smc");
+    } else if (a == "--switching") {
+      if (!value(switching) || (switching != "fuzzy" && switching != "sat" && switching != "sgn"))
+        return fail("--switching: fuzzy, sat or sgn");
+    } else if (a == "--avsc") {
+      if (!value(avsc) || (avsc != "on" && avsc != "off")) return fail("--avsc: on or off");
+    } else if (a == "--duration") {
+      char* end = nullptr;
+      if (!value(tmp) || (duration = std::strtod(tmp.c_str(), &end), *end != '\0') || !(duration > 0.0) ||
+          duration > 1e5)
+        return fail("--duration needs a positive number of seconds");
+    } else if (a == "--git-commit") {
+      if (!value(git_commit)) return fail("--git-commit needs a value");
+    } else if (a == "--tool-versions") {
+      if (!value(tool_versions)) return fail("--tool-versions needs a value");
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (a == "-h" || a == "--help") {
+      usage(stdout);
+      return 0;
+    } else {
+      usage(stderr);
+      return fail("unknown argument '" + a + "'");
+    }
+  }
+  if (out_dir.empty()) {
+    usage(stderr);
+    return fail("--out DIR is required");
+  }
+
+  std::string config_text;
+  if (!config.empty()) {
+    std::ifstream f(config);
+    if (!f) return fail(config + ": cannot open configuration file");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    config_text = ss.str();
+  }
+  flexarm::ConfigErrors errors;
+  flexarm::PlantConfig plant_cfg;
+  flexarm::ControllerParams ctrl;
+  {
+    flexarm::ConfigDocument doc;
+    if (!doc.load_string(config_text, errors)) return fail("invalid configuration:\n" + errors.joined());
+    flexarm::read_plant_config(doc.root(), plant_cfg, errors);
+    flexarm::read_controller_config(doc.root(), ctrl, errors);
+    if (errors.ok()) flexarm::check_compiled_gain(ctrl, errors);
+    if (!errors.ok()) return fail("invalid configuration " + config + ":\n" + errors.joined());
+  }
+  if (!controller.empty()) ctrl.law = controller == "smc" ? flexarm::TrackingLaw::kSmc : flexarm::TrackingLaw::kNtsmc;
+  if (!switching.empty())
+    ctrl.switching.kind = switching == "sgn"   ? flexarm::SwitchingKind::kSgn
+                          : switching == "sat" ? flexarm::SwitchingKind::kSat
+                                               : flexarm::SwitchingKind::kFuzzy;
+  if (!avsc.empty()) ctrl.avsc_enabled = avsc == "on";
+
+  flexarm::ClosedLoop loop(plant_cfg, ctrl, flexarm::compiled_avsc_gain());
+  if (!loop.ok()) return fail(loop.error());
+
+  LogWriter log(out_dir + "/sim.lcmlog");
+  if (!log.ok()) return fail(out_dir + "/sim.lcmlog: cannot create (does the directory exist?)");
+
+  flexarm::run_info_t info;
+  info.config_toml = config_text;
+  char hash[32];
+  std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(flexarm::compiled_avsc_design_hash()));
+  info.gain_hash = hash;
+  info.git_commit = git_commit;
+  info.tool_versions = tool_versions;
+  info.role = std::string("sim controller=") + (ctrl.law == flexarm::TrackingLaw::kSmc ? "smc" : "ntsmc") +
+              " switching=" + (switching.empty() ? "config" : switching) + " avsc=" + (ctrl.avsc_enabled ? "on" : "off");
+  log.write(flexarm::kChannelRunInfo, info, 0);
+
+  const long long n_ticks = std::llround(duration * plant_cfg.scenario.rate_hz);
+  flexarm::sensor_sample_t m_sample;
+  flexarm::actuator_cmd_t m_cmd;
+  flexarm::ctrl_telemetry_t m_tm;
+  flexarm::plant_truth_t m_truth;
+  flexarm::PlantOutputs po;
+  const auto wall0 = std::chrono::steady_clock::now();
+  long long next_report = n_ticks / 10;
+  for (long long k = 0; k < n_ticks; ++k) {
+    loop.step();
+    const flexarm::PlantState& s = loop.state_at_sample();
+    const std::int64_t utime = std::llround(plant_cfg.scenario.tick_time(k) * 1e6);
+    loop.plant().outputs(s, po);
+    m_truth.tick = k;
+    m_truth.t_s = plant_cfg.scenario.tick_time(k);
+    for (int i = 0; i < flexarm::kNqPlant; ++i) {
+      m_truth.q[i] = s.q(i);
+      m_truth.qd[i] = s.qd(i);
+    }
+    for (int i = 0; i < 3; ++i) {
+      m_truth.payload_pose[i] = po.payload_pose(i);
+      m_truth.momentum[i] = po.momentum(i);
+    }
+    m_truth.contact_force_N = po.contact_force_N;
+    m_truth.energy_J = po.kinetic_energy_J + po.potential_energy_J;
+    m_truth.work_actuators_J = s.work_actuators_J;
+    m_truth.work_nonconservative_J = s.work_nonconservative_J;
+    flexarm::to_lcm(loop.sample(), m_sample);
+    flexarm::to_lcm(loop.command(), m_cmd);
+    flexarm::to_lcm(ctrl, loop.telemetry(), m_tm);
+    log.write(flexarm::kChannelTruth, m_truth, utime);
+    log.write(flexarm::kChannelSample, m_sample, utime);
+    log.write(flexarm::kChannelCommand, m_cmd, utime);
+    log.write(flexarm::kChannelTelemetry, m_tm, utime);
+    if (!loop.state().q.allFinite()) return fail("plant state became non-finite at tick " + std::to_string(k));
+    if (!quiet && k == next_report) {
+      std::fprintf(stderr, "\rsim: %3lld %%", 100 * k / n_ticks);
+      next_report += n_ticks / 10;
+    }
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (!quiet) std::fprintf(stderr, "\rsim: 100 %%\n");
+  if (!log.ok()) return fail("writing the log failed");
+  FILE* f = std::fopen((out_dir + "/sim_info.json").c_str(), "w");
+  if (!f) return fail("cannot write sim_info.json");
+  std::fprintf(f, "{\"ticks\": %lld, \"duration_s\": %.17g, \"wall_s\": %.6f, \"realtime_factor\": %.3f}\n", n_ticks,
+               duration, wall, duration / wall);
+  std::fclose(f);
+  return 0;
+}
