@@ -4,6 +4,7 @@
 // parameters. Fixed-size, allocation-free.
 
 #include <Eigen/Core>
+#include <Eigen/LU>
 
 #include "interfaces.hpp"
 #include "model/arm_model.hpp"

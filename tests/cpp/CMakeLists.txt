@@ -14,6 +14,11 @@ target_compile_definitions(test_config PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOU
 
 # Malloc counting interposes malloc: not under ASan, which owns it.
 if(NOT FLEXARM_SANITIZE)
-  flexarm_gtest(test_no_allocation SOURCES test_no_allocation.cpp malloc_counter.cpp LIBS flexarm_plant
+  flexarm_gtest(test_no_allocation SOURCES test_no_allocation.cpp malloc_counter.cpp LIBS flexarm_closed_loop
                 LABELS no_asan)
 endif()
+
+flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_control)
+flexarm_gtest(test_onboard_model SOURCES test_onboard_model.cpp LIBS flexarm_control flexarm_plant)
+flexarm_gtest(test_closed_loop SOURCES test_closed_loop.cpp LIBS flexarm_closed_loop)
+target_compile_definitions(test_closed_loop PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

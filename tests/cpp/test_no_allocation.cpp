@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "malloc_counter.hpp"
+#include "closed_loop.hpp"
+#include "config/controller_config.hpp"
 #include "plant_config.hpp"
 
 namespace flexarm {
@@ -36,6 +38,31 @@ TEST(NoAllocation, PlantStepAndSensorsInSteadyState) {
   EXPECT_EQ(counter.allocations(), 0u);
   EXPECT_EQ(counter.frees(), 0u);
   EXPECT_TRUE(s.q.allFinite());
+}
+
+}  // namespace
+}  // namespace flexarm
+
+namespace flexarm {
+namespace {
+
+TEST(NoAllocation, ControllerStepAndClosedLoopInSteadyState) {
+  PlantConfig pc;
+  ControllerParams cp;
+  ConfigErrors errors;
+  ASSERT_TRUE(load_plant_config("", pc, errors)) << errors.joined();
+  ASSERT_TRUE(load_controller_config("", cp, errors)) << errors.joined();
+  for (TrackingLaw law : {TrackingLaw::kNtsmc, TrackingLaw::kSmc}) {
+    cp.law = law;
+    ClosedLoop loop(pc, cp, compiled_avsc_gain());
+    ASSERT_TRUE(loop.ok());
+    for (int k = 0; k < 100; ++k) loop.step();  // init and warm-up may allocate
+    MallocCounter counter;
+    for (int k = 0; k < 10000; ++k) loop.step();  // controller step + plant tick + sensors
+    EXPECT_EQ(counter.allocations(), 0u);
+    EXPECT_EQ(counter.frees(), 0u);
+    EXPECT_EQ(loop.tick(), 10100);
+  }
 }
 
 }  // namespace
