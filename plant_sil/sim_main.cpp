@@ -152,8 +152,12 @@ int main(int argc, char** argv) {
   info.gain_hash = hash;
   info.git_commit = git_commit;
   info.tool_versions = tool_versions;
+  const char* sw_name = ctrl.switching.kind == flexarm::SwitchingKind::kSgn   ? "sgn"
+                        : ctrl.switching.kind == flexarm::SwitchingKind::kSat ? "sat"
+                                                                              : "fuzzy";
   info.role = std::string("sim controller=") + (ctrl.law == flexarm::TrackingLaw::kSmc ? "smc" : "ntsmc") +
-              " switching=" + (switching.empty() ? "config" : switching) + " avsc=" + (ctrl.avsc_enabled ? "on" : "off");
+              " switching=" + sw_name + " avsc=" + (ctrl.avsc_enabled ? "on" : "off") +
+              " regularized=" + (ctrl.ntsmc.regularized ? "true" : "false");
   log.write(flexarm::kChannelRunInfo, info, 0);
 
   const long long n_ticks = std::llround(duration * plant_cfg.scenario.rate_hz);

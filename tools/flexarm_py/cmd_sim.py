@@ -1,0 +1,133 @@
+"""`flexarm sim`: the in-process closed loop (controller + plant, no transport)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+COMPARE_CASES = [  # (label, controller, switching, avsc, extra config)
+    ("NTSMC fuzzy + AVSC (paper)", "ntsmc", "fuzzy", "on"),
+    ("NTSMC fuzzy, AVSC off", "ntsmc", "fuzzy", "off"),
+    ("SMC sat + AVSC", "smc", "sat", "on"),
+    ("SMC sat, AVSC off", "smc", "sat", "off"),
+]
+
+
+def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    p = subparsers.add_parser(
+        "sim", help="run the closed loop in process (no transport) and write metrics.json",
+        description="Run the firmware's controller step and the plant in one process for the "
+                    "scenario of the configuration (default: the `paper` scenario), writing "
+                    "DIR/sim.lcmlog (LCM event log: run info, truth, sample, command, telemetry "
+                    "per tick) and DIR/metrics.json. --compare runs SMC and NTSMC with AVSC on "
+                    "and off and prints the paper's comparison.")
+    p.add_argument("--controller", choices=["ntsmc", "smc"], help="tracking law (default: from the configuration)")
+    p.add_argument("--switching", choices=["fuzzy", "sat", "sgn"], help="switching term (default: from the configuration)")
+    p.add_argument("--avsc", choices=["on", "off"], help="vibration suppression (default: from the configuration)")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument("--config", type=Path, help="TOML configuration (default: the paper scenario)")
+    p.add_argument("--out", type=Path, required=True, help="output directory (created)")
+    p.add_argument("--compare", action="store_true",
+                   help="run the SMC / NTSMC x AVSC on / off matrix into DIR/<case>/ and print a table")
+    p.set_defaults(func=run, needs_venv=True)
+
+
+def _git_commit() -> str:
+    import subprocess
+
+    from .paths import REPO
+    try:
+        sha = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True).stdout.strip()
+        return sha + ("-dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def simulate(build: Path, out: Path, controller: str | None, switching: str | None, avsc: str | None,
+             duration: float, config: Path | None, quiet: bool = False) -> dict[str, Any]:
+    """Runs flexarm_sim into out/ and returns the metrics (also written to out/metrics.json)."""
+    import platform
+
+    import numpy
+
+    from .lcmlog import read_log
+    from .metrics import compute_metrics
+    from .proc import run as run_cmd
+
+    out.mkdir(parents=True, exist_ok=True)
+    argv: list[str] = [str(build / "plant_sil" / "flexarm_sim"), "--out", str(out), "--duration", repr(duration),
+                       "--git-commit", _git_commit(),
+                       "--tool-versions", f"python {platform.python_version()}, numpy {numpy.__version__}"]
+    for flag, value in (("--controller", controller), ("--switching", switching), ("--avsc", avsc)):
+        if value:
+            argv += [flag, value]
+    if config:
+        argv += ["--config", str(config)]
+    if quiet:
+        argv.append("--quiet")
+    run_cmd(argv)
+    log = read_log(out / "sim.lcmlog", build)
+    metrics = compute_metrics(log)
+    info = json.loads((out / "sim_info.json").read_text())
+    metrics["realtime_factor"] = info["realtime_factor"]
+    role = dict(kv.split("=", 1) for kv in log.run_info[0]["role"].split()[1:]) if log.run_info else {}
+    metrics["configuration"] = {
+        "mode": "sim", "controller": role.get("controller", ""), "switching": role.get("switching", ""),
+        "avsc": role.get("avsc", ""), "ntsmc_regularized": role.get("regularized", "") == "true",
+        "duration_s": duration, "config": str(config) if config else "paper (built-in)",
+        "gain_hash": log.run_info[0]["gain_hash"] if log.run_info else "", "git_commit": _git_commit(),
+    }
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    return metrics
+
+
+def summary_line(label: str, m: dict[str, Any]) -> str:
+    tr, vb, gr, ef = m["tracking"], m["vibration"], m["grasp"], m["effort"]
+    return (f"{label:<28} {tr['t_settle_1mm_s']:8.3f} {tr['pos_rms_mm']:8.4f} {tr['pos_max_mm']:8.4f} "
+            f"{tr['att_rms_mrad']:8.4f} {vb['eta1_rms_mm']:9.4f} {vb['eta1_max_mm']:9.4f} "
+            f"{gr['fg_mean_N']:7.3f} {gr['fg_std_N']:7.4f} {ef['tau_tv_Nm_per_s']:9.1f} {m['realtime_factor']:6.0f}")
+
+
+HEADER = (f"{'case':<28} {'settle_s':>8} {'pos_rms':>8} {'pos_max':>8} {'att_rms':>8} {'eta1_rms':>9} "
+          f"{'eta1_max':>9} {'fg_mean':>7} {'fg_std':>7} {'tau_TV/s':>9} {'RTF':>6}\n"
+          f"{'':<28} {'':>8} {'[mm]':>8} {'[mm]':>8} {'[mrad]':>8} {'[mm]':>9} {'[mm]':>9} {'[N]':>7} {'[N]':>7} "
+          f"{'[Nm/s]':>9} {'':>6}")
+
+
+def run(args: argparse.Namespace) -> int:
+    from .build import ensure_built
+    from .errors import FlexarmError
+
+    if not args.duration > 0:
+        raise FlexarmError("--duration must be positive")
+    if args.config is not None and not args.config.is_file():
+        raise FlexarmError(f"{args.config}: no such configuration file")
+    build = ensure_built("release")
+    if not args.compare:
+        m = simulate(build, args.out, args.controller, args.switching, args.avsc, args.duration, args.config)
+        print(HEADER)
+        print(summary_line("this run", m))
+        print(f"metrics: {args.out / 'metrics.json'}  log_digest {m['log_digest'][:16]}")
+        return 0
+    results: dict[str, Any] = {}
+    for label, controller, switching, avsc in COMPARE_CASES:
+        slug = f"{controller}-{switching}-avsc-{avsc}"
+        print(f"flexarm: sim {label} ...", flush=True)
+        results[slug] = {"label": label, **simulate(build, args.out / slug, controller, switching, avsc,
+                                                    args.duration, args.config, quiet=True)}
+    print(HEADER)
+    for r in results.values():
+        print(summary_line(r["label"], r))
+    ref = results["ntsmc-fuzzy-avsc-on"]
+    off = results["ntsmc-fuzzy-avsc-off"]
+    smc = results["smc-sat-avsc-on"]
+    print(f"\nAVSC: first-mode RMS over [2, T] s {off['vibration']['eta1_rms_mm'] / ref['vibration']['eta1_rms_mm']:.1f}x "
+          f"smaller with AVSC on (NTSMC); torque TV NTSMC / SMC-sat = "
+          f"{ref['effort']['tau_tv_Nm_per_s'] / smc['effort']['tau_tv_Nm_per_s']:.2f}")
+    (args.out / "compare.json").write_text(json.dumps(results, indent=2) + "\n")
+    return 0

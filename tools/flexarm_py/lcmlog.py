@@ -1,0 +1,98 @@
+"""Reading flexarm LCM event logs (from `sim` or from lcm-logger in `run`) into numpy arrays,
+and the run's `log_digest`.
+
+log_digest = SHA-256 over the ordered sample and command messages: for each event on
+FLEXARM_SAMPLE or FLEXARM_COMMAND, in log order, the channel name, a NUL byte, the payload
+length as a 4-byte big-endian integer and the payload. Event timestamps and every other
+channel (truth, telemetry, timing) are left out, so a lockstep SIL run and the in-process
+run of the same configuration have the same digest.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import struct
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from .errors import FlexarmError
+
+SAMPLE = "FLEXARM_SAMPLE"
+COMMAND = "FLEXARM_COMMAND"
+TELEMETRY = "FLEXARM_TELEMETRY"
+TRUTH = "FLEXARM_TRUTH"
+RUN_INFO = "FLEXARM_RUN_INFO"
+DIGEST_CHANNELS = (SAMPLE, COMMAND)
+
+
+def lcm_types(build_dir: Path) -> ModuleType:
+    """The generated Python package `flexarm` of LCM types of a build tree."""
+    path = str(build_dir / "lcm_gen" / "python")
+    if path not in sys.path:
+        sys.path.insert(0, path)
+    try:
+        return importlib.import_module("flexarm")
+    except ImportError as e:
+        raise FlexarmError(f"generated LCM types not found under {path}: build first ({e})") from e
+
+
+# Fields decoded per channel: name -> width (1 = scalar).
+_FIELDS: dict[str, dict[str, int]] = {
+    SAMPLE: {"tick": 1, "t_s": 1, "base_pose": 3, "base_rate": 3, "joint_angle": 3, "joint_rate": 3,
+             "modal_coord": 2, "modal_rate": 2, "grip_force_N": 1, "hook_pos_m": 1},
+    COMMAND: {"tick": 1, "t_s": 1, "tau_Nm": 3, "fm_N": 2, "uj_N": 1, "mode": 1},
+    TELEMETRY: {"tick": 1, "t_s": 1, "xc": 3, "xc_des": 3, "err": 3, "err_dot": 3, "s": 3, "u1": 3,
+                "f1_hat": 3, "tau_tracking": 3, "tau_avsc": 3, "fm_unsat": 2, "grip_integral": 1,
+                "saturated": 1},
+    TRUTH: {"tick": 1, "t_s": 1, "q": 9, "qd": 9, "payload_pose": 3, "contact_force_N": 1,
+            "energy_J": 1, "work_actuators_J": 1, "work_nonconservative_J": 1, "momentum": 3},
+}
+_TYPE_OF = {SAMPLE: "sensor_sample_t", COMMAND: "actuator_cmd_t", TELEMETRY: "ctrl_telemetry_t",
+            TRUTH: "plant_truth_t"}
+
+
+@dataclass
+class RunLog:
+    channels: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    run_info: list[dict[str, str]] = field(default_factory=list)
+    digest: str = ""
+    counts: dict[str, int] = field(default_factory=dict)
+
+
+def read_log(path: Path, build_dir: Path) -> RunLog:
+    import lcm  # the wheel's Python bindings
+
+    types = lcm_types(build_dir)
+    decoders = {ch: getattr(types, t) for ch, t in _TYPE_OF.items()}
+    rows: dict[str, dict[str, list[Any]]] = {ch: {k: [] for k in f} for ch, f in _FIELDS.items()}
+    out = RunLog()
+    sha = hashlib.sha256()
+    try:
+        log = lcm.EventLog(str(path), "r")
+    except (IOError, OSError) as e:
+        raise FlexarmError(f"{path}: cannot open LCM log: {e}") from e
+    for ev in log:
+        ch = ev.channel
+        out.counts[ch] = out.counts.get(ch, 0) + 1
+        if ch in DIGEST_CHANNELS:
+            sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + ev.data)
+        if ch in decoders:
+            msg = decoders[ch].decode(ev.data)
+            for k in _FIELDS[ch]:
+                rows[ch][k].append(getattr(msg, k))
+        elif ch == RUN_INFO:
+            info = types.run_info_t.decode(ev.data)
+            out.run_info.append({k: getattr(info, k) for k in
+                                 ("config_toml", "gain_hash", "git_commit", "tool_versions", "role")})
+    log.close()
+    out.digest = sha.hexdigest()
+    for ch, cols in rows.items():
+        out.channels[ch] = {k: np.asarray(v, dtype=np.int64 if k in ("tick", "mode", "saturated") else float)
+                            for k, v in cols.items()}
+    return out

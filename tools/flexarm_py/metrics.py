@@ -1,0 +1,87 @@
+"""Figures of merit of a closed-loop run, from its log (shared by `sim` and `run`).
+
+Windowed figures are over t in [2 s, T] (after the initial transient); `t_settle_1mm_s` is
+the time after which the payload position error, the Euclidean norm of its x-y components
+(true pose minus desired pose), stays below 1 mm.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .errors import FlexarmError
+from .lcmlog import COMMAND, TELEMETRY, TRUTH, RunLog
+
+WINDOW_START_S = 2.0
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else float("nan")
+
+
+def settle_time(t: np.ndarray, err: np.ndarray, bound: float) -> float:
+    """First time after which err < bound for good (t[0] if always, nan if never)."""
+    above = np.nonzero(err >= bound)[0]
+    if above.size == 0:
+        return float(t[0])
+    if above[-1] + 1 >= t.size:
+        return float("nan")
+    return float(t[above[-1] + 1])
+
+
+def compute_metrics(log: RunLog) -> dict[str, Any]:
+    truth, tm, cmd = log.channels[TRUTH], log.channels[TELEMETRY], log.channels[COMMAND]
+    n = min(truth["tick"].size, tm["tick"].size, cmd["tick"].size)
+    if n < 2:
+        raise FlexarmError("log holds fewer than 2 complete ticks")
+    if not (np.array_equal(truth["tick"][:n], tm["tick"][:n]) and np.array_equal(truth["tick"][:n], cmd["tick"][:n])):
+        raise FlexarmError("truth, telemetry and command ticks do not line up")
+    t = truth["t_s"][:n]
+    err = truth["payload_pose"][:n] - tm["xc_des"][:n]
+    pos_mm = 1e3 * np.hypot(err[:, 0], err[:, 1])
+    att_mrad = 1e3 * np.abs(err[:, 2])
+    w = t >= WINDOW_START_S
+    if not w.any():
+        raise FlexarmError(f"run shorter than the {WINDOW_START_S} s transient window")
+    tw = t[w]
+    span = max(float(tw[-1] - tw[0]), 1e-12)
+    eta_mm = 1e3 * truth["q"][:n, 6:8]
+    tau = cmd["tau_Nm"][:n]
+    fm = cmd["fm_N"][:n]
+    fc = truth["contact_force_N"][:n]
+    mom = truth["momentum"][:n]
+    return {
+        "tracking": {
+            "pos_rms_mm": _rms(pos_mm[w]),
+            "pos_max_mm": float(pos_mm[w].max()),
+            "att_rms_mrad": _rms(att_mrad[w]),
+            "att_max_mrad": float(att_mrad[w].max()),
+            "t_settle_1mm_s": settle_time(t, pos_mm, 1.0),
+            "pos_max_after_0p6s_mm": float(pos_mm[t >= 0.6].max()),
+        },
+        "vibration": {
+            "eta1_rms_mm": _rms(eta_mm[w, 0]),
+            "eta1_max_mm": float(np.abs(eta_mm[w, 0]).max()),
+            "eta2_rms_mm": _rms(eta_mm[w, 1]),
+        },
+        "grasp": {
+            "fg_mean_N": float(fc[w].mean()),
+            "fg_std_N": float(fc[w].std()),
+            "fg_min_after_1s_N": float(fc[t >= 1.0].min()),
+            "fg_max_after_1s_N": float(fc[t >= 1.0].max()),
+        },
+        "effort": {
+            "tau_rms_Nm": [_rms(tau[w, i]) for i in range(3)],
+            "tau_tv_Nm_per_s": float(np.abs(np.diff(tau[w], axis=0)).sum() / span),
+            "fm_rms_N": [_rms(fm[w, i]) for i in range(2)],
+            "tau_max_Nm": [float(np.abs(tau[:, i]).max()) for i in range(3)],
+        },
+        "momentum_drift": {
+            "linear": float(np.linalg.norm(mom[:, :2] - mom[0, :2], axis=1).max()),
+            "angular": float(np.abs(mom[:, 2] - mom[0, 2]).max()),
+        },
+        "ticks": int(n),
+        "log_digest": log.digest,
+    }
