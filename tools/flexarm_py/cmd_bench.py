@@ -1,0 +1,96 @@
+"""`flexarm bench`: the Google Benchmark suite and callgrind instruction counts."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import subprocess
+from pathlib import Path
+from typing import Any
+
+COST_STEPS = 2000  # steps counted under callgrind (counts are per step)
+
+
+def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    p = subparsers.add_parser(
+        "bench", help="run the benchmarks (timing and callgrind instruction counts)",
+        description="Runs the Google Benchmark suite (controller step, plant tick, in-process closed-loop "
+                    "tick) with repetitions and counts instructions per controller step and per plant tick "
+                    "with callgrind (repeatable, unlike seconds). Prints a table; --out writes JSON.")
+    p.add_argument("--out", type=Path, help="JSON file to write (keys controller_step_us_median, ...)")
+    p.add_argument("--repetitions", type=int, default=5, help="benchmark repetitions (default 5)")
+    p.add_argument("--no-callgrind", action="store_true", help="skip the instruction counts")
+    p.set_defaults(func=run, needs_venv=True)
+
+
+def instructions_per_step(cost_bin: Path, what: str) -> float:
+    out = subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no", "--callgrind-out-file=/dev/null",
+                          str(cost_bin), what, str(COST_STEPS)], capture_output=True, text=True)
+    m = re.search(r"Collected : (\d+)", out.stderr)
+    if out.returncode != 0 or not m:
+        from .errors import FlexarmError
+        raise FlexarmError(f"callgrind run of {cost_bin.name} {what} failed:\n{out.stderr[-2000:]}")
+    return int(m.group(1)) / COST_STEPS
+
+
+def machine() -> dict[str, Any]:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "kernel": platform.release(), "python": platform.python_version()}
+
+
+def run(args: argparse.Namespace) -> int:
+    from .build import ensure_built
+    from .errors import FlexarmError
+    from .proc import log
+
+    if args.repetitions < 1:
+        raise FlexarmError("--repetitions must be >= 1")
+    build = ensure_built("release")
+    bench = build / "tests" / "bench" / "flexarm_bench"
+    log(f"running {bench.name} ({args.repetitions} repetitions)")
+    proc = subprocess.run([str(bench), "--benchmark_format=json", f"--benchmark_repetitions={args.repetitions}",
+                           "--benchmark_report_aggregates_only=true"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise FlexarmError(f"{bench.name} failed:\n{proc.stderr[-2000:]}")
+    data = json.loads(proc.stdout)
+    medians: dict[str, float] = {}
+    for b in data["benchmarks"]:
+        if b.get("aggregate_name") == "median":
+            scale = {"ns": 1e-3, "us": 1.0, "ms": 1e3}[b["time_unit"]]
+            medians[b["run_name"]] = b["cpu_time"] * scale
+    result: dict[str, Any] = {
+        "controller_step_us_median": medians.get("BM_ControllerStep"),
+        "plant_tick_us_median": medians.get("BM_PlantTick"),
+        "inproc_tick_us_median": medians.get("BM_InProcessTick"),
+        "inproc_rtf": 1000.0 / medians["BM_InProcessTick"] if "BM_InProcessTick" in medians else None,
+    }
+    if not args.no_callgrind:
+        cost = build / "tests" / "bench" / "flexarm_cost"
+        log("counting instructions with callgrind")
+        result["controller_step_instructions"] = instructions_per_step(cost, "controller")
+        result["plant_tick_instructions"] = instructions_per_step(cost, "plant")
+    result["machine"] = machine()
+    result["benchmark_context"] = data.get("context", {})
+    rows = [("controller step", "controller_step_us_median", "controller_step_instructions", "<= 3 us"),
+            ("plant tick (2 RK4 substeps)", "plant_tick_us_median", "plant_tick_instructions", "<= 6 us"),
+            ("in-process closed-loop tick", "inproc_tick_us_median", None, "<= 10 us")]
+    print(f"{'benchmark':<30} {'median [us]':>12} {'instructions':>13}  target")
+    for label, key, ikey, target in rows:
+        instr = f"{result[ikey]:13.0f}" if ikey and ikey in result else f"{'':>13}"
+        print(f"{label:<30} {result[key]:12.2f} {instr}  {target}")
+    print(f"in-process real-time factor: {result['inproc_rtf']:.0f}x (target >= 100x)")
+    print(f"machine: {result['machine']['cpu']}, {result['machine']['cores']} cores")
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(result, indent=2) + "\n")
+    return 0
