@@ -43,3 +43,12 @@ target_link_libraries(flexarm_control PUBLIC flexarm_model flexarm_config)
 add_library(flexarm_io INTERFACE)
 target_include_directories(flexarm_io INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(flexarm_io INTERFACE flexarm_control flexarm_lcm_types)
+
+# LCM transport wrapper and the firmware's executive (rate group).
+add_library(flexarm_executive STATIC io/lcm_bus.cpp app/executive.cpp)
+target_include_directories(flexarm_executive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(flexarm_executive PUBLIC flexarm_io)
+
+# The flight computer's process.
+add_executable(flexarm_firmware app/firmware_main.cpp)
+target_link_libraries(flexarm_firmware PRIVATE flexarm_executive)

@@ -2,8 +2,6 @@
 // event log (DIR/sim.lcmlog: run info, then per tick truth, sample, command, telemetry,
 // stamped with simulated time so the file is bit-reproducible) and DIR/sim_info.json.
 
-#include <lcm/eventlog.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -13,9 +11,9 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <vector>
 
 #include "closed_loop.hpp"
+#include "event_log.hpp"
 #include "config/controller_config.hpp"
 #include "io/lcm_messages.hpp"
 
@@ -32,37 +30,6 @@ void usage(FILE* out) {
                "                   [--switching fuzzy|sat|sgn] [--avsc on|off] [--duration T]\n"
                "                   [--git-commit SHA] [--tool-versions TEXT] [--quiet]\n");
 }
-
-class LogWriter {
- public:
-  explicit LogWriter(const std::string& path) : log_(lcm_eventlog_create(path.c_str(), "w")), buf_(1 << 16) {}
-  ~LogWriter() {
-    if (log_) lcm_eventlog_destroy(log_);
-  }
-  bool ok() const { return log_ != nullptr && ok_; }
-  template <typename Msg>
-  void write(const char* channel, const Msg& msg, std::int64_t utime) {
-    const int n = msg.getEncodedSize();
-    if (static_cast<size_t>(n) > buf_.size()) buf_.resize(static_cast<size_t>(n));
-    if (msg.encode(buf_.data(), 0, n) != n) {
-      ok_ = false;
-      return;
-    }
-    lcm_eventlog_event_t ev;
-    ev.eventnum = 0;
-    ev.timestamp = utime;
-    ev.channellen = static_cast<int32_t>(std::strlen(channel));
-    ev.datalen = n;
-    ev.channel = const_cast<char*>(channel);
-    ev.data = buf_.data();
-    if (lcm_eventlog_write_event(log_, &ev) != 0) ok_ = false;
-  }
-
- private:
-  lcm_eventlog_t* log_;
-  std::vector<std::uint8_t> buf_;
-  bool ok_ = true;
-};
 
 }  // namespace
 
@@ -142,7 +109,7 @@ int main(int argc, char** argv) {
   flexarm::ClosedLoop loop(plant_cfg, ctrl, flexarm::compiled_avsc_gain());
   if (!loop.ok()) return fail(loop.error());
 
-  LogWriter log(out_dir + "/sim.lcmlog");
+  flexarm::EventLogWriter log(out_dir + "/sim.lcmlog");
   if (!log.ok()) return fail(out_dir + "/sim.lcmlog: cannot create (does the directory exist?)");
 
   flexarm::run_info_t info;

@@ -16,6 +16,9 @@ constexpr const char* kChannelCommand = "FLEXARM_COMMAND";
 constexpr const char* kChannelTelemetry = "FLEXARM_TELEMETRY";
 constexpr const char* kChannelTruth = "FLEXARM_TRUTH";
 constexpr const char* kChannelRunInfo = "FLEXARM_RUN_INFO";
+constexpr const char* kChannelTiming = "FLEXARM_TIMING";
+constexpr const char* kChannelRunControl = "FLEXARM_RUN_CONTROL";
+constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0";
 
 inline void to_lcm(const SensorSample& s, sensor_sample_t& m) {
   m.tick = s.tick;

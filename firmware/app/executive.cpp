@@ -1,0 +1,173 @@
+#include "app/executive.hpp"
+
+#include <time.h>
+
+#include <cerrno>
+
+#include "app/sample_validation.hpp"
+#include "io/lcm_messages.hpp"
+
+namespace flexarm {
+
+std::int64_t monotonic_ns() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+FirmwareExecutive::FirmwareExecutive(const ControllerParams& params, const AvscGain& gain, LcmBus& bus)
+    : controller_(params, gain), bus_(bus) {}
+
+bool FirmwareExecutive::boot(std::string& err) {
+  return bus_.subscribe(kChannelSample, &FirmwareExecutive::on_sample, this, 64, err) &&
+         bus_.subscribe(kChannelRunControl, &FirmwareExecutive::on_control, this, 16, err);
+}
+
+void FirmwareExecutive::on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
+  auto* ex = static_cast<FirmwareExecutive*>(self);
+  if (ex->m_sample_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
+    ++ex->stats_.rejected_samples;  // wrong type, truncated or corrupted
+    return;
+  }
+  from_lcm(ex->m_sample_, ex->incoming_);
+  ex->incoming_new_ = true;
+  ++ex->stats_.samples_received;
+}
+
+void FirmwareExecutive::on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
+  auto* ex = static_cast<FirmwareExecutive*>(self);
+  run_control_t m{};
+  if (m.decode(data, 0, static_cast<int>(size)) == static_cast<int>(size) && m.command == run_control_t::CMD_STOP &&
+      m.seq >= 0)
+    ex->stop_ = true;
+}
+
+// Moves the newest received sample to current_ if it passes validation.
+void FirmwareExecutive::accept_pending(bool lockstep) {
+  if (!incoming_new_) return;
+  incoming_new_ = false;
+  const double rate = controller_.params().scenario.rate_hz;
+  switch (validate_sample(incoming_, stats_.last_tick, rate)) {
+    case SampleVerdict::kAccept:
+      if (stats_.last_tick >= 0 && incoming_.tick > stats_.last_tick + 1)
+        stats_.lost_samples += incoming_.tick - stats_.last_tick - 1;
+      (void)lockstep;
+      current_ = incoming_;
+      current_new_ = true;
+      stats_.last_tick = incoming_.tick;
+      break;
+    case SampleVerdict::kNonFinite:
+    case SampleVerdict::kStale:
+    case SampleVerdict::kBadTime:
+      ++stats_.rejected_samples;
+      break;
+  }
+}
+
+bool FirmwareExecutive::wait_for_plant(double timeout_s) {
+  const std::int64_t deadline = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  run_control_t hb;
+  hb.seq = 0;
+  hb.command = run_control_t::CMD_HEARTBEAT;
+  hb.tick = -1;
+  while (monotonic_ns() < deadline) {
+    if (!bus_.publish(kChannelRunControl, hb)) ++stats_.publish_failures;
+    ++hb.seq;
+    if (bus_.wait_and_handle(20000) < 0) return false;
+    if (incoming_new_ || stop_) return true;
+  }
+  return false;
+}
+
+void FirmwareExecutive::cycle(const SensorSample& s, std::int64_t start_ns, double latency_us, double period_us) {
+  controller_.step(state_, s, cmd_, tm_);
+  to_lcm(cmd_, m_cmd_);
+  if (bus_.publish(kChannelCommand, m_cmd_))
+    ++stats_.commands_sent;
+  else
+    ++stats_.publish_failures;
+  to_lcm(controller_.params(), tm_, m_tm_);
+  if (!bus_.publish(kChannelTelemetry, m_tm_)) ++stats_.publish_failures;
+  const double exec_us = static_cast<double>(monotonic_ns() - start_ns) * 1e-3;
+  if (exec_us > stats_.max_exec_us) stats_.max_exec_us = exec_us;
+  ++stats_.cycles;
+  m_timing_.tick = s.tick;
+  m_timing_.exec_us = exec_us;
+  m_timing_.wake_latency_us = latency_us;
+  m_timing_.period_us = period_us;
+  m_timing_.cycle_slips = stats_.cycle_slips;
+  m_timing_.deadline_misses = stats_.deadline_misses;
+  m_timing_.rejected_samples = stats_.rejected_samples;
+  m_timing_.lost_samples = stats_.lost_samples;
+  m_timing_.samples_received = stats_.samples_received;
+  m_timing_.commands_sent = stats_.commands_sent;
+  m_timing_.max_exec_us = stats_.max_exec_us;
+  if (!bus_.publish(kChannelTiming, m_timing_)) ++stats_.publish_failures;
+}
+
+ExecutiveExit FirmwareExecutive::run(const ExecutiveOptions& opts) {
+  return opts.realtime ? run_realtime(opts) : run_lockstep(opts);
+}
+
+ExecutiveExit FirmwareExecutive::run_lockstep(const ExecutiveOptions& opts) {
+  const std::int64_t timeout_ns = static_cast<std::int64_t>(opts.peer_timeout_s * 1e9);
+  std::int64_t last_start = monotonic_ns();
+  std::int64_t last_heard = last_start;
+  for (;;) {
+    accept_pending(true);
+    if (current_new_) {
+      current_new_ = false;
+      const std::int64_t start = monotonic_ns();
+      cycle(current_, start, 0.0, static_cast<double>(start - last_start) * 1e-3);
+      last_start = start;
+      last_heard = start;
+      if (opts.last_tick >= 0 && current_.tick >= opts.last_tick) return ExecutiveExit::kStopped;
+    }
+    if (stop_) return ExecutiveExit::kStopped;
+    const std::int64_t now = monotonic_ns();
+    if (now - last_heard > timeout_ns) return ExecutiveExit::kPeerTimeout;
+    if (bus_.wait_and_handle((timeout_ns - (now - last_heard)) / 1000 + 1) < 0) return ExecutiveExit::kBusError;
+  }
+}
+
+ExecutiveExit FirmwareExecutive::run_realtime(const ExecutiveOptions& opts) {
+  const double rate = controller_.params().scenario.rate_hz;
+  const std::int64_t period_ns = static_cast<std::int64_t>(1e9 / rate + 0.5);
+  const std::int64_t timeout_ns = static_cast<std::int64_t>(opts.peer_timeout_s * 1e9);
+  const std::int64_t t0 = monotonic_ns() + period_ns;
+  std::int64_t k = 0;
+  std::int64_t last_start = t0;
+  std::int64_t last_heard = monotonic_ns();
+  for (;;) {
+    const std::int64_t deadline = t0 + k * period_ns;
+    const timespec ts{static_cast<time_t>(deadline / 1000000000LL), static_cast<long>(deadline % 1000000000LL)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    const std::int64_t start = monotonic_ns();
+    if (bus_.drain() < 0) return ExecutiveExit::kBusError;
+    accept_pending(false);
+    if (stop_) return ExecutiveExit::kStopped;
+    if (current_new_) {
+      current_new_ = false;
+      last_heard = start;
+      cycle(current_, start, static_cast<double>(start - deadline) * 1e-3,
+            static_cast<double>(start - last_start) * 1e-3);
+      if (opts.last_tick >= 0 && current_.tick >= opts.last_tick) return ExecutiveExit::kStopped;
+    } else {
+      ++stats_.cycles_without_sample;  // the safe state is the plant's business on a silent bus
+      if (start - last_heard > timeout_ns) return ExecutiveExit::kPeerTimeout;
+    }
+    last_start = start;
+    const std::int64_t end = monotonic_ns();
+    const std::int64_t next = deadline + period_ns;
+    if (end > next) {
+      ++stats_.deadline_misses;
+      const std::int64_t skipped = (end - next) / period_ns + 1;  // policy: skip, do not catch up
+      stats_.cycle_slips += skipped;
+      k += skipped;
+    }
+    ++k;
+  }
+}
+
+}  // namespace flexarm

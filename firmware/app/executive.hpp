@@ -1,0 +1,85 @@
+#pragma once
+// The firmware's executive: one rate group at the control rate. Each cycle takes the
+// latest sensor sample, validates it, runs the controller step, publishes the command,
+// the controller telemetry and the cycle's timing (F Prime rate-group style: cycle slips,
+// deadline misses, worst execution time). Two clocks:
+//  - lockstep: the cycle is driven by the plant's samples (deterministic);
+//  - real time: absolute deadlines on CLOCK_MONOTONIC (clock_nanosleep TIMER_ABSTIME);
+//    overrun policy "skip": missed deadlines are counted as slips and not run late.
+// After boot() nothing allocates, locks or throws.
+
+#include <flexarm/actuator_cmd_t.hpp>
+#include <flexarm/ctrl_telemetry_t.hpp>
+#include <flexarm/run_control_t.hpp>
+#include <flexarm/sensor_sample_t.hpp>
+#include <flexarm/timing_telemetry_t.hpp>
+
+#include "control/composite_controller.hpp"
+#include "io/lcm_bus.hpp"
+
+namespace flexarm {
+
+struct ExecutiveOptions {
+  bool realtime = false;
+  double peer_timeout_s = 2.0;    // no sample for this long: stop with an error
+  std::int64_t last_tick = -1;    // stop after this tick (-1: run until the plant says stop)
+};
+
+struct ExecutiveStats {
+  std::int64_t cycles = 0;
+  std::int64_t samples_received = 0;
+  std::int64_t rejected_samples = 0;
+  std::int64_t lost_samples = 0;
+  std::int64_t commands_sent = 0;
+  std::int64_t publish_failures = 0;
+  std::int64_t cycle_slips = 0;
+  std::int64_t deadline_misses = 0;
+  std::int64_t cycles_without_sample = 0;
+  double max_exec_us = 0.0;
+  std::int64_t last_tick = -1;
+};
+
+enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError };
+
+class FirmwareExecutive {
+ public:
+  FirmwareExecutive(const ControllerParams& params, const AvscGain& gain, LcmBus& bus);
+  bool boot(std::string& err);  // subscribes; may allocate
+  // Publishes heartbeats until the first sample arrives (or the peer timeout passes).
+  bool wait_for_plant(double timeout_s);
+  ExecutiveExit run(const ExecutiveOptions& opts);
+  const ExecutiveStats& stats() const { return stats_; }
+
+  // One cycle on a sample already received (exposed for tests and benchmarks).
+  void cycle(const SensorSample& s, std::int64_t start_ns, double latency_us, double period_us);
+
+ private:
+  static void on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
+  static void on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
+  void accept_pending(bool lockstep);
+  ExecutiveExit run_lockstep(const ExecutiveOptions& opts);
+  ExecutiveExit run_realtime(const ExecutiveOptions& opts);
+
+  CompositeController controller_;
+  ControllerState state_;
+  LcmBus& bus_;
+  ExecutiveStats stats_;
+  // Latest raw sample from the receive handler, and the accepted one.
+  SensorSample incoming_;
+  bool incoming_new_ = false;
+  SensorSample current_;
+  bool current_new_ = false;
+  bool stop_ = false;
+  bool decode_failed_ = false;
+  sensor_sample_t m_sample_;
+  actuator_cmd_t m_cmd_;
+  ctrl_telemetry_t m_tm_;
+  timing_telemetry_t m_timing_;
+  run_control_t m_control_;
+  ActuatorCommand cmd_;
+  ControllerTelemetry tm_;
+};
+
+std::int64_t monotonic_ns();
+
+}  // namespace flexarm

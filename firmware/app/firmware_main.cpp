@@ -1,0 +1,169 @@
+// flexarm_firmware: the flight computer's process. Boot: read and validate the
+// configuration ([scenario], [controller], [transport]), check the compiled-in AVSC gain,
+// open LCM and subscribe; then run the rate group (lockstep or real time) until the plant
+// says stop. Exit codes: 0 stopped normally, 2 bad configuration / arguments, 3 peer
+// timeout, 4 transport error.
+
+#include <cinttypes>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <toml++/toml.h>
+
+#include <flexarm/run_info_t.hpp>
+
+#include "app/executive.hpp"
+#include "config/controller_config.hpp"
+#include "io/lcm_messages.hpp"
+
+namespace {
+
+int fail(int code, const std::string& msg) {
+  std::fprintf(stderr, "flexarm firmware: error: %s\n", msg.c_str());
+  return code;
+}
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: flexarm_firmware [--config FILE] [--clock lockstep|realtime] [--lcm-url URL]\n"
+               "                        [--controller ntsmc|smc] [--switching fuzzy|sat|sgn] [--avsc on|off]\n"
+               "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA]\n");
+}
+
+struct TransportConfig {
+  std::string url = flexarm::kDefaultLcmUrl;
+  double peer_timeout_s = 2.0;
+};
+
+void read_transport(const toml::table& root, TransportConfig& t, flexarm::ConfigErrors& errors) {
+  flexarm::TableReader r(root["transport"].as_table(), "transport", errors);
+  r.choice("kind", "lcm", {"lcm", "can"});
+  t.url = r.text("lcm_url", t.url);
+  t.peer_timeout_s = r.number("peer_timeout_s", t.peer_timeout_s, 0.01, 3600.0);
+  r.finish();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config, clock = "lockstep", url, controller, switching, avsc, stats_path, git_commit = "unknown";
+  double peer_timeout = -1.0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](std::string& dst) {
+      if (i + 1 >= argc) return false;
+      dst = argv[++i];
+      return true;
+    };
+    std::string tmp;
+    if (a == "--config") {
+      if (!value(config)) return fail(2, "--config needs a file");
+    } else if (a == "--clock") {
+      if (!value(clock) || (clock != "lockstep" && clock != "realtime")) return fail(2, "--clock: lockstep or realtime");
+    } else if (a == "--lcm-url") {
+      if (!value(url)) return fail(2, "--lcm-url needs a URL");
+    } else if (a == "--controller") {
+      if (!value(controller) || (controller != "ntsmc" && controller != "smc")) return fail(2, "--controller: ntsmc or smc");
+    } else if (a == "--switching") {
+      if (!value(switching) || (switching != "fuzzy" && switching != "sat" && switching != "sgn"))
+        return fail(2, "--switching: fuzzy, sat or sgn");
+    } else if (a == "--avsc") {
+      if (!value(avsc) || (avsc != "on" && avsc != "off")) return fail(2, "--avsc: on or off");
+    } else if (a == "--peer-timeout") {
+      char* end = nullptr;
+      if (!value(tmp) || (peer_timeout = std::strtod(tmp.c_str(), &end), *end != '\0') || !(peer_timeout > 0.0))
+        return fail(2, "--peer-timeout needs a positive number of seconds");
+    } else if (a == "--stats") {
+      if (!value(stats_path)) return fail(2, "--stats needs a file");
+    } else if (a == "--git-commit") {
+      if (!value(git_commit)) return fail(2, "--git-commit needs a value");
+    } else if (a == "-h" || a == "--help") {
+      usage(stdout);
+      return 0;
+    } else {
+      usage(stderr);
+      return fail(2, "unknown argument '" + a + "'");
+    }
+  }
+
+  std::string config_text;
+  if (!config.empty()) {
+    std::ifstream f(config);
+    if (!f) return fail(2, config + ": cannot open configuration file");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    config_text = ss.str();
+  }
+  flexarm::ConfigErrors errors;
+  flexarm::ControllerParams params;
+  TransportConfig transport;
+  flexarm::ConfigDocument doc;
+  if (!doc.load_string(config_text, errors)) return fail(2, "invalid configuration:\n" + errors.joined());
+  flexarm::read_controller_config(doc.root(), params, errors);
+  read_transport(doc.root(), transport, errors);
+  if (errors.ok()) flexarm::check_compiled_gain(params, errors);
+  if (!errors.ok()) return fail(2, "refusing to boot: invalid configuration " + config + ":\n" + errors.joined());
+  if (!controller.empty()) params.law = controller == "smc" ? flexarm::TrackingLaw::kSmc : flexarm::TrackingLaw::kNtsmc;
+  if (!switching.empty())
+    params.switching.kind = switching == "sgn"   ? flexarm::SwitchingKind::kSgn
+                            : switching == "sat" ? flexarm::SwitchingKind::kSat
+                                                 : flexarm::SwitchingKind::kFuzzy;
+  if (!avsc.empty()) params.avsc_enabled = avsc == "on";
+  if (!url.empty()) transport.url = url;
+  if (peer_timeout > 0.0) transport.peer_timeout_s = peer_timeout;
+
+  static flexarm::LcmBus bus;  // 64 KiB encode buffer: static storage, not the stack
+  std::string err;
+  if (!bus.open(transport.url, err)) return fail(4, err);
+  static flexarm::FirmwareExecutive exec(params, flexarm::compiled_avsc_gain(), bus);
+  if (!exec.boot(err)) return fail(4, err);
+
+  flexarm::run_info_t info;
+  info.config_toml = config_text;
+  char hash[32];
+  std::snprintf(hash, sizeof hash, "%016" PRIx64, flexarm::compiled_avsc_design_hash());
+  info.gain_hash = hash;
+  info.git_commit = git_commit;
+  info.tool_versions = "flexarm_firmware, lcm " + std::to_string(LCM_MAJOR_VERSION) + "." +
+                       std::to_string(LCM_MINOR_VERSION) + "." + std::to_string(LCM_MICRO_VERSION);
+  info.role = std::string("firmware clock=") + clock +
+              " controller=" + (params.law == flexarm::TrackingLaw::kSmc ? "smc" : "ntsmc") + " switching=" +
+              (params.switching.kind == flexarm::SwitchingKind::kSgn   ? "sgn"
+               : params.switching.kind == flexarm::SwitchingKind::kSat ? "sat"
+                                                                        : "fuzzy") +
+              " avsc=" + (params.avsc_enabled ? "on" : "off") +
+              " regularized=" + (params.ntsmc.regularized ? "true" : "false");
+  bus.publish(flexarm::kChannelRunInfo, info);
+
+  if (!exec.wait_for_plant(transport.peer_timeout_s))
+    return fail(3, "no sample from the plant within " + std::to_string(transport.peer_timeout_s) + " s of boot");
+
+  flexarm::ExecutiveOptions opts;
+  opts.realtime = clock == "realtime";
+  opts.peer_timeout_s = transport.peer_timeout_s;
+  const flexarm::ExecutiveExit why = exec.run(opts);
+  const flexarm::ExecutiveStats& st = exec.stats();
+  if (!stats_path.empty()) {
+    if (FILE* f = std::fopen(stats_path.c_str(), "w")) {
+      std::fprintf(f,
+                   "{\"cycles\": %" PRId64 ", \"samples_received\": %" PRId64 ", \"rejected_samples\": %" PRId64
+                   ", \"lost_samples\": %" PRId64 ", \"commands_sent\": %" PRId64 ", \"publish_failures\": %" PRId64
+                   ", \"cycle_slips\": %" PRId64 ", \"deadline_misses\": %" PRId64
+                   ", \"cycles_without_sample\": %" PRId64 ", \"max_exec_us\": %.3f, \"last_tick\": %" PRId64 "}\n",
+                   st.cycles, st.samples_received, st.rejected_samples, st.lost_samples, st.commands_sent,
+                   st.publish_failures, st.cycle_slips, st.deadline_misses, st.cycles_without_sample, st.max_exec_us,
+                   st.last_tick);
+      std::fclose(f);
+    }
+  }
+  switch (why) {
+    case flexarm::ExecutiveExit::kStopped: return 0;
+    case flexarm::ExecutiveExit::kPeerTimeout:
+      return fail(3, "no sample from the plant for " + std::to_string(transport.peer_timeout_s) +
+                         " s (last tick " + std::to_string(st.last_tick) + "): peer lost");
+    case flexarm::ExecutiveExit::kBusError: return fail(4, "LCM transport error");
+  }
+  return 4;
+}

@@ -1,0 +1,58 @@
+#pragma once
+// Thin, allocation-free-after-init wrapper of the LCM C API: publish from a preallocated
+// encode buffer (the C++ publish() allocates per message), raw subscriptions, and waiting
+// with poll() on LCM's file descriptor (lcm_handle_timeout has ms granularity via select).
+
+#include <lcm/lcm.h>
+
+#include <cstdint>
+#include <string>
+
+namespace flexarm {
+
+class LcmBus {
+ public:
+  using Handler = void (*)(const char* channel, const std::uint8_t* data, std::uint32_t size, void* user);
+
+  LcmBus() = default;
+  ~LcmBus();
+  LcmBus(const LcmBus&) = delete;
+  LcmBus& operator=(const LcmBus&) = delete;
+
+  // Init only. False with err set (e.g. no multicast route, self-test failure).
+  bool open(const std::string& url, std::string& err);
+  bool subscribe(const char* channel, Handler handler, void* user, int queue_capacity, std::string& err);
+
+  // Encodes msg into the preallocated buffer and publishes it. False on failure.
+  template <typename Msg>
+  bool publish(const char* channel, const Msg& msg) {
+    const int n = msg.encode(buf_, 0, kBufSize);
+    return n > 0 && lcm_publish(lcm_, channel, buf_, static_cast<unsigned>(n)) == 0;
+  }
+  // The bytes of the last publish() (for a co-located log writer).
+  const std::uint8_t* last_encoded() const { return buf_; }
+  template <typename Msg>
+  int encoded_size(const Msg& msg) const { return msg.getEncodedSize(); }
+
+  // Waits until a message is ready or timeout_us passes, then dispatches every pending
+  // message. Returns messages handled (0 on timeout), -1 on error.
+  int wait_and_handle(std::int64_t timeout_us);
+  // Dispatches pending messages without blocking.
+  int drain() { return wait_and_handle(0); }
+
+ private:
+  static constexpr int kBufSize = 1 << 16;
+  static constexpr int kMaxSubscriptions = 8;
+  struct Subscription {
+    Handler handler;
+    void* user;
+  };
+  static void dispatch(const lcm_recv_buf_t* rbuf, const char* channel, void* user);
+  lcm_t* lcm_ = nullptr;
+  Subscription subs_[kMaxSubscriptions] = {};
+  int n_subs_ = 0;
+  int fd_ = -1;
+  std::uint8_t buf_[kBufSize];
+};
+
+}  // namespace flexarm

@@ -1,0 +1,346 @@
+// flexarm_plant_sil: the spacecraft-arm process of the SIL. Publishes sensor samples over
+// LCM, applies the firmware's commands with the tick semantics of plant-model.md section 8,
+// and records every message of the run in an LCM event log (it is the run's logger, so no
+// extra process wakes for each message).
+//  - lockstep: publish sample k, wait for command k, advance over [t_k, t_k+1);
+//  - real time: paced to wall time (absolute deadlines); over [t_k, t_k+1) it applies the
+//    latest command received by t_k+1 (the age is counted, not assumed).
+// Exit codes: 0 done, 2 bad configuration / arguments, 3 peer timeout, 4 transport error.
+
+#include <time.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cinttypes>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <toml++/toml.h>
+
+#include <flexarm/actuator_cmd_t.hpp>
+#include <flexarm/plant_truth_t.hpp>
+#include <flexarm/run_control_t.hpp>
+#include <flexarm/run_info_t.hpp>
+#include <flexarm/sensor_sample_t.hpp>
+
+#include "app/executive.hpp"
+#include "event_log.hpp"
+#include "io/lcm_bus.hpp"
+#include "io/lcm_messages.hpp"
+#include "plant_config.hpp"
+
+namespace {
+
+volatile std::sig_atomic_t g_signal = 0;
+void on_signal(int s) { g_signal = s; }
+
+int fail(int code, const std::string& msg) {
+  std::fprintf(stderr, "flexarm plant: error: %s\n", msg.c_str());
+  return code;
+}
+
+std::int64_t wall_utime() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--duration T]\n"
+               "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA]\n"
+               "                         [--no-disturbances] [--quiet]\n");
+}
+
+// Receive side: the firmware's messages, logged as they arrive; commands decoded.
+struct Receiver {
+  flexarm::EventLogWriter* log = nullptr;
+  flexarm::actuator_cmd_t msg;
+  flexarm::ActuatorCommand latest;  // newest accepted command
+  std::int64_t latest_tick = -1;
+  std::int64_t received = 0, rejected = 0;
+  bool firmware_alive = false;
+  static void on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
+    auto* r = static_cast<Receiver*>(self);
+    r->log->write_raw(ch, data, size, wall_utime());
+    if (r->msg.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
+      ++r->rejected;
+      return;
+    }
+    flexarm::ActuatorCommand c;
+    flexarm::from_lcm(r->msg, c);
+    bool finite = std::isfinite(c.uj_N);
+    for (double v : c.tau_Nm) finite = finite && std::isfinite(v);
+    for (double v : c.fm_N) finite = finite && std::isfinite(v);
+    if (!finite || c.tick <= r->latest_tick) {  // garbage, duplicate or reordered
+      ++r->rejected;
+      return;
+    }
+    r->latest = c;
+    r->latest_tick = c.tick;
+    ++r->received;
+  }
+  static void on_other(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
+    auto* r = static_cast<Receiver*>(self);
+    r->log->write_raw(ch, data, size, wall_utime());
+    r->firmware_alive = true;
+  }
+};
+
+flexarm::PlantInput to_input(const flexarm::ActuatorCommand& c) {
+  flexarm::PlantInput in;
+  in.tau_Nm = flexarm::Vec3(c.tau_Nm[0], c.tau_Nm[1], c.tau_Nm[2]);
+  in.fm_N = flexarm::Vec2(c.fm_N[0], c.fm_N[1]);
+  in.uj_N = c.uj_N;
+  return in;
+}
+
+void sleep_until(std::int64_t t_ns) {
+  const timespec ts{static_cast<time_t>(t_ns / 1000000000LL), static_cast<long>(t_ns % 1000000000LL)};
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR && !g_signal) {
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config, clock = "lockstep", url, log_path, stats_path, git_commit = "unknown";
+  double duration = 20.0, peer_timeout = -1.0;
+  bool no_dist = false, quiet = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](std::string& dst) {
+      if (i + 1 >= argc) return false;
+      dst = argv[++i];
+      return true;
+    };
+    auto number = [&](double& dst) {
+      std::string tmp;
+      char* end = nullptr;
+      return value(tmp) && (dst = std::strtod(tmp.c_str(), &end), *end == '\0') && dst > 0.0 && dst < 1e6;
+    };
+    if (a == "--config") {
+      if (!value(config)) return fail(2, "--config needs a file");
+    } else if (a == "--clock") {
+      if (!value(clock) || (clock != "lockstep" && clock != "realtime")) return fail(2, "--clock: lockstep or realtime");
+    } else if (a == "--lcm-url") {
+      if (!value(url)) return fail(2, "--lcm-url needs a URL");
+    } else if (a == "--log") {
+      if (!value(log_path)) return fail(2, "--log needs a file");
+    } else if (a == "--stats") {
+      if (!value(stats_path)) return fail(2, "--stats needs a file");
+    } else if (a == "--git-commit") {
+      if (!value(git_commit)) return fail(2, "--git-commit needs a value");
+    } else if (a == "--duration") {
+      if (!number(duration)) return fail(2, "--duration needs a positive number of seconds");
+    } else if (a == "--peer-timeout") {
+      if (!number(peer_timeout)) return fail(2, "--peer-timeout needs a positive number of seconds");
+    } else if (a == "--no-disturbances") {
+      no_dist = true;
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (a == "-h" || a == "--help") {
+      usage(stdout);
+      return 0;
+    } else {
+      usage(stderr);
+      return fail(2, "unknown argument '" + a + "'");
+    }
+  }
+  if (log_path.empty()) return fail(2, "--log FILE is required");
+
+  std::string config_text;
+  if (!config.empty()) {
+    std::ifstream f(config);
+    if (!f) return fail(2, config + ": cannot open configuration file");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    config_text = ss.str();
+  }
+  flexarm::ConfigErrors errors;
+  flexarm::PlantConfig cfg;
+  flexarm::ConfigDocument doc;
+  if (!doc.load_string(config_text, errors)) return fail(2, "invalid configuration:\n" + errors.joined());
+  flexarm::read_plant_config(doc.root(), cfg, errors);
+  std::string lcm_url = flexarm::kDefaultLcmUrl;
+  double timeout_s = 2.0;
+  {
+    flexarm::TableReader r(doc.root()["transport"].as_table(), "transport", errors);
+    r.choice("kind", "lcm", {"lcm", "can"});
+    lcm_url = r.text("lcm_url", lcm_url);
+    timeout_s = r.number("peer_timeout_s", timeout_s, 0.01, 3600.0);
+    r.finish();
+  }
+  if (!errors.ok()) return fail(2, "invalid configuration " + config + ":\n" + errors.joined());
+  if (!url.empty()) lcm_url = url;
+  if (peer_timeout > 0.0) timeout_s = peer_timeout;
+  if (no_dist) cfg.params.disturbances.enabled = false;
+
+  flexarm::PlantState state;
+  std::string err;
+  if (!flexarm::make_initial_state(cfg, state, err)) return fail(2, err);
+  const flexarm::Plant plant(cfg.params);
+  const flexarm::SensorModel sensors(cfg.sensors);
+
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGINT, on_signal);
+
+  flexarm::EventLogWriter log(log_path);
+  if (!log.ok()) return fail(2, log_path + ": cannot create the log");
+  static flexarm::LcmBus bus;
+  if (!bus.open(lcm_url, err)) return fail(4, err);
+  static Receiver rx;
+  rx.log = &log;
+  if (!bus.subscribe(flexarm::kChannelCommand, &Receiver::on_command, &rx, 64, err) ||
+      !bus.subscribe("FLEXARM_(TELEMETRY|TIMING|RUN_INFO|RUN_CONTROL)", &Receiver::on_other, &rx, 256, err))
+    return fail(4, err);
+
+  flexarm::run_info_t info;
+  info.config_toml = config_text;
+  info.gain_hash = "";
+  info.git_commit = git_commit;
+  info.tool_versions = "flexarm_plant_sil";
+  info.role = "plant clock=" + clock + (no_dist ? " disturbances=off" : "");
+  log.write(flexarm::kChannelRunInfo, info, wall_utime());  // the log begins with the run info
+  bus.publish(flexarm::kChannelRunInfo, info);
+
+  // Wait for the firmware (its run info or heartbeats).
+  const std::int64_t t_boot = flexarm::monotonic_ns();
+  while (!rx.firmware_alive) {
+    if (g_signal) return fail(3, "interrupted before the firmware appeared");
+    if (flexarm::monotonic_ns() - t_boot > static_cast<std::int64_t>(timeout_s * 1e9))
+      return fail(3, "no firmware on the bus within " + std::to_string(timeout_s) + " s");
+    if (bus.wait_and_handle(20000) < 0) return fail(4, "LCM transport error");
+  }
+
+  const bool realtime = clock == "realtime";
+  const long long n_ticks = std::llround(duration * cfg.scenario.rate_hz);
+  const std::int64_t period_ns = static_cast<std::int64_t>(1e9 / cfg.scenario.rate_hz + 0.5);
+  const std::int64_t timeout_ns = static_cast<std::int64_t>(timeout_s * 1e9);
+  flexarm::SensorSample sample;
+  flexarm::sensor_sample_t m_sample;
+  flexarm::plant_truth_t m_truth;
+  flexarm::PlantOutputs po;
+  std::int64_t samples_sent = 0, stale_ticks = 0, max_cmd_age = 0;
+  flexarm::ActuatorCommand safe;  // zero torques and modal forces; gripper holds its squeeze
+  const std::int64_t t_start = flexarm::monotonic_ns() + period_ns;
+  const auto wall0 = std::chrono::steady_clock::now();
+  long long next_report = n_ticks / 10;
+  int exit_code = 0;
+  std::string exit_msg;
+  std::int64_t last_cmd_ns = flexarm::monotonic_ns();
+  for (long long k = 0; k < n_ticks && exit_code == 0; ++k) {
+    if (g_signal) {
+      exit_code = 3;
+      exit_msg = "interrupted at tick " + std::to_string(k);
+      break;
+    }
+    if (realtime) sleep_until(t_start + k * period_ns);
+    const double t = cfg.scenario.tick_time(k);
+    plant.outputs(state, po);
+    m_truth.tick = k;
+    m_truth.t_s = t;
+    for (int i = 0; i < flexarm::kNqPlant; ++i) {
+      m_truth.q[i] = state.q(i);
+      m_truth.qd[i] = state.qd(i);
+    }
+    for (int i = 0; i < 3; ++i) {
+      m_truth.payload_pose[i] = po.payload_pose(i);
+      m_truth.momentum[i] = po.momentum(i);
+    }
+    m_truth.contact_force_N = po.contact_force_N;
+    m_truth.energy_J = po.kinetic_energy_J + po.potential_energy_J;
+    m_truth.work_actuators_J = state.work_actuators_J;
+    m_truth.work_nonconservative_J = state.work_nonconservative_J;
+    log.write(flexarm::kChannelTruth, m_truth, wall_utime());  // truth goes to the log only
+    sensors.measure(plant, state, k, t, sample);
+    flexarm::to_lcm(sample, m_sample);
+    if (!bus.publish(flexarm::kChannelSample, m_sample)) {
+      exit_code = 4;
+      exit_msg = "publish failed";
+      break;
+    }
+    log.write_raw(flexarm::kChannelSample, bus.last_encoded(), static_cast<std::uint32_t>(m_sample.getEncodedSize()),
+                  wall_utime());
+    ++samples_sent;
+
+    flexarm::PlantInput in;
+    if (!realtime) {
+      while (rx.latest_tick < k) {  // command k holds over [t_k, t_k+1)
+        const std::int64_t waited = flexarm::monotonic_ns() - last_cmd_ns;
+        if (waited > timeout_ns || g_signal) {
+          exit_code = 3;
+          exit_msg = "no command for tick " + std::to_string(k) + " within " + std::to_string(timeout_s) +
+                     " s: firmware lost";
+          break;
+        }
+        if (bus.wait_and_handle((timeout_ns - waited) / 1000 + 1) < 0) {
+          exit_code = 4;
+          exit_msg = "LCM transport error";
+          break;
+        }
+      }
+      if (exit_code) break;
+      last_cmd_ns = flexarm::monotonic_ns();
+      in = to_input(rx.latest);
+    } else {
+      sleep_until(t_start + k * period_ns + period_ns - period_ns / 10);  // commands arrive within the tick
+      if (bus.drain() < 0) {
+        exit_code = 4;
+        exit_msg = "LCM transport error";
+        break;
+      }
+      const std::int64_t age = rx.latest_tick < 0 ? k + 1 : k - rx.latest_tick;
+      if (age > 0) ++stale_ticks;
+      if (age > max_cmd_age) max_cmd_age = age;
+      if (rx.latest_tick >= 0 && age * period_ns <= timeout_ns) {
+        in = to_input(rx.latest);
+      } else {
+        safe.uj_N = rx.latest.uj_N;
+        in = to_input(safe);
+        if (age * period_ns > timeout_ns) {
+          exit_code = 3;
+          exit_msg = "no command for " + std::to_string(timeout_s) + " s: firmware lost";
+          break;
+        }
+      }
+    }
+    plant.step(state, in, k);
+    if (!state.q.allFinite()) {
+      exit_code = 2;
+      exit_msg = "plant state became non-finite at tick " + std::to_string(k);
+    }
+    if (k % 100 == 0) log.flush();  // a killed run leaves a readable log
+    if (!quiet && k == next_report) {
+      std::fprintf(stderr, "plant: %3lld %% (t = %.1f s)\n", 100 * k / n_ticks, t);
+      next_report += n_ticks / 10;
+    }
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+
+  // Tell the firmware to stop; collect its last telemetry.
+  flexarm::run_control_t stop{};
+  stop.seq = 1;
+  stop.command = flexarm::run_control_t::CMD_STOP;
+  stop.tick = n_ticks;
+  bus.publish(flexarm::kChannelRunControl, stop);
+  bus.wait_and_handle(50000);
+  log.close();
+  if (!stats_path.empty()) {
+    if (FILE* f = std::fopen(stats_path.c_str(), "w")) {
+      std::fprintf(f,
+                   "{\"ticks\": %lld, \"samples_sent\": %" PRId64 ", \"commands_received\": %" PRId64
+                   ", \"commands_rejected\": %" PRId64 ", \"stale_ticks\": %" PRId64 ", \"max_command_age_ticks\": %" PRId64
+                   ", \"wall_s\": %.6f, \"realtime_factor\": %.3f, \"clock\": \"%s\"}\n",
+                   n_ticks, samples_sent, rx.received, rx.rejected, stale_ticks, max_cmd_age, wall, duration / wall,
+                   clock.c_str());
+      std::fclose(f);
+    }
+  }
+  if (exit_code) return fail(exit_code, exit_msg);
+  if (!quiet) std::fprintf(stderr, "plant: 100 %% (%lld ticks in %.2f s, %.1fx real time)\n", n_ticks, wall, duration / wall);
+  return 0;
+}
