@@ -26,6 +26,10 @@ def run(args: argparse.Namespace) -> int:
     if args.config is not None and not args.config.is_file():
         from .errors import FlexarmError
         raise FlexarmError(f"{args.config}: no such configuration file")
+    for path in (args.out, args.header):
+        if path is not None and path.is_dir():
+            from .errors import FlexarmError
+            raise FlexarmError(f"{path}: is a directory (expected a file name)")
     result = design_gain(read_design(args.config))
     source = str(args.config) if args.config else "built-in paper defaults"
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -7,6 +7,9 @@ import json
 from pathlib import Path
 from typing import Any
 
+MIN_DURATION_S = 2.0   # metrics are over [2 s, T]
+MAX_DURATION_S = 1e5
+
 COMPARE_CASES = [  # (label, controller, switching, avsc, extra config)
     ("NTSMC fuzzy + AVSC (paper)", "ntsmc", "fuzzy", "on"),
     ("NTSMC fuzzy, AVSC off", "ntsmc", "fuzzy", "off"),
@@ -103,8 +106,11 @@ def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
     from .errors import FlexarmError
 
-    if not args.duration > 0:
-        raise FlexarmError("--duration must be positive")
+    if not MIN_DURATION_S < args.duration <= MAX_DURATION_S:
+        raise FlexarmError(f"--duration must be in ({MIN_DURATION_S}, {MAX_DURATION_S:g}] s "
+                           "(windowed metrics are over [2 s, T])")
+    if args.out.exists() and not args.out.is_dir():
+        raise FlexarmError(f"--out {args.out}: exists and is not a directory")
     if args.config is not None and not args.config.is_file():
         raise FlexarmError(f"{args.config}: no such configuration file")
     build = ensure_built("release")

@@ -46,13 +46,14 @@ def design_hash(d: AvscDesign) -> int:
     return h
 
 
-def _number(table: dict[str, Any], key: str, default: float, path: str, lo: float, hi: float) -> float:
-    if key not in table:
-        return default
-    v = table[key]
+def _check_number(v: Any, where: str, lo: float, hi: float) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
-        raise FlexarmError(f"{path}.{key}: expected a number in [{lo}, {hi}], got {v!r}")
+        raise FlexarmError(f"{where}: expected a number in [{lo}, {hi}], got {v!r}")
     return float(v)
+
+
+def _number(table: dict[str, Any], key: str, default: float, path: str, lo: float, hi: float) -> float:
+    return _check_number(table[key], f"{path}.{key}", lo, hi) if key in table else default
 
 
 def _numbers(table: dict[str, Any], key: str, default: list[float], path: str, lo: float, hi: float) -> list[float]:
@@ -61,7 +62,7 @@ def _numbers(table: dict[str, Any], key: str, default: list[float], path: str, l
     v = table[key]
     if not isinstance(v, list) or len(v) != len(default):
         raise FlexarmError(f"{path}.{key}: expected an array of {len(default)} numbers")
-    return [_number({"x": x}, "x", 0.0, f"{path}.{key}[{i}]", lo, hi) for i, x in enumerate(v)]
+    return [_check_number(x, f"{path}.{key}[{i}]", lo, hi) for i, x in enumerate(v)]
 
 
 def _table(root: dict[str, Any], dotted: str) -> dict[str, Any]:
@@ -81,6 +82,8 @@ def read_design(config: Optional[Path]) -> AvscDesign:
             root = tomllib.loads(config.read_text())
         except OSError as e:
             raise FlexarmError(f"{config}: cannot read: {e.strerror}") from e
+        except UnicodeDecodeError as e:
+            raise FlexarmError(f"{config}: not UTF-8 text: {e}") from e
         except tomllib.TOMLDecodeError as e:
             raise FlexarmError(f"{config}: invalid TOML: {e}") from e
     d = AvscDesign()
