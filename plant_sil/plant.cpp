@@ -5,8 +5,39 @@
 namespace flexarm {
 namespace {
 
-inline void add_to_angle_columns(Eigen::Matrix<double, 2, kNqPlant>& J, int frame, const Vec2& v) {
-  for (int c = kThb; c <= kThb + frame; ++c) J.col(c) += v;
+// Solves A x = b in place (x holds b on entry) for SPD A given by its lower triangle, by
+// the square-root-free Cholesky A = L D L^T without pivoting. The strict lower triangle of A
+// is overwritten by L D (column j scaled by D_j); the upper triangle is neither read nor
+// written. Fixed size and fully unrolled: the sequential chain of the factorization (one
+// division per column) sets the cost, there is no sqrt on it.
+inline void ldlt_solve(Mat9& A, Vec9& x) {
+  constexpr int n = kNqPlant;
+  double inv_d[n];
+#pragma GCC unroll 9
+  for (int j = 0; j < n; ++j) {
+    const double r = 1.0 / A(j, j);
+    inv_d[j] = r;
+#pragma GCC unroll 9
+    for (int c = j + 1; c < n; ++c) {
+      const double l = A(c, j) * r;  // L(c, j); A(i, j) keeps (L D)(i, j)
+#pragma GCC unroll 9
+      for (int i = c; i < n; ++i) A(i, c) -= A(i, j) * l;
+    }
+  }
+#pragma GCC unroll 9
+  for (int j = 0; j < n; ++j) {  // L z = b, with L(i, j) = A(i, j) / D_j
+    const double z = x(j) * inv_d[j];
+#pragma GCC unroll 9
+    for (int i = j + 1; i < n; ++i) x(i) -= A(i, j) * z;
+    x(j) = z;  // z = D^-1 (L^-1 b)_j
+  }
+#pragma GCC unroll 9
+  for (int j = n - 1; j >= 0; --j) {  // L^T x = z
+    double s = 0.0;
+#pragma GCC unroll 9
+    for (int i = j + 1; i < n; ++i) s += A(i, j) * x(i);
+    x(j) -= s * inv_d[j];
+  }
 }
 
 }  // namespace
@@ -16,29 +47,46 @@ Plant::Plant(const PlantParams& params) : p_(params), model_(params.arm), h_(par
     modal_damping_[i] = 2.0 * p_.modal_damping_ratio * std::sqrt(model_.modal_stiffness(i));
 }
 
-void Plant::mass_and_bias(const Vec9& q, const Vec9& qd, Mat9& M, Vec9& h) const {
+void Plant::mass_and_bias_lower(const Vec9& q, const Vec9& qd, Mat9& M, Vec9& h) const {
   const Vec8 q8 = q.head<kNq>();
   const Vec8 qd8 = qd.head<kNq>();
   ArmKinematics kin;
-  ArmDynamicsTerms dyn;
   model_.kinematics(q8, qd8, kin);
-  model_.dynamics(q8, qd8, kin, dyn);
+  model_.mass_and_bias_lower<kNqPlant>(q8, qd8, kin, M, h);
 
-  // Hook point mass at r_j = P3 + sj e3 (it slides along the end-effector axis).
+  // Hook point mass at r_j = P3 + sj e3 (it slides along the end-effector axis). Its
+  // Jacobian is nonzero on xb .. th3 (those of P3 plus sj n3 on the angles) and on sj (e3).
   const double sj = q(kSj);
   const double sjd = qd(kSj);
   const double w3 = kin.omega[3];
-  Eigen::Matrix<double, 2, kNqPlant> Jj;
-  Jj.leftCols<kNq>() = kin.J_P3;
-  Jj.col(kSj) = kin.e[3];
-  add_to_angle_columns(Jj, 3, sj * kin.n[3]);
+  const Vec2 sn3 = sj * kin.n[3];
+  Vec2 Jj[kTh3 + 1];
+  Jj[kXb] = kin.J_P3.col(kXb);
+  Jj[kYb] = kin.J_P3.col(kYb);
+#pragma GCC unroll 4
+  for (int c = kThb; c <= kTh3; ++c) Jj[c] = kin.J_P3.col(c) + sn3;
+  const Vec2& Js = kin.e[3];
   const Vec2 beta_j = kin.beta_P3 + 2.0 * sjd * w3 * kin.n[3] - sj * w3 * w3 * kin.e[3];
   const double mj = p_.gripper.hook_mass_kg;
 
-  M.noalias() = mj * Jj.transpose().lazyProduct(Jj);
-  M.topLeftCorner<kNq, kNq>() += dyn.M;
-  h.noalias() = mj * Jj.transpose() * beta_j;
-  h.head<kNq>() += dyn.h;
+#pragma GCC unroll 6
+  for (int i = 0; i <= kTh3; ++i) {
+#pragma GCC unroll 6
+    for (int j = 0; j <= i; ++j) M(i, j) += mj * Jj[i].dot(Jj[j]);
+    h(i) += mj * Jj[i].dot(beta_j);
+  }
+  M(kSj, kEta1) = 0.0;
+  M(kSj, kEta2) = 0.0;
+#pragma GCC unroll 6
+  for (int j = 0; j <= kTh3; ++j) M(kSj, j) = mj * Js.dot(Jj[j]);
+  M(kSj, kSj) = mj * Js.dot(Js);
+  h(kSj) = mj * Js.dot(beta_j);
+}
+
+void Plant::mass_and_bias(const Vec9& q, const Vec9& qd, Mat9& M, Vec9& h) const {
+  mass_and_bias_lower(q, qd, M, h);
+  for (int c = 1; c < kNqPlant; ++c)
+    for (int r = 0; r < c; ++r) M(r, c) = M(c, r);
 }
 
 double Plant::contact_force(const Vec9& q, const Vec9& qd) const {
@@ -51,7 +99,7 @@ double Plant::contact_force(const Vec9& q, const Vec9& qd) const {
 void Plant::derivative(const Vec9& q, const Vec9& qd, const PlantInput& u, double t, Derivative& out) const {
   Mat9 M;
   Vec9 h;
-  mass_and_bias(q, qd, M, h);
+  mass_and_bias_lower(q, qd, M, h);
 
   // Generalized forces. Joint torques, modal forces and the gripper pair are internal, so
   // the base rows carry none (free floating).
@@ -79,8 +127,8 @@ void Plant::derivative(const Vec9& q, const Vec9& qd, const PlantInput& u, doubl
   Q(kSj) = fc_spring - g.actuator_gain * u.uj_N;
   Qnc(kSj) = (fc - fc_spring) - g.hook_damping_Ns_m * qd(kSj);
 
-  llt_.compute(M);
-  out.qdd = llt_.solve(Q + Qnc - h);
+  out.qdd = Q + Qnc - h;
+  ldlt_solve(M, out.qdd);  // M is SPD
   out.power_actuators_W = u.tau_Nm.dot(qd.segment<3>(kTh1)) + u.fm_N.dot(qd.segment<2>(kEta1)) -
                           g.actuator_gain * u.uj_N * qd(kSj);
   out.power_nonconservative_W = Qnc.dot(qd);

@@ -96,7 +96,9 @@ class Plant {
   ArmModel model_;
   double modal_damping_[kNModes];
   double h_;
-  mutable Eigen::LLT<Mat9> llt_;  // M is SPD: Cholesky without pivoting, fixed size
+
+  // mass_and_bias() with only the lower triangle of M written (what the solver reads).
+  void mass_and_bias_lower(const Vec9& q, const Vec9& qd, Mat9& M, Vec9& h) const;
 };
 
 }  // namespace flexarm

@@ -8,13 +8,34 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Adds v to the angle columns thb .. th_frame: a vector attached to body `frame` moves with
-// every angle up to it (phi_frame = thb + th1 + ... + th_frame).
-inline void add_to_angle_columns(Jac2& J, int frame, const Vec2& v) {
-  for (int c = kThb; c <= kThb + frame; ++c) J.col(c) += v;
-}
-
 inline Vec2 perp(const Vec2& v) { return Vec2(-v.y(), v.x()); }
+
+// Index of (i, j), j <= i, in a packed row-major lower triangle. The first n (n + 1) / 2
+// entries are the leading n x n block.
+constexpr int tri(int i, int j) { return i * (i + 1) / 2 + j; }
+constexpr int kTri = kNq * (kNq + 1) / 2;
+
+// Adds (or, kAssign, writes) the Gram terms of one row pair of the stacked Jacobian whose
+// nonzero columns are the first N: P(i, j) += a_i .* a_j and ph(i) += a_i .* b, where a_i
+// is column i of the pair. The x and y products are kept apart (one SIMD packet each) and
+// summed once at the end.
+template <int N, bool kAssign>
+inline void add_gram(Vec2* P, Vec2* ph, const Vec2* a, const Vec2& b) {
+#pragma GCC unroll 8
+  for (int i = 0; i < N; ++i) {
+#pragma GCC unroll 8
+    for (int j = 0; j <= i; ++j) {
+      if (kAssign)
+        P[tri(i, j)] = a[i].cwiseProduct(a[j]);
+      else
+        P[tri(i, j)] += a[i].cwiseProduct(a[j]);
+    }
+    if (kAssign)
+      ph[i] = a[i].cwiseProduct(b);
+    else
+      ph[i] += a[i].cwiseProduct(b);
+  }
+}
 
 }  // namespace
 
@@ -50,6 +71,9 @@ ArmModel::ArmModel(const ArmParams& params) : p_(params) {
     for (int r = kThb; r <= kThb + body; ++r)
       for (int c = kThb; c <= kThb + body; ++c) M_const_(r, c) += rotor[body];
   }
+  sqrt_mass_[0] = std::sqrt(p_.link_mass_kg[0]);
+  sqrt_mass_[1] = std::sqrt(p_.link_mass_kg[1]);
+  sqrt_mass_[2] = std::sqrt(p_.payload_mass_kg);
 }
 
 double ArmModel::elastic_energy(const Vec8& q) const {
@@ -73,99 +97,179 @@ void ArmModel::kinematics(const Vec8& q, const Vec8& qd, ArmKinematics& k) const
   const double R0 = p_.base_radius_m;
 
   // Joint 1 on the base rim: O1 = rb + R0 n0; then O2 = O1 + L1 e1, O3 = O2 + L2 e2.
-  Jac2 J = Jac2::Zero();
-  J(0, kXb) = 1.0;
-  J(1, kYb) = 1.0;
-  add_to_angle_columns(J, 0, perp(R0 * k.n[0]));
+  // A point on body b moves with every angle up to b, so the angle columns of its Jacobian
+  // are suffix sums of the segment vectors perp(R0 n0), L1 n1, L2 n2, ...
+  const Vec2 s0 = perp(R0 * k.n[0]);
+  const Vec2 s1 = L[0] * k.n[1];
+  const Vec2 s2 = L[1] * k.n[2];
+  const Vec2 c2 = (s0 + s1) + s2;  // columns thb, th1, th2 of O3 (th3: 0)
+  const Vec2 c3 = s1 + s2;
+  const Vec2& c4 = s2;
   Vec2 beta = -k.omega[0] * k.omega[0] * R0 * k.n[0];
-  Vec2 pos = Vec2(q(kXb), q(kYb)) + R0 * k.n[0];
-  for (int link = 1; link <= 2; ++link) {
-    add_to_angle_columns(J, link, L[link - 1] * k.n[link]);
-    beta -= k.omega[link] * k.omega[link] * L[link - 1] * k.e[link];
-    pos += L[link - 1] * k.e[link];
-  }
-  k.O3 = pos;
-  k.J_O3 = J;
+  beta -= k.omega[1] * k.omega[1] * L[0] * k.e[1];
+  beta -= k.omega[2] * k.omega[2] * L[1] * k.e[2];
+  k.O3 = (Vec2(q(kXb), q(kYb)) + R0 * k.n[0] + L[0] * k.e[1]) + L[1] * k.e[2];
+  k.J_O3.col(kXb) = Vec2(1.0, 0.0);
+  k.J_O3.col(kYb) = Vec2(0.0, 1.0);
+  k.J_O3.col(kThb) = c2;
+  k.J_O3.col(kTh1) = c3;
+  k.J_O3.col(kTh2) = c4;
+  k.J_O3.rightCols<3>().setZero();
   k.beta_O3 = beta;
 
   const double w3sq = k.omega[3] * k.omega[3];
+  const Vec2 s3 = L[2] * k.n[3];
   k.P3 = k.O3 + L[2] * k.e[3];
-  k.J_P3 = k.J_O3;
-  add_to_angle_columns(k.J_P3, 3, L[2] * k.n[3]);
+  k.J_P3.leftCols<2>() = k.J_O3.leftCols<2>();
+  k.J_P3.col(kThb) = c2 + s3;
+  k.J_P3.col(kTh1) = c3 + s3;
+  k.J_P3.col(kTh2) = c4 + s3;
+  k.J_P3.col(kTh3) = s3;
+  k.J_P3.rightCols<2>().setZero();
   k.beta_P3 = k.beta_O3 - w3sq * L[2] * k.e[3];
 
   // Payload fixed to the chord frame of link 3 (model P): centre on the e3 axis beyond the tip.
   const double dc = L[2] + p_.payload_radius_m;
-  Jac2 J_C = k.J_O3;
-  add_to_angle_columns(J_C, 3, dc * k.n[3]);
+  const Vec2 sc = dc * k.n[3];
   k.Xc << k.O3 + dc * k.e[3], k.phi[3];
-  k.Jc.topRows<2>() = J_C;
-  k.Jc.row(2).setZero();
+  k.Jc.setZero();
+  k.Jc(0, kXb) = 1.0;
+  k.Jc(1, kYb) = 1.0;
+  k.Jc.block<2, 1>(0, kThb) = c2 + sc;
+  k.Jc.block<2, 1>(0, kTh1) = c3 + sc;
+  k.Jc.block<2, 1>(0, kTh2) = c4 + sc;
+  k.Jc.block<2, 1>(0, kTh3) = sc;
   k.Jc.row(2).segment<4>(kThb).setOnes();
   k.Jc_dot_qd << k.beta_O3 - w3sq * dc * k.e[3], 0.0;
 }
 
-void ArmModel::dynamics(const Vec8& q, const Vec8& qd, const ArmKinematics& k, ArmDynamicsTerms& out) const {
-  // Stacked weighted Jacobian A (14 x 8) and weighted bias b, so that
-  // M = M_const + A^T A and h = A^T b.
-  Eigen::Matrix<double, 14, kNq> A;
-  Eigen::Matrix<double, 14, 1> b;
-
-  // Rigid link centres G1 = O1 + L1/2 e1, G2 = O2 + L2/2 e2, and the payload centre.
+template <int N>
+void ArmModel::mass_and_bias_lower(const Vec8& q, const Vec8& qd, const ArmKinematics& k,
+                                   Eigen::Matrix<double, N, N>& M, Eigen::Matrix<double, N, 1>& h) const {
+  static_assert(N >= kNq, "the arm coordinates lead");
+  // M = M_const + A^T A and h = A^T b with A the stacked weighted Jacobian (14 x 8): the
+  // centres of links 1, 2 and of the payload weighted by sqrt(mass), and the beam. Each row
+  // pair of A is nonzero only on its first columns; P and ph accumulate its Gram terms.
+  Vec2 P[kTri];
+  Vec2 ph[kNq];
+  Vec2 a[kNq];
+  const Vec2 ex(1.0, 0.0), ey(0.0, 1.0);
   const double* L = p_.link_length_m;
   const double R0 = p_.base_radius_m;
-  {
-    Jac2 J = Jac2::Zero();
-    J(0, kXb) = 1.0;
-    J(1, kYb) = 1.0;
-    add_to_angle_columns(J, 0, perp(R0 * k.n[0]));
-    Vec2 beta = -k.omega[0] * k.omega[0] * R0 * k.n[0];
-    for (int link = 1; link <= 2; ++link) {
-      const double half = 0.5 * L[link - 1];
-      Jac2 JG = J;
-      add_to_angle_columns(JG, link, half * k.n[link]);
-      const Vec2 betaG = beta - k.omega[link] * k.omega[link] * half * k.e[link];
-      const double sm = std::sqrt(p_.link_mass_kg[link - 1]);
-      A.middleRows<2>(2 * (link - 1)) = sm * JG;
-      b.segment<2>(2 * (link - 1)) = sm * betaG;
-      add_to_angle_columns(J, link, L[link - 1] * k.n[link]);
-      beta -= k.omega[link] * k.omega[link] * L[link - 1] * k.e[link];
-    }
-    const double smc = std::sqrt(p_.payload_mass_kg);
-    A.middleRows<2>(4) = smc * k.Jc.topRows<2>();
-    b.segment<2>(4) = smc * k.Jc_dot_qd.head<2>();
-  }
+  const Eigen::Matrix4d& U = S_chol_upper_;
 
-  // Beam velocity = sum_k b_k(x) c_k, c_k = Gamma_k qd + (bias), weighted by chol(S).
+  // Beam: velocity = sum_k b_k(x) c_k with c_k = Gamma_k qd + gbeta_k, weighted by chol(S):
+  // rows 2r of A are sum_{c >= r} U(r, c) Gamma_c. Gamma_0 = J_O3, Gamma_1 = n3 on the angle
+  // columns, Gamma_{2+i} = n3 on eta_i and -eta_i e3 on the angle columns.
   const double w3 = k.omega[3];
-  Eigen::Matrix<double, 8, kNq> Gamma = Eigen::Matrix<double, 8, kNq>::Zero();
-  Eigen::Matrix<double, 8, 1> gbeta;
-  Gamma.middleRows<2>(0) = k.J_O3;
-  gbeta.segment<2>(0) = k.beta_O3;
-  Jac2 G1 = Jac2::Zero();
-  add_to_angle_columns(G1, 3, k.n[3]);
-  Gamma.middleRows<2>(2) = G1;
-  gbeta.segment<2>(2) = -w3 * w3 * k.e[3];
-  for (int i = 0; i < kNModes; ++i) {
-    Jac2 Gi = Jac2::Zero();
-    Gi.col(kEta1 + i) = k.n[3];
-    add_to_angle_columns(Gi, 3, -q(kEta1 + i) * k.e[3]);
-    Gamma.middleRows<2>(4 + 2 * i) = Gi;
-    gbeta.segment<2>(4 + 2 * i) = -2.0 * qd(kEta1 + i) * w3 * k.e[3] - q(kEta1 + i) * w3 * w3 * k.n[3];
+  const Vec2& e3 = k.e[3];
+  const Vec2& n3 = k.n[3];
+  const Vec2 g2 = -q(kEta1) * e3;  // angle columns of Gamma_2, Gamma_3
+  const Vec2 g3 = -q(kEta2) * e3;
+  const Vec2 gb1 = -w3 * w3 * e3;
+  const Vec2 gb2 = -2.0 * qd(kEta1) * w3 * e3 - q(kEta1) * w3 * w3 * n3;
+  const Vec2 gb3 = -2.0 * qd(kEta2) * w3 * e3 - q(kEta2) * w3 * w3 * n3;
+  {
+    // r = 0: all 8 columns.
+    const Vec2 common = (U(0, 1) * n3 + U(0, 2) * g2) + U(0, 3) * g3;
+    a[kXb] = U(0, 0) * ex;
+    a[kYb] = U(0, 0) * ey;
+    a[kThb] = U(0, 0) * k.J_O3.col(kThb) + common;
+    a[kTh1] = U(0, 0) * k.J_O3.col(kTh1) + common;
+    a[kTh2] = U(0, 0) * k.J_O3.col(kTh2) + common;
+    a[kTh3] = common;
+    a[kEta1] = U(0, 2) * n3;
+    a[kEta2] = U(0, 3) * n3;
+    const Vec2 b = ((U(0, 0) * k.beta_O3 + U(0, 1) * gb1) + U(0, 2) * gb2) + U(0, 3) * gb3;
+    add_gram<8, true>(P, ph, a, b);
   }
-  for (int r = 0; r < 4; ++r) {
-    A.middleRows<2>(6 + 2 * r).setZero();
-    b.segment<2>(6 + 2 * r).setZero();
-    for (int c = r; c < 4; ++c) {
-      const double u = S_chol_upper_(r, c);
-      A.middleRows<2>(6 + 2 * r) += u * Gamma.middleRows<2>(2 * c);
-      b.segment<2>(6 + 2 * r) += u * gbeta.segment<2>(2 * c);
+  {
+    // r = 1, 2, 3: the four angle columns are equal (cr); eta columns E1, E2.
+    const Vec2 c1 = (U(1, 1) * n3 + U(1, 2) * g2) + U(1, 3) * g3;
+    const Vec2 E11 = U(1, 2) * n3, E21 = U(1, 3) * n3;
+    const Vec2 b1 = (U(1, 1) * gb1 + U(1, 2) * gb2) + U(1, 3) * gb3;
+    const Vec2 c2 = U(2, 2) * g2 + U(2, 3) * g3;
+    const Vec2 E12 = U(2, 2) * n3, E22 = U(2, 3) * n3;
+    const Vec2 b2 = U(2, 2) * gb2 + U(2, 3) * gb3;
+    const Vec2 c3 = U(3, 3) * g3;
+    const Vec2 E23 = U(3, 3) * n3;
+    const Vec2 b3 = U(3, 3) * gb3;
+    const Vec2 Pcc = (c1.cwiseProduct(c1) + c2.cwiseProduct(c2)) + c3.cwiseProduct(c3);
+    const Vec2 P1c = E11.cwiseProduct(c1) + E12.cwiseProduct(c2);
+    const Vec2 P2c = (E21.cwiseProduct(c1) + E22.cwiseProduct(c2)) + E23.cwiseProduct(c3);
+    const Vec2 P11 = E11.cwiseProduct(E11) + E12.cwiseProduct(E12);
+    const Vec2 P21 = E21.cwiseProduct(E11) + E22.cwiseProduct(E12);
+    const Vec2 P22 = (E21.cwiseProduct(E21) + E22.cwiseProduct(E22)) + E23.cwiseProduct(E23);
+    const Vec2 phc = (c1.cwiseProduct(b1) + c2.cwiseProduct(b2)) + c3.cwiseProduct(b3);
+    const Vec2 ph1 = E11.cwiseProduct(b1) + E12.cwiseProduct(b2);
+    const Vec2 ph2 = (E21.cwiseProduct(b1) + E22.cwiseProduct(b2)) + E23.cwiseProduct(b3);
+#pragma GCC unroll 4
+    for (int i = kThb; i <= kTh3; ++i) {
+#pragma GCC unroll 4
+      for (int j = kThb; j <= i; ++j) P[tri(i, j)] += Pcc;
+      P[tri(kEta1, i)] += P1c;
+      P[tri(kEta2, i)] += P2c;
+      ph[i] += phc;
     }
+    P[tri(kEta1, kEta1)] += P11;
+    P[tri(kEta2, kEta1)] += P21;
+    P[tri(kEta2, kEta2)] += P22;
+    ph[kEta1] += ph1;
+    ph[kEta2] += ph2;
+  }
+  {
+    // Payload centre: columns xb .. th3.
+    const double sm = sqrt_mass_[2];
+    a[kXb] = sm * ex;
+    a[kYb] = sm * ey;
+#pragma GCC unroll 4
+    for (int c = kThb; c <= kTh3; ++c) a[c] = sm * k.Jc.block<2, 1>(0, c);
+    add_gram<6, false>(P, ph, a, sm * k.Jc_dot_qd.head<2>());
+  }
+  {
+    // Rigid link centres G1 = O1 + L1/2 e1 (columns xb .. th1), G2 = O2 + L2/2 e2 (xb .. th2).
+    const Vec2 s0 = perp(R0 * k.n[0]);
+    const Vec2 s1 = L[0] * k.n[1];
+    const Vec2 beta1 = -k.omega[0] * k.omega[0] * R0 * k.n[0];
+    const double half1 = 0.5 * L[0];
+    const double half2 = 0.5 * L[1];
+    const Vec2 t1 = half1 * k.n[1];
+    const Vec2 t2 = half2 * k.n[2];
+    double sm = sqrt_mass_[0];
+    a[kXb] = sm * ex;
+    a[kYb] = sm * ey;
+    a[kThb] = sm * (s0 + t1);
+    a[kTh1] = sm * t1;
+    add_gram<4, false>(P, ph, a, sm * (beta1 - k.omega[1] * k.omega[1] * half1 * k.e[1]));
+    const Vec2 beta2 = beta1 - k.omega[1] * k.omega[1] * L[0] * k.e[1];
+    sm = sqrt_mass_[1];
+    a[kXb] = sm * ex;
+    a[kYb] = sm * ey;
+    a[kThb] = sm * ((s0 + s1) + t2);
+    a[kTh1] = sm * (s1 + t2);
+    a[kTh2] = sm * t2;
+    add_gram<5, false>(P, ph, a, sm * (beta2 - k.omega[2] * k.omega[2] * half2 * k.e[2]));
   }
 
-  out.M.noalias() = A.transpose().lazyProduct(A);
-  out.M += M_const_;
-  out.h.noalias() = A.transpose() * b;
+#pragma GCC unroll 8
+  for (int i = 0; i < kNq; ++i) {
+#pragma GCC unroll 8
+    for (int j = 0; j <= i; ++j) M(i, j) = P[tri(i, j)].sum() + M_const_(i, j);
+    h(i) = ph[i].sum();
+  }
+}
+
+template void ArmModel::mass_and_bias_lower<kNq>(const Vec8&, const Vec8&, const ArmKinematics&,
+                                                 Eigen::Matrix<double, kNq, kNq>&,
+                                                 Eigen::Matrix<double, kNq, 1>&) const;
+template void ArmModel::mass_and_bias_lower<kNq + 1>(const Vec8&, const Vec8&, const ArmKinematics&,
+                                                     Eigen::Matrix<double, kNq + 1, kNq + 1>&,
+                                                     Eigen::Matrix<double, kNq + 1, 1>&) const;
+
+void ArmModel::dynamics(const Vec8& q, const Vec8& qd, const ArmKinematics& k, ArmDynamicsTerms& out) const {
+  mass_and_bias_lower<kNq>(q, qd, k, out.M, out.h);
+  for (int c = 1; c < kNq; ++c)
+    for (int r = 0; r < c; ++r) out.M(r, c) = out.M(c, r);
 }
 
 }  // namespace flexarm

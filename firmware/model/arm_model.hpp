@@ -61,6 +61,14 @@ class ArmModel {
   // Requires kin from kinematics(q, qd, kin) with the same q, qd.
   void dynamics(const Vec8& q, const Vec8& qd, const ArmKinematics& kin, ArmDynamicsTerms& out) const;
 
+  // The same M and h as dynamics(), written into the leading 8 x 8 block of M (lower
+  // triangle only: entries above the diagonal are not touched) and the leading 8 entries of
+  // h. N = kNq (the arm alone) or kNq + 1 (a host model with one extra coordinate, e.g. the
+  // plant's hook, which adds its own terms). Same requirement on kin as dynamics().
+  template <int N>
+  void mass_and_bias_lower(const Vec8& q, const Vec8& qd, const ArmKinematics& kin,
+                           Eigen::Matrix<double, N, N>& M, Eigen::Matrix<double, N, 1>& h) const;
+
   // Kinetic energy 1/2 qd^T M qd and elastic energy 1/2 eta^T K eta.
   double kinetic_energy(const Vec8& qd, const ArmDynamicsTerms& dyn) const { return 0.5 * qd.dot(dyn.M * qd); }
   double elastic_energy(const Vec8& q) const;
@@ -71,6 +79,7 @@ class ArmModel {
   Eigen::Matrix4d S_;
   Eigen::Matrix4d S_chol_upper_;  // S = U^T U
   Mat8 M_const_;                  // base translation and all rotor inertias (constant)
+  double sqrt_mass_[3];           // sqrt of link 1, link 2 and payload masses (rows of A)
 };
 
 }  // namespace flexarm
