@@ -14,6 +14,7 @@ set(FLEXARM_LCM_CPP_DIR "${FLEXARM_LCM_GEN_DIR}/cpp" CACHE INTERNAL "Generated L
 set(FLEXARM_LCM_PY_DIR "${FLEXARM_LCM_GEN_DIR}/python" CACHE INTERNAL "Generated LCM Python modules")
 
 set(_types sensor_sample_t actuator_cmd_t ctrl_telemetry_t timing_telemetry_t plant_truth_t
+           ctrl_telemetry_batch_t timing_batch_t
            run_control_t run_info_t)
 
 set(_lcm_files "")

@@ -28,6 +28,7 @@
 #include <flexarm/sensor_sample_t.hpp>
 
 #include "app/executive.hpp"
+#include "app/realtime_setup.hpp"
 #include "event_log.hpp"
 #include "io/lcm_bus.hpp"
 #include "io/lcm_messages.hpp"
@@ -52,7 +53,7 @@ void usage(FILE* out) {
   std::fprintf(out,
                "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--duration T]\n"
                "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA]\n"
-               "                         [--no-disturbances] [--quiet]\n");
+               "                         [--no-disturbances] [--quiet] [--cpu N]\n");
 }
 
 // Receive side: the firmware's messages, logged as they arrive; commands decoded.
@@ -86,7 +87,11 @@ struct Receiver {
   static void on_other(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
     auto* r = static_cast<Receiver*>(self);
     r->log->write_raw(ch, data, size, wall_utime());
-    r->firmware_alive = true;
+  }
+  // Before the run only the firmware publishes heartbeats: it is subscribed and waiting.
+  static void on_control(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
+    on_other(ch, data, size, self);
+    static_cast<Receiver*>(self)->firmware_alive = true;
   }
 };
 
@@ -110,6 +115,7 @@ int main(int argc, char** argv) {
   std::string config, clock = "lockstep", url, log_path, stats_path, git_commit = "unknown";
   double duration = 20.0, peer_timeout = -1.0;
   bool no_dist = false, quiet = false;
+  int cpu = -1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](std::string& dst) {
@@ -132,6 +138,11 @@ int main(int argc, char** argv) {
       if (!value(log_path)) return fail(2, "--log needs a file");
     } else if (a == "--stats") {
       if (!value(stats_path)) return fail(2, "--stats needs a file");
+    } else if (a == "--cpu") {
+      std::string tmp;
+      char* end = nullptr;
+      if (!value(tmp) || (cpu = static_cast<int>(std::strtol(tmp.c_str(), &end, 10)), *end != '\0') || cpu < 0)
+        return fail(2, "--cpu needs a CPU number");
     } else if (a == "--git-commit") {
       if (!value(git_commit)) return fail(2, "--git-commit needs a value");
     } else if (a == "--duration") {
@@ -172,6 +183,7 @@ int main(int argc, char** argv) {
     r.choice("kind", "lcm", {"lcm", "can"});
     lcm_url = r.text("lcm_url", lcm_url);
     timeout_s = r.number("peer_timeout_s", timeout_s, 0.01, 3600.0);
+    r.integer("telemetry_batch", 10, 1, 10);  // the firmware's key
     r.finish();
   }
   if (!errors.ok()) return fail(2, "invalid configuration " + config + ":\n" + errors.joined());
@@ -190,12 +202,14 @@ int main(int argc, char** argv) {
 
   flexarm::EventLogWriter log(log_path);
   if (!log.ok()) return fail(2, log_path + ": cannot create the log");
+  flexarm::pin_to_cpu(cpu, "flexarm plant");  // before LCM starts its receive thread
   static flexarm::LcmBus bus;
   if (!bus.open(lcm_url, err)) return fail(4, err);
   static Receiver rx;
   rx.log = &log;
   if (!bus.subscribe(flexarm::kChannelCommand, &Receiver::on_command, &rx, 64, err) ||
-      !bus.subscribe("FLEXARM_(TELEMETRY|TIMING|RUN_INFO|RUN_CONTROL)", &Receiver::on_other, &rx, 256, err))
+      !bus.subscribe("FLEXARM_(TELEMETRY|TIMING|RUN_INFO)", &Receiver::on_other, &rx, 256, err) ||
+      !bus.subscribe(flexarm::kChannelRunControl, &Receiver::on_control, &rx, 64, err))
     return fail(4, err);
 
   flexarm::run_info_t info;
@@ -205,7 +219,6 @@ int main(int argc, char** argv) {
   info.tool_versions = "flexarm_plant_sil";
   info.role = "plant clock=" + clock + (no_dist ? " disturbances=off" : "");
   log.write(flexarm::kChannelRunInfo, info, wall_utime());  // the log begins with the run info
-  bus.publish(flexarm::kChannelRunInfo, info);
 
   // Wait for the firmware (its run info or heartbeats).
   const std::int64_t t_boot = flexarm::monotonic_ns();
@@ -326,8 +339,9 @@ int main(int argc, char** argv) {
   stop.seq = 1;
   stop.command = flexarm::run_control_t::CMD_STOP;
   stop.tick = n_ticks;
+  rx.firmware_alive = false;
   bus.publish(flexarm::kChannelRunControl, stop);
-  bus.wait_and_handle(50000);
+  bus.wait_and_handle(50000);  // the last telemetry (and our own STOP, logged on the way back)
   log.close();
   if (!stats_path.empty()) {
     if (FILE* f = std::fopen(stats_path.c_str(), "w")) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <flexarm/ctrl_telemetry_batch_t.hpp>
 #include <flexarm/plant_truth_t.hpp>
 #include <flexarm/run_info_t.hpp>
 #include <fstream>
@@ -130,7 +131,8 @@ int main(int argc, char** argv) {
   const long long n_ticks = std::llround(duration * plant_cfg.scenario.rate_hz);
   flexarm::sensor_sample_t m_sample;
   flexarm::actuator_cmd_t m_cmd;
-  flexarm::ctrl_telemetry_t m_tm;
+  flexarm::ctrl_telemetry_batch_t m_tm;  // same batching as the firmware's (10 cycles)
+  m_tm.count = 0;
   flexarm::plant_truth_t m_truth;
   flexarm::PlantOutputs po;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -156,11 +158,14 @@ int main(int argc, char** argv) {
     m_truth.work_nonconservative_J = s.work_nonconservative_J;
     flexarm::to_lcm(loop.sample(), m_sample);
     flexarm::to_lcm(loop.command(), m_cmd);
-    flexarm::to_lcm(ctrl, loop.telemetry(), m_tm);
+    flexarm::to_lcm(ctrl, loop.telemetry(), m_tm.records[m_tm.count++]);
     log.write(flexarm::kChannelTruth, m_truth, utime);
     log.write(flexarm::kChannelSample, m_sample, utime);
     log.write(flexarm::kChannelCommand, m_cmd, utime);
-    log.write(flexarm::kChannelTelemetry, m_tm, utime);
+    if (m_tm.count == 10 || k + 1 == n_ticks) {
+      log.write(flexarm::kChannelTelemetry, m_tm, utime);
+      m_tm.count = 0;
+    }
     if (!loop.state().q.allFinite()) return fail("plant state became non-finite at tick " + std::to_string(k));
     if (!quiet && k == next_report) {
       std::fprintf(stderr, "\rsim: %3lld %%", 100 * k / n_ticks);

@@ -15,8 +15,22 @@ std::int64_t monotonic_ns() {
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
-FirmwareExecutive::FirmwareExecutive(const ControllerParams& params, const AvscGain& gain, LcmBus& bus)
-    : controller_(params, gain), bus_(bus) {}
+FirmwareExecutive::FirmwareExecutive(const ControllerParams& params, const AvscGain& gain, LcmBus& bus,
+                                     int telemetry_batch)
+    : controller_(params, gain),
+      bus_(bus),
+      batch_(telemetry_batch < 1 ? 1 : (telemetry_batch > kMaxTelemetryBatch ? kMaxTelemetryBatch : telemetry_batch)) {
+  m_tm_batch_.count = 0;
+  m_timing_batch_.count = 0;
+}
+
+void FirmwareExecutive::flush_telemetry() {
+  if (m_tm_batch_.count == 0) return;
+  if (!bus_.publish(kChannelTelemetry, m_tm_batch_)) ++stats_.publish_failures;
+  if (!bus_.publish(kChannelTiming, m_timing_batch_)) ++stats_.publish_failures;
+  m_tm_batch_.count = 0;
+  m_timing_batch_.count = 0;
+}
 
 bool FirmwareExecutive::boot(std::string& err) {
   return bus_.subscribe(kChannelSample, &FirmwareExecutive::on_sample, this, 64, err) &&
@@ -86,23 +100,25 @@ void FirmwareExecutive::cycle(const SensorSample& s, std::int64_t start_ns, doub
     ++stats_.commands_sent;
   else
     ++stats_.publish_failures;
-  to_lcm(controller_.params(), tm_, m_tm_);
-  if (!bus_.publish(kChannelTelemetry, m_tm_)) ++stats_.publish_failures;
+  const int n = m_tm_batch_.count;
+  to_lcm(controller_.params(), tm_, m_tm_batch_.records[n]);
+  timing_telemetry_t& tr = m_timing_batch_.records[n];
+  m_tm_batch_.count = m_timing_batch_.count = n + 1;
+  if (n + 1 == batch_) flush_telemetry();
   const double exec_us = static_cast<double>(monotonic_ns() - start_ns) * 1e-3;
   if (exec_us > stats_.max_exec_us) stats_.max_exec_us = exec_us;
   ++stats_.cycles;
-  m_timing_.tick = s.tick;
-  m_timing_.exec_us = exec_us;
-  m_timing_.wake_latency_us = latency_us;
-  m_timing_.period_us = period_us;
-  m_timing_.cycle_slips = stats_.cycle_slips;
-  m_timing_.deadline_misses = stats_.deadline_misses;
-  m_timing_.rejected_samples = stats_.rejected_samples;
-  m_timing_.lost_samples = stats_.lost_samples;
-  m_timing_.samples_received = stats_.samples_received;
-  m_timing_.commands_sent = stats_.commands_sent;
-  m_timing_.max_exec_us = stats_.max_exec_us;
-  if (!bus_.publish(kChannelTiming, m_timing_)) ++stats_.publish_failures;
+  tr.tick = s.tick;
+  tr.exec_us = exec_us;
+  tr.wake_latency_us = latency_us;
+  tr.period_us = period_us;
+  tr.cycle_slips = stats_.cycle_slips;
+  tr.deadline_misses = stats_.deadline_misses;
+  tr.rejected_samples = stats_.rejected_samples;
+  tr.lost_samples = stats_.lost_samples;
+  tr.samples_received = stats_.samples_received;
+  tr.commands_sent = stats_.commands_sent;
+  tr.max_exec_us = stats_.max_exec_us;
 }
 
 ExecutiveExit FirmwareExecutive::run(const ExecutiveOptions& opts) {

@@ -9,10 +9,10 @@
 // After boot() nothing allocates, locks or throws.
 
 #include <flexarm/actuator_cmd_t.hpp>
-#include <flexarm/ctrl_telemetry_t.hpp>
+#include <flexarm/ctrl_telemetry_batch_t.hpp>
 #include <flexarm/run_control_t.hpp>
 #include <flexarm/sensor_sample_t.hpp>
-#include <flexarm/timing_telemetry_t.hpp>
+#include <flexarm/timing_batch_t.hpp>
 
 #include "control/composite_controller.hpp"
 #include "io/lcm_bus.hpp"
@@ -24,6 +24,8 @@ struct ExecutiveOptions {
   double peer_timeout_s = 2.0;    // no sample for this long: stop with an error
   std::int64_t last_tick = -1;    // stop after this tick (-1: run until the plant says stop)
 };
+
+constexpr int kMaxTelemetryBatch = 10;  // capacity of ctrl_telemetry_batch_t / timing_batch_t
 
 struct ExecutiveStats {
   std::int64_t cycles = 0;
@@ -43,11 +45,14 @@ enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError };
 
 class FirmwareExecutive {
  public:
-  FirmwareExecutive(const ControllerParams& params, const AvscGain& gain, LcmBus& bus);
+  // telemetry_batch: cycles per telemetry/timing message, 1..kMaxTelemetryBatch.
+  FirmwareExecutive(const ControllerParams& params, const AvscGain& gain, LcmBus& bus, int telemetry_batch);
   bool boot(std::string& err);  // subscribes; may allocate
   // Publishes heartbeats until the first sample arrives (or the peer timeout passes).
   bool wait_for_plant(double timeout_s);
   ExecutiveExit run(const ExecutiveOptions& opts);
+  // Publishes the telemetry and timing records not yet sent (at stop).
+  void flush_telemetry();
   const ExecutiveStats& stats() const { return stats_; }
 
   // One cycle on a sample already received (exposed for tests and benchmarks).
@@ -73,8 +78,9 @@ class FirmwareExecutive {
   bool decode_failed_ = false;
   sensor_sample_t m_sample_;
   actuator_cmd_t m_cmd_;
-  ctrl_telemetry_t m_tm_;
-  timing_telemetry_t m_timing_;
+  int batch_;
+  ctrl_telemetry_batch_t m_tm_batch_;
+  timing_batch_t m_timing_batch_;
   run_control_t m_control_;
   ActuatorCommand cmd_;
   ControllerTelemetry tm_;

@@ -15,6 +15,7 @@
 #include <flexarm/run_info_t.hpp>
 
 #include "app/executive.hpp"
+#include "app/realtime_setup.hpp"
 #include "config/controller_config.hpp"
 #include "io/lcm_messages.hpp"
 
@@ -29,12 +30,13 @@ void usage(FILE* out) {
   std::fprintf(out,
                "usage: flexarm_firmware [--config FILE] [--clock lockstep|realtime] [--lcm-url URL]\n"
                "                        [--controller ntsmc|smc] [--switching fuzzy|sat|sgn] [--avsc on|off]\n"
-               "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA]\n");
+               "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N]\n");
 }
 
 struct TransportConfig {
   std::string url = flexarm::kDefaultLcmUrl;
   double peer_timeout_s = 2.0;
+  int telemetry_batch = 10;
 };
 
 void read_transport(const toml::table& root, TransportConfig& t, flexarm::ConfigErrors& errors) {
@@ -42,6 +44,7 @@ void read_transport(const toml::table& root, TransportConfig& t, flexarm::Config
   r.choice("kind", "lcm", {"lcm", "can"});
   t.url = r.text("lcm_url", t.url);
   t.peer_timeout_s = r.number("peer_timeout_s", t.peer_timeout_s, 0.01, 3600.0);
+  t.telemetry_batch = static_cast<int>(r.integer("telemetry_batch", t.telemetry_batch, 1, flexarm::kMaxTelemetryBatch));
   r.finish();
 }
 
@@ -50,6 +53,7 @@ void read_transport(const toml::table& root, TransportConfig& t, flexarm::Config
 int main(int argc, char** argv) {
   std::string config, clock = "lockstep", url, controller, switching, avsc, stats_path, git_commit = "unknown";
   double peer_timeout = -1.0;
+  int cpu = -1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](std::string& dst) {
@@ -77,6 +81,10 @@ int main(int argc, char** argv) {
         return fail(2, "--peer-timeout needs a positive number of seconds");
     } else if (a == "--stats") {
       if (!value(stats_path)) return fail(2, "--stats needs a file");
+    } else if (a == "--cpu") {
+      char* end = nullptr;
+      if (!value(tmp) || (cpu = static_cast<int>(std::strtol(tmp.c_str(), &end, 10)), *end != '\0') || cpu < 0)
+        return fail(2, "--cpu needs a CPU number");
     } else if (a == "--git-commit") {
       if (!value(git_commit)) return fail(2, "--git-commit needs a value");
     } else if (a == "-h" || a == "--help") {
@@ -114,10 +122,11 @@ int main(int argc, char** argv) {
   if (!url.empty()) transport.url = url;
   if (peer_timeout > 0.0) transport.peer_timeout_s = peer_timeout;
 
+  flexarm::pin_to_cpu(cpu, "flexarm firmware");  // before LCM starts its receive thread
   static flexarm::LcmBus bus;  // 64 KiB encode buffer: static storage, not the stack
   std::string err;
   if (!bus.open(transport.url, err)) return fail(4, err);
-  static flexarm::FirmwareExecutive exec(params, flexarm::compiled_avsc_gain(), bus);
+  static flexarm::FirmwareExecutive exec(params, flexarm::compiled_avsc_gain(), bus, transport.telemetry_batch);
   if (!exec.boot(err)) return fail(4, err);
 
   flexarm::run_info_t info;
@@ -144,6 +153,7 @@ int main(int argc, char** argv) {
   opts.realtime = clock == "realtime";
   opts.peer_timeout_s = transport.peer_timeout_s;
   const flexarm::ExecutiveExit why = exec.run(opts);
+  exec.flush_telemetry();
   const flexarm::ExecutiveStats& st = exec.stats();
   if (!stats_path.empty()) {
     if (FILE* f = std::fopen(stats_path.c_str(), "w")) {

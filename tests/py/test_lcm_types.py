@@ -25,6 +25,8 @@ TYPES = [
     "run_control_t",
     "run_info_t",
 ]
+# Telemetry of several control cycles per message (nested fixed-size records).
+BATCH_TYPES = ["ctrl_telemetry_batch_t", "timing_batch_t"]
 # Published once at boot, outside the control loop: strings are allowed there only.
 VARIABLE_SIZE_ALLOWED = {"run_info_t"}
 
@@ -96,18 +98,45 @@ def test_round_trip(flexarm_pkg: ModuleType, type_name: str) -> None:
     assert back.encode() == data
 
 
-@pytest.mark.parametrize("type_name", [t for t in TYPES if t not in VARIABLE_SIZE_ALLOWED])
-def test_loop_messages_are_fixed_size(flexarm_pkg: ModuleType, type_name: str) -> None:
-    cls = getattr(flexarm_pkg, type_name)
-    expected = FINGERPRINT_SIZE
+def _payload_size(pkg: ModuleType, type_name: str, cls: Any) -> int:
+    """Encoded size without the fingerprint; nested flexarm structs recursively."""
+    size = 0
     for name, typename, dims in zip(cls.__slots__, cls.__typenames__, cls.__dimensions__):
-        assert typename in PRIMITIVE_SIZE, f"{type_name}.{name}: {typename} is not fixed-size"
         count = 1
         for d in dims or []:
             assert isinstance(d, int), f"{type_name}.{name}: variable-length array"
             count *= d
-        expected += count * PRIMITIVE_SIZE[typename]
-    assert len(cls().encode()) == expected
+        if typename in PRIMITIVE_SIZE:
+            size += count * PRIMITIVE_SIZE[typename]
+        else:
+            nested = typename.split(".")[-1]
+            assert hasattr(pkg, nested), f"{type_name}.{name}: {typename} is not fixed-size"
+            size += count * _payload_size(pkg, nested, getattr(pkg, nested))
+    return size
+
+
+@pytest.mark.parametrize("type_name", [t for t in TYPES + BATCH_TYPES if t not in VARIABLE_SIZE_ALLOWED])
+def test_loop_messages_are_fixed_size(flexarm_pkg: ModuleType, type_name: str) -> None:
+    cls = getattr(flexarm_pkg, type_name)
+    assert len(cls().encode()) == FINGERPRINT_SIZE + _payload_size(flexarm_pkg, type_name, cls)
+
+
+@pytest.mark.parametrize("batch,record", [("ctrl_telemetry_batch_t", "ctrl_telemetry_t"),
+                                          ("timing_batch_t", "timing_telemetry_t")])
+def test_batch_round_trip(flexarm_pkg: ModuleType, batch: str, record: str) -> None:
+    msg = getattr(flexarm_pkg, batch)()
+    msg.count = 3
+    records = []
+    for i in range(10):
+        r = getattr(flexarm_pkg, record)()
+        _fill(r)
+        r.tick = i
+        records.append(r)
+    msg.records = records
+    back = getattr(flexarm_pkg, batch).decode(msg.encode())
+    assert back.count == 3
+    assert [r.tick for r in back.records] == list(range(10))
+    assert back.records[7].encode() == records[7].encode()
 
 
 def test_decode_rejects_wrong_type(flexarm_pkg: ModuleType) -> None:

@@ -28,6 +28,7 @@ COMMAND = "FLEXARM_COMMAND"
 TELEMETRY = "FLEXARM_TELEMETRY"
 TRUTH = "FLEXARM_TRUTH"
 RUN_INFO = "FLEXARM_RUN_INFO"
+TIMING = "FLEXARM_TIMING"
 DIGEST_CHANNELS = (SAMPLE, COMMAND)
 
 
@@ -52,9 +53,16 @@ _FIELDS: dict[str, dict[str, int]] = {
                 "saturated": 1},
     TRUTH: {"tick": 1, "t_s": 1, "q": 9, "qd": 9, "payload_pose": 3, "contact_force_N": 1,
             "energy_J": 1, "work_actuators_J": 1, "work_nonconservative_J": 1, "momentum": 3},
+    TIMING: {"tick": 1, "exec_us": 1, "wake_latency_us": 1, "period_us": 1, "cycle_slips": 1,
+             "deadline_misses": 1, "rejected_samples": 1, "lost_samples": 1, "max_exec_us": 1},
 }
-_TYPE_OF = {SAMPLE: "sensor_sample_t", COMMAND: "actuator_cmd_t", TELEMETRY: "ctrl_telemetry_t",
-            TRUTH: "plant_truth_t"}
+_TYPE_OF = {SAMPLE: "sensor_sample_t", COMMAND: "actuator_cmd_t", TELEMETRY: "ctrl_telemetry_batch_t",
+            TRUTH: "plant_truth_t", TIMING: "timing_batch_t"}
+BATCHED = (TELEMETRY, TIMING)  # these carry `count` records of several control cycles
+
+
+_INTEGER_FIELDS = {"tick", "mode", "saturated", "cycle_slips", "deadline_misses", "rejected_samples",
+                   "lost_samples"}
 
 
 @dataclass
@@ -84,8 +92,9 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
             sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + ev.data)
         if ch in decoders:
             msg = decoders[ch].decode(ev.data)
-            for k in _FIELDS[ch]:
-                rows[ch][k].append(getattr(msg, k))
+            for rec in (msg.records[:msg.count] if ch in BATCHED else (msg,)):
+                for k in _FIELDS[ch]:
+                    rows[ch][k].append(getattr(rec, k))
         elif ch == RUN_INFO:
             info = types.run_info_t.decode(ev.data)
             out.run_info.append({k: getattr(info, k) for k in
@@ -93,6 +102,8 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
     log.close()
     out.digest = sha.hexdigest()
     for ch, cols in rows.items():
-        out.channels[ch] = {k: np.asarray(v, dtype=np.int64 if k in ("tick", "mode", "saturated") else float)
+        if ch == TIMING and not cols["tick"]:
+            continue  # no timing channel (in-process run)
+        out.channels[ch] = {k: np.asarray(v, dtype=np.int64 if k in _INTEGER_FIELDS else float)
                             for k, v in cols.items()}
     return out

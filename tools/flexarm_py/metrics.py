@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FlexarmError
-from .lcmlog import COMMAND, TELEMETRY, TRUTH, RunLog
+from .lcmlog import COMMAND, TELEMETRY, TIMING, TRUTH, RunLog
 
 WINDOW_START_S = 2.0
 
@@ -85,3 +85,32 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
         "ticks": int(n),
         "log_digest": log.digest,
     }
+
+
+def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dict[str, Any]) -> dict[str, Any]:
+    """`timing` and `transport` of a SIL run (FLEXARM_TIMING channel and the processes' counters)."""
+    timing = log.channels.get(TIMING)
+    out: dict[str, Any] = {}
+    if timing is not None and timing["exec_us"].size:
+        ex = timing["exec_us"]
+        lat = timing["wake_latency_us"]
+        out["timing"] = {
+            "exec_us_p50": float(np.percentile(ex, 50)),
+            "exec_us_p99": float(np.percentile(ex, 99)),
+            "exec_us_p999": float(np.percentile(ex, 99.9)),
+            "exec_us_max": float(ex.max()),
+            "wake_latency_us_p50": float(np.percentile(lat, 50)),
+            "wake_latency_us_p99": float(np.percentile(lat, 99)),
+            "wake_latency_us_max": float(lat.max()),
+            "cycle_slips": int(firmware_stats.get("cycle_slips", timing["cycle_slips"][-1])),
+            "deadline_misses": int(firmware_stats.get("deadline_misses", timing["deadline_misses"][-1])),
+        }
+    out["transport"] = {
+        "sent": int(plant_stats.get("samples_sent", 0)) + int(firmware_stats.get("commands_sent", 0)),
+        "received": int(firmware_stats.get("samples_received", 0)) + int(plant_stats.get("commands_received", 0)),
+        "rejected": int(firmware_stats.get("rejected_samples", 0)) + int(plant_stats.get("commands_rejected", 0)),
+        "lost": int(firmware_stats.get("lost_samples", 0)),
+        "command_stale_ticks": int(plant_stats.get("stale_ticks", 0)),
+        "max_command_age_ticks": int(plant_stats.get("max_command_age_ticks", 0)),
+    }
+    return out

@@ -1,0 +1,167 @@
+"""`flexarm run`: the SIL over LCM. Plant and firmware as separate processes in a private
+network namespace (or a user's, with --netns), lockstep or real time; then metrics.json,
+plots and report.md from the run's LCM log."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, Optional
+
+DEFAULT_DURATION_S = 20.0
+
+
+def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    p = subparsers.add_parser(
+        "run", help="run the SIL over LCM (plant and firmware processes) and report",
+        description="Builds if needed, starts the plant and the firmware as separate processes talking "
+                    "LCM inside a private network namespace (unless --netns names an existing one), shows "
+                    "progress, and writes into the run directory: run.lcmlog (every message; lcm-logplayer "
+                    "and python lcm.EventLog read it), metrics.json, plots/ and report.md. With no options: "
+                    "the `paper` scenario, 20 s, lockstep.")
+    p.add_argument("--controller", choices=["ntsmc", "smc"], help="tracking law (default: from the configuration)")
+    p.add_argument("--switching", choices=["fuzzy", "sat", "sgn"], help="switching term (default: configuration)")
+    p.add_argument("--avsc", choices=["on", "off"], help="vibration suppression (default: configuration)")
+    p.add_argument("--transport", choices=["lcm"], default="lcm", help="transport (default lcm)")
+    p.add_argument("--clock", choices=["lockstep", "realtime"], default="lockstep",
+                   help="lockstep (deterministic, as fast as possible) or realtime (paced to wall time)")
+    p.add_argument("--duration", type=float, default=DEFAULT_DURATION_S, help="simulated seconds (default 20)")
+    p.add_argument("--config", type=Path, help="TOML configuration (default: the paper scenario)")
+    p.add_argument("--out", type=Path, help="run directory (default runs/<UTC time>-<controller>-<clock>)")
+    p.add_argument("--netns", help="run inside this existing network namespace (see `flexarm netns`)")
+    p.add_argument("--peer-timeout", type=float, help="seconds without the peer before giving up (default 2)")
+    p.add_argument("--no-report", action="store_true", help="skip plots and report.md")
+    p.add_argument("--no-pin", action="store_true",
+                   help="do not pin plant and firmware to separate CPUs (pinned by default on >= 2 CPUs)")
+    p.set_defaults(func=run, needs_venv=True)
+
+
+def netns_prefix(netns: Optional[str]) -> list[str]:
+    """Command prefix that runs inside a private namespace, or the user's named one."""
+    from .errors import FlexarmError
+
+    if netns:
+        names = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout.split()
+        if netns not in names:
+            raise FlexarmError(f"network namespace {netns!r} does not exist (create it: tools/flexarm netns up {netns})")
+        return ["ip", "netns", "exec", netns]
+    if shutil.which("unshare") is None:
+        raise FlexarmError("`unshare` (util-linux) is needed to create a private network namespace")
+    # As root a plain network namespace; otherwise a user namespace maps us to root in it.
+    return ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]
+
+
+def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Optional[str], avsc: Optional[str],
+            clock: str, duration: float, config: Optional[Path], netns: Optional[str],
+            peer_timeout: Optional[float], quiet: bool = False, pin: bool = True) -> dict[str, Any]:
+    """Runs one SIL and returns its metrics (also written to out/metrics.json)."""
+    from .cmd_sim import _git_commit
+    from .errors import FlexarmError
+    from .lcmlog import read_log
+    from .metrics import compute_metrics, timing_metrics
+    from .paths import REPO
+    from .proc import log
+
+    out.mkdir(parents=True, exist_ok=True)
+    commit = _git_commit()
+    common = ["--clock", clock, "--git-commit", commit]
+    if config:
+        common += ["--config", str(config.resolve())]
+    if peer_timeout:
+        common += ["--peer-timeout", repr(peer_timeout)]
+    plant = [str(build / "plant_sil" / "flexarm_plant_sil"), *common, "--duration", repr(duration),
+             "--log", str(out / "run.lcmlog"), "--stats", str(out / "plant_stats.json")]
+    if quiet:
+        plant.append("--quiet")
+    firmware = [str(build / "firmware" / "flexarm_firmware"), *common, "--stats", str(out / "firmware_stats.json")]
+    for flag, value in (("--controller", controller), ("--switching", switching), ("--avsc", avsc)):
+        if value:
+            firmware += [flag, value]
+    if pin and (os.cpu_count() or 1) >= 2:  # plant on CPU 0, firmware on CPU 1
+        plant += ["--cpu", "0"]
+        firmware += ["--cpu", "1"]
+    wall_limit = 60.0 + (3.0 if clock == "lockstep" else 1.5) * duration
+    spec = out / "sil_spec.json"
+    spec.write_text(json.dumps({"plant": plant, "firmware": firmware, "wall_limit_s": wall_limit}, indent=1))
+    cmd = [*netns_prefix(netns), sys.executable, "-m", "flexarm_py.sil", "--spec", str(spec)]
+    if not netns:
+        cmd.append("--setup-netns")
+    env = {**os.environ, "PYTHONPATH": str(REPO / "tools")}
+    log(f"SIL {clock}: plant + firmware ({controller or 'config'}) over LCM for {duration:g} s -> {out}")
+    rc = subprocess.run(cmd, env=env).returncode
+    if rc != 0:
+        raise FlexarmError(f"SIL run failed (exit {rc}); the log so far is in {out / 'run.lcmlog'}")
+    runlog = read_log(out / "run.lcmlog", build)
+    metrics = compute_metrics(runlog)
+    fw_stats = json.loads((out / "firmware_stats.json").read_text())
+    pl_stats = json.loads((out / "plant_stats.json").read_text())
+    metrics.update(timing_metrics(runlog, fw_stats, pl_stats))
+    metrics["realtime_factor"] = pl_stats["realtime_factor"]
+    fw_role = next((i["role"] for i in runlog.run_info if i["role"].startswith("firmware")), "")
+    role = dict(kv.split("=", 1) for kv in fw_role.split()[1:])
+    metrics["configuration"] = {
+        "mode": "sil", "transport": "lcm", "clock": clock, "controller": role.get("controller", ""),
+        "switching": role.get("switching", ""), "avsc": role.get("avsc", ""),
+        "ntsmc_regularized": role.get("regularized", "") == "true", "duration_s": duration,
+        "config": str(config) if config else "paper (built-in)",
+        "gain_hash": next((i["gain_hash"] for i in runlog.run_info if i["gain_hash"]), ""), "git_commit": commit,
+        "netns": netns or "private",
+    }
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    return metrics
+
+
+def print_summary(m: dict[str, Any], out: Path) -> None:
+    tr, vb, gr, ef = m["tracking"], m["vibration"], m["grasp"], m["effort"]
+    tm, tp = m.get("timing", {}), m["transport"]
+    print(f"payload: settles to 1 mm at {tr['t_settle_1mm_s']:.3f} s, RMS {tr['pos_rms_mm']:.4f} mm, "
+          f"max {tr['pos_max_mm']:.4f} mm, attitude RMS {tr['att_rms_mrad']:.4f} mrad (over [2 s, T])")
+    print(f"vibration: eta1 RMS {vb['eta1_rms_mm']:.4f} mm, max {vb['eta1_max_mm']:.4f} mm; "
+          f"grasp {gr['fg_mean_N']:.3f} +- {gr['fg_std_N']:.3f} N; torque TV {ef['tau_tv_Nm_per_s']:.1f} N m/s")
+    if tm:
+        print(f"timing: exec p50 {tm['exec_us_p50']:.1f} us, p99 {tm['exec_us_p99']:.1f} us, max {tm['exec_us_max']:.1f} us; "
+              f"slips {tm['cycle_slips']}, deadline misses {tm['deadline_misses']}")
+    print(f"transport: sent {tp['sent']}, received {tp['received']}, rejected {tp['rejected']}, lost {tp['lost']}; "
+          f"{m['ticks']} ticks at {m['realtime_factor']:.1f}x real time; log_digest {m['log_digest'][:16]}")
+    print(f"run directory: {out}")
+
+
+def default_out(controller: Optional[str], clock: str) -> Path:
+    from .paths import REPO
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    return REPO / "runs" / f"{stamp}-{controller or 'paper'}-{clock}"
+
+
+def run(args: argparse.Namespace) -> int:
+    from .build import ensure_built
+    from .cmd_sim import MAX_DURATION_S, MIN_DURATION_S
+    from .errors import FlexarmError
+
+    if not MIN_DURATION_S < args.duration <= MAX_DURATION_S:
+        raise FlexarmError(f"--duration must be in ({MIN_DURATION_S}, {MAX_DURATION_S:g}] s "
+                           "(windowed metrics are over [2 s, T])")
+    if args.config is not None and not args.config.is_file():
+        raise FlexarmError(f"{args.config}: no such configuration file")
+    if args.peer_timeout is not None and not args.peer_timeout > 0:
+        raise FlexarmError("--peer-timeout must be positive")
+    out: Path = args.out or default_out(args.controller, args.clock)
+    if out.exists() and not out.is_dir():
+        raise FlexarmError(f"--out {out}: exists and is not a directory")
+    build = ensure_built("release")
+    m = sil_run(build, out, controller=args.controller, switching=args.switching, avsc=args.avsc, clock=args.clock,
+                duration=args.duration, config=args.config, netns=args.netns, peer_timeout=args.peer_timeout,
+                pin=not args.no_pin)
+    if not args.no_report:
+        from .lcmlog import read_log
+        from .report import write_run_report
+        write_run_report(out, read_log(out / "run.lcmlog", build), m,
+                         title=f"SIL over LCM ({args.clock}): {m['configuration']['controller']}")
+    print_summary(m, out)
+    return 0
