@@ -125,24 +125,35 @@ ExecutiveExit FirmwareExecutive::run(const ExecutiveOptions& opts) {
   return opts.realtime ? run_realtime(opts) : run_lockstep(opts);
 }
 
+bool FirmwareExecutive::lockstep_step(std::int64_t timeout_us) {
+  accept_pending(true);
+  if (!current_new_) {
+    if (bus_.wait_and_handle(timeout_us) < 0) {
+      bus_error_ = true;
+      return false;
+    }
+    accept_pending(true);
+    if (!current_new_) return false;
+  }
+  current_new_ = false;
+  const std::int64_t start = monotonic_ns();
+  cycle(current_, start, 0.0, last_cycle_start_ns_ ? static_cast<double>(start - last_cycle_start_ns_) * 1e-3 : 0.0);
+  last_cycle_start_ns_ = start;
+  return true;
+}
+
 ExecutiveExit FirmwareExecutive::run_lockstep(const ExecutiveOptions& opts) {
   const std::int64_t timeout_ns = static_cast<std::int64_t>(opts.peer_timeout_s * 1e9);
-  std::int64_t last_start = monotonic_ns();
-  std::int64_t last_heard = last_start;
+  std::int64_t last_heard = monotonic_ns();
   for (;;) {
-    accept_pending(true);
-    if (current_new_) {
-      current_new_ = false;
-      const std::int64_t start = monotonic_ns();
-      cycle(current_, start, 0.0, static_cast<double>(start - last_start) * 1e-3);
-      last_start = start;
-      last_heard = start;
+    const std::int64_t now = monotonic_ns();
+    if (lockstep_step((timeout_ns - (now - last_heard)) / 1000 + 1)) {
+      last_heard = monotonic_ns();
       if (opts.last_tick >= 0 && current_.tick >= opts.last_tick) return ExecutiveExit::kStopped;
     }
     if (stop_) return ExecutiveExit::kStopped;
-    const std::int64_t now = monotonic_ns();
-    if (now - last_heard > timeout_ns) return ExecutiveExit::kPeerTimeout;
-    if (bus_.wait_and_handle((timeout_ns - (now - last_heard)) / 1000 + 1) < 0) return ExecutiveExit::kBusError;
+    if (bus_error_) return ExecutiveExit::kBusError;
+    if (monotonic_ns() - last_heard > timeout_ns) return ExecutiveExit::kPeerTimeout;
   }
 }
 

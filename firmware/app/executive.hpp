@@ -55,6 +55,12 @@ class FirmwareExecutive {
   void flush_telemetry();
   const ExecutiveStats& stats() const { return stats_; }
 
+  // Lockstep step: waits up to timeout_us for messages, runs one cycle if a new valid
+  // sample arrived. Returns true if a cycle ran.
+  bool lockstep_step(std::int64_t timeout_us);
+  bool stop_requested() const { return stop_; }
+  const SensorSample& current_sample() const { return current_; }
+
   // One cycle on a sample already received (exposed for tests and benchmarks).
   void cycle(const SensorSample& s, std::int64_t start_ns, double latency_us, double period_us);
 
@@ -75,7 +81,8 @@ class FirmwareExecutive {
   SensorSample current_;
   bool current_new_ = false;
   bool stop_ = false;
-  bool decode_failed_ = false;
+  std::int64_t last_cycle_start_ns_ = 0;
+  bool bus_error_ = false;
   sensor_sample_t m_sample_;
   actuator_cmd_t m_cmd_;
   int batch_;

@@ -16,6 +16,8 @@ target_compile_definitions(test_config PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOU
 if(NOT FLEXARM_SANITIZE)
   flexarm_gtest(test_no_allocation SOURCES test_no_allocation.cpp malloc_counter.cpp LIBS flexarm_closed_loop
                 LABELS no_asan)
+  flexarm_gtest(test_executive_no_allocation SOURCES test_executive_no_allocation.cpp malloc_counter.cpp
+                LIBS flexarm_closed_loop flexarm_executive LABELS no_asan)
 endif()
 
 flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_control)

@@ -1,0 +1,62 @@
+// The firmware's cycle over a real LCM bus allocates nothing in steady state: receive,
+// validate, controller step, encode and publish of command, telemetry and timing.
+// The test moves itself into a private network namespace (loopback multicast only).
+
+#include <gtest/gtest.h>
+#include <sched.h>
+
+#include <cstdlib>
+
+#include "app/executive.hpp"
+#include "closed_loop.hpp"
+#include "config/controller_config.hpp"
+#include "io/lcm_messages.hpp"
+#include "malloc_counter.hpp"
+
+namespace flexarm {
+namespace {
+
+bool enter_private_netns() {
+  if (unshare(CLONE_NEWNET) != 0) return false;
+  return std::system("ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo") == 0;
+}
+
+TEST(ExecutiveNoAllocation, LockstepCycleOverLcm) {
+  if (!enter_private_netns()) GTEST_SKIP() << "cannot create a private network namespace (needs root or CAP_SYS_ADMIN)";
+  PlantConfig pc;
+  ControllerParams cp;
+  ConfigErrors errors;
+  ASSERT_TRUE(load_plant_config("", pc, errors)) << errors.joined();
+  ASSERT_TRUE(load_controller_config("", cp, errors)) << errors.joined();
+  // Samples of the paper scenario, recorded in process.
+  ClosedLoop loop(pc, cp, compiled_avsc_gain());
+  std::vector<sensor_sample_t> samples(11000);
+  for (auto& m : samples) {
+    loop.step();
+    to_lcm(loop.sample(), m);
+  }
+  static LcmBus bus;
+  std::string err;
+  ASSERT_TRUE(bus.open(kDefaultLcmUrl, err)) << err;
+  static FirmwareExecutive exec(cp, compiled_avsc_gain(), bus, 10);
+  ASSERT_TRUE(exec.boot(err)) << err;
+  static LcmBus plant_side;  // a second LCM instance plays the plant
+  ASSERT_TRUE(plant_side.open(kDefaultLcmUrl, err)) << err;
+  auto tick = [&](size_t k) {
+    if (!plant_side.publish(kChannelSample, samples[k])) return false;
+    for (int tries = 0; tries < 100; ++tries)
+      if (exec.lockstep_step(100000)) return exec.current_sample().tick == samples[k].tick;
+    return false;
+  };
+  for (size_t k = 0; k < 1000; ++k) ASSERT_TRUE(tick(k)) << "warm-up tick " << k;
+  testing::MallocCounter counter;
+  for (size_t k = 1000; k < samples.size(); ++k) ASSERT_TRUE(tick(k)) << "tick " << k;
+  plant_side.drain();
+  EXPECT_EQ(counter.allocations(), 0u);
+  EXPECT_EQ(counter.frees(), 0u);
+  EXPECT_EQ(exec.stats().rejected_samples, 0);
+  EXPECT_EQ(exec.stats().commands_sent, static_cast<std::int64_t>(samples.size()));
+}
+
+}  // namespace
+}  // namespace flexarm
