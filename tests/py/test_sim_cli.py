@@ -31,7 +31,7 @@ FRONT_DOOR = REPO / "tools" / "flexarm"
 GAIN_HEADER = BUILD_DIR / "generated" / "avsc_gain_generated.hpp"
 
 TICKS_10S = 10_000
-LOOP_CHANNELS = ("FLEXARM_SAMPLE", "FLEXARM_COMMAND", "FLEXARM_TELEMETRY", "FLEXARM_TRUTH")
+LOOP_CHANNELS = ("FLEXARM_SAMPLE", "FLEXARM_COMMAND", "FLEXARM_TRUTH")  # one event per tick
 DIGEST_CHANNELS = ("FLEXARM_SAMPLE", "FLEXARM_COMMAND")
 
 
@@ -210,7 +210,9 @@ def test_log_is_readable_and_its_digest_recomputes(paper: SimRun, lcm_module: Mo
             truth.append(lcm_types.plant_truth_t.decode(ev.data))
             truth_stamps.append(ev.timestamp)
         elif ev.channel == "FLEXARM_TELEMETRY":
-            telemetry.append(lcm_types.ctrl_telemetry_t.decode(ev.data))
+            batch = lcm_types.ctrl_telemetry_batch_t.decode(ev.data)  # 10 cycles per message
+            assert 1 <= batch.count <= 10
+            telemetry.extend(batch.records[:batch.count])
         elif ev.channel == "FLEXARM_SAMPLE":
             sample_ticks.append(lcm_types.sensor_sample_t.decode(ev.data).tick)
     log.close()
@@ -219,6 +221,8 @@ def test_log_is_readable_and_its_digest_recomputes(paper: SimRun, lcm_module: Mo
     assert counts.get("FLEXARM_RUN_INFO") == 1
     for ch in LOOP_CHANNELS:
         assert counts.get(ch) == TICKS_10S, f"{ch}: {counts.get(ch)} events"
+    assert counts.get("FLEXARM_TELEMETRY") == TICKS_10S // 10  # batches of 10 cycles
+    assert [x.tick for x in telemetry] == list(range(TICKS_10S))
     assert sha.hexdigest() == paper.metrics["log_digest"]
 
     info = lcm_types.run_info_t.decode(run_info_data)
