@@ -16,7 +16,9 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 #include <fstream>
+#include <vector>
 #include <sstream>
 #include <string>
 #include <toml++/toml.h>
@@ -245,6 +247,10 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   std::string exit_msg;
   std::int64_t last_cmd_ns = flexarm::monotonic_ns();
+  // Lockstep round trip per tick: sample published -> command k received (includes the
+  // firmware's cycle). Preallocated: the loop does not allocate.
+  std::vector<double> rtt_us;
+  rtt_us.reserve(static_cast<size_t>(n_ticks));
   for (long long k = 0; k < n_ticks && exit_code == 0; ++k) {
     if (g_signal) {
       exit_code = 3;
@@ -271,6 +277,7 @@ int main(int argc, char** argv) {
     log.write(flexarm::kChannelTruth, m_truth, wall_utime());  // truth goes to the log only
     sensors.measure(plant, state, k, t, sample);
     flexarm::to_lcm(sample, m_sample);
+    const std::int64_t t_pub = flexarm::monotonic_ns();
     if (!bus.publish(flexarm::kChannelSample, m_sample)) {
       exit_code = 4;
       exit_msg = "publish failed";
@@ -298,6 +305,7 @@ int main(int argc, char** argv) {
       }
       if (exit_code) break;
       last_cmd_ns = flexarm::monotonic_ns();
+      rtt_us.push_back(static_cast<double>(last_cmd_ns - t_pub) * 1e-3);
       in = to_input(rx.latest);
     } else {
       sleep_until(t_start + k * period_ns + period_ns - period_ns / 10);  // commands arrive within the tick
@@ -343,10 +351,16 @@ int main(int argc, char** argv) {
   bus.publish(flexarm::kChannelRunControl, stop);
   bus.wait_and_handle(50000);  // the last telemetry (and our own STOP, logged on the way back)
   log.close();
+  std::sort(rtt_us.begin(), rtt_us.end());
+  auto pct = [&](double p) {
+    return rtt_us.empty() ? 0.0 : rtt_us[std::min(rtt_us.size() - 1, static_cast<size_t>(p * static_cast<double>(rtt_us.size())))];
+  };
   if (!stats_path.empty()) {
     if (FILE* f = std::fopen(stats_path.c_str(), "w")) {
+      std::fprintf(f, "{\"rtt_us_p50\": %.3f, \"rtt_us_p99\": %.3f, \"rtt_us_p999\": %.3f, \"rtt_us_max\": %.3f, ",
+                   pct(0.5), pct(0.99), pct(0.999), rtt_us.empty() ? 0.0 : rtt_us.back());
       std::fprintf(f,
-                   "{\"ticks\": %lld, \"samples_sent\": %" PRId64 ", \"commands_received\": %" PRId64
+                   "\"ticks\": %lld, \"samples_sent\": %" PRId64 ", \"commands_received\": %" PRId64
                    ", \"commands_rejected\": %" PRId64 ", \"stale_ticks\": %" PRId64 ", \"max_command_age_ticks\": %" PRId64
                    ", \"wall_s\": %.6f, \"realtime_factor\": %.3f, \"clock\": \"%s\"}\n",
                    n_ticks, samples_sent, rx.received, rx.rejected, stale_ticks, max_cmd_age, wall, duration / wall,

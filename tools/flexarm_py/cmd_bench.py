@@ -23,6 +23,8 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.add_argument("--out", type=Path, help="JSON file to write (keys controller_step_us_median, ...)")
     p.add_argument("--repetitions", type=int, default=5, help="benchmark repetitions (default 5)")
     p.add_argument("--no-callgrind", action="store_true", help="skip the instruction counts")
+    p.add_argument("--no-sil", action="store_true", help="skip the lockstep SIL runs (LCM round trip, RTF)")
+    p.add_argument("--sil-runs", type=int, default=3, help="10 s lockstep SIL runs to take the median of (3)")
     p.set_defaults(func=run, needs_venv=True)
 
 
@@ -79,6 +81,23 @@ def run(args: argparse.Namespace) -> int:
         log("counting instructions with callgrind")
         result["controller_step_instructions"] = instructions_per_step(cost, "controller")
         result["plant_tick_instructions"] = instructions_per_step(cost, "plant")
+    if not args.no_sil:
+        import statistics
+        import tempfile
+
+        from .cmd_run import sil_run
+        rtf, p50, p99 = [], [], []
+        with tempfile.TemporaryDirectory() as tmp:
+            for i in range(args.sil_runs):
+                log(f"lockstep SIL over LCM, 10 s, run {i + 1}/{args.sil_runs}")
+                m = sil_run(build, Path(tmp) / f"r{i}", controller=None, switching=None, avsc=None, clock="lockstep",
+                            duration=10.0, config=None, netns=None, peer_timeout=None, quiet=True)
+                rtf.append(m["realtime_factor"])
+                p50.append(m["transport"]["rtt_us_p50"])
+                p99.append(m["transport"]["rtt_us_p99"])
+        result["lcm_lockstep_rtf"] = statistics.median(rtf)
+        result["lcm_rtt_us_p50"] = statistics.median(p50)
+        result["lcm_rtt_us_p99"] = statistics.median(p99)
     result["machine"] = machine()
     result["benchmark_context"] = data.get("context", {})
     rows = [("controller step", "controller_step_us_median", "controller_step_instructions", "<= 3 us"),
@@ -89,6 +108,9 @@ def run(args: argparse.Namespace) -> int:
         instr = f"{result[ikey]:13.0f}" if ikey and ikey in result else f"{'':>13}"
         print(f"{label:<30} {result[key]:12.2f} {instr}  {target}")
     print(f"in-process real-time factor: {result['inproc_rtf']:.0f}x (target >= 100x)")
+    if "lcm_lockstep_rtf" in result:
+        print(f"lockstep SIL over LCM: {result['lcm_lockstep_rtf']:.1f}x real time (target >= 15x); sample->command "
+              f"round trip p50 {result['lcm_rtt_us_p50']:.1f} us, p99 {result['lcm_rtt_us_p99']:.1f} us")
     print(f"machine: {result['machine']['cpu']}, {result['machine']['cores']} cores")
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -113,4 +113,7 @@ def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dic
         "command_stale_ticks": int(plant_stats.get("stale_ticks", 0)),
         "max_command_age_ticks": int(plant_stats.get("max_command_age_ticks", 0)),
     }
+    if plant_stats.get("rtt_us_p50"):  # lockstep: sample -> command round trip seen by the plant
+        out["transport"].update({k: float(plant_stats[k]) for k in
+                                 ("rtt_us_p50", "rtt_us_p99", "rtt_us_p999", "rtt_us_max")})
     return out
