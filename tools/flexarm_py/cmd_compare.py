@@ -1,0 +1,95 @@
+"""`flexarm compare`: the comparisons the paper only claims, in one go: SMC vs NTSMC
+(convergence and chattering), AVSC on vs off, and the NTSMC as written (unregularized),
+over the SIL (default) or in process; a table, plots and report.md."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any, Optional
+
+# (slug, label, controller, switching, avsc, unregularized NTSMC)
+CASES = [
+    ("ntsmc-fuzzy-avsc-on", "NTSMC fuzzy + AVSC (paper)", "ntsmc", "fuzzy", "on", False),
+    ("ntsmc-fuzzy-avsc-off", "NTSMC fuzzy, AVSC off", "ntsmc", "fuzzy", "off", False),
+    ("smc-sat-avsc-on", "SMC sat + AVSC", "smc", "sat", "on", False),
+    ("smc-sat-avsc-off", "SMC sat, AVSC off", "smc", "sat", "off", False),
+    ("ntsmc-as-written", "NTSMC as written (unregularized)", "ntsmc", "fuzzy", "on", True),
+]
+
+
+def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    p = subparsers.add_parser(
+        "compare", help="SMC vs NTSMC, AVSC on vs off, NTSMC as written: runs, table, plots, report",
+        description="Runs the comparison cases (" + "; ".join(c[1] for c in CASES) + ") over the SIL "
+                    "(lockstep LCM, default) or in process, then writes DIR/report.md with the table and the "
+                    "overlay plots, DIR/compare.json and one run directory per case.")
+    p.add_argument("--transport", choices=["lcm", "inproc"], default="lcm",
+                   help="lcm: separate processes over LCM in lockstep (default); inproc: `flexarm sim`")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds per case (default 10)")
+    p.add_argument("--config", type=Path, help="base configuration (default: the paper scenario)")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.set_defaults(func=run, needs_venv=True)
+
+
+def _case_config(base: Optional[Path], unregularized: bool, case_dir: Path) -> Optional[Path]:
+    """The base configuration, with [controller.ntsmc] regularized = false for the paper's law."""
+    if not unregularized:
+        return base
+    import tomllib
+
+    text = base.read_text() if base else ""
+    doc = tomllib.loads(text)
+    if "regularized" in doc.get("controller", {}).get("ntsmc", {}):
+        from .errors import FlexarmError
+        raise FlexarmError(f"{base}: sets [controller.ntsmc] regularized itself; compare needs to set it")
+    if "ntsmc" in doc.get("controller", {}):  # append the key to the existing table
+        lines = text.splitlines()
+        i = next(n for n, line in enumerate(lines) if line.strip().startswith("[controller.ntsmc]"))
+        lines.insert(i + 1, "regularized = false")
+        text = "\n".join(lines) + "\n"
+    else:
+        text += "\n[controller.ntsmc]\nregularized = false\n"
+    case_dir.mkdir(parents=True, exist_ok=True)
+    path = case_dir / "ntsmc_as_written.toml"  # kept with the run, so it can be rerun
+    path.write_text(text)
+    return path
+
+
+def run(args: argparse.Namespace) -> int:
+    from .build import ensure_built
+    from .cmd_run import sil_run
+    from .cmd_sim import HEADER, MAX_DURATION_S, MIN_DURATION_S, simulate, summary_line
+    from .errors import FlexarmError
+    from .lcmlog import read_log
+    from .proc import log
+    from .report import write_compare_report
+
+    if not MIN_DURATION_S < args.duration <= MAX_DURATION_S:
+        raise FlexarmError(f"--duration must be in ({MIN_DURATION_S}, {MAX_DURATION_S:g}] s")
+    if args.config is not None and not args.config.is_file():
+        raise FlexarmError(f"{args.config}: no such configuration file")
+    build = ensure_built("release")
+    args.out.mkdir(parents=True, exist_ok=True)
+    results: list[tuple[str, Any, dict[str, Any]]] = []
+    for i, (slug, label, controller, switching, avsc, unreg) in enumerate(CASES):
+        log(f"[{i + 1}/{len(CASES)}] {label}")
+        out = args.out / slug
+        cfg = _case_config(args.config, unreg, out)
+        if args.transport == "lcm":
+            m = sil_run(build, out, controller=controller, switching=switching, avsc=avsc, clock="lockstep",
+                        duration=args.duration, config=cfg, netns=None, peer_timeout=None, quiet=True)
+            logfile = out / "run.lcmlog"
+        else:
+            m = simulate(build, out, controller, switching, avsc, args.duration, cfg, quiet=True)
+            logfile = out / "sim.lcmlog"
+        results.append((label, read_log(logfile, build), m))
+    report = write_compare_report(args.out, results, title=f"SMC vs NTSMC, AVSC on vs off ({args.transport}, "
+                                                             f"{args.duration:g} s)")
+    (args.out / "compare.json").write_text(json.dumps({label: m for label, _, m in results}, indent=2) + "\n")
+    print(HEADER)
+    for label, _, m in results:
+        print(summary_line(label, m))
+    print(f"report: {report}")
+    return 0
