@@ -84,11 +84,16 @@ bool FirmwareExecutive::wait_for_plant(double timeout_s) {
   hb.seq = 0;
   hb.command = run_control_t::CMD_HEARTBEAT;
   hb.tick = -1;
+  constexpr std::int64_t kHeartbeatPeriodNs = 20000000;  // 50 Hz until the plant answers
   while (monotonic_ns() < deadline) {
     if (!bus_.publish(kChannelRunControl, hb)) ++stats_.publish_failures;
     ++hb.seq;
-    if (bus_.wait_and_handle(20000) < 0) return false;
-    if (incoming_new_ || stop_) return true;
+    // Wait out the period: our own heartbeat comes back on the bus and must not speed us up.
+    const std::int64_t next = monotonic_ns() + kHeartbeatPeriodNs;
+    for (std::int64_t now = monotonic_ns(); now < next; now = monotonic_ns()) {
+      if (bus_.wait_and_handle((next - now) / 1000 + 1) < 0) return false;
+      if (incoming_new_ || stop_) return true;
+    }
   }
   return false;
 }
