@@ -180,12 +180,20 @@ int main(int argc, char** argv) {
   flexarm::read_plant_config(doc.root(), cfg, errors);
   std::string lcm_url = flexarm::kDefaultLcmUrl;
   double timeout_s = 2.0;
+  flexarm::RealtimeSetup plant_rt;
   {
     flexarm::TableReader r(doc.root()["transport"].as_table(), "transport", errors);
     r.choice("kind", "lcm", {"lcm", "can"});
     lcm_url = r.text("lcm_url", lcm_url);
     timeout_s = r.number("peer_timeout_s", timeout_s, 0.01, 3600.0);
     r.integer("telemetry_batch", 10, 1, 10);  // the firmware's key
+    flexarm::TableReader rt(r.subtable("realtime"), "transport.realtime", errors);
+    plant_rt.cpu = static_cast<int>(rt.integer("plant_cpu", plant_rt.cpu, -1, 1023));
+    rt.integer("firmware_cpu", -1, -1, 1023);  // the firmware's keys
+    plant_rt.fifo_priority = static_cast<int>(rt.integer("fifo_priority", plant_rt.fifo_priority, 0, 99));
+    plant_rt.lock_memory = rt.boolean("lock_memory", plant_rt.lock_memory);
+    plant_rt.prefault_stack_kb = static_cast<int>(rt.integer("prefault_stack_kb", plant_rt.prefault_stack_kb, 0, 1024));
+    rt.finish();
     r.finish();
   }
   if (!errors.ok()) return fail(2, "invalid configuration " + config + ":\n" + errors.joined());
@@ -204,7 +212,8 @@ int main(int argc, char** argv) {
 
   flexarm::EventLogWriter log(log_path);
   if (!log.ok()) return fail(2, log_path + ": cannot create the log");
-  flexarm::pin_to_cpu(cpu, "flexarm plant");  // before LCM starts its receive thread
+  if (cpu >= 0) plant_rt.cpu = cpu;
+  flexarm::apply_realtime_setup(plant_rt, "flexarm plant");  // before LCM starts its receive thread
   static flexarm::LcmBus bus;
   if (!bus.open(lcm_url, err)) return fail(4, err);
   static Receiver rx;

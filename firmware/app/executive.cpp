@@ -100,6 +100,11 @@ bool FirmwareExecutive::wait_for_plant(double timeout_s) {
 
 void FirmwareExecutive::cycle(const SensorSample& s, std::int64_t start_ns, double latency_us, double period_us) {
   controller_.step(state_, s, cmd_, tm_);
+  if (inject_every_ > 0 && stats_.cycles % inject_every_ == inject_every_ - 1) {
+    const std::int64_t until = monotonic_ns() + static_cast<std::int64_t>(inject_load_us_ * 1e3);
+    while (monotonic_ns() < until) {
+    }
+  }
   to_lcm(cmd_, m_cmd_);
   if (bus_.publish(kChannelCommand, m_cmd_))
     ++stats_.commands_sent;
@@ -112,6 +117,8 @@ void FirmwareExecutive::cycle(const SensorSample& s, std::int64_t start_ns, doub
   if (n + 1 == batch_) flush_telemetry();
   const double exec_us = static_cast<double>(monotonic_ns() - start_ns) * 1e-3;
   if (exec_us > stats_.max_exec_us) stats_.max_exec_us = exec_us;
+  stats_.exec_us.add(exec_us);
+  stats_.wake_latency_us.add(latency_us);
   ++stats_.cycles;
   tr.tick = s.tick;
   tr.exec_us = exec_us;

@@ -14,6 +14,7 @@
 #include <flexarm/sensor_sample_t.hpp>
 #include <flexarm/timing_batch_t.hpp>
 
+#include "app/timing_histogram.hpp"
 #include "control/composite_controller.hpp"
 #include "io/lcm_bus.hpp"
 
@@ -22,6 +23,9 @@ namespace flexarm {
 struct ExecutiveOptions {
   bool realtime = false;
   double peer_timeout_s = 2.0;    // no sample for this long: stop with an error
+  // Test hook for the overload test: busy-wait this long in every `inject_every`-th cycle.
+  double inject_load_us = 0.0;
+  int inject_every = 0;
   std::int64_t last_tick = -1;    // stop after this tick (-1: run until the plant says stop)
 };
 
@@ -39,6 +43,8 @@ struct ExecutiveStats {
   std::int64_t cycles_without_sample = 0;
   double max_exec_us = 0.0;
   std::int64_t last_tick = -1;
+  TimingHistogram exec_us;          // per cycle, fixed buffers
+  TimingHistogram wake_latency_us;  // real time only
 };
 
 enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError };
@@ -63,6 +69,10 @@ class FirmwareExecutive {
 
   // One cycle on a sample already received (exposed for tests and benchmarks).
   void cycle(const SensorSample& s, std::int64_t start_ns, double latency_us, double period_us);
+  void set_injected_load(double us, int every) {
+    inject_load_us_ = us;
+    inject_every_ = every;
+  }
 
  private:
   static void on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
@@ -83,6 +93,8 @@ class FirmwareExecutive {
   bool stop_ = false;
   std::int64_t last_cycle_start_ns_ = 0;
   bool bus_error_ = false;
+  double inject_load_us_ = 0.0;
+  int inject_every_ = 0;
   sensor_sample_t m_sample_;
   actuator_cmd_t m_cmd_;
   int batch_;

@@ -30,13 +30,15 @@ void usage(FILE* out) {
   std::fprintf(out,
                "usage: flexarm_firmware [--config FILE] [--clock lockstep|realtime] [--lcm-url URL]\n"
                "                        [--controller ntsmc|smc] [--switching fuzzy|sat|sgn] [--avsc on|off]\n"
-               "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N]\n");
+               "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N]\n"
+               "                        [--inject-load US:EVERY]   (test hook: overload every EVERY-th cycle)\n");
 }
 
 struct TransportConfig {
   std::string url = flexarm::kDefaultLcmUrl;
   double peer_timeout_s = 2.0;
   int telemetry_batch = 10;
+  flexarm::RealtimeSetup rt;
 };
 
 void read_transport(const toml::table& root, TransportConfig& t, flexarm::ConfigErrors& errors) {
@@ -45,6 +47,15 @@ void read_transport(const toml::table& root, TransportConfig& t, flexarm::Config
   t.url = r.text("lcm_url", t.url);
   t.peer_timeout_s = r.number("peer_timeout_s", t.peer_timeout_s, 0.01, 3600.0);
   t.telemetry_batch = static_cast<int>(r.integer("telemetry_batch", t.telemetry_batch, 1, flexarm::kMaxTelemetryBatch));
+  {
+    flexarm::TableReader rt(r.subtable("realtime"), "transport.realtime", errors);
+    t.rt.cpu = static_cast<int>(rt.integer("firmware_cpu", t.rt.cpu, -1, 1023));
+    rt.integer("plant_cpu", -1, -1, 1023);  // the plant's key
+    t.rt.fifo_priority = static_cast<int>(rt.integer("fifo_priority", t.rt.fifo_priority, 0, 99));
+    t.rt.lock_memory = rt.boolean("lock_memory", t.rt.lock_memory);
+    t.rt.prefault_stack_kb = static_cast<int>(rt.integer("prefault_stack_kb", t.rt.prefault_stack_kb, 0, 1024));
+    rt.finish();
+  }
   r.finish();
 }
 
@@ -52,8 +63,8 @@ void read_transport(const toml::table& root, TransportConfig& t, flexarm::Config
 
 int main(int argc, char** argv) {
   std::string config, clock = "lockstep", url, controller, switching, avsc, stats_path, git_commit = "unknown";
-  double peer_timeout = -1.0;
-  int cpu = -1;
+  double peer_timeout = -1.0, inject_us = 0.0;
+  int cpu = -1, inject_every = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](std::string& dst) {
@@ -81,6 +92,10 @@ int main(int argc, char** argv) {
         return fail(2, "--peer-timeout needs a positive number of seconds");
     } else if (a == "--stats") {
       if (!value(stats_path)) return fail(2, "--stats needs a file");
+    } else if (a == "--inject-load") {  // test hook: US:EVERY, busy-wait US in every EVERY-th cycle
+      if (!value(tmp) || std::sscanf(tmp.c_str(), "%lf:%d", &inject_us, &inject_every) != 2 || inject_us < 0 ||
+          inject_every < 1)
+        return fail(2, "--inject-load needs US:EVERY, e.g. 1500:100");
     } else if (a == "--cpu") {
       char* end = nullptr;
       if (!value(tmp) || (cpu = static_cast<int>(std::strtol(tmp.c_str(), &end, 10)), *end != '\0') || cpu < 0)
@@ -122,7 +137,8 @@ int main(int argc, char** argv) {
   if (!url.empty()) transport.url = url;
   if (peer_timeout > 0.0) transport.peer_timeout_s = peer_timeout;
 
-  flexarm::pin_to_cpu(cpu, "flexarm firmware");  // before LCM starts its receive thread
+  if (cpu >= 0) transport.rt.cpu = cpu;
+  flexarm::apply_realtime_setup(transport.rt, "flexarm firmware");  // before LCM starts its receive thread
   static flexarm::LcmBus bus;  // 64 KiB encode buffer: static storage, not the stack
   std::string err;
   if (!bus.open(transport.url, err)) return fail(4, err);
@@ -149,6 +165,7 @@ int main(int argc, char** argv) {
   if (!exec.wait_for_plant(transport.peer_timeout_s))
     return fail(3, "no sample from the plant within " + std::to_string(transport.peer_timeout_s) + " s of boot");
 
+  exec.set_injected_load(inject_us, inject_every);
   flexarm::ExecutiveOptions opts;
   opts.realtime = clock == "realtime";
   opts.peer_timeout_s = transport.peer_timeout_s;
@@ -161,10 +178,15 @@ int main(int argc, char** argv) {
                    "{\"cycles\": %" PRId64 ", \"samples_received\": %" PRId64 ", \"rejected_samples\": %" PRId64
                    ", \"lost_samples\": %" PRId64 ", \"commands_sent\": %" PRId64 ", \"publish_failures\": %" PRId64
                    ", \"cycle_slips\": %" PRId64 ", \"deadline_misses\": %" PRId64
-                   ", \"cycles_without_sample\": %" PRId64 ", \"max_exec_us\": %.3f, \"last_tick\": %" PRId64 "}\n",
+                   ", \"cycles_without_sample\": %" PRId64 ", \"max_exec_us\": %.3f, \"last_tick\": %" PRId64
+                   ", \"histogram\": {\"exec_us_p50\": %.0f, \"exec_us_p99\": %.0f, \"exec_us_p999\": %.0f"
+                   ", \"wake_latency_us_p50\": %.0f, \"wake_latency_us_p99\": %.0f, \"wake_latency_us_p999\": %.0f"
+                   ", \"wake_latency_us_max\": %.3f}}\n",
                    st.cycles, st.samples_received, st.rejected_samples, st.lost_samples, st.commands_sent,
                    st.publish_failures, st.cycle_slips, st.deadline_misses, st.cycles_without_sample, st.max_exec_us,
-                   st.last_tick);
+                   st.last_tick, st.exec_us.percentile(0.5), st.exec_us.percentile(0.99), st.exec_us.percentile(0.999),
+                   st.wake_latency_us.percentile(0.5), st.wake_latency_us.percentile(0.99),
+                   st.wake_latency_us.percentile(0.999), st.wake_latency_us.max());
       std::fclose(f);
     }
   }

@@ -38,6 +38,8 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.add_argument("--netns", help="run inside this existing network namespace (see `flexarm netns`)")
     p.add_argument("--peer-timeout", type=float, help="seconds without the peer before giving up (default 2)")
     p.add_argument("--no-report", action="store_true", help="skip plots and report.md")
+    p.add_argument("--inject-load", metavar="US:EVERY",
+                   help="overload test: the firmware busy-waits US microseconds in every EVERY-th cycle")
     p.add_argument("--no-pin", action="store_true",
                    help="do not pin plant and firmware to separate CPUs (pinned by default on >= 2 CPUs)")
     p.set_defaults(func=run, needs_venv=True)
@@ -60,7 +62,8 @@ def netns_prefix(netns: Optional[str]) -> list[str]:
 
 def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Optional[str], avsc: Optional[str],
             clock: str, duration: float, config: Optional[Path], netns: Optional[str],
-            peer_timeout: Optional[float], quiet: bool = False, pin: bool = True) -> dict[str, Any]:
+            peer_timeout: Optional[float], quiet: bool = False, pin: bool = True,
+            inject_load: Optional[str] = None) -> dict[str, Any]:
     """Runs one SIL and returns its metrics (also written to out/metrics.json)."""
     from .cmd_sim import _git_commit
     from .errors import FlexarmError
@@ -84,6 +87,8 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
     for flag, value in (("--controller", controller), ("--switching", switching), ("--avsc", avsc)):
         if value:
             firmware += [flag, value]
+    if inject_load:
+        firmware += ["--inject-load", inject_load]
     if pin and (os.cpu_count() or 1) >= 2:  # plant on CPU 0, firmware on CPU 1
         plant += ["--cpu", "0"]
         firmware += ["--cpu", "1"]
@@ -157,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
     build = ensure_built("release")
     m = sil_run(build, out, controller=args.controller, switching=args.switching, avsc=args.avsc, clock=args.clock,
                 duration=args.duration, config=args.config, netns=args.netns, peer_timeout=args.peer_timeout,
-                pin=not args.no_pin)
+                pin=not args.no_pin, inject_load=args.inject_load)
     if not args.no_report:
         from .lcmlog import read_log
         from .report import write_run_report

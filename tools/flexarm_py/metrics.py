@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FlexarmError
-from .lcmlog import COMMAND, TELEMETRY, TIMING, TRUTH, RunLog
+from .lcmlog import COMMAND, TIMING, TRUTH, RunLog
 
 WINDOW_START_S = 2.0
 
@@ -31,27 +31,46 @@ def settle_time(t: np.ndarray, err: np.ndarray, bound: float) -> float:
     return float(t[above[-1] + 1])
 
 
+def desired_pose(log: RunLog, t: np.ndarray) -> np.ndarray:
+    """Xc^d(t) of the run's [scenario] (from its run info; the paper's when absent)."""
+    import tomllib
+
+    scenario: dict[str, Any] = {}
+    for info in log.run_info:
+        if info["config_toml"]:
+            scenario = tomllib.loads(info["config_toml"]).get("scenario", {})
+            break
+    c = np.asarray(scenario.get("traj_center", [2.5, 4.0, 0.0]), dtype=float)
+    a = np.asarray(scenario.get("traj_amplitude", [0.1, 0.1, 0.1]), dtype=float)
+    w = float(scenario.get("traj_omega_rad_s", 2.0))
+    return np.column_stack([c[0] + a[0] * np.cos(w * t), c[1] + a[1] * np.sin(w * t), c[2] + a[2] * np.cos(w * t)])
+
+
 def compute_metrics(log: RunLog) -> dict[str, Any]:
-    truth, tm, cmd = log.channels[TRUTH], log.channels[TELEMETRY], log.channels[COMMAND]
-    n = min(truth["tick"].size, tm["tick"].size, cmd["tick"].size)
-    if n < 2:
-        raise FlexarmError("log holds fewer than 2 complete ticks")
-    if not (np.array_equal(truth["tick"][:n], tm["tick"][:n]) and np.array_equal(truth["tick"][:n], cmd["tick"][:n])):
-        raise FlexarmError("truth, telemetry and command ticks do not line up")
-    t = truth["t_s"][:n]
-    err = truth["payload_pose"][:n] - tm["xc_des"][:n]
+    """Tracking, vibration and grasp from the plant's truth at every tick; effort from the
+    commands the firmware sent (in real time it may skip samples: commands keep their ticks)."""
+    for ch in (TRUTH, COMMAND):
+        if ch not in log.channels:
+            raise FlexarmError(f"log has no {ch} messages")
+    truth, cmd = log.channels[TRUTH], log.channels[COMMAND]
+    n = truth["tick"].size
+    if n < 2 or cmd["tick"].size < 2:
+        raise FlexarmError("log holds fewer than 2 ticks")
+    t = truth["t_s"]
+    err = truth["payload_pose"] - desired_pose(log, t)
     pos_mm = 1e3 * np.hypot(err[:, 0], err[:, 1])
     att_mrad = 1e3 * np.abs(err[:, 2])
     w = t >= WINDOW_START_S
     if not w.any():
         raise FlexarmError(f"run shorter than the {WINDOW_START_S} s transient window")
-    tw = t[w]
-    span = max(float(tw[-1] - tw[0]), 1e-12)
-    eta_mm = 1e3 * truth["q"][:n, 6:8]
-    tau = cmd["tau_Nm"][:n]
-    fm = cmd["fm_N"][:n]
-    fc = truth["contact_force_N"][:n]
-    mom = truth["momentum"][:n]
+    eta_mm = 1e3 * truth["q"][:, 6:8]
+    fc = truth["contact_force_N"]
+    mom = truth["momentum"]
+    wc = cmd["t_s"] >= WINDOW_START_S
+    tau = cmd["tau_Nm"]
+    fm = cmd["fm_N"]
+    tc = cmd["t_s"][wc]
+    span = max(float(tc[-1] - tc[0]), 1e-12) if tc.size > 1 else 1e-12
     return {
         "tracking": {
             "pos_rms_mm": _rms(pos_mm[w]),
@@ -73,9 +92,9 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
             "fg_max_after_1s_N": float(fc[t >= 1.0].max()),
         },
         "effort": {
-            "tau_rms_Nm": [_rms(tau[w, i]) for i in range(3)],
-            "tau_tv_Nm_per_s": float(np.abs(np.diff(tau[w], axis=0)).sum() / span),
-            "fm_rms_N": [_rms(fm[w, i]) for i in range(2)],
+            "tau_rms_Nm": [_rms(tau[wc, i]) for i in range(3)],
+            "tau_tv_Nm_per_s": float(np.abs(np.diff(tau[wc], axis=0)).sum() / span),
+            "fm_rms_N": [_rms(fm[wc, i]) for i in range(2)],
             "tau_max_Nm": [float(np.abs(tau[:, i]).max()) for i in range(3)],
         },
         "momentum_drift": {
