@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import re
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 from dataclasses import dataclass
 from typing import Optional
 
@@ -70,6 +74,26 @@ def _ctest(tree: str, extra: tuple[str, ...], regex: Optional[str]) -> Result:
     return Result(tree, total - failed, failed, rc == 0)
 
 
+def _cross_build_determinism() -> Result:
+    """The in-process harness of the Release and the sanitizer build write byte-identical
+    logs: floating-point contraction and fast-math are off, no -march (docs/model.md)."""
+    digests: dict[str, str] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for tree, _ in _TREES:
+            out = Path(tmp) / tree
+            out.mkdir()
+            sim = build_dir(tree) / "plant_sil" / "flexarm_sim"
+            r = subprocess.run([str(sim), "--out", str(out), "--duration", "3", "--quiet", "--git-commit", "x",
+                                "--tool-versions", "x"], capture_output=True, text=True)
+            if r.returncode != 0:
+                return Result("determinism", 0, 1, False, note=f"{tree} sim failed: {r.stderr.strip()[-500:]}")
+            digests[tree] = hashlib.sha256((out / "sim.lcmlog").read_bytes()).hexdigest()
+    same = len(set(digests.values())) == 1
+    log("release and asan in-process logs " + ("identical" if same else "DIFFER") + ": " +
+        ", ".join(f"{t} {d[:16]}" for t, d in digests.items()))
+    return Result("determinism", 1 if same else 0, 0 if same else 1, same)
+
+
 def run(args: argparse.Namespace) -> int:
     trees = _TREES[:1] if args.release_only else _TREES
     for name, _ in trees:
@@ -78,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
         except FlexarmError as e:
             raise FlexarmError(f"build of build/{name} failed: {e}", e.exit_code or 1)
     results = [_ctest(name, extra, args.regex) for name, extra in trees]
+    if not args.release_only and args.regex is None:
+        results.append(_cross_build_determinism())
 
     # One summary line per tree, then the total, as plain "N passed, N failed" lines.
     print()

@@ -1,0 +1,41 @@
+"""Deterministic cost budget: instructions per controller step and per plant tick, counted
+by callgrind over 2000 steps of the paper scenario (repeatable, unlike seconds). The budgets
+were set from today's measurement (11.7 k and 28.2 k instructions, g++ 12 -O3) with ~7 %
+headroom: a change that makes the loop materially more expensive fails here."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", Path(__file__).resolve().parents[2] / "build" / "release"))
+COST = BUILD / "tests" / "bench" / "flexarm_cost"
+STEPS = 2000
+BUDGET = {"controller": 12_500, "plant": 30_000}
+
+
+def instructions_per_step(what: str) -> float:
+    r = subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no", "--callgrind-out-file=/dev/null",
+                        str(COST), what, str(STEPS)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    m = re.search(r"Collected : (\d+)", r.stderr)
+    assert m, r.stderr[-2000:]
+    return int(m.group(1)) / STEPS
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
+@pytest.mark.parametrize("what", sorted(BUDGET))
+def test_instruction_budget(what: str) -> None:
+    n = instructions_per_step(what)
+    assert n <= BUDGET[what], f"{what}: {n:.0f} instructions per step, budget {BUDGET[what]}"
+    assert n >= 0.5 * BUDGET[what], f"{what}: {n:.0f} instructions: is the loop still being measured?"
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
+def test_counts_are_repeatable() -> None:
+    assert instructions_per_step("controller") == instructions_per_step("controller")
