@@ -120,6 +120,7 @@ def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dic
             "exec_us_max": float(ex.max()),
             "wake_latency_us_p50": float(np.percentile(lat, 50)),
             "wake_latency_us_p99": float(np.percentile(lat, 99)),
+            "wake_latency_us_p999": float(np.percentile(lat, 99.9)),
             "wake_latency_us_max": float(lat.max()),
             "cycle_slips": int(firmware_stats.get("cycle_slips", timing["cycle_slips"][-1])),
             "deadline_misses": int(firmware_stats.get("deadline_misses", timing["deadline_misses"][-1])),
