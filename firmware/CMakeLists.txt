@@ -52,3 +52,7 @@ target_link_libraries(flexarm_executive PUBLIC flexarm_io)
 # The flight computer's process.
 add_executable(flexarm_firmware app/firmware_main.cpp)
 target_link_libraries(flexarm_firmware PRIVATE flexarm_executive)
+
+# Replay of a recorded run's samples through the controller step (`tools/flexarm replay`).
+add_executable(flexarm_replay app/replay_main.cpp)
+target_link_libraries(flexarm_replay PRIVATE flexarm_io)

@@ -69,6 +69,7 @@ struct Receiver {
   static void on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
     auto* r = static_cast<Receiver*>(self);
     r->log->write_raw(ch, data, size, wall_utime());
+    ++r->received;  // every command message; the bad ones are also counted as rejected
     if (r->msg.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
       ++r->rejected;
       return;
@@ -84,7 +85,6 @@ struct Receiver {
     }
     r->latest = c;
     r->latest_tick = c.tick;
-    ++r->received;
   }
   static void on_other(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
     auto* r = static_cast<Receiver*>(self);

@@ -37,15 +37,17 @@ bool FirmwareExecutive::boot(std::string& err) {
          bus_.subscribe(kChannelRunControl, &FirmwareExecutive::on_control, this, 16, err);
 }
 
+// Every sample is validated as it arrives, so a bad one can neither displace a good one
+// nor go uncounted; the newest valid sample waits for the next cycle.
 void FirmwareExecutive::on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
   auto* ex = static_cast<FirmwareExecutive*>(self);
+  ++ex->stats_.samples_received;
   if (ex->m_sample_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
     ++ex->stats_.rejected_samples;  // wrong type, truncated or corrupted
     return;
   }
   from_lcm(ex->m_sample_, ex->incoming_);
-  ex->incoming_new_ = true;
-  ++ex->stats_.samples_received;
+  ex->accept(ex->incoming_);
 }
 
 void FirmwareExecutive::on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
@@ -56,26 +58,17 @@ void FirmwareExecutive::on_control(const char*, const std::uint8_t* data, std::u
     ex->stop_ = true;
 }
 
-// Moves the newest received sample to current_ if it passes validation.
-void FirmwareExecutive::accept_pending(bool lockstep) {
-  if (!incoming_new_) return;
-  incoming_new_ = false;
+void FirmwareExecutive::accept(const SensorSample& in) {
   const double rate = controller_.params().scenario.rate_hz;
-  switch (validate_sample(incoming_, stats_.last_tick, rate)) {
-    case SampleVerdict::kAccept:
-      if (stats_.last_tick >= 0 && incoming_.tick > stats_.last_tick + 1)
-        stats_.lost_samples += incoming_.tick - stats_.last_tick - 1;
-      (void)lockstep;
-      current_ = incoming_;
-      current_new_ = true;
-      stats_.last_tick = incoming_.tick;
-      break;
-    case SampleVerdict::kNonFinite:
-    case SampleVerdict::kStale:
-    case SampleVerdict::kBadTime:
-      ++stats_.rejected_samples;
-      break;
+  if (validate_sample(in, stats_.last_tick, rate) != SampleVerdict::kAccept) {
+    ++stats_.rejected_samples;  // non-finite, stale (duplicate, reordered) or bad time stamp
+    return;
   }
+  if (stats_.last_tick >= 0 && in.tick > stats_.last_tick + 1) stats_.lost_samples += in.tick - stats_.last_tick - 1;
+  if (current_new_) ++stats_.superseded_samples;  // a newer sample came before the cycle ran
+  current_ = in;
+  current_new_ = true;
+  stats_.last_tick = in.tick;
 }
 
 bool FirmwareExecutive::wait_for_plant(double timeout_s) {
@@ -92,7 +85,7 @@ bool FirmwareExecutive::wait_for_plant(double timeout_s) {
     const std::int64_t next = monotonic_ns() + kHeartbeatPeriodNs;
     for (std::int64_t now = monotonic_ns(); now < next; now = monotonic_ns()) {
       if (bus_.wait_and_handle((next - now) / 1000 + 1) < 0) return false;
-      if (incoming_new_ || stop_) return true;
+      if (current_new_ || stop_) return true;
     }
   }
   return false;
@@ -138,13 +131,11 @@ ExecutiveExit FirmwareExecutive::run(const ExecutiveOptions& opts) {
 }
 
 bool FirmwareExecutive::lockstep_step(std::int64_t timeout_us) {
-  accept_pending(true);
   if (!current_new_) {
     if (bus_.wait_and_handle(timeout_us) < 0) {
       bus_error_ = true;
       return false;
     }
-    accept_pending(true);
     if (!current_new_) return false;
   }
   current_new_ = false;
@@ -184,7 +175,6 @@ ExecutiveExit FirmwareExecutive::run_realtime(const ExecutiveOptions& opts) {
     }
     const std::int64_t start = monotonic_ns();
     if (bus_.drain() < 0) return ExecutiveExit::kBusError;
-    accept_pending(false);
     if (stop_) return ExecutiveExit::kStopped;
     if (current_new_) {
       current_new_ = false;

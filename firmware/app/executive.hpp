@@ -41,6 +41,7 @@ struct ExecutiveStats {
   std::int64_t cycle_slips = 0;
   std::int64_t deadline_misses = 0;
   std::int64_t cycles_without_sample = 0;
+  std::int64_t superseded_samples = 0;  // accepted, then replaced by a newer one before a cycle used it
   double max_exec_us = 0.0;
   std::int64_t last_tick = -1;
   TimingHistogram exec_us;          // per cycle, fixed buffers
@@ -77,7 +78,7 @@ class FirmwareExecutive {
  private:
   static void on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
   static void on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
-  void accept_pending(bool lockstep);
+  void accept(const SensorSample& in);
   ExecutiveExit run_lockstep(const ExecutiveOptions& opts);
   ExecutiveExit run_realtime(const ExecutiveOptions& opts);
 
@@ -85,9 +86,8 @@ class FirmwareExecutive {
   ControllerState state_;
   LcmBus& bus_;
   ExecutiveStats stats_;
-  // Latest raw sample from the receive handler, and the accepted one.
+  // Decode buffer of the receive handler, and the newest accepted sample.
   SensorSample incoming_;
-  bool incoming_new_ = false;
   SensorSample current_;
   bool current_new_ = false;
   bool stop_ = false;

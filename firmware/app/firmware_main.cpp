@@ -165,6 +165,8 @@ int main(int argc, char** argv) {
   if (!exec.wait_for_plant(transport.peer_timeout_s))
     return fail(3, "no sample from the plant within " + std::to_string(transport.peer_timeout_s) + " s of boot");
 
+  // Once more, now that the plant is certainly listening: the run log records it.
+  bus.publish(flexarm::kChannelRunInfo, info);
   exec.set_injected_load(inject_us, inject_every);
   flexarm::ExecutiveOptions opts;
   opts.realtime = clock == "realtime";
@@ -178,12 +180,13 @@ int main(int argc, char** argv) {
                    "{\"cycles\": %" PRId64 ", \"samples_received\": %" PRId64 ", \"rejected_samples\": %" PRId64
                    ", \"lost_samples\": %" PRId64 ", \"commands_sent\": %" PRId64 ", \"publish_failures\": %" PRId64
                    ", \"cycle_slips\": %" PRId64 ", \"deadline_misses\": %" PRId64
-                   ", \"cycles_without_sample\": %" PRId64 ", \"max_exec_us\": %.3f, \"last_tick\": %" PRId64
+                   ", \"cycles_without_sample\": %" PRId64 ", \"superseded_samples\": %" PRId64 ", \"max_exec_us\": %.3f, \"last_tick\": %" PRId64
                    ", \"histogram\": {\"exec_us_p50\": %.0f, \"exec_us_p99\": %.0f, \"exec_us_p999\": %.0f"
                    ", \"wake_latency_us_p50\": %.0f, \"wake_latency_us_p99\": %.0f, \"wake_latency_us_p999\": %.0f"
                    ", \"wake_latency_us_max\": %.3f}}\n",
                    st.cycles, st.samples_received, st.rejected_samples, st.lost_samples, st.commands_sent,
-                   st.publish_failures, st.cycle_slips, st.deadline_misses, st.cycles_without_sample, st.max_exec_us,
+                   st.publish_failures, st.cycle_slips, st.deadline_misses, st.cycles_without_sample, st.superseded_samples,
+                   st.max_exec_us,
                    st.last_tick, st.exec_us.percentile(0.5), st.exec_us.percentile(0.99), st.exec_us.percentile(0.999),
                    st.wake_latency_us.percentile(0.5), st.wake_latency_us.percentile(0.99),
                    st.wake_latency_us.percentile(0.999), st.wake_latency_us.max());
