@@ -225,9 +225,12 @@ int main(int argc, char** argv) {
 
   flexarm::run_info_t info;
   info.config_toml = config_text;
-  info.gain_hash = "";
+  char gain_hash[32];
+  std::snprintf(gain_hash, sizeof gain_hash, "%016" PRIx64, flexarm::compiled_avsc_design_hash());
+  info.gain_hash = gain_hash;  // of the firmware built with this plant
   info.git_commit = git_commit;
-  info.tool_versions = "flexarm_plant_sil";
+  info.tool_versions = "flexarm_plant_sil, lcm " + std::to_string(LCM_MAJOR_VERSION) + "." +
+                       std::to_string(LCM_MINOR_VERSION) + "." + std::to_string(LCM_MICRO_VERSION);
   info.role = "plant clock=" + clock + (no_dist ? " disturbances=off" : "");
   log.write(flexarm::kChannelRunInfo, info, wall_utime());  // the log begins with the run info
 

@@ -10,6 +10,7 @@ endfunction()
 
 flexarm_gtest(test_plant_physics SOURCES test_plant_physics.cpp LIBS flexarm_plant)
 flexarm_gtest(test_config SOURCES test_config.cpp LIBS flexarm_plant)
+flexarm_gtest(test_sensors SOURCES test_sensors.cpp LIBS flexarm_plant)
 target_compile_definitions(test_config PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Malloc counting interposes malloc: not under ASan, which owns it.
