@@ -361,7 +361,9 @@ int main(int argc, char** argv) {
   stop.tick = n_ticks;
   rx.firmware_alive = false;
   bus.publish(flexarm::kChannelRunControl, stop);
-  bus.wait_and_handle(50000);  // the last telemetry (and our own STOP, logged on the way back)
+  // Collect the firmware's last telemetry and timing batches (and our own STOP on the way back).
+  for (const std::int64_t until = flexarm::monotonic_ns() + 100000000; flexarm::monotonic_ns() < until;)
+    if (bus.wait_and_handle((until - flexarm::monotonic_ns()) / 1000 + 1) < 0) break;
   log.close();
   std::sort(rtt_us.begin(), rtt_us.end());
   auto pct = [&](double p) {

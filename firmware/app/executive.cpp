@@ -105,14 +105,14 @@ void FirmwareExecutive::cycle(const SensorSample& s, std::int64_t start_ns, doub
     ++stats_.publish_failures;
   const int n = m_tm_batch_.count;
   to_lcm(controller_.params(), tm_, m_tm_batch_.records[n]);
-  timing_telemetry_t& tr = m_timing_batch_.records[n];
-  m_tm_batch_.count = m_timing_batch_.count = n + 1;
-  if (n + 1 == batch_) flush_telemetry();
+  // Execution time: sample handling, controller step, command out. The telemetry batch
+  // goes out after the record is complete, so its publishing time is not in the record.
   const double exec_us = static_cast<double>(monotonic_ns() - start_ns) * 1e-3;
   if (exec_us > stats_.max_exec_us) stats_.max_exec_us = exec_us;
   stats_.exec_us.add(exec_us);
   stats_.wake_latency_us.add(latency_us);
   ++stats_.cycles;
+  timing_telemetry_t& tr = m_timing_batch_.records[n];
   tr.tick = s.tick;
   tr.exec_us = exec_us;
   tr.wake_latency_us = latency_us;
@@ -124,6 +124,8 @@ void FirmwareExecutive::cycle(const SensorSample& s, std::int64_t start_ns, doub
   tr.samples_received = stats_.samples_received;
   tr.commands_sent = stats_.commands_sent;
   tr.max_exec_us = stats_.max_exec_us;
+  m_tm_batch_.count = m_timing_batch_.count = n + 1;
+  if (n + 1 == batch_) flush_telemetry();
 }
 
 ExecutiveExit FirmwareExecutive::run(const ExecutiveOptions& opts) {
