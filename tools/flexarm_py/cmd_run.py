@@ -100,7 +100,7 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
         cmd.append("--setup-netns")
     env = {**os.environ, "PYTHONPATH": str(REPO / "tools")}
     log(f"SIL {clock}: plant + firmware ({controller or 'config'}) over LCM for {duration:g} s -> {out}")
-    rc = subprocess.run(cmd, env=env).returncode
+    rc = _run_forwarding_signals(cmd, env)
     if rc != 0:
         raise FlexarmError(f"SIL run failed (exit {rc}); the log so far is in {out / 'run.lcmlog'}")
     runlog = read_log(out / "run.lcmlog", build)
@@ -121,6 +121,27 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     return metrics
+
+
+def _run_forwarding_signals(cmd: list[str], env: dict[str, str]) -> int:
+    """Runs the supervisor; SIGTERM or SIGINT to us is passed on, so it stops its children."""
+    import signal
+
+    proc = subprocess.Popen(cmd, env=env)
+
+    def forward(signum: int, frame: object) -> None:
+        proc.send_signal(signal.SIGTERM)
+
+    old = {s: signal.signal(s, forward) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        while True:
+            try:
+                return proc.wait()
+            except InterruptedError:
+                continue
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def print_summary(m: dict[str, Any], out: Path) -> None:

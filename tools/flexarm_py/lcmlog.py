@@ -71,6 +71,7 @@ class RunLog:
     run_info: list[dict[str, str]] = field(default_factory=list)
     digest: str = ""
     counts: dict[str, int] = field(default_factory=dict)
+    undecodable: dict[str, int] = field(default_factory=dict)  # e.g. injected garbage, kept out of the arrays
 
 
 def read_log(path: Path, build_dir: Path) -> RunLog:
@@ -91,7 +92,11 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
         if ch in DIGEST_CHANNELS:
             sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + ev.data)
         if ch in decoders:
-            msg = decoders[ch].decode(ev.data)
+            try:
+                msg = decoders[ch].decode(ev.data)
+            except (ValueError, struct.error, EOFError):
+                out.undecodable[ch] = out.undecodable.get(ch, 0) + 1
+                continue
             for rec in (msg.records[:msg.count] if ch in BATCHED else (msg,)):
                 for k in _FIELDS[ch]:
                     rows[ch][k].append(getattr(rec, k))

@@ -52,7 +52,11 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
     for ch in (TRUTH, COMMAND):
         if ch not in log.channels:
             raise FlexarmError(f"log has no {ch} messages")
-    truth, cmd = log.channels[TRUTH], log.channels[COMMAND]
+    truth = log.channels[TRUTH]
+    # The commands the plant accepted: strictly increasing ticks (duplicates are rejected).
+    cmd_all = log.channels[COMMAND]
+    keep = cmd_all["tick"] > np.maximum.accumulate(np.concatenate(([-1], cmd_all["tick"][:-1])))
+    cmd = {k: v[keep] for k, v in cmd_all.items()}
     n = truth["tick"].size
     if n < 2 or cmd["tick"].size < 2:
         raise FlexarmError("log holds fewer than 2 ticks")

@@ -41,7 +41,16 @@ def stop(p: subprocess.Popen[bytes]) -> None:
             p.wait()
 
 
+class Terminated(Exception):
+    pass
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
 def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float) -> int:
+    signal.signal(signal.SIGTERM, _on_sigterm)  # a CI timeout or `kill` still stops the children
     plant = subprocess.Popen(plant_cmd)
     firmware = subprocess.Popen(firmware_cmd)
     procs = {"plant": plant, "firmware": firmware}
@@ -73,6 +82,9 @@ def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float
             time.sleep(POLL_S)
     except KeyboardInterrupt:
         rc = 130
+    except Terminated:
+        print("flexarm run: terminated; stopping plant and firmware", file=sys.stderr)
+        rc = 143
     finally:
         for p in procs.values():
             stop(p)
