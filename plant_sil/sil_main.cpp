@@ -190,6 +190,7 @@ int main(int argc, char** argv) {
     flexarm::TableReader rt(r.subtable("realtime"), "transport.realtime", errors);
     plant_rt.cpu = static_cast<int>(rt.integer("plant_cpu", plant_rt.cpu, -1, 1023));
     rt.integer("firmware_cpu", -1, -1, 1023);  // the firmware's keys
+    rt.number("firmware_phase", 0.25, 0.0, 0.8);
     plant_rt.fifo_priority = static_cast<int>(rt.integer("fifo_priority", plant_rt.fifo_priority, 0, 99));
     plant_rt.lock_memory = rt.boolean("lock_memory", plant_rt.lock_memory);
     plant_rt.prefault_stack_kb = static_cast<int>(rt.integer("prefault_stack_kb", plant_rt.prefault_stack_kb, 0, 1024));

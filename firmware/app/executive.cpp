@@ -166,7 +166,10 @@ ExecutiveExit FirmwareExecutive::run_realtime(const ExecutiveOptions& opts) {
   const double rate = controller_.params().scenario.rate_hz;
   const std::int64_t period_ns = static_cast<std::int64_t>(1e9 / rate + 0.5);
   const std::int64_t timeout_ns = static_cast<std::int64_t>(opts.peer_timeout_s * 1e9);
-  const std::int64_t t0 = monotonic_ns() + period_ns;
+  // Phase: we enter right after sample 0 arrived; the plant publishes sample k one period
+  // later each time, so waking `phase` of a period after that leaves room for delivery
+  // and still returns the command well before the plant applies it (at 0.9 period).
+  const std::int64_t t0 = monotonic_ns() + static_cast<std::int64_t>(opts.phase * static_cast<double>(period_ns));
   std::int64_t k = 0;
   std::int64_t last_start = t0;
   std::int64_t last_heard = monotonic_ns();

@@ -23,6 +23,7 @@ namespace flexarm {
 struct ExecutiveOptions {
   bool realtime = false;
   double peer_timeout_s = 2.0;    // no sample for this long: stop with an error
+  double phase = 0.25;            // real time: cycle start after the sample's arrival, in periods
   // Test hook for the overload test: busy-wait this long in every `inject_every`-th cycle.
   double inject_load_us = 0.0;
   int inject_every = 0;

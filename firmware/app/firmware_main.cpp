@@ -39,6 +39,7 @@ struct TransportConfig {
   double peer_timeout_s = 2.0;
   int telemetry_batch = 10;
   flexarm::RealtimeSetup rt;
+  double phase = 0.25;
 };
 
 void read_transport(const toml::table& root, TransportConfig& t, flexarm::ConfigErrors& errors) {
@@ -54,6 +55,7 @@ void read_transport(const toml::table& root, TransportConfig& t, flexarm::Config
     t.rt.fifo_priority = static_cast<int>(rt.integer("fifo_priority", t.rt.fifo_priority, 0, 99));
     t.rt.lock_memory = rt.boolean("lock_memory", t.rt.lock_memory);
     t.rt.prefault_stack_kb = static_cast<int>(rt.integer("prefault_stack_kb", t.rt.prefault_stack_kb, 0, 1024));
+    t.phase = rt.number("firmware_phase", t.phase, 0.0, 0.8);
     rt.finish();
   }
   r.finish();
@@ -171,6 +173,7 @@ int main(int argc, char** argv) {
   flexarm::ExecutiveOptions opts;
   opts.realtime = clock == "realtime";
   opts.peer_timeout_s = transport.peer_timeout_s;
+  opts.phase = transport.phase;
   const flexarm::ExecutiveExit why = exec.run(opts);
   exec.flush_telemetry();
   const flexarm::ExecutiveStats& st = exec.stats();
