@@ -415,18 +415,23 @@ def test_lcm_logplayer_plays_the_run_log(sil: SilRun, lcm_module: ModuleType) ->
 
 @needs_netns
 def test_realtime_run_completes(tmp_path: Path) -> None:
+    """10 s at 1 kHz with its timing figures (no jitter assertions: the machine is noisy)."""
     out = tmp_path / "rt"
-    r = front_door("run", "--clock", "realtime", "--duration", "3", "--out", str(out), "--no-report")
+    r = front_door("run", "--clock", "realtime", "--duration", "10", "--out", str(out))
     fw = (out / "firmware_stats.json").read_text() if (out / "firmware_stats.json").exists() else "(none)"
     assert r.rc == 0, f"realtime run failed (exit {r.rc}):\n{r.stderr[-2000:]}\nfirmware stats: {fw}"
     assert "Traceback" not in r.stderr
     m = json.loads((out / "metrics.json").read_text())
     check_required_keys(m)
-    assert m["ticks"] == 3000, m["ticks"]
+    assert m["ticks"] == 10000, m["ticks"]
     assert m["configuration"]["clock"] == "realtime", m["configuration"]
-    assert m["timing"]["exec_us_p50"] > 0, m["timing"]
+    for key in ("exec_us_p50", "exec_us_p99", "exec_us_max", "wake_latency_us_p50", "wake_latency_us_p99"):
+        assert m["timing"][key] > 0, m["timing"]
     assert 0.5 < m["realtime_factor"] < 1.5, m["realtime_factor"]
-    assert 2.5 < r.elapsed_s < 60, r.elapsed_s
+    assert 9.5 < r.elapsed_s < 90, r.elapsed_s
+    # The report of a real-time run has the timing panel (histogram and time series).
+    assert (out / "plots" / "timing.png").stat().st_size > 10_000
+    assert "timing.png" in (out / "report.md").read_text()
 
 
 # --- 5. faults ------------------------------------------------------------------------------
