@@ -45,7 +45,7 @@ target_include_directories(flexarm_io INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(flexarm_io INTERFACE flexarm_control flexarm_lcm_types)
 
 # LCM transport wrapper and the firmware's executive (rate group).
-add_library(flexarm_executive STATIC io/lcm_bus.cpp app/executive.cpp)
+add_library(flexarm_executive STATIC io/lcm_bus.cpp io/transport_config.cpp app/executive.cpp)
 target_include_directories(flexarm_executive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(flexarm_executive PUBLIC flexarm_io)
 

@@ -17,14 +17,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <algorithm>
-#include <fstream>
 #include <vector>
-#include <sstream>
 #include <string>
 #include <toml++/toml.h>
 
 #include <flexarm/actuator_cmd_t.hpp>
-#include <flexarm/plant_truth_t.hpp>
 #include <flexarm/run_control_t.hpp>
 #include <flexarm/run_info_t.hpp>
 #include <flexarm/sensor_sample_t.hpp>
@@ -32,8 +29,10 @@
 #include "app/executive.hpp"
 #include "app/realtime_setup.hpp"
 #include "event_log.hpp"
+#include "truth_message.hpp"
 #include "io/lcm_bus.hpp"
 #include "io/lcm_messages.hpp"
+#include "io/transport_config.hpp"
 #include "plant_config.hpp"
 
 namespace {
@@ -165,38 +164,18 @@ int main(int argc, char** argv) {
   }
   if (log_path.empty()) return fail(2, "--log FILE is required");
 
-  std::string config_text;
-  if (!config.empty()) {
-    std::ifstream f(config);
-    if (!f) return fail(2, config + ": cannot open configuration file");
-    std::stringstream ss;
-    ss << f.rdbuf();
-    config_text = ss.str();
-  }
+  std::string config_text, read_err;
+  if (!flexarm::read_text_file(config, config_text, read_err)) return fail(2, read_err);
   flexarm::ConfigErrors errors;
   flexarm::PlantConfig cfg;
   flexarm::ConfigDocument doc;
   if (!doc.load_string(config_text, errors)) return fail(2, "invalid configuration:\n" + errors.joined());
   flexarm::read_plant_config(doc.root(), cfg, errors);
-  std::string lcm_url = flexarm::kDefaultLcmUrl;
-  double timeout_s = 2.0;
-  flexarm::RealtimeSetup plant_rt;
-  {
-    flexarm::TableReader r(doc.root()["transport"].as_table(), "transport", errors);
-    r.choice("kind", "lcm", {"lcm", "can"});
-    lcm_url = r.text("lcm_url", lcm_url);
-    timeout_s = r.number("peer_timeout_s", timeout_s, 0.01, 3600.0);
-    r.integer("telemetry_batch", 10, 1, 10);  // the firmware's key
-    flexarm::TableReader rt(r.subtable("realtime"), "transport.realtime", errors);
-    plant_rt.cpu = static_cast<int>(rt.integer("plant_cpu", plant_rt.cpu, -1, 1023));
-    rt.integer("firmware_cpu", -1, -1, 1023);  // the firmware's keys
-    rt.number("firmware_phase", 0.25, 0.0, 0.8);
-    plant_rt.fifo_priority = static_cast<int>(rt.integer("fifo_priority", plant_rt.fifo_priority, 0, 99));
-    plant_rt.lock_memory = rt.boolean("lock_memory", plant_rt.lock_memory);
-    plant_rt.prefault_stack_kb = static_cast<int>(rt.integer("prefault_stack_kb", plant_rt.prefault_stack_kb, 0, 1024));
-    rt.finish();
-    r.finish();
-  }
+  flexarm::TransportConfig transport;
+  flexarm::read_transport_config(doc.root(), transport, errors);
+  std::string lcm_url = transport.lcm_url;
+  double timeout_s = transport.peer_timeout_s;
+  flexarm::RealtimeSetup plant_rt = transport.plant_rt;
   if (!errors.ok()) return fail(2, "invalid configuration " + config + ":\n" + errors.joined());
   if (!url.empty()) lcm_url = url;
   if (peer_timeout > 0.0) timeout_s = peer_timeout;
@@ -251,7 +230,6 @@ int main(int argc, char** argv) {
   flexarm::SensorSample sample;
   flexarm::sensor_sample_t m_sample;
   flexarm::plant_truth_t m_truth;
-  flexarm::PlantOutputs po;
   std::int64_t samples_sent = 0, stale_ticks = 0, max_cmd_age = 0;
   flexarm::ActuatorCommand safe;  // zero torques and modal forces; gripper holds its squeeze
   const std::int64_t t_start = flexarm::monotonic_ns() + period_ns;
@@ -272,21 +250,7 @@ int main(int argc, char** argv) {
     }
     if (realtime) sleep_until(t_start + k * period_ns);
     const double t = cfg.scenario.tick_time(k);
-    plant.outputs(state, po);
-    m_truth.tick = k;
-    m_truth.t_s = t;
-    for (int i = 0; i < flexarm::kNqPlant; ++i) {
-      m_truth.q[i] = state.q(i);
-      m_truth.qd[i] = state.qd(i);
-    }
-    for (int i = 0; i < 3; ++i) {
-      m_truth.payload_pose[i] = po.payload_pose(i);
-      m_truth.momentum[i] = po.momentum(i);
-    }
-    m_truth.contact_force_N = po.contact_force_N;
-    m_truth.energy_J = po.kinetic_energy_J + po.potential_energy_J;
-    m_truth.work_actuators_J = state.work_actuators_J;
-    m_truth.work_nonconservative_J = state.work_nonconservative_J;
+    flexarm::to_truth_message(plant, state, k, t, m_truth);
     log.write(flexarm::kChannelTruth, m_truth, wall_utime());  // truth goes to the log only
     sensors.measure(plant, state, k, t, sample);
     flexarm::to_lcm(sample, m_sample);

@@ -7,14 +7,12 @@
 #include <cstdio>
 #include <cstring>
 #include <flexarm/ctrl_telemetry_batch_t.hpp>
-#include <flexarm/plant_truth_t.hpp>
 #include <flexarm/run_info_t.hpp>
-#include <fstream>
-#include <sstream>
 #include <string>
 
 #include "closed_loop.hpp"
 #include "event_log.hpp"
+#include "truth_message.hpp"
 #include "config/controller_config.hpp"
 #include "io/lcm_messages.hpp"
 
@@ -81,14 +79,8 @@ int main(int argc, char** argv) {
     return fail("--out DIR is required");
   }
 
-  std::string config_text;
-  if (!config.empty()) {
-    std::ifstream f(config);
-    if (!f) return fail(config + ": cannot open configuration file");
-    std::stringstream ss;
-    ss << f.rdbuf();
-    config_text = ss.str();
-  }
+  std::string config_text, read_err;
+  if (!flexarm::read_text_file(config, config_text, read_err)) return fail(read_err);
   flexarm::ConfigErrors errors;
   flexarm::PlantConfig plant_cfg;
   flexarm::ControllerParams ctrl;
@@ -134,28 +126,13 @@ int main(int argc, char** argv) {
   flexarm::ctrl_telemetry_batch_t m_tm;  // same batching as the firmware's (10 cycles)
   m_tm.count = 0;
   flexarm::plant_truth_t m_truth;
-  flexarm::PlantOutputs po;
   const auto wall0 = std::chrono::steady_clock::now();
   long long next_report = n_ticks / 10;
   for (long long k = 0; k < n_ticks; ++k) {
     loop.step();
     const flexarm::PlantState& s = loop.state_at_sample();
     const std::int64_t utime = std::llround(plant_cfg.scenario.tick_time(k) * 1e6);
-    loop.plant().outputs(s, po);
-    m_truth.tick = k;
-    m_truth.t_s = plant_cfg.scenario.tick_time(k);
-    for (int i = 0; i < flexarm::kNqPlant; ++i) {
-      m_truth.q[i] = s.q(i);
-      m_truth.qd[i] = s.qd(i);
-    }
-    for (int i = 0; i < 3; ++i) {
-      m_truth.payload_pose[i] = po.payload_pose(i);
-      m_truth.momentum[i] = po.momentum(i);
-    }
-    m_truth.contact_force_N = po.contact_force_N;
-    m_truth.energy_J = po.kinetic_energy_J + po.potential_energy_J;
-    m_truth.work_actuators_J = s.work_actuators_J;
-    m_truth.work_nonconservative_J = s.work_nonconservative_J;
+    flexarm::to_truth_message(loop.plant(), s, k, plant_cfg.scenario.tick_time(k), m_truth);
     flexarm::to_lcm(loop.sample(), m_sample);
     flexarm::to_lcm(loop.command(), m_cmd);
     flexarm::to_lcm(ctrl, loop.telemetry(), m_tm.records[m_tm.count++]);

@@ -7,8 +7,6 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <toml++/toml.h>
 
@@ -18,6 +16,7 @@
 #include "app/realtime_setup.hpp"
 #include "config/controller_config.hpp"
 #include "io/lcm_messages.hpp"
+#include "io/transport_config.hpp"
 
 namespace {
 
@@ -32,33 +31,6 @@ void usage(FILE* out) {
                "                        [--controller ntsmc|smc] [--switching fuzzy|sat|sgn] [--avsc on|off]\n"
                "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N]\n"
                "                        [--inject-load US:EVERY]   (test hook: overload every EVERY-th cycle)\n");
-}
-
-struct TransportConfig {
-  std::string url = flexarm::kDefaultLcmUrl;
-  double peer_timeout_s = 2.0;
-  int telemetry_batch = 10;
-  flexarm::RealtimeSetup rt;
-  double phase = 0.25;
-};
-
-void read_transport(const toml::table& root, TransportConfig& t, flexarm::ConfigErrors& errors) {
-  flexarm::TableReader r(root["transport"].as_table(), "transport", errors);
-  r.choice("kind", "lcm", {"lcm", "can"});
-  t.url = r.text("lcm_url", t.url);
-  t.peer_timeout_s = r.number("peer_timeout_s", t.peer_timeout_s, 0.01, 3600.0);
-  t.telemetry_batch = static_cast<int>(r.integer("telemetry_batch", t.telemetry_batch, 1, flexarm::kMaxTelemetryBatch));
-  {
-    flexarm::TableReader rt(r.subtable("realtime"), "transport.realtime", errors);
-    t.rt.cpu = static_cast<int>(rt.integer("firmware_cpu", t.rt.cpu, -1, 1023));
-    rt.integer("plant_cpu", -1, -1, 1023);  // the plant's key
-    t.rt.fifo_priority = static_cast<int>(rt.integer("fifo_priority", t.rt.fifo_priority, 0, 99));
-    t.rt.lock_memory = rt.boolean("lock_memory", t.rt.lock_memory);
-    t.rt.prefault_stack_kb = static_cast<int>(rt.integer("prefault_stack_kb", t.rt.prefault_stack_kb, 0, 1024));
-    t.phase = rt.number("firmware_phase", t.phase, 0.0, 0.8);
-    rt.finish();
-  }
-  r.finish();
 }
 
 }  // namespace
@@ -113,21 +85,15 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::string config_text;
-  if (!config.empty()) {
-    std::ifstream f(config);
-    if (!f) return fail(2, config + ": cannot open configuration file");
-    std::stringstream ss;
-    ss << f.rdbuf();
-    config_text = ss.str();
-  }
+  std::string config_text, read_err;
+  if (!flexarm::read_text_file(config, config_text, read_err)) return fail(2, read_err);
   flexarm::ConfigErrors errors;
   flexarm::ControllerParams params;
-  TransportConfig transport;
+  flexarm::TransportConfig transport;
   flexarm::ConfigDocument doc;
   if (!doc.load_string(config_text, errors)) return fail(2, "invalid configuration:\n" + errors.joined());
   flexarm::read_controller_config(doc.root(), params, errors);
-  read_transport(doc.root(), transport, errors);
+  flexarm::read_transport_config(doc.root(), transport, errors);
   if (errors.ok()) flexarm::check_compiled_gain(params, errors);
   if (!errors.ok()) return fail(2, "refusing to boot: invalid configuration " + config + ":\n" + errors.joined());
   if (!controller.empty()) params.law = controller == "smc" ? flexarm::TrackingLaw::kSmc : flexarm::TrackingLaw::kNtsmc;
@@ -136,14 +102,14 @@ int main(int argc, char** argv) {
                             : switching == "sat" ? flexarm::SwitchingKind::kSat
                                                  : flexarm::SwitchingKind::kFuzzy;
   if (!avsc.empty()) params.avsc_enabled = avsc == "on";
-  if (!url.empty()) transport.url = url;
+  if (!url.empty()) transport.lcm_url = url;
   if (peer_timeout > 0.0) transport.peer_timeout_s = peer_timeout;
 
-  if (cpu >= 0) transport.rt.cpu = cpu;
-  flexarm::apply_realtime_setup(transport.rt, "flexarm firmware");  // before LCM starts its receive thread
+  if (cpu >= 0) transport.firmware_rt.cpu = cpu;
+  flexarm::apply_realtime_setup(transport.firmware_rt, "flexarm firmware");  // before LCM starts its receive thread
   static flexarm::LcmBus bus;  // 64 KiB encode buffer: static storage, not the stack
   std::string err;
-  if (!bus.open(transport.url, err)) return fail(4, err);
+  if (!bus.open(transport.lcm_url, err)) return fail(4, err);
   static flexarm::FirmwareExecutive exec(params, flexarm::compiled_avsc_gain(), bus, transport.telemetry_batch);
   if (!exec.boot(err)) return fail(4, err);
 
@@ -173,7 +139,7 @@ int main(int argc, char** argv) {
   flexarm::ExecutiveOptions opts;
   opts.realtime = clock == "realtime";
   opts.peer_timeout_s = transport.peer_timeout_s;
-  opts.phase = transport.phase;
+  opts.phase = transport.firmware_phase;
   const flexarm::ExecutiveExit why = exec.run(opts);
   exec.flush_telemetry();
   const flexarm::ExecutiveStats& st = exec.stats();

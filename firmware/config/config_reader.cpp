@@ -164,15 +164,27 @@ bool ConfigDocument::load_string(const std::string& text, ConfigErrors& errors) 
   return true;
 }
 
-bool ConfigDocument::load_file(const std::string& path, ConfigErrors& errors) {
+bool read_text_file(const std::string& path, std::string& text, std::string& err) {
+  text.clear();
+  if (path.empty()) return true;
   std::ifstream f(path);
   if (!f) {
-    errors.add(path, "cannot open configuration file");
+    err = path + ": cannot open configuration file";
     return false;
   }
   std::stringstream ss;
   ss << f.rdbuf();
-  return load_string(ss.str(), errors);
+  text = ss.str();
+  return true;
+}
+
+bool ConfigDocument::load_file(const std::string& path, ConfigErrors& errors) {
+  std::string text, err;
+  if (!read_text_file(path, text, err)) {
+    errors.add(path, "cannot open configuration file");
+    return false;
+  }
+  return load_string(text, errors);
 }
 
 const toml::table& ConfigDocument::root() const { return impl_->table; }

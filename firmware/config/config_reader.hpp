@@ -75,6 +75,9 @@ class ConfigDocument {
   std::string text_;
 };
 
+// Reads a whole text file ("" = no file: text stays empty). False with err set otherwise.
+bool read_text_file(const std::string& path, std::string& text, std::string& err);
+
 // Checks that the document has only the known top-level sections.
 void check_sections(const toml::table& root, ConfigErrors& errors);
 
