@@ -71,7 +71,8 @@ def _table(root: dict[str, Any], dotted: str) -> dict[str, Any]:
         t = t.get(part, {}) if isinstance(t, dict) else {}
         if not isinstance(t, dict):
             raise FlexarmError(f"{dotted}: expected a table")
-    return t
+    table: dict[str, Any] = t
+    return table
 
 
 def read_design(config: Optional[Path]) -> AvscDesign:

@@ -151,12 +151,14 @@ class _Run:
 
     @property
     def err(self) -> np.ndarray:
-        return self.pose - self.des
+        e: np.ndarray = self.pose - self.des
+        return e
 
     @property
     def pos_err_mm(self) -> np.ndarray:
         e = self.err
-        return 1e3 * np.hypot(e[:, 0], e[:, 1])
+        norm: np.ndarray = 1e3 * np.hypot(e[:, 0], e[:, 1])
+        return norm
 
     @property
     def t_end(self) -> float:
