@@ -271,7 +271,8 @@ def _plain(title: str) -> str:
 
 def _style() -> Any:
     import matplotlib
-    return matplotlib.rc_context(_STYLE)
+    style: Any = _STYLE  # matplotlib types rc keys as a Literal union; ours are plain strings
+    return matplotlib.rc_context(style)
 
 
 @dataclass
