@@ -25,3 +25,17 @@ flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_contr
 flexarm_gtest(test_onboard_model SOURCES test_onboard_model.cpp LIBS flexarm_control flexarm_plant)
 flexarm_gtest(test_closed_loop SOURCES test_closed_loop.cpp LIBS flexarm_closed_loop)
 target_compile_definitions(test_closed_loop PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Virtual CAN transport (firmware/can, docs/can.md).
+flexarm_gtest(test_can_e2e SOURCES test_can_e2e.cpp LIBS flexarm_can)
+flexarm_gtest(test_can_bus_timing SOURCES test_can_bus_timing.cpp LIBS flexarm_can)
+flexarm_gtest(test_can_messages SOURCES test_can_messages.cpp LIBS flexarm_can)
+flexarm_gtest(test_can_udp_bus SOURCES test_can_udp_bus.cpp LIBS flexarm_can)
+flexarm_gtest(test_can_socketcan SOURCES test_can_socketcan.cpp LIBS flexarm_can)
+if(NOT FLEXARM_SANITIZE)
+  flexarm_gtest(test_can_no_allocation SOURCES test_can_no_allocation.cpp malloc_counter.cpp LIBS flexarm_can
+                LABELS no_asan)
+endif()
+# The C++ end of the Python interop tests (tests/py/test_can_*.py).
+add_executable(flexarm_can_probe test_can_probe.cpp)
+target_link_libraries(flexarm_can_probe PRIVATE flexarm_can flexarm_options)

@@ -1,0 +1,362 @@
+"""The CAN bus description (firmware/can/*.dbc) on the Python side: paths, loading, the
+invariants the firmware relies on, the E2E CRC, decoding of frames for the tools, and the
+C++ header of frame and signal metadata that the build generates from the DBC files.
+
+The DBC files are the single source of the frame layout (docs/can.md): the firmware and the
+plant pack and unpack with C code that `cantools generate_c_source` generates from them, and
+the metadata the C code does not carry (E2E data ids, cycle times in ticks, heartbeat slots,
+bit rates, signal ranges) reaches the C++ through `render_header`.
+
+Top level: standard library only (cantools is imported where it is used).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Union
+
+from .paths import REPO
+
+DBC_DIR: Path = REPO / "firmware" / "can"
+PROFILES: Dict[str, Path] = {"fd": DBC_DIR / "flexarm.dbc", "classic": DBC_DIR / "flexarm_classic.dbc"}
+#: Frames present in both profiles with the same id, length and signals (only the frame format,
+#: the E2E data id and the SYNC cycle differ).
+COMMON_FRAMES = ("RUN_CONTROL", "SYNC", "HB_FC", "HB_JD1", "HB_JD2", "HB_JD3", "HB_BASE", "HB_SGU",
+                 "HB_PIEZO", "HB_GRIP")
+FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
+DEFAULT_GROUP = "239.74.163.2"
+DEFAULT_PORT = 43113
+
+#: The SensorSample / ActuatorCommand field (firmware/interfaces.hpp) each physical signal carries,
+#: per profile and frame (firmware/can/can_messages.cpp implements the same mapping).
+SIGNAL_FIELDS: Dict[str, Dict[str, Dict[str, str]]] = {
+    "fd": {
+        "JD1_STATE": {"Angle": "joint_angle[0]", "Rate": "joint_rate[0]"},
+        "JD2_STATE": {"Angle": "joint_angle[1]", "Rate": "joint_rate[1]"},
+        "JD3_STATE": {"Angle": "joint_angle[2]", "Rate": "joint_rate[2]"},
+        "BASE_STATE": {"PosX": "base_pose[0]", "PosY": "base_pose[1]", "Att": "base_pose[2]",
+                       "VelX": "base_rate[0]", "VelY": "base_rate[1]", "AttRate": "base_rate[2]"},
+        "SGU_STATE": {"Eta1": "modal_coord[0]", "Eta2": "modal_coord[1]", "Eta1Rate": "modal_rate[0]",
+                      "Eta2Rate": "modal_rate[1]"},
+        "GRIP_STATE": {"ContactForce": "grip_force_N", "HookPos": "hook_pos_m", "HookRate": "hook_rate_mps"},
+        "ACT_CMD": {"Tau1": "tau_Nm[0]", "Tau2": "tau_Nm[1]", "Tau3": "tau_Nm[2]", "Fm1": "fm_N[0]",
+                    "Fm2": "fm_N[1]", "Uj": "uj_N"},
+    },
+    "classic": {
+        "JD1_STATE": {"Angle": "joint_angle[0]", "Rate": "joint_rate[0]"},
+        "JD2_STATE": {"Angle": "joint_angle[1]", "Rate": "joint_rate[1]"},
+        "JD3_STATE": {"Angle": "joint_angle[2]", "Rate": "joint_rate[2]"},
+        "BASE_POS": {"PosX": "base_pose[0]", "PosY": "base_pose[1]"},
+        "BASE_ATT": {"Att": "base_pose[2]", "AttRate": "base_rate[2]"},
+        "BASE_VEL": {"VelX": "base_rate[0]", "VelY": "base_rate[1]"},
+        "SGU_ETA": {"Eta1": "modal_coord[0]", "Eta2": "modal_coord[1]"},
+        "SGU_RATE": {"Eta1Rate": "modal_rate[0]", "Eta2Rate": "modal_rate[1]"},
+        "GRIP_STATE": {"ContactForce": "grip_force_N", "HookRate": "hook_rate_mps"},
+        "GRIP_HOOK": {"HookPos": "hook_pos_m"},
+        "CMD_TAU12": {"Tau1": "tau_Nm[0]", "Tau2": "tau_Nm[1]"},
+        "CMD_TAU3_UJ": {"Tau3": "tau_Nm[2]", "Uj": "uj_N"},
+        "CMD_FM": {"Fm1": "fm_N[0]", "Fm2": "fm_N[1]"},
+    },
+}
+#: The frames that carry the actuator command (the others of SIGNAL_FIELDS carry the sample).
+COMMAND_FRAMES = {"fd": ("ACT_CMD",), "classic": ("CMD_TAU12", "CMD_TAU3_UJ", "CMD_FM")}
+
+
+def dbc_path(profile: str = "fd") -> Path:
+    return PROFILES[profile]
+
+
+def load(profile: str = "fd", path: Optional[Path] = None) -> Any:
+    """The cantools database of a profile (or of an explicit DBC file), strict."""
+    import cantools
+
+    return cantools.database.load_file(str(path or PROFILES[profile]), strict=True)
+
+
+# --- E2E (same definition as firmware/can/e2e.cpp) ---------------------------------------------
+
+def _crc8_table() -> List[int]:
+    table = []
+    for b in range(256):
+        c = b
+        for _ in range(8):
+            c = ((c << 1) ^ 0x1D) & 0xFF if c & 0x80 else (c << 1) & 0xFF
+        table.append(c)
+    return table
+
+
+_CRC8_TABLE = _crc8_table()
+
+
+def crc8_sae_j1850(data: Union[bytes, bytearray]) -> int:
+    """CRC-8 SAE J1850: polynomial 0x1D, initial value 0xFF, final XOR 0xFF (AUTOSAR Crc_CalculateCRC8)."""
+    c = 0xFF
+    for b in data:
+        c = _CRC8_TABLE[c ^ b]
+    return c ^ 0xFF
+
+
+def e2e_crc(data_id: int, frame: Union[bytes, bytearray]) -> int:
+    """The E2E CRC of a frame: CRC-8 SAE J1850 over the data id (low byte, high byte) and bytes 1..n-1."""
+    return crc8_sae_j1850(bytes([data_id & 0xFF, (data_id >> 8) & 0xFF]) + bytes(frame[1:]))
+
+
+def e2e_protect(data_id: int, frame: bytearray, counter: int) -> bytearray:
+    """Writes the rolling counter (byte 1, bits 0-3) and the CRC (byte 0) into frame, in place."""
+    frame[1] = (frame[1] & 0xF0) | (counter & 0x0F)
+    frame[0] = e2e_crc(data_id, frame)
+    return frame
+
+
+def data_id(message: Any) -> int:
+    return int(message.dbc.attributes["E2E_DataID"].value)
+
+
+# --- profile metadata and invariants -------------------------------------------------------
+
+@dataclass
+class FrameInfo:
+    id: int
+    name: str
+    length: int
+    fd: bool
+    brs: bool
+    cycle_ms: int
+    period_ticks: int
+    slot_ticks: int
+    data_id: int
+    sender: str
+
+
+@dataclass
+class ProfileInfo:
+    name: str
+    dbc_file: str
+    tick_rate_hz: int
+    nominal_bps: int
+    data_bps: int
+    frames: List[FrameInfo] = field(default_factory=list)
+
+
+def _db_attr(db: Any, name: str, default: Optional[int] = None) -> int:
+    attrs = db.dbc.attributes
+    if name in attrs:
+        return int(attrs[name].value)
+    if default is None:
+        raise ValueError(f"DBC attribute {name} missing")
+    return default
+
+
+def _msg_attr(message: Any, name: str, default: Any = 0) -> Any:
+    attrs = message.dbc.attributes
+    return attrs[name].value if name in attrs else default
+
+
+def profile_info(profile: str, db: Any) -> ProfileInfo:
+    rate = _db_attr(db, "FlexarmTickRateHz")
+    nominal = _db_attr(db, "Baudrate")
+    data = _db_attr(db, "BaudrateCANFD", nominal)
+    info = ProfileInfo(profile, PROFILES[profile].name, rate, nominal, data)
+    for m in db.messages:
+        cycle = int(m.cycle_time or 0)
+        period = cycle * rate // 1000
+        brs = str(_msg_attr(m, "CANFD_BRS", "0")) == "1" if m.is_fd else False
+        info.frames.append(FrameInfo(m.frame_id, m.name, m.length, bool(m.is_fd), brs, cycle, period,
+                                     int(_msg_attr(m, "FlexarmSlotTicks", 0)), data_id(m), m.senders[0]))
+    return info
+
+
+def check_database(profile: str, db: Any) -> List[str]:
+    """Violations of what the firmware and the bus budget assume about a profile's DBC."""
+    problems: List[str] = []
+    rate = _db_attr(db, "FlexarmTickRateHz")
+    for m in db.messages:
+        where = f"{PROFILES[profile].name}: {m.name}"
+        sigs = {s.name: s for s in m.signals}
+        crc, ctr = sigs.get("Crc"), sigs.get("Counter")
+        if crc is None or (crc.start, crc.length, crc.byte_order, crc.is_signed) != (0, 8, "little_endian", False):
+            problems.append(f"{where}: needs an unsigned Crc signal at 0|8 (Intel)")
+        if ctr is None or (ctr.start, ctr.length, ctr.byte_order, ctr.is_signed) != (8, 4, "little_endian", False):
+            problems.append(f"{where}: needs an unsigned Counter signal at 8|4 (Intel)")
+        if m.is_extended_frame or m.frame_id > 0x7FF:
+            problems.append(f"{where}: standard 11-bit ids only")
+        if "E2E_DataID" not in m.dbc.attributes:
+            problems.append(f"{where}: no E2E_DataID attribute")
+        if len(m.senders) != 1:
+            problems.append(f"{where}: exactly one sender per frame id (E2E counters and arbitration)")
+        if profile == "fd":
+            if not m.is_fd or str(_msg_attr(m, "CANFD_BRS", "0")) != "1" or m.length not in FD_LENGTHS:
+                problems.append(f"{where}: FD profile frames are CAN FD with BRS and a valid FD length")
+        elif m.is_fd or m.length > 8:
+            problems.append(f"{where}: classical profile frames are classical CAN, at most 8 bytes")
+        cycle = int(m.cycle_time or 0)
+        if cycle and (cycle * rate) % 1000 != 0:
+            problems.append(f"{where}: cycle time {cycle} ms is not a whole number of ticks at {rate} Hz")
+        slot = int(_msg_attr(m, "FlexarmSlotTicks", 0))
+        if cycle and slot >= cycle * rate // 1000:
+            problems.append(f"{where}: FlexarmSlotTicks {slot} outside its period")
+        for s in m.signals:
+            if s.is_float and (s.length != 32 or s.scale != 1 or s.offset != 0):
+                problems.append(f"{where}.{s.name}: float signals are unscaled IEEE float32")
+    ids = [data_id(m) for m in db.messages if "E2E_DataID" in m.dbc.attributes]
+    if len(ids) != len(set(ids)):
+        problems.append(f"{PROFILES[profile].name}: E2E data ids not unique")
+    return problems
+
+
+def check_common_frames(fd_db: Any, classic_db: Any) -> List[str]:
+    problems: List[str] = []
+    for name in COMMON_FRAMES:
+        a, b = fd_db.get_message_by_name(name), classic_db.get_message_by_name(name)
+        if (a.frame_id, a.length, a.senders) != (b.frame_id, b.length, b.senders):
+            problems.append(f"{name}: id, length or sender differ between the profiles")
+        sa = [(s.name, s.start, s.length, s.is_signed, s.scale, s.offset, s.unit) for s in a.signals]
+        sb = [(s.name, s.start, s.length, s.is_signed, s.scale, s.offset, s.unit) for s in b.signals]
+        if sa != sb:
+            problems.append(f"{name}: signals differ between the profiles")
+    fd_ids = {data_id(m) for m in fd_db.messages}
+    if fd_ids & {data_id(m) for m in classic_db.messages}:
+        problems.append("E2E data ids shared between the profiles (a frame of the wrong profile must fail its CRC)")
+    return problems
+
+
+# --- the generated C++ header ---------------------------------------------------------------
+
+def _cxx_double(x: float) -> str:
+    r = repr(float(x))
+    return r if ("e" in r or "." in r or "inf" in r or "nan" in r) else r + ".0"
+
+
+def render_header() -> str:
+    """C++ metadata of both profiles (frames and signals), for firmware/can (can_profile.hpp types)."""
+    dbs = {p: load(p) for p in PROFILES}
+    problems = [x for p, db in dbs.items() for x in check_database(p, db)]
+    problems += check_common_frames(dbs["fd"], dbs["classic"])
+    if problems:
+        from .errors import FlexarmError
+        raise FlexarmError("DBC check failed:\n  " + "\n  ".join(problems))
+    out = ["// Generated by `tools/flexarm can codegen` from firmware/can/flexarm.dbc and",
+           "// firmware/can/flexarm_classic.dbc. Do not edit: change the DBC files.",
+           "#pragma once", "", "#include <cstddef>", "", '#include "can/can_profile.hpp"', "",
+           "namespace flexarm::can::dbc {", ""]
+    for p, db in dbs.items():
+        info = profile_info(p, db)
+        out.append(f"namespace {p} {{")
+        out.append("")
+        out.append("inline constexpr FrameSpec kFrames[] = {")
+        for f in info.frames:
+            out.append(f'    {{0x{f.id:03X}u, "{f.name}", {f.length}u, {str(f.fd).lower()}, {str(f.brs).lower()}, '
+                       f'{f.cycle_ms}u, {f.period_ticks}u, {f.slot_ticks}u, 0x{f.data_id:04X}u, "{f.sender}"}},')
+        out.append("};")
+        out.append(f'inline constexpr ProfileSpec kProfile{{"{p}", "{info.dbc_file}", {info.tick_rate_hz}u, '
+                   f'{info.nominal_bps}u, {info.data_bps}u, kFrames, sizeof(kFrames) / sizeof(kFrames[0])}};')
+        out.append("")
+        for m in db.messages:
+            out.append(f"namespace {m.name} {{")
+            out.append(f"inline constexpr std::uint32_t kId = 0x{m.frame_id:03X}u;")
+            out.append(f"inline constexpr std::uint16_t kDataId = 0x{data_id(m):04X}u;")
+            out.append(f"inline constexpr std::uint8_t kLength = {m.length}u;")
+            for s in m.signals:
+                lo = s.minimum if s.minimum is not None else 0.0
+                hi = s.maximum if s.maximum is not None else 0.0
+                out.append(f'inline constexpr SignalSpec {s.name}{{"{s.name}", {s.start}u, {s.length}u, '
+                           f'{str(s.is_signed).lower()}, {str(s.is_float).lower()}, {_cxx_double(s.scale)}, '
+                           f'{_cxx_double(s.offset)}, {_cxx_double(lo)}, {_cxx_double(hi)}}};')
+            out.append(f"}}  // namespace {m.name}")
+        out.append(f"}}  // namespace {p}")
+        out.append("")
+    out.append("}  // namespace flexarm::can::dbc")
+    return "\n".join(out) + "\n"
+
+
+# --- decoding for the tools -------------------------------------------------------------------
+
+@dataclass
+class Decoded:
+    name: Optional[str]                 # None: id unknown to the profile's DBC
+    signals: Dict[str, Any]
+    units: Dict[str, str]
+    e2e: str                            # "ok", "crc", "len" (wrong length) or "-" (not decoded)
+    error: Optional[str] = None
+
+
+class BusDecoder:
+    """Decodes python-can messages with the DBC of their profile: CAN FD frames with flexarm.dbc,
+    classical frames with flexarm_classic.dbc (profile "auto"), or one given DBC."""
+
+    def __init__(self, profile: str = "auto", dbc: Optional[Path] = None) -> None:
+        if dbc is not None:
+            db = load(path=dbc)
+            self._dbs: Dict[bool, Any] = {True: db, False: db}
+        elif profile == "auto":
+            self._dbs = {True: load("fd"), False: load("classic")}
+        else:
+            db = load(profile)
+            self._dbs = {True: db, False: db}
+
+    def decode(self, msg: Any) -> Decoded:
+        db = self._dbs[bool(msg.is_fd)]
+        try:
+            m = db.get_message_by_frame_id(msg.arbitration_id)
+        except KeyError:
+            return Decoded(None, {}, {}, "-")
+        data = bytes(msg.data)
+        if len(data) != m.length:
+            return Decoded(m.name, {}, {}, "len", f"{len(data)} bytes, DBC says {m.length}")
+        try:
+            values = m.decode(data, decode_choices=True, scaling=True)
+        except Exception as e:  # cantools raises several error types
+            return Decoded(m.name, {}, {}, "-", str(e))
+        e2e = "ok" if e2e_crc(data_id(m), data) == data[0] else "crc"
+        return Decoded(m.name, dict(values), {s.name: s.unit or "" for s in m.signals}, e2e)
+
+
+def format_value(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.9g}"
+    return str(v)
+
+
+def format_decoded(msg: Any, d: Decoded) -> str:
+    head = f"{msg.timestamp:17.6f} {msg.arbitration_id:03X} {'FD ' if msg.is_fd else 'CAN'} {len(msg.data):2d}"
+    if d.name is None:
+        return f"{head} <unknown id> {bytes(msg.data).hex()}"
+    if d.error:
+        return f"{head} {d.name} <not decodable: {d.error}> {bytes(msg.data).hex()}"
+    body = " ".join(f"{k}={format_value(v)}{(' ' + d.units[k]) if d.units.get(k) else ''}"
+                    for k, v in d.signals.items() if k != "Crc")
+    return f"{head} {d.name:<12} e2e={d.e2e:<3} {body}"
+
+
+@dataclass
+class DecodeSummary:
+    frames: int = 0
+    decoded: int = 0
+    unknown: Dict[int, int] = field(default_factory=dict)
+    undecodable: int = 0
+    e2e_bad: int = 0
+    per_name: Dict[str, int] = field(default_factory=dict)
+
+    def add(self, msg: Any, d: Decoded) -> None:
+        self.frames += 1
+        if d.name is None:
+            self.unknown[msg.arbitration_id] = self.unknown.get(msg.arbitration_id, 0) + 1
+            return
+        if d.error:
+            self.undecodable += 1
+            return
+        self.decoded += 1
+        self.per_name[d.name] = self.per_name.get(d.name, 0) + 1
+        if d.e2e != "ok":
+            self.e2e_bad += 1
+
+    def lines(self) -> List[str]:
+        unknown = sum(self.unknown.values())
+        ids = ", ".join(f"0x{i:03X} x{n}" for i, n in sorted(self.unknown.items()))
+        out = [f"frames: {self.frames}, decoded: {self.decoded}, unknown ids: {unknown}"
+               + (f" ({ids})" if ids else "") + f", undecodable: {self.undecodable}, e2e crc errors: {self.e2e_bad}"]
+        if self.per_name:
+            out.append("per frame: " + ", ".join(f"{k} {v}" for k, v in sorted(self.per_name.items())))
+        return out
+
