@@ -39,6 +39,7 @@ add_library(flexarm_can STATIC
   e2e.cpp
   bus_timing.cpp
   can_messages.cpp
+  posix_can_bus.cpp
   udp_multicast_bus.cpp
   socketcan_bus.cpp
   "${_can_meta_header}")

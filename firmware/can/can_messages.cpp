@@ -394,16 +394,14 @@ FLEXARM_CL_CMD_RX(cl_fm_rx, cmd_fm,
 
 // ---- tables ----------------------------------------------------------------------------------
 
-using SampleRx = bool (*)(const CanFrame&, SensorSample&, Meta&);
-using CommandRx = bool (*)(const CanFrame&, ActuatorCommand&, Meta&);
-struct SampleFrameDef {
+// A frame that an assembler of T collects: its id and its decoder.
+template <typename T>
+struct FrameDef {
   std::uint32_t id;
-  SampleRx rx;
+  bool (*rx)(const CanFrame&, T&, Meta&);
 };
-struct CommandFrameDef {
-  std::uint32_t id;
-  CommandRx rx;
-};
+using SampleFrameDef = FrameDef<SensorSample>;
+using CommandFrameDef = FrameDef<ActuatorCommand>;
 
 const SampleFrameDef kFdSample[] = {
     {fdb::JD1_STATE::kId,
@@ -462,22 +460,44 @@ static_assert(sizeof fdb::kFrames / sizeof fdb::kFrames[0] <= kMaxProfileFrames 
                   sizeof cdb::kFrames / sizeof cdb::kFrames[0] <= kMaxProfileFrames,
               "kMaxProfileFrames too small for the DBC");
 
-const SampleFrameDef* sample_defs(Profile p, std::size_t& n) {
-  if (p == Profile::kFd) {
-    n = sizeof kFdSample / sizeof kFdSample[0];
-    return kFdSample;
-  }
-  n = sizeof kClassicSample / sizeof kClassicSample[0];
-  return kClassicSample;
+template <typename T, std::size_t NFd, std::size_t NClassic>
+const FrameDef<T>* pick_defs(Profile p, const FrameDef<T> (&fd)[NFd], const FrameDef<T> (&classic)[NClassic],
+                             std::size_t& n) {
+  n = p == Profile::kFd ? NFd : NClassic;
+  return p == Profile::kFd ? fd : classic;
 }
 
-const CommandFrameDef* command_defs(Profile p, std::size_t& n) {
-  if (p == Profile::kFd) {
-    n = sizeof kFdCommand / sizeof kFdCommand[0];
-    return kFdCommand;
-  }
-  n = sizeof kClassicCommand / sizeof kClassicCommand[0];
-  return kClassicCommand;
+// The frames of T in profile p (n of them).
+template <typename T>
+const FrameDef<T>* frame_defs(Profile p, std::size_t& n);
+template <>
+const SampleFrameDef* frame_defs<SensorSample>(Profile p, std::size_t& n) {
+  return pick_defs(p, kFdSample, kClassicSample, n);
+}
+template <>
+const CommandFrameDef* frame_defs<ActuatorCommand>(Profile p, std::size_t& n) {
+  return pick_defs(p, kFdCommand, kClassicCommand, n);
+}
+
+template <typename T>
+std::size_t frames_of(Profile p) {
+  std::size_t n;
+  frame_defs<T>(p, n);
+  return n;
+}
+
+template <typename T>
+std::uint32_t frame_id_of(Profile p, std::size_t i) {
+  std::size_t n;
+  const FrameDef<T>* d = frame_defs<T>(p, n);
+  return i < n ? d[i].id : 0xFFFFFFFFu;
+}
+
+// What a frame's fields mean beyond its values: a command frame saying SAFE (or an undefined
+// mode) makes the command SAFE; sample frames carry no mode.
+void apply_meta(SensorSample&, const Meta&) {}
+void apply_meta(ActuatorCommand& c, const Meta& meta) {
+  if (meta.mode != 0) c.mode = ActuatorMode::kSafe;  // SAFE, or an undefined mode
 }
 
 E2eConfig e2e_config(Profile p, std::uint32_t id, std::int64_t max_age_ticks) {
@@ -532,26 +552,10 @@ bool parse_profile(const char* name, Profile& out) {
   return false;
 }
 
-std::size_t sample_frame_count(Profile p) {
-  std::size_t n;
-  sample_defs(p, n);
-  return n;
-}
-std::size_t command_frame_count(Profile p) {
-  std::size_t n;
-  command_defs(p, n);
-  return n;
-}
-std::uint32_t sample_frame_id(Profile p, std::size_t i) {
-  std::size_t n;
-  const SampleFrameDef* d = sample_defs(p, n);
-  return i < n ? d[i].id : 0xFFFFFFFFu;
-}
-std::uint32_t command_frame_id(Profile p, std::size_t i) {
-  std::size_t n;
-  const CommandFrameDef* d = command_defs(p, n);
-  return i < n ? d[i].id : 0xFFFFFFFFu;
-}
+std::size_t sample_frame_count(Profile p) { return frames_of<SensorSample>(p); }
+std::size_t command_frame_count(Profile p) { return frames_of<ActuatorCommand>(p); }
+std::uint32_t sample_frame_id(Profile p, std::size_t i) { return frame_id_of<SensorSample>(p, i); }
+std::uint32_t command_frame_id(Profile p, std::size_t i) { return frame_id_of<ActuatorCommand>(p, i); }
 
 // ---- E2E banks --------------------------------------------------------------------------------
 
@@ -738,22 +742,25 @@ bool unpack_run_control(Profile p, const CanFrame& f, RunCommand& cmd, std::int6
 
 // ---- assemblers -------------------------------------------------------------------------------
 
-SampleAssembler::SampleAssembler(Profile p, double rate_hz, std::int64_t max_age_ticks)
-    : profile_(p), rate_hz_(rate_hz), n_(sample_frame_count(p)), all_((1u << sample_frame_count(p)) - 1u) {
-  for (std::size_t i = 0; i < n_; ++i) rx_[i].configure(e2e_config(p, sample_frame_id(p, i), max_age_ticks));
+template <typename T, std::size_t MaxFrames>
+FrameAssembler<T, MaxFrames>::FrameAssembler(Profile p, double rate_hz, std::int64_t max_age_ticks)
+    : profile_(p), rate_hz_(rate_hz), n_(frames_of<T>(p)), all_((1u << frames_of<T>(p)) - 1u) {
+  for (std::size_t i = 0; i < n_; ++i) rx_[i].configure(e2e_config(p, frame_id_of<T>(p, i), max_age_ticks));
 }
 
-void SampleAssembler::begin_tick(std::int64_t tick) {
+template <typename T, std::size_t MaxFrames>
+void FrameAssembler<T, MaxFrames>::begin_tick(std::int64_t tick) {
   tick_ = tick;
   have_ = 0;
-  sample_ = SensorSample{};
-  sample_.tick = tick;
-  sample_.t_s = static_cast<double>(tick) / rate_hz_;
+  value_ = T{};
+  value_.tick = tick;
+  value_.t_s = static_cast<double>(tick) / rate_hz_;
 }
 
-RxResult SampleAssembler::accept(const CanFrame& f) {
+template <typename T, std::size_t MaxFrames>
+RxResult FrameAssembler<T, MaxFrames>::accept(const CanFrame& f) {
   std::size_t n;
-  const SampleFrameDef* defs = sample_defs(profile_, n);
+  const FrameDef<T>* defs = frame_defs<T>(profile_, n);
   std::size_t i = 0;
   while (i < n && (f.extended || defs[i].id != f.id)) ++i;
   if (i == n) return RxResult::kNotMine;
@@ -766,7 +773,7 @@ RxResult SampleAssembler::accept(const CanFrame& f) {
     ++counters_.no_tick;
     return RxResult::kNoTick;
   }
-  SensorSample scratch = sample_;
+  T scratch = value_;
   Meta meta;
   if (!defs[i].rx(f, scratch, meta)) {  // cannot happen after the E2E length check
     ++counters_.e2e_rejected;
@@ -777,7 +784,8 @@ RxResult SampleAssembler::accept(const CanFrame& f) {
     ++counters_.wrong_tick;
     return RxResult::kWrongTick;
   }
-  sample_ = scratch;
+  apply_meta(scratch, meta);
+  value_ = scratch;
   const bool was_complete = have_ == all_;
   have_ |= 1u << i;
   ++counters_.accepted;
@@ -787,68 +795,15 @@ RxResult SampleAssembler::accept(const CanFrame& f) {
   return RxResult::kAccepted;
 }
 
-std::size_t SampleAssembler::check_fresh(std::int64_t tick) {
+template <typename T, std::size_t MaxFrames>
+std::size_t FrameAssembler<T, MaxFrames>::check_fresh(std::int64_t tick) {
   std::size_t stale = 0;
   for (std::size_t i = 0; i < n_; ++i)
     if (rx_[i].check_fresh(tick) == E2eVerdict::kStale) ++stale;
   return stale;
 }
 
-CommandAssembler::CommandAssembler(Profile p, double rate_hz, std::int64_t max_age_ticks)
-    : profile_(p), rate_hz_(rate_hz), n_(command_frame_count(p)), all_((1u << command_frame_count(p)) - 1u) {
-  for (std::size_t i = 0; i < n_; ++i) rx_[i].configure(e2e_config(p, command_frame_id(p, i), max_age_ticks));
-}
-
-void CommandAssembler::begin_tick(std::int64_t tick) {
-  tick_ = tick;
-  have_ = 0;
-  command_ = ActuatorCommand{};
-  command_.tick = tick;
-  command_.t_s = static_cast<double>(tick) / rate_hz_;
-}
-
-RxResult CommandAssembler::accept(const CanFrame& f) {
-  std::size_t n;
-  const CommandFrameDef* defs = command_defs(profile_, n);
-  std::size_t i = 0;
-  while (i < n && (f.extended || defs[i].id != f.id)) ++i;
-  if (i == n) return RxResult::kNotMine;
-  last_verdict_ = rx_[i].check(f.data, f.len, tick_ >= 0 ? tick_ : 0);
-  if (last_verdict_ != E2eVerdict::kOk) {
-    ++counters_.e2e_rejected;
-    return RxResult::kE2eRejected;
-  }
-  if (tick_ < 0) {
-    ++counters_.no_tick;
-    return RxResult::kNoTick;
-  }
-  ActuatorCommand scratch = command_;
-  Meta meta;
-  if (!defs[i].rx(f, scratch, meta)) {
-    ++counters_.e2e_rejected;
-    last_verdict_ = E2eVerdict::kWrongLength;
-    return RxResult::kE2eRejected;
-  }
-  if (meta.has_tick_low && meta.tick_low != low16(tick_)) {
-    ++counters_.wrong_tick;
-    return RxResult::kWrongTick;
-  }
-  if (meta.mode != 0) scratch.mode = ActuatorMode::kSafe;  // SAFE, or an undefined mode
-  command_ = scratch;
-  const bool was_complete = have_ == all_;
-  have_ |= 1u << i;
-  ++counters_.accepted;
-  if ((meta.status & kStatusClamped) != 0) ++counters_.clamped;
-  if ((meta.status & kStatusNonFinite) != 0) ++counters_.non_finite;
-  if (!was_complete && have_ == all_) ++counters_.completed;
-  return RxResult::kAccepted;
-}
-
-std::size_t CommandAssembler::check_fresh(std::int64_t tick) {
-  std::size_t stale = 0;
-  for (std::size_t i = 0; i < n_; ++i)
-    if (rx_[i].check_fresh(tick) == E2eVerdict::kStale) ++stale;
-  return stale;
-}
+template class FrameAssembler<SensorSample, kMaxSampleFrames>;
+template class FrameAssembler<ActuatorCommand, kMaxCommandFrames>;
 
 }  // namespace flexarm::can

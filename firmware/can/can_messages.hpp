@@ -119,23 +119,28 @@ struct AssemblerCounters {
   std::uint64_t completed = 0;   // ticks whose every frame was accepted
 };
 
-// Collects the node frames of one tick into a SensorSample (the flight computer's side).
-class SampleAssembler {
+// What SampleAssembler and CommandAssembler share: collects the frames of one tick into a T
+// (SensorSample or ActuatorCommand, at most MaxFrames frames), each E2E-checked by its own
+// receiver. Instantiated in can_messages.cpp for the two types below only.
+template <typename T, std::size_t MaxFrames>
+class FrameAssembler {
  public:
-  // rate_hz: control rate for t_s = tick / rate_hz; max_age_ticks: E2E staleness bound.
-  SampleAssembler(Profile p, double rate_hz, std::int64_t max_age_ticks = 1);
-  // SYNC k was sent / received: collect the frames of tick k (the sample restarts from zero).
+  // SYNC k was sent / received: collect the frames of tick k (the value restarts from zero).
   void begin_tick(std::int64_t tick);
   RxResult accept(const CanFrame& f);
   bool complete() const { return tick_ >= 0 && have_ == all_; }
-  std::uint32_t missing_mask() const { return all_ & ~have_; }  // bit i: sample_frame_id(p, i)
-  const SensorSample& sample() const { return sample_; }
+  std::uint32_t missing_mask() const { return all_ & ~have_; }  // bit i: the i-th frame (*_frame_id(p, i))
   E2eVerdict last_verdict() const { return last_verdict_; }
   const AssemblerCounters& counters() const { return counters_; }
   const E2eReceiver& receiver(std::size_t i) const { return rx_[i]; }
   std::size_t frame_count() const { return n_; }
-  // E2E staleness of every node frame at tick (counted by the receivers): frames that are stale.
+  // E2E staleness of every frame at tick (counted by the receivers): frames that are stale.
   std::size_t check_fresh(std::int64_t tick);
+
+ protected:
+  // rate_hz: control rate for t_s = tick / rate_hz; max_age_ticks: E2E staleness bound.
+  FrameAssembler(Profile p, double rate_hz, std::int64_t max_age_ticks);
+  const T& value() const { return value_; }
 
  private:
   Profile profile_;
@@ -144,39 +149,29 @@ class SampleAssembler {
   std::int64_t tick_ = -1;
   std::uint32_t all_;
   std::uint32_t have_ = 0;
-  SensorSample sample_{};
-  E2eReceiver rx_[kMaxSampleFrames];
+  T value_{};
+  E2eReceiver rx_[MaxFrames];
   E2eVerdict last_verdict_ = E2eVerdict::kOk;
   AssemblerCounters counters_{};
+};
+extern template class FrameAssembler<SensorSample, kMaxSampleFrames>;
+extern template class FrameAssembler<ActuatorCommand, kMaxCommandFrames>;
+
+// Collects the node frames of one tick into a SensorSample (the flight computer's side).
+class SampleAssembler : public FrameAssembler<SensorSample, kMaxSampleFrames> {
+ public:
+  SampleAssembler(Profile p, double rate_hz, std::int64_t max_age_ticks = 1)
+      : FrameAssembler(p, rate_hz, max_age_ticks) {}
+  const SensorSample& sample() const { return value(); }
 };
 
 // Collects the command frames of one tick into an ActuatorCommand (the actuator nodes' side).
 // mode: kSafe if any frame of the tick says SAFE (or an undefined mode).
-class CommandAssembler {
+class CommandAssembler : public FrameAssembler<ActuatorCommand, kMaxCommandFrames> {
  public:
-  CommandAssembler(Profile p, double rate_hz, std::int64_t max_age_ticks = 1);
-  void begin_tick(std::int64_t tick);
-  RxResult accept(const CanFrame& f);
-  bool complete() const { return tick_ >= 0 && have_ == all_; }
-  std::uint32_t missing_mask() const { return all_ & ~have_; }
-  const ActuatorCommand& command() const { return command_; }
-  E2eVerdict last_verdict() const { return last_verdict_; }
-  const AssemblerCounters& counters() const { return counters_; }
-  const E2eReceiver& receiver(std::size_t i) const { return rx_[i]; }
-  std::size_t frame_count() const { return n_; }
-  std::size_t check_fresh(std::int64_t tick);
-
- private:
-  Profile profile_;
-  double rate_hz_;
-  std::size_t n_;
-  std::int64_t tick_ = -1;
-  std::uint32_t all_;
-  std::uint32_t have_ = 0;
-  ActuatorCommand command_{};
-  E2eReceiver rx_[kMaxCommandFrames];
-  E2eVerdict last_verdict_ = E2eVerdict::kOk;
-  AssemblerCounters counters_{};
+  CommandAssembler(Profile p, double rate_hz, std::int64_t max_age_ticks = 1)
+      : FrameAssembler(p, rate_hz, max_age_ticks) {}
+  const ActuatorCommand& command() const { return value(); }
 };
 
 }  // namespace flexarm::can

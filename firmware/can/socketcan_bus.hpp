@@ -9,6 +9,7 @@
 
 #include "can/can_bus.hpp"
 #include "can/can_frame.hpp"
+#include "can/posix_can_bus.hpp"
 
 namespace flexarm::can {
 
@@ -27,32 +28,21 @@ struct SocketCanCounters {
 // Whether this kernel offers SocketCAN (a CAN_RAW socket can be created); if not, why.
 bool socketcan_available(std::string& reason);
 
-class SocketCanBus final : public CanBus {
+class SocketCanBus final : public PosixCanBus {
  public:
-  SocketCanBus() = default;
-  ~SocketCanBus() override;
+  SocketCanBus() : PosixCanBus("socketcan", "recv") {}
 
   bool open(const SocketCanConfig& cfg, std::string& error);
-  void close();
 
-  bool is_open() const override { return fd_ >= 0; }
   bool send(const CanFrame& frame) override;
-  RecvStatus recv(CanFrame& frame, std::int64_t timeout_us) override;
-  void ignore_id(std::uint32_t id) override { ignored_.insert(id); }
-  int fileno() const override { return fd_; }
-  const CanBusStats& stats() const override { return stats_; }
-  const char* last_error() const override { return last_error_; }
   const SocketCanCounters& counters() const { return counters_; }
 
  private:
-  void set_error(const char* what, int err);
+  ReadResult read_frame(CanFrame& frame) override;
+  void set_error(const char* what, int err) override;
 
-  int fd_ = -1;
   bool fd_frames_ = false;
-  CanBusStats stats_{};
   SocketCanCounters counters_{};
-  StandardIdSet ignored_{};
-  char last_error_[240] = "";
 };
 
 }  // namespace flexarm::can

@@ -2,7 +2,6 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
-#include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -262,12 +261,6 @@ int find_key(const Item& k) {
   return -1;
 }
 
-std::int64_t monotonic_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 double realtime_s() {
   timespec ts{};
   clock_gettime(CLOCK_REALTIME, &ts);
@@ -426,91 +419,61 @@ DatagramError decode_datagram(const std::uint8_t* in, std::size_t n, CanFrame& f
 
 // --- the socket ---------------------------------------------------------------------------------
 
-UdpMulticastCanBus::~UdpMulticastCanBus() { close(); }
-
-void UdpMulticastCanBus::set_error(const char* what, int err) {
-  if (err != 0) {
-    std::snprintf(last_error_, sizeof last_error_, "%s: %s (errno %d)", what, std::strerror(err), err);
-  } else {
-    std::snprintf(last_error_, sizeof last_error_, "%s", what);
-  }
-}
-
-void UdpMulticastCanBus::close() {
-  if (fd_ >= 0) ::close(fd_);
-  fd_ = -1;
-}
-
 bool UdpMulticastCanBus::open(const UdpMulticastConfig& cfg, std::string& error) {
-  close();
+  reset();
   cfg_ = cfg;
-  stats_ = {};
   counters_ = {};
   pacer_ = BusPacer(cfg.rates, Stuffing::kWorstCase);
-  auto fail = [&](const char* what, int err) {
-    set_error(what, err);
-    error = last_error_;
-    close();
-    return false;
-  };
   in_addr group{};
   if (inet_pton(AF_INET, cfg.group.c_str(), &group) != 1 || !IN_MULTICAST(ntohl(group.s_addr)))
-    return fail("udp_multicast: the group is not an IPv4 multicast address (224.0.0.0/4)", 0);
+    return fail_open("the group is not an IPv4 multicast address (224.0.0.0/4)", 0, error);
   group_be_ = group.s_addr;
   in_addr iface{};
   iface.s_addr = htonl(INADDR_ANY);
   if (!cfg.interface_address.empty() && inet_pton(AF_INET, cfg.interface_address.c_str(), &iface) != 1)
-    return fail("udp_multicast: interface_address is not an IPv4 address", 0);
-  if (cfg.ttl < 0 || cfg.ttl > 255) return fail("udp_multicast: ttl outside 0..255", 0);
-  if (cfg.channel_name.size() > 63) return fail("udp_multicast: channel_name longer than 63 bytes", 0);
+    return fail_open("interface_address is not an IPv4 address", 0, error);
+  if (cfg.ttl < 0 || cfg.ttl > 255) return fail_open("ttl outside 0..255", 0, error);
+  if (cfg.channel_name.size() > 63) return fail_open("channel_name longer than 63 bytes", 0, error);
 
   fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (fd_ < 0) return fail("udp_multicast: socket(AF_INET, SOCK_DGRAM)", errno);
+  if (fd_ < 0) return fail_open("socket(AF_INET, SOCK_DGRAM)", errno, error);
   const int one = 1;
   if (setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one) != 0)
-    return fail("udp_multicast: SO_REUSEADDR", errno);
+    return fail_open("SO_REUSEADDR", errno, error);
   if (setsockopt(fd_, SOL_SOCKET, SO_REUSEPORT, &one, sizeof one) != 0)
-    return fail("udp_multicast: SO_REUSEPORT", errno);
+    return fail_open("SO_REUSEPORT", errno, error);
   if (cfg.receive_buffer_bytes > 0 &&
       setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &cfg.receive_buffer_bytes, sizeof cfg.receive_buffer_bytes) != 0)
-    return fail("udp_multicast: SO_RCVBUF", errno);
+    return fail_open("SO_RCVBUF", errno, error);
   sockaddr_in local{};
   local.sin_family = AF_INET;
   local.sin_port = htons(cfg.port);
   local.sin_addr.s_addr = htonl(INADDR_ANY);
   if (bind(fd_, reinterpret_cast<const sockaddr*>(&local), sizeof local) != 0)
-    return fail("udp_multicast: bind", errno);
+    return fail_open("bind", errno, error);
   ip_mreq mreq{};
   mreq.imr_multiaddr = group;
   mreq.imr_interface = iface;
   if (setsockopt(fd_, IPPROTO_IP, IP_ADD_MEMBERSHIP, &mreq, sizeof mreq) != 0)
-    return fail("udp_multicast: IP_ADD_MEMBERSHIP (no multicast route? run inside a namespace with "
-                "`ip route add 224.0.0.0/4 dev lo`)", errno);
+    return fail_open("IP_ADD_MEMBERSHIP (no multicast route? run inside a namespace with "
+                     "`ip route add 224.0.0.0/4 dev lo`)", errno, error);
   const int ttl = cfg.ttl;
   if (setsockopt(fd_, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, sizeof ttl) != 0)
-    return fail("udp_multicast: IP_MULTICAST_TTL", errno);
+    return fail_open("IP_MULTICAST_TTL", errno, error);
   const int loop = cfg.loopback ? 1 : 0;
   if (setsockopt(fd_, IPPROTO_IP, IP_MULTICAST_LOOP, &loop, sizeof loop) != 0)
-    return fail("udp_multicast: IP_MULTICAST_LOOP", errno);
+    return fail_open("IP_MULTICAST_LOOP", errno, error);
   if (!cfg.interface_address.empty() && setsockopt(fd_, IPPROTO_IP, IP_MULTICAST_IF, &iface, sizeof iface) != 0)
-    return fail("udp_multicast: IP_MULTICAST_IF", errno);
+    return fail_open("IP_MULTICAST_IF", errno, error);
   last_error_[0] = '\0';
   return true;
 }
 
 bool UdpMulticastCanBus::send(const CanFrame& frame) {
-  if (fd_ < 0) {
-    set_error("udp_multicast: send on a closed bus", 0);
-    ++stats_.send_errors;
-    return false;
-  }
+  if (!check_open_for_send()) return false;
   const char* channel = cfg_.channel_name.empty() ? nullptr : cfg_.channel_name.c_str();
   const std::size_t n = encode_datagram(frame, realtime_s(), channel, tx_, sizeof tx_);
-  if (n == 0) {
-    set_error("udp_multicast: frame not encodable (length or id out of range)", 0);
-    ++stats_.send_errors;
-    return false;
-  }
+  if (n == 0) return send_failed("frame not encodable (length or id out of range)", 0);
   if (cfg_.pace) {
     const BusPacer::Slot slot = pacer_.reserve(format_of(frame), monotonic_ns());
     timespec until{};
@@ -523,78 +486,38 @@ bool UdpMulticastCanBus::send(const CanFrame& frame) {
   to.sin_family = AF_INET;
   to.sin_port = htons(cfg_.port);
   to.sin_addr.s_addr = group_be_;
-  ssize_t sent;
+  ssize_t sent_bytes;
   do {
-    sent = ::sendto(fd_, tx_, n, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
-  } while (sent < 0 && errno == EINTR);
-  if (sent != static_cast<ssize_t>(n)) {
-    set_error("udp_multicast: sendto", sent < 0 ? errno : 0);
-    ++stats_.send_errors;
-    return false;
-  }
-  ++stats_.frames_sent;
+    sent_bytes = ::sendto(fd_, tx_, n, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
+  } while (sent_bytes < 0 && errno == EINTR);
+  if (sent_bytes != static_cast<ssize_t>(n)) return send_failed("sendto", sent_bytes < 0 ? errno : 0);
+  count_sent();
   return true;
 }
 
-RecvStatus UdpMulticastCanBus::recv(CanFrame& frame, std::int64_t timeout_us) {
-  if (fd_ < 0) {
-    set_error("udp_multicast: recv on a closed bus", 0);
-    ++stats_.recv_errors;
-    return RecvStatus::kError;
+PosixCanBus::ReadResult UdpMulticastCanBus::read_frame(CanFrame& frame) {
+  iovec iov{rx_, sizeof rx_};
+  msghdr msg{};
+  msg.msg_iov = &iov;
+  msg.msg_iovlen = 1;
+  const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT | MSG_TRUNC);
+  if (n < 0) {
+    if (errno == EINTR) return ReadResult::kRetry;
+    return errno == EAGAIN || errno == EWOULDBLOCK ? ReadResult::kWouldBlock : ReadResult::kError;
   }
-  const std::int64_t deadline = timeout_us >= 0 ? monotonic_ns() + timeout_us * 1000 : 0;
-  for (;;) {
-    iovec iov{rx_, sizeof rx_};
-    msghdr msg{};
-    msg.msg_iov = &iov;
-    msg.msg_iovlen = 1;
-    const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT | MSG_TRUNC);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      if (errno != EAGAIN && errno != EWOULDBLOCK) {
-        set_error("udp_multicast: recvmsg", errno);
-        ++stats_.recv_errors;
-        return RecvStatus::kError;
-      }
-      pollfd pfd{fd_, POLLIN, 0};
-      timespec wait{};
-      const timespec* wait_p = nullptr;
-      if (timeout_us >= 0) {
-        const std::int64_t left = deadline - monotonic_ns();
-        if (left <= 0) return RecvStatus::kTimeout;
-        wait.tv_sec = static_cast<time_t>(left / 1'000'000'000);
-        wait.tv_nsec = static_cast<long>(left % 1'000'000'000);
-        wait_p = &wait;
-      }
-      const int pr = ::ppoll(&pfd, 1, wait_p, nullptr);
-      if (pr < 0 && errno != EINTR) {
-        set_error("udp_multicast: ppoll", errno);
-        ++stats_.recv_errors;
-        return RecvStatus::kError;
-      }
-      if (pr == 0) return RecvStatus::kTimeout;
-      continue;
-    }
-    ++counters_.datagrams;
-    DatagramError e = DatagramError::kNone;
-    if (static_cast<std::size_t>(n) > kMaxDatagramSize || (msg.msg_flags & MSG_TRUNC) != 0) {
-      e = DatagramError::kOversize;
-    } else {
-      e = decode_datagram(rx_, static_cast<std::size_t>(n), frame);
-    }
-    if (e != DatagramError::kNone) {
-      ++counters_.by_error[static_cast<int>(e)];
-      ++stats_.rejected;
-      last_reject_ = e;
-      continue;
-    }
-    if (!frame.extended && ignored_.contains(frame.id)) {
-      ++stats_.filtered;
-      continue;
-    }
-    ++stats_.frames_received;
-    return RecvStatus::kFrame;
+  ++counters_.datagrams;
+  DatagramError e = DatagramError::kNone;
+  if (static_cast<std::size_t>(n) > kMaxDatagramSize || (msg.msg_flags & MSG_TRUNC) != 0) {
+    e = DatagramError::kOversize;
+  } else {
+    e = decode_datagram(rx_, static_cast<std::size_t>(n), frame);
   }
+  if (e != DatagramError::kNone) {
+    ++counters_.by_error[static_cast<int>(e)];
+    last_reject_ = e;
+    return ReadResult::kRejected;
+  }
+  return ReadResult::kFrame;
 }
 
 }  // namespace flexarm::can

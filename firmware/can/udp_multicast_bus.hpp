@@ -24,6 +24,7 @@
 #include "can/bus_timing.hpp"
 #include "can/can_bus.hpp"
 #include "can/can_frame.hpp"
+#include "can/posix_can_bus.hpp"
 
 namespace flexarm::can {
 
@@ -85,39 +86,27 @@ struct UdpMulticastCounters {
   std::uint64_t rejected(DatagramError e) const { return by_error[static_cast<int>(e)]; }
 };
 
-class UdpMulticastCanBus final : public CanBus {
+class UdpMulticastCanBus final : public PosixCanBus {
  public:
-  UdpMulticastCanBus() = default;
-  ~UdpMulticastCanBus() override;
+  UdpMulticastCanBus() : PosixCanBus("udp_multicast", "recvmsg") {}
 
   // Opens the socket: SO_REUSEADDR/SO_REUSEPORT, bound to port, member of group (as python-can).
   bool open(const UdpMulticastConfig& cfg, std::string& error);
-  void close();
 
-  bool is_open() const override { return fd_ >= 0; }
   bool send(const CanFrame& frame) override;
-  RecvStatus recv(CanFrame& frame, std::int64_t timeout_us) override;
-  void ignore_id(std::uint32_t id) override { ignored_.insert(id); }
-  int fileno() const override { return fd_; }
-  const CanBusStats& stats() const override { return stats_; }
-  const char* last_error() const override { return last_error_; }
 
   const UdpMulticastCounters& counters() const { return counters_; }
   DatagramError last_reject() const { return last_reject_; }
   const BusPacer& pacer() const { return pacer_; }
 
  private:
-  void set_error(const char* what, int err);
+  ReadResult read_frame(CanFrame& frame) override;
 
-  int fd_ = -1;
   UdpMulticastConfig cfg_{};
   std::uint32_t group_be_ = 0;  // network byte order
-  CanBusStats stats_{};
   UdpMulticastCounters counters_{};
   DatagramError last_reject_ = DatagramError::kNone;
-  StandardIdSet ignored_{};
   BusPacer pacer_{};
-  char last_error_[200] = "";
   std::uint8_t rx_[kMaxDatagramSize + 1] = {};
   std::uint8_t tx_[kMaxEncodedFrameSize] = {};
 };
