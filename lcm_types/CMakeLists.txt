@@ -43,3 +43,25 @@ add_dependencies(flexarm_lcm_types flexarm_lcm_gen)
 # SYSTEM: generated code is not held to the project's -Werror warning set.
 target_include_directories(flexarm_lcm_types SYSTEM INTERFACE "${FLEXARM_LCM_CPP_DIR}")
 target_link_libraries(flexarm_lcm_types INTERFACE flexarm_lcm)
+
+# Java types for lcm-spy (optional: only where a JDK is installed). lcm-spy decodes the
+# messages with them: CLASSPATH=${FLEXARM_LCM_JAR} lcm-spy (see docs/sil.md).
+find_package(Java 11 COMPONENTS Development QUIET)
+find_file(FLEXARM_LCM_JAVA_JAR lcm.jar PATHS "${FLEXARM_LCM_PREFIX}/share/java" NO_DEFAULT_PATH)
+if(Java_FOUND AND FLEXARM_LCM_JAVA_JAR)
+  set(_java_dir "${FLEXARM_LCM_GEN_DIR}/java")
+  set(FLEXARM_LCM_JAR "${CMAKE_BINARY_DIR}/flexarm_lcmtypes.jar" CACHE INTERNAL "Java LCM types for lcm-spy")
+  add_custom_command(
+    OUTPUT "${FLEXARM_LCM_JAR}"
+    COMMAND ${CMAKE_COMMAND} -E rm -rf "${_java_dir}"
+    COMMAND ${CMAKE_COMMAND} -E make_directory "${_java_dir}/src" "${_java_dir}/classes"
+    COMMAND "${FLEXARM_LCM_GEN}" --java --jpath "${_java_dir}/src" ${_lcm_files}
+    COMMAND "${Java_JAVAC_EXECUTABLE}" -nowarn -cp "${FLEXARM_LCM_JAVA_JAR}" -d "${_java_dir}/classes"
+            "${_java_dir}/src/flexarm/*.java"
+    COMMAND "${Java_JAR_EXECUTABLE}" cf "${FLEXARM_LCM_JAR}" -C "${_java_dir}/classes" .
+    DEPENDS ${_lcm_files} "${FLEXARM_LCM_GEN}"
+    COMMENT "lcm-gen: flexarm LCM types -> Java (for lcm-spy)")
+  add_custom_target(flexarm_lcm_java ALL DEPENDS "${FLEXARM_LCM_JAR}")
+else()
+  message(STATUS "flexarm: no JDK: lcm-spy will show channels but not decode them")
+endif()
