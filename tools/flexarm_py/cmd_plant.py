@@ -8,15 +8,13 @@ same arguments. The driver's own stdout, stderr and exit code are passed through
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
 import os
 import subprocess
-import sys
 from pathlib import Path
-from typing import Iterator
 
 from .errors import FlexarmError
+from .proc import stdout_to_stderr
 
 _DRIVER = Path("plant_sil") / "flexarm_plant_open"
 
@@ -102,21 +100,6 @@ def _duration(text: str) -> float:
     return value
 
 
-@contextlib.contextmanager
-def _stdout_to_stderr() -> Iterator[None]:
-    """Send our stdout (file descriptor 1, so child processes too) to stderr meanwhile:
-    stdout of `flexarm plant` is then the driver's alone, not the build's chatter."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def _check_input(path: Path, what: str) -> None:
     if not path.exists():
         raise FlexarmError(f"{path}: no such {what} file")
@@ -133,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out.exists() and args.out.is_dir():
         raise FlexarmError(f"{args.out}: is a directory (--out needs a file)")
 
-    with _stdout_to_stderr():
+    with stdout_to_stderr():
         try:
             bdir = ensure_built("release")
         except FlexarmError as e:

@@ -9,14 +9,12 @@ and exit code are passed through.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import subprocess
-import sys
 from pathlib import Path
-from typing import Iterator
 
 from .errors import FlexarmError
+from .proc import stdout_to_stderr
 
 _BINARY = Path("firmware") / "flexarm_replay"
 
@@ -63,21 +61,6 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.set_defaults(func=run, needs_venv=False)
 
 
-@contextlib.contextmanager
-def _stdout_to_stderr() -> Iterator[None]:
-    """Our stdout (file descriptor 1, so child processes too) goes to stderr meanwhile: the
-    stdout of `flexarm replay` is then the replay's report alone, not the build's chatter."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
 
@@ -89,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json is not None and args.json.is_dir():
         raise FlexarmError(f"--json {args.json}: is a directory (needs a file)", 2)
 
-    with _stdout_to_stderr():
+    with stdout_to_stderr():
         try:
             bdir = ensure_built("release")
         except FlexarmError as e:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import os
 import shlex
 import subprocess
 import sys
 from pathlib import Path
-from typing import Mapping, Optional, Sequence, Tuple, Union
+from typing import Iterator, Mapping, Optional, Sequence, Tuple, Union
 
 from .errors import FlexarmError
 
@@ -61,3 +63,18 @@ def capture(cmd: Sequence[Arg]) -> str:
         raise FlexarmError(f"command failed (exit {r.returncode}): {shlex.join(argv)}\n"
                            f"{r.stderr.strip()}")
     return r.stdout.strip()
+
+
+@contextlib.contextmanager
+def stdout_to_stderr() -> Iterator[None]:
+    """Send our stdout (file descriptor 1, so child processes too) to stderr meanwhile, so that
+    a command's stdout carries only its own result, not the build's chatter."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
