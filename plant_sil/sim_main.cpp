@@ -92,12 +92,10 @@ int main(int argc, char** argv) {
     if (errors.ok()) flexarm::check_compiled_gain(ctrl, errors);
     if (!errors.ok()) return fail("invalid configuration " + config + ":\n" + errors.joined());
   }
-  if (!controller.empty()) ctrl.law = controller == "smc" ? flexarm::TrackingLaw::kSmc : flexarm::TrackingLaw::kNtsmc;
-  if (!switching.empty())
-    ctrl.switching.kind = switching == "sgn"   ? flexarm::SwitchingKind::kSgn
-                          : switching == "sat" ? flexarm::SwitchingKind::kSat
-                                               : flexarm::SwitchingKind::kFuzzy;
-  if (!avsc.empty()) ctrl.avsc_enabled = avsc == "on";
+  // Values were checked while parsing the arguments.
+  if (!controller.empty()) flexarm::apply_controller_override(ctrl, "controller", controller);
+  if (!switching.empty()) flexarm::apply_controller_override(ctrl, "switching", switching);
+  if (!avsc.empty()) flexarm::apply_controller_override(ctrl, "avsc", avsc);
 
   flexarm::ClosedLoop loop(plant_cfg, ctrl, flexarm::compiled_avsc_gain());
   if (!loop.ok()) return fail(loop.error());
@@ -112,12 +110,7 @@ int main(int argc, char** argv) {
   info.gain_hash = hash;
   info.git_commit = git_commit;
   info.tool_versions = tool_versions;
-  const char* sw_name = ctrl.switching.kind == flexarm::SwitchingKind::kSgn   ? "sgn"
-                        : ctrl.switching.kind == flexarm::SwitchingKind::kSat ? "sat"
-                                                                              : "fuzzy";
-  info.role = std::string("sim controller=") + (ctrl.law == flexarm::TrackingLaw::kSmc ? "smc" : "ntsmc") +
-              " switching=" + sw_name + " avsc=" + (ctrl.avsc_enabled ? "on" : "off") +
-              " regularized=" + (ctrl.ntsmc.regularized ? "true" : "false");
+  info.role = "sim " + flexarm::controller_role(ctrl);
   log.write(flexarm::kChannelRunInfo, info, 0);
 
   const long long n_ticks = std::llround(duration * plant_cfg.scenario.rate_hz);

@@ -96,12 +96,10 @@ int main(int argc, char** argv) {
   flexarm::read_transport_config(doc.root(), transport, errors);
   if (errors.ok()) flexarm::check_compiled_gain(params, errors);
   if (!errors.ok()) return fail(2, "refusing to boot: invalid configuration " + config + ":\n" + errors.joined());
-  if (!controller.empty()) params.law = controller == "smc" ? flexarm::TrackingLaw::kSmc : flexarm::TrackingLaw::kNtsmc;
-  if (!switching.empty())
-    params.switching.kind = switching == "sgn"   ? flexarm::SwitchingKind::kSgn
-                            : switching == "sat" ? flexarm::SwitchingKind::kSat
-                                                 : flexarm::SwitchingKind::kFuzzy;
-  if (!avsc.empty()) params.avsc_enabled = avsc == "on";
+  // Values were checked while parsing the arguments.
+  if (!controller.empty()) flexarm::apply_controller_override(params, "controller", controller);
+  if (!switching.empty()) flexarm::apply_controller_override(params, "switching", switching);
+  if (!avsc.empty()) flexarm::apply_controller_override(params, "avsc", avsc);
   if (!url.empty()) transport.lcm_url = url;
   if (peer_timeout > 0.0) transport.peer_timeout_s = peer_timeout;
 
@@ -121,13 +119,7 @@ int main(int argc, char** argv) {
   info.git_commit = git_commit;
   info.tool_versions = "flexarm_firmware, lcm " + std::to_string(LCM_MAJOR_VERSION) + "." +
                        std::to_string(LCM_MINOR_VERSION) + "." + std::to_string(LCM_MICRO_VERSION);
-  info.role = std::string("firmware clock=") + clock +
-              " controller=" + (params.law == flexarm::TrackingLaw::kSmc ? "smc" : "ntsmc") + " switching=" +
-              (params.switching.kind == flexarm::SwitchingKind::kSgn   ? "sgn"
-               : params.switching.kind == flexarm::SwitchingKind::kSat ? "sat"
-                                                                        : "fuzzy") +
-              " avsc=" + (params.avsc_enabled ? "on" : "off") +
-              " regularized=" + (params.ntsmc.regularized ? "true" : "false");
+  info.role = "firmware clock=" + clock + " " + flexarm::controller_role(params);
   bus.publish(flexarm::kChannelRunInfo, info);
 
   if (!exec.wait_for_plant(transport.peer_timeout_s))

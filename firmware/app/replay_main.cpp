@@ -415,20 +415,10 @@ int main(int argc, char** argv) {
                 info->gain_hash + "\", this build " + compiled_hash +
                 "): rebuild with -DFLEXARM_GAINS_CONFIG=<the run's configuration> to replay it");
   // The role's overrides, exactly as the firmware's and the sim's command-line options.
-  if (const std::string* v = role.get("controller")) {
-    if (*v != "ntsmc" && *v != "smc") return fail("run info role \"" + info->role + "\": controller must be ntsmc or smc");
-    params.law = *v == "smc" ? flexarm::TrackingLaw::kSmc : flexarm::TrackingLaw::kNtsmc;
-  }
-  if (const std::string* v = role.get("switching")) {
-    if (*v != "fuzzy" && *v != "sat" && *v != "sgn")
-      return fail("run info role \"" + info->role + "\": switching must be fuzzy, sat or sgn");
-    params.switching.kind = *v == "sgn"   ? flexarm::SwitchingKind::kSgn
-                            : *v == "sat" ? flexarm::SwitchingKind::kSat
-                                          : flexarm::SwitchingKind::kFuzzy;
-  }
-  if (const std::string* v = role.get("avsc")) {
-    if (*v != "on" && *v != "off") return fail("run info role \"" + info->role + "\": avsc must be on or off");
-    params.avsc_enabled = *v == "on";
+  for (const char* key : {"controller", "switching", "avsc"}) {
+    if (const std::string* v = role.get(key))
+      if (!flexarm::apply_controller_override(params, key, *v))
+        return fail("run info role \"" + info->role + "\": bad " + key + " '" + *v + "'");
   }
   if (const std::string* v = role.get("regularized")) {
     const std::string have = params.ntsmc.regularized ? "true" : "false";

@@ -72,6 +72,30 @@ void read_controller_config(const toml::table& root, ControllerParams& c, Config
   r.finish();
 }
 
+bool apply_controller_override(ControllerParams& p, const std::string& key, const std::string& value) {
+  if (key == "controller") {
+    if (value != "ntsmc" && value != "smc") return false;
+    p.law = value == "smc" ? TrackingLaw::kSmc : TrackingLaw::kNtsmc;
+  } else if (key == "switching") {
+    if (value == "sgn") p.switching.kind = SwitchingKind::kSgn;
+    else if (value == "sat") p.switching.kind = SwitchingKind::kSat;
+    else if (value == "fuzzy") p.switching.kind = SwitchingKind::kFuzzy;
+    else return false;
+  } else if (key == "avsc") {
+    if (value != "on" && value != "off") return false;
+    p.avsc_enabled = value == "on";
+  } else {
+    return false;
+  }
+  return true;
+}
+
+std::string controller_role(const ControllerParams& p) {
+  const char* sw = p.switching.kind == SwitchingKind::kSgn ? "sgn" : p.switching.kind == SwitchingKind::kSat ? "sat" : "fuzzy";
+  return std::string("controller=") + (p.law == TrackingLaw::kSmc ? "smc" : "ntsmc") + " switching=" + sw +
+         " avsc=" + (p.avsc_enabled ? "on" : "off") + " regularized=" + (p.ntsmc.regularized ? "true" : "false");
+}
+
 void check_compiled_gain(const ControllerParams& p, ConfigErrors& errors) {
   const std::uint64_t want = avsc_design_hash(p.avsc_design);
   const std::uint64_t have = compiled_avsc_design_hash();

@@ -16,6 +16,14 @@ void read_controller_config(const toml::table& root, ControllerParams& out, Conf
 bool load_controller_config(const std::string& path, ControllerParams& out, ConfigErrors& errors);
 bool load_controller_config_text(const std::string& text, ControllerParams& out, ConfigErrors& errors);
 
+// Command-line / run-info overrides of the configuration: key "controller" (ntsmc|smc),
+// "switching" (fuzzy|sat|sgn) or "avsc" (on|off). False for an unknown key or value.
+bool apply_controller_override(ControllerParams& p, const std::string& key, const std::string& value);
+
+// "controller=ntsmc switching=fuzzy avsc=on regularized=true": the run-info role text that
+// apply_controller_override (and `tools/flexarm replay`) reads back.
+std::string controller_role(const ControllerParams& p);
+
 // Adds an error when the design hash differs from the compiled-in one.
 void check_compiled_gain(const ControllerParams& p, ConfigErrors& errors);
 
