@@ -42,6 +42,7 @@ add_library(flexarm_can STATIC
   posix_can_bus.cpp
   udp_multicast_bus.cpp
   socketcan_bus.cpp
+  fault_injector.cpp
   "${_can_meta_header}")
 target_include_directories(flexarm_can PUBLIC "${PROJECT_SOURCE_DIR}/firmware" "${FLEXARM_CAN_GENERATED_DIR}")
 target_link_libraries(flexarm_can PUBLIC flexarm_can_codec flexarm_options)
