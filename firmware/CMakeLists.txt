@@ -44,10 +44,17 @@ add_library(flexarm_io INTERFACE)
 target_include_directories(flexarm_io INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(flexarm_io INTERFACE flexarm_control flexarm_lcm_types)
 
-# LCM transport wrapper and the firmware's executive (rate group).
-add_library(flexarm_executive STATIC io/lcm_bus.cpp io/transport_config.cpp app/executive.cpp)
+# The firmware's executives (rate groups): over LCM, and as the flight computer on the arm's
+# CAN bus; the LCM wrapper, the telemetry downlink, the transport configuration.
+add_library(flexarm_executive STATIC
+  io/lcm_bus.cpp
+  io/transport_config.cpp
+  io/can_backend.cpp
+  app/telemetry_link.cpp
+  app/executive.cpp
+  app/can_flight_computer.cpp)
 target_include_directories(flexarm_executive PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(flexarm_executive PUBLIC flexarm_io)
+target_link_libraries(flexarm_executive PUBLIC flexarm_io flexarm_can)
 
 # The flight computer's process.
 add_executable(flexarm_firmware app/firmware_main.cpp)

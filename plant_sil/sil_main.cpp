@@ -5,6 +5,8 @@
 //  - lockstep: publish sample k, wait for command k, advance over [t_k, t_k+1);
 //  - real time: paced to wall time (absolute deadlines); over [t_k, t_k+1) it applies the
 //    latest command received by t_k+1 (the age is counted, not assumed).
+// With --transport can the plant is the arm's CAN nodes instead (can_arm_nodes.hpp): driven
+// by the flight computer's SYNC; LCM then only carries the firmware's telemetry to the log.
 // Exit codes: 0 done, 2 bad configuration / arguments, 3 peer timeout, 4 transport error.
 
 #include <time.h>
@@ -16,6 +18,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <algorithm>
 #include <vector>
 #include <string>
@@ -28,7 +31,9 @@
 
 #include "app/executive.hpp"
 #include "app/realtime_setup.hpp"
+#include "can_arm_nodes.hpp"
 #include "event_log.hpp"
+#include "io/can_backend.hpp"
 #include "truth_message.hpp"
 #include "io/lcm_bus.hpp"
 #include "io/lcm_messages.hpp"
@@ -52,7 +57,8 @@ std::int64_t wall_utime() {
 
 void usage(FILE* out) {
   std::fprintf(out,
-               "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--duration T]\n"
+               "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--transport lcm|can]\n"
+               "                         [--duration T]\n"
                "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA]\n"
                "                         [--no-disturbances] [--quiet] [--cpu N]\n");
 }
@@ -104,6 +110,56 @@ flexarm::PlantInput to_input(const flexarm::ActuatorCommand& c) {
   return in;
 }
 
+void drain_lcm(void* bus) { static_cast<flexarm::LcmBus*>(bus)->drain(); }
+
+void write_can_stats(const std::string& path, const flexarm::CanArmNodes& nodes, const flexarm::RecordingCanBus& rec,
+                     const flexarm::can::FaultInjectingBus& wire, std::int64_t n_ticks, double duration, double wall,
+                     const std::string& clock, const std::string& profile) {
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return;
+  const flexarm::CanPlantStats& st = nodes.stats();
+  std::vector<double> rtt = st.rtt_us;
+  std::sort(rtt.begin(), rtt.end());
+  auto pct = [&](double p) {
+    return rtt.empty() ? 0.0 : rtt[std::min(rtt.size() - 1, static_cast<size_t>(p * static_cast<double>(rtt.size())))];
+  };
+  const flexarm::can::AssemblerCounters& a = nodes.commands().counters();
+  flexarm::can::E2eCounters e2e = nodes.e2e_other().totals();
+  for (std::size_t i = 0; i < nodes.commands().frame_count(); ++i)
+    for (int v = 0; v < flexarm::can::kE2eVerdictCount; ++v)
+      e2e.by_verdict[v] += nodes.commands().receiver(i).counters().by_verdict[v];
+  const flexarm::can::FaultCounters& fl = wire.faults();
+  const flexarm::can::CanBusStats& bs = wire.stats();
+  std::fprintf(f, "{\"transport\": \"can\", \"profile\": \"%s\", \"rtt_us_p50\": %.3f, \"rtt_us_p99\": %.3f, \"rtt_us_p999\": %.3f, \"rtt_us_max\": %.3f, ",
+               profile.c_str(), pct(0.5), pct(0.99), pct(0.999), rtt.empty() ? 0.0 : rtt.back());
+  std::fprintf(f,
+               "\"ticks\": %lld, \"steps\": %" PRId64 ", \"syncs\": %" PRId64 ", \"stale_syncs\": %" PRId64
+               ", \"skipped_sync_ticks\": %" PRId64 ", \"commands_complete\": %" PRId64 ", \"held_ticks\": %" PRId64
+               ", \"safe_ticks\": %" PRId64 ", \"safe_entries\": %" PRId64 ", \"fc_safe_ticks\": %" PRId64
+               ", \"fc_heartbeats\": %" PRId64 ", \"send_failures\": %" PRId64,
+               static_cast<long long>(n_ticks), st.ticks, st.syncs, st.stale_syncs, st.skipped_sync_ticks,
+               st.commands_complete, st.held_ticks, st.safe_ticks, st.safe_entries, st.fc_safe_ticks, st.fc_heartbeats,
+               nodes.send_failures());
+  std::fprintf(f,
+               ", \"frames\": {\"accepted\": %" PRIu64 ", \"e2e_rejected\": %" PRIu64 ", \"wrong_tick\": %" PRIu64
+               ", \"other_e2e_rejected\": %" PRId64 ", \"unknown\": %" PRId64 ", \"recorded\": %" PRId64 "}, \"e2e\": {",
+               a.accepted, a.e2e_rejected, a.wrong_tick, st.e2e_rejected_other, st.unknown_frames, rec.frames_recorded());
+  for (int v = 0; v < flexarm::can::kE2eVerdictCount; ++v)
+    std::fprintf(f, "%s\"%s\": %" PRIu64, v ? ", " : "", flexarm::can::to_string(static_cast<flexarm::can::E2eVerdict>(v)),
+                 e2e.by_verdict[v]);
+  std::fprintf(f,
+               "}, \"injected\": {\"passed\": %" PRIu64 ", \"dropped\": %" PRIu64 ", \"corrupted\": %" PRIu64
+               ", \"delayed\": %" PRIu64 ", \"duplicated\": %" PRIu64 ", \"exempt\": %" PRIu64
+               "}, \"bus\": {\"frames_sent\": %" PRIu64 ", \"frames_received\": %" PRIu64 ", \"rejected\": %" PRIu64
+               ", \"filtered\": %" PRIu64 ", \"send_errors\": %" PRIu64
+               "}, \"bus_load_max_pct\": %.2f, \"bus_load_mean_pct\": %.2f",
+               fl.passed, fl.dropped, fl.corrupted, fl.delayed, fl.duplicated, fl.exempt, bs.frames_sent, bs.frames_received,
+               bs.rejected, bs.filtered, bs.send_errors, 100.0 * rec.max_period_load(), 100.0 * rec.mean_period_load());
+  std::fprintf(f, ", \"wall_s\": %.6f, \"realtime_factor\": %.3f, \"clock\": \"%s\"}\n", wall, duration / wall,
+               clock.c_str());
+  std::fclose(f);
+}
+
 void sleep_until(std::int64_t t_ns) {
   const timespec ts{static_cast<time_t>(t_ns / 1000000000LL), static_cast<long>(t_ns % 1000000000LL)};
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR && !g_signal) {
@@ -113,7 +169,7 @@ void sleep_until(std::int64_t t_ns) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string config, clock = "lockstep", url, log_path, stats_path, git_commit = "unknown";
+  std::string config, clock = "lockstep", transport_kind, url, log_path, stats_path, git_commit = "unknown";
   double duration = 20.0, peer_timeout = -1.0;
   bool no_dist = false, quiet = false;
   int cpu = -1;
@@ -133,6 +189,9 @@ int main(int argc, char** argv) {
       if (!value(config)) return fail(2, "--config needs a file");
     } else if (a == "--clock") {
       if (!value(clock) || (clock != "lockstep" && clock != "realtime")) return fail(2, "--clock: lockstep or realtime");
+    } else if (a == "--transport") {
+      if (!value(transport_kind) || (transport_kind != "lcm" && transport_kind != "can"))
+        return fail(2, "--transport: lcm or can");
     } else if (a == "--lcm-url") {
       if (!value(url)) return fail(2, "--lcm-url needs a URL");
     } else if (a == "--log") {
@@ -176,6 +235,9 @@ int main(int argc, char** argv) {
   std::string lcm_url = transport.lcm_url;
   double timeout_s = transport.peer_timeout_s;
   flexarm::RealtimeSetup plant_rt = transport.plant_rt;
+  if (!transport_kind.empty()) transport.kind = transport_kind;
+  const bool over_can = transport.kind == "can";
+  if (over_can) flexarm::check_can_rate(transport.can, cfg.scenario.rate_hz, errors);
   if (!errors.ok()) return fail(2, "invalid configuration " + config + ":\n" + errors.joined());
   if (!url.empty()) lcm_url = url;
   if (peer_timeout > 0.0) timeout_s = peer_timeout;
@@ -198,7 +260,7 @@ int main(int argc, char** argv) {
   if (!bus.open(lcm_url, err)) return fail(4, err);
   static Receiver rx;
   rx.log = &log;
-  if (!bus.subscribe(flexarm::kChannelCommand, &Receiver::on_command, &rx, 64, err) ||
+  if ((!over_can && !bus.subscribe(flexarm::kChannelCommand, &Receiver::on_command, &rx, 64, err)) ||
       !bus.subscribe("FLEXARM_(TELEMETRY|TIMING|RUN_INFO)", &Receiver::on_other, &rx, 256, err) ||
       !bus.subscribe(flexarm::kChannelRunControl, &Receiver::on_control, &rx, 64, err))
     return fail(4, err);
@@ -211,8 +273,35 @@ int main(int argc, char** argv) {
   info.git_commit = git_commit;
   info.tool_versions = "flexarm_plant_sil, lcm " + std::to_string(LCM_MAJOR_VERSION) + "." +
                        std::to_string(LCM_MINOR_VERSION) + "." + std::to_string(LCM_MICRO_VERSION);
-  info.role = "plant clock=" + clock + (no_dist ? " disturbances=off" : "");
+  info.role = "plant clock=" + clock + " transport=" + transport.kind +
+              (over_can ? std::string(" profile=") + flexarm::can::to_string(transport.can.profile) : "") +
+              (no_dist ? " disturbances=off" : "");
   log.write(flexarm::kChannelRunInfo, info, wall_utime());  // the log begins with the run info
+
+  if (over_can) {
+    std::unique_ptr<flexarm::can::CanBus> backend = flexarm::open_can_backend(transport.can, err);
+    if (!backend) return fail(4, err);
+    static flexarm::RecordingCanBus recorder(*backend, log, transport.can.profile, 1.0 / cfg.scenario.rate_hz);
+    // Stream 2..8 would be the nodes'; the emulator sends for all of them as one sender.
+    static flexarm::can::FaultInjectingBus wire(recorder, transport.can.faults, 0x100);
+    static flexarm::CanArmNodes nodes(plant, sensors, cfg.scenario.rate_hz, transport.can.profile,
+                                      transport.can.hold_ticks, clock != "realtime", wire, log);
+    if (!nodes.handshake(timeout_s, g_signal, err)) return fail(3, err);
+    const long long n = std::llround(duration * cfg.scenario.rate_hz);
+    const auto w0 = std::chrono::steady_clock::now();
+    const int code = nodes.run(state, n, timeout_s, g_signal, drain_lcm, &bus, quiet, err);
+    const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    // Collect the firmware's last telemetry batches.
+    for (const std::int64_t until = flexarm::monotonic_ns() + 100000000; flexarm::monotonic_ns() < until;)
+      if (bus.wait_and_handle((until - flexarm::monotonic_ns()) / 1000 + 1) < 0) break;
+    log.close();
+    if (!stats_path.empty())
+      write_can_stats(stats_path, nodes, recorder, wire, n, duration, w, clock,
+                      flexarm::can::to_string(transport.can.profile));
+    if (code) return fail(code, err);
+    if (!quiet) std::fprintf(stderr, "plant: 100 %% (%lld ticks in %.2f s, %.1fx real time, over CAN)\n", n, w, duration / w);
+    return 0;
+  }
 
   // Wait for the firmware (its run info or heartbeats).
   const std::int64_t t_boot = flexarm::monotonic_ns();

@@ -19,18 +19,7 @@ FirmwareExecutive::FirmwareExecutive(const ControllerParams& params, const AvscG
                                      int telemetry_batch)
     : controller_(params, gain),
       bus_(bus),
-      batch_(telemetry_batch < 1 ? 1 : (telemetry_batch > kMaxTelemetryBatch ? kMaxTelemetryBatch : telemetry_batch)) {
-  m_tm_batch_.count = 0;
-  m_timing_batch_.count = 0;
-}
-
-void FirmwareExecutive::flush_telemetry() {
-  if (m_tm_batch_.count == 0) return;
-  if (!bus_.publish(kChannelTelemetry, m_tm_batch_)) ++stats_.publish_failures;
-  if (!bus_.publish(kChannelTiming, m_timing_batch_)) ++stats_.publish_failures;
-  m_tm_batch_.count = 0;
-  m_timing_batch_.count = 0;
-}
+      telemetry_(bus, telemetry_batch) {}
 
 bool FirmwareExecutive::boot(std::string& err) {
   return bus_.subscribe(kChannelSample, &FirmwareExecutive::on_sample, this, 64, err) &&
@@ -103,8 +92,6 @@ void FirmwareExecutive::cycle(const SensorSample& s, std::int64_t start_ns, doub
     ++stats_.commands_sent;
   else
     ++stats_.publish_failures;
-  const int n = m_tm_batch_.count;
-  to_lcm(controller_.params(), tm_, m_tm_batch_.records[n]);
   // Execution time: sample handling, controller step, command out. The telemetry batch
   // goes out after the record is complete, so its publishing time is not in the record.
   const double exec_us = static_cast<double>(monotonic_ns() - start_ns) * 1e-3;
@@ -112,7 +99,7 @@ void FirmwareExecutive::cycle(const SensorSample& s, std::int64_t start_ns, doub
   stats_.exec_us.add(exec_us);
   stats_.wake_latency_us.add(latency_us);
   ++stats_.cycles;
-  timing_telemetry_t& tr = m_timing_batch_.records[n];
+  timing_telemetry_t& tr = telemetry_.timing();
   tr.tick = s.tick;
   tr.exec_us = exec_us;
   tr.wake_latency_us = latency_us;
@@ -124,8 +111,7 @@ void FirmwareExecutive::cycle(const SensorSample& s, std::int64_t start_ns, doub
   tr.samples_received = stats_.samples_received;
   tr.commands_sent = stats_.commands_sent;
   tr.max_exec_us = stats_.max_exec_us;
-  m_tm_batch_.count = m_timing_batch_.count = n + 1;
-  if (n + 1 == batch_) flush_telemetry();
+  telemetry_.add(controller_.params(), tm_);
 }
 
 ExecutiveExit FirmwareExecutive::run(const ExecutiveOptions& opts) {

@@ -9,11 +9,10 @@
 // After boot() nothing allocates, locks or throws.
 
 #include <flexarm/actuator_cmd_t.hpp>
-#include <flexarm/ctrl_telemetry_batch_t.hpp>
 #include <flexarm/run_control_t.hpp>
 #include <flexarm/sensor_sample_t.hpp>
-#include <flexarm/timing_batch_t.hpp>
 
+#include "app/telemetry_link.hpp"
 #include "app/timing_histogram.hpp"
 #include "control/composite_controller.hpp"
 #include "io/lcm_bus.hpp"
@@ -29,8 +28,6 @@ struct ExecutiveOptions {
   int inject_every = 0;
   std::int64_t last_tick = -1;    // stop after this tick (-1: run until the plant says stop)
 };
-
-constexpr int kMaxTelemetryBatch = 10;  // capacity of ctrl_telemetry_batch_t / timing_batch_t
 
 struct ExecutiveStats {
   std::int64_t cycles = 0;
@@ -60,8 +57,9 @@ class FirmwareExecutive {
   bool wait_for_plant(double timeout_s);
   ExecutiveExit run(const ExecutiveOptions& opts);
   // Publishes the telemetry and timing records not yet sent (at stop).
-  void flush_telemetry();
+  void flush_telemetry() { telemetry_.flush(); }
   const ExecutiveStats& stats() const { return stats_; }
+  std::int64_t publish_failures() const { return stats_.publish_failures + telemetry_.publish_failures(); }
 
   // Lockstep step: waits up to timeout_us for messages, runs one cycle if a new valid
   // sample arrived. Returns true if a cycle ran.
@@ -98,9 +96,7 @@ class FirmwareExecutive {
   int inject_every_ = 0;
   sensor_sample_t m_sample_;
   actuator_cmd_t m_cmd_;
-  int batch_;
-  ctrl_telemetry_batch_t m_tm_batch_;
-  timing_batch_t m_timing_batch_;
+  TelemetryLink telemetry_;
   run_control_t m_control_;
   ActuatorCommand cmd_;
   ControllerTelemetry tm_;

@@ -1,10 +1,11 @@
 // flexarm_firmware: the flight computer's process. Boot: read and validate the
 // configuration ([scenario], [controller], [transport]), check the compiled-in AVSC gain,
-// open LCM and subscribe; then run the rate group (lockstep or real time) until the plant
-// says stop. Exit codes: 0 stopped normally, 2 bad configuration / arguments, 3 peer
-// timeout, 4 transport error.
+// open the control transport (LCM, or the arm's CAN bus with LCM as the telemetry downlink);
+// then run the rate group (lockstep or real time) until the plant says stop. Exit codes:
+// 0 stopped normally, 2 bad configuration / arguments, 3 peer timeout, 4 transport error.
 
 #include <cinttypes>
+#include <memory>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -12,8 +13,10 @@
 
 #include <flexarm/run_info_t.hpp>
 
+#include "app/can_flight_computer.hpp"
 #include "app/executive.hpp"
 #include "app/realtime_setup.hpp"
+#include "io/can_backend.hpp"
 #include "config/controller_config.hpp"
 #include "io/lcm_messages.hpp"
 #include "io/transport_config.hpp"
@@ -27,16 +30,63 @@ int fail(int code, const std::string& msg) {
 
 void usage(FILE* out) {
   std::fprintf(out,
-               "usage: flexarm_firmware [--config FILE] [--clock lockstep|realtime] [--lcm-url URL]\n"
+               "usage: flexarm_firmware [--config FILE] [--clock lockstep|realtime] [--transport lcm|can] [--lcm-url URL]\n"
                "                        [--controller ntsmc|smc] [--switching fuzzy|sat|sgn] [--avsc on|off]\n"
                "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N]\n"
                "                        [--inject-load US:EVERY]   (test hook: overload every EVERY-th cycle)\n");
 }
 
+void write_can_stats(const std::string& path, const flexarm::CanFlightComputer& fc, const flexarm::can::FaultInjectingBus& bus,
+                     std::int64_t publish_failures) {
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return;
+  const flexarm::CanFcStats& st = fc.stats();
+  const flexarm::can::AssemblerCounters& a = fc.assembler().counters();
+  flexarm::can::E2eCounters e2e = fc.e2e_other().totals();
+  for (std::size_t i = 0; i < fc.assembler().frame_count(); ++i)
+    for (int v = 0; v < flexarm::can::kE2eVerdictCount; ++v)
+      e2e.by_verdict[v] += fc.assembler().receiver(i).counters().by_verdict[v];
+  const flexarm::can::FaultCounters& fl = bus.faults();
+  const flexarm::can::CanBusStats& bs = bus.stats();
+  std::fprintf(f,
+               "{\"transport\": \"can\", \"syncs_sent\": %" PRId64 ", \"cycles\": %" PRId64 ", \"last_tick\": %" PRId64 ", \"complete_samples\": %" PRId64
+               ", \"held_ticks\": %" PRId64 ", \"safe_ticks\": %" PRId64 ", \"safe_entries\": %" PRId64
+               ", \"stale_data_ticks\": %" PRId64 ", \"invalid_samples\": %" PRId64 ", \"node_losses\": %" PRId64
+               ", \"lost_node_ticks\": %" PRId64 ", \"commands_sent\": %" PRId64 ", \"send_failures\": %" PRId64
+               ", \"publish_failures\": %" PRId64 ", \"heartbeats_received\": %" PRId64
+               ", \"cycle_slips\": %" PRId64 ", \"deadline_misses\": %" PRId64 ", \"max_exec_us\": %.3f",
+               st.syncs_sent, st.cycles, st.last_tick, st.complete_samples, st.held_ticks, st.safe_ticks, st.safe_entries,
+               st.stale_data_ticks, st.invalid_samples, st.node_losses, st.lost_node_ticks, st.commands_sent,
+               st.send_failures, publish_failures, st.heartbeats_received, st.cycle_slips, st.deadline_misses,
+               st.max_exec_us);
+  std::fprintf(f,
+               ", \"frames\": {\"accepted\": %" PRIu64 ", \"e2e_rejected\": %" PRIu64 ", \"wrong_tick\": %" PRIu64
+               ", \"other_e2e_rejected\": %" PRId64 ", \"unknown\": %" PRId64 "}, \"e2e\": {",
+               a.accepted, a.e2e_rejected, a.wrong_tick, st.e2e_rejected_other, st.unknown_frames);
+  for (int v = 0; v < flexarm::can::kE2eVerdictCount; ++v)
+    std::fprintf(f, "%s\"%s\": %" PRIu64, v ? ", " : "", flexarm::can::to_string(static_cast<flexarm::can::E2eVerdict>(v)),
+                 e2e.by_verdict[v]);
+  std::fprintf(f,
+               "}, \"injected\": {\"passed\": %" PRIu64 ", \"dropped\": %" PRIu64 ", \"corrupted\": %" PRIu64
+               ", \"delayed\": %" PRIu64 ", \"duplicated\": %" PRIu64 ", \"exempt\": %" PRIu64
+               "}, \"bus\": {\"frames_sent\": %" PRIu64 ", \"frames_received\": %" PRIu64 ", \"rejected\": %" PRIu64
+               ", \"filtered\": %" PRIu64 ", \"send_errors\": %" PRIu64 "}",
+               fl.passed, fl.dropped, fl.corrupted, fl.delayed, fl.duplicated, fl.exempt, bs.frames_sent, bs.frames_received,
+               bs.rejected, bs.filtered, bs.send_errors);
+  std::fprintf(f,
+               ", \"histogram\": {\"exec_us_p50\": %.0f, \"exec_us_p99\": %.0f, \"exec_us_p999\": %.0f"
+               ", \"wake_latency_us_p50\": %.0f, \"wake_latency_us_p99\": %.0f, \"wake_latency_us_p999\": %.0f"
+               ", \"wake_latency_us_max\": %.3f}}\n",
+               st.exec_us.percentile(0.5), st.exec_us.percentile(0.99), st.exec_us.percentile(0.999),
+               st.wake_latency_us.percentile(0.5), st.wake_latency_us.percentile(0.99),
+               st.wake_latency_us.percentile(0.999), st.wake_latency_us.max());
+  std::fclose(f);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string config, clock = "lockstep", url, controller, switching, avsc, stats_path, git_commit = "unknown";
+  std::string config, clock = "lockstep", transport_kind, url, controller, switching, avsc, stats_path, git_commit = "unknown";
   double peer_timeout = -1.0, inject_us = 0.0;
   int cpu = -1, inject_every = 0;
   for (int i = 1; i < argc; ++i) {
@@ -51,6 +101,9 @@ int main(int argc, char** argv) {
       if (!value(config)) return fail(2, "--config needs a file");
     } else if (a == "--clock") {
       if (!value(clock) || (clock != "lockstep" && clock != "realtime")) return fail(2, "--clock: lockstep or realtime");
+    } else if (a == "--transport") {
+      if (!value(transport_kind) || (transport_kind != "lcm" && transport_kind != "can"))
+        return fail(2, "--transport: lcm or can");
     } else if (a == "--lcm-url") {
       if (!value(url)) return fail(2, "--lcm-url needs a URL");
     } else if (a == "--controller") {
@@ -94,6 +147,8 @@ int main(int argc, char** argv) {
   if (!doc.load_string(config_text, errors)) return fail(2, "invalid configuration:\n" + errors.joined());
   flexarm::read_controller_config(doc.root(), params, errors);
   flexarm::read_transport_config(doc.root(), transport, errors);
+  if (!transport_kind.empty()) transport.kind = transport_kind;
+  if (transport.kind == "can") flexarm::check_can_rate(transport.can, params.scenario.rate_hz, errors);
   if (errors.ok()) flexarm::check_compiled_gain(params, errors);
   if (!errors.ok()) return fail(2, "refusing to boot: invalid configuration " + config + ":\n" + errors.joined());
   // Values were checked while parsing the arguments.
@@ -108,8 +163,6 @@ int main(int argc, char** argv) {
   static flexarm::LcmBus bus;  // 64 KiB encode buffer: static storage, not the stack
   std::string err;
   if (!bus.open(transport.lcm_url, err)) return fail(4, err);
-  static flexarm::FirmwareExecutive exec(params, flexarm::compiled_avsc_gain(), bus, transport.telemetry_batch);
-  if (!exec.boot(err)) return fail(4, err);
 
   flexarm::run_info_t info;
   info.config_toml = config_text;
@@ -119,8 +172,44 @@ int main(int argc, char** argv) {
   info.git_commit = git_commit;
   info.tool_versions = "flexarm_firmware, lcm " + std::to_string(LCM_MAJOR_VERSION) + "." +
                        std::to_string(LCM_MINOR_VERSION) + "." + std::to_string(LCM_MICRO_VERSION);
-  info.role = "firmware clock=" + clock + " " + flexarm::controller_role(params);
+  info.role = "firmware clock=" + clock + " transport=" + transport.kind +
+              (transport.kind == "can" ? std::string(" profile=") + flexarm::can::to_string(transport.can.profile) : "") +
+              " " + flexarm::controller_role(params);
   bus.publish(flexarm::kChannelRunInfo, info);
+
+  if (transport.kind == "can") {
+    std::unique_ptr<flexarm::can::CanBus> backend = flexarm::open_can_backend(transport.can, err);
+    if (!backend) return fail(4, err);
+    static flexarm::can::FaultInjectingBus can_bus(*backend, transport.can.faults,
+                                                  static_cast<std::uint64_t>(flexarm::can::Node::kFc));
+    static flexarm::TelemetryLink telemetry(bus, transport.telemetry_batch);
+    static flexarm::CanFlightComputer fc(params, flexarm::compiled_avsc_gain(), can_bus, transport.can.profile, &telemetry);
+    fc.boot();
+    if (!fc.wait_for_start(transport.peer_timeout_s))
+      return fail(3, "no START from the arm's nodes within " + std::to_string(transport.peer_timeout_s) +
+                         " s of boot (are the plant and the bus up?)");
+    bus.publish(flexarm::kChannelRunInfo, info);  // once more: the plant is certainly logging now
+    flexarm::CanFcOptions opts;
+    opts.realtime = clock == "realtime";
+    opts.peer_timeout_s = transport.peer_timeout_s;
+    opts.collect_phase = transport.can.collect_phase;
+    opts.hold_ticks = transport.can.hold_ticks;
+    opts.heartbeat_timeout_ticks = static_cast<std::int64_t>(transport.can.heartbeat_timeout_s * params.scenario.rate_hz);
+    const flexarm::ExecutiveExit why = fc.run(opts);
+    telemetry.flush();
+    if (!stats_path.empty()) write_can_stats(stats_path, fc, can_bus, telemetry.publish_failures());
+    switch (why) {
+      case flexarm::ExecutiveExit::kStopped: return 0;
+      case flexarm::ExecutiveExit::kPeerTimeout:
+        return fail(3, "no frame from the arm's nodes for " + std::to_string(transport.peer_timeout_s) +
+                           " s (last tick " + std::to_string(fc.stats().last_tick) + "): bus or plant lost");
+      case flexarm::ExecutiveExit::kBusError: return fail(4, std::string("CAN transport error: ") + can_bus.last_error());
+    }
+    return 4;
+  }
+
+  static flexarm::FirmwareExecutive exec(params, flexarm::compiled_avsc_gain(), bus, transport.telemetry_batch);
+  if (!exec.boot(err)) return fail(4, err);
 
   if (!exec.wait_for_plant(transport.peer_timeout_s))
     return fail(3, "no sample from the plant within " + std::to_string(transport.peer_timeout_s) + " s of boot");
@@ -146,7 +235,7 @@ int main(int argc, char** argv) {
                    ", \"wake_latency_us_p50\": %.0f, \"wake_latency_us_p99\": %.0f, \"wake_latency_us_p999\": %.0f"
                    ", \"wake_latency_us_max\": %.3f}}\n",
                    st.cycles, st.samples_received, st.rejected_samples, st.lost_samples, st.commands_sent,
-                   st.publish_failures, st.cycle_slips, st.deadline_misses, st.cycles_without_sample, st.superseded_samples,
+                   exec.publish_failures(), st.cycle_slips, st.deadline_misses, st.cycles_without_sample, st.superseded_samples,
                    st.max_exec_us,
                    st.last_tick, st.exec_us.percentile(0.5), st.exec_us.percentile(0.99), st.exec_us.percentile(0.999),
                    st.wake_latency_us.percentile(0.5), st.wake_latency_us.percentile(0.99),

@@ -735,7 +735,7 @@ bool unpack_run_control(Profile p, const CanFrame& f, RunCommand& cmd, std::int6
     c = m.command;
     tick = m.tick;
   }
-  if (c > static_cast<std::uint8_t>(RunCommand::kStop)) return false;
+  if (c > static_cast<std::uint8_t>(RunCommand::kTickDone)) return false;
   cmd = static_cast<RunCommand>(c);
   return true;
 }
@@ -749,10 +749,10 @@ FrameAssembler<T, MaxFrames>::FrameAssembler(Profile p, double rate_hz, std::int
 }
 
 template <typename T, std::size_t MaxFrames>
-void FrameAssembler<T, MaxFrames>::begin_tick(std::int64_t tick) {
+void FrameAssembler<T, MaxFrames>::begin_tick(std::int64_t tick, bool keep_values) {
   tick_ = tick;
   have_ = 0;
-  value_ = T{};
+  if (!keep_values) value_ = T{};
   value_.tick = tick;
   value_.t_s = static_cast<double>(tick) / rate_hz_;
 }

@@ -37,7 +37,9 @@ bool parse_profile(const char* name, Profile& out);  // "fd" or "classic"
 enum class Node : std::uint8_t { kFc = 1, kJd1 = 2, kJd2 = 3, kJd3 = 4, kBase = 5, kSgu = 6, kPiezo = 7, kGrip = 8 };
 inline constexpr std::uint32_t heartbeat_id(Node n) { return 0x700u + static_cast<std::uint32_t>(n); }
 enum class NmtState : std::uint8_t { kBootUp = 0, kStopped = 4, kOperational = 5, kPreOperational = 127 };
-enum class RunCommand : std::uint8_t { kStart = 0, kStop = 1 };
+// kTickDone: lockstep SIL only, EGSE's "the emulated nodes have answered SYNC k" (ends the
+// flight computer's wait for tick k deterministically, whatever frames were lost).
+enum class RunCommand : std::uint8_t { kStart = 0, kStop = 1, kTickDone = 2 };
 
 // Status bits of node and command frames (Status signal).
 inline constexpr std::uint8_t kStatusClamped = 0x1;    // a value was clamped to its signal range (classical)
@@ -125,8 +127,10 @@ struct AssemblerCounters {
 template <typename T, std::size_t MaxFrames>
 class FrameAssembler {
  public:
-  // SYNC k was sent / received: collect the frames of tick k (the value restarts from zero).
-  void begin_tick(std::int64_t tick);
+  // SYNC k was sent / received: collect the frames of tick k. The value restarts from zero, or
+  // with keep_values keeps the fields of frames not (yet) received this tick: their last
+  // accepted data, whose age the receivers give (receiver(i).last_ok_tick()).
+  void begin_tick(std::int64_t tick, bool keep_values = false);
   RxResult accept(const CanFrame& f);
   bool complete() const { return tick_ >= 0 && have_ == all_; }
   std::uint32_t missing_mask() const { return all_ & ~have_; }  // bit i: the i-th frame (*_frame_id(p, i))

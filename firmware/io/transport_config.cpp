@@ -2,9 +2,38 @@
 
 #include <toml++/toml.h>
 
+#include <cmath>
+
 #include "app/executive.hpp"
 
 namespace flexarm {
+namespace {
+
+void read_can_config(TableReader& transport, CanTransportConfig& c, ConfigErrors& errors) {
+  TableReader r(transport.subtable("can"), "transport.can", errors);
+  const std::string profile = r.choice("profile", can::to_string(c.profile), {"fd", "classic"});
+  can::parse_profile(profile.c_str(), c.profile);
+  c.backend = r.choice("backend", c.backend, {"udp_multicast", "socketcan"});
+  c.group = r.text("group", c.group);
+  c.port = static_cast<int>(r.integer("port", c.port, 1, 65535));
+  c.interface = r.text("interface", c.interface);
+  c.pace = r.boolean("pace", c.pace);
+  c.hold_ticks = r.integer("hold_ticks", c.hold_ticks, 0, 1000);
+  c.heartbeat_timeout_s = r.number("heartbeat_timeout_s", c.heartbeat_timeout_s, 0.15, 60.0);
+  c.collect_phase = r.number("collect_phase", c.collect_phase, 0.1, 0.9);
+  TableReader f(r.subtable("faults"), "transport.can.faults", errors);
+  c.faults.drop_rate = f.number("drop_rate", c.faults.drop_rate, 0.0, 1.0);
+  c.faults.corrupt_rate = f.number("corrupt_rate", c.faults.corrupt_rate, 0.0, 1.0);
+  c.faults.delay_rate = f.number("delay_rate", c.faults.delay_rate, 0.0, 1.0);
+  c.faults.duplicate_rate = f.number("duplicate_rate", c.faults.duplicate_rate, 0.0, 1.0);
+  c.faults.seed = static_cast<std::uint64_t>(f.integer("seed", static_cast<long>(c.faults.seed), 0, 0x7FFFFFFFL));
+  std::string why;
+  if (!can::validate(c.faults, why)) errors.add("transport.can.faults", why);
+  f.finish();
+  r.finish();
+}
+
+}  // namespace
 
 void read_transport_config(const toml::table& root, TransportConfig& t, ConfigErrors& errors) {
   TableReader r(root["transport"].as_table(), "transport", errors);
@@ -25,7 +54,17 @@ void read_transport_config(const toml::table& root, TransportConfig& t, ConfigEr
   }
   t.firmware_phase = rt.number("firmware_phase", t.firmware_phase, 0.0, 0.8);
   rt.finish();
+  read_can_config(r, t.can, errors);
   r.finish();
+}
+
+void check_can_rate(const CanTransportConfig& c, double rate_hz, ConfigErrors& errors) {
+  const double want = can::profile_spec(c.profile).tick_rate_hz;
+  if (std::fabs(rate_hz - want) > 1e-9)
+    errors.add("transport.can.profile", std::string("the ") + can::to_string(c.profile) + " profile's frame schedule is for " +
+                                            std::to_string(static_cast<int>(want)) + " Hz, but [scenario] rate_hz is " +
+                                            std::to_string(rate_hz) + " (set rate_hz = " +
+                                            std::to_string(static_cast<int>(want)) + ")");
 }
 
 }  // namespace flexarm

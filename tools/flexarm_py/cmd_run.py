@@ -1,6 +1,7 @@
-"""`flexarm run`: the SIL over LCM. Plant and firmware as separate processes in a private
-network namespace (or a user's, with --netns), lockstep or real time; then metrics.json,
-plots and report.md from the run's LCM log."""
+"""`flexarm run`: the SIL over LCM or over the arm's virtual CAN bus. Plant and firmware as
+separate processes in a private network namespace (or a user's, with --netns), lockstep or
+real time; then metrics.json, plots and report.md from the run's LCM log (and, over CAN,
+can.blf: the bus as the plant saw it)."""
 
 from __future__ import annotations
 
@@ -20,16 +21,20 @@ DEFAULT_DURATION_S = 20.0
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     p = subparsers.add_parser(
-        "run", help="run the SIL over LCM (plant and firmware processes) and report",
+        "run", help="run the SIL over LCM or CAN (plant and firmware processes) and report",
         description="Builds if needed, starts the plant and the firmware as separate processes talking "
-                    "LCM inside a private network namespace (unless --netns names an existing one), shows "
+                    "LCM (or, with --transport can, the arm's CAN bus: python-can's udp_multicast wire "
+                    "format) inside a private network namespace (unless --netns names an existing one), shows "
                     "progress, and writes into the run directory: run.lcmlog (every message; lcm-logplayer "
-                    "and python lcm.EventLog read it), metrics.json, plots/ and report.md. With no options: "
-                    "the `paper` scenario, 20 s, lockstep.")
+                    "and python lcm.EventLog read it; over CAN also every frame, channel FLEXARM_CAN), "
+                    "can.blf (CAN runs: python-can, cantools and CAN tools read it), metrics.json, plots/ and "
+                    "report.md. With no options: the `paper` scenario, 20 s, lockstep, LCM.")
     p.add_argument("--controller", choices=["ntsmc", "smc"], help="tracking law (default: from the configuration)")
     p.add_argument("--switching", choices=["fuzzy", "sat", "sgn"], help="switching term (default: configuration)")
     p.add_argument("--avsc", choices=["on", "off"], help="vibration suppression (default: configuration)")
-    p.add_argument("--transport", choices=["lcm"], default="lcm", help="transport (default lcm)")
+    p.add_argument("--transport", choices=["lcm", "can"], default="lcm",
+                   help="lcm, or can: the arm's CAN nodes on the virtual bus, profile from [transport.can] "
+                        "(default lcm)")
     p.add_argument("--clock", choices=["lockstep", "realtime"], default="lockstep",
                    help="lockstep (deterministic, as fast as possible) or realtime (paced to wall time)")
     p.add_argument("--duration", type=float, default=DEFAULT_DURATION_S, help="simulated seconds (default 20)")
@@ -63,7 +68,7 @@ def netns_prefix(netns: Optional[str]) -> list[str]:
 def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Optional[str], avsc: Optional[str],
             clock: str, duration: float, config: Optional[Path], netns: Optional[str],
             peer_timeout: Optional[float], quiet: bool = False, pin: bool = True,
-            inject_load: Optional[str] = None) -> dict[str, Any]:
+            inject_load: Optional[str] = None, transport: str = "lcm") -> dict[str, Any]:
     """Runs one SIL and returns its metrics (also written to out/metrics.json)."""
     from .cmd_sim import _git_commit
     from .errors import FlexarmError
@@ -74,7 +79,7 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
 
     out.mkdir(parents=True, exist_ok=True)
     commit = _git_commit()
-    common = ["--clock", clock, "--git-commit", commit]
+    common = ["--clock", clock, "--transport", transport, "--git-commit", commit]
     if config:
         common += ["--config", str(config.resolve())]
     if peer_timeout:
@@ -99,7 +104,7 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
     if not netns:
         cmd.append("--setup-netns")
     env = {**os.environ, "PYTHONPATH": str(REPO / "tools")}
-    log(f"SIL {clock}: plant + firmware ({controller or 'config'}) over LCM for {duration:g} s -> {out}")
+    log(f"SIL {clock}: plant + firmware ({controller or 'config'}) over {transport.upper()} for {duration:g} s -> {out}")
     rc = _run_forwarding_signals(cmd, env)
     if rc != 0:
         raise FlexarmError(f"SIL run failed (exit {rc}); the log so far is in {out / 'run.lcmlog'}")
@@ -112,13 +117,15 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
     fw_role = next((i["role"] for i in runlog.run_info if i["role"].startswith("firmware")), "")
     role = dict(kv.split("=", 1) for kv in fw_role.split()[1:])
     metrics["configuration"] = {
-        "mode": "sil", "transport": "lcm", "clock": clock, "controller": role.get("controller", ""),
+        "mode": "sil", "transport": transport, "clock": clock, "controller": role.get("controller", ""),
         "switching": role.get("switching", ""), "avsc": role.get("avsc", ""),
         "ntsmc_regularized": role.get("regularized", "") == "true", "duration_s": duration,
         "config": str(config) if config else "paper (built-in)",
         "gain_hash": next((i["gain_hash"] for i in runlog.run_info if i["gain_hash"]), ""), "git_commit": commit,
         "netns": netns or "private",
     }
+    if transport == "can":
+        metrics["configuration"]["can_profile"] = role.get("profile", "")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     return metrics
 
@@ -156,6 +163,13 @@ def print_summary(m: dict[str, Any], out: Path) -> None:
               f"slips {tm['cycle_slips']}, deadline misses {tm['deadline_misses']}")
     print(f"transport: sent {tp['sent']}, received {tp['received']}, rejected {tp['rejected']}, lost {tp['lost']}; "
           f"{m['ticks']} ticks at {m['realtime_factor']:.1f}x real time; log_digest {m['log_digest'][:16]}")
+    if tp.get("kind") == "can":
+        fw, act, inj = tp["firmware"], tp["actuators"], tp["injected"]
+        print(f"CAN ({tp['profile']}): bus load max {tp['bus_load_max_pct']:.1f} %, mean {tp['bus_load_mean_pct']:.1f} %; "
+              f"injected drop {inj['dropped']} corrupt {inj['corrupted']} delay {inj['delayed']} dup {inj['duplicated']}; "
+              f"E2E rejected {sum(v for k, v in tp['e2e'].items() if k not in ('ok', 'stale'))}, wrong tick {tp['wrong_tick']}; "
+              f"firmware held {fw['held_ticks']} safe {fw['safe_ticks']}, actuators held {act['held_ticks']} "
+              f"safe {act['safe_ticks']}; can_digest {tp['can_digest'][:16]}")
     print(f"run directory: {out}")
 
 
@@ -183,11 +197,11 @@ def run(args: argparse.Namespace) -> int:
     build = ensure_built("release")
     m = sil_run(build, out, controller=args.controller, switching=args.switching, avsc=args.avsc, clock=args.clock,
                 duration=args.duration, config=args.config, netns=args.netns, peer_timeout=args.peer_timeout,
-                pin=not args.no_pin, inject_load=args.inject_load)
+                pin=not args.no_pin, inject_load=args.inject_load, transport=args.transport)
     if not args.no_report:
         from .lcmlog import read_log
         from .report import write_run_report
         write_run_report(out, read_log(out / "run.lcmlog", build), m,
-                         title=f"SIL over LCM ({args.clock}): {m['configuration']['controller']}")
+                         title=f"SIL over {args.transport.upper()} ({args.clock}): {m['configuration']['controller']}")
     print_summary(m, out)
     return 0

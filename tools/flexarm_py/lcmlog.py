@@ -6,6 +6,10 @@ FLEXARM_SAMPLE or FLEXARM_COMMAND, in log order, the channel name, a NUL byte, t
 length as a 4-byte big-endian integer and the payload. Event timestamps and every other
 channel (truth, telemetry, timing) are left out, so a lockstep SIL run and the in-process
 run of the same configuration have the same digest.
+
+can_digest (CAN runs): the same construction over the FLEXARM_CAN events from the first SYNC
+on (tick >= 0; the handshake before it depends on wall time): every frame the plant sent and
+received, in order (tick, direction, id, flags, data; no time stamps).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ TELEMETRY = "FLEXARM_TELEMETRY"
 TRUTH = "FLEXARM_TRUTH"
 RUN_INFO = "FLEXARM_RUN_INFO"
 TIMING = "FLEXARM_TIMING"
+CAN = "FLEXARM_CAN"
 DIGEST_CHANNELS = (SAMPLE, COMMAND)
 
 
@@ -70,6 +75,7 @@ class RunLog:
     channels: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     run_info: list[dict[str, str]] = field(default_factory=list)
     digest: str = ""
+    can_digest: str = ""  # empty: no FLEXARM_CAN channel (not a CAN run)
     counts: dict[str, int] = field(default_factory=dict)
     undecodable: dict[str, int] = field(default_factory=dict)  # e.g. injected garbage, kept out of the arrays
 
@@ -82,6 +88,7 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
     rows: dict[str, dict[str, list[Any]]] = {ch: {k: [] for k in f} for ch, f in _FIELDS.items()}
     out = RunLog()
     sha = hashlib.sha256()
+    can_sha = hashlib.sha256()
     try:
         log = lcm.EventLog(str(path), "r")
     except (IOError, OSError) as e:
@@ -91,6 +98,8 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
         out.counts[ch] = out.counts.get(ch, 0) + 1
         if ch in DIGEST_CHANNELS:
             sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + ev.data)
+        elif ch == CAN and struct.unpack_from(">q", ev.data, 8)[0] >= 0:  # after the 8-byte type hash
+            can_sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + ev.data)
         if ch in decoders:
             try:
                 msg = decoders[ch].decode(ev.data)
@@ -106,6 +115,8 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
                                  ("config_toml", "gain_hash", "git_commit", "tool_versions", "role")})
     log.close()
     out.digest = sha.hexdigest()
+    if out.counts.get(CAN):
+        out.can_digest = can_sha.hexdigest()
     for ch, cols in rows.items():
         if ch == TIMING and not cols["tick"]:
             continue  # no timing channel (in-process run)

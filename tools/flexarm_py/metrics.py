@@ -129,6 +129,9 @@ def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dic
             "cycle_slips": int(firmware_stats.get("cycle_slips", timing["cycle_slips"][-1])),
             "deadline_misses": int(firmware_stats.get("deadline_misses", timing["deadline_misses"][-1])),
         }
+    if firmware_stats.get("transport") == "can":
+        out["transport"] = can_transport_metrics(log, firmware_stats, plant_stats)
+        return out
     out["transport"] = {
         "sent": int(plant_stats.get("samples_sent", 0)) + int(firmware_stats.get("commands_sent", 0)),
         "received": int(firmware_stats.get("samples_received", 0)) + int(plant_stats.get("commands_received", 0)),
@@ -140,4 +143,31 @@ def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dic
     if plant_stats.get("rtt_us_p50"):  # lockstep: sample -> command round trip seen by the plant
         out["transport"].update({k: float(plant_stats[k]) for k in
                                  ("rtt_us_p50", "rtt_us_p99", "rtt_us_p999", "rtt_us_max")})
+    return out
+
+
+def can_transport_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[str, Any]:
+    """`transport` of a SIL run over CAN: frames, E2E verdicts, injected faults, hold and safe
+    state on both sides, bus load measured by the plant, and the CAN log's digest."""
+    out: dict[str, Any] = {
+        "kind": "can",
+        "profile": pl.get("profile", ""),
+        "sent": int(fw["bus"]["frames_sent"]) + int(pl["bus"]["frames_sent"]),
+        "received": int(fw["bus"]["frames_received"]) + int(pl["bus"]["frames_received"]),
+        "rejected": sum(int(s["frames"]["e2e_rejected"]) + int(s["frames"]["wrong_tick"]) +
+                        int(s["frames"]["other_e2e_rejected"]) + int(s["bus"]["rejected"]) for s in (fw, pl)),
+        "lost": int(fw["cycles"]) - int(fw["complete_samples"]),
+        "e2e": {k: int(fw["e2e"][k]) + int(pl["e2e"][k]) for k in fw["e2e"]},
+        "wrong_tick": int(fw["frames"]["wrong_tick"]) + int(pl["frames"]["wrong_tick"]),
+        "injected": {k: int(fw["injected"][k]) + int(pl["injected"][k]) for k in fw["injected"]},
+        "firmware": {k: int(fw[k]) for k in ("complete_samples", "held_ticks", "safe_ticks", "safe_entries",
+                                             "stale_data_ticks", "invalid_samples", "node_losses")},
+        "actuators": {k: int(pl[k]) for k in ("commands_complete", "held_ticks", "safe_ticks", "safe_entries",
+                                              "fc_safe_ticks", "skipped_sync_ticks")},
+        "bus_load_max_pct": float(pl["bus_load_max_pct"]),
+        "bus_load_mean_pct": float(pl["bus_load_mean_pct"]),
+        "can_digest": log.can_digest,
+    }
+    if pl.get("rtt_us_p50"):
+        out.update({k: float(pl[k]) for k in ("rtt_us_p50", "rtt_us_p99", "rtt_us_p999", "rtt_us_max")})
     return out

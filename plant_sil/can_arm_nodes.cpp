@@ -1,0 +1,315 @@
+#include "can_arm_nodes.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+#include "app/executive.hpp"
+#include "io/lcm_messages.hpp"
+#include "truth_message.hpp"
+
+namespace flexarm {
+namespace {
+
+constexpr std::uint32_t kSyncId = 0x080;  // SYNC in both profiles
+constexpr std::uint32_t kRunControlId = 0x000;
+constexpr can::Node kArmNodes[] = {can::Node::kJd1, can::Node::kJd2,   can::Node::kJd3, can::Node::kBase,
+                                   can::Node::kSgu, can::Node::kPiezo, can::Node::kGrip};
+
+std::int64_t wall_utime() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+PlantInput to_input(const ActuatorCommand& c) {
+  PlantInput in;
+  in.tau_Nm = Vec3(c.tau_Nm[0], c.tau_Nm[1], c.tau_Nm[2]);
+  in.fm_N = Vec2(c.fm_N[0], c.fm_N[1]);
+  in.uj_N = c.uj_N;
+  return in;
+}
+
+// The safe actuator state (plant-model.md section 8) for tick k with the given squeeze.
+ActuatorCommand safe_command(std::int64_t k, double rate_hz, double squeeze) {
+  ActuatorCommand c;
+  c.tick = k;
+  c.t_s = static_cast<double>(k) / rate_hz;
+  c.uj_N = squeeze;
+  c.mode = ActuatorMode::kSafe;
+  return c;
+}
+
+}  // namespace
+
+// ---- recorder --------------------------------------------------------------------------------
+
+RecordingCanBus::RecordingCanBus(can::CanBus& inner, EventLogWriter& log, can::Profile profile, double period_s)
+    : inner_(inner), log_(log), profile_(profile), rates_(can::rates_of(can::profile_spec(profile))), period_s_(period_s) {}
+
+void RecordingCanBus::record(const can::CanFrame& f, std::int8_t direction) {
+  // A SYNC opens the next period of the bus-load meter.
+  std::int64_t sync_tick;
+  if (can::unpack_sync(profile_, f, sync_tick)) {
+    tick_ = sync_tick;
+    if (in_period_) {
+      const double load = static_cast<double>(period_busy_ns_) * 1e-9 / period_s_;
+      load_sum_ += load;
+      if (load > max_load_) max_load_ = load;
+      ++periods_;
+    }
+    in_period_ = true;
+    period_busy_ns_ = 0;
+  }
+  period_busy_ns_ += can::frame_time_ns(can::format_of(f), rates_, can::Stuffing::kWorstCase);
+  ++frames_;
+  m_frame_.tick = tick_;
+  m_frame_.direction = direction;
+  m_frame_.id = static_cast<std::int32_t>(f.id);
+  m_frame_.extended = f.extended;
+  m_frame_.fd = f.fd;
+  m_frame_.brs = f.brs;
+  m_frame_.len = static_cast<std::int8_t>(f.len);
+  std::memset(m_frame_.data, 0, sizeof m_frame_.data);  // bytes past len are not the frame's
+  std::memcpy(m_frame_.data, f.data, f.len);
+  log_.write("FLEXARM_CAN", m_frame_, wall_utime());
+}
+
+bool RecordingCanBus::send(const can::CanFrame& f) {
+  if (!inner_.send(f)) return false;
+  record(f, can_frame_t::DIR_TX);
+  return true;
+}
+
+can::RecvStatus RecordingCanBus::recv(can::CanFrame& f, std::int64_t timeout_us) {
+  const can::RecvStatus r = inner_.recv(f, timeout_us);
+  if (r == can::RecvStatus::kFrame) record(f, can_frame_t::DIR_RX);
+  return r;
+}
+
+// ---- the nodes -------------------------------------------------------------------------------
+
+CanArmNodes::CanArmNodes(const Plant& plant, const SensorModel& sensors, double rate_hz, can::Profile profile,
+                         std::int64_t hold_ticks, bool lockstep, can::FaultInjectingBus& wire, EventLogWriter& log)
+    : plant_(plant),
+      sensors_(sensors),
+      rate_hz_(rate_hz),
+      profile_(profile),
+      hold_ticks_(hold_ticks),
+      lockstep_(lockstep),
+      wire_(wire),
+      log_(log),
+      tx_(profile),
+      rx_other_(profile),
+      cmd_asm_(profile, rate_hz),
+      view_(profile, rate_hz) {
+  const can::ProfileSpec& spec = can::profile_spec(profile);
+  for (can::Node n : kArmNodes) {
+    const can::FrameSpec* hb = can::find_frame(spec, can::heartbeat_id(n));
+    const int i = static_cast<int>(n) - 1;
+    hb_period_[i] = hb != nullptr ? hb->period_ticks : 100;
+    hb_slot_[i] = hb != nullptr ? hb->slot_ticks : 0;
+  }
+  // Each node ignores what the emulator itself sends (multicast loopback returns it).
+  for (std::size_t i = 0; i < can::sample_frame_count(profile); ++i) wire_.ignore_id(can::sample_frame_id(profile, i));
+  for (can::Node n : kArmNodes) wire_.ignore_id(can::heartbeat_id(n));
+  wire_.ignore_id(kRunControlId);
+  wire_.exempt_id(kSyncId);
+  wire_.exempt_id(kRunControlId);
+  last_good_.mode = ActuatorMode::kSafe;
+}
+
+void CanArmNodes::send(const can::CanFrame& f) {
+  if (!wire_.send(f)) ++send_failures_;
+}
+
+void CanArmNodes::send_stop(std::int64_t tick) {
+  can::CanFrame f;
+  if (can::pack_run_control(profile_, can::RunCommand::kStop, tick, tx_, f)) send(f);
+}
+
+bool CanArmNodes::handshake(double timeout_s, const volatile std::sig_atomic_t& stop, std::string& err) {
+  const std::int64_t until = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  can::CanFrame f;
+  for (;;) {
+    if (stop) {
+      err = "interrupted before the flight computer appeared";
+      return false;
+    }
+    const std::int64_t left = until - monotonic_ns();
+    if (left <= 0) {
+      err = "no flight computer heartbeat on the CAN bus within " + std::to_string(timeout_s) + " s";
+      return false;
+    }
+    const can::RecvStatus r = wire_.recv(f, std::min<std::int64_t>(left / 1000 + 1, 100000));
+    if (r == can::RecvStatus::kError) {
+      err = std::string("CAN bus error: ") + wire_.last_error();
+      return false;
+    }
+    can::Node node;
+    can::NmtState st;
+    std::uint8_t status;
+    if (r == can::RecvStatus::kFrame && rx_other_.check(f, 0) == can::E2eVerdict::kOk &&
+        can::unpack_heartbeat(profile_, f, node, st, status) && node == can::Node::kFc)
+      break;
+  }
+  for (can::Node n : kArmNodes)
+    if (can::pack_heartbeat(profile_, n, can::NmtState::kBootUp, 0, tx_, f)) send(f);
+  if (can::pack_run_control(profile_, can::RunCommand::kStart, 0, tx_, f)) send(f);
+  return true;
+}
+
+void CanArmNodes::handle(const can::CanFrame& f, bool& got_sync, std::int64_t& sync_tick) {
+  const can::RxResult r = cmd_asm_.accept(f);
+  if (r != can::RxResult::kNotMine) {
+    if (r == can::RxResult::kAccepted && cmd_asm_.complete() && rtt_pending_) {
+      stats_.rtt_us.push_back(static_cast<double>(monotonic_ns() - t_answer_ns_) * 1e-3);  // capacity reserved
+      rtt_pending_ = false;
+    }
+    return;
+  }
+  bool known = false;
+  if (rx_other_.check(f, answered_ < 0 ? 0 : answered_, &known) != can::E2eVerdict::kOk) {
+    if (known)
+      ++stats_.e2e_rejected_other;
+    else
+      ++stats_.unknown_frames;
+    return;
+  }
+  can::Node node;
+  can::NmtState st;
+  std::uint8_t status;
+  std::int64_t tick;
+  if (can::unpack_sync(profile_, f, tick)) {
+    got_sync = true;
+    sync_tick = tick;
+  } else if (can::unpack_heartbeat(profile_, f, node, st, status) && node == can::Node::kFc) {
+    ++stats_.fc_heartbeats;
+  }
+}
+
+void CanArmNodes::answer(const PlantState& state, std::int64_t j) {
+  const double t = static_cast<double>(j) / rate_hz_;
+  to_truth_message(plant_, state, j, t, m_truth_);
+  log_.write(kChannelTruth, m_truth_, wall_utime());
+  sensors_.measure(plant_, state, j, t, sample_);
+  wire_.release_delayed();  // held back by an injected delay: now late, after SYNC j
+  can::CanFrame f;
+  for (can::Node n : kArmNodes) {
+    const int i = static_cast<int>(n) - 1;
+    if (j % hb_period_[i] == hb_slot_[i] && can::pack_heartbeat(profile_, n, can::NmtState::kOperational, 0, tx_, f))
+      send(f);
+  }
+  const std::size_t n = can::pack_sample(profile_, sample_, tx_, frames_, can::kMaxSampleFrames);
+  view_.begin_tick(j);
+  for (std::size_t i = 0; i < n; ++i) {
+    view_.accept(frames_[i]);
+    send(frames_[i]);
+  }
+  if (lockstep_ && can::pack_run_control(profile_, can::RunCommand::kTickDone, j, tx_, f)) send(f);
+  t_answer_ns_ = monotonic_ns();
+  rtt_pending_ = lockstep_;
+  to_lcm(view_.sample(), m_sample_);
+  log_.write(kChannelSample, m_sample_, wall_utime());
+  cmd_asm_.begin_tick(j);
+  answered_ = j;
+  ++stats_.syncs;
+}
+
+void CanArmNodes::apply_and_step(PlantState& state, std::int64_t k) {
+  ActuatorCommand applied;
+  if (k == answered_ && cmd_asm_.complete()) {
+    ++stats_.commands_complete;
+    last_good_ = cmd_asm_.command();
+    last_good_tick_ = k;
+    safe_ = false;
+    applied = last_good_;
+  } else if (last_good_tick_ >= 0 && k - last_good_tick_ <= hold_ticks_) {
+    ++stats_.held_ticks;
+    applied = last_good_;
+    applied.tick = k;
+    applied.t_s = static_cast<double>(k) / rate_hz_;
+  } else {
+    if (!safe_) ++stats_.safe_entries;
+    safe_ = true;
+    ++stats_.safe_ticks;
+    applied = safe_command(k, rate_hz_, last_good_tick_ >= 0 ? last_good_.uj_N : 0.0);
+  }
+  if (applied.mode == ActuatorMode::kSafe) {
+    if (k == last_good_tick_) ++stats_.fc_safe_ticks;
+    applied = safe_command(k, rate_hz_, applied.uj_N);
+  }
+  to_lcm(applied, m_cmd_);
+  log_.write(kChannelCommand, m_cmd_, wall_utime());
+  plant_.step(state, to_input(applied), k);
+  ++plant_tick_;
+  ++stats_.ticks;
+}
+
+int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, const volatile std::sig_atomic_t& stop,
+                     void (*idle)(void*), void* user, bool quiet, std::string& msg) {
+  stats_.rtt_us.reserve(static_cast<std::size_t>(n_ticks) + 1);
+  const std::int64_t timeout_ns = static_cast<std::int64_t>(timeout_s * 1e9);
+  std::int64_t last_sync_ns = monotonic_ns();
+  std::int64_t next_report = n_ticks / 10;
+  can::CanFrame f;
+  for (;;) {
+    if (stop) {
+      send_stop(answered_ < 0 ? 0 : answered_);
+      msg = "interrupted at tick " + std::to_string(plant_tick_);
+      return 3;
+    }
+    const std::int64_t waited = monotonic_ns() - last_sync_ns;
+    if (waited > timeout_ns) {
+      msg = "no SYNC from the flight computer for " + std::to_string(timeout_s) + " s after tick " +
+            std::to_string(answered_) + ": flight computer lost";
+      return 3;
+    }
+    // Bounded waits, so that a signal is seen within 100 ms.
+    const can::RecvStatus r = wire_.recv(f, std::min<std::int64_t>((timeout_ns - waited) / 1000 + 1, 100000));
+    if (r == can::RecvStatus::kError) {
+      msg = std::string("CAN bus error: ") + wire_.last_error();
+      return 4;
+    }
+    if (r != can::RecvStatus::kFrame) continue;
+    bool got_sync = false;
+    std::int64_t j = 0;
+    handle(f, got_sync, j);
+    if (!got_sync) continue;
+    if (j <= answered_) {
+      ++stats_.stale_syncs;
+      continue;
+    }
+    last_sync_ns = monotonic_ns();
+    if (answered_ < 0) {
+      // The flight computer's counters restart with the run (its announcements before it
+      // are as many as wall time made them).
+      rx_other_.receiver(can::heartbeat_id(can::Node::kFc))->reset();
+      rx_other_.receiver(kSyncId)->reset();
+    }
+    // Advance to t_j: the command of each tick held over its tick.
+    if (answered_ >= 0) stats_.skipped_sync_ticks += j - answered_ - 1;
+    while (plant_tick_ < j && plant_tick_ < n_ticks) {
+      apply_and_step(state, plant_tick_);
+      if (!state.q.allFinite()) {
+        send_stop(plant_tick_);
+        msg = "plant state became non-finite at tick " + std::to_string(plant_tick_);
+        return 2;
+      }
+    }
+    if (plant_tick_ >= n_ticks) {
+      send_stop(n_ticks);
+      return 0;
+    }
+    answer(state, j);
+    if (idle != nullptr) idle(user);
+    if (j % 100 == 0) log_.flush();  // a killed run leaves a readable log
+    if (!quiet && j == next_report && n_ticks >= 10) {
+      std::fprintf(stderr, "plant: %3lld %% (t = %.1f s)\n", static_cast<long long>(100 * j / n_ticks),
+                   static_cast<double>(j) / rate_hz_);
+      next_report += n_ticks / 10;
+    }
+  }
+}
+
+}  // namespace flexarm

@@ -1,0 +1,147 @@
+#pragma once
+// The arm's electronics on the CAN bus, emulated by the SIL plant (docs/can.md): the joint
+// drives JD1..3, the base unit, the strain-gauge unit, the piezo drive and the gripper, plus
+// EGSE's run control. The cycle is SYNC-driven, as on a CANopen bus: SYNC k from the flight
+// computer makes the plant advance to t_k (one step per tick, with the command of each tick
+// held over [t_k, t_k+1)) and every sensor node answer with its state at t_k. So the plant
+// needs no clock of its own: lockstep or real time is the flight computer's choice, and in
+// lockstep the trajectory semantics are those over LCM (plant-model.md section 8).
+//
+// The actuator nodes apply the command frames of tick k when they are complete and valid
+// (E2E); otherwise they hold the last good command for at most hold_ticks, then apply the safe
+// actuator state (zero torques, zero modal forces, the gripper keeps its last squeeze). A
+// command in mode SAFE is applied as the safe state with its squeeze.
+//
+// Recording: every frame the plant sends (after injected faults: what went on the wire) and
+// receives goes to the run log (channel FLEXARM_CAN), with its bit time at the profile's bit
+// rates (worst-case stuffing) summed per SYNC period: the measured bus load. The log also gets
+// per tick the truth, the sample as the flight computer decodes it (FLEXARM_SAMPLE) and the
+// command applied (FLEXARM_COMMAND), so that the LCM tools (metrics, digest) read a CAN run
+// as they read an LCM run.
+
+#include <csignal>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <flexarm/actuator_cmd_t.hpp>
+#include <flexarm/can_frame_t.hpp>
+#include <flexarm/plant_truth_t.hpp>
+#include <flexarm/sensor_sample_t.hpp>
+
+#include "can/bus_timing.hpp"
+#include "can/can_messages.hpp"
+#include "can/fault_injector.hpp"
+#include "event_log.hpp"
+#include "io/transport_config.hpp"
+#include "plant.hpp"
+#include "sensors.hpp"
+
+namespace flexarm {
+
+// Logs every frame that passes, stamped with the tick of the last SYNC (-1 before the first:
+// the handshake, whose length depends on wall time), and meters the bus time per SYNC period.
+class RecordingCanBus final : public can::CanBus {
+ public:
+  // period_s: the SYNC period over which the load is metered, at the profile's bit rates.
+  RecordingCanBus(can::CanBus& inner, EventLogWriter& log, can::Profile profile, double period_s);
+  bool is_open() const override { return inner_.is_open(); }
+  bool send(const can::CanFrame& f) override;
+  can::RecvStatus recv(can::CanFrame& f, std::int64_t timeout_us) override;
+  void ignore_id(std::uint32_t id) override { inner_.ignore_id(id); }
+  int fileno() const override { return inner_.fileno(); }
+  const can::CanBusStats& stats() const override { return inner_.stats(); }
+  const char* last_error() const override { return inner_.last_error(); }
+
+  // Bus time of the SYNC periods completed so far (worst-case stuffing).
+  double max_period_load() const { return max_load_; }
+  double mean_period_load() const { return periods_ ? load_sum_ / static_cast<double>(periods_) : 0.0; }
+  std::int64_t frames_recorded() const { return frames_; }
+
+ private:
+  void record(const can::CanFrame& f, std::int8_t direction);
+  can::CanBus& inner_;
+  EventLogWriter& log_;
+  can::Profile profile_;
+  can::BitRates rates_;
+  double period_s_;
+  std::int64_t tick_ = -1;
+  std::int64_t frames_ = 0;
+  std::int64_t period_busy_ns_ = 0;
+  bool in_period_ = false;
+  std::int64_t periods_ = 0;
+  double load_sum_ = 0.0, max_load_ = 0.0;
+  can_frame_t m_frame_;
+};
+
+struct CanPlantStats {
+  std::int64_t ticks = 0;              // plant steps taken
+  std::int64_t syncs = 0;              // valid SYNCs answered
+  std::int64_t stale_syncs = 0;        // SYNC of a tick already answered (ignored)
+  std::int64_t skipped_sync_ticks = 0; // ticks without a SYNC (real time: lost or late), stepped through
+  std::int64_t commands_complete = 0;  // ticks whose command frames all arrived valid
+  std::int64_t held_ticks = 0;         // the last good command was held
+  std::int64_t safe_ticks = 0;         // the actuators' own safe state (command too old)
+  std::int64_t safe_entries = 0;
+  std::int64_t fc_safe_ticks = 0;      // the flight computer commanded SAFE
+  std::int64_t fc_heartbeats = 0;
+  std::int64_t e2e_rejected_other = 0; // SYNC / heartbeat frames failing E2E
+  std::int64_t unknown_frames = 0;
+  std::vector<double> rtt_us;          // lockstep: answer sent -> command complete (preallocated)
+};
+
+class CanArmNodes {
+ public:
+  // wire: the plant's bus through the fault injector (rates 0: a pass-through).
+  CanArmNodes(const Plant& plant, const SensorModel& sensors, double rate_hz, can::Profile profile,
+              std::int64_t hold_ticks, bool lockstep, can::FaultInjectingBus& wire, EventLogWriter& log);
+  // Waits for the flight computer's heartbeat, then announces the nodes (boot-up heartbeats)
+  // and starts the run (EGSE: RUN_CONTROL START at tick 0). False with err on timeout or signal.
+  bool handshake(double timeout_s, const volatile std::sig_atomic_t& stop, std::string& err);
+  // Answers SYNC 0 .. n_ticks - 1 and steps the plant between them; at SYNC n_ticks (or on a
+  // signal) sends STOP. idle(user) runs once per tick (the telemetry downlink's log).
+  // Exit code: 0, 3 (flight computer lost or interrupted), 2 (plant diverged), 4 (bus error).
+  int run(PlantState& state, std::int64_t n_ticks, double timeout_s, const volatile std::sig_atomic_t& stop,
+          void (*idle)(void*), void* user, bool quiet, std::string& msg);
+  const CanPlantStats& stats() const { return stats_; }
+  const can::CommandAssembler& commands() const { return cmd_asm_; }
+  const can::E2eRx& e2e_other() const { return rx_other_; }
+  std::int64_t send_failures() const { return send_failures_; }
+  void send_stop(std::int64_t tick);
+
+ private:
+  void handle(const can::CanFrame& f, bool& got_sync, std::int64_t& sync_tick);
+  void answer(const PlantState& state, std::int64_t j);
+  void apply_and_step(PlantState& state, std::int64_t k);
+  void send(const can::CanFrame& f);
+
+  const Plant& plant_;
+  const SensorModel& sensors_;
+  double rate_hz_;
+  can::Profile profile_;
+  std::int64_t hold_ticks_;
+  bool lockstep_;
+  can::FaultInjectingBus& wire_;
+  EventLogWriter& log_;
+  can::E2eTx tx_;
+  can::E2eRx rx_other_;
+  can::CommandAssembler cmd_asm_;
+  can::SampleAssembler view_;  // the sample as a fault-free flight computer decodes it
+  CanPlantStats stats_;
+  std::int64_t hb_period_[8] = {}, hb_slot_[8] = {};
+  std::int64_t answered_ = -1;        // last tick answered
+  std::int64_t plant_tick_ = 0;       // the state is at t_plant_tick
+  std::int64_t last_good_tick_ = -1;  // tick of the last good command
+  ActuatorCommand last_good_;
+  bool safe_ = false;
+  std::int64_t t_answer_ns_ = 0;
+  bool rtt_pending_ = false;
+  std::int64_t send_failures_ = 0;
+  can::CanFrame frames_[can::kMaxSampleFrames];
+  SensorSample sample_;
+  sensor_sample_t m_sample_;
+  actuator_cmd_t m_cmd_;
+  plant_truth_t m_truth_;
+};
+
+}  // namespace flexarm
