@@ -116,6 +116,7 @@ CanArmNodes::CanArmNodes(const Plant& plant, const SensorModel& sensors, double 
   wire_.ignore_id(kRunControlId);
   wire_.exempt_id(kSyncId);
   wire_.exempt_id(kRunControlId);
+  wire_.set_armed(false);  // until SYNC 0: the handshake is the simulation's
   last_good_.mode = ActuatorMode::kSafe;
 }
 
@@ -193,6 +194,7 @@ void CanArmNodes::answer(const PlantState& state, std::int64_t j) {
   to_truth_message(plant_, state, j, t, m_truth_);
   log_.write(kChannelTruth, m_truth_, wall_utime());
   sensors_.measure(plant_, state, j, t, sample_);
+  wire_.set_tick(j);
   wire_.release_delayed();  // held back by an injected delay: now late, after SYNC j
   can::CanFrame f;
   for (can::Node n : kArmNodes) {
@@ -286,6 +288,7 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
       // are as many as wall time made them).
       rx_other_.receiver(can::heartbeat_id(can::Node::kFc))->reset();
       rx_other_.receiver(kSyncId)->reset();
+      wire_.set_armed(true);
     }
     // Advance to t_j: the command of each tick held over its tick.
     if (answered_ >= 0) stats_.skipped_sync_ticks += j - answered_ - 1;

@@ -149,11 +149,11 @@ void write_can_stats(const std::string& path, const flexarm::CanArmNodes& nodes,
                  e2e.by_verdict[v]);
   std::fprintf(f,
                "}, \"injected\": {\"passed\": %" PRIu64 ", \"dropped\": %" PRIu64 ", \"corrupted\": %" PRIu64
-               ", \"delayed\": %" PRIu64 ", \"duplicated\": %" PRIu64 ", \"exempt\": %" PRIu64
+               ", \"delayed\": %" PRIu64 ", \"duplicated\": %" PRIu64 ", \"exempt\": %" PRIu64 ", \"outage\": %" PRIu64
                "}, \"bus\": {\"frames_sent\": %" PRIu64 ", \"frames_received\": %" PRIu64 ", \"rejected\": %" PRIu64
                ", \"filtered\": %" PRIu64 ", \"send_errors\": %" PRIu64
                "}, \"bus_load_max_pct\": %.2f, \"bus_load_mean_pct\": %.2f",
-               fl.passed, fl.dropped, fl.corrupted, fl.delayed, fl.duplicated, fl.exempt, bs.frames_sent, bs.frames_received,
+               fl.passed, fl.dropped, fl.corrupted, fl.delayed, fl.duplicated, fl.exempt, fl.outage, bs.frames_sent, bs.frames_received,
                bs.rejected, bs.filtered, bs.send_errors, 100.0 * rec.max_period_load(), 100.0 * rec.mean_period_load());
   std::fprintf(f, ", \"wall_s\": %.6f, \"realtime_factor\": %.3f, \"clock\": \"%s\"}\n", wall, duration / wall,
                clock.c_str());
@@ -238,6 +238,7 @@ int main(int argc, char** argv) {
   if (!transport_kind.empty()) transport.kind = transport_kind;
   const bool over_can = transport.kind == "can";
   if (over_can) flexarm::check_can_rate(transport.can, cfg.scenario.rate_hz, errors);
+  flexarm::set_outage_ticks(transport.can, cfg.scenario.rate_hz);
   if (!errors.ok()) return fail(2, "invalid configuration " + config + ":\n" + errors.joined());
   if (!url.empty()) lcm_url = url;
   if (peer_timeout > 0.0) timeout_s = peer_timeout;

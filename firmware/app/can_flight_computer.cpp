@@ -40,6 +40,7 @@ void CanFlightComputer::boot() {
   // arm's traffic: a lost SYNC would stall lockstep, so faults are never injected into them.
   bus_.exempt_id(kSyncId);
   bus_.exempt_id(kRunControlId);
+  bus_.set_armed(false);  // until the run starts: the handshake is the simulation's
 }
 
 void CanFlightComputer::handle(const can::CanFrame& f, std::int64_t k) {
@@ -92,6 +93,7 @@ bool CanFlightComputer::wait_for_start(double timeout_s) {
         // The run's frames count from here: how many announcements went out depends on wall
         // time, and the run must not (the emulator re-synchronizes at SYNC 0).
         tx_ = can::E2eTx(profile_);
+        bus_.set_armed(true);
         return true;
       }
     }
@@ -100,6 +102,7 @@ bool CanFlightComputer::wait_for_start(double timeout_s) {
 }
 
 void CanFlightComputer::begin_tick(std::int64_t k) {
+  bus_.set_tick(k);
   can::CanFrame f;
   if (!can::pack_sync(profile_, k, tx_, f) || !bus_.send(f)) ++stats_.send_failures;
   bus_.release_delayed();  // frames held back by an injected delay arrive after SYNC k: late

@@ -68,10 +68,10 @@ void write_can_stats(const std::string& path, const flexarm::CanFlightComputer& 
                  e2e.by_verdict[v]);
   std::fprintf(f,
                "}, \"injected\": {\"passed\": %" PRIu64 ", \"dropped\": %" PRIu64 ", \"corrupted\": %" PRIu64
-               ", \"delayed\": %" PRIu64 ", \"duplicated\": %" PRIu64 ", \"exempt\": %" PRIu64
+               ", \"delayed\": %" PRIu64 ", \"duplicated\": %" PRIu64 ", \"exempt\": %" PRIu64 ", \"outage\": %" PRIu64
                "}, \"bus\": {\"frames_sent\": %" PRIu64 ", \"frames_received\": %" PRIu64 ", \"rejected\": %" PRIu64
                ", \"filtered\": %" PRIu64 ", \"send_errors\": %" PRIu64 "}",
-               fl.passed, fl.dropped, fl.corrupted, fl.delayed, fl.duplicated, fl.exempt, bs.frames_sent, bs.frames_received,
+               fl.passed, fl.dropped, fl.corrupted, fl.delayed, fl.duplicated, fl.exempt, fl.outage, bs.frames_sent, bs.frames_received,
                bs.rejected, bs.filtered, bs.send_errors);
   std::fprintf(f,
                ", \"histogram\": {\"exec_us_p50\": %.0f, \"exec_us_p99\": %.0f, \"exec_us_p999\": %.0f"
@@ -149,6 +149,7 @@ int main(int argc, char** argv) {
   flexarm::read_transport_config(doc.root(), transport, errors);
   if (!transport_kind.empty()) transport.kind = transport_kind;
   if (transport.kind == "can") flexarm::check_can_rate(transport.can, params.scenario.rate_hz, errors);
+  flexarm::set_outage_ticks(transport.can, params.scenario.rate_hz);
   if (errors.ok()) flexarm::check_compiled_gain(params, errors);
   if (!errors.ok()) return fail(2, "refusing to boot: invalid configuration " + config + ":\n" + errors.joined());
   // Values were checked while parsing the arguments.

@@ -32,9 +32,16 @@ bool check_rate(const char* key, double v, std::string& error) {
 
 }  // namespace
 
-bool FaultConfig::any() const { return drop_rate > 0.0 || corrupt_rate > 0.0 || delay_rate > 0.0 || duplicate_rate > 0.0; }
+bool FaultConfig::any() const {
+  return drop_rate > 0.0 || corrupt_rate > 0.0 || delay_rate > 0.0 || duplicate_rate > 0.0 ||
+         (outage_node != 0 && outage_ticks > 0);
+}
 
 bool validate(const FaultConfig& cfg, std::string& error) {
+  if (cfg.outage_node > 8 || cfg.outage_start_tick < 0 || cfg.outage_ticks < 0) {
+    error = "outage: node id 0..8, start and length >= 0";
+    return false;
+  }
   if (!check_rate("drop_rate", cfg.drop_rate, error) || !check_rate("corrupt_rate", cfg.corrupt_rate, error) ||
       !check_rate("delay_rate", cfg.delay_rate, error) || !check_rate("duplicate_rate", cfg.duplicate_rate, error))
     return false;
@@ -75,6 +82,16 @@ FaultInjectingBus::FaultInjectingBus(CanBus& inner, const FaultConfig& cfg, std:
       t_duplicate_(t_delay_ + cfg.duplicate_rate) {}
 
 bool FaultInjectingBus::send(const CanFrame& frame) {
+  if (!armed_) return inner_.send(frame);
+  if (cfg_.outage_node != 0 && !frame.extended && tick_ >= cfg_.outage_start_tick &&
+      tick_ - cfg_.outage_start_tick < cfg_.outage_ticks) {
+    const std::uint32_t node = frame.id & 0x7Fu;
+    const std::uint32_t fn = frame.id & ~0x7Fu;
+    if (node == cfg_.outage_node && (fn == 0x180u || fn == 0x280u || fn == 0x380u || fn == 0x700u)) {
+      ++counters_.outage;
+      return true;  // the node is silent
+    }
+  }
   if (!frame.extended && exempt_.contains(frame.id)) {
     last_ = Fault::kExempt;
     ++counters_.exempt;

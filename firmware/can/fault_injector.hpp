@@ -30,7 +30,14 @@ struct FaultConfig {
   double delay_rate = 0.0;      // frame held back and sent at the next release_delayed()
   double duplicate_rate = 0.0;  // frame sent twice
   std::uint64_t seed = 1;
-  bool any() const;             // some rate > 0
+  // A node falls silent: every frame of node outage_node (CANopen id 1..8: its state or
+  // command frames 0x180/0x280/0x380 + id and its heartbeat 0x700 + id; 0: none) is dropped
+  // in the ticks [outage_start_tick, outage_start_tick + outage_ticks) of the sender's
+  // set_tick(). Tests the hold and safe-state logic with an outage of known length.
+  std::uint32_t outage_node = 0;
+  std::int64_t outage_start_tick = 0;
+  std::int64_t outage_ticks = 0;
+  bool any() const;             // some rate > 0 or an outage
 };
 
 // Returns false and a message naming the offending key (e.g. "drop_rate must be in [0, 1]",
@@ -50,6 +57,7 @@ struct FaultCounters {
   std::uint64_t duplicated = 0;      // forwarded twice
   std::uint64_t exempt = 0;          // exempt ids: forwarded, not faulted, do not advance n
   std::uint64_t delay_overflow = 0;  // drawn "delay" with the queue full: forwarded at once
+  std::uint64_t outage = 0;          // dropped by the configured node outage (do not advance n)
 };
 
 class FaultInjectingBus final : public CanBus {
@@ -63,6 +71,13 @@ class FaultInjectingBus final : public CanBus {
 
   // Frames with this standard id are never faulted (e.g. SYNC, RUN_CONTROL); counted as exempt.
   void exempt_id(std::uint32_t id) { exempt_.insert(id); }
+  // Faults are injected only while armed (the default). Disarmed, send() forwards and counts
+  // nothing and n does not advance: the SIL disarms it for the handshake before the run, whose
+  // length depends on wall time, so that the faults of the run stay a function of the seed.
+  void set_armed(bool armed) { armed_ = armed; }
+  // The sender's current tick, for the outage window.
+  void set_tick(std::int64_t tick) { tick_ = tick; }
+  bool armed() const { return armed_; }
 
   // Decides the frame's fate and forwards it to the inner bus. A dropped or delayed frame
   // returns true (a sender cannot know that the wire lost it); false if an inner send failed.
@@ -92,6 +107,8 @@ class FaultInjectingBus final : public CanBus {
   // Cumulative thresholds of the single uniform draw: drop, +corrupt, +delay, +duplicate.
   double t_drop_, t_corrupt_, t_delay_, t_duplicate_;
   std::uint64_t n_ = 0;  // index of the next non-exempt frame
+  bool armed_ = true;
+  std::int64_t tick_ = -1;
   StandardIdSet exempt_;
   FaultCounters counters_{};
   Fault last_ = Fault::kPass;

@@ -27,6 +27,12 @@ void read_can_config(TableReader& transport, CanTransportConfig& c, ConfigErrors
   c.faults.delay_rate = f.number("delay_rate", c.faults.delay_rate, 0.0, 1.0);
   c.faults.duplicate_rate = f.number("duplicate_rate", c.faults.duplicate_rate, 0.0, 1.0);
   c.faults.seed = static_cast<std::uint64_t>(f.integer("seed", static_cast<long>(c.faults.seed), 0, 0x7FFFFFFFL));
+  const std::string node = f.choice("outage_node", "none", {"none", "fc", "jd1", "jd2", "jd3", "base", "sgu", "piezo", "grip"});
+  static const char* const kNodes[] = {"none", "fc", "jd1", "jd2", "jd3", "base", "sgu", "piezo", "grip"};
+  for (std::uint32_t i = 0; i < 9; ++i)
+    if (node == kNodes[i]) c.faults.outage_node = i;
+  c.outage_start_s = f.number("outage_start_s", c.outage_start_s, 0.0, 1e6);
+  c.outage_duration_s = f.number("outage_duration_s", c.outage_duration_s, 0.0, 1e6);
   std::string why;
   if (!can::validate(c.faults, why)) errors.add("transport.can.faults", why);
   f.finish();
@@ -56,6 +62,11 @@ void read_transport_config(const toml::table& root, TransportConfig& t, ConfigEr
   rt.finish();
   read_can_config(r, t.can, errors);
   r.finish();
+}
+
+void set_outage_ticks(CanTransportConfig& c, double rate_hz) {
+  c.faults.outage_start_tick = std::llround(c.outage_start_s * rate_hz);
+  c.faults.outage_ticks = std::llround(c.outage_duration_s * rate_hz);
 }
 
 void check_can_rate(const CanTransportConfig& c, double rate_hz, ConfigErrors& errors) {

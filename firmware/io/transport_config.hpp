@@ -26,6 +26,8 @@ struct CanTransportConfig {
   double heartbeat_timeout_s = 0.35;      // a node silent this long is lost (3.5 heartbeat periods)
   double collect_phase = 0.6;             // real time: the flight computer computes this fraction of a period after SYNC
   can::FaultConfig faults;                // seeded bus faults, applied by every sender
+  double outage_start_s = 0.0;            // [transport.can.faults] outage window of outage_node
+  double outage_duration_s = 0.0;
 };
 
 struct TransportConfig {
@@ -40,6 +42,9 @@ struct TransportConfig {
 };
 
 void read_transport_config(const toml::table& root, TransportConfig& out, ConfigErrors& errors);
+
+// Converts the outage window to ticks of the control rate.
+void set_outage_ticks(CanTransportConfig& c, double rate_hz);
 
 // The CAN profile runs at the tick rate its DBC was designed for: adds an error otherwise.
 void check_can_rate(const CanTransportConfig& c, double rate_hz, ConfigErrors& errors);
