@@ -219,6 +219,10 @@ void CanArmNodes::answer(const PlantState& state, std::int64_t j) {
 }
 
 void CanArmNodes::apply_and_step(PlantState& state, std::int64_t k) {
+  if (k != answered_) {  // a tick without SYNC (real time: the flight computer slipped): truth still logged
+    to_truth_message(plant_, state, k, static_cast<double>(k) / rate_hz_, m_truth_);
+    log_.write(kChannelTruth, m_truth_, wall_utime());
+  }
   ActuatorCommand applied;
   if (k == answered_ && cmd_asm_.complete()) {
     ++stats_.commands_complete;

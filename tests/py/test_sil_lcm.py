@@ -258,7 +258,11 @@ def test_lockstep_metrics_have_the_required_keys(sil: SilRun) -> None:
 
 @needs_netns
 def test_lockstep_meets_the_in_process_bounds(sil: SilRun) -> None:
-    m = sil.metrics
+    check_paper_bounds(sil.metrics)
+
+
+def check_paper_bounds(m: dict[str, Any]) -> None:
+    """The paper scenario's bounds of the in-process harness (also used over CAN)."""
     tr, vb, gr, md = m["tracking"], m["vibration"], m["grasp"], m["momentum_drift"]
     assert tr["pos_max_after_0p6s_mm"] < 1.0, tr
     assert 0.0 < tr["t_settle_1mm_s"] < 0.6, tr

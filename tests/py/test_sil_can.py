@@ -1,0 +1,281 @@
+"""Tests of the SIL over the arm's CAN bus: `tools/flexarm run --transport can`, the firmware as
+flight computer (firmware/app/can_flight_computer.*) and the plant as the arm's nodes
+(plant_sil/can_arm_nodes.*), over python-can's udp_multicast wire format inside the private
+network namespace that `flexarm run` creates.
+
+- lockstep 10 s (CAN FD, 1 kHz): the paper bounds of the in-process harness; the trajectory
+  within the float32 tolerance of the in-process one (docs/can.md: FD signals are float32, so
+  the run is close to, not bit-identical with, the LCM run); bit identity across two CAN runs
+  (log_digest and can_digest); every frame counted; the measured bus load;
+- seeded bus faults (drop, corrupt, delay, duplicate): every injected fault detected and
+  counted by its E2E verdict, the run still bit-identical across two runs;
+- node outages: the flight computer holds a silent node's data for hold_ticks, then commands
+  the safe state; the actuator nodes do the same for a silent flight computer; the payload
+  is never released;
+- real time, the classical profile at 250 Hz, bad configuration.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from test_sil_lcm import (REPO, BUILD_DIR, SilRun, _NETNS_PROBLEM, check_paper_bounds, check_required_keys,
+                          flexarm_run, front_door, needs_netns)
+
+sys.path.insert(0, str(REPO / "tools"))
+from flexarm_py.lcmlog import read_log  # noqa: E402
+
+PAPER = REPO / "config" / "paper.toml"
+HOLD_TICKS = 10  # [transport.can] hold_ticks of the paper configuration
+
+
+def config_with(path: Path, changes: dict[str, str]) -> Path:
+    """The paper configuration with `section.key` values replaced (each must exist)."""
+    section, seen, lines = "", set(), []
+    for line in PAPER.read_text().splitlines():
+        m = re.match(r"\[([^\]]+)\]", line)
+        if m:
+            section = m.group(1)
+        k = re.match(r"(\w+)\s*=", line)
+        full = f"{section}.{k.group(1)}" if k else ""
+        if full in changes:
+            line = f"{k.group(1)} = {changes[full]}" if k else line
+            seen.add(full)
+        lines.append(line)
+    assert seen == set(changes), f"not in {PAPER}: {set(changes) - seen}"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def can_run(out: Path, *args: str) -> SilRun:
+    if _NETNS_PROBLEM:
+        pytest.skip(_NETNS_PROBLEM)
+    return flexarm_run(out, "--transport", "can", *args)
+
+
+def stats(run: SilRun) -> tuple[dict[str, Any], dict[str, Any]]:
+    return (json.loads((run.dir / "firmware_stats.json").read_text()),
+            json.loads((run.dir / "plant_stats.json").read_text()))
+
+
+@pytest.fixture(scope="module")
+def can10(tmp_path_factory: pytest.TempPathFactory) -> SilRun:
+    return can_run(tmp_path_factory.mktemp("can") / "a", "--duration", "10")
+
+
+@pytest.fixture(scope="module")
+def can10_again(tmp_path_factory: pytest.TempPathFactory) -> SilRun:
+    return can_run(tmp_path_factory.mktemp("can") / "b", "--duration", "10")
+
+
+@pytest.fixture(scope="module")
+def sim10(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("sim") / "ref"
+    r = front_door("sim", "--duration", "10", "--out", str(out))
+    assert r.rc == 0, r.stderr
+    return out
+
+
+FAULTS = {"transport.can.faults.drop_rate": "0.01", "transport.can.faults.corrupt_rate": "0.01",
+          "transport.can.faults.delay_rate": "0.01", "transport.can.faults.duplicate_rate": "0.01",
+          "transport.can.faults.seed": "7"}
+
+
+@pytest.fixture(scope="module")
+def faulty(tmp_path_factory: pytest.TempPathFactory) -> tuple[SilRun, SilRun]:
+    d = tmp_path_factory.mktemp("faults")
+    cfg = config_with(d / "faults.toml", FAULTS)
+    return (can_run(d / "a", "--duration", "4", "--config", str(cfg)),
+            can_run(d / "b", "--duration", "4", "--config", str(cfg)))
+
+
+# --- lockstep, no faults ----------------------------------------------------------------------
+
+@needs_netns
+def test_can_lockstep_meets_the_paper_bounds(can10: SilRun) -> None:
+    m = can10.metrics
+    check_required_keys(m)
+    check_paper_bounds(m)
+    c = m["configuration"]
+    assert (c["transport"], c["clock"], c["can_profile"]) == ("can", "lockstep", "fd"), c
+    assert m["ticks"] == 10_000
+
+
+@needs_netns
+def test_can_lockstep_is_the_in_process_run_within_float32_quantization(can10: SilRun, sim10: Path) -> None:
+    """float32 signals (relative error <= 2^-24) act like sensor noise of ~1e-7 rad: the payload
+    trajectory stays within 1 um of the in-process one (measured: 1.8e-8 m over 10 s) and the
+    figures within 1e-4 of their value; it is not bit-identical (LCM carries doubles)."""
+    a = read_log(can10.log, BUILD_DIR)
+    s = read_log(sim10 / "sim.lcmlog", BUILD_DIR)
+    ta, ts = a.channels["FLEXARM_TRUTH"], s.channels["FLEXARM_TRUTH"]
+    assert np.array_equal(ta["tick"], ts["tick"])
+    assert np.abs(ta["payload_pose"] - ts["payload_pose"]).max() < 1e-6
+    assert np.abs(ta["q"] - ts["q"]).max() < 1e-6
+    assert a.digest != s.digest  # quantized samples: a different run, by design
+    ms = json.loads((sim10 / "metrics.json").read_text())
+    for group in ("tracking", "vibration", "grasp"):
+        for k, v in ms[group].items():
+            assert can10.metrics[group][k] == pytest.approx(v, rel=1e-4, abs=1e-6), (group, k)
+    # The samples the plant logged are the float32 values the frames carry.
+    sa = a.channels["FLEXARM_SAMPLE"]
+    for k in ("joint_angle", "base_pose", "modal_coord", "hook_pos_m"):
+        assert np.array_equal(sa[k], sa[k].astype(np.float32).astype(float)), k
+
+
+@needs_netns
+def test_can_lockstep_is_bit_identical_across_two_runs(can10: SilRun, can10_again: SilRun) -> None:
+    a, b = can10.metrics, can10_again.metrics
+    assert re.fullmatch(r"[0-9a-f]{64}", a["transport"]["can_digest"])
+    assert a["log_digest"] == b["log_digest"]
+    assert a["transport"]["can_digest"] == b["transport"]["can_digest"]
+
+
+@needs_netns
+def test_can_lockstep_counts_every_frame(can10: SilRun) -> None:
+    fw, pl = stats(can10)
+    n = 10_000
+    assert fw["cycles"] == fw["complete_samples"] == n and fw["last_tick"] == n - 1, fw
+    assert fw["commands_sent"] == n and fw["held_ticks"] == fw["safe_ticks"] == 0, fw
+    assert pl["steps"] == pl["commands_complete"] == pl["syncs"] == n, pl
+    assert pl["held_ticks"] == pl["safe_ticks"] == 0 and pl["skipped_sync_ticks"] == 0, pl
+    tp = can10.metrics["transport"]
+    assert tp["rejected"] == 0 and tp["lost"] == 0 and tp["wrong_tick"] == 0, tp
+    rejected = {k: v for k, v in tp["e2e"].items() if k not in ("ok", "stale")}
+    assert not any(rejected.values()), tp["e2e"]
+    # Per tick: SYNC, 6 state frames, TICK_DONE, ACT_CMD; heartbeats 8 per 100 ticks.
+    assert fw["frames"]["accepted"] == 6 * n and pl["frames"]["accepted"] == n, (fw, pl)
+    assert fw["heartbeats_received"] >= 7 * (n // 100) and pl["fc_heartbeats"] >= n // 100, (fw, pl)
+    assert tp["rtt_us_p50"] > 0
+
+
+@needs_netns
+def test_can_measured_bus_load_is_the_budgeted_one(can10: SilRun) -> None:
+    """The plant meters every frame's worst-case bit time per SYNC period: the worst period is
+    the budget's worst tick (docs/can.md: 57.6 %, RUN_CONTROL counted every tick), < 60 %."""
+    tp = can10.metrics["transport"]
+    assert tp["bus_load_max_pct"] < 60.0, tp
+    assert tp["bus_load_max_pct"] == pytest.approx(57.6, abs=0.1), tp
+    assert 45.0 < tp["bus_load_mean_pct"] < tp["bus_load_max_pct"], tp
+
+
+# --- faults -----------------------------------------------------------------------------------
+
+@needs_netns
+def test_injected_faults_are_detected_and_counted(faulty: tuple[SilRun, SilRun]) -> None:
+    run = faulty[0]
+    tp = run.metrics["transport"]
+    inj, e2e = tp["injected"], tp["e2e"]
+    assert min(inj["dropped"], inj["corrupted"], inj["delayed"], inj["duplicated"]) > 100, inj
+    # A flipped bit always fails the CRC-8; the second copy of a frame repeats its counter.
+    assert e2e["wrong_crc"] == inj["corrupted"], (e2e, inj)
+    assert e2e["repeated"] == inj["duplicated"], (e2e, inj)
+    # A frame sent after the sender's next SYNC: a state or command frame of the past tick.
+    assert 0 < tp["wrong_tick"] <= inj["delayed"], tp
+    # A lost or corrupted frame leaves a counter gap at the next frame of its id (rejected,
+    # re-synchronized), unless that one is lost too or the run ends first.
+    gaps = inj["dropped"] + inj["corrupted"]
+    assert 0.9 * gaps <= e2e["skipped"] <= gaps, (e2e, inj)
+    fw, act = tp["firmware"], tp["actuators"]
+    assert fw["held_ticks"] > 0 and act["held_ticks"] > 0, tp
+    # Single losses are bridged by the hold: position tracking keeps its bound.
+    tr, gr = run.metrics["tracking"], run.metrics["grasp"]
+    assert tr["pos_max_after_0p6s_mm"] < 1.0 and gr["fg_min_after_1s_N"] > 9.8, (tr, gr)
+
+
+@needs_netns
+def test_a_faulty_run_is_bit_identical_across_two_runs(faulty: tuple[SilRun, SilRun]) -> None:
+    a, b = faulty[0].metrics, faulty[1].metrics
+    assert a["transport"]["injected"] == b["transport"]["injected"]
+    assert a["log_digest"] == b["log_digest"]
+    assert a["transport"]["can_digest"] == b["transport"]["can_digest"]
+
+
+def outage_run(tmp: Path, node: str) -> tuple[SilRun, Any]:
+    cfg = config_with(tmp / f"outage_{node}.toml", {
+        "transport.can.faults.outage_node": f'"{node}"', "transport.can.faults.outage_start_s": "1.0",
+        "transport.can.faults.outage_duration_s": "0.05"})
+    run = can_run(tmp / node, "--duration", "3", "--config", str(cfg))
+    return run, read_log(run.log, BUILD_DIR)
+
+
+def check_safe_window(log: Any, first: int, last: int) -> None:
+    """COMMAND (as applied) is the safe state exactly in ticks [first, last): zero torques and
+    modal forces, the squeeze of the last normal command; the payload stays grasped."""
+    c = log.channels["FLEXARM_COMMAND"]
+    safe = np.flatnonzero(c["mode"] == 1)
+    assert safe.size and (safe[0], safe[-1] + 1) == (first, last), (safe[:3], safe[-3:])
+    assert safe.size == last - first
+    assert not np.any(c["tau_Nm"][first:last]) and not np.any(c["fm_N"][first:last])
+    assert np.all(c["uj_N"][first:last] == c["uj_N"][first - 1]) and c["uj_N"][first] > 0
+    fc = log.channels["FLEXARM_TRUTH"]["contact_force_N"]
+    assert fc[1000:].min() > 5.0, "the payload was released"
+
+
+@needs_netns
+def test_a_silent_node_is_held_then_the_flight_computer_commands_the_safe_state(tmp_path: Path) -> None:
+    run, log = outage_run(tmp_path, "sgu")
+    fw, _ = stats(run)
+    # The SGU is silent in ticks [1000, 1050): its data is held 10 ticks, then SAFE; its first
+    # frame after the outage is a counter jump (rejected), so SAFE ends one tick later.
+    assert fw["held_ticks"] == HOLD_TICKS and fw["stale_data_ticks"] == fw["safe_ticks"] == 41, fw
+    assert fw["safe_entries"] == 1, fw
+    check_safe_window(log, 1000 + HOLD_TICKS, 1051)
+    assert run.metrics["tracking"]["pos_max_mm"] < 1.0  # and tracking recovers
+
+
+@needs_netns
+def test_a_silent_flight_computer_is_held_then_the_actuators_go_safe(tmp_path: Path) -> None:
+    run, log = outage_run(tmp_path, "fc")
+    _, pl = stats(run)
+    assert pl["held_ticks"] == HOLD_TICKS and pl["safe_ticks"] == 41 and pl["safe_entries"] == 1, pl
+    check_safe_window(log, 1000 + HOLD_TICKS, 1051)
+
+
+# --- real time, classical profile, errors -----------------------------------------------------
+
+@needs_netns
+def test_can_realtime_run_completes(tmp_path: Path) -> None:
+    run = can_run(tmp_path / "rt", "--duration", "3", "--clock", "realtime")
+    m = run.metrics
+    check_required_keys(m)
+    tp = m["transport"]
+    assert m["ticks"] == 3000 and tp["bus_load_max_pct"] < 60.0, tp
+    fw, pl = stats(run)
+    # Every tick has a SYNC (skipped ones are stepped through and counted) and the loop holds.
+    assert pl["steps"] == 3000 and pl["syncs"] + pl["skipped_sync_ticks"] == 3000, pl
+    assert fw["complete_samples"] > 0.95 * fw["cycles"], fw
+    assert m["tracking"]["pos_max_after_0p6s_mm"] < 1.0, m["tracking"]
+
+
+@needs_netns
+def test_classical_profile_at_250_hz(tmp_path: Path) -> None:
+    cfg = config_with(tmp_path / "classic.toml", {"scenario.rate_hz": "250.0", "transport.can.profile": '"classic"'})
+    run = can_run(tmp_path / "classic", "--duration", "3", "--config", str(cfg))
+    tp = run.metrics["transport"]
+    assert run.metrics["configuration"]["can_profile"] == "classic"
+    assert run.metrics["ticks"] == 750 and tp["lost"] == 0 and tp["rejected"] == 0, tp
+    # docs/can.md: 52.0 % worst case at 250 Hz and 1 Mbit/s.
+    assert tp["bus_load_max_pct"] == pytest.approx(52.0, abs=0.1), tp
+    assert run.metrics["tracking"]["t_settle_1mm_s"] < 0.6, run.metrics["tracking"]
+
+
+@needs_netns
+@pytest.mark.parametrize("changes, message", [
+    ({"transport.can.profile": '"classic"'}, "rate_hz = 250"),
+    ({"transport.can.faults.drop_rate": "0.7", "transport.can.faults.corrupt_rate": "0.7"}, "sum"),
+    ({"transport.can.hold_ticks": "-1"}, "hold_ticks"),
+    ({"transport.can.faults.outage_node": '"arm"'}, "outage_node"),
+])
+def test_bad_can_configuration_fails_clearly(tmp_path: Path, changes: dict[str, str], message: str) -> None:
+    cfg = config_with(tmp_path / "bad.toml", changes)
+    r = front_door("run", "--transport", "can", "--duration", "3", "--no-report", "--out", str(tmp_path / "r"),
+                   "--config", str(cfg), timeout=60)
+    assert r.rc != 0 and message in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
