@@ -62,7 +62,7 @@ target_link_libraries(flexarm_firmware PRIVATE flexarm_executive)
 
 # Replay of a recorded run's samples through the controller step (`tools/flexarm replay`).
 add_executable(flexarm_replay app/replay_main.cpp)
-target_link_libraries(flexarm_replay PRIVATE flexarm_io)
+target_link_libraries(flexarm_replay PRIVATE flexarm_executive)
 
 # Virtual CAN transport: DBC, generated codec, E2E, bus timing, udp_multicast / SocketCAN (docs/can.md).
 add_subdirectory(can)

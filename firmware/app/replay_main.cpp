@@ -15,6 +15,13 @@
 // neither. Two passes over the log: the first collects the run info, the recorded commands
 // and the processed ticks, the second streams the samples through the controller.
 //
+// A run over the arm's CAN bus (role transport=can) logs the command the actuator nodes
+// decoded: the replayed command goes through the same codec (pack_command, CommandAssembler:
+// float32 in the FD profile, scaled integers in the classical one) before the comparison. Its
+// samples are those the frames carried, so a fault-free CAN run replays bit for bit; a run
+// with injected faults ([transport.can.faults]) is refused, its flight computer having held
+// data the log does not show.
+//
 // A log whose tail is unreadable (a killed run: the last event truncated) is replayed up to
 // the last complete event, with a note. Exit codes: 0 identical, 1 a command differs,
 // 2 bad arguments, unreadable or malformed log, no run info, no samples or commands, or a
@@ -39,9 +46,11 @@
 #include <utility>
 #include <vector>
 
+#include "can/can_messages.hpp"
 #include "config/config_reader.hpp"
 #include "config/controller_config.hpp"
 #include "io/lcm_messages.hpp"
+#include "io/transport_config.hpp"
 
 namespace {
 
@@ -397,12 +406,16 @@ int main(int argc, char** argv) {
   const Role role = parse_role(info->role);
 
   flexarm::ControllerParams params;
+  const std::string* transport_kind = role.get("transport");
+  const bool over_can = transport_kind != nullptr && *transport_kind == "can";
+  flexarm::TransportConfig transport;
   {
     flexarm::ConfigErrors errors;
     flexarm::ConfigDocument doc;
     if (!doc.load_string(info->config_toml, errors))
       return fail("the run info's configuration does not parse:\n" + errors.joined());
     flexarm::read_controller_config(doc.root(), params, errors);
+    flexarm::read_transport_config(doc.root(), transport, errors);
     if (!errors.ok()) return fail("the run info's configuration is invalid:\n" + errors.joined());
     flexarm::check_compiled_gain(params, errors);
     if (!errors.ok())
@@ -427,6 +440,16 @@ int main(int argc, char** argv) {
                   have + ": the run info is inconsistent");
   }
 
+  flexarm::can::Profile profile = transport.can.profile;
+  if (over_can) {
+    const std::string* p = role.get("profile");
+    if (p == nullptr || !flexarm::can::parse_profile(p->c_str(), profile))
+      return fail("run info role \"" + info->role + "\": a CAN run without a valid profile=");
+    flexarm::set_outage_ticks(transport.can, params.scenario.rate_hz);
+    if (transport.can.faults.any())
+      return fail("the run injected CAN bus faults ([transport.can.faults]): its flight computer held data that "
+                  "the log does not show, so its commands cannot be replayed from the logged samples");
+  }
   if (n_samples == 0) return fail(log_path + ": no sensor samples (FLEXARM_SAMPLE) in the log: nothing to replay");
   if (rec.tick.empty())
     return fail(log_path + ": no decodable commands (FLEXARM_COMMAND) in the log: nothing to compare");
@@ -440,6 +463,10 @@ int main(int argc, char** argv) {
   flexarm::sensor_sample_t m_sample;
   flexarm::actuator_cmd_t m_rep, m_rec;
   std::vector<std::uint8_t> encoded(rec.size);
+  // CAN runs: the command as the actuator nodes decode it.
+  flexarm::can::E2eTx can_tx(profile);
+  flexarm::can::CommandAssembler can_rx(profile, params.scenario.rate_hz);
+  flexarm::can::CanFrame can_frames[flexarm::can::kMaxCommandFrames];
   std::int64_t compared_ticks = 0, compared_payloads = 0, first_tick = -1, last_tick = -1;
   std::int64_t stepped = 0, stepped_without_command = 0, skipped_samples = 0, stale_samples = 0;
   std::int64_t mismatching = 0, first_mismatch = -1, last_mismatch = -1, last_stepped = -1;
@@ -470,6 +497,13 @@ int main(int argc, char** argv) {
       controller.step(state, sample, cmd, tm);
       last_stepped = tick;
       ++stepped;
+      if (over_can) {
+        const std::size_t n = flexarm::can::pack_command(profile, cmd, can_tx, can_frames, flexarm::can::kMaxCommandFrames);
+        can_rx.begin_tick(tick);
+        for (std::size_t i = 0; i < n; ++i) can_rx.accept(can_frames[i]);
+        if (!can_rx.complete()) return fail("the CAN codec refused the replayed command of tick " + std::to_string(tick));
+        cmd = can_rx.command();
+      }
       flexarm::to_lcm(cmd, m_rep);
       if (m_rep.encode(encoded.data(), 0, static_cast<int>(encoded.size())) != static_cast<int>(encoded.size()))
         return fail("encoding the replayed command of tick " + std::to_string(tick) + " failed");

@@ -279,3 +279,20 @@ def test_bad_can_configuration_fails_clearly(tmp_path: Path, changes: dict[str, 
     r = front_door("run", "--transport", "can", "--duration", "3", "--no-report", "--out", str(tmp_path / "r"),
                    "--config", str(cfg), timeout=60)
     assert r.rc != 0 and message in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
+
+
+# --- replay -----------------------------------------------------------------------------------
+
+@needs_netns
+def test_a_can_run_replays_bit_for_bit_through_the_can_codec(can10: SilRun) -> None:
+    """The logged commands are the ones the actuator nodes decoded (float32): the replay passes
+    the controller's output through the same codec and reproduces every one."""
+    r = front_door("replay", str(can10.log), timeout=120)
+    assert r.rc == 0, r.stderr
+    assert "10000 commands reproduced bit for bit" in r.stdout, r.stdout
+
+
+@needs_netns
+def test_a_faulty_can_run_is_not_replayed(faulty: tuple[SilRun, SilRun]) -> None:
+    r = front_door("replay", str(faulty[0].log), timeout=120)
+    assert r.rc == 2 and "injected CAN bus faults" in r.stderr and "Traceback" not in r.stderr, r.stderr

@@ -24,8 +24,9 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.add_argument("--out", type=Path, help="JSON file to write (keys controller_step_us_median, ...)")
     p.add_argument("--repetitions", type=int, default=5, help="benchmark repetitions (default 5)")
     p.add_argument("--no-callgrind", action="store_true", help="skip the instruction counts")
-    p.add_argument("--no-sil", action="store_true", help="skip the lockstep SIL runs (LCM round trip, RTF)")
-    p.add_argument("--sil-runs", type=int, default=3, help="10 s lockstep SIL runs to take the median of (3)")
+    p.add_argument("--no-sil", action="store_true",
+                   help="skip the lockstep SIL runs (LCM and CAN: round trip, real-time factor, bus load)")
+    p.add_argument("--sil-runs", type=int, default=3, help="10 s lockstep SIL runs per transport to take the median of (3)")
     p.add_argument("--readme", action="store_true",
                    help="rewrite the README's performance table (between the bench markers) from this run")
     p.set_defaults(func=run, needs_venv=True)
@@ -89,18 +90,27 @@ def run(args: argparse.Namespace) -> int:
         import tempfile
 
         from .cmd_run import sil_run
-        rtf, p50, p99 = [], [], []
-        with tempfile.TemporaryDirectory() as tmp:
-            for i in range(args.sil_runs):
-                log(f"lockstep SIL over LCM, 10 s, run {i + 1}/{args.sil_runs}")
-                m = sil_run(build, Path(tmp) / f"r{i}", controller=None, switching=None, avsc=None, clock="lockstep",
-                            duration=10.0, config=None, netns=None, peer_timeout=None, quiet=True)
-                rtf.append(m["realtime_factor"])
-                p50.append(m["transport"]["rtt_us_p50"])
-                p99.append(m["transport"]["rtt_us_p99"])
-        result["lcm_lockstep_rtf"] = statistics.median(rtf)
-        result["lcm_rtt_us_p50"] = statistics.median(p50)
-        result["lcm_rtt_us_p99"] = statistics.median(p99)
+        for transport in ("lcm", "can"):
+            rtf, p50, p99, load_max, load_mean = [], [], [], [], []
+            with tempfile.TemporaryDirectory() as tmp:
+                for i in range(args.sil_runs):
+                    log(f"lockstep SIL over {transport.upper()}, 10 s, run {i + 1}/{args.sil_runs}")
+                    m = sil_run(build, Path(tmp) / f"r{i}", controller=None, switching=None, avsc=None,
+                                clock="lockstep", duration=10.0, config=None, netns=None, peer_timeout=None,
+                                quiet=True, transport=transport)
+                    tp = m["transport"]
+                    rtf.append(m["realtime_factor"])
+                    p50.append(tp["rtt_us_p50"])
+                    p99.append(tp["rtt_us_p99"])
+                    if transport == "can":
+                        load_max.append(tp["bus_load_max_pct"])
+                        load_mean.append(tp["bus_load_mean_pct"])
+            result[f"{transport}_lockstep_rtf"] = statistics.median(rtf)
+            result[f"{transport}_rtt_us_p50"] = statistics.median(p50)
+            result[f"{transport}_rtt_us_p99"] = statistics.median(p99)
+            if load_max:
+                result["can_bus_load_max_pct"] = max(load_max)
+                result["can_bus_load_mean_pct"] = statistics.median(load_mean)
     result["machine"] = machine()
     result["repetitions"] = args.repetitions
     result["benchmark_context"] = data.get("context", {})
@@ -115,6 +125,10 @@ def run(args: argparse.Namespace) -> int:
     if "lcm_lockstep_rtf" in result:
         print(f"lockstep SIL over LCM: {result['lcm_lockstep_rtf']:.1f}x real time (target >= 15x); sample->command "
               f"round trip p50 {result['lcm_rtt_us_p50']:.1f} us, p99 {result['lcm_rtt_us_p99']:.1f} us")
+    if "can_lockstep_rtf" in result:
+        print(f"lockstep SIL over CAN FD: {result['can_lockstep_rtf']:.1f}x real time (target >= 5x); SYNC answer->command "
+              f"p50 {result['can_rtt_us_p50']:.1f} us, p99 {result['can_rtt_us_p99']:.1f} us; measured bus load "
+              f"max {result['can_bus_load_max_pct']:.1f} %, mean {result['can_bus_load_mean_pct']:.1f} % (limit 60 %)")
     print(f"machine: {result['machine']['cpu']}, {result['machine']['cores']} cores")
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -153,8 +167,19 @@ def readme_table(r: dict[str, Any]) -> str:
         lines += [f"| lockstep SIL over LCM, logging included | {r['lcm_lockstep_rtf']:.1f}x real time | | >= 15x |",
                   f"| LCM sample -> command round trip (plant's view) | p50 {r['lcm_rtt_us_p50']:.1f} us, "
                   f"p99 {r['lcm_rtt_us_p99']:.1f} us | | |"]
-    lines += ["", f"Ratio in-process / lockstep LCM: {r['inproc_rtf'] / r['lcm_lockstep_rtf']:.1f}x."
-              if "lcm_lockstep_rtf" in r else "", END]
+    if "can_lockstep_rtf" in r:
+        lines += [f"| lockstep SIL over CAN FD (udp_multicast), logging included | {r['can_lockstep_rtf']:.1f}x real time | | "
+                  ">= 5x |",
+                  f"| CAN: node frames sent -> command frame complete (plant's view) | p50 {r['can_rtt_us_p50']:.1f} us, "
+                  f"p99 {r['can_rtt_us_p99']:.1f} us | | |",
+                  f"| CAN FD bus load measured per SYNC period (worst-case stuffing) | max {r['can_bus_load_max_pct']:.1f} %, "
+                  f"mean {r['can_bus_load_mean_pct']:.1f} % | | < 60 % |"]
+    ratios = []
+    if "lcm_lockstep_rtf" in r:
+        ratios.append(f"in-process / lockstep LCM: {r['inproc_rtf'] / r['lcm_lockstep_rtf']:.1f}x")
+    if "can_lockstep_rtf" in r and "lcm_lockstep_rtf" in r:
+        ratios.append(f"lockstep LCM / lockstep CAN: {r['lcm_lockstep_rtf'] / r['can_lockstep_rtf']:.2f}x")
+    lines += ["", f"Ratios {'; '.join(ratios)}." if ratios else "", END]
     return "\n".join(lines)
 
 
