@@ -61,7 +61,8 @@ void RecordingCanBus::record(const can::CanFrame& f, std::int8_t direction) {
     in_period_ = true;
     period_busy_ns_ = 0;
   }
-  period_busy_ns_ += can::frame_time_ns(can::format_of(f), rates_, can::Stuffing::kWorstCase);
+  const std::int64_t busy = can::frame_time_ns(can::format_of(f), rates_, can::Stuffing::kWorstCase);
+  period_busy_ns_ += busy;
   ++frames_;
   m_frame_.tick = tick_;
   m_frame_.direction = direction;
@@ -72,6 +73,7 @@ void RecordingCanBus::record(const can::CanFrame& f, std::int8_t direction) {
   m_frame_.len = static_cast<std::int8_t>(f.len);
   std::memset(m_frame_.data, 0, sizeof m_frame_.data);  // bytes past len are not the frame's
   std::memcpy(m_frame_.data, f.data, f.len);
+  m_frame_.frame_time_ns = static_cast<std::int32_t>(busy);
   log_.write("FLEXARM_CAN", m_frame_, wall_utime());
 }
 

@@ -23,7 +23,7 @@ from typing import Any, Callable, Iterable, Optional, Sequence
 import numpy as np
 
 from .errors import FlexarmError
-from .lcmlog import COMMAND, TELEMETRY, TRUTH, RunLog
+from .lcmlog import CAN, COMMAND, TELEMETRY, TRUTH, RunLog
 
 TIMING = "FLEXARM_TIMING"
 DPI = 110
@@ -36,7 +36,7 @@ ZOOM_LEN_S = 0.2
 MAX_PLOT_POINTS = 40_000    # longer series are thinned to a min/max envelope for plotting
 
 RUN_PLOTS = ("base_pose", "payload_tracking", "tracking_error", "modal_force", "modal_coords",
-             "grasp_force", "joint_torques", "timing")
+             "grasp_force", "joint_torques", "timing", "can_bus")
 COMPARE_PLOTS = ("compare_error_norm", "compare_eta1", "compare_tau2_zoom", "compare_tau_tv",
                  "compare_eta1_envelope")
 
@@ -508,6 +508,38 @@ def _fig_timing(timing: dict[str, np.ndarray], path: Path) -> _Plot:
     return _Plot(path.stem, title, note)
 
 
+def _fig_can_bus(frames: dict[str, np.ndarray], mode: np.ndarray, tc: np.ndarray, rate_hz: float,
+                 path: Path) -> _Plot:
+    """CAN runs: the bus time of every SYNC period (each frame's worst-case bit time, as the
+    plant metered it) against the 60 % budget, frames per period, and the safe-state ticks."""
+    title = "CAN bus: measured load per SYNC period, frames, safe state"
+    tick = frames["tick"]
+    ok = tick >= 0
+    tick, busy, dirn = tick[ok], frames["frame_time_ns"][ok].astype(float), frames["direction"][ok]
+    first = int(tick.min()) if tick.size else 0
+    n = int(tick.max()) - first + 1 if tick.size else 0
+    load = 100.0 * np.bincount(tick - first, weights=busy, minlength=n) * 1e-9 * rate_hz
+    t = (first + np.arange(n)) / rate_hz
+    fig, ax = _new_figure(3, height_per_row=1.9)
+    _plot(ax[0], t, load, color="C0", lw=0.7)
+    ax[0].axhline(60.0, color="C3", ls="--", lw=1.0, label="budget 60 %")
+    ax[0].set_ylabel("bus load [%]")
+    ax[0].legend(loc="lower right")
+    for d, name, c in ((1, "sent by the arm's nodes", "C0"), (0, "sent by the flight computer", "C1")):
+        _plot(ax[1], t, np.bincount(tick[dirn == d] - first, minlength=n), color=c, lw=0.7, label=name)
+    ax[1].set_ylabel("frames / period")
+    ax[1].legend(loc="lower right")
+    _plot(ax[2], tc, (mode == 1).astype(float), color="C3", lw=0.8)
+    ax[2].set_ylabel("SAFE applied")
+    ax[2].set_xlabel("t [s]")
+    fig.suptitle(title)
+    _save(fig, path)
+    note = (f"Worst period {fmt(float(load.max()) if n else 0.0)} %, mean {fmt(float(load.mean()) if n else 0.0)} % "
+            f"(the periodic schedule's worst tick is 57.6 % in the FD profile, docs/can.md); "
+            f"{int((mode == 1).sum())} ticks in the safe state.")
+    return _Plot(path.stem, title, note)
+
+
 # --- markdown -----------------------------------------------------------------------------
 
 _GROUPS = ("tracking", "vibration", "grasp", "effort", "momentum_drift", "timing", "transport")
@@ -522,7 +554,10 @@ def _metrics_rows(metrics: dict[str, Any]) -> list[tuple[str, str, str, str]]:
         if not isinstance(sub, dict):
             continue
         for k, v in sub.items():
-            rows.append((g, k, fmt(v), _unit(k)))
+            if isinstance(v, dict):  # e.g. transport.e2e: one row per entry
+                rows += [(g, f"{k}.{kk}", fmt(vv), _unit(kk)) for kk, vv in v.items()]
+            else:
+                rows.append((g, k, fmt(v), _unit(k)))
     for k, v in metrics.items():
         if isinstance(v, dict):
             continue
@@ -579,6 +614,11 @@ def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title:
     timing = r.timing
     if timing is not None:
         makers.append(("timing", lambda p: _fig_timing(timing, p)))
+    frames = log.channels.get(CAN)
+    if frames is not None and frames["tick"].size:
+        rate = float(round(1.0 / float(np.median(np.diff(r.tc))))) if r.tc.size > 1 else 1000.0  # the control rate
+        mode = np.asarray(log.channels[COMMAND]["mode"])
+        makers.append(("can_bus", lambda p: _fig_can_bus(frames, mode, r.tc, rate, p)))
     _clear_stale(plots_dir, RUN_PLOTS, (n for n, _ in makers))
     with _style():
         plots = [make(plots_dir / f"{name}.png") for name, make in makers]
