@@ -296,3 +296,62 @@ def test_a_can_run_replays_bit_for_bit_through_the_can_codec(can10: SilRun) -> N
 def test_a_faulty_can_run_is_not_replayed(faulty: tuple[SilRun, SilRun]) -> None:
     r = front_door("replay", str(faulty[0].log), timeout=120)
     assert r.rc == 2 and "injected CAN bus faults" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+# --- a user's python-can script on the run's bus ----------------------------------------------
+
+LISTENER = r"""
+import collections, json, sys, time
+import can, cantools
+db = cantools.database.load_file(sys.argv[1])
+bus = can.Bus(interface="udp_multicast", channel="239.74.163.2", receive_own_messages=False)
+print("ready", flush=True)
+counts, bad, last = collections.Counter(), 0, None
+deadline = time.monotonic() + 60
+while time.monotonic() < deadline:
+    msg = bus.recv(timeout=2.0 if last else 30.0)
+    if msg is None:
+        break
+    last = msg
+    counts[msg.arbitration_id] += 1
+    try:
+        db.decode_message(msg.arbitration_id, msg.data)
+    except Exception:
+        bad += 1
+bus.shutdown()
+print(json.dumps({"counts": {hex(k): v for k, v in counts.items()}, "undecodable": bad}), flush=True)
+"""
+
+
+@needs_netns
+def test_a_python_can_script_in_the_run_namespace_sees_the_run(tmp_path: Path) -> None:
+    """`--netns NAME`: an unmodified python-can bus in that namespace receives the run's frames
+    and cantools decodes every one with flexarm.dbc (real time: python-can keeps up at 1 kHz)."""
+    import subprocess
+    name = f"flexarm-cansil-{tmp_path.name[-8:]}"
+    up = front_door("netns", "up", name, timeout=60)
+    if up.rc != 0:
+        pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")
+    try:
+        script = tmp_path / "listen.py"
+        script.write_text(LISTENER)
+        p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(script),
+                              str(REPO / "firmware" / "can" / "flexarm.dbc")],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
+        run = flexarm_run(tmp_path / "run", "--transport", "can", "--clock", "realtime", "--duration", "2.5",
+                          "--netns", name)
+        out, err = p.communicate(timeout=60)
+        assert p.returncode == 0, err
+        seen = json.loads(out.strip().splitlines()[-1])
+        c = seen["counts"]
+        assert seen["undecodable"] == 0
+        fw, _ = stats(run)
+        # Every SYNC and command of the run, and the state frames of every node.
+        assert c.get("0x80", 0) >= fw["syncs_sent"] - 5, c
+        assert c.get("0x181", 0) >= fw["commands_sent"] - 5, c
+        for node_frame in ("0x182", "0x183", "0x184", "0x185", "0x186", "0x188"):
+            assert c.get(node_frame, 0) >= 2400, (node_frame, c)
+        assert run.metrics["configuration"]["netns"] == name
+    finally:
+        front_door("netns", "down", name, timeout=60)
