@@ -1,6 +1,7 @@
 """`flexarm can`: the arm's CAN bus from the Python side: the DBC files, a live monitor, a
-logger (.asc / .blf) and an offline decoder, all over python-can's unmodified udp_multicast
-interface and cantools, plus the code generation step the build runs (docs/can.md)."""
+logger (.asc / .blf), an offline decoder and the export of a CAN run's frames (.blf / .asc),
+all over python-can's unmodified udp_multicast interface and cantools, plus the code
+generation step the build runs (docs/can.md)."""
 
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ Subcommands:
   monitor  print the decoded frames of the bus live (Ctrl-C stops)
   log      record the bus into a .asc or .blf file (python-can writers)
   decode   decode a recorded .asc or .blf file with the DBC files
+  export   write the CAN frames of a SIL run's log (run.lcmlog) as a .blf or .asc file
   codegen  write the C++ metadata header the build generates from the DBC files
 
 The bus exists only inside a network namespace with loopback multicast: run monitor and log
@@ -55,7 +57,7 @@ def _decoder_args(p: argparse.ArgumentParser) -> None:
 
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
-    p = subparsers.add_parser("can", help="the arm's CAN bus: DBC path, monitor, log, decode",
+    p = subparsers.add_parser("can", help="the arm's CAN bus: DBC path, monitor, log, decode, export",
                               description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="can_command", metavar="SUBCOMMAND", required=True)
 
@@ -98,6 +100,30 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     dc.add_argument("--json", action="store_true",
                     help="one JSON object per frame ({t, id, fd, name, e2e, signals}), then {\"summary\": ...}")
     dc.set_defaults(func=_run_decode, needs_venv=True)
+
+    ex = sub.add_parser("export", help="a CAN run's frames (run.lcmlog) as FILE.blf or FILE.asc",
+                        description="Write the frames of the FLEXARM_CAN channel of a SIL run over CAN (`tools/"
+                                    "flexarm run --transport can`: every frame the plant sent or received, in "
+                                    "order) as a .blf or .asc file with python-can's writers, for python-can, "
+                                    "cantools (`can decode`) and CAN tools. Each frame keeps its id, format (FD, "
+                                    "BRS, extended), data and direction (Tx: sent by the plant, Rx: received by "
+                                    "it), on channel 1 of the file (python-can's readers return channel 0). "
+                                    "Prints a one-line summary on stderr. Exit 2 when LOG is missing, not an "
+                                    "LCM log or not a CAN run, or the suffix is neither .blf nor .asc.",
+                        epilog="Time stamps: --time wall (default) is the wall time the frame passed the plant "
+                               "(the log's event time); --time tick is tick / rate_hz ([scenario] rate_hz of "
+                               "the run's configuration, 1000 by default) plus 1 us per frame within the tick, "
+                               "in log order, independent of the wall clock (the start handshake before the "
+                               "first SYNC shares tick 0's interval). python-can's .asc files "
+                               "store times relative to the first frame (its ASCReader returns them so by "
+                               "default); .blf files keep the absolute start to the millisecond.")
+    ex.add_argument("log", type=Path, metavar="LOG", help="run.lcmlog of a CAN run, or its run directory")
+    ex.add_argument("--out", type=Path, required=True, help="FILE.blf or FILE.asc to write")
+    ex.add_argument("--time", choices=("wall", "tick"), default="wall", dest="time_base",
+                    help="time stamps: wall (the log's event times, default) or tick (tick / rate)")
+    ex.add_argument("--build", type=Path, metavar="DIR",
+                    help="build tree with the generated LCM types (default build/release)")
+    ex.set_defaults(func=_run_export, needs_venv=True)
 
     cg = sub.add_parser("codegen", help="(build) write the C++ metadata header from the DBC files",
                         description="Check both DBC files against the invariants the firmware relies on (E2E "
@@ -299,6 +325,15 @@ def _run_decode(args: argparse.Namespace) -> int:
     else:
         for line in summary.lines():
             print(line)
+    return 0
+
+
+def _run_export(args: argparse.Namespace) -> int:
+    from .can_export import export_can_log, summary_line
+    from .paths import build_dir
+
+    result = export_can_log(args.log, args.out, args.build or build_dir("release"), args.time_base)
+    print(summary_line(result), file=sys.stderr)
     return 0
 
 
