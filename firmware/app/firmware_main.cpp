@@ -179,6 +179,7 @@ int main(int argc, char** argv) {
   bus.publish(flexarm::kChannelRunInfo, info);
 
   if (transport.kind == "can") {
+    if (inject_every > 0) return fail(2, "--inject-load is a test hook of the LCM executive, not of the CAN flight computer");
     std::unique_ptr<flexarm::can::CanBus> backend = flexarm::open_can_backend(transport.can, err);
     if (!backend) return fail(4, err);
     static flexarm::can::FaultInjectingBus can_bus(*backend, transport.can.faults,

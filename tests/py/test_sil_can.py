@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from test_sil_lcm import (REPO, BUILD_DIR, SilRun, _NETNS_PROBLEM, check_paper_bounds, check_required_keys,
-                          flexarm_run, front_door, needs_netns)
+                          flexarm_run, front_door, in_netns, needs_netns, script_values)
 
 sys.path.insert(0, str(REPO / "tools"))
 from flexarm_py.lcmlog import read_log  # noqa: E402
@@ -355,3 +355,42 @@ def test_a_python_can_script_in_the_run_namespace_sees_the_run(tmp_path: Path) -
         assert run.metrics["configuration"]["netns"] == name
     finally:
         front_door("netns", "down", name, timeout=60)
+
+
+# --- a lost peer --------------------------------------------------------------------------------
+
+PEER_TIMEOUT_S = 0.5
+
+
+@needs_netns
+@pytest.mark.parametrize("who, peer", [("plant", "flight computer"), ("firmware", "plant")])
+def test_a_can_process_alone_gives_up_naming_its_peer(tmp_path: Path, who: str, peer: str) -> None:
+    exe = "$PLANT" if who == "plant" else "$FIRMWARE"
+    extra = f'--log "{tmp_path}/x.lcmlog" --duration 1 ' if who == "plant" else ""
+    r = in_netns(f'exec "{exe}" --transport can {extra}--peer-timeout {PEER_TIMEOUT_S}\n', timeout=30)
+    assert r.rc == 3 and r.elapsed_s < PEER_TIMEOUT_S + 2.5, (r.rc, r.elapsed_s, r.stderr)
+    assert peer in r.stderr and "error" in r.stderr, r.stderr
+
+
+@needs_netns
+@pytest.mark.parametrize("victim, clock", [("F", "lockstep"), ("F", "realtime"), ("P", "lockstep"), ("P", "realtime")])
+def test_a_can_process_stops_when_its_peer_is_killed(tmp_path: Path, victim: str, clock: str) -> None:
+    other = "F" if victim == "P" else "P"
+    script = (
+        f'"$PLANT" --transport can --log "$D/run.lcmlog" --duration 60 --clock {clock} --peer-timeout {PEER_TIMEOUT_S} '
+        f'--quiet --stats "$D/plant_stats.json" $PCPU 2>"$D/plant.err" & P=$!\n'
+        f'"$FIRMWARE" --transport can --clock {clock} --peer-timeout {PEER_TIMEOUT_S} --stats "$D/firmware_stats.json" '
+        f'$FCPU 2>"$D/firmware.err" & F=$!\n'
+        'sleep 1\n'
+        f'kill -KILL ${victim}; echo "KILLED $(date +%s%N)"\n'
+        f'wait ${other}; echo "OTHER $? $(date +%s%N)"\n')
+    r = in_netns(script, timeout=90, D=str(tmp_path))
+    v = script_values(r.stdout)
+    assert "KILLED" in v and "OTHER" in v, r.stdout + r.stderr
+    rc, dt = int(v["OTHER"][0]), (int(v["OTHER"][1]) - int(v["KILLED"][0])) * 1e-9
+    err = (tmp_path / ("plant.err" if victim == "F" else "firmware.err")).read_text()
+    assert rc == 3 and dt < PEER_TIMEOUT_S + 1.0, (rc, dt, err)
+    assert ("flight computer" if victim == "F" else "plant") in err, err
+    if victim == "F":  # the plant's log and stats are complete up to the loss
+        log = read_log(tmp_path / "run.lcmlog", BUILD_DIR)
+        assert log.counts.get("FLEXARM_CAN", 0) > 1000 and log.counts.get("FLEXARM_TRUTH", 0) > 100, log.counts

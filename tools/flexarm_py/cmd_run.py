@@ -125,7 +125,11 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
         "netns": netns or "private",
     }
     if transport == "can":
+        from .can_export import export_can_log, summary_line
         metrics["configuration"]["can_profile"] = role.get("profile", "")
+        exported = export_can_log(out / "run.lcmlog", out / "can.blf", build)
+        if not quiet:
+            log(summary_line(exported))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     return metrics
 
