@@ -37,6 +37,12 @@ if(NOT FLEXARM_SANITIZE)
   flexarm_gtest(test_can_no_allocation SOURCES test_can_no_allocation.cpp malloc_counter.cpp LIBS flexarm_can
                 LABELS no_asan)
 endif()
+# The flight computer on the arm's CAN bus (firmware/app/can_flight_computer.*) over a scripted bus.
+flexarm_gtest(test_can_flight_computer SOURCES test_can_flight_computer.cpp LIBS flexarm_closed_loop flexarm_executive)
+if(NOT FLEXARM_SANITIZE)
+  flexarm_gtest(test_can_fc_no_allocation SOURCES test_can_fc_no_allocation.cpp malloc_counter.cpp
+                LIBS flexarm_closed_loop flexarm_executive LABELS no_asan)
+endif()
 # The C++ end of the Python interop tests (tests/py/test_can_*.py).
 add_executable(flexarm_can_probe test_can_probe.cpp)
 target_link_libraries(flexarm_can_probe PRIVATE flexarm_can flexarm_options)
