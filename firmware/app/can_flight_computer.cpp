@@ -147,10 +147,8 @@ void CanFlightComputer::finish_tick(std::int64_t k, std::int64_t start_ns, doubl
   if (complete) ++stats_.complete_samples;
   asm_.check_fresh(k);  // counts the stale frames per receiver
   bool too_old = false;
-  for (std::size_t i = 0; i < asm_.frame_count(); ++i) {
-    const can::E2eReceiver& r = asm_.receiver(i);
-    if (!r.has_data() || k - r.last_ok_tick() > opts.hold_ticks) too_old = true;
-  }
+  for (std::size_t i = 0; i < asm_.frame_count(); ++i)
+    if (asm_.data_tick(i) < 0 || k - asm_.data_tick(i) > opts.hold_ticks) too_old = true;
   bool node_lost = false;
   for (int i = 0; i < kArmNodes; ++i) {
     const bool lost = !node_heard_[i] || k - node_heard_tick_[i] > opts.heartbeat_timeout_ticks;

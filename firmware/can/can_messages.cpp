@@ -746,6 +746,7 @@ template <typename T, std::size_t MaxFrames>
 FrameAssembler<T, MaxFrames>::FrameAssembler(Profile p, double rate_hz, std::int64_t max_age_ticks)
     : profile_(p), rate_hz_(rate_hz), n_(frames_of<T>(p)), all_((1u << frames_of<T>(p)) - 1u) {
   for (std::size_t i = 0; i < n_; ++i) rx_[i].configure(e2e_config(p, frame_id_of<T>(p, i), max_age_ticks));
+  for (std::int64_t& t : data_tick_) t = -1;
 }
 
 template <typename T, std::size_t MaxFrames>
@@ -788,6 +789,7 @@ RxResult FrameAssembler<T, MaxFrames>::accept(const CanFrame& f) {
   value_ = scratch;
   const bool was_complete = have_ == all_;
   have_ |= 1u << i;
+  data_tick_[i] = tick_;
   ++counters_.accepted;
   if ((meta.status & kStatusClamped) != 0) ++counters_.clamped;
   if ((meta.status & kStatusNonFinite) != 0) ++counters_.non_finite;

@@ -137,6 +137,10 @@ class FrameAssembler {
   E2eVerdict last_verdict() const { return last_verdict_; }
   const AssemblerCounters& counters() const { return counters_; }
   const E2eReceiver& receiver(std::size_t i) const { return rx_[i]; }
+  // Tick of the last frame i whose data the assembler took (E2E ok and of its tick), -1 if
+  // none: the age of the data it holds. (The receiver's last_ok_tick() also counts frames that
+  // passed E2E but were of another tick, whose data was not used.)
+  std::int64_t data_tick(std::size_t i) const { return data_tick_[i]; }
   std::size_t frame_count() const { return n_; }
   // E2E staleness of every frame at tick (counted by the receivers): frames that are stale.
   std::size_t check_fresh(std::int64_t tick);
@@ -155,6 +159,7 @@ class FrameAssembler {
   std::uint32_t have_ = 0;
   T value_{};
   E2eReceiver rx_[MaxFrames];
+  std::int64_t data_tick_[MaxFrames];
   E2eVerdict last_verdict_ = E2eVerdict::kOk;
   AssemblerCounters counters_{};
 };

@@ -5,7 +5,14 @@ function(flexarm_gtest name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main flexarm_options)
-  gtest_discover_tests(${name} PROPERTIES LABELS "cpp;${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
+  # One label: gtest_discover_tests writes the properties unquoted, so a list "cpp;no_asan"
+  # would lose its second item. ctest -L / -LE take regular expressions: "cpp-no_asan"
+  # matches both "cpp" and "no_asan".
+  set(_label "cpp")
+  foreach(_l IN LISTS ARG_LABELS)
+    string(APPEND _label "-${_l}")
+  endforeach()
+  gtest_discover_tests(${name} PROPERTIES LABELS "${_label}" DISCOVERY_TIMEOUT 60)
 endfunction()
 
 flexarm_gtest(test_plant_physics SOURCES test_plant_physics.cpp LIBS flexarm_plant)

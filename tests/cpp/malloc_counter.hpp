@@ -1,5 +1,5 @@
 #pragma once
-// Counts heap allocations made by this thread's code between construction and count(),
+// Counts heap allocations made by every thread of the process between construction and count(),
 // in the spirit of Drake's LimitMalloc: the test binary interposes malloc & co. (glibc
 // symbol interposition), so operator new, Eigen and libstdc++ are all seen.
 // Meaningless under ASan (it owns malloc): such tests carry the ctest label no_asan.

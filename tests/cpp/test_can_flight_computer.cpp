@@ -613,14 +613,11 @@ TEST_F(CanFlightComputerTest, DuplicatedFrameIsRejectedAndHarmless) {
   EXPECT_EQ(log[11].sample.joint_angle[1], f32(sample(11).joint_angle[1]));
 }
 
-// BUG (firmware/app/can_flight_computer.cpp, finish_tick): the age of a frame's data is taken
-// from its E2E receiver (receiver(i).last_ok_tick()), which E2eReceiver::check() advances for
-// every frame that passes E2E, also when SampleAssembler::accept() then refuses it for a wrong
-// TickLow (kWrongTick) and keeps the old data. A node that keeps sending frames of another
-// tick is therefore held forever and the FC never enters the safe state, against the
-// contract in can_flight_computer.hpp ("data older than hold_ticks ... put the FC in the safe
-// state"). Enable once fixed.
-TEST_F(CanFlightComputerTest, DISABLED_PersistentWrongTickLowIsStaleAfterHoldTicks) {
+// A node whose frames keep arriving with another tick's TickLow passes E2E but gives no data
+// of the tick: the age of the data held is that of the last frame the assembler used
+// (SampleAssembler::data_tick), not of the last frame that passed E2E, so after hold_ticks the
+// FC commands the safe state (found by this test: the E2E receiver's tick was used before).
+TEST_F(CanFlightComputerTest, PersistentWrongTickLowIsStaleAfterHoldTicks) {
   auto r = started([](std::int64_t k, TickPlan& p) {
     if (k >= 50 && k < 80) p.wrong_tick = bit(kGripFrame);
   });
@@ -629,7 +626,7 @@ TEST_F(CanFlightComputerTest, DISABLED_PersistentWrongTickLowIsStaleAfterHoldTic
   const std::vector<TickLog> log = run_ticks(*r, 0, 100, opts);
   ASSERT_EQ(log.size(), 100u);
   for (std::int64_t k = 50; k < 60; ++k) EXPECT_TRUE(log[k].held && !log[k].safe) << "tick " << k;
-  // What happens today: tick 49's GRIP data is still used at tick 79, 30 ticks later.
+  // The assembler still holds tick 49's GRIP data at tick 79; the FC no longer uses it.
   EXPECT_EQ(log[79].sample.grip_force_N, f32(sample(49).grip_force_N));
   EXPECT_EQ(r->fc.assembler().counters().wrong_tick, 30u);
   for (std::int64_t k = 60; k < 80; ++k) EXPECT_TRUE(log[k].safe) << "tick " << k << ": GRIP data of tick 49 used";

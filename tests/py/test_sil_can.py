@@ -273,6 +273,7 @@ def test_classical_profile_at_250_hz(tmp_path: Path) -> None:
     ({"transport.can.faults.drop_rate": "0.7", "transport.can.faults.corrupt_rate": "0.7"}, "sum"),
     ({"transport.can.hold_ticks": "-1"}, "hold_ticks"),
     ({"transport.can.faults.outage_node": '"arm"'}, "outage_node"),
+    ({"transport.can.backend": '"socketcan"'}, "SocketCAN is not available"),  # this kernel has no AF_CAN
 ])
 def test_bad_can_configuration_fails_clearly(tmp_path: Path, changes: dict[str, str], message: str) -> None:
     cfg = config_with(tmp_path / "bad.toml", changes)
