@@ -366,7 +366,7 @@ def test_run_log_begins_with_run_info_and_has_the_firmware_s(sil: SilRun, lcm_mo
     fw = [i for i in infos if i.role.startswith("firmware")]
     assert fw, f"no firmware run info in the log: {[i.role for i in infos]}"
     assert all(i.encode() == fw[0].encode() for i in fw), "the firmware's run infos differ"  # it may repeat it
-    assert fw[0].role == "firmware clock=lockstep controller=ntsmc switching=fuzzy avsc=on regularized=true"
+    assert fw[0].role == "firmware clock=lockstep transport=lcm controller=ntsmc switching=fuzzy avsc=on regularized=true"
     assert fw[0].gain_hash == compiled_gain_hash() == sil.metrics["configuration"]["gain_hash"]
     assert fw[0].git_commit == commit and "lcm 1." in fw[0].tool_versions, fw[0].tool_versions
     assert plant.config_toml == fw[0].config_toml == ""  # built-in paper scenario: no file
