@@ -50,6 +50,7 @@ add_library(flexarm_executive STATIC
   io/lcm_bus.cpp
   io/transport_config.cpp
   io/can_backend.cpp
+  io/can_stats_json.cpp
   app/telemetry_link.cpp
   app/executive.cpp
   app/can_flight_computer.cpp)

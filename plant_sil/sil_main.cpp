@@ -34,6 +34,7 @@
 #include "can_arm_nodes.hpp"
 #include "event_log.hpp"
 #include "io/can_backend.hpp"
+#include "io/can_stats_json.hpp"
 #include "truth_message.hpp"
 #include "io/lcm_bus.hpp"
 #include "io/lcm_messages.hpp"
@@ -123,13 +124,6 @@ void write_can_stats(const std::string& path, const flexarm::CanArmNodes& nodes,
   auto pct = [&](double p) {
     return rtt.empty() ? 0.0 : rtt[std::min(rtt.size() - 1, static_cast<size_t>(p * static_cast<double>(rtt.size())))];
   };
-  const flexarm::can::AssemblerCounters& a = nodes.commands().counters();
-  flexarm::can::E2eCounters e2e = nodes.e2e_other().totals();
-  for (std::size_t i = 0; i < nodes.commands().frame_count(); ++i)
-    for (int v = 0; v < flexarm::can::kE2eVerdictCount; ++v)
-      e2e.by_verdict[v] += nodes.commands().receiver(i).counters().by_verdict[v];
-  const flexarm::can::FaultCounters& fl = wire.faults();
-  const flexarm::can::CanBusStats& bs = wire.stats();
   std::fprintf(f, "{\"transport\": \"can\", \"profile\": \"%s\", \"rtt_us_p50\": %.3f, \"rtt_us_p99\": %.3f, \"rtt_us_p999\": %.3f, \"rtt_us_max\": %.3f, ",
                profile.c_str(), pct(0.5), pct(0.99), pct(0.999), rtt.empty() ? 0.0 : rtt.back());
   std::fprintf(f,
@@ -140,21 +134,9 @@ void write_can_stats(const std::string& path, const flexarm::CanArmNodes& nodes,
                static_cast<long long>(n_ticks), st.ticks, st.syncs, st.stale_syncs, st.skipped_sync_ticks,
                st.commands_complete, st.held_ticks, st.safe_ticks, st.safe_entries, st.fc_safe_ticks, st.fc_heartbeats,
                nodes.send_failures());
-  std::fprintf(f,
-               ", \"frames\": {\"accepted\": %" PRIu64 ", \"e2e_rejected\": %" PRIu64 ", \"wrong_tick\": %" PRIu64
-               ", \"other_e2e_rejected\": %" PRId64 ", \"unknown\": %" PRId64 ", \"recorded\": %" PRId64 "}, \"e2e\": {",
-               a.accepted, a.e2e_rejected, a.wrong_tick, st.e2e_rejected_other, st.unknown_frames, rec.frames_recorded());
-  for (int v = 0; v < flexarm::can::kE2eVerdictCount; ++v)
-    std::fprintf(f, "%s\"%s\": %" PRIu64, v ? ", " : "", flexarm::can::to_string(static_cast<flexarm::can::E2eVerdict>(v)),
-                 e2e.by_verdict[v]);
-  std::fprintf(f,
-               "}, \"injected\": {\"passed\": %" PRIu64 ", \"dropped\": %" PRIu64 ", \"corrupted\": %" PRIu64
-               ", \"delayed\": %" PRIu64 ", \"duplicated\": %" PRIu64 ", \"exempt\": %" PRIu64 ", \"outage\": %" PRIu64
-               "}, \"bus\": {\"frames_sent\": %" PRIu64 ", \"frames_received\": %" PRIu64 ", \"rejected\": %" PRIu64
-               ", \"filtered\": %" PRIu64 ", \"send_errors\": %" PRIu64
-               "}, \"bus_load_max_pct\": %.2f, \"bus_load_mean_pct\": %.2f",
-               fl.passed, fl.dropped, fl.corrupted, fl.delayed, fl.duplicated, fl.exempt, fl.outage, bs.frames_sent, bs.frames_received,
-               bs.rejected, bs.filtered, bs.send_errors, 100.0 * rec.max_period_load(), 100.0 * rec.mean_period_load());
+  flexarm::write_can_link_json(f, nodes.commands(), nodes.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
+  std::fprintf(f, ", \"frames_recorded\": %" PRId64 ", \"bus_load_max_pct\": %.2f, \"bus_load_mean_pct\": %.2f",
+               rec.frames_recorded(), 100.0 * rec.max_period_load(), 100.0 * rec.mean_period_load());
   std::fprintf(f, ", \"wall_s\": %.6f, \"realtime_factor\": %.3f, \"clock\": \"%s\"}\n", wall, duration / wall,
                clock.c_str());
   std::fclose(f);

@@ -17,6 +17,7 @@
 #include "app/executive.hpp"
 #include "app/realtime_setup.hpp"
 #include "io/can_backend.hpp"
+#include "io/can_stats_json.hpp"
 #include "config/controller_config.hpp"
 #include "io/lcm_messages.hpp"
 #include "io/transport_config.hpp"
@@ -41,13 +42,6 @@ void write_can_stats(const std::string& path, const flexarm::CanFlightComputer& 
   FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) return;
   const flexarm::CanFcStats& st = fc.stats();
-  const flexarm::can::AssemblerCounters& a = fc.assembler().counters();
-  flexarm::can::E2eCounters e2e = fc.e2e_other().totals();
-  for (std::size_t i = 0; i < fc.assembler().frame_count(); ++i)
-    for (int v = 0; v < flexarm::can::kE2eVerdictCount; ++v)
-      e2e.by_verdict[v] += fc.assembler().receiver(i).counters().by_verdict[v];
-  const flexarm::can::FaultCounters& fl = bus.faults();
-  const flexarm::can::CanBusStats& bs = bus.stats();
   std::fprintf(f,
                "{\"transport\": \"can\", \"syncs_sent\": %" PRId64 ", \"cycles\": %" PRId64 ", \"last_tick\": %" PRId64 ", \"complete_samples\": %" PRId64
                ", \"held_ticks\": %" PRId64 ", \"safe_ticks\": %" PRId64 ", \"safe_entries\": %" PRId64
@@ -59,20 +53,7 @@ void write_can_stats(const std::string& path, const flexarm::CanFlightComputer& 
                st.stale_data_ticks, st.invalid_samples, st.node_losses, st.lost_node_ticks, st.commands_sent,
                st.send_failures, publish_failures, st.heartbeats_received, st.cycle_slips, st.deadline_misses,
                st.max_exec_us);
-  std::fprintf(f,
-               ", \"frames\": {\"accepted\": %" PRIu64 ", \"e2e_rejected\": %" PRIu64 ", \"wrong_tick\": %" PRIu64
-               ", \"other_e2e_rejected\": %" PRId64 ", \"unknown\": %" PRId64 "}, \"e2e\": {",
-               a.accepted, a.e2e_rejected, a.wrong_tick, st.e2e_rejected_other, st.unknown_frames);
-  for (int v = 0; v < flexarm::can::kE2eVerdictCount; ++v)
-    std::fprintf(f, "%s\"%s\": %" PRIu64, v ? ", " : "", flexarm::can::to_string(static_cast<flexarm::can::E2eVerdict>(v)),
-                 e2e.by_verdict[v]);
-  std::fprintf(f,
-               "}, \"injected\": {\"passed\": %" PRIu64 ", \"dropped\": %" PRIu64 ", \"corrupted\": %" PRIu64
-               ", \"delayed\": %" PRIu64 ", \"duplicated\": %" PRIu64 ", \"exempt\": %" PRIu64 ", \"outage\": %" PRIu64
-               "}, \"bus\": {\"frames_sent\": %" PRIu64 ", \"frames_received\": %" PRIu64 ", \"rejected\": %" PRIu64
-               ", \"filtered\": %" PRIu64 ", \"send_errors\": %" PRIu64 "}",
-               fl.passed, fl.dropped, fl.corrupted, fl.delayed, fl.duplicated, fl.exempt, fl.outage, bs.frames_sent, bs.frames_received,
-               bs.rejected, bs.filtered, bs.send_errors);
+  flexarm::write_can_link_json(f, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, bus);
   std::fprintf(f,
                ", \"histogram\": {\"exec_us_p50\": %.0f, \"exec_us_p99\": %.0f, \"exec_us_p999\": %.0f"
                ", \"wake_latency_us_p50\": %.0f, \"wake_latency_us_p99\": %.0f, \"wake_latency_us_p999\": %.0f"
