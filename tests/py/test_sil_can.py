@@ -395,3 +395,16 @@ def test_a_can_process_stops_when_its_peer_is_killed(tmp_path: Path, victim: str
     if victim == "F":  # the plant's log and stats are complete up to the loss
         log = read_log(tmp_path / "run.lcmlog", BUILD_DIR)
         assert log.counts.get("FLEXARM_CAN", 0) > 1000 and log.counts.get("FLEXARM_TRUTH", 0) > 100, log.counts
+
+
+@needs_netns
+def test_paced_frames_take_their_bus_time_and_change_nothing_else(tmp_path: Path) -> None:
+    """`pace = true`: each sender waits out the worst-case bit time of its frames (a lockstep
+    tick carries ~576 us of frames at 1/8 Mbit/s), so lockstep cannot run faster than the bus,
+    about 1.7x real time, whatever the machine; the content of the run is unchanged."""
+    cfg = config_with(tmp_path / "pace.toml", {"transport.can.pace": "true"})
+    paced = can_run(tmp_path / "paced", "--duration", "2.5", "--config", str(cfg))
+    plain = can_run(tmp_path / "plain", "--duration", "2.5")
+    assert paced.metrics["realtime_factor"] < 1.0 / 0.5, paced.metrics["realtime_factor"]
+    assert paced.metrics["log_digest"] == plain.metrics["log_digest"]
+    assert paced.metrics["transport"]["can_digest"] == plain.metrics["transport"]["can_digest"]
