@@ -7,6 +7,7 @@ target_link_libraries(flexarm_model PUBLIC Eigen3::Eigen flexarm_options)
 
 # Validated TOML configuration (init time only).
 add_library(flexarm_config STATIC
+  config/command_line.cpp
   config/config_reader.cpp
   config/scenario_config.cpp)
 target_include_directories(flexarm_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "config/command_line.hpp"
 #include "plant_config.hpp"
 
 namespace {
@@ -113,32 +114,16 @@ int main(int argc, char** argv) {
   std::string commands, out_path, config;
   double duration = -1.0;
   bool no_dist = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](std::string& dst) {
-      if (i + 1 >= argc) return false;
-      dst = argv[++i];
-      return true;
-    };
-    std::string tmp;
-    if (a == "--commands") {
-      if (!value(commands)) return fail("--commands needs a file");
-    } else if (a == "--out") {
-      if (!value(out_path)) return fail("--out needs a file");
-    } else if (a == "--config") {
-      if (!value(config)) return fail("--config needs a file");
-    } else if (a == "--duration") {
-      if (!value(tmp) || !parse_double(tmp, duration) || duration <= 0.0 || duration > 1e6)
-        return fail("--duration needs a positive number of seconds");
-    } else if (a == "--no-disturbances") {
-      no_dist = true;
-    } else if (a == "-h" || a == "--help") {
-      usage(stdout);
-      return 0;
-    } else {
-      usage(stderr);
-      return fail("unknown argument '" + a + "'");
-    }
+  flexarm::CommandLine cl;
+  cl.text("--commands", &commands, "a file");
+  cl.text("--out", &out_path, "a file");
+  cl.text("--config", &config, "a file");
+  cl.number("--duration", &duration, 0.0, 1e6, "a positive number of seconds");
+  cl.toggle("--no-disturbances", &no_dist);
+  switch (cl.parse(argc, argv)) {
+    case flexarm::CommandLine::Result::kHelp: usage(stdout); return 0;
+    case flexarm::CommandLine::Result::kError: usage(stderr); return fail(cl.error());
+    case flexarm::CommandLine::Result::kOk: break;
   }
   if (commands.empty() || out_path.empty() || duration < 0.0) {
     usage(stderr);

@@ -30,6 +30,7 @@
 #include <flexarm/sensor_sample_t.hpp>
 
 #include "app/executive.hpp"
+#include "config/command_line.hpp"
 #include "app/realtime_setup.hpp"
 #include "can_arm_nodes.hpp"
 #include "event_log.hpp"
@@ -155,53 +156,23 @@ int main(int argc, char** argv) {
   double duration = 20.0, peer_timeout = -1.0;
   bool no_dist = false, quiet = false;
   int cpu = -1;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](std::string& dst) {
-      if (i + 1 >= argc) return false;
-      dst = argv[++i];
-      return true;
-    };
-    auto number = [&](double& dst) {
-      std::string tmp;
-      char* end = nullptr;
-      return value(tmp) && (dst = std::strtod(tmp.c_str(), &end), *end == '\0') && dst > 0.0 && dst < 1e6;
-    };
-    if (a == "--config") {
-      if (!value(config)) return fail(2, "--config needs a file");
-    } else if (a == "--clock") {
-      if (!value(clock) || (clock != "lockstep" && clock != "realtime")) return fail(2, "--clock: lockstep or realtime");
-    } else if (a == "--transport") {
-      if (!value(transport_kind) || (transport_kind != "lcm" && transport_kind != "can"))
-        return fail(2, "--transport: lcm or can");
-    } else if (a == "--lcm-url") {
-      if (!value(url)) return fail(2, "--lcm-url needs a URL");
-    } else if (a == "--log") {
-      if (!value(log_path)) return fail(2, "--log needs a file");
-    } else if (a == "--stats") {
-      if (!value(stats_path)) return fail(2, "--stats needs a file");
-    } else if (a == "--cpu") {
-      std::string tmp;
-      char* end = nullptr;
-      if (!value(tmp) || (cpu = static_cast<int>(std::strtol(tmp.c_str(), &end, 10)), *end != '\0') || cpu < 0)
-        return fail(2, "--cpu needs a CPU number");
-    } else if (a == "--git-commit") {
-      if (!value(git_commit)) return fail(2, "--git-commit needs a value");
-    } else if (a == "--duration") {
-      if (!number(duration)) return fail(2, "--duration needs a positive number of seconds");
-    } else if (a == "--peer-timeout") {
-      if (!number(peer_timeout)) return fail(2, "--peer-timeout needs a positive number of seconds");
-    } else if (a == "--no-disturbances") {
-      no_dist = true;
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "-h" || a == "--help") {
-      usage(stdout);
-      return 0;
-    } else {
-      usage(stderr);
-      return fail(2, "unknown argument '" + a + "'");
-    }
+  flexarm::CommandLine cl;
+  cl.text("--config", &config, "a file");
+  cl.choice("--clock", &clock, {"lockstep", "realtime"});
+  cl.choice("--transport", &transport_kind, {"lcm", "can"});
+  cl.text("--lcm-url", &url, "a URL");
+  cl.text("--log", &log_path, "a file");
+  cl.text("--stats", &stats_path, "a file");
+  cl.integer("--cpu", &cpu, 0, 1023, "a CPU number");
+  cl.text("--git-commit", &git_commit, "a value");
+  cl.number("--duration", &duration, 0.0, 1e6, "a positive number of seconds");
+  cl.number("--peer-timeout", &peer_timeout, 0.0, 1e6, "a positive number of seconds");
+  cl.toggle("--no-disturbances", &no_dist);
+  cl.toggle("--quiet", &quiet);
+  switch (cl.parse(argc, argv)) {
+    case flexarm::CommandLine::Result::kHelp: usage(stdout); return 0;
+    case flexarm::CommandLine::Result::kError: usage(stderr); return fail(2, cl.error());
+    case flexarm::CommandLine::Result::kOk: break;
   }
   if (log_path.empty()) return fail(2, "--log FILE is required");
 

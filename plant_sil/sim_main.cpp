@@ -14,6 +14,7 @@
 #include "event_log.hpp"
 #include "truth_message.hpp"
 #include "config/controller_config.hpp"
+#include "config/command_line.hpp"
 #include "io/lcm_messages.hpp"
 
 namespace {
@@ -36,43 +37,20 @@ int main(int argc, char** argv) {
   std::string out_dir, config, controller, switching, avsc, git_commit = "unknown", tool_versions;
   double duration = 10.0;
   bool quiet = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](std::string& dst) {
-      if (i + 1 >= argc) return false;
-      dst = argv[++i];
-      return true;
-    };
-    std::string tmp;
-    if (a == "--out") {
-      if (!value(out_dir)) return fail("--out needs a directory");
-    } else if (a == "--config") {
-      if (!value(config)) return fail("--config needs a file");
-    } else if (a == "--controller") {
-      if (!value(controller) || (controller != "ntsmc" && controller != "smc")) return fail("--controller: ntsmc or smc");
-    } else if (a == "--switching") {
-      if (!value(switching) || (switching != "fuzzy" && switching != "sat" && switching != "sgn"))
-        return fail("--switching: fuzzy, sat or sgn");
-    } else if (a == "--avsc") {
-      if (!value(avsc) || (avsc != "on" && avsc != "off")) return fail("--avsc: on or off");
-    } else if (a == "--duration") {
-      char* end = nullptr;
-      if (!value(tmp) || (duration = std::strtod(tmp.c_str(), &end), *end != '\0') || !(duration > 0.0) ||
-          duration > 1e5)
-        return fail("--duration needs a positive number of seconds");
-    } else if (a == "--git-commit") {
-      if (!value(git_commit)) return fail("--git-commit needs a value");
-    } else if (a == "--tool-versions") {
-      if (!value(tool_versions)) return fail("--tool-versions needs a value");
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "-h" || a == "--help") {
-      usage(stdout);
-      return 0;
-    } else {
-      usage(stderr);
-      return fail("unknown argument '" + a + "'");
-    }
+  flexarm::CommandLine cl;
+  cl.text("--out", &out_dir, "a directory");
+  cl.text("--config", &config, "a file");
+  cl.choice("--controller", &controller, {"ntsmc", "smc"});
+  cl.choice("--switching", &switching, {"fuzzy", "sat", "sgn"});
+  cl.choice("--avsc", &avsc, {"on", "off"});
+  cl.number("--duration", &duration, 0.0, 1e5, "a positive number of seconds");
+  cl.text("--git-commit", &git_commit, "a value");
+  cl.text("--tool-versions", &tool_versions, "a value");
+  cl.toggle("--quiet", &quiet);
+  switch (cl.parse(argc, argv)) {
+    case flexarm::CommandLine::Result::kHelp: usage(stdout); return 0;
+    case flexarm::CommandLine::Result::kError: usage(stderr); return fail(cl.error());
+    case flexarm::CommandLine::Result::kOk: break;
   }
   if (out_dir.empty()) {
     usage(stderr);

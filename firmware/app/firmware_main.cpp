@@ -18,6 +18,7 @@
 #include "app/realtime_setup.hpp"
 #include "io/can_backend.hpp"
 #include "io/can_stats_json.hpp"
+#include "config/command_line.hpp"
 #include "config/controller_config.hpp"
 #include "io/lcm_messages.hpp"
 #include "io/transport_config.hpp"
@@ -70,53 +71,28 @@ int main(int argc, char** argv) {
   std::string config, clock = "lockstep", transport_kind, url, controller, switching, avsc, stats_path, git_commit = "unknown";
   double peer_timeout = -1.0, inject_us = 0.0;
   int cpu = -1, inject_every = 0;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](std::string& dst) {
-      if (i + 1 >= argc) return false;
-      dst = argv[++i];
-      return true;
-    };
-    std::string tmp;
-    if (a == "--config") {
-      if (!value(config)) return fail(2, "--config needs a file");
-    } else if (a == "--clock") {
-      if (!value(clock) || (clock != "lockstep" && clock != "realtime")) return fail(2, "--clock: lockstep or realtime");
-    } else if (a == "--transport") {
-      if (!value(transport_kind) || (transport_kind != "lcm" && transport_kind != "can"))
-        return fail(2, "--transport: lcm or can");
-    } else if (a == "--lcm-url") {
-      if (!value(url)) return fail(2, "--lcm-url needs a URL");
-    } else if (a == "--controller") {
-      if (!value(controller) || (controller != "ntsmc" && controller != "smc")) return fail(2, "--controller: ntsmc or smc");
-    } else if (a == "--switching") {
-      if (!value(switching) || (switching != "fuzzy" && switching != "sat" && switching != "sgn"))
-        return fail(2, "--switching: fuzzy, sat or sgn");
-    } else if (a == "--avsc") {
-      if (!value(avsc) || (avsc != "on" && avsc != "off")) return fail(2, "--avsc: on or off");
-    } else if (a == "--peer-timeout") {
-      char* end = nullptr;
-      if (!value(tmp) || (peer_timeout = std::strtod(tmp.c_str(), &end), *end != '\0') || !(peer_timeout > 0.0))
-        return fail(2, "--peer-timeout needs a positive number of seconds");
-    } else if (a == "--stats") {
-      if (!value(stats_path)) return fail(2, "--stats needs a file");
-    } else if (a == "--inject-load") {  // test hook: US:EVERY, busy-wait US in every EVERY-th cycle
-      if (!value(tmp) || std::sscanf(tmp.c_str(), "%lf:%d", &inject_us, &inject_every) != 2 || inject_us < 0 ||
-          inject_every < 1)
-        return fail(2, "--inject-load needs US:EVERY, e.g. 1500:100");
-    } else if (a == "--cpu") {
-      char* end = nullptr;
-      if (!value(tmp) || (cpu = static_cast<int>(std::strtol(tmp.c_str(), &end, 10)), *end != '\0') || cpu < 0)
-        return fail(2, "--cpu needs a CPU number");
-    } else if (a == "--git-commit") {
-      if (!value(git_commit)) return fail(2, "--git-commit needs a value");
-    } else if (a == "-h" || a == "--help") {
-      usage(stdout);
-      return 0;
-    } else {
-      usage(stderr);
-      return fail(2, "unknown argument '" + a + "'");
-    }
+  flexarm::CommandLine cl;
+  cl.text("--config", &config, "a file");
+  cl.choice("--clock", &clock, {"lockstep", "realtime"});
+  cl.choice("--transport", &transport_kind, {"lcm", "can"});
+  cl.text("--lcm-url", &url, "a URL");
+  cl.choice("--controller", &controller, {"ntsmc", "smc"});
+  cl.choice("--switching", &switching, {"fuzzy", "sat", "sgn"});
+  cl.choice("--avsc", &avsc, {"on", "off"});
+  cl.number("--peer-timeout", &peer_timeout, 0.0, 1e6, "a positive number of seconds");
+  cl.text("--stats", &stats_path, "a file");
+  cl.custom("--inject-load",  // test hook: US:EVERY, busy-wait US in every EVERY-th cycle
+            [&](const std::string& v) {
+              return std::sscanf(v.c_str(), "%lf:%d", &inject_us, &inject_every) == 2 && inject_us >= 0 &&
+                     inject_every >= 1;
+            },
+            "US:EVERY, e.g. 1500:100");
+  cl.integer("--cpu", &cpu, 0, 1023, "a CPU number");
+  cl.text("--git-commit", &git_commit, "a value");
+  switch (cl.parse(argc, argv)) {
+    case flexarm::CommandLine::Result::kHelp: usage(stdout); return 0;
+    case flexarm::CommandLine::Result::kError: usage(stderr); return fail(2, cl.error());
+    case flexarm::CommandLine::Result::kOk: break;
   }
 
   std::string config_text, read_err;

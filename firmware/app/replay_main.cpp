@@ -47,6 +47,7 @@
 #include <vector>
 
 #include "can/can_messages.hpp"
+#include "config/command_line.hpp"
 #include "config/config_reader.hpp"
 #include "config/controller_config.hpp"
 #include "io/lcm_messages.hpp"
@@ -307,26 +308,17 @@ struct RecordedCommands {
 int main(int argc, char** argv) {
   std::string log_path, json_path;
   bool quiet = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json") {
-      if (i + 1 >= argc) return fail("--json needs a file");
-      json_path = argv[++i];
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else if (a == "-h" || a == "--help") {
-      usage(stdout);
-      return 0;
-    } else if (!a.empty() && a[0] == '-') {
-      usage(stderr);
-      return fail("unknown argument '" + a + "'");
-    } else if (log_path.empty()) {
-      log_path = a;
-    } else {
-      usage(stderr);
-      return fail("one LOG only (got '" + log_path + "' and '" + a + "')");
-    }
+  flexarm::CommandLine cl;
+  cl.text("--json", &json_path, "a file");
+  cl.toggle("--quiet", &quiet);
+  std::vector<std::string> logs;
+  cl.positional(&logs, 1, "LOG");
+  switch (cl.parse(argc, argv)) {
+    case flexarm::CommandLine::Result::kHelp: usage(stdout); return 0;
+    case flexarm::CommandLine::Result::kError: usage(stderr); return fail(cl.error());
+    case flexarm::CommandLine::Result::kOk: break;
   }
+  if (!logs.empty()) log_path = logs[0];
   if (log_path.empty()) {
     usage(stderr);
     return fail("LOG is required");

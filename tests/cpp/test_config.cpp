@@ -4,6 +4,11 @@
 
 #include <toml++/toml.h>
 
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "config/command_line.hpp"
 #include "plant_config.hpp"
 
 namespace flexarm {
@@ -81,3 +86,80 @@ TEST(Config, UnreachableInitialPoseIsAnError) {
 
 }  // namespace
 }  // namespace flexarm
+
+// ---- the command line of the C++ programs ----------------------------------------------------
+
+namespace {
+
+flexarm::CommandLine::Result parse(flexarm::CommandLine& cl, std::vector<std::string> args) {
+  args.insert(args.begin(), "prog");
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  return cl.parse(static_cast<int>(argv.size()), argv.data());
+}
+
+}  // namespace
+
+TEST(CommandLine, ReadsEveryKindOfOption) {
+  std::string file, clock = "lockstep";
+  double t = -1;
+  int cpu = -1;
+  bool quiet = false;
+  std::vector<std::string> pos;
+  int custom = 0;
+  flexarm::CommandLine cl;
+  cl.text("--config", &file, "a file");
+  cl.choice("--clock", &clock, {"lockstep", "realtime"});
+  cl.number("--duration", &t, 0.0, 100.0, "a positive number of seconds");
+  cl.integer("--cpu", &cpu, 0, 1023, "a CPU number");
+  cl.toggle("--quiet", &quiet);
+  cl.custom("--pair", [&](const std::string& v) { return std::sscanf(v.c_str(), "%d", &custom) == 1; }, "N");
+  cl.positional(&pos, 1, "LOG");
+  ASSERT_EQ(parse(cl, {"--config", "a.toml", "--clock", "realtime", "--duration", "2.5", "--cpu", "1", "--quiet",
+                       "--pair", "7", "run.lcmlog"}),
+            flexarm::CommandLine::Result::kOk)
+      << cl.error();
+  EXPECT_EQ(file, "a.toml");
+  EXPECT_EQ(clock, "realtime");
+  EXPECT_EQ(t, 2.5);
+  EXPECT_EQ(cpu, 1);
+  EXPECT_TRUE(quiet);
+  EXPECT_EQ(custom, 7);
+  EXPECT_EQ(pos, std::vector<std::string>{"run.lcmlog"});
+}
+
+TEST(CommandLine, ErrorsAreOneSentenceNamingTheOption) {
+  struct Case {
+    std::vector<std::string> args;
+    const char* error;
+  };
+  const Case cases[] = {
+      {{"--bogus"}, "unknown argument '--bogus'"},
+      {{"--config"}, "--config needs a file"},
+      {{"--clock", "fast"}, "--clock: lockstep, realtime or paced"},
+      {{"--duration", "0"}, "--duration needs a positive number of seconds"},
+      {{"--duration", "101"}, "--duration needs a positive number of seconds"},
+      {{"--duration", "2s"}, "--duration needs a positive number of seconds"},
+      {{"--duration", "nan"}, "--duration needs a positive number of seconds"},
+      {{"--cpu", "-1"}, "--cpu needs a CPU number"},
+      {{"--cpu", "1.5"}, "--cpu needs a CPU number"},
+      {{"a", "b"}, "at most 1 LOG (got 'b' too)"},
+  };
+  for (const Case& c : cases) {
+    std::string file, clock;
+    double t = 0;
+    int cpu = 0;
+    std::vector<std::string> pos;
+    flexarm::CommandLine cl;
+    cl.text("--config", &file, "a file");
+    cl.choice("--clock", &clock, {"lockstep", "realtime", "paced"});
+    cl.number("--duration", &t, 0.0, 100.0, "a positive number of seconds");
+    cl.integer("--cpu", &cpu, 0, 1023, "a CPU number");
+    cl.positional(&pos, 1, "LOG");
+    EXPECT_EQ(parse(cl, c.args), flexarm::CommandLine::Result::kError) << c.args[0];
+    EXPECT_EQ(cl.error(), c.error);
+  }
+  flexarm::CommandLine cl;
+  EXPECT_EQ(parse(cl, {"-h"}), flexarm::CommandLine::Result::kHelp);
+  EXPECT_EQ(parse(cl, {"--help"}), flexarm::CommandLine::Result::kHelp);
+}
