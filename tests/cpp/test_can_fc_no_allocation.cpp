@@ -25,6 +25,7 @@
 #include "can/udp_multicast_bus.hpp"
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
+#include "frame_fifo.hpp"
 #include "malloc_counter.hpp"
 
 namespace flexarm {
@@ -155,15 +156,13 @@ class ScriptedArmBus final : public can::CanBus {
     return true;
   }
   can::RecvStatus recv(can::CanFrame& f, std::int64_t timeout_us) override {
-    if (queued_ == 0) {
+    if (queue_.size() == 0) {
       const std::int64_t us = timeout_us < 0 ? 1000000 : std::min<std::int64_t>(timeout_us, 1000000);
       const timespec ts{static_cast<time_t>(us / 1000000), static_cast<long>((us % 1000000) * 1000)};
       nanosleep(&ts, nullptr);
       return can::RecvStatus::kTimeout;
     }
-    f = queue_[head_];
-    head_ = (head_ + 1) % kCapacity;
-    --queued_;
+    queue_.pop(f);
     ++stats_.frames_received;
     return can::RecvStatus::kFrame;
   }
@@ -171,24 +170,14 @@ class ScriptedArmBus final : public can::CanBus {
   int fileno() const override { return -1; }
   const can::CanBusStats& stats() const override { return stats_; }
   const char* last_error() const override { return ""; }
-  std::int64_t overflows() const { return overflows_; }
+  std::int64_t overflows() const { return queue_.overflows(); }
 
  private:
-  static constexpr std::size_t kCapacity = 64;
-  void push(const can::CanFrame& f) {
-    if (queued_ == kCapacity) {
-      ++overflows_;
-      return;
-    }
-    queue_[(head_ + queued_) % kCapacity] = f;
-    ++queued_;
-  }
+  void push(const can::CanFrame& f) { queue_.push(f); }
   NodeEmulator& nodes_;
   can::CanBusStats stats_;
   bool started_ = false;
-  can::CanFrame queue_[kCapacity];
-  std::size_t head_ = 0, queued_ = 0;
-  std::int64_t overflows_ = 0;
+  testing::FrameFifo<64> queue_;
 };
 
 class CanFcNoAllocation : public ::testing::Test {

@@ -23,6 +23,7 @@
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "flexarm_can_dbc.hpp"
+#include "frame_fifo.hpp"
 
 namespace flexarm {
 namespace {
@@ -108,10 +109,7 @@ class ScriptedArmBus final : public can::CanBus {
   }
 
   can::RecvStatus recv(can::CanFrame& f, std::int64_t timeout_us) override {
-    while (queued_ > 0) {
-      f = queue_[head_];
-      head_ = (head_ + 1) % kCapacity;
-      --queued_;
+    while (queue_.pop(f)) {
       if (ignored_.contains(f.id)) {
         ++stats_.filtered;
         continue;
@@ -141,19 +139,10 @@ class ScriptedArmBus final : public can::CanBus {
   std::int64_t fc_e2e_errors() const { return fc_e2e_errors_; }
   std::int64_t bad_commands() const { return bad_commands_; }
   std::int64_t other_frames() const { return other_frames_; }
-  std::int64_t overflows() const { return overflows_; }
+  std::int64_t overflows() const { return queue_.overflows(); }
 
  private:
-  static constexpr std::size_t kCapacity = 256;
-
-  void push(const can::CanFrame& f) {
-    if (queued_ == kCapacity) {
-      ++overflows_;
-      return;
-    }
-    queue_[(head_ + queued_) % kCapacity] = f;
-    ++queued_;
-  }
+  void push(const can::CanFrame& f) { queue_.push(f); }
 
   void handshake() {
     handshake_done_ = true;
@@ -210,12 +199,11 @@ class ScriptedArmBus final : public can::CanBus {
   std::int64_t hb_slot_[kArmNodes] = {};
   bool handshake_done_ = false;
   std::int64_t syncs_ = 0, last_sync_ = -1;
-  std::int64_t fc_e2e_errors_ = 0, bad_commands_ = 0, other_frames_ = 0, overflows_ = 0;
+  std::int64_t fc_e2e_errors_ = 0, bad_commands_ = 0, other_frames_ = 0;
   std::vector<ActuatorCommand> commands_;
   std::vector<can::CanFrame> command_frames_;
   std::vector<FcHeartbeat> fc_heartbeats_;
-  can::CanFrame queue_[kCapacity];
-  std::size_t head_ = 0, queued_ = 0;
+  testing::FrameFifo<256> queue_;
 };
 
 // What a tick of the FC did.
