@@ -408,3 +408,18 @@ def test_paced_frames_take_their_bus_time_and_change_nothing_else(tmp_path: Path
     assert paced.metrics["realtime_factor"] < 1.0 / 0.5, paced.metrics["realtime_factor"]
     assert paced.metrics["log_digest"] == plain.metrics["log_digest"]
     assert paced.metrics["transport"]["can_digest"] == plain.metrics["transport"]["can_digest"]
+
+
+@needs_netns
+def test_compare_over_can(tmp_path: Path) -> None:
+    """`tools/flexarm compare --transport can`: the five cases over the CAN bus, with the
+    paper's orderings (NTSMC settles before SMC; AVSC cuts the first mode)."""
+    r = front_door("compare", "--transport", "can", "--duration", "2.5", "--out", str(tmp_path / "cmp"), timeout=300)
+    assert r.rc == 0, r.stderr[-3000:]
+    res = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert len(res) == 5 and all(m["configuration"]["transport"] == "can" for m in res.values())
+    paper, off = res["NTSMC fuzzy + AVSC (paper)"], res["NTSMC fuzzy, AVSC off"]
+    smc = res["SMC sat + AVSC"]
+    assert paper["tracking"]["t_settle_1mm_s"] < smc["tracking"]["t_settle_1mm_s"]
+    assert off["vibration"]["eta1_rms_mm"] > 10 * paper["vibration"]["eta1_rms_mm"]
+    assert (tmp_path / "cmp" / "report.md").is_file()

@@ -23,10 +23,11 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p = subparsers.add_parser(
         "compare", help="SMC vs NTSMC, AVSC on vs off, NTSMC as written: runs, table, plots, report",
         description="Runs the comparison cases (" + "; ".join(c[1] for c in CASES) + ") over the SIL "
-                    "(lockstep LCM, default) or in process, then writes DIR/report.md with the table and the "
+                    "(lockstep LCM, default; or lockstep over the arm's CAN bus) or in process, then writes DIR/report.md with the table and the "
                     "overlay plots, DIR/compare.json and one run directory per case.")
-    p.add_argument("--transport", choices=["lcm", "inproc"], default="lcm",
-                   help="lcm: separate processes over LCM in lockstep (default); inproc: `flexarm sim`")
+    p.add_argument("--transport", choices=["lcm", "can", "inproc"], default="lcm",
+                   help="lcm: separate processes over LCM in lockstep (default); can: the same over the arm's "
+                        "CAN bus; inproc: `flexarm sim`")
     p.add_argument("--duration", type=float, default=10.0, help="simulated seconds per case (default 10)")
     p.add_argument("--config", type=Path, help="base configuration (default: the paper scenario)")
     p.add_argument("--out", type=Path, required=True, help="output directory")
@@ -77,9 +78,10 @@ def run(args: argparse.Namespace) -> int:
         log(f"[{i + 1}/{len(CASES)}] {label}")
         out = args.out / slug
         cfg = _case_config(args.config, unreg, out)
-        if args.transport == "lcm":
+        if args.transport in ("lcm", "can"):
             m = sil_run(build, out, controller=controller, switching=switching, avsc=avsc, clock="lockstep",
-                        duration=args.duration, config=cfg, netns=None, peer_timeout=None, quiet=True)
+                        duration=args.duration, config=cfg, netns=None, peer_timeout=None, quiet=True,
+                        transport=args.transport)
             logfile = out / "run.lcmlog"
         else:
             m = simulate(build, out, controller, switching, avsc, args.duration, cfg, quiet=True)
