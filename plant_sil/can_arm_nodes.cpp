@@ -288,7 +288,9 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
       ++stats_.stale_syncs;
       continue;
     }
-    last_sync_ns = monotonic_ns();
+    const std::int64_t now = monotonic_ns();
+    if (answered_ >= 0) stats_.sync_interval_us.add(static_cast<double>(now - last_sync_ns) * 1e-3);
+    last_sync_ns = now;
     if (answered_ < 0) {
       // The flight computer's counters restart with the run (its announcements before it
       // are as many as wall time made them).

@@ -29,6 +29,7 @@
 #include <flexarm/plant_truth_t.hpp>
 #include <flexarm/sensor_sample_t.hpp>
 
+#include "app/timing_histogram.hpp"
 #include "can/bus_timing.hpp"
 #include "can/can_messages.hpp"
 #include "can/fault_injector.hpp"
@@ -88,6 +89,7 @@ struct CanPlantStats {
   std::int64_t e2e_rejected_other = 0; // SYNC / heartbeat frames failing E2E
   std::int64_t unknown_frames = 0;
   std::vector<double> rtt_us;          // lockstep: answer sent -> command complete (preallocated)
+  TimingHistogram sync_interval_us;    // between consecutive SYNCs as the nodes receive them (real time: the jitter)
 };
 
 class CanArmNodes {

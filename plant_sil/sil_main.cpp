@@ -138,6 +138,10 @@ void write_can_stats(const std::string& path, const flexarm::CanArmNodes& nodes,
   flexarm::write_can_link_json(f, nodes.commands(), nodes.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
   std::fprintf(f, ", \"frames_recorded\": %" PRId64 ", \"bus_load_max_pct\": %.2f, \"bus_load_mean_pct\": %.2f",
                rec.frames_recorded(), 100.0 * rec.max_period_load(), 100.0 * rec.mean_period_load());
+  const flexarm::TimingHistogram& si = st.sync_interval_us;
+  std::fprintf(f,
+               ", \"sync_interval_us\": {\"p001\": %.0f, \"p50\": %.0f, \"p99\": %.0f, \"p999\": %.0f, \"max\": %.3f}",
+               si.percentile(0.001), si.percentile(0.5), si.percentile(0.99), si.percentile(0.999), si.max());
   std::fprintf(f, ", \"wall_s\": %.6f, \"realtime_factor\": %.3f, \"clock\": \"%s\"}\n", wall, duration / wall,
                clock.c_str());
   std::fclose(f);

@@ -252,6 +252,8 @@ def test_can_realtime_run_completes(tmp_path: Path) -> None:
     # Every tick has a SYNC (skipped ones are stepped through and counted) and the loop holds.
     assert pl["steps"] == 3000 and pl["syncs"] + pl["skipped_sync_ticks"] == 3000, pl
     assert fw["complete_samples"] > 0.95 * fw["cycles"], fw
+    si = tp["sync_interval_us"]  # the flight computer's rate group as the nodes see it
+    assert 900 <= si["p50"] <= 1100 and si["p001"] <= si["p50"] <= si["p99"] <= si["max"], si
     assert m["tracking"]["pos_max_after_0p6s_mm"] < 1.0, m["tracking"]
 
 

@@ -174,6 +174,10 @@ def print_summary(m: dict[str, Any], out: Path) -> None:
               f"E2E rejected {sum(v for k, v in tp['e2e'].items() if k not in ('ok', 'stale'))}, wrong tick {tp['wrong_tick']}; "
               f"firmware held {fw['held_ticks']} safe {fw['safe_ticks']}, actuators held {act['held_ticks']} "
               f"safe {act['safe_ticks']}; can_digest {tp['can_digest'][:16]}")
+        si = tp.get("sync_interval_us")
+        if si and m.get("configuration", {}).get("clock") == "realtime":
+            print(f"SYNC interval at the nodes: p0.1 {si['p001']:.0f} us, p50 {si['p50']:.0f} us, "
+                  f"p99 {si['p99']:.0f} us, max {si['max']:.0f} us")
     print(f"run directory: {out}")
 
 

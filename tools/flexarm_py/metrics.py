@@ -168,6 +168,8 @@ def can_transport_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -
         "bus_load_mean_pct": float(pl["bus_load_mean_pct"]),
         "can_digest": log.can_digest,
     }
+    if "sync_interval_us" in pl:  # SYNC period as the nodes saw it (real time: its jitter; 1 us bins)
+        out["sync_interval_us"] = {k: float(v) for k, v in pl["sync_interval_us"].items()}
     if pl.get("rtt_us_p50"):
         out.update({k: float(pl[k]) for k in ("rtt_us_p50", "rtt_us_p99", "rtt_us_p999", "rtt_us_max")})
     return out
