@@ -129,7 +129,7 @@ class FrameAssembler {
  public:
   // SYNC k was sent / received: collect the frames of tick k. The value restarts from zero, or
   // with keep_values keeps the fields of frames not (yet) received this tick: their last
-  // accepted data, whose age the receivers give (receiver(i).last_ok_tick()).
+  // accepted data, whose age data_tick(i) gives.
   void begin_tick(std::int64_t tick, bool keep_values = false);
   RxResult accept(const CanFrame& f);
   bool complete() const { return tick_ >= 0 && have_ == all_; }
