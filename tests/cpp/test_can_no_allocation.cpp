@@ -1,5 +1,5 @@
 // The CAN paths of the control loop allocate nothing after init: datagram encode/decode, E2E,
-// message packing and assembly, bus timing and the udp_multicast socket (where multicast works;
+// message packing and assembly, bus timing, the fault injector and the udp_multicast socket (where multicast works;
 // tests/py/test_can_interop.py runs this binary inside a private network namespace too).
 
 #include <net/if.h>
@@ -12,6 +12,7 @@
 
 #include "can/bus_timing.hpp"
 #include "can/can_messages.hpp"
+#include "can/fault_injector.hpp"
 #include "can/udp_multicast_bus.hpp"
 #include "malloc_counter.hpp"
 
@@ -21,6 +22,47 @@ namespace {
 using testing::MallocCounter;
 
 TEST(CanNoAllocation, CounterSeesAllocations) { EXPECT_TRUE(flexarm::testing::malloc_counter_works()); }
+
+// A bus that takes every frame (the fault injector's inner bus).
+class NullBus final : public CanBus {
+ public:
+  bool is_open() const override { return true; }
+  bool send(const CanFrame&) override { return ++stats_.frames_sent, true; }
+  RecvStatus recv(CanFrame&, std::int64_t) override { return RecvStatus::kTimeout; }
+  void ignore_id(std::uint32_t) override {}
+  int fileno() const override { return -1; }
+  const CanBusStats& stats() const override { return stats_; }
+  const char* last_error() const override { return ""; }
+
+ private:
+  CanBusStats stats_;
+};
+
+TEST(CanNoAllocation, FaultInjectorInSteadyState) {
+  NullBus inner;
+  FaultConfig cfg;
+  cfg.drop_rate = cfg.corrupt_rate = cfg.delay_rate = cfg.duplicate_rate = 0.05;
+  cfg.outage_node = 6;
+  cfg.outage_start_tick = 100;
+  cfg.outage_ticks = 50;
+  FaultInjectingBus bus(inner, cfg, 1);
+  bus.exempt_id(0x080);
+  E2eTx tx(Profile::kFd);
+  SensorSample s;
+  CanFrame f[kMaxSampleFrames];
+  MallocCounter counter;
+  for (std::int64_t k = 0; k < 20000; ++k) {
+    bus.set_tick(k);
+    bus.release_delayed();
+    s.tick = k;
+    const std::size_t n = pack_sample(Profile::kFd, s, tx, f, kMaxSampleFrames);
+    for (std::size_t i = 0; i < n; ++i) ASSERT_TRUE(bus.send(f[i]));
+  }
+  EXPECT_EQ(counter.allocations(), 0u);
+  EXPECT_EQ(counter.frees(), 0u);
+  const FaultCounters& c = bus.faults();
+  EXPECT_GT(c.dropped * c.corrupted * c.delayed * c.duplicated * c.outage, 0u);  // every path ran
+}
 
 // One tick of both directions through the datagram format; returns frames handled.
 int one_tick(Profile p, std::int64_t k, E2eTx& tx, SampleAssembler& sa, CommandAssembler& ca, E2eRx& rx) {
