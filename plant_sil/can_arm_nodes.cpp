@@ -92,12 +92,14 @@ can::RecvStatus RecordingCanBus::recv(can::CanFrame& f, std::int64_t timeout_us)
 // ---- the nodes -------------------------------------------------------------------------------
 
 CanArmNodes::CanArmNodes(const Plant& plant, const SensorModel& sensors, double rate_hz, can::Profile profile,
-                         std::int64_t hold_ticks, bool lockstep, can::FaultInjectingBus& wire, EventLogWriter& log)
+                         std::int64_t hold_ticks, std::int64_t heartbeat_timeout_ticks, bool lockstep,
+                         can::FaultInjectingBus& wire, EventLogWriter& log)
     : plant_(plant),
       sensors_(sensors),
       rate_hz_(rate_hz),
       profile_(profile),
       hold_ticks_(hold_ticks),
+      heartbeat_timeout_ticks_(heartbeat_timeout_ticks),
       lockstep_(lockstep),
       wire_(wire),
       log_(log),
@@ -188,6 +190,7 @@ void CanArmNodes::handle(const can::CanFrame& f, bool& got_sync, std::int64_t& s
     sync_tick = tick;
   } else if (can::unpack_heartbeat(profile_, f, node, st, status) && node == can::Node::kFc) {
     ++stats_.fc_heartbeats;
+    fc_heard_tick_ = answered_ < 0 ? 0 : answered_;
   }
 }
 
@@ -225,14 +228,22 @@ void CanArmNodes::apply_and_step(PlantState& state, std::int64_t k) {
     to_truth_message(plant_, state, k, static_cast<double>(k) / rate_hz_, m_truth_);
     log_.write(kChannelTruth, m_truth_, wall_utime());
   }
-  ActuatorCommand applied;
-  if (k == answered_ && cmd_asm_.complete()) {
+  // Heartbeat consumer (CANopen): a flight computer silent for the timeout is lost, and the
+  // actuators apply the safe state until its heartbeat is back, whatever commands still arrive.
+  const bool fc_lost = k - fc_heard_tick_ > heartbeat_timeout_ticks_;
+  if (fc_lost && !fc_lost_) ++stats_.fc_heartbeat_losses;
+  fc_lost_ = fc_lost;
+  const bool complete = k == answered_ && cmd_asm_.complete();
+  if (complete) {
     ++stats_.commands_complete;
     last_good_ = cmd_asm_.command();
     last_good_tick_ = k;
+  }
+  ActuatorCommand applied;
+  if (complete && !fc_lost) {
     safe_ = false;
     applied = last_good_;
-  } else if (last_good_tick_ >= 0 && k - last_good_tick_ <= hold_ticks_) {
+  } else if (!fc_lost && last_good_tick_ >= 0 && k - last_good_tick_ <= hold_ticks_) {
     ++stats_.held_ticks;
     applied = last_good_;
     applied.tick = k;
@@ -241,6 +252,7 @@ void CanArmNodes::apply_and_step(PlantState& state, std::int64_t k) {
     if (!safe_) ++stats_.safe_entries;
     safe_ = true;
     ++stats_.safe_ticks;
+    if (fc_lost) ++stats_.lost_fc_ticks;
     applied = safe_command(k, rate_hz_, last_good_tick_ >= 0 ? last_good_.uj_N : 0.0);
   }
   if (applied.mode == ActuatorMode::kSafe) {

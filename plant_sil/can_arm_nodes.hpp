@@ -10,7 +10,8 @@
 // The actuator nodes apply the command frames of tick k when they are complete and valid
 // (E2E); otherwise they hold the last good command for at most hold_ticks, then apply the safe
 // actuator state (zero torques, zero modal forces, the gripper keeps its last squeeze). A
-// command in mode SAFE is applied as the safe state with its squeeze.
+// command in mode SAFE is applied as the safe state with its squeeze, and so is every command
+// while the flight computer's heartbeat is older than the heartbeat timeout.
 //
 // Recording: every frame the plant sends (after injected faults: what went on the wire) and
 // receives goes to the run log (channel FLEXARM_CAN), with its bit time at the profile's bit
@@ -86,6 +87,8 @@ struct CanPlantStats {
   std::int64_t safe_entries = 0;
   std::int64_t fc_safe_ticks = 0;      // the flight computer commanded SAFE
   std::int64_t fc_heartbeats = 0;
+  std::int64_t fc_heartbeat_losses = 0; // the flight computer's heartbeat went missing (once per loss)
+  std::int64_t lost_fc_ticks = 0;       // safe because the flight computer was lost
   std::int64_t e2e_rejected_other = 0; // SYNC / heartbeat frames failing E2E
   std::int64_t unknown_frames = 0;
   std::vector<double> rtt_us;          // lockstep: answer sent -> command complete (preallocated)
@@ -96,7 +99,8 @@ class CanArmNodes {
  public:
   // wire: the plant's bus through the fault injector (rates 0: a pass-through).
   CanArmNodes(const Plant& plant, const SensorModel& sensors, double rate_hz, can::Profile profile,
-              std::int64_t hold_ticks, bool lockstep, can::FaultInjectingBus& wire, EventLogWriter& log);
+              std::int64_t hold_ticks, std::int64_t heartbeat_timeout_ticks, bool lockstep,
+              can::FaultInjectingBus& wire, EventLogWriter& log);
   // Waits for the flight computer's heartbeat, then announces the nodes (boot-up heartbeats)
   // and starts the run (EGSE: RUN_CONTROL START at tick 0). False with err on timeout or signal.
   bool handshake(double timeout_s, const volatile std::sig_atomic_t& stop, std::string& err);
@@ -122,6 +126,9 @@ class CanArmNodes {
   double rate_hz_;
   can::Profile profile_;
   std::int64_t hold_ticks_;
+  std::int64_t heartbeat_timeout_ticks_;
+  std::int64_t fc_heard_tick_ = 0;  // tick of the flight computer's last valid heartbeat
+  bool fc_lost_ = false;
   bool lockstep_;
   can::FaultInjectingBus& wire_;
   EventLogWriter& log_;

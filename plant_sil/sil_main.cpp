@@ -131,10 +131,11 @@ void write_can_stats(const std::string& path, const flexarm::CanArmNodes& nodes,
                "\"ticks\": %lld, \"steps\": %" PRId64 ", \"syncs\": %" PRId64 ", \"stale_syncs\": %" PRId64
                ", \"skipped_sync_ticks\": %" PRId64 ", \"commands_complete\": %" PRId64 ", \"held_ticks\": %" PRId64
                ", \"safe_ticks\": %" PRId64 ", \"safe_entries\": %" PRId64 ", \"fc_safe_ticks\": %" PRId64
-               ", \"fc_heartbeats\": %" PRId64 ", \"send_failures\": %" PRId64,
+               ", \"fc_heartbeats\": %" PRId64 ", \"fc_heartbeat_losses\": %" PRId64 ", \"lost_fc_ticks\": %" PRId64
+               ", \"send_failures\": %" PRId64,
                static_cast<long long>(n_ticks), st.ticks, st.syncs, st.stale_syncs, st.skipped_sync_ticks,
                st.commands_complete, st.held_ticks, st.safe_ticks, st.safe_entries, st.fc_safe_ticks, st.fc_heartbeats,
-               nodes.send_failures());
+               st.fc_heartbeat_losses, st.lost_fc_ticks, nodes.send_failures());
   flexarm::write_can_link_json(f, nodes.commands(), nodes.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
   std::fprintf(f, ", \"frames_recorded\": %" PRId64 ", \"bus_load_max_pct\": %.2f, \"bus_load_mean_pct\": %.2f",
                rec.frames_recorded(), 100.0 * rec.max_period_load(), 100.0 * rec.mean_period_load());
@@ -243,7 +244,9 @@ int main(int argc, char** argv) {
     // Stream 2..8 would be the nodes'; the emulator sends for all of them as one sender.
     static flexarm::can::FaultInjectingBus wire(recorder, transport.can.faults, 0x100);
     static flexarm::CanArmNodes nodes(plant, sensors, cfg.scenario.rate_hz, transport.can.profile,
-                                      transport.can.hold_ticks, clock != "realtime", wire, log);
+                                      transport.can.hold_ticks,
+                                      std::llround(transport.can.heartbeat_timeout_s * cfg.scenario.rate_hz),
+                                      clock != "realtime", wire, log);
     if (!nodes.handshake(timeout_s, g_signal, err)) return fail(3, err);
     const long long n = std::llround(duration * cfg.scenario.rate_hz);
     const auto w0 = std::chrono::steady_clock::now();

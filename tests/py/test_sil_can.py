@@ -198,10 +198,10 @@ def test_a_faulty_run_is_bit_identical_across_two_runs(faulty: tuple[SilRun, Sil
     assert a["transport"]["can_digest"] == b["transport"]["can_digest"]
 
 
-def outage_run(tmp: Path, node: str) -> tuple[SilRun, Any]:
+def outage_run(tmp: Path, node: str, duration_s: str = "0.05") -> tuple[SilRun, Any]:
     cfg = config_with(tmp / f"outage_{node}.toml", {
         "transport.can.faults.outage_node": f'"{node}"', "transport.can.faults.outage_start_s": "1.0",
-        "transport.can.faults.outage_duration_s": "0.05"})
+        "transport.can.faults.outage_duration_s": duration_s})
     run = can_run(tmp / node, "--duration", "3", "--config", str(cfg))
     return run, read_log(run.log, BUILD_DIR)
 
@@ -236,7 +236,24 @@ def test_a_silent_flight_computer_is_held_then_the_actuators_go_safe(tmp_path: P
     run, log = outage_run(tmp_path, "fc")
     _, pl = stats(run)
     assert pl["held_ticks"] == HOLD_TICKS and pl["safe_ticks"] == 41 and pl["safe_entries"] == 1, pl
+    assert pl["fc_heartbeat_losses"] == 0, pl  # 50 ms: within the heartbeat timeout (0.35 s)
     check_safe_window(log, 1000 + HOLD_TICKS, 1051)
+
+
+@needs_netns
+def test_a_lost_flight_computer_heartbeat_keeps_the_actuators_safe_until_it_is_back(tmp_path: Path) -> None:
+    """A 0.5 s outage outlasts the heartbeat timeout: the actuator nodes (heartbeat consumers)
+    stay in the safe state after the commands return, until the flight computer's heartbeat is
+    valid again (its period is 100 ticks; the first one after the gap is an E2E counter jump)."""
+    run, log = outage_run(tmp_path, "fc", "0.5")
+    _, pl = stats(run)
+    assert pl["held_ticks"] == HOLD_TICKS and pl["fc_heartbeat_losses"] == 1 and pl["lost_fc_ticks"] > 0, pl
+    mode = log.channels["FLEXARM_COMMAND"]["mode"]
+    safe = np.flatnonzero(mode == 1)
+    assert safe[0] == 1000 + HOLD_TICKS and safe.size == safe[-1] + 1 - safe[0], (safe[0], safe[-1], safe.size)
+    assert 1501 < safe[-1] + 1 <= 1500 + 2 * 100 + 1, safe[-1]
+    assert pl["safe_ticks"] == safe.size and pl["safe_entries"] == 1, pl
+    assert log.channels["FLEXARM_TRUTH"]["contact_force_N"][1000:].min() > 5.0, "the payload was released"
 
 
 # --- real time, classical profile, errors -----------------------------------------------------

@@ -163,7 +163,7 @@ def can_transport_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -
         "firmware": {k: int(fw[k]) for k in ("complete_samples", "held_ticks", "safe_ticks", "safe_entries",
                                              "stale_data_ticks", "invalid_samples", "node_losses")},
         "actuators": {k: int(pl[k]) for k in ("commands_complete", "held_ticks", "safe_ticks", "safe_entries",
-                                              "fc_safe_ticks", "skipped_sync_ticks")},
+                                              "fc_safe_ticks", "fc_heartbeat_losses", "skipped_sync_ticks")},
         "bus_load_max_pct": float(pl["bus_load_max_pct"]),
         "bus_load_mean_pct": float(pl["bus_load_mean_pct"]),
         "can_digest": log.can_digest,
