@@ -442,3 +442,54 @@ def test_compare_over_can(tmp_path: Path) -> None:
     assert paper["tracking"]["t_settle_1mm_s"] < smc["tracking"]["t_settle_1mm_s"]
     assert off["vibration"]["eta1_rms_mm"] > 10 * paper["vibration"]["eta1_rms_mm"]
     assert (tmp_path / "cmp" / "report.md").is_file()
+
+
+INTRUDER = r"""
+import socket, sys, time
+import can
+bus = can.Bus(interface="udp_multicast", channel="239.74.163.2")
+raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+raw.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+print("ready", flush=True)
+time.sleep(float(sys.argv[1]))
+n = int(sys.argv[2])
+for i in range(n):
+    bus.send(can.Message(arbitration_id=0x123, data=bytes(8), is_extended_id=False))           # unknown id
+    bus.send(can.Message(arbitration_id=0x182, data=bytes([0x00, 0x10]) + bytes(10), is_fd=True,
+                         bitrate_switch=True, is_extended_id=False))                           # JD1_STATE, bad CRC
+    raw.sendto(b"\x81\xa4junk", ("239.74.163.2", 43113))                                       # not python-can's format
+    time.sleep(0.01)
+bus.shutdown()
+print("sent", n, flush=True)
+"""
+
+
+@needs_netns
+def test_foreign_frames_during_a_run_are_counted_not_fatal(tmp_path: Path) -> None:
+    """A python-can script on the run's bus sends unknown ids, a node frame with a wrong E2E CRC
+    and garbage datagrams during a real-time run: the flight computer and the nodes count them,
+    and the loop does not notice (no held or safe tick from them)."""
+    import subprocess
+    name = f"flexarm-canbad-{tmp_path.name[-8:]}"
+    up = front_door("netns", "up", name, timeout=60)
+    if up.rc != 0:
+        pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")
+    n = 100
+    try:
+        script = tmp_path / "intrude.py"
+        script.write_text(INTRUDER)
+        p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(script), "0.5", str(n)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
+        run = flexarm_run(tmp_path / "run", "--transport", "can", "--clock", "realtime", "--duration", "3",
+                          "--netns", name)
+        out, err = p.communicate(timeout=60)
+        assert p.returncode == 0 and f"sent {n}" in out, err
+    finally:
+        front_door("netns", "down", name, timeout=60)
+    fw, pl = stats(run)
+    assert fw["frames"]["unknown"] >= n and pl["frames"]["unknown"] >= n, (fw["frames"], pl["frames"])
+    assert fw["e2e"]["wrong_crc"] >= n and fw["frames"]["e2e_rejected"] >= n, fw
+    assert fw["bus"]["rejected"] >= n and pl["bus"]["rejected"] >= n, (fw["bus"], pl["bus"])
+    assert fw["safe_ticks"] == 0 and pl["safe_ticks"] == 0, (fw, pl)
+    assert run.metrics["tracking"]["pos_max_after_0p6s_mm"] < 1.0
