@@ -27,7 +27,6 @@ import math
 import os
 import queue
 import random
-import shutil
 import signal
 import socket
 import struct
@@ -45,7 +44,7 @@ PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
 GTEST_DIR = BUILD_DIR / "tests" / "cpp"
 FRONT_DOOR = REPO / "tools" / "flexarm"
 GROUP, PORT = "239.74.163.2", 43113
-NETNS_SETUP = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo || exit 99\n"
+from netns_probe import NETNS_SETUP, netns_problem  # noqa: E402
 sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py import can_dbc  # noqa: E402
@@ -472,19 +471,7 @@ if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "--netns-chil
 import pytest  # noqa: E402
 
 
-def _netns_problem() -> Optional[str]:
-    if shutil.which("unshare") is None or shutil.which("ip") is None:
-        return "`unshare` or `ip` not installed"
-    try:
-        r = subprocess.run(["unshare", "-n", "sh", "-c", NETNS_SETUP], capture_output=True, text=True, timeout=20)
-    except (OSError, subprocess.TimeoutExpired) as e:
-        return f"`unshare -n` failed: {e}"
-    if r.returncode != 0:
-        return f"`unshare -n` + lo multicast setup failed (exit {r.returncode}): {r.stderr.strip()}"
-    return None
-
-
-_NETNS_PROBLEM = _netns_problem()
+_NETNS_PROBLEM = netns_problem()
 pytestmark = [
     pytest.mark.skipif(_NETNS_PROBLEM is not None, reason=f"no private network namespace here: {_NETNS_PROBLEM}"),
     pytest.mark.skipif(not PROBE.exists(), reason=f"{PROBE} not built (ninja -C {BUILD_DIR})"),

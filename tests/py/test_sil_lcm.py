@@ -51,23 +51,11 @@ URL = "udpm://239.255.76.67:7667?ttl=0"
 SAMPLE, COMMAND, TRUTH, RUN_INFO = "FLEXARM_SAMPLE", "FLEXARM_COMMAND", "FLEXARM_TRUTH", "FLEXARM_RUN_INFO"
 TICKS_10S = 10_000
 PEER_TIMEOUT_S = 0.5
-NETNS_SETUP = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo || exit 99\n"
+from netns_probe import NETNS_SETUP, netns_problem  # noqa: E402
 PIN = (os.cpu_count() or 1) >= 2  # as `flexarm run`: plant on CPU 0, firmware on CPU 1
 
 
-def _netns_problem() -> Optional[str]:
-    if shutil.which("unshare") is None or shutil.which("ip") is None:
-        return "`unshare` or `ip` not installed"
-    try:
-        r = subprocess.run(["unshare", "-n", "sh", "-c", NETNS_SETUP], capture_output=True, text=True, timeout=20)
-    except (OSError, subprocess.TimeoutExpired) as e:
-        return f"`unshare -n` failed: {e}"
-    if r.returncode != 0:
-        return f"`unshare -n` + lo multicast setup failed (exit {r.returncode}): {r.stderr.strip()}"
-    return None
-
-
-_NETNS_PROBLEM = _netns_problem()
+_NETNS_PROBLEM = netns_problem()
 needs_netns = pytest.mark.skipif(_NETNS_PROBLEM is not None,
                                  reason=f"no private network namespace here: {_NETNS_PROBLEM}")
 
