@@ -13,11 +13,11 @@ target_link_libraries(flexarm_plant_open PRIVATE flexarm_plant)
 # In-process closed loop (controller + plant, no transport): the reference for the SIL.
 add_library(flexarm_closed_loop STATIC closed_loop.cpp)
 target_include_directories(flexarm_closed_loop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(flexarm_closed_loop PUBLIC flexarm_plant flexarm_control)
+target_link_libraries(flexarm_closed_loop PUBLIC flexarm_plant flexarm_config)
 
 add_executable(flexarm_sim sim_main.cpp)
-target_link_libraries(flexarm_sim PRIVATE flexarm_closed_loop flexarm_io)
+target_link_libraries(flexarm_sim PRIVATE flexarm_closed_loop flexarm_lcm_bus)
 
 # The spacecraft-arm process of the SIL (LCM), which also writes the run's event log.
 add_executable(flexarm_plant_sil sil_main.cpp can_arm_nodes.cpp)
-target_link_libraries(flexarm_plant_sil PRIVATE flexarm_plant flexarm_executive)
+target_link_libraries(flexarm_plant_sil PRIVATE flexarm_plant flexarm_lcm_bus flexarm_can)

@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <cstring>
 
-#include "app/executive.hpp"
-#include "io/lcm_messages.hpp"
+#include "platform/clock.hpp"
+#include "drivers/lcm/lcm_messages.hpp"
 #include "truth_message.hpp"
 
 namespace flexarm {
@@ -16,11 +16,6 @@ constexpr std::uint32_t kSyncId = 0x080;  // SYNC in both profiles
 constexpr std::uint32_t kRunControlId = 0x000;
 constexpr can::Node kArmNodes[] = {can::Node::kJd1, can::Node::kJd2,   can::Node::kJd3, can::Node::kBase,
                                    can::Node::kSgu, can::Node::kPiezo, can::Node::kGrip};
-
-std::int64_t wall_utime() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 PlantInput to_input(const ActuatorCommand& c) {
   PlantInput in;
@@ -74,7 +69,7 @@ void RecordingCanBus::record(const can::CanFrame& f, std::int8_t direction) {
   std::memset(m_frame_.data, 0, sizeof m_frame_.data);  // bytes past len are not the frame's
   std::memcpy(m_frame_.data, f.data, f.len);
   m_frame_.frame_time_ns = static_cast<std::int32_t>(busy);
-  log_.write("FLEXARM_CAN", m_frame_, wall_utime());
+  log_.write("FLEXARM_CAN", m_frame_, wall_time_us());
 }
 
 bool RecordingCanBus::send(const can::CanFrame& f) {
@@ -197,7 +192,7 @@ void CanArmNodes::handle(const can::CanFrame& f, bool& got_sync, std::int64_t& s
 void CanArmNodes::answer(const PlantState& state, std::int64_t j) {
   const double t = static_cast<double>(j) / rate_hz_;
   to_truth_message(plant_, state, j, t, m_truth_);
-  log_.write(kChannelTruth, m_truth_, wall_utime());
+  log_.write(kChannelTruth, m_truth_, wall_time_us());
   sensors_.measure(plant_, state, j, t, sample_);
   wire_.set_tick(j);
   wire_.release_delayed();  // held back by an injected delay: now late, after SYNC j
@@ -217,7 +212,7 @@ void CanArmNodes::answer(const PlantState& state, std::int64_t j) {
   t_answer_ns_ = monotonic_ns();
   rtt_pending_ = lockstep_;
   to_lcm(view_.sample(), m_sample_);
-  log_.write(kChannelSample, m_sample_, wall_utime());
+  log_.write(kChannelSample, m_sample_, wall_time_us());
   cmd_asm_.begin_tick(j);
   answered_ = j;
   ++stats_.syncs;
@@ -226,7 +221,7 @@ void CanArmNodes::answer(const PlantState& state, std::int64_t j) {
 void CanArmNodes::apply_and_step(PlantState& state, std::int64_t k) {
   if (k != answered_) {  // a tick without SYNC (real time: the flight computer slipped): truth still logged
     to_truth_message(plant_, state, k, static_cast<double>(k) / rate_hz_, m_truth_);
-    log_.write(kChannelTruth, m_truth_, wall_utime());
+    log_.write(kChannelTruth, m_truth_, wall_time_us());
   }
   // Heartbeat consumer (CANopen): a flight computer silent for the timeout is lost, and the
   // actuators apply the safe state until its heartbeat is back, whatever commands still arrive.
@@ -260,7 +255,7 @@ void CanArmNodes::apply_and_step(PlantState& state, std::int64_t k) {
     applied = safe_command(k, rate_hz_, applied.uj_N);
   }
   to_lcm(applied, m_cmd_);
-  log_.write(kChannelCommand, m_cmd_, wall_utime());
+  log_.write(kChannelCommand, m_cmd_, wall_time_us());
   plant_.step(state, to_input(applied), k);
   ++plant_tick_;
   ++stats_.ticks;

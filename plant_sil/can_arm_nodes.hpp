@@ -30,12 +30,12 @@
 #include <flexarm/plant_truth_t.hpp>
 #include <flexarm/sensor_sample_t.hpp>
 
-#include "app/timing_histogram.hpp"
-#include "can/bus_timing.hpp"
-#include "can/can_messages.hpp"
-#include "can/fault_injector.hpp"
+#include "platform/timing_histogram.hpp"
+#include "drivers/can/bus_timing.hpp"
+#include "drivers/can/can_messages.hpp"
+#include "drivers/can/fault_injector.hpp"
 #include "event_log.hpp"
-#include "io/transport_config.hpp"
+#include "config/transport_config.hpp"
 #include "plant.hpp"
 #include "sensors.hpp"
 

@@ -4,7 +4,7 @@
 // t_k, command k is computed from sample k and held over [t_k, t_k+1). This is the
 // reference the SIL processes are compared against, bit for bit.
 
-#include "control/composite_controller.hpp"
+#include "core/control/composite_controller.hpp"
 #include "plant_config.hpp"
 
 namespace flexarm {

@@ -8,7 +8,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 
-#include "model/arm_model.hpp"
+#include "core/model/arm_model.hpp"
 
 namespace flexarm {
 

@@ -2,8 +2,8 @@
 
 #include <toml++/toml.h>
 
-#include "control/desired_trajectory.hpp"
-#include "model/inverse_kinematics.hpp"
+#include "core/control/desired_trajectory.hpp"
+#include "core/model/inverse_kinematics.hpp"
 
 namespace flexarm {
 

@@ -10,7 +10,7 @@
 namespace flexarm {
 
 struct PlantConfig {
-  ScenarioParams scenario;
+  ScenarioConfig scenario;
   PlantParams params;
   SensorParams sensors;
   Vec3 base_pose0 = Vec3(1.5, 0.0, 0.0);

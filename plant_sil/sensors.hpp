@@ -5,7 +5,7 @@
 
 #include <cstdint>
 
-#include "interfaces.hpp"
+#include "core/interfaces.hpp"
 #include "plant.hpp"
 
 namespace flexarm {

@@ -29,17 +29,18 @@
 #include <flexarm/run_info_t.hpp>
 #include <flexarm/sensor_sample_t.hpp>
 
-#include "app/executive.hpp"
-#include "config/command_line.hpp"
-#include "app/realtime_setup.hpp"
+#include "platform/clock.hpp"
+#include "platform/command_line.hpp"
+#include "platform/realtime_setup.hpp"
 #include "can_arm_nodes.hpp"
 #include "event_log.hpp"
-#include "io/can_backend.hpp"
-#include "io/can_stats_json.hpp"
+#include "config/can_backend.hpp"
+#include "drivers/can/can_link_json.hpp"
 #include "truth_message.hpp"
-#include "io/lcm_bus.hpp"
-#include "io/lcm_messages.hpp"
-#include "io/transport_config.hpp"
+#include "drivers/lcm/lcm_bus.hpp"
+#include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/run_info.hpp"
+#include "config/transport_config.hpp"
 #include "plant_config.hpp"
 
 namespace {
@@ -50,11 +51,6 @@ void on_signal(int s) { g_signal = s; }
 int fail(int code, const std::string& msg) {
   std::fprintf(stderr, "flexarm plant: error: %s\n", msg.c_str());
   return code;
-}
-
-std::int64_t wall_utime() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
 }
 
 void usage(FILE* out) {
@@ -75,7 +71,7 @@ struct Receiver {
   bool firmware_alive = false;
   static void on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
     auto* r = static_cast<Receiver*>(self);
-    r->log->write_raw(ch, data, size, wall_utime());
+    r->log->write_raw(ch, data, size, flexarm::wall_time_us());
     ++r->received;  // every command message; the bad ones are also counted as rejected
     if (r->msg.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
       ++r->rejected;
@@ -95,7 +91,7 @@ struct Receiver {
   }
   static void on_other(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
     auto* r = static_cast<Receiver*>(self);
-    r->log->write_raw(ch, data, size, wall_utime());
+    r->log->write_raw(ch, data, size, flexarm::wall_time_us());
   }
   // Before the run only the firmware publishes heartbeats: it is subscribed and waiting.
   static void on_control(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
@@ -224,18 +220,13 @@ int main(int argc, char** argv) {
       !bus.subscribe(flexarm::kChannelRunControl, &Receiver::on_control, &rx, 64, err))
     return fail(4, err);
 
-  flexarm::run_info_t info;
-  info.config_toml = config_text;
-  char gain_hash[32];
-  std::snprintf(gain_hash, sizeof gain_hash, "%016" PRIx64, flexarm::compiled_avsc_design_hash());
-  info.gain_hash = gain_hash;  // of the firmware built with this plant
-  info.git_commit = git_commit;
-  info.tool_versions = "flexarm_plant_sil, lcm " + std::to_string(LCM_MAJOR_VERSION) + "." +
-                       std::to_string(LCM_MINOR_VERSION) + "." + std::to_string(LCM_MICRO_VERSION);
-  info.role = "plant clock=" + clock + " transport=" + transport.kind +
-              (over_can ? std::string(" profile=") + flexarm::can::to_string(transport.can.profile) : "") +
-              (no_dist ? " disturbances=off" : "");
-  log.write(flexarm::kChannelRunInfo, info, wall_utime());  // the log begins with the run info
+  // The plant runs no controller: its run info carries no gain hash (the firmware's does).
+  const flexarm::run_info_t info = flexarm::make_run_info(
+      "plant clock=" + clock + " transport=" + transport.kind +
+          (over_can ? std::string(" profile=") + flexarm::can::to_string(transport.can.profile) : "") +
+          (no_dist ? " disturbances=off" : ""),
+      config_text, "", git_commit, flexarm::tool_versions_of("flexarm_plant_sil"));
+  log.write(flexarm::kChannelRunInfo, info, flexarm::wall_time_us());  // the log begins with the run info
 
   if (over_can) {
     std::unique_ptr<flexarm::can::CanBus> backend = flexarm::open_can_backend(transport.can, err);
@@ -301,7 +292,7 @@ int main(int argc, char** argv) {
     if (realtime) sleep_until(t_start + k * period_ns);
     const double t = cfg.scenario.tick_time(k);
     flexarm::to_truth_message(plant, state, k, t, m_truth);
-    log.write(flexarm::kChannelTruth, m_truth, wall_utime());  // truth goes to the log only
+    log.write(flexarm::kChannelTruth, m_truth, flexarm::wall_time_us());  // truth goes to the log only
     sensors.measure(plant, state, k, t, sample);
     flexarm::to_lcm(sample, m_sample);
     const std::int64_t t_pub = flexarm::monotonic_ns();
@@ -311,7 +302,7 @@ int main(int argc, char** argv) {
       break;
     }
     log.write_raw(flexarm::kChannelSample, bus.last_encoded(), static_cast<std::uint32_t>(m_sample.getEncodedSize()),
-                  wall_utime());
+                  flexarm::wall_time_us());
     ++samples_sent;
 
     flexarm::PlantInput in;

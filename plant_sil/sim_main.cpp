@@ -14,8 +14,9 @@
 #include "event_log.hpp"
 #include "truth_message.hpp"
 #include "config/controller_config.hpp"
-#include "config/command_line.hpp"
-#include "io/lcm_messages.hpp"
+#include "platform/command_line.hpp"
+#include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/run_info.hpp"
 
 namespace {
 
@@ -81,20 +82,15 @@ int main(int argc, char** argv) {
   flexarm::EventLogWriter log(out_dir + "/sim.lcmlog");
   if (!log.ok()) return fail(out_dir + "/sim.lcmlog: cannot create (does the directory exist?)");
 
-  flexarm::run_info_t info;
-  info.config_toml = config_text;
-  char hash[32];
-  std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(flexarm::compiled_avsc_design_hash()));
-  info.gain_hash = hash;
-  info.git_commit = git_commit;
-  info.tool_versions = tool_versions;
-  info.role = "sim " + flexarm::controller_role(ctrl);
+  const flexarm::run_info_t info =
+      flexarm::make_run_info("sim " + flexarm::controller_role(ctrl), config_text,
+                             flexarm::hex16(flexarm::compiled_avsc_design_hash()), git_commit, tool_versions);
   log.write(flexarm::kChannelRunInfo, info, 0);
 
   const long long n_ticks = std::llround(duration * plant_cfg.scenario.rate_hz);
   flexarm::sensor_sample_t m_sample;
   flexarm::actuator_cmd_t m_cmd;
-  flexarm::ctrl_telemetry_batch_t m_tm;  // same batching as the firmware's (10 cycles)
+  flexarm::ctrl_telemetry_batch_t m_tm;  // batched as the firmware does by default (full batches)
   m_tm.count = 0;
   flexarm::plant_truth_t m_truth;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -110,7 +106,7 @@ int main(int argc, char** argv) {
     log.write(flexarm::kChannelTruth, m_truth, utime);
     log.write(flexarm::kChannelSample, m_sample, utime);
     log.write(flexarm::kChannelCommand, m_cmd, utime);
-    if (m_tm.count == 10 || k + 1 == n_ticks) {
+    if (m_tm.count == flexarm::kMaxTelemetryBatch || k + 1 == n_ticks) {
       log.write(flexarm::kChannelTelemetry, m_tm, utime);
       m_tm.count = 0;
     }

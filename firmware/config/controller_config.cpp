@@ -8,7 +8,10 @@ namespace flexarm {
 
 void read_controller_config(const toml::table& root, ControllerParams& c, ConfigErrors& errors) {
   check_sections(root, errors);
-  read_scenario(root, c.scenario, errors);
+  ScenarioConfig scenario;
+  static_cast<ScenarioParams&>(scenario) = c.scenario;
+  read_scenario(root, scenario, errors);
+  c.scenario = scenario;
   TableReader r(root["controller"].as_table(), "controller", errors);
   c.law = r.choice("law", "ntsmc", {"ntsmc", "smc"}) == "smc" ? TrackingLaw::kSmc : TrackingLaw::kNtsmc;
   const std::string sw = r.choice("switching", "fuzzy", {"fuzzy", "sat", "sgn"});

@@ -5,7 +5,9 @@
 
 #include <string>
 
-#include "control/composite_controller.hpp"
+#include "config/scenario_config.hpp"
+#include "core/control/composite_controller.hpp"
+#include "platform/config_reader.hpp"
 
 namespace flexarm {
 

@@ -4,7 +4,7 @@
 
 namespace flexarm {
 
-void read_scenario(const toml::table& root, ScenarioParams& s, ConfigErrors& errors) {
+void read_scenario(const toml::table& root, ScenarioConfig& s, ConfigErrors& errors) {
   TableReader r(root["scenario"].as_table(), "scenario", errors);
   s.name = r.text("name", s.name);
   s.rate_hz = r.number("rate_hz", s.rate_hz, 10.0, 10000.0);

@@ -5,23 +5,18 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "config/config_reader.hpp"
-#include "model/arm_params.hpp"
+#include "core/control/scenario.hpp"
+#include "core/model/arm_params.hpp"
+#include "platform/config_reader.hpp"
 
 namespace flexarm {
 
-struct ScenarioParams {
+// The scenario's parameters plus its name (the name is configuration, not flight data).
+struct ScenarioConfig : ScenarioParams {
   std::string name = "paper";
-  double rate_hz = 1000.0;
-  Eigen::Vector3d traj_center{2.5, 4.0, 0.0};
-  Eigen::Vector3d traj_amplitude{0.1, 0.1, 0.1};
-  double traj_omega_rad_s = 2.0;
-  double tick_s() const { return 1.0 / rate_hz; }
-  // t_k = k / rate, from the integer tick, never accumulated.
-  double tick_time(long long k) const { return static_cast<double>(k) / rate_hz; }
 };
 
-void read_scenario(const toml::table& root, ScenarioParams& out, ConfigErrors& errors);
+void read_scenario(const toml::table& root, ScenarioConfig& out, ConfigErrors& errors);
 // Reads the arm table `key` of `parent` into out (defaults on entry).
 void read_arm_params(TableReader& parent, const char* key, ArmParams& out, ConfigErrors& errors);
 

@@ -25,11 +25,11 @@ if(NOT FLEXARM_SANITIZE)
   flexarm_gtest(test_no_allocation SOURCES test_no_allocation.cpp malloc_counter.cpp LIBS flexarm_closed_loop
                 LABELS no_asan)
   flexarm_gtest(test_executive_no_allocation SOURCES test_executive_no_allocation.cpp malloc_counter.cpp
-                LIBS flexarm_closed_loop flexarm_executive LABELS no_asan)
+                LIBS flexarm_closed_loop flexarm_fsw LABELS no_asan)
 endif()
 
-flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_control)
-flexarm_gtest(test_onboard_model SOURCES test_onboard_model.cpp LIBS flexarm_control flexarm_plant)
+flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_config)
+flexarm_gtest(test_onboard_model SOURCES test_onboard_model.cpp LIBS flexarm_config flexarm_plant)
 flexarm_gtest(test_closed_loop SOURCES test_closed_loop.cpp LIBS flexarm_closed_loop)
 target_compile_definitions(test_closed_loop PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -45,10 +45,10 @@ if(NOT FLEXARM_SANITIZE)
                 LABELS no_asan)
 endif()
 # The flight computer on the arm's CAN bus (firmware/app/can_flight_computer.*) over a scripted bus.
-flexarm_gtest(test_can_flight_computer SOURCES test_can_flight_computer.cpp LIBS flexarm_closed_loop flexarm_executive)
+flexarm_gtest(test_can_flight_computer SOURCES test_can_flight_computer.cpp LIBS flexarm_closed_loop flexarm_fsw)
 if(NOT FLEXARM_SANITIZE)
   flexarm_gtest(test_can_fc_no_allocation SOURCES test_can_fc_no_allocation.cpp malloc_counter.cpp
-                LIBS flexarm_closed_loop flexarm_executive LABELS no_asan)
+                LIBS flexarm_closed_loop flexarm_fsw LABELS no_asan)
 endif()
 # The C++ end of the Python interop tests (tests/py/test_can_*.py).
 add_executable(flexarm_can_probe test_can_probe.cpp)

@@ -4,7 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "can/can_frame.hpp"
+#include "drivers/can/can_frame.hpp"
 
 namespace flexarm::testing {
 

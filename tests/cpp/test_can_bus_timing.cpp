@@ -5,8 +5,8 @@
 
 #include <cstdio>
 
-#include "can/bus_timing.hpp"
-#include "can/can_messages.hpp"
+#include "drivers/can/bus_timing.hpp"
+#include "drivers/can/can_messages.hpp"
 #include "flexarm_can_dbc.hpp"
 
 namespace flexarm::can {

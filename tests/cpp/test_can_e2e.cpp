@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "can/e2e.hpp"
+#include "drivers/can/e2e.hpp"
 
 namespace flexarm::can {
 namespace {

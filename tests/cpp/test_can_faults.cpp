@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "can/e2e.hpp"
-#include "can/fault_injector.hpp"
+#include "drivers/can/e2e.hpp"
+#include "drivers/can/fault_injector.hpp"
 
 namespace flexarm::can {
 namespace {

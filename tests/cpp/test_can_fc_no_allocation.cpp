@@ -19,10 +19,10 @@
 #include <thread>
 #include <vector>
 
-#include "app/can_flight_computer.hpp"
-#include "can/can_messages.hpp"
-#include "can/fault_injector.hpp"
-#include "can/udp_multicast_bus.hpp"
+#include "fsw/can_flight_computer.hpp"
+#include "drivers/can/can_messages.hpp"
+#include "drivers/can/fault_injector.hpp"
+#include "drivers/can/udp_multicast_bus.hpp"
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "frame_fifo.hpp"

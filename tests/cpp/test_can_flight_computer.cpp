@@ -17,9 +17,9 @@
 #include <memory>
 #include <vector>
 
-#include "app/can_flight_computer.hpp"
-#include "can/can_messages.hpp"
-#include "can/fault_injector.hpp"
+#include "fsw/can_flight_computer.hpp"
+#include "drivers/can/can_messages.hpp"
+#include "drivers/can/fault_injector.hpp"
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "flexarm_can_dbc.hpp"

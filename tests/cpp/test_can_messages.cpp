@@ -17,8 +17,8 @@
 #include <cstring>
 #include <limits>
 
-#include "app/sample_validation.hpp"
-#include "can/can_messages.hpp"
+#include "fsw/sample_validation.hpp"
+#include "drivers/can/can_messages.hpp"
 #include "flexarm_can_dbc.hpp"
 
 namespace flexarm::can {

@@ -10,10 +10,10 @@
 
 #include <string>
 
-#include "can/bus_timing.hpp"
-#include "can/can_messages.hpp"
-#include "can/fault_injector.hpp"
-#include "can/udp_multicast_bus.hpp"
+#include "drivers/can/bus_timing.hpp"
+#include "drivers/can/can_messages.hpp"
+#include "drivers/can/fault_injector.hpp"
+#include "drivers/can/udp_multicast_bus.hpp"
 #include "malloc_counter.hpp"
 
 namespace flexarm::can {

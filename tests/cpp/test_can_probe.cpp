@@ -23,9 +23,9 @@
 #include <string>
 #include <vector>
 
-#include "can/bus_timing.hpp"
-#include "can/can_messages.hpp"
-#include "can/udp_multicast_bus.hpp"
+#include "drivers/can/bus_timing.hpp"
+#include "drivers/can/can_messages.hpp"
+#include "drivers/can/udp_multicast_bus.hpp"
 
 namespace {
 

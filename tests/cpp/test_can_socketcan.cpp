@@ -9,7 +9,7 @@
 #include <cstring>
 #include <string>
 
-#include "can/socketcan_bus.hpp"
+#include "drivers/can/socketcan_bus.hpp"
 
 namespace flexarm::can {
 namespace {

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "can/udp_multicast_bus.hpp"
+#include "drivers/can/udp_multicast_bus.hpp"
 
 namespace flexarm::can {
 namespace {

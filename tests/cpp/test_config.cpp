@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "config/command_line.hpp"
+#include "platform/command_line.hpp"
 #include "plant_config.hpp"
 
 namespace flexarm {

@@ -4,10 +4,10 @@
 
 #include <cmath>
 
-#include "control/avsc.hpp"
-#include "control/grasp_force_loop.hpp"
-#include "control/sliding_mode_laws.hpp"
-#include "control/switching_law.hpp"
+#include "core/control/avsc.hpp"
+#include "core/control/grasp_force_loop.hpp"
+#include "core/control/sliding_mode_laws.hpp"
+#include "core/control/switching_law.hpp"
 
 namespace flexarm {
 namespace {

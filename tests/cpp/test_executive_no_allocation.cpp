@@ -7,10 +7,10 @@
 
 #include <cstdlib>
 
-#include "app/executive.hpp"
+#include "fsw/executive.hpp"
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
-#include "io/lcm_messages.hpp"
+#include "drivers/lcm/lcm_messages.hpp"
 #include "malloc_counter.hpp"
 
 namespace flexarm {

@@ -7,7 +7,7 @@
 #include <Eigen/Cholesky>
 #include <random>
 
-#include "control/onboard_model.hpp"
+#include "core/control/onboard_model.hpp"
 #include "plant_config.hpp"
 
 namespace flexarm {

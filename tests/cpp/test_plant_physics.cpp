@@ -10,7 +10,7 @@
 #include <random>
 #include <vector>
 
-#include "model/inverse_kinematics.hpp"
+#include "core/model/inverse_kinematics.hpp"
 #include "plant.hpp"
 
 namespace flexarm {

@@ -350,7 +350,8 @@ def test_run_log_begins_with_run_info_and_has_the_firmware_s(sil: SilRun, lcm_mo
     plant = lcm_types.run_info_t.decode(events[0][1])
     assert plant.role.startswith("plant") and "clock=lockstep" in plant.role, plant.role
     assert plant.git_commit == commit and plant.tool_versions, (plant.git_commit, plant.tool_versions)
-    assert plant.gain_hash == compiled_gain_hash(), f"plant run info gain_hash {plant.gain_hash!r}"
+    # The plant runs no controller: the gain hash is the firmware's to report, not the plant's.
+    assert plant.gain_hash == "", f"plant run info gain_hash {plant.gain_hash!r}"
     fw = [i for i in infos if i.role.startswith("firmware")]
     assert fw, f"no firmware run info in the log: {[i.role for i in infos]}"
     assert all(i.encode() == fw[0].encode() for i in fw), "the firmware's run infos differ"  # it may repeat it

@@ -1,0 +1,33 @@
+# The arm model, shared by the plant (truth parameters) and the controller (nominal ones).
+add_library(flexarm_model STATIC
+  model/arm_model.cpp
+  model/inverse_kinematics.cpp)
+target_include_directories(flexarm_model PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
+target_link_libraries(flexarm_model PUBLIC Eigen3::Eigen flexarm_options)
+
+# AVSC gain: designed offline from FLEXARM_GAINS_CONFIG by `tools/flexarm gains` and compiled in.
+set(FLEXARM_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated")
+set(_gain_header "${FLEXARM_GENERATED_DIR}/avsc_gain_generated.hpp")
+set(_gain_json "${FLEXARM_GENERATED_DIR}/avsc_gain.json")
+add_custom_command(
+  OUTPUT "${_gain_header}" "${_gain_json}"
+  COMMAND "${FLEXARM_PYTHON}" "${PROJECT_SOURCE_DIR}/tools/flexarm" gains --config "${FLEXARM_GAINS_CONFIG}"
+          --out "${_gain_json}" --header "${_gain_header}"
+  DEPENDS "${FLEXARM_GAINS_CONFIG}" "${PROJECT_SOURCE_DIR}/tools/flexarm_py/gains.py"
+          "${PROJECT_SOURCE_DIR}/tools/flexarm_py/cmd_gains.py"
+  COMMENT "AVSC LQR gain from ${FLEXARM_GAINS_CONFIG}"
+  VERBATIM)
+add_custom_target(flexarm_avsc_gain DEPENDS "${_gain_header}")
+
+# The control laws and the composite controller: the flight code of the loop. Pure: no I/O,
+# no heap, no configuration parser; the controller takes a plain parameter struct.
+add_library(flexarm_control STATIC
+  control/onboard_model.cpp
+  control/switching_law.cpp
+  control/sliding_mode_laws.cpp
+  control/grasp_force_loop.cpp
+  control/avsc.cpp
+  control/composite_controller.cpp)
+add_dependencies(flexarm_control flexarm_avsc_gain)
+target_include_directories(flexarm_control PUBLIC "${PROJECT_SOURCE_DIR}/firmware" PRIVATE "${FLEXARM_GENERATED_DIR}")
+target_link_libraries(flexarm_control PUBLIC flexarm_model)

@@ -1,0 +1,114 @@
+#pragma once
+// Conversions between the plain loop structs (interfaces.hpp, controller telemetry) and
+// their LCM messages, and the channel names. Field-by-field copies: no allocation.
+
+#include <flexarm/actuator_cmd_t.hpp>
+#include <flexarm/ctrl_telemetry_batch_t.hpp>
+#include <flexarm/ctrl_telemetry_t.hpp>
+#include <flexarm/sensor_sample_t.hpp>
+#include <flexarm/timing_batch_t.hpp>
+
+#include "core/control/composite_controller.hpp"
+#include "core/interfaces.hpp"
+
+namespace flexarm {
+
+constexpr const char* kChannelSample = "FLEXARM_SAMPLE";
+constexpr const char* kChannelCommand = "FLEXARM_COMMAND";
+constexpr const char* kChannelTelemetry = "FLEXARM_TELEMETRY";
+constexpr const char* kChannelTruth = "FLEXARM_TRUTH";
+constexpr const char* kChannelRunInfo = "FLEXARM_RUN_INFO";
+constexpr const char* kChannelTiming = "FLEXARM_TIMING";
+constexpr const char* kChannelRunControl = "FLEXARM_RUN_CONTROL";
+// The LCM network of a run: multicast that never leaves the host (TTL 0).
+constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0";
+
+// Control cycles per telemetry / timing batch message at most: the capacity of the arrays of
+// ctrl_telemetry_batch_t and timing_batch_t (lcm_types/), which stay the one source.
+constexpr int kMaxTelemetryBatch = 10;
+static_assert(sizeof(ctrl_telemetry_batch_t::records) / sizeof(ctrl_telemetry_batch_t::records[0]) == kMaxTelemetryBatch &&
+                  sizeof(timing_batch_t::records) / sizeof(timing_batch_t::records[0]) == kMaxTelemetryBatch,
+              "kMaxTelemetryBatch is the capacity of the LCM batch messages");
+
+inline void to_lcm(const SensorSample& s, sensor_sample_t& m) {
+  m.tick = s.tick;
+  m.t_s = s.t_s;
+  for (int i = 0; i < 3; ++i) {
+    m.base_pose[i] = s.base_pose[i];
+    m.base_rate[i] = s.base_rate[i];
+    m.joint_angle[i] = s.joint_angle[i];
+    m.joint_rate[i] = s.joint_rate[i];
+  }
+  for (int i = 0; i < 2; ++i) {
+    m.modal_coord[i] = s.modal_coord[i];
+    m.modal_rate[i] = s.modal_rate[i];
+  }
+  m.grip_force_N = s.grip_force_N;
+  m.hook_pos_m = s.hook_pos_m;
+  m.hook_rate_mps = s.hook_rate_mps;
+  m.status_flags = 0;
+}
+
+inline void from_lcm(const sensor_sample_t& m, SensorSample& s) {
+  s.tick = m.tick;
+  s.t_s = m.t_s;
+  for (int i = 0; i < 3; ++i) {
+    s.base_pose[i] = m.base_pose[i];
+    s.base_rate[i] = m.base_rate[i];
+    s.joint_angle[i] = m.joint_angle[i];
+    s.joint_rate[i] = m.joint_rate[i];
+  }
+  for (int i = 0; i < 2; ++i) {
+    s.modal_coord[i] = m.modal_coord[i];
+    s.modal_rate[i] = m.modal_rate[i];
+  }
+  s.grip_force_N = m.grip_force_N;
+  s.hook_pos_m = m.hook_pos_m;
+  s.hook_rate_mps = m.hook_rate_mps;
+}
+
+inline void to_lcm(const ActuatorCommand& c, actuator_cmd_t& m) {
+  m.tick = c.tick;
+  m.t_s = c.t_s;
+  for (int i = 0; i < 3; ++i) m.tau_Nm[i] = c.tau_Nm[i];
+  for (int i = 0; i < 2; ++i) m.fm_N[i] = c.fm_N[i];
+  m.uj_N = c.uj_N;
+  m.mode = static_cast<int32_t>(c.mode);
+  m.status_flags = 0;
+}
+
+inline void from_lcm(const actuator_cmd_t& m, ActuatorCommand& c) {
+  c.tick = m.tick;
+  c.t_s = m.t_s;
+  for (int i = 0; i < 3; ++i) c.tau_Nm[i] = m.tau_Nm[i];
+  for (int i = 0; i < 2; ++i) c.fm_N[i] = m.fm_N[i];
+  c.uj_N = m.uj_N;
+  c.mode = m.mode == actuator_cmd_t::MODE_SAFE ? ActuatorMode::kSafe : ActuatorMode::kNormal;
+}
+
+inline void to_lcm(const ControllerParams& p, const ControllerTelemetry& t, ctrl_telemetry_t& m) {
+  m.tick = t.tick;
+  m.t_s = p.scenario.tick_time(t.tick);
+  for (int i = 0; i < 3; ++i) {
+    m.xc[i] = t.xc(i);
+    m.xc_des[i] = t.xc_des(i);
+    m.err[i] = t.err(i);
+    m.err_dot[i] = t.err_dot(i);
+    m.s[i] = t.s(i);
+    m.u1[i] = t.u1(i);
+    m.f1_hat[i] = t.f1_hat(i);
+    m.tau_tracking[i] = t.tau_tracking(i);
+    m.tau_avsc[i] = t.tau_avsc(i);
+  }
+  for (int i = 0; i < 2; ++i) m.fm_unsat[i] = t.fm_unsat(i);
+  m.grip_integral = t.grip_integral_Ns;
+  m.law = p.law == TrackingLaw::kSmc ? int32_t{ctrl_telemetry_t::LAW_SMC} : int32_t{ctrl_telemetry_t::LAW_NTSMC};
+  switch (p.switching.kind) {
+    case SwitchingKind::kSgn: m.switching = ctrl_telemetry_t::SW_SGN; break;
+    case SwitchingKind::kSat: m.switching = ctrl_telemetry_t::SW_SAT; break;
+    case SwitchingKind::kFuzzy: m.switching = ctrl_telemetry_t::SW_FUZZY; break;
+  }
+  m.saturated = t.saturated;
+}
+
+}  // namespace flexarm

@@ -1,0 +1,13 @@
+# The flight software: one executive that runs the controller step over either transport,
+# the telemetry downlink; and the flight computer's process.
+add_library(flexarm_fsw STATIC
+  telemetry_link.cpp
+  executive.cpp
+  can_flight_computer.cpp)
+target_include_directories(flexarm_fsw PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
+target_link_libraries(flexarm_fsw PUBLIC flexarm_config flexarm_lcm_bus flexarm_can)
+
+add_executable(flexarm_firmware firmware_main.cpp)
+target_link_libraries(flexarm_firmware PRIVATE flexarm_fsw)
+# Where the tools and tests have always found it.
+set_target_properties(flexarm_firmware PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/firmware")

@@ -1,0 +1,9 @@
+# Services every process shares and no control law knows: clock, rate group, real-time
+# setup, command line, the TOML reader, the JSON writer.
+add_library(flexarm_platform STATIC
+  clock.cpp
+  command_line.cpp
+  config_reader.cpp
+  rate_group.cpp)
+target_include_directories(flexarm_platform PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
+target_link_libraries(flexarm_platform PUBLIC tomlplusplus::tomlplusplus flexarm_options)

@@ -1,0 +1,203 @@
+#include "platform/config_reader.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <toml++/toml.h>
+
+namespace flexarm {
+
+std::string ConfigErrors::joined() const {
+  std::string out;
+  for (const auto& m : messages) out += "  " + m + "\n";
+  return out;
+}
+
+TableReader::TableReader(const toml::table* table, std::string path, ConfigErrors& errors)
+    : table_(table), path_(std::move(path)), errors_(errors) {}
+
+TableReader::~TableReader() = default;
+
+std::string TableReader::key_path(const char* key) const { return path_.empty() ? key : path_ + "." + key; }
+
+const void* TableReader::node(const char* key) {
+  known_.emplace_back(key);
+  if (!table_) return nullptr;
+  return table_->get(key);
+}
+
+double TableReader::number(const char* key, double def, double min, double max) {
+  const auto* n = static_cast<const toml::node*>(node(key));
+  if (!n) return def;
+  double v;
+  if (auto f = n->value_exact<double>()) {
+    v = *f;
+  } else if (auto i = n->value_exact<int64_t>()) {
+    v = static_cast<double>(*i);
+  } else {
+    errors_.add(key_path(key), "expected a number");
+    return def;
+  }
+  if (!std::isfinite(v) || v < min || v > max) {
+    std::ostringstream os;
+    os << "value " << v << " out of range [" << min << ", " << max << "]";
+    errors_.add(key_path(key), os.str());
+    return def;
+  }
+  return v;
+}
+
+long TableReader::integer(const char* key, long def, long min, long max) {
+  const auto* n = static_cast<const toml::node*>(node(key));
+  if (!n) return def;
+  auto i = n->value_exact<int64_t>();
+  if (!i) {
+    errors_.add(key_path(key), "expected an integer");
+    return def;
+  }
+  if (*i < min || *i > max) {
+    std::ostringstream os;
+    os << "value " << *i << " out of range [" << min << ", " << max << "]";
+    errors_.add(key_path(key), os.str());
+    return def;
+  }
+  return static_cast<long>(*i);
+}
+
+bool TableReader::boolean(const char* key, bool def) {
+  const auto* n = static_cast<const toml::node*>(node(key));
+  if (!n) return def;
+  auto b = n->value_exact<bool>();
+  if (!b) {
+    errors_.add(key_path(key), "expected true or false");
+    return def;
+  }
+  return *b;
+}
+
+std::string TableReader::text(const char* key, const std::string& def) {
+  const auto* n = static_cast<const toml::node*>(node(key));
+  if (!n) return def;
+  auto s = n->value_exact<std::string>();
+  if (!s) {
+    errors_.add(key_path(key), "expected a string");
+    return def;
+  }
+  return *s;
+}
+
+std::string TableReader::choice(const char* key, const std::string& def, const std::vector<std::string>& allowed) {
+  const std::string v = text(key, def);
+  if (std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    errors_.add(key_path(key), "'" + v + "' is not one of: " + list);
+    return def;
+  }
+  return v;
+}
+
+void TableReader::numbers(const char* key, double* out, int n, double min, double max) {
+  const auto* nd = static_cast<const toml::node*>(node(key));
+  if (!nd) return;
+  const toml::array* arr = nd->as_array();
+  if (!arr || static_cast<int>(arr->size()) != n) {
+    errors_.add(key_path(key), "expected an array of " + std::to_string(n) + " numbers");
+    return;
+  }
+  for (int i = 0; i < n; ++i) {
+    const toml::node& e = *arr->get(static_cast<size_t>(i));
+    double v;
+    if (auto f = e.value_exact<double>()) {
+      v = *f;
+    } else if (auto k = e.value_exact<int64_t>()) {
+      v = static_cast<double>(*k);
+    } else {
+      errors_.add(key_path(key) + "[" + std::to_string(i) + "]", "expected a number");
+      continue;
+    }
+    if (!std::isfinite(v) || v < min || v > max) {
+      std::ostringstream os;
+      os << "value " << v << " out of range [" << min << ", " << max << "]";
+      errors_.add(key_path(key) + "[" + std::to_string(i) + "]", os.str());
+      continue;
+    }
+    out[i] = v;
+  }
+}
+
+const toml::table* TableReader::subtable(const char* key) {
+  const auto* n = static_cast<const toml::node*>(node(key));
+  if (!n) return nullptr;
+  const toml::table* t = n->as_table();
+  if (!t) errors_.add(key_path(key), "expected a table [" + key_path(key) + "]");
+  return t;
+}
+
+void TableReader::finish() {
+  finished_ = true;
+  if (!table_) return;
+  for (const auto& kv : *table_) {
+    const std::string k(kv.first.str());
+    if (std::find(known_.begin(), known_.end(), k) == known_.end()) errors_.add(key_path(k.c_str()), "unknown key");
+  }
+}
+
+struct ConfigDocument::Impl {
+  toml::table table;
+};
+
+ConfigDocument::ConfigDocument() : impl_(new Impl) {}
+ConfigDocument::~ConfigDocument() { delete impl_; }
+
+bool ConfigDocument::load_string(const std::string& text, ConfigErrors& errors) {
+  text_ = text;
+  try {
+    impl_->table = toml::parse(text_);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << "line " << e.source().begin.line << ", column " << e.source().begin.column << ": " << e.description();
+    errors.add("TOML", os.str());
+    return false;
+  }
+  return true;
+}
+
+bool read_text_file(const std::string& path, std::string& text, std::string& err) {
+  text.clear();
+  if (path.empty()) return true;
+  std::ifstream f(path);
+  if (!f) {
+    err = path + ": cannot open configuration file";
+    return false;
+  }
+  std::stringstream ss;
+  ss << f.rdbuf();
+  text = ss.str();
+  return true;
+}
+
+bool ConfigDocument::load_file(const std::string& path, ConfigErrors& errors) {
+  std::string text, err;
+  if (!read_text_file(path, text, err)) {
+    errors.add(path, "cannot open configuration file");
+    return false;
+  }
+  return load_string(text, errors);
+}
+
+const toml::table& ConfigDocument::root() const { return impl_->table; }
+
+void check_sections(const toml::table& root, ConfigErrors& errors) {
+  static const char* kSections[] = {"scenario", "plant", "controller", "transport"};
+  for (const auto& kv : root) {
+    const std::string k(kv.first.str());
+    if (std::find(std::begin(kSections), std::end(kSections), k) == std::end(kSections))
+      errors.add(k, "unknown section (expected scenario, plant, controller, transport)");
+    else if (!kv.second.is_table())
+      errors.add(k, "expected a table [" + k + "]");
+  }
+}
+
+}  // namespace flexarm
