@@ -5,8 +5,9 @@
 #include <cstdio>
 #include <cstring>
 
-#include "platform/clock.hpp"
+#include "core/control/safe_state.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
+#include "platform/clock.hpp"
 #include "truth_message.hpp"
 
 namespace flexarm {
@@ -16,24 +17,6 @@ constexpr std::uint32_t kSyncId = 0x080;  // SYNC in both profiles
 constexpr std::uint32_t kRunControlId = 0x000;
 constexpr can::Node kArmNodes[] = {can::Node::kJd1, can::Node::kJd2,   can::Node::kJd3, can::Node::kBase,
                                    can::Node::kSgu, can::Node::kPiezo, can::Node::kGrip};
-
-PlantInput to_input(const ActuatorCommand& c) {
-  PlantInput in;
-  in.tau_Nm = Vec3(c.tau_Nm[0], c.tau_Nm[1], c.tau_Nm[2]);
-  in.fm_N = Vec2(c.fm_N[0], c.fm_N[1]);
-  in.uj_N = c.uj_N;
-  return in;
-}
-
-// The safe actuator state (plant-model.md section 8) for tick k with the given squeeze.
-ActuatorCommand safe_command(std::int64_t k, double rate_hz, double squeeze) {
-  ActuatorCommand c;
-  c.tick = k;
-  c.t_s = static_cast<double>(k) / rate_hz;
-  c.uj_N = squeeze;
-  c.mode = ActuatorMode::kSafe;
-  return c;
-}
 
 }  // namespace
 
@@ -256,7 +239,7 @@ void CanArmNodes::apply_and_step(PlantState& state, std::int64_t k) {
   }
   to_lcm(applied, m_cmd_);
   log_.write(kChannelCommand, m_cmd_, wall_time_us());
-  plant_.step(state, to_input(applied), k);
+  plant_.step(state, to_plant_input(applied), k);
   ++plant_tick_;
   ++stats_.ticks;
 }

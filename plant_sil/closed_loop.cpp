@@ -12,11 +12,7 @@ void ClosedLoop::step() {
   state_k_ = state_;
   sensors_.measure(plant_, state_, k, plant_cfg_.scenario.tick_time(k), sample_);
   controller_.step(ctrl_state_, sample_, command_, telemetry_);
-  PlantInput in;
-  in.tau_Nm = Vec3(command_.tau_Nm[0], command_.tau_Nm[1], command_.tau_Nm[2]);
-  in.fm_N = Vec2(command_.fm_N[0], command_.fm_N[1]);
-  in.uj_N = command_.uj_N;
-  plant_.step(state_, in, k);
+  plant_.step(state_, to_plant_input(command_), k);
   ++tick_;
 }
 

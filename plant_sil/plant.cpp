@@ -44,7 +44,7 @@ inline void ldlt_solve(Mat9& A, Vec9& x) {
 
 Plant::Plant(const PlantParams& params) : p_(params), model_(params.arm), h_(params.tick_s / params.substeps) {
   for (int i = 0; i < kNModes; ++i)
-    modal_damping_[i] = 2.0 * p_.modal_damping_ratio * std::sqrt(model_.modal_stiffness(i));
+    modal_damping_[i] = model_.modal_damping(i, p_.modal_damping_ratio);
 }
 
 void Plant::mass_and_bias_lower(const Vec9& q, const Vec9& qd, Mat9& M, Vec9& h) const {

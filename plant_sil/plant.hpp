@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 
+#include "core/interfaces.hpp"
 #include "core/model/arm_model.hpp"
 
 namespace flexarm {
@@ -39,7 +40,7 @@ struct PlantParams {
   ArmParams arm;
   GripperParams gripper;
   DisturbanceParams disturbances;
-  double modal_damping_ratio = 0.005;  // zeta of each mode (modal mass 1)
+  double modal_damping_ratio = kModalDampingRatio;  // zeta of each mode (modal mass 1)
   double tick_s = 1.0e-3;              // control period
   int substeps = 2;                    // RK4 steps per tick
 };
@@ -49,6 +50,16 @@ struct PlantInput {
   Vec2 fm_N = Vec2::Zero();      // modal actuator forces on eta1, eta2
   double uj_N = 0.0;             // gripper command (force pulling the hook toward the palm)
 };
+
+// What the actuators apply over [t_k, t_k+1) for command k: the one mapping from the
+// flight computer's command to the plant's input (the true gripper gain is the plant's).
+inline PlantInput to_plant_input(const ActuatorCommand& c) {
+  PlantInput in;
+  in.tau_Nm = Vec3(c.tau_Nm[0], c.tau_Nm[1], c.tau_Nm[2]);
+  in.fm_N = Vec2(c.fm_N[0], c.fm_N[1]);
+  in.uj_N = c.uj_N;
+  return in;
+}
 
 // Full state plus energy bookkeeping integrated with the same RK4.
 struct PlantState {

@@ -41,6 +41,7 @@
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/run_info.hpp"
 #include "config/transport_config.hpp"
+#include "core/control/safe_state.hpp"
 #include "plant_config.hpp"
 
 namespace {
@@ -99,14 +100,6 @@ struct Receiver {
     static_cast<Receiver*>(self)->firmware_alive = true;
   }
 };
-
-flexarm::PlantInput to_input(const flexarm::ActuatorCommand& c) {
-  flexarm::PlantInput in;
-  in.tau_Nm = flexarm::Vec3(c.tau_Nm[0], c.tau_Nm[1], c.tau_Nm[2]);
-  in.fm_N = flexarm::Vec2(c.fm_N[0], c.fm_N[1]);
-  in.uj_N = c.uj_N;
-  return in;
-}
 
 void drain_lcm(void* bus) { static_cast<flexarm::LcmBus*>(bus)->drain(); }
 
@@ -272,7 +265,6 @@ int main(int argc, char** argv) {
   flexarm::sensor_sample_t m_sample;
   flexarm::plant_truth_t m_truth;
   std::int64_t samples_sent = 0, stale_ticks = 0, max_cmd_age = 0;
-  flexarm::ActuatorCommand safe;  // zero torques and modal forces; gripper holds its squeeze
   const std::int64_t t_start = flexarm::monotonic_ns() + period_ns;
   const auto wall0 = std::chrono::steady_clock::now();
   long long next_report = n_ticks / 10;
@@ -324,7 +316,7 @@ int main(int argc, char** argv) {
       if (exit_code) break;
       last_cmd_ns = flexarm::monotonic_ns();
       rtt_us.push_back(static_cast<double>(last_cmd_ns - t_pub) * 1e-3);
-      in = to_input(rx.latest);
+      in = flexarm::to_plant_input(rx.latest);
     } else {
       sleep_until(t_start + k * period_ns + period_ns - period_ns / 10);  // commands arrive within the tick
       if (bus.drain() < 0) {
@@ -336,10 +328,9 @@ int main(int argc, char** argv) {
       if (age > 0) ++stale_ticks;
       if (age > max_cmd_age) max_cmd_age = age;
       if (rx.latest_tick >= 0 && age * period_ns <= timeout_ns) {
-        in = to_input(rx.latest);
+        in = flexarm::to_plant_input(rx.latest);
       } else {
-        safe.uj_N = rx.latest.uj_N;
-        in = to_input(safe);
+        in = flexarm::to_plant_input(flexarm::safe_command(k, cfg.scenario.rate_hz, rx.latest.uj_N));
         if (age * period_ns > timeout_ns) {
           exit_code = 3;
           exit_msg = "no command for " + std::to_string(timeout_s) + " s: firmware lost";

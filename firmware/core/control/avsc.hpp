@@ -19,10 +19,10 @@ using AvscGain = Eigen::Matrix<double, 2, 4>;
 struct AvscDesign {
   double W_diag[4] = {6.0, 6.0, 6.0, 6.0};
   double R_diag[2] = {1.5, 1.5};
-  double modal_damping_ratio = 0.005;
-  double link3_EI_Nm2 = 200.0;
-  double link3_mass_kg = 2.0;
-  double link3_length_m = 2.0;
+  double modal_damping_ratio = kModalDampingRatio;
+  double link3_EI_Nm2 = ArmParams{}.link3_EI_Nm2;  // the nominal link 3 (set from [controller.arm])
+  double link3_mass_kg = ArmParams{}.link_mass_kg[2];
+  double link3_length_m = ArmParams{}.link_length_m[2];
 };
 
 // FNV-1a 64 over the IEEE-754 bit patterns of the design inputs, in the order of the

@@ -7,7 +7,7 @@
 namespace flexarm {
 
 OnboardModel::OnboardModel(const ArmParams& nominal, double modal_damping_ratio) : arm_(nominal) {
-  for (int i = 0; i < kNModes; ++i) c_modal_[i] = 2.0 * modal_damping_ratio * std::sqrt(arm_.modal_stiffness(i));
+  for (int i = 0; i < kNModes; ++i) c_modal_[i] = arm_.modal_damping(i, modal_damping_ratio);
 }
 
 void OnboardModel::evaluate(const SensorSample& s, PayloadSpaceModel& m) const {

@@ -52,6 +52,8 @@ class ArmModel {
 
   // Modal stiffness K_ii = EI (i pi / L)^4 L / 2 [N/m], modal mass rho L / 2.
   double modal_stiffness(int i) const { return k_modal_[i]; }
+  // Viscous modal damping c_i = 2 zeta sqrt(k_i) for damping ratio zeta (modal mass 1).
+  double modal_damping(int i, double zeta) const { return 2.0 * zeta * std::sqrt(k_modal_[i]); }
 
   // Beam mass-moment matrix S_kl = int rho b_k b_l dx over the basis
   // b = [1, x, sin(pi x / L), sin(2 pi x / L)].

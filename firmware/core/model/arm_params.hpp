@@ -19,4 +19,8 @@ struct ArmParams {
   double payload_radius_m = 0.5;  // payload centre = tip + radius * e3
 };
 
+// Damping ratio zeta of each assumed mode of link 3 (modal mass 1): the truth model's and,
+// by default, the controller's nominal value.
+inline constexpr double kModalDampingRatio = 0.005;
+
 }  // namespace flexarm
