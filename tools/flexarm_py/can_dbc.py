@@ -5,16 +5,20 @@ C++ header of frame and signal metadata that the build generates from the DBC fi
 The DBC files are the single source of the frame layout (docs/can.md): the firmware and the
 plant pack and unpack with C code that `cantools generate_c_source` generates from them, and
 the metadata the C code does not carry (E2E data ids, cycle times in ticks, heartbeat slots,
-bit rates, signal ranges) reaches the C++ through `render_header`.
+bit rates, signal ranges) reaches the C++ through `render_header`. Which SensorSample /
+ActuatorCommand field (firmware/interfaces.hpp) each signal carries is in the DBC files too
+(attributes FlexarmCarries on the frames, FlexarmField on the signals): SIGNAL_FIELDS and
+COMMAND_FRAMES are read from them.
 
 Top level: standard library only (cantools is imported where it is used).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Union
+from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Tuple, TypeVar, Union
 
 from .paths import REPO
 
@@ -28,39 +32,13 @@ FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
 DEFAULT_GROUP = "239.74.163.2"
 DEFAULT_PORT = 43113
 
-#: The SensorSample / ActuatorCommand field (firmware/interfaces.hpp) each physical signal carries,
-#: per profile and frame (firmware/can/can_messages.cpp implements the same mapping).
-SIGNAL_FIELDS: Dict[str, Dict[str, Dict[str, str]]] = {
-    "fd": {
-        "JD1_STATE": {"Angle": "joint_angle[0]", "Rate": "joint_rate[0]"},
-        "JD2_STATE": {"Angle": "joint_angle[1]", "Rate": "joint_rate[1]"},
-        "JD3_STATE": {"Angle": "joint_angle[2]", "Rate": "joint_rate[2]"},
-        "BASE_STATE": {"PosX": "base_pose[0]", "PosY": "base_pose[1]", "Att": "base_pose[2]",
-                       "VelX": "base_rate[0]", "VelY": "base_rate[1]", "AttRate": "base_rate[2]"},
-        "SGU_STATE": {"Eta1": "modal_coord[0]", "Eta2": "modal_coord[1]", "Eta1Rate": "modal_rate[0]",
-                      "Eta2Rate": "modal_rate[1]"},
-        "GRIP_STATE": {"ContactForce": "grip_force_N", "HookPos": "hook_pos_m", "HookRate": "hook_rate_mps"},
-        "ACT_CMD": {"Tau1": "tau_Nm[0]", "Tau2": "tau_Nm[1]", "Tau3": "tau_Nm[2]", "Fm1": "fm_N[0]",
-                    "Fm2": "fm_N[1]", "Uj": "uj_N"},
-    },
-    "classic": {
-        "JD1_STATE": {"Angle": "joint_angle[0]", "Rate": "joint_rate[0]"},
-        "JD2_STATE": {"Angle": "joint_angle[1]", "Rate": "joint_rate[1]"},
-        "JD3_STATE": {"Angle": "joint_angle[2]", "Rate": "joint_rate[2]"},
-        "BASE_POS": {"PosX": "base_pose[0]", "PosY": "base_pose[1]"},
-        "BASE_ATT": {"Att": "base_pose[2]", "AttRate": "base_rate[2]"},
-        "BASE_VEL": {"VelX": "base_rate[0]", "VelY": "base_rate[1]"},
-        "SGU_ETA": {"Eta1": "modal_coord[0]", "Eta2": "modal_coord[1]"},
-        "SGU_RATE": {"Eta1Rate": "modal_rate[0]", "Eta2Rate": "modal_rate[1]"},
-        "GRIP_STATE": {"ContactForce": "grip_force_N", "HookRate": "hook_rate_mps"},
-        "GRIP_HOOK": {"HookPos": "hook_pos_m"},
-        "CMD_TAU12": {"Tau1": "tau_Nm[0]", "Tau2": "tau_Nm[1]"},
-        "CMD_TAU3_UJ": {"Tau3": "tau_Nm[2]", "Uj": "uj_N"},
-        "CMD_FM": {"Fm1": "fm_N[0]", "Fm2": "fm_N[1]"},
-    },
-}
-#: The frames that carry the actuator command (the others of SIGNAL_FIELDS carry the sample).
-COMMAND_FRAMES = {"fd": ("ACT_CMD",), "classic": ("CMD_TAU12", "CMD_TAU3_UJ", "CMD_FM")}
+#: Signals of the state and command frames that are protocol rather than values: the E2E header,
+#: the encoding status, the actuator mode and the low bits of the tick.
+PROTOCOL_SIGNALS = ("Crc", "Counter", "Status", "Mode", "TickLow")
+#: Values of the frame attribute FlexarmCarries: the struct (firmware/interfaces.hpp) whose fields
+#: the frame's signals carry (attribute FlexarmField per signal, e.g. "joint_angle[0]").
+CARRIERS = ("SensorSample", "ActuatorCommand")
+INTERFACES: Path = REPO / "firmware" / "interfaces.hpp"
 
 
 def dbc_path(profile: str = "fd") -> Path:
@@ -202,7 +180,7 @@ def check_database(profile: str, db: Any) -> List[str]:
     ids = [data_id(m) for m in db.messages if "E2E_DataID" in m.dbc.attributes]
     if len(ids) != len(set(ids)):
         problems.append(f"{PROFILES[profile].name}: E2E data ids not unique")
-    return problems
+    return problems + check_fields(profile, db)
 
 
 def check_common_frames(fd_db: Any, classic_db: Any) -> List[str]:
@@ -218,6 +196,110 @@ def check_common_frames(fd_db: Any, classic_db: Any) -> List[str]:
     fd_ids = {data_id(m) for m in fd_db.messages}
     if fd_ids & {data_id(m) for m in classic_db.messages}:
         problems.append("E2E data ids shared between the profiles (a frame of the wrong profile must fail its CRC)")
+    return problems
+
+
+# --- what the frames carry: SensorSample / ActuatorCommand fields -------------------------------
+
+def frame_carrier(message: Any) -> str:
+    """The struct whose fields a frame carries (attribute FlexarmCarries), "" for the other frames."""
+    return str(_msg_attr(message, "FlexarmCarries", ""))
+
+
+def signal_field(signal: Any) -> str:
+    """The field a signal carries (attribute FlexarmField, e.g. "joint_angle[0]"), "" if none."""
+    attrs = signal.dbc.attributes if signal.dbc is not None else {}
+    return str(attrs["FlexarmField"].value) if "FlexarmField" in attrs else ""
+
+
+def value_signals(message: Any) -> List[Any]:
+    """The signals of a carrying frame that hold a field's value (all but PROTOCOL_SIGNALS)."""
+    return [s for s in message.signals if s.name not in PROTOCOL_SIGNALS] if frame_carrier(message) else []
+
+
+def struct_fields(struct: str) -> List[str]:
+    """The physical (double) fields of a struct of firmware/interfaces.hpp, element by element
+    ("joint_angle[0]"), in declaration order, without t_s (not transmitted: tick / rate)."""
+    body = re.search(r"struct " + struct + r" \{(.*?)\n\};", INTERFACES.read_text(), re.S)
+    if body is None:
+        raise ValueError(f"struct {struct} not found in {INTERFACES.name}")
+    out: List[str] = []
+    for m in re.finditer(r"^\s*double (\w+)(?:\[(\d+)\])?", body.group(1), re.M):
+        if m.group(1) != "t_s":
+            out += [f"{m.group(1)}[{i}]" for i in range(int(m.group(2)))] if m.group(2) else [m.group(1)]
+    return out
+
+
+def _signal_fields_of(profile: str) -> Dict[str, Dict[str, str]]:
+    return {m.name: {s.name: signal_field(s) for s in value_signals(m)}
+            for m in load(profile).messages if frame_carrier(m)}
+
+
+def _command_frames_of(profile: str) -> Tuple[str, ...]:
+    return tuple(m.name for m in load(profile).messages if frame_carrier(m) == "ActuatorCommand")
+
+
+_V = TypeVar("_V")
+
+
+class _PerProfile(Mapping[str, _V]):
+    """profile -> value, read from the profile's DBC file at first use (so that importing this
+    module needs no cantools)."""
+
+    def __init__(self, make: Callable[[str], _V]) -> None:
+        self._make = make
+        self._cache: Dict[str, _V] = {}
+
+    def __getitem__(self, profile: str) -> _V:
+        if profile not in PROFILES:
+            raise KeyError(profile)
+        if profile not in self._cache:
+            self._cache[profile] = self._make(profile)
+        return self._cache[profile]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(PROFILES)
+
+    def __len__(self) -> int:
+        return len(PROFILES)
+
+
+#: profile -> frame -> signal -> the field it carries, for the frames that carry the sample or
+#: the command (FlexarmCarries), in DBC order: the FlexarmField attributes of the DBC files.
+SIGNAL_FIELDS: Mapping[str, Dict[str, Dict[str, str]]] = _PerProfile(_signal_fields_of)
+#: profile -> the frames that carry the actuator command (the others of SIGNAL_FIELDS: the sample).
+COMMAND_FRAMES: Mapping[str, Tuple[str, ...]] = _PerProfile(_command_frames_of)
+
+
+def _check_frame_fields(where: str, m: Any, valid: Dict[str, List[str]]) -> List[str]:
+    carrier = frame_carrier(m)
+    if carrier and carrier not in CARRIERS:
+        return [f"{where}: FlexarmCarries {carrier!r} is none of {', '.join(CARRIERS)}"]
+    names = {s.name for s in m.signals}
+    values = {s.name for s in value_signals(m)}
+    problems = [f"{where}.{s.name}: FlexarmField on a signal that carries no field"
+                for s in m.signals if signal_field(s) and s.name not in values]
+    for s in value_signals(m):
+        if signal_field(s) not in valid[carrier]:
+            problems.append(f"{where}.{s.name}: FlexarmField {signal_field(s)!r} is not a field of {carrier}")
+    if carrier and "Status" not in names:
+        problems.append(f"{where}: a frame that carries {carrier} needs a Status signal")
+    if "Mode" in names and carrier != "ActuatorCommand":
+        problems.append(f"{where}: only frames that carry ActuatorCommand have a Mode signal")
+    return problems
+
+
+def check_fields(profile: str, db: Any) -> List[str]:
+    """Every value signal of a carrying frame names a field of its struct; together the signals
+    carry every field of SensorSample and ActuatorCommand exactly once."""
+    valid = {c: struct_fields(c) for c in CARRIERS}
+    problems: List[str] = []
+    for m in db.messages:
+        problems += _check_frame_fields(f"{PROFILES[profile].name}: {m.name}", m, valid)
+    for c in CARRIERS:
+        carried = [signal_field(s) for m in db.messages if frame_carrier(m) == c for s in value_signals(m)]
+        if sorted(carried) != sorted(valid[c]):
+            problems.append(f"{PROFILES[profile].name}: the signals do not carry every field of {c} exactly once")
     return problems
 
 
