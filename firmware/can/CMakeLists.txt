@@ -1,7 +1,9 @@
 # Virtual CAN transport (docs/can.md): the DBC files are the single source of the frame layout.
 # At build time cantools generates the C pack/unpack code of each DBC (static lib
 # flexarm_can_codec) and `tools/flexarm can codegen` the C++ metadata header (ids, E2E data ids,
-# cycles in ticks, heartbeat slots, bit rates, signal ranges); flexarm_can is the C++ on top:
+# cycles in ticks, heartbeat slots, bit rates, signal ranges) and the conversions between
+# SensorSample / ActuatorCommand and the codec's frames (the DBC's FlexarmField attributes,
+# included by can_messages.cpp); flexarm_can is the C++ on top:
 # E2E, bus timing, message conversions, the udp_multicast and SocketCAN backends.
 
 set(FLEXARM_CAN_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated/can")
@@ -19,12 +21,15 @@ foreach(_db flexarm flexarm_classic)
 endforeach()
 
 set(_can_meta_header "${FLEXARM_CAN_GENERATED_DIR}/flexarm_can_dbc.hpp")
+set(_can_frames_inc "${FLEXARM_CAN_GENERATED_DIR}/flexarm_can_frames.inc")
 add_custom_command(
-  OUTPUT "${_can_meta_header}"
+  OUTPUT "${_can_meta_header}" "${_can_frames_inc}"
   COMMAND "${FLEXARM_PYTHON}" "${PROJECT_SOURCE_DIR}/tools/flexarm" can codegen --header "${_can_meta_header}"
+          --frames "${_can_frames_inc}"
   DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/flexarm.dbc" "${CMAKE_CURRENT_SOURCE_DIR}/flexarm_classic.dbc"
           "${PROJECT_SOURCE_DIR}/tools/flexarm_py/can_dbc.py" "${PROJECT_SOURCE_DIR}/tools/flexarm_py/cmd_can.py"
-  COMMENT "CAN metadata header from the DBC files"
+          "${PROJECT_SOURCE_DIR}/firmware/interfaces.hpp"
+  COMMENT "CAN metadata header and frame conversions from the DBC files"
   VERBATIM)
 
 # The generated C, with the project's warning set as far as it applies to C (it is clean there).
@@ -43,6 +48,7 @@ add_library(flexarm_can STATIC
   udp_multicast_bus.cpp
   socketcan_bus.cpp
   fault_injector.cpp
-  "${_can_meta_header}")
+  "${_can_meta_header}"
+  "${_can_frames_inc}")
 target_include_directories(flexarm_can PUBLIC "${PROJECT_SOURCE_DIR}/firmware" "${FLEXARM_CAN_GENERATED_DIR}")
 target_link_libraries(flexarm_can PUBLIC flexarm_can_codec flexarm_options)

@@ -29,7 +29,7 @@ Subcommands:
   log      record the bus into a .asc or .blf file (python-can writers)
   decode   decode a recorded .asc or .blf file with the DBC files
   export   write the CAN frames of a SIL run's log (run.lcmlog) as a .blf or .asc file
-  codegen  write the C++ metadata header the build generates from the DBC files
+  codegen  write the C++ the build generates from the DBC files (metadata, frame conversions)
 
 The bus exists only inside a network namespace with loopback multicast: run monitor and log
 inside it (`--netns NAME` with `tools/flexarm netns up NAME`, or `ip netns exec`)."""
@@ -125,12 +125,16 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                     help="build tree with the generated LCM types (default build/release)")
     ex.set_defaults(func=_run_export, needs_venv=True)
 
-    cg = sub.add_parser("codegen", help="(build) write the C++ metadata header from the DBC files",
+    cg = sub.add_parser("codegen", help="(build) write the C++ metadata and frame conversions from the DBC files",
                         description="Check both DBC files against the invariants the firmware relies on (E2E "
-                                    "fields, frame formats, cycle times) and write the C++ header of frame and "
-                                    "signal metadata (flexarm_can_dbc.hpp). The build runs this, next to "
-                                    "`cantools generate_c_source` for the pack/unpack code.")
-    cg.add_argument("--header", type=Path, required=True, help="header file to write")
+                                    "fields, frame formats, cycle times, ids, the SensorSample / ActuatorCommand "
+                                    "field of every signal) and write the C++ header of ids, frame and signal "
+                                    "metadata (flexarm_can_dbc.hpp) and the per-frame conversions between the "
+                                    "structs and the cantools codec (flexarm_can_frames.inc). The build runs "
+                                    "this, next to `cantools generate_c_source` for the pack/unpack code.")
+    cg.add_argument("--header", type=Path, required=True, help="metadata header to write")
+    cg.add_argument("--frames", type=Path, required=True,
+                    help="C++ to write: SensorSample / ActuatorCommand <-> frames (included by can_messages.cpp)")
     cg.set_defaults(func=_run_codegen, needs_venv=True)
 
 
@@ -348,12 +352,16 @@ def _json_line(msg: Any, d: Any) -> str:
                        "signals": {k: plain(v) for k, v in d.signals.items()}})
 
 
-def _run_codegen(args: argparse.Namespace) -> int:
-    from .can_dbc import render_header
+def _write_if_changed(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not path.exists() or path.read_text() != text:  # keep the mtime: no needless rebuilds
+        path.write_text(text)
 
-    text = render_header()
-    args.header.parent.mkdir(parents=True, exist_ok=True)
-    if not args.header.exists() or args.header.read_text() != text:  # keep the mtime: no needless rebuilds
-        args.header.write_text(text)
-    print(f"CAN metadata header: {args.header}")
+
+def _run_codegen(args: argparse.Namespace) -> int:
+    from .can_dbc import render_frames, render_header
+
+    _write_if_changed(args.header, render_header())
+    _write_if_changed(args.frames, render_frames())
+    print(f"CAN metadata header: {args.header}, frame conversions: {args.frames}")
     return 0
