@@ -12,8 +12,8 @@
 namespace flexarm {
 namespace {
 
-constexpr std::uint32_t kSyncId = 0x080;  // SYNC in both profiles
-constexpr std::uint32_t kRunControlId = 0x000;
+constexpr std::uint32_t kSyncId = can::dbc::kSyncId;  // SYNC in both profiles
+constexpr std::uint32_t kRunControlId = can::dbc::kRunControlId;
 constexpr can::Node kArmNodes[] = {can::Node::kJd1, can::Node::kJd2,   can::Node::kJd3, can::Node::kBase,
                                    can::Node::kSgu, can::Node::kPiezo, can::Node::kGrip};
 

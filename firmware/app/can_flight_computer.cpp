@@ -9,8 +9,8 @@
 namespace flexarm {
 namespace {
 
-constexpr std::uint32_t kSyncId = 0x080;
-constexpr std::uint32_t kRunControlId = 0x000;
+constexpr std::uint32_t kSyncId = can::dbc::kSyncId;
+constexpr std::uint32_t kRunControlId = can::dbc::kRunControlId;
 
 int node_index(can::Node n) { return static_cast<int>(n) - static_cast<int>(can::Node::kJd1); }
 

@@ -353,7 +353,7 @@ bool unpack_sync(Profile p, const CanFrame& f, std::int64_t& tick) {
 
 bool unpack_heartbeat(Profile p, const CanFrame& f, Node& node, NmtState& state, std::uint8_t& status) {
   if (f.id < heartbeat_id(Node::kFc) || f.id > heartbeat_id(Node::kGrip) || !frame_is(p, f, f.id)) return false;
-  node = static_cast<Node>(f.id - 0x700u);
+  node = static_cast<Node>(f.id - dbc::kHeartbeatBase);
   const bool fd = p == Profile::kFd;
   switch (node) {
     case Node::kFc:

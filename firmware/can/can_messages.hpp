@@ -24,6 +24,7 @@
 #include "can/can_frame.hpp"
 #include "can/can_profile.hpp"
 #include "can/e2e.hpp"
+#include "flexarm_can_dbc.hpp"  // generated from the DBC files: ids, frame and signal metadata
 #include "interfaces.hpp"
 
 namespace flexarm::can {
@@ -33,9 +34,10 @@ const ProfileSpec& profile_spec(Profile p);
 const char* to_string(Profile p);
 bool parse_profile(const char* name, Profile& out);  // "fd" or "classic"
 
-// CANopen-style node ids (heartbeat COB-ID 0x700 + id, TPDO 0x180 + id).
+// CANopen-style node ids (heartbeat COB-ID dbc::kHeartbeatBase + id, state and command frames
+// one of dbc::kPdoFunctionCodes + id).
 enum class Node : std::uint8_t { kFc = 1, kJd1 = 2, kJd2 = 3, kJd3 = 4, kBase = 5, kSgu = 6, kPiezo = 7, kGrip = 8 };
-inline constexpr std::uint32_t heartbeat_id(Node n) { return 0x700u + static_cast<std::uint32_t>(n); }
+inline constexpr std::uint32_t heartbeat_id(Node n) { return dbc::kHeartbeatBase + static_cast<std::uint32_t>(n); }
 enum class NmtState : std::uint8_t { kBootUp = 0, kStopped = 4, kOperational = 5, kPreOperational = 127 };
 // kTickDone: lockstep SIL only, EGSE's "the emulated nodes have answered SYNC k" (ends the
 // flight computer's wait for tick k deterministically, whatever frames were lost).
@@ -45,8 +47,8 @@ enum class RunCommand : std::uint8_t { kStart = 0, kStop = 1, kTickDone = 2 };
 inline constexpr std::uint8_t kStatusClamped = 0x1;    // a value was clamped to its signal range (classical)
 inline constexpr std::uint8_t kStatusNonFinite = 0x2;  // a value was NaN/Inf, sent as 0 (classical)
 
-inline constexpr std::size_t kMaxSampleFrames = 10;   // FD 6, classical 10
-inline constexpr std::size_t kMaxCommandFrames = 3;   // FD 1, classical 3
+inline constexpr std::size_t kMaxSampleFrames = dbc::kMaxSampleFrames;    // FD 6, classical 10
+inline constexpr std::size_t kMaxCommandFrames = dbc::kMaxCommandFrames;  // FD 1, classical 3
 std::size_t sample_frame_count(Profile p);
 std::size_t command_frame_count(Profile p);
 // Id of the i-th node frame of a sample / command (i < *_frame_count).

@@ -3,8 +3,18 @@
 #include <cmath>
 #include <cstdio>
 
+#include "flexarm_can_dbc.hpp"  // generated from the DBC files: the CANopen-style ids
+
 namespace flexarm::can {
 namespace {
+
+// A heartbeat, state or command frame (function code + node id) of some node: its function code.
+bool is_node_function_code(std::uint32_t code) {
+  if (code == dbc::kHeartbeatBase) return true;
+  for (std::uint32_t pdo : dbc::kPdoFunctionCodes)
+    if (code == pdo) return true;
+  return false;
+}
 
 // SplitMix64 finalizer (as in plant_sil/sensors.cpp): the counter-based generator, so a
 // frame's draw depends on its index alone, never on how many draws came before.
@@ -85,9 +95,8 @@ bool FaultInjectingBus::send(const CanFrame& frame) {
   if (!armed_) return inner_.send(frame);
   if (cfg_.outage_node != 0 && !frame.extended && tick_ >= cfg_.outage_start_tick &&
       tick_ - cfg_.outage_start_tick < cfg_.outage_ticks) {
-    const std::uint32_t node = frame.id & 0x7Fu;
-    const std::uint32_t fn = frame.id & ~0x7Fu;
-    if (node == cfg_.outage_node && (fn == 0x180u || fn == 0x280u || fn == 0x380u || fn == 0x700u)) {
+    const std::uint32_t node = frame.id & dbc::kNodeIdMask;
+    if (node == cfg_.outage_node && is_node_function_code(frame.id & ~dbc::kNodeIdMask)) {
       ++counters_.outage;
       return true;  // the node is silent
     }

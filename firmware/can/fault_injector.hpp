@@ -31,7 +31,8 @@ struct FaultConfig {
   double duplicate_rate = 0.0;  // frame sent twice
   std::uint64_t seed = 1;
   // A node falls silent: every frame of node outage_node (CANopen id 1..8: its state or
-  // command frames 0x180/0x280/0x380 + id and its heartbeat 0x700 + id; 0: none) is dropped
+  // command frames, function codes dbc::kPdoFunctionCodes + id, and its heartbeat
+  // dbc::kHeartbeatBase + id; 0: none) is dropped
   // in the ticks [outage_start_tick, outage_start_tick + outage_ticks) of the sender's
   // set_tick(). Tests the hold and safe-state logic with an outage of known length.
   std::uint32_t outage_node = 0;
