@@ -10,6 +10,9 @@
 //   encode  --id X [--ext] [--fd] [--brs] [--esi] [--data HEX] [--timestamp T] [--channel C]
 //           Prints the python-can datagram of a frame as hex.
 //   decode  Reads hex datagrams, one per line, from stdin; prints one JSON verdict per line.
+//   pack    --profile fd|classic [--ticks N]
+//           No bus: per tick k, one JSON line with the sample and command of send and the frames
+//           pack_sample and pack_command make of them (id, fd, data as hex), in order.
 //   budget  --profile fd|classic [--nominal BPS] [--data BPS] [--rate HZ]
 //           Prints the per-frame bit and time budget and the bus load (markdown).
 
@@ -129,6 +132,17 @@ void print_command(const char* key, const ActuatorCommand& c) {
       static_cast<int>(c.mode));
 }
 
+void print_frames(const CanFrame* frames, std::size_t n) {
+  std::printf("\"frames\": [");
+  for (std::size_t i = 0; i < n; ++i) {
+    std::printf("%s{\"id\": %u, \"fd\": %s, \"data\": \"", i ? ", " : "", frames[i].id,
+                frames[i].fd ? "true" : "false");
+    for (std::size_t b = 0; b < frames[i].len; ++b) std::printf("%02x", frames[i].data[b]);
+    std::printf("\"}");
+  }
+  std::printf("]");
+}
+
 void sleep_us(long long us) {
   if (us <= 0) return;
   timespec ts{static_cast<time_t>(us / 1000000), static_cast<long>((us % 1000000) * 1000)};
@@ -183,6 +197,28 @@ int cmd_send(const Args& a) {
   send(f);
   std::printf("{\"sent\": %llu, \"send_errors\": %llu}\n", static_cast<unsigned long long>(sent),
               static_cast<unsigned long long>(bus.stats().send_errors));
+  return 0;
+}
+
+int cmd_pack(const Args& a) {
+  const Profile p = profile_of(a);
+  const long long ticks = a.num("--ticks", 10);
+  E2eTx tx(p);
+  for (long long k = 0; k < ticks; ++k) {
+    const SensorSample s = sample_at(k);
+    const ActuatorCommand c = command_at(k);
+    CanFrame frames[kMaxSampleFrames + kMaxCommandFrames];
+    const std::size_t ns = pack_sample(p, s, tx, frames, kMaxSampleFrames);
+    const std::size_t nc = pack_command(p, c, tx, frames + ns, kMaxCommandFrames);
+    if (ns == 0 || nc == 0) die("pack_sample / pack_command");
+    std::printf("{\"tick\": %lld, ", k);
+    print_sample("sample", s);
+    std::printf(", ");
+    print_command("command", c);
+    std::printf(", ");
+    print_frames(frames, ns + nc);
+    std::printf("}\n");
+  }
   return 0;
 }
 
@@ -388,7 +424,7 @@ int cmd_budget(const Args& a) {
 
 int main(int argc, char** argv) {
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0) {
-    std::printf("usage: flexarm_can_probe send|recv|encode|decode|budget [options] (see the source header)\n");
+    std::printf("usage: flexarm_can_probe send|recv|encode|decode|pack|budget [options] (see the source header)\n");
     return argc < 2 ? 2 : 0;
   }
   Args a;
@@ -398,6 +434,7 @@ int main(int argc, char** argv) {
   if (cmd == "recv") return cmd_recv(a);
   if (cmd == "encode") return cmd_encode(a);
   if (cmd == "decode") return cmd_decode();
+  if (cmd == "pack") return cmd_pack(a);
   if (cmd == "budget") return cmd_budget(a);
   die("unknown subcommand " + cmd);
 }

@@ -449,9 +449,8 @@ def _render_tx(p: str, m: Any) -> List[str]:
     for s in value_signals(m):
         sn = camel_to_snake_case(s.name)
         out.append(f"  m.{sn} = {c}_{sn}_encode(e(v.{signal_field(s)}, {spec}::{s.name}));")
-    out += ["  m.status = e.status;", f"  return finish({c}_pack, m, {spec}::kId, {str(bool(m.is_fd)).lower()}, tx, f);",
-            "}"]
-    return out
+    fd = str(bool(m.is_fd)).lower()
+    return out + ["  m.status = e.status;", f"  return finish({c}_pack, m, {spec}::kId, {fd}, tx, f);", "}"]
 
 
 def _render_rx(p: str, m: Any) -> List[str]:
