@@ -34,9 +34,10 @@ const ProfileSpec& profile_spec(Profile p);
 const char* to_string(Profile p);
 bool parse_profile(const char* name, Profile& out);  // "fd" or "classic"
 
-// CANopen-style node ids (heartbeat COB-ID dbc::kHeartbeatBase + id, state and command frames
-// one of dbc::kPdoFunctionCodes + id).
-enum class Node : std::uint8_t { kFc = 1, kJd1 = 2, kJd2 = 3, kJd3 = 4, kBase = 5, kSgu = 6, kPiezo = 7, kGrip = 8 };
+// CANopen-style node ids, the NodeIds of the DBC (kFc = 1, kJd1..3, kBase, kSgu, kPiezo, kGrip =
+// 8): heartbeat COB-ID dbc::kHeartbeatBase + id, state and command frames one of
+// dbc::kPdoFunctionCodes + id.
+using Node = dbc::Node;
 inline constexpr std::uint32_t heartbeat_id(Node n) { return dbc::kHeartbeatBase + static_cast<std::uint32_t>(n); }
 enum class NmtState : std::uint8_t { kBootUp = 0, kStopped = 4, kOperational = 5, kPreOperational = 127 };
 // kTickDone: lockstep SIL only, EGSE's "the emulated nodes have answered SYNC k" (ends the

@@ -140,6 +140,8 @@ def test_the_ids_the_cpp_names_follow_the_canopen_scheme(dbs: Dict[str, Any], tm
     assert ids.pdo_function_codes == [0x180, 0x280, 0x380]
     header = can_dbc.render_header()
     assert "kSyncId = 0x080u;" in header and "kPdoFunctionCodes[] = {0x180u, 0x280u, 0x380u};" in header
+    assert "enum class Node : std::uint8_t { kFc = 1, kJd1 = 2, kJd2 = 3, kJd3 = 4, kBase = 5, kSgu = 6, " \
+           "kPiezo = 7, kGrip = 8 };" in header
     moved = dict(dbs, classic=_edited(tmp_path, "classic", "BA_ \"NodeId\" BU_ GRIP 8;", "BA_ \"NodeId\" BU_ GRIP 9;"))
     assert any("HB_GRIP: id is not a function code + the NodeId of GRIP" in x for x in can_dbc.bus_ids(moved)[1])
 

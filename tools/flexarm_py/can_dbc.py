@@ -315,6 +315,7 @@ class BusIds:
     run_control: int
     heartbeat_base: int             # heartbeat of node n: heartbeat_base + n
     pdo_function_codes: List[int]   # state / command frames of node n: code + n
+    nodes: Dict[str, int]           # NodeId of the DBC nodes that have one
 
 
 def _node_ids(db: Any) -> Dict[str, int]:
@@ -322,28 +323,35 @@ def _node_ids(db: Any) -> Dict[str, int]:
             if n.dbc is not None and "NodeId" in n.dbc.attributes}
 
 
+def is_heartbeat(message: Any) -> bool:
+    """The heartbeat of a node: the frame HB_<node> sent by that node."""
+    return bool(message.name == f"HB_{message.senders[0]}")
+
+
 def bus_ids(dbs: Dict[str, Any]) -> Tuple[BusIds, List[str]]:
     """The shared ids of both profiles and where a heartbeat or a state / command frame is not
-    function code + NodeId of its sender (one heartbeat base for all nodes)."""
+    function code + NodeId of its sender (one heartbeat base for all nodes, the same NodeIds in
+    both profiles)."""
     problems: List[str] = []
+    if _node_ids(dbs["fd"]) != _node_ids(dbs["classic"]):
+        problems.append("NodeId: the profiles give the nodes different ids")
     bases: Set[int] = set()
     codes: Set[int] = set()
     for p, db in dbs.items():
         nodes = _node_ids(db)
         for m in db.messages:
             sender = m.senders[0]
-            is_heartbeat = m.name == f"HB_{sender}"
-            if not is_heartbeat and not frame_carrier(m):
+            if not is_heartbeat(m) and not frame_carrier(m):
                 continue
             code = m.frame_id - nodes.get(sender, 0)
-            (bases if is_heartbeat else codes).add(code)
+            (bases if is_heartbeat(m) else codes).add(code)
             if nodes.get(sender, 0) == 0 or code % (1 << NODE_ID_BITS) != 0:
                 problems.append(f"{PROFILES[p].name}: {m.name}: id is not a function code + the NodeId of {sender}")
     if len(bases) != 1:
         problems.append("heartbeats: not one base id (base + NodeId) for every node of both profiles")
     fd = dbs["fd"]
     ids = BusIds(fd.get_message_by_name("SYNC").frame_id, fd.get_message_by_name("RUN_CONTROL").frame_id,
-                 min(bases, default=0), sorted(codes))
+                 min(bases, default=0), sorted(codes), _node_ids(fd))
     return ids, problems
 
 
@@ -375,7 +383,10 @@ def _render_shared(dbs: Dict[str, Any], ids: BusIds) -> List[str]:
     def most(carrier: str) -> int:
         return max(sum(frame_carrier(m) == carrier for m in db.messages) for db in dbs.values())
     codes = ", ".join(f"0x{c:03X}u" for c in ids.pdo_function_codes)
-    return ["// CANopen-style ids of both profiles: heartbeat kHeartbeatBase + node id, the state and",
+    nodes = ", ".join(f"k{name.capitalize()} = {n}" for name, n in sorted(ids.nodes.items(), key=lambda x: x[1]))
+    return ["// The CANopen-style node ids (NodeId of the DBC nodes).",
+            f"enum class Node : std::uint8_t {{ {nodes} }};",
+            "// CANopen-style ids of both profiles: heartbeat kHeartbeatBase + node id, the state and",
             "// command frames of a node one of kPdoFunctionCodes + node id (kNodeIdMask).",
             f"inline constexpr std::uint32_t kSyncId = 0x{ids.sync:03X}u;",
             f"inline constexpr std::uint32_t kRunControlId = 0x{ids.run_control:03X}u;",
@@ -472,7 +483,12 @@ def _render_rx(p: str, m: Any) -> List[str]:
 
 
 def _render_tables(p: str, db: Any) -> List[str]:
-    out: List[str] = []
+    out = [f"const HeartbeatDef k{p.capitalize()}Heartbeats[] = {{"]
+    for m in db.messages:
+        if is_heartbeat(m):
+            c, _, spec = _c_names(p, m)
+            out.append(f"    {{{spec}::kId, hb_tx<{c}_t, {c}_pack>, hb_rx<{c}_t, {c}_unpack>}},")
+    out.append("};")
     for carrier, table in zip(CARRIERS, ("Sample", "Command")):
         out.append(f"const FrameDef<{carrier}> k{p.capitalize()}{table}[] = {{")
         for m in db.messages:
@@ -486,9 +502,9 @@ def _render_tables(p: str, db: Any) -> List[str]:
 def render_frames() -> str:
     """The C++ between SensorSample / ActuatorCommand and the cantools codec, frame by frame:
     a pack (tx) and an unpack (rx) function per carrying frame and the tables kFdSample,
-    kFdCommand, kClassicSample, kClassicCommand (frames in DBC order). Included by
-    firmware/can/can_messages.cpp, whose helpers (Encode, Decode, Meta, FrameDef, finish, low16,
-    mode_bits) it uses."""
+    kFdCommand, kClassicSample, kClassicCommand (frames in DBC order), and the heartbeat tables
+    kFdHeartbeats, kClassicHeartbeats. Included by firmware/can/can_messages.cpp, whose helpers
+    (Encode, Decode, Meta, FrameDef, HeartbeatDef, hb_tx, hb_rx, finish, low16, mode_bits) it uses."""
     dbs, _ = checked_databases()
     out = _generated_banner("SensorSample / ActuatorCommand <-> frames") + [
         "// Included by can_messages.cpp inside its anonymous namespace.", ""]
