@@ -119,8 +119,8 @@ bool hb_rx(const CanFrame& f, NmtState& st, std::uint8_t& status) {
 // A node's heartbeat: its id, encoder and decoder.
 struct HeartbeatDef {
   std::uint32_t id;
-  bool (*tx)(std::uint32_t id, bool fd, NmtState st, std::uint8_t status, E2eTx& tx, CanFrame& f);
-  bool (*rx)(const CanFrame& f, NmtState& st, std::uint8_t& status);
+  bool (*tx)(std::uint32_t, bool, NmtState, std::uint8_t, E2eTx&, CanFrame&);  // hb_tx<...>
+  bool (*rx)(const CanFrame&, NmtState&, std::uint8_t&);                       // hb_rx<...>
 };
 
 // The encoder and decoder of every such frame and the tables kFdSample, kFdCommand,
