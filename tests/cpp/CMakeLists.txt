@@ -33,7 +33,7 @@ flexarm_gtest(test_onboard_model SOURCES test_onboard_model.cpp LIBS flexarm_con
 flexarm_gtest(test_closed_loop SOURCES test_closed_loop.cpp LIBS flexarm_closed_loop)
 target_compile_definitions(test_closed_loop PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-# Virtual CAN transport (firmware/can, docs/can.md).
+# Virtual CAN transport (firmware/drivers/can, docs/can.md).
 flexarm_gtest(test_can_e2e SOURCES test_can_e2e.cpp LIBS flexarm_can)
 flexarm_gtest(test_can_bus_timing SOURCES test_can_bus_timing.cpp LIBS flexarm_can)
 flexarm_gtest(test_can_messages SOURCES test_can_messages.cpp LIBS flexarm_can)

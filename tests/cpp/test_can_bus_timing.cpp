@@ -1,4 +1,4 @@
-// Bus timing (firmware/can/bus_timing.*): frame bit counts with and without worst-case stuffing,
+// Bus timing (firmware/drivers/can/bus_timing.*): frame bit counts with and without worst-case stuffing,
 // the bus load of both profiles from their DBC metadata, and the pacer.
 
 #include <gtest/gtest.h>

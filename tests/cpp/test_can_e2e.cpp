@@ -1,4 +1,4 @@
-// E2E protection (firmware/can/e2e.*): CRC-8 SAE J1850 against the AUTOSAR test vectors, the
+// E2E protection (firmware/drivers/can/e2e.*): CRC-8 SAE J1850 against the AUTOSAR test vectors, the
 // data id folded into the CRC, and every receiver verdict with its counter.
 
 #include <gtest/gtest.h>

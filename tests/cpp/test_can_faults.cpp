@@ -1,4 +1,4 @@
-// The fault-injecting CAN bus decorator (firmware/can/fault_injector.*): each fault alone, exempt
+// The fault-injecting CAN bus decorator (firmware/drivers/can/fault_injector.*): each fault alone, exempt
 // ids, the observed rates of a mixed configuration, determinism in (seed, stream, n), the delay
 // queue's overflow, inner send failures, forwarding, and validate().
 

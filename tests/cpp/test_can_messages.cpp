@@ -1,5 +1,5 @@
 // SensorSample / ActuatorCommand <-> the node and command frames of both profiles
-// (firmware/can/can_messages.*), through the cantools-generated codec, with E2E.
+// (firmware/drivers/can/can_messages.*), through the cantools-generated codec, with E2E.
 //
 // Quantization (round trip x -> frame -> x'), stated per field:
 //   FD profile, every field: IEEE float32, x' == (double)(float)x, |x' - x| <= 2^-24 |x|

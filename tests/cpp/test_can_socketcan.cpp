@@ -1,4 +1,4 @@
-// SocketCAN backend (firmware/can/socketcan_bus.*). The development machines' kernel has no
+// SocketCAN backend (firmware/drivers/can/socketcan_bus.*). The development machines' kernel has no
 // SocketCAN (socket(AF_CAN) fails with EAFNOSUPPORT): there the error path is tested and the
 // loopback test skips with that reason; where AF_CAN and vcan0 exist the loopback test runs.
 

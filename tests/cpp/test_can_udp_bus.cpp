@@ -1,4 +1,4 @@
-// python-can's udp_multicast datagram (firmware/can/udp_multicast_bus.*): the encoder writes
+// python-can's udp_multicast datagram (firmware/drivers/can/udp_multicast_bus.*): the encoder writes
 // python-can's bytes, the decoder accepts what python-can sends and rejects (with a reason)
 // what it rejects, without crashing on garbage; and the socket backend, where a multicast route
 // exists (tests/py/test_can_interop.py runs these inside a private network namespace).

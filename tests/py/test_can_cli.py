@@ -44,10 +44,10 @@ def test_help_of_every_subcommand() -> None:
 def test_dbc_prints_the_path() -> None:
     r = flexarm("can", "dbc")
     assert r.returncode == 0
-    assert Path(r.stdout.strip()) == REPO / "firmware" / "can" / "flexarm.dbc"
+    assert Path(r.stdout.strip()) == REPO / "firmware" / "drivers" / "can" / "flexarm.dbc"
     assert Path(r.stdout.strip()).is_file()
     r = flexarm("can", "dbc", "--profile", "classic")
-    assert Path(r.stdout.strip()) == REPO / "firmware" / "can" / "flexarm_classic.dbc"
+    assert Path(r.stdout.strip()) == REPO / "firmware" / "drivers" / "can" / "flexarm_classic.dbc"
 
 
 def _frames() -> List[Any]:

@@ -1,4 +1,4 @@
-"""The C++ udp_multicast datagram codec (firmware/can/udp_multicast_bus.cpp) against python-can
+"""The C++ udp_multicast datagram codec (firmware/drivers/can/udp_multicast_bus.cpp) against python-can
 4.6.1 itself, without a network: the bytes the C++ encoder writes are python-can's
 pack_message bytes, and over a corpus of valid, malformed and odd datagrams the C++ decoder
 accepts exactly what python-can's receive path (unpack_message(check=True)) accepts, except

@@ -1,7 +1,7 @@
 """The CAN frames of a SIL run over CAN (`tools/flexarm run --transport can`), logged by the
 plant on FLEXARM_CAN, exported with `tools/flexarm can export` to .blf and .asc and read back
 with python-can's readers; and the interop check: the frames the C++ sent decode with cantools
-and firmware/can/flexarm.dbc to exactly the samples and commands of the same log (float32 on
+and firmware/drivers/can/flexarm.dbc to exactly the samples and commands of the same log (float32 on
 the wire, widened to double in the log), every frame's E2E CRC verifies and the rolling
 counters advance by one per id. Plus the errors of `can export`.
 

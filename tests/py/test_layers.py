@@ -32,7 +32,7 @@ CORE_STD = {"cmath", "cstdint", "cstddef", "cstring", "cfloat", "climits", "limi
             "array", "utility", "algorithm"}
 # Generated headers and where they belong.
 GENERATED = {"avsc_gain_generated.hpp": "core/control", "flexarm_can_dbc.hpp": "drivers",
-             "flexarm.h": "drivers", "flexarm_classic.h": "drivers"}
+             "flexarm_can_frames.inc": "drivers", "flexarm.h": "drivers", "flexarm_classic.h": "drivers"}
 
 
 def layer_of_file(path: Path) -> str:

@@ -356,7 +356,7 @@ def test_a_python_can_script_in_the_run_namespace_sees_the_run(tmp_path: Path) -
         script = tmp_path / "listen.py"
         script.write_text(LISTENER)
         p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(script),
-                              str(REPO / "firmware" / "can" / "flexarm.dbc")],
+                              str(REPO / "firmware" / "drivers" / "can" / "flexarm.dbc")],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
         run = flexarm_run(tmp_path / "run", "--transport", "can", "--clock", "realtime", "--duration", "2.5",

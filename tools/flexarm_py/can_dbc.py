@@ -1,20 +1,24 @@
-"""The CAN bus description (firmware/can/*.dbc) on the Python side: paths, loading, the
+"""The CAN bus description (firmware/drivers/can/*.dbc) on the Python side: paths, loading, the
 invariants the firmware relies on, the E2E CRC, decoding of frames for the tools, and the
-C++ header of frame and signal metadata that the build generates from the DBC files.
+C++ that the build generates from the DBC files.
 
 The DBC files are the single source of the frame layout (docs/can.md): the firmware and the
-plant pack and unpack with C code that `cantools generate_c_source` generates from them, and
-the metadata the C code does not carry (E2E data ids, cycle times in ticks, heartbeat slots,
-bit rates, signal ranges) reaches the C++ through `render_header`.
+plant pack and unpack with C code that `cantools generate_c_source` generates from them; the
+metadata the C code does not carry (ids, E2E data ids, cycle times in ticks, heartbeat slots,
+bit rates, signal ranges) reaches the C++ through `render_header`, and which SensorSample /
+ActuatorCommand field (firmware/core/interfaces.hpp) each signal carries (attributes FlexarmCarries
+on the frames, FlexarmField on the signals) through `render_frames`, the C++ between the
+structs and the codec. SIGNAL_FIELDS and COMMAND_FRAMES are read from the same attributes.
 
 Top level: standard library only (cantools is imported where it is used).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Union
+from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Set, Tuple, TypeVar, Union
 
 from .paths import REPO
 
@@ -28,39 +32,13 @@ FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
 DEFAULT_GROUP = "239.74.163.2"
 DEFAULT_PORT = 43113
 
-#: The SensorSample / ActuatorCommand field (firmware/interfaces.hpp) each physical signal carries,
-#: per profile and frame (firmware/can/can_messages.cpp implements the same mapping).
-SIGNAL_FIELDS: Dict[str, Dict[str, Dict[str, str]]] = {
-    "fd": {
-        "JD1_STATE": {"Angle": "joint_angle[0]", "Rate": "joint_rate[0]"},
-        "JD2_STATE": {"Angle": "joint_angle[1]", "Rate": "joint_rate[1]"},
-        "JD3_STATE": {"Angle": "joint_angle[2]", "Rate": "joint_rate[2]"},
-        "BASE_STATE": {"PosX": "base_pose[0]", "PosY": "base_pose[1]", "Att": "base_pose[2]",
-                       "VelX": "base_rate[0]", "VelY": "base_rate[1]", "AttRate": "base_rate[2]"},
-        "SGU_STATE": {"Eta1": "modal_coord[0]", "Eta2": "modal_coord[1]", "Eta1Rate": "modal_rate[0]",
-                      "Eta2Rate": "modal_rate[1]"},
-        "GRIP_STATE": {"ContactForce": "grip_force_N", "HookPos": "hook_pos_m", "HookRate": "hook_rate_mps"},
-        "ACT_CMD": {"Tau1": "tau_Nm[0]", "Tau2": "tau_Nm[1]", "Tau3": "tau_Nm[2]", "Fm1": "fm_N[0]",
-                    "Fm2": "fm_N[1]", "Uj": "uj_N"},
-    },
-    "classic": {
-        "JD1_STATE": {"Angle": "joint_angle[0]", "Rate": "joint_rate[0]"},
-        "JD2_STATE": {"Angle": "joint_angle[1]", "Rate": "joint_rate[1]"},
-        "JD3_STATE": {"Angle": "joint_angle[2]", "Rate": "joint_rate[2]"},
-        "BASE_POS": {"PosX": "base_pose[0]", "PosY": "base_pose[1]"},
-        "BASE_ATT": {"Att": "base_pose[2]", "AttRate": "base_rate[2]"},
-        "BASE_VEL": {"VelX": "base_rate[0]", "VelY": "base_rate[1]"},
-        "SGU_ETA": {"Eta1": "modal_coord[0]", "Eta2": "modal_coord[1]"},
-        "SGU_RATE": {"Eta1Rate": "modal_rate[0]", "Eta2Rate": "modal_rate[1]"},
-        "GRIP_STATE": {"ContactForce": "grip_force_N", "HookRate": "hook_rate_mps"},
-        "GRIP_HOOK": {"HookPos": "hook_pos_m"},
-        "CMD_TAU12": {"Tau1": "tau_Nm[0]", "Tau2": "tau_Nm[1]"},
-        "CMD_TAU3_UJ": {"Tau3": "tau_Nm[2]", "Uj": "uj_N"},
-        "CMD_FM": {"Fm1": "fm_N[0]", "Fm2": "fm_N[1]"},
-    },
-}
-#: The frames that carry the actuator command (the others of SIGNAL_FIELDS carry the sample).
-COMMAND_FRAMES = {"fd": ("ACT_CMD",), "classic": ("CMD_TAU12", "CMD_TAU3_UJ", "CMD_FM")}
+#: Signals of the state and command frames that are protocol rather than values: the E2E header,
+#: the encoding status, the actuator mode and the low bits of the tick.
+PROTOCOL_SIGNALS = ("Crc", "Counter", "Status", "Mode", "TickLow")
+#: Values of the frame attribute FlexarmCarries: the struct (firmware/core/interfaces.hpp) whose fields
+#: the frame's signals carry (attribute FlexarmField per signal, e.g. "joint_angle[0]").
+CARRIERS = ("SensorSample", "ActuatorCommand")
+INTERFACES: Path = REPO / "firmware" / "core" / "interfaces.hpp"
 
 
 def dbc_path(profile: str = "fd") -> Path:
@@ -74,7 +52,7 @@ def load(profile: str = "fd", path: Optional[Path] = None) -> Any:
     return cantools.database.load_file(str(path or PROFILES[profile]), strict=True)
 
 
-# --- E2E (same definition as firmware/can/e2e.cpp) ---------------------------------------------
+# --- E2E (same definition as firmware/drivers/can/e2e.cpp) ---------------------------------------------
 
 def _crc8_table() -> List[int]:
     table = []
@@ -202,7 +180,7 @@ def check_database(profile: str, db: Any) -> List[str]:
     ids = [data_id(m) for m in db.messages if "E2E_DataID" in m.dbc.attributes]
     if len(ids) != len(set(ids)):
         problems.append(f"{PROFILES[profile].name}: E2E data ids not unique")
-    return problems
+    return problems + check_fields(profile, db)
 
 
 def check_common_frames(fd_db: Any, classic_db: Any) -> List[str]:
@@ -221,53 +199,322 @@ def check_common_frames(fd_db: Any, classic_db: Any) -> List[str]:
     return problems
 
 
-# --- the generated C++ header ---------------------------------------------------------------
+# --- what the frames carry: SensorSample / ActuatorCommand fields -------------------------------
+
+def frame_carrier(message: Any) -> str:
+    """The struct whose fields a frame carries (attribute FlexarmCarries), "" for the other frames."""
+    return str(_msg_attr(message, "FlexarmCarries", ""))
+
+
+def signal_field(signal: Any) -> str:
+    """The field a signal carries (attribute FlexarmField, e.g. "joint_angle[0]"), "" if none."""
+    attrs = signal.dbc.attributes if signal.dbc is not None else {}
+    return str(attrs["FlexarmField"].value) if "FlexarmField" in attrs else ""
+
+
+def value_signals(message: Any) -> List[Any]:
+    """The signals of a carrying frame that hold a field's value (all but PROTOCOL_SIGNALS)."""
+    return [s for s in message.signals if s.name not in PROTOCOL_SIGNALS] if frame_carrier(message) else []
+
+
+def struct_fields(struct: str) -> List[str]:
+    """The physical (double) fields of a struct of firmware/core/interfaces.hpp, element by element
+    ("joint_angle[0]"), in declaration order, without t_s (not transmitted: tick / rate)."""
+    body = re.search(r"struct " + struct + r" \{(.*?)\n\};", INTERFACES.read_text(), re.S)
+    if body is None:
+        raise ValueError(f"struct {struct} not found in {INTERFACES.name}")
+    out: List[str] = []
+    for m in re.finditer(r"^\s*double (\w+)(?:\[(\d+)\])?", body.group(1), re.M):
+        if m.group(1) != "t_s":
+            out += [f"{m.group(1)}[{i}]" for i in range(int(m.group(2)))] if m.group(2) else [m.group(1)]
+    return out
+
+
+def _signal_fields_of(profile: str) -> Dict[str, Dict[str, str]]:
+    return {m.name: {s.name: signal_field(s) for s in value_signals(m)}
+            for m in load(profile).messages if frame_carrier(m)}
+
+
+def _command_frames_of(profile: str) -> Tuple[str, ...]:
+    return tuple(m.name for m in load(profile).messages if frame_carrier(m) == "ActuatorCommand")
+
+
+_V = TypeVar("_V")
+
+
+class _PerProfile(Mapping[str, _V]):
+    """profile -> value, read from the profile's DBC file at first use (so that importing this
+    module needs no cantools)."""
+
+    def __init__(self, make: Callable[[str], _V]) -> None:
+        self._make = make
+        self._cache: Dict[str, _V] = {}
+
+    def __getitem__(self, profile: str) -> _V:
+        if profile not in PROFILES:
+            raise KeyError(profile)
+        if profile not in self._cache:
+            self._cache[profile] = self._make(profile)
+        return self._cache[profile]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(PROFILES)
+
+    def __len__(self) -> int:
+        return len(PROFILES)
+
+
+#: profile -> frame -> signal -> the field it carries, for the frames that carry the sample or
+#: the command (FlexarmCarries), in DBC order: the FlexarmField attributes of the DBC files.
+SIGNAL_FIELDS: Mapping[str, Dict[str, Dict[str, str]]] = _PerProfile(_signal_fields_of)
+#: profile -> the frames that carry the actuator command (the others of SIGNAL_FIELDS: the sample).
+COMMAND_FRAMES: Mapping[str, Tuple[str, ...]] = _PerProfile(_command_frames_of)
+
+
+def _check_frame_fields(where: str, m: Any, valid: Dict[str, List[str]]) -> List[str]:
+    carrier = frame_carrier(m)
+    if carrier and carrier not in CARRIERS:
+        return [f"{where}: FlexarmCarries {carrier!r} is none of {', '.join(CARRIERS)}"]
+    names = {s.name for s in m.signals}
+    values = {s.name for s in value_signals(m)}
+    problems = [f"{where}.{s.name}: FlexarmField on a signal that carries no field"
+                for s in m.signals if signal_field(s) and s.name not in values]
+    for s in value_signals(m):
+        if signal_field(s) not in valid[carrier]:
+            problems.append(f"{where}.{s.name}: FlexarmField {signal_field(s)!r} is not a field of {carrier}")
+    if carrier and "Status" not in names:
+        problems.append(f"{where}: a frame that carries {carrier} needs a Status signal")
+    if "Mode" in names and carrier != "ActuatorCommand":
+        problems.append(f"{where}: only frames that carry ActuatorCommand have a Mode signal")
+    return problems
+
+
+def check_fields(profile: str, db: Any) -> List[str]:
+    """Every value signal of a carrying frame names a field of its struct; together the signals
+    carry every field of SensorSample and ActuatorCommand exactly once."""
+    valid = {c: struct_fields(c) for c in CARRIERS}
+    problems: List[str] = []
+    for m in db.messages:
+        problems += _check_frame_fields(f"{PROFILES[profile].name}: {m.name}", m, valid)
+    for c in CARRIERS:
+        carried = [signal_field(s) for m in db.messages if frame_carrier(m) == c for s in value_signals(m)]
+        if sorted(carried) != sorted(valid[c]):
+            problems.append(f"{PROFILES[profile].name}: the signals do not carry every field of {c} exactly once")
+    return problems
+
+
+# --- the ids the C++ names ---------------------------------------------------------------------
+
+#: CANopen COB-IDs: a function code above a 7-bit node id.
+NODE_ID_BITS = 7
+
+
+@dataclass
+class BusIds:
+    sync: int
+    run_control: int
+    heartbeat_base: int             # heartbeat of node n: heartbeat_base + n
+    pdo_function_codes: List[int]   # state / command frames of node n: code + n
+    nodes: Dict[str, int]           # NodeId of the DBC nodes that have one
+
+
+def _node_ids(db: Any) -> Dict[str, int]:
+    return {n.name: int(n.dbc.attributes["NodeId"].value) for n in db.nodes
+            if n.dbc is not None and "NodeId" in n.dbc.attributes}
+
+
+def is_heartbeat(message: Any) -> bool:
+    """The heartbeat of a node: the frame HB_<node> sent by that node."""
+    return bool(message.name == f"HB_{message.senders[0]}")
+
+
+def bus_ids(dbs: Dict[str, Any]) -> Tuple[BusIds, List[str]]:
+    """The shared ids of both profiles and where a heartbeat or a state / command frame is not
+    function code + NodeId of its sender (one heartbeat base for all nodes, the same NodeIds in
+    both profiles)."""
+    problems: List[str] = []
+    if _node_ids(dbs["fd"]) != _node_ids(dbs["classic"]):
+        problems.append("NodeId: the profiles give the nodes different ids")
+    bases: Set[int] = set()
+    codes: Set[int] = set()
+    for p, db in dbs.items():
+        nodes = _node_ids(db)
+        for m in db.messages:
+            sender = m.senders[0]
+            if not is_heartbeat(m) and not frame_carrier(m):
+                continue
+            code = m.frame_id - nodes.get(sender, 0)
+            (bases if is_heartbeat(m) else codes).add(code)
+            if nodes.get(sender, 0) == 0 or code % (1 << NODE_ID_BITS) != 0:
+                problems.append(f"{PROFILES[p].name}: {m.name}: id is not a function code + the NodeId of {sender}")
+    if len(bases) != 1:
+        problems.append("heartbeats: not one base id (base + NodeId) for every node of both profiles")
+    fd = dbs["fd"]
+    ids = BusIds(fd.get_message_by_name("SYNC").frame_id, fd.get_message_by_name("RUN_CONTROL").frame_id,
+                 min(bases, default=0), sorted(codes), _node_ids(fd))
+    return ids, problems
+
+
+# --- the generated C++ -------------------------------------------------------------------------
 
 def _cxx_double(x: float) -> str:
     r = repr(float(x))
     return r if ("e" in r or "." in r or "inf" in r or "nan" in r) else r + ".0"
 
 
-def render_header() -> str:
-    """C++ metadata of both profiles (frames and signals), for firmware/can (can_profile.hpp types)."""
+def checked_databases() -> Tuple[Dict[str, Any], BusIds]:
+    """Both profiles' databases and their shared ids, or FlexarmError if a DBC check fails."""
     dbs = {p: load(p) for p in PROFILES}
-    problems = [x for p, db in dbs.items() for x in check_database(p, db)]
+    ids, problems = bus_ids(dbs)
+    problems += [x for p, db in dbs.items() for x in check_database(p, db)]
     problems += check_common_frames(dbs["fd"], dbs["classic"])
     if problems:
         from .errors import FlexarmError
         raise FlexarmError("DBC check failed:\n  " + "\n  ".join(problems))
-    out = ["// Generated by `tools/flexarm can codegen` from firmware/can/flexarm.dbc and",
-           "// firmware/can/flexarm_classic.dbc. Do not edit: change the DBC files.",
-           "#pragma once", "", "#include <cstddef>", "", '#include "drivers/can/can_profile.hpp"', "",
-           "namespace flexarm::can::dbc {", ""]
+    return dbs, ids
+
+
+def _generated_banner(what: str) -> List[str]:
+    return [f"// {what}.", "// Generated by `tools/flexarm can codegen` from firmware/drivers/can/flexarm.dbc and",
+            "// firmware/drivers/can/flexarm_classic.dbc. Do not edit: change the DBC files."]
+
+
+def _render_shared(dbs: Dict[str, Any], ids: BusIds) -> List[str]:
+    def most(carrier: str) -> int:
+        return max(sum(frame_carrier(m) == carrier for m in db.messages) for db in dbs.values())
+    codes = ", ".join(f"0x{c:03X}u" for c in ids.pdo_function_codes)
+    nodes = ", ".join(f"k{name.capitalize()} = {n}" for name, n in sorted(ids.nodes.items(), key=lambda x: x[1]))
+    return ["// The CANopen-style node ids (NodeId of the DBC nodes).",
+            f"enum class Node : std::uint8_t {{ {nodes} }};",
+            "// CANopen-style ids of both profiles: heartbeat kHeartbeatBase + node id, the state and",
+            "// command frames of a node one of kPdoFunctionCodes + node id (kNodeIdMask).",
+            f"inline constexpr std::uint32_t kSyncId = 0x{ids.sync:03X}u;",
+            f"inline constexpr std::uint32_t kRunControlId = 0x{ids.run_control:03X}u;",
+            f"inline constexpr std::uint32_t kHeartbeatBase = 0x{ids.heartbeat_base:03X}u;",
+            f"inline constexpr std::uint32_t kPdoFunctionCodes[] = {{{codes}}};",
+            f"inline constexpr std::uint32_t kNodeIdMask = 0x{(1 << NODE_ID_BITS) - 1:02X}u;",
+            "// Frames of a sample / of a command, the most of both profiles.",
+            f"inline constexpr std::size_t kMaxSampleFrames = {most('SensorSample')};",
+            f"inline constexpr std::size_t kMaxCommandFrames = {most('ActuatorCommand')};", ""]
+
+
+def _render_profile(p: str, db: Any) -> List[str]:
+    info = profile_info(p, db)
+    out = [f"namespace {p} {{", "", "inline constexpr FrameSpec kFrames[] = {"]
+    for f in info.frames:
+        out.append(f'    {{0x{f.id:03X}u, "{f.name}", {f.length}u, {str(f.fd).lower()}, {str(f.brs).lower()}, '
+                   f'{f.cycle_ms}u, {f.period_ticks}u, {f.slot_ticks}u, 0x{f.data_id:04X}u, "{f.sender}"}},')
+    out.append("};")
+    out.append(f'inline constexpr ProfileSpec kProfile{{"{p}", "{info.dbc_file}", {info.tick_rate_hz}u, '
+               f'{info.nominal_bps}u, {info.data_bps}u, kFrames, sizeof(kFrames) / sizeof(kFrames[0])}};')
+    out.append("")
+    for m in db.messages:
+        out.append(f"namespace {m.name} {{")
+        out.append(f"inline constexpr std::uint32_t kId = 0x{m.frame_id:03X}u;")
+        out.append(f"inline constexpr std::uint16_t kDataId = 0x{data_id(m):04X}u;")
+        out.append(f"inline constexpr std::uint8_t kLength = {m.length}u;")
+        for s in m.signals:
+            lo = s.minimum if s.minimum is not None else 0.0
+            hi = s.maximum if s.maximum is not None else 0.0
+            out.append(f'inline constexpr SignalSpec {s.name}{{"{s.name}", {s.start}u, {s.length}u, '
+                       f'{str(s.is_signed).lower()}, {str(s.is_float).lower()}, {_cxx_double(s.scale)}, '
+                       f'{_cxx_double(s.offset)}, {_cxx_double(lo)}, {_cxx_double(hi)}}};')
+        out.append(f"}}  // namespace {m.name}")
+    out += [f"}}  // namespace {p}", ""]
+    return out
+
+
+def render_header() -> str:
+    """C++ metadata of both profiles (shared ids, frames and signals), for firmware/drivers/can
+    (can_profile.hpp types)."""
+    dbs, ids = checked_databases()
+    out = _generated_banner("CAN metadata") + [
+        "#pragma once", "", "#include <cstddef>", "#include <cstdint>", "", '#include "drivers/can/can_profile.hpp"', "",
+        "namespace flexarm::can::dbc {", ""]
+    out += _render_shared(dbs, ids)
     for p, db in dbs.items():
-        info = profile_info(p, db)
-        out.append(f"namespace {p} {{")
-        out.append("")
-        out.append("inline constexpr FrameSpec kFrames[] = {")
-        for f in info.frames:
-            out.append(f'    {{0x{f.id:03X}u, "{f.name}", {f.length}u, {str(f.fd).lower()}, {str(f.brs).lower()}, '
-                       f'{f.cycle_ms}u, {f.period_ticks}u, {f.slot_ticks}u, 0x{f.data_id:04X}u, "{f.sender}"}},')
-        out.append("};")
-        out.append(f'inline constexpr ProfileSpec kProfile{{"{p}", "{info.dbc_file}", {info.tick_rate_hz}u, '
-                   f'{info.nominal_bps}u, {info.data_bps}u, kFrames, sizeof(kFrames) / sizeof(kFrames[0])}};')
-        out.append("")
-        for m in db.messages:
-            out.append(f"namespace {m.name} {{")
-            out.append(f"inline constexpr std::uint32_t kId = 0x{m.frame_id:03X}u;")
-            out.append(f"inline constexpr std::uint16_t kDataId = 0x{data_id(m):04X}u;")
-            out.append(f"inline constexpr std::uint8_t kLength = {m.length}u;")
-            for s in m.signals:
-                lo = s.minimum if s.minimum is not None else 0.0
-                hi = s.maximum if s.maximum is not None else 0.0
-                out.append(f'inline constexpr SignalSpec {s.name}{{"{s.name}", {s.start}u, {s.length}u, '
-                           f'{str(s.is_signed).lower()}, {str(s.is_float).lower()}, {_cxx_double(s.scale)}, '
-                           f'{_cxx_double(s.offset)}, {_cxx_double(lo)}, {_cxx_double(hi)}}};')
-            out.append(f"}}  // namespace {m.name}")
-        out.append(f"}}  // namespace {p}")
-        out.append("")
+        out += _render_profile(p, db)
     out.append("}  // namespace flexarm::can::dbc")
     return "\n".join(out) + "\n"
+
+
+def _c_names(p: str, m: Any) -> Tuple[str, str, str]:
+    """cantools' C prefix of a frame ("flexarm_jd1_state"), the C++ function prefix of the
+    frame ("fd_jd1_state") and the frame's metadata namespace ("dbc::fd::JD1_STATE")."""
+    from cantools.database.can.c_source import camel_to_snake_case
+
+    snake = camel_to_snake_case(m.name)
+    return f"{PROFILES[p].stem}_{snake}", f"{p}_{snake}", f"dbc::{p}::{m.name}"
+
+
+def _render_tx(p: str, m: Any) -> List[str]:
+    from cantools.database.can.c_source import camel_to_snake_case
+
+    c, fn, spec = _c_names(p, m)
+    names = {s.name for s in m.signals}
+    out = [f"bool {fn}_tx(const {frame_carrier(m)}& v, E2eTx& tx, CanFrame& f) {{", f"  {c}_t m{{}};", "  Encode e;"]
+    if "TickLow" in names:
+        out.append("  m.tick_low = low16(v.tick);")
+    if "Mode" in names:
+        out.append("  m.mode = mode_bits(v.mode);")
+    for s in value_signals(m):
+        sn = camel_to_snake_case(s.name)
+        out.append(f"  m.{sn} = {c}_{sn}_encode(e(v.{signal_field(s)}, {spec}::{s.name}));")
+    fd = str(bool(m.is_fd)).lower()
+    return out + ["  m.status = e.status;", f"  return finish({c}_pack, m, {spec}::kId, {fd}, tx, f);", "}"]
+
+
+def _render_rx(p: str, m: Any) -> List[str]:
+    from cantools.database.can.c_source import camel_to_snake_case
+
+    c, fn, spec = _c_names(p, m)
+    names = {s.name for s in m.signals}
+    out = [f"bool {fn}_rx(const CanFrame& f, {frame_carrier(m)}& v, Meta& meta) {{", f"  {c}_t m{{}};",
+           f"  if ({c}_unpack(&m, f.data, f.len) != 0) return false;", "  const Decode d{m.status};"]
+    for s in value_signals(m):
+        sn = camel_to_snake_case(s.name)
+        out.append(f"  v.{signal_field(s)} = d({c}_{sn}_decode(m.{sn}), {spec}::{s.name});")
+    out.append("  meta.status = m.status;")
+    if "TickLow" in names:
+        out += ["  meta.tick_low = m.tick_low;", "  meta.has_tick_low = true;"]
+    if "Mode" in names:
+        out.append("  meta.mode = m.mode;")
+    return out + ["  return true;", "}"]
+
+
+def _render_tables(p: str, db: Any) -> List[str]:
+    out = [f"const HeartbeatDef k{p.capitalize()}Heartbeats[] = {{"]
+    for m in db.messages:
+        if is_heartbeat(m):
+            c, _, spec = _c_names(p, m)
+            out.append(f"    {{{spec}::kId, hb_tx<{c}_t, {c}_pack>, hb_rx<{c}_t, {c}_unpack>}},")
+    out.append("};")
+    for carrier, table in zip(CARRIERS, ("Sample", "Command")):
+        out.append(f"const FrameDef<{carrier}> k{p.capitalize()}{table}[] = {{")
+        for m in db.messages:
+            if frame_carrier(m) == carrier:
+                _, fn, spec = _c_names(p, m)
+                out.append(f"    {{{spec}::kId, {fn}_tx, {fn}_rx}},")
+        out.append("};")
+    return out
+
+
+def render_frames() -> str:
+    """The C++ between SensorSample / ActuatorCommand and the cantools codec, frame by frame:
+    a pack (tx) and an unpack (rx) function per carrying frame and the tables kFdSample,
+    kFdCommand, kClassicSample, kClassicCommand (frames in DBC order), and the heartbeat tables
+    kFdHeartbeats, kClassicHeartbeats. Included by firmware/drivers/can/can_messages.cpp, whose helpers
+    (Encode, Decode, Meta, FrameDef, HeartbeatDef, hb_tx, hb_rx, finish, low16, mode_bits) it uses."""
+    dbs, _ = checked_databases()
+    out = _generated_banner("SensorSample / ActuatorCommand <-> frames") + [
+        "// Included by can_messages.cpp inside its anonymous namespace.", ""]
+    for p, db in dbs.items():
+        for m in db.messages:
+            if frame_carrier(m):
+                out += [f"// {PROFILES[p].name} {m.name}: {frame_carrier(m)}"] + _render_tx(p, m) + _render_rx(p, m)
+                out.append("")
+        out += _render_tables(p, db) + [""]
+    return "\n".join(out)
 
 
 # --- decoding for the tools -------------------------------------------------------------------

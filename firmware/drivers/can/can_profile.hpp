@@ -36,7 +36,7 @@ struct FrameSpec {
 
 struct ProfileSpec {
   const char* name;            // "fd" or "classic"
-  const char* dbc_file;        // file name under firmware/can/
+  const char* dbc_file;        // file name under firmware/drivers/can/
   std::uint32_t tick_rate_hz;  // control rate: one SYNC per tick
   std::uint32_t nominal_bps;   // arbitration (nominal) bit rate
   std::uint32_t data_bps;      // CAN FD data-phase bit rate (= nominal for classical CAN)
