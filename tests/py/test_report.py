@@ -1,4 +1,4 @@
-"""Tests of the run and comparison reports (tools/flexarm_py/report.py): two short in-process
+"""Tests of the run and comparison reports (tools/flexarm_py/report/): two short in-process
 runs (`tools/flexarm sim --duration 3`, AVSC on and off) go through write_run_report and
 write_compare_report; the report.md must embed every PNG written, the PNGs must be real
 images, the tables must show the metrics.json values, and a log lacking a channel or a

@@ -17,8 +17,21 @@ from .lcmlog import COMMAND, TIMING, TRUTH, RunLog
 WINDOW_START_S = 2.0
 
 
-def _rms(x: np.ndarray) -> float:
+def rms(x: np.ndarray) -> float:
+    """Root mean square (nan for no samples)."""
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else float("nan")
+
+
+def position_error_mm(err: np.ndarray) -> np.ndarray:
+    """The payload position error [mm]: Euclidean norm of the x-y components of pose error rows [m]."""
+    norm: np.ndarray = 1e3 * np.hypot(err[:, 0], err[:, 1])
+    return norm
+
+
+def total_variation_rate(t: np.ndarray, y: np.ndarray) -> float:
+    """sum |y[k+1] - y[k]| over the samples (all columns) per second of their span: the chattering measure."""
+    span = max(float(t[-1] - t[0]), 1e-12) if t.size > 1 else 1e-12
+    return float(np.abs(np.diff(y, axis=0)).sum() / span)
 
 
 def settle_time(t: np.ndarray, err: np.ndarray, bound: float) -> float:
@@ -62,7 +75,7 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
         raise FlexarmError("log holds fewer than 2 ticks")
     t = truth["t_s"]
     err = truth["payload_pose"] - desired_pose(log, t)
-    pos_mm = 1e3 * np.hypot(err[:, 0], err[:, 1])
+    pos_mm = position_error_mm(err)
     att_mrad = 1e3 * np.abs(err[:, 2])
     w = t >= WINDOW_START_S
     if not w.any():
@@ -73,21 +86,19 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
     wc = cmd["t_s"] >= WINDOW_START_S
     tau = cmd["tau_Nm"]
     fm = cmd["fm_N"]
-    tc = cmd["t_s"][wc]
-    span = max(float(tc[-1] - tc[0]), 1e-12) if tc.size > 1 else 1e-12
     return {
         "tracking": {
-            "pos_rms_mm": _rms(pos_mm[w]),
+            "pos_rms_mm": rms(pos_mm[w]),
             "pos_max_mm": float(pos_mm[w].max()),
-            "att_rms_mrad": _rms(att_mrad[w]),
+            "att_rms_mrad": rms(att_mrad[w]),
             "att_max_mrad": float(att_mrad[w].max()),
             "t_settle_1mm_s": settle_time(t, pos_mm, 1.0),
             "pos_max_after_0p6s_mm": float(pos_mm[t >= 0.6].max()),
         },
         "vibration": {
-            "eta1_rms_mm": _rms(eta_mm[w, 0]),
+            "eta1_rms_mm": rms(eta_mm[w, 0]),
             "eta1_max_mm": float(np.abs(eta_mm[w, 0]).max()),
-            "eta2_rms_mm": _rms(eta_mm[w, 1]),
+            "eta2_rms_mm": rms(eta_mm[w, 1]),
         },
         "grasp": {
             "fg_mean_N": float(fc[w].mean()),
@@ -96,9 +107,9 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
             "fg_max_after_1s_N": float(fc[t >= 1.0].max()),
         },
         "effort": {
-            "tau_rms_Nm": [_rms(tau[wc, i]) for i in range(3)],
-            "tau_tv_Nm_per_s": float(np.abs(np.diff(tau[wc], axis=0)).sum() / span),
-            "fm_rms_N": [_rms(fm[wc, i]) for i in range(2)],
+            "tau_rms_Nm": [rms(tau[wc, i]) for i in range(3)],
+            "tau_tv_Nm_per_s": total_variation_rate(cmd["t_s"][wc], tau[wc]),
+            "fm_rms_N": [rms(fm[wc, i]) for i in range(2)],
             "tau_max_Nm": [float(np.abs(tau[:, i]).max()) for i in range(3)],
         },
         "momentum_drift": {

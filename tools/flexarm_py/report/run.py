@@ -1,0 +1,106 @@
+"""The report of one run: run_dir/report.md with its configuration, every metric of its
+metrics.json (grouped, with units) and the run's figures (run_plots.py) under run_dir/plots/.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..lcmlog import CAN, COMMAND, RunLog
+from ..metrics import WINDOW_START_S
+from . import run_plots as rp
+from .markdown import Plot, clear_stale, embed, fmt, make_dirs, table, unit, write_md
+from .plotting import style
+from .series import extract
+
+RUN_PLOTS = ("base_pose", "payload_tracking", "tracking_error", "modal_force", "modal_coords",
+             "grasp_force", "joint_torques", "timing", "can_bus")
+_GROUPS = ("tracking", "vibration", "grasp", "effort", "momentum_drift", "timing", "transport")
+
+
+def _controller_names(config: dict[str, Any]) -> tuple[str, str, str]:
+    """(figure numbers for base, tracking, error; e.g. '8', '9', '10') from the controller."""
+    c = str(config.get("controller", "")).lower()
+    if c == "smc":
+        return "5", "6", "7"
+    if c == "ntsmc":
+        return "8", "9", "10"
+    return "5/8", "6/9", "7/10"
+
+
+def _run_label(config: dict[str, Any]) -> str:
+    c = str(config.get("controller", "")).upper() or "controller ?"
+    sw = str(config.get("switching", ""))
+    avsc = str(config.get("avsc", ""))
+    parts = [c + (f" {sw}" if sw else "")]
+    if avsc:
+        parts.append(f"AVSC {avsc}")
+    if config.get("ntsmc_regularized") is False and c == "NTSMC":
+        parts.append("unregularized")
+    return ", ".join(parts)
+
+
+def _metrics_rows(metrics: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    rows: list[tuple[str, str, str, str]] = []
+    groups = list(_GROUPS) + [k for k, v in metrics.items()
+                              if isinstance(v, dict) and k not in _GROUPS and k != "configuration"]
+    for g in groups:
+        sub = metrics.get(g)
+        if not isinstance(sub, dict):
+            continue
+        for k, v in sub.items():
+            if isinstance(v, dict):  # e.g. transport.e2e: one row per entry
+                rows += [(g, f"{k}.{kk}", fmt(vv), unit(kk)) for kk, vv in v.items()]
+            else:
+                rows.append((g, k, fmt(v), unit(k)))
+    for k, v in metrics.items():
+        if isinstance(v, dict):
+            continue
+        val = f"`{v}`" if k == "log_digest" else fmt(v)
+        rows.append(("run", k, val, unit(k)))
+    return rows
+
+
+def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title: str) -> Path:
+    """run_dir/report.md + run_dir/plots/*.png for one run; returns the report's path."""
+    r = extract(log, f"report {run_dir}")
+    plots_dir = make_dirs(run_dir)
+    config = metrics.get("configuration") if isinstance(metrics.get("configuration"), dict) else {}
+    assert isinstance(config, dict)
+    f_base, f_track, f_err = _controller_names(config)
+    label = _run_label(config)
+    makers: list[tuple[str, Callable[[Path], Plot]]] = [
+        ("base_pose", lambda p: rp.fig_base(r, f_base, label, p)),
+        ("payload_tracking", lambda p: rp.fig_tracking(r, f_track, label, p, metrics)),
+        ("tracking_error", lambda p: rp.fig_error(r, f_err, label, p)),
+        ("modal_force", lambda p: rp.fig_modal_force(r, label, p)),
+        ("modal_coords", lambda p: rp.fig_modal_coords(r, label, p)),
+        ("grasp_force", lambda p: rp.fig_grasp(r, label, p)),
+        ("joint_torques", lambda p: rp.fig_torques(r, label, p)),
+    ]
+    timing = r.timing
+    if timing is not None:
+        makers.append(("timing", lambda p: rp.fig_timing(timing, p)))
+    frames = log.channels.get(CAN)
+    if frames is not None and frames["tick"].size:
+        rate = float(round(1.0 / float(np.median(np.diff(r.tc))))) if r.tc.size > 1 else 1000.0  # the control rate
+        mode = np.asarray(log.channels[COMMAND]["mode"])
+        makers.append(("can_bus", lambda p: rp.fig_can_bus(frames, mode, r.tc, rate, p)))
+    clear_stale(plots_dir, RUN_PLOTS, (n for n, _ in makers))
+    with style():
+        plots = [make(plots_dir / f"{name}.png") for name, make in makers]
+
+    lines = [f"# {title}", "",
+             f"Run of {fmt(r.t_end - float(r.t[0]))} s ({r.t.size} truth samples), controller: {label}. "
+             f"Windowed figures are over [{fmt(WINDOW_START_S)} s, T].", "",
+             "## Configuration", ""]
+    lines += table(("key", "value"), config.items()) if config else ["(no configuration in the metrics)"]
+    lines += ["", "## Metrics", ""]
+    lines += table(("group", "metric", "value", "unit"), _metrics_rows(metrics))
+    lines += ["", "## Plots", ""]
+    embed(lines, plots)
+    return write_md(run_dir / "report.md", lines)
+

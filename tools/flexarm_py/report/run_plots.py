@@ -1,0 +1,247 @@
+"""The figures of one run's report: the paper's figures 5-13 for that run's controller, the
+joint torques, and for SIL runs the timing panel and (over CAN) the bus load. Each writes one
+PNG and returns a Plot whose note states, from the data, what to look at.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..metrics import rms, settle_time
+from .markdown import Plot, fmt, get
+from .plotting import log_limits, new_figure, plot, positive, save
+from .series import GRASP_BAND_N, GRASP_TARGET_N, TRACK_BOUND_MM, Run, window, zoom_window
+
+
+def fig_base(r: Run, fig_no: str, label: str, path: Path) -> Plot:
+    title = f"Paper Fig. {fig_no}: base position ({label})"
+    fig, ax = new_figure(3)
+    plot(ax[0], r.t, r.q[:, 0], color="C0")
+    plot(ax[1], r.t, r.q[:, 1], color="C1")
+    plot(ax[2], r.t, 1e3 * r.q[:, 2], color="C2")
+    ax[0].set_ylabel("$x_b$ [m]")
+    ax[1].set_ylabel("$y_b$ [m]")
+    ax[2].set_ylabel(r"$\theta_b$ [mrad]")
+    ax[2].set_xlabel("t [s]")
+    fig.suptitle(title)
+    save(fig, path)
+    d = r.q[:, :3] - r.q[0, :3]
+    i = np.argmax(np.abs(d), axis=0)
+    note = (f"The base floats in reaction to the arm: look at the drift from the start pose, largest "
+            f"|dxb| = {fmt(1e3 * abs(d[i[0], 0]))} mm, |dyb| = {fmt(1e3 * abs(d[i[1], 1]))} mm, "
+            f"|dthb| = {fmt(1e3 * abs(d[i[2], 2]))} mrad.")
+    return Plot(path.stem, title, note)
+
+
+def fig_tracking(r: Run, fig_no: str, label: str, path: Path, metrics: dict[str, Any]) -> Plot:
+    title = f"Paper Fig. {fig_no}: payload pose tracking ({label})"
+    fig, ax = new_figure(3)
+    names = ("$x_c$ [m]", "$y_c$ [m]", r"$\theta_c$ [rad]")
+    for k in range(3):
+        plot(ax[k], r.t, r.pose[:, k], color=f"C{k}", lw=2.6, alpha=0.8, label="actual")
+        plot(ax[k], r.t, r.des[:, k], color="k", ls="--", lw=0.9, label="desired")
+        ax[k].set_ylabel(names[k])
+    fig.legend(handles=[ax[0].lines[0], ax[0].lines[1]], loc="outside lower center", ncol=2)
+    ax[2].set_xlabel("t [s]")
+    fig.suptitle(title)
+    save(fig, path)
+    ts = get(metrics, "tracking.t_settle_1mm_s")
+    ts_txt = fmt(ts) if ts is not None else fmt(settle_time(r.t, r.pos_err_mm, TRACK_BOUND_MM))
+    note = (f"Look at how fast the actual pose (coloured) lands on the desired one (dashed): the x-y "
+            f"error stays below {fmt(TRACK_BOUND_MM)} mm from t = {ts_txt} s on.")
+    return Plot(path.stem, title, note)
+
+
+def fig_error(r: Run, fig_no: str, label: str, path: Path) -> Plot:
+    title = f"Paper Fig. {fig_no}: payload tracking error ({label})"
+    fig, ax = new_figure(4, height_per_row=1.7)
+    e = r.err
+    plot(ax[0], r.t, 1e3 * e[:, 0], color="C0")
+    plot(ax[1], r.t, 1e3 * e[:, 1], color="C1")
+    plot(ax[2], r.t, 1e3 * e[:, 2], color="C2")
+    ax[0].set_ylabel("$e_x$ [mm]")
+    ax[1].set_ylabel("$e_y$ [mm]")
+    ax[2].set_ylabel(r"$e_\theta$ [mrad]")
+    norm = positive(r.pos_err_mm)
+    plot(ax[3], r.t, norm, color="k", lw=0.9, label=r"$\|(e_x, e_y)\|$")
+    log_limits(ax[3], [norm, np.array([TRACK_BOUND_MM])])
+    ax[3].axhline(TRACK_BOUND_MM, color="C3", ls="--", lw=1.0, label=f"{fmt(TRACK_BOUND_MM)} mm")
+    ts = settle_time(r.t, r.pos_err_mm, TRACK_BOUND_MM)
+    if math.isfinite(ts) and ts > r.t[0]:
+        ax[3].axvline(ts, color="C3", ls=":", lw=1.0, label=f"settled {fmt(ts)} s")
+    ax[3].set_yscale("log")
+    ax[3].set_ylabel("x-y error norm [mm]")
+    ax[3].legend(loc="lower left", ncol=3)
+    ax[3].set_xlabel("t [s]")
+    fig.suptitle(title)
+    save(fig, path)
+    w = window(r.t)
+    note = (f"Look at the log panel: the x-y error norm crosses the {fmt(TRACK_BOUND_MM)} mm line "
+            f"for good at t = {fmt(ts)} s; over [2 s, T] it peaks at {fmt(float(r.pos_err_mm[w].max()))} mm.")
+    return Plot(path.stem, title, note)
+
+
+def fig_modal_force(r: Run, label: str, path: Path) -> Plot:
+    title = f"Paper Fig. 11: modal force $F_m$ ({label})"
+    fig, ax = new_figure(2)
+    for k in range(2):
+        plot(ax[k], r.tt, r.fm_unsat[:, k], color="0.6", lw=1.6, label="before saturation")
+        plot(ax[k], r.tc, r.fm[:, k], color=f"C{k}", lw=1.0, label="commanded")
+        ax[k].set_ylabel(f"$F_{{m{k + 1}}}$ [N]")
+    fig.legend(handles=[ax[0].lines[0], ax[0].lines[1]], loc="outside lower center", ncol=2)
+    ax[1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    save(fig, path)
+    if not np.any(r.fm):
+        note = "F_m is identically zero (AVSC off): the flexible mode is left to itself."
+    else:
+        w = window(r.tc)
+        peak = np.abs(r.fm).max(axis=0)
+        level = [rms(r.fm[w, k]) for k in range(2)]
+        n = min(r.fm.shape[0], r.fm_unsat.shape[0])
+        sat = int(np.count_nonzero(np.any(np.abs(r.fm[:n] - r.fm_unsat[:n]) > 1e-9, axis=1)))
+        note = (f"Look at the start-up transient (peaks {fmt(peak[0])} N, {fmt(peak[1])} N) and the small "
+                f"steady level after it (RMS over [2 s, T] {fmt(level[0])} N, {fmt(level[1])} N); "
+                f"saturated in {sat} ticks.")
+    return Plot(path.stem, title, note)
+
+
+def fig_modal_coords(r: Run, label: str, path: Path) -> Plot:
+    title = f"Paper Fig. 12: flexible-link modal coordinates ({label})"
+    fig, ax = new_figure(2)
+    plot(ax[0], r.t, 1e3 * r.q[:, 6], color="C0")
+    plot(ax[1], r.t, 1e3 * r.q[:, 7], color="C1")
+    ax[0].set_ylabel(r"$\eta_1$ [mm]")
+    ax[1].set_ylabel(r"$\eta_2$ [mm]")
+    ax[1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    save(fig, path)
+    w = window(r.t)
+    e1 = 1e3 * np.abs(r.q[w, 6]).max()
+    e2 = 1e3 * np.abs(r.q[w, 7]).max()
+    note = (f"Look at the amplitude left after the transient: max |eta1| over [2 s, T] is {fmt(e1)} mm, "
+            f"max |eta2| {fmt(e2)} mm (the second mode is much stiffer).")
+    return Plot(path.stem, title, note)
+
+
+def fig_grasp(r: Run, label: str, path: Path) -> Plot:
+    title = f"Paper Fig. 13: grasp force between end-effector and payload ({label})"
+    fig, ax = new_figure(2, sharex=False)
+    lo, hi = GRASP_TARGET_N - GRASP_BAND_N, GRASP_TARGET_N + GRASP_BAND_N
+    band = f"{fmt(GRASP_TARGET_N)} ± {fmt(GRASP_BAND_N)} N"
+    for a in ax:
+        a.axhspan(lo, hi, color="C2", alpha=0.15, lw=0, label=band)
+        a.axhline(GRASP_TARGET_N, color="C2", ls="--", lw=1.0, label=f"target {fmt(GRASP_TARGET_N)} N")
+    plot(ax[0], r.t, r.fc, color="C0", label="$F_c$")
+    ax[0].set_ylabel("$F_c$ [N]")
+    ax[0].set_title("whole run")
+    ax[0].legend(loc="lower right", ncol=3)
+    z = r.t >= min(1.0, r.t[-1] / 2)
+    plot(ax[1], r.t[z], r.fc[z], color="C0")
+    fz = r.fc[z]
+    pad = 0.05
+    ax[1].set_ylim(min(lo, float(fz.min())) - pad, max(hi, float(fz.max())) + pad)
+    ax[1].set_title(f"zoom, t ≥ {fmt(float(r.t[z][0]))} s")
+    ax[1].set_ylabel("$F_c$ [N]")
+    ax[1].set_xlabel("t [s]")
+    ax[0].set_xlabel("t [s]")
+    fig.suptitle(title)
+    save(fig, path)
+    inside = bool(np.all((fz >= lo) & (fz <= hi)))
+    note = (f"Look at the zoom: after t = {fmt(float(r.t[z][0]))} s the force ranges over "
+            f"[{fmt(float(fz.min()))}, {fmt(float(fz.max()))}] N, "
+            f"{'inside' if inside else 'NOT inside'} the {band} band.")
+    return Plot(path.stem, title, note)
+
+
+def fig_torques(r: Run, label: str, path: Path) -> Plot:
+    title = f"Joint torques $\\tau$ ({label})"
+    fig, ax = new_figure(3)
+    for k in range(3):
+        plot(ax[k], r.tc, r.tau[:, k], color=f"C{k}")
+        ax[k].set_ylabel(f"$\\tau_{k + 1}$ [N m]")
+    ax[2].set_xlabel("t [s]")
+    a, b = zoom_window(float(r.tc[-1]), float(r.tc[0]))
+    ins = ax[1].inset_axes((0.6, 0.45, 0.38, 0.5))
+    m = (r.tc >= a) & (r.tc <= b)
+    ins.plot(r.tc[m], r.tau[m, 1], color="C1", lw=0.8)
+    ins.text(0.02, 0.95, f"zoom t in [{fmt(a)}, {fmt(b)}] s", transform=ins.transAxes, fontsize=7,
+             va="top", ha="left")
+    ins.tick_params(labelsize=6)
+    fig.suptitle(title)
+    save(fig, path)
+    peak = np.abs(r.tau).max(axis=0)
+    note = (f"Look at the start-up peaks ({', '.join(fmt(p) for p in peak)} N m) and, in the inset, "
+            f"whether tau_2 chatters once the sliding surface is reached.")
+    return Plot(path.stem, title, note)
+
+
+def fig_timing(timing: dict[str, np.ndarray], path: Path) -> Plot:
+    title = "Controller timing (FLEXARM_TIMING): execution time and wake-up latency"
+    ex = np.asarray(timing["exec_us"], dtype=float)
+    lat = np.asarray(timing["wake_latency_us"], dtype=float)
+    per = np.asarray(timing.get("period_us", np.empty(0)), dtype=float)
+    if per.size == ex.size and np.all(np.isfinite(per)) and np.all(per >= 0) and per.sum() > 0:
+        tx = 1e-6 * (np.cumsum(per) - per[0])
+        xl = "time since first cycle [s]"
+    else:
+        tx = np.arange(ex.size, dtype=float)
+        xl = "cycle"
+    fig, ax = new_figure(3, sharex=False, height_per_row=1.9)
+    fin = ex[np.isfinite(ex)]
+    ax[0].hist(fin, bins=100, color="C0", log=True)
+    for p, ls in ((50, "--"), (99, "-."), (99.9, ":")):
+        ax[0].axvline(float(np.percentile(fin, p)), color="C3", ls=ls, lw=1.0,
+                      label=f"p{fmt(p)} {fmt(float(np.percentile(fin, p)))} µs")
+    ax[0].set_xlabel("execution time [µs]")
+    ax[0].set_ylabel("cycles")
+    ax[0].legend(loc="upper right")
+    plot(ax[1], tx, ex, color="C0", lw=0.7)
+    ax[1].set_ylabel("exec [µs]")
+    plot(ax[2], tx, lat, color="C1", lw=0.7)
+    ax[2].set_ylabel("wake latency [µs]")
+    ax[2].set_xlabel(xl)
+    ax[2].sharex(ax[1])
+    fig.suptitle(title)
+    save(fig, path)
+    note = (f"Look at the histogram's tail (max {fmt(float(fin.max()))} µs, p99 "
+            f"{fmt(float(np.percentile(fin, 99)))} µs) and at latency spikes in the time series "
+            f"(max {fmt(float(np.nanmax(lat)))} µs).")
+    return Plot(path.stem, title, note)
+
+
+def fig_can_bus(frames: dict[str, np.ndarray], mode: np.ndarray, tc: np.ndarray, rate_hz: float,
+                 path: Path) -> Plot:
+    """CAN runs: the bus time of every SYNC period (each frame's worst-case bit time, as the
+    plant metered it) against the 60 % budget, frames per period, and the safe-state ticks."""
+    title = "CAN bus: measured load per SYNC period, frames, safe state"
+    tick = frames["tick"]
+    ok = tick >= 0
+    tick, busy, dirn = tick[ok], frames["frame_time_ns"][ok].astype(float), frames["direction"][ok]
+    first = int(tick.min()) if tick.size else 0
+    n = int(tick.max()) - first + 1 if tick.size else 0
+    load = 100.0 * np.bincount(tick - first, weights=busy, minlength=n) * 1e-9 * rate_hz
+    t = (first + np.arange(n)) / rate_hz
+    fig, ax = new_figure(3, height_per_row=1.9)
+    plot(ax[0], t, load, color="C0", lw=0.7)
+    ax[0].axhline(60.0, color="C3", ls="--", lw=1.0, label="budget 60 %")
+    ax[0].set_ylabel("bus load [%]")
+    ax[0].legend(loc="lower right")
+    for d, name, c in ((1, "sent by the arm's nodes", "C0"), (0, "sent by the flight computer", "C1")):
+        plot(ax[1], t, np.bincount(tick[dirn == d] - first, minlength=n), color=c, lw=0.7, label=name)
+    ax[1].set_ylabel("frames / period")
+    ax[1].legend(loc="lower right")
+    plot(ax[2], tc, (mode == 1).astype(float), color="C3", lw=0.8)
+    ax[2].set_ylabel("SAFE applied")
+    ax[2].set_xlabel("t [s]")
+    fig.suptitle(title)
+    save(fig, path)
+    note = (f"Worst period {fmt(float(load.max()) if n else 0.0)} %, mean {fmt(float(load.mean()) if n else 0.0)} % "
+            f"(the periodic schedule's worst tick is 57.6 % in the FD profile, docs/can.md); "
+            f"{int((mode == 1).sum())} ticks in the safe state.")
+    return Plot(path.stem, title, note)
+
