@@ -9,6 +9,8 @@ import json
 from pathlib import Path
 from typing import Any, Optional
 
+from .run_options import add_config, add_duration, add_out
+
 # (slug, label, controller, switching, avsc, unregularized NTSMC)
 CASES = [
     ("ntsmc-fuzzy-avsc-on", "NTSMC fuzzy + AVSC (paper)", "ntsmc", "fuzzy", "on", False),
@@ -28,9 +30,9 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.add_argument("--transport", choices=["lcm", "can", "inproc"], default="lcm",
                    help="lcm: separate processes over LCM in lockstep (default); can: the same over the arm's "
                         "CAN bus; inproc: `flexarm sim`")
-    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds per case (default 10)")
-    p.add_argument("--config", type=Path, help="base configuration (default: the paper scenario)")
-    p.add_argument("--out", type=Path, required=True, help="output directory")
+    add_duration(p, 10.0, what="simulated seconds per case")
+    add_config(p, what="base configuration")
+    add_out(p, "output directory")
     p.set_defaults(func=run, needs_venv=True)
 
 
@@ -61,16 +63,14 @@ def _case_config(base: Optional[Path], unregularized: bool, case_dir: Path) -> O
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
     from .cmd_run import sil_run
-    from .cmd_sim import HEADER, MAX_DURATION_S, MIN_DURATION_S, simulate, summary_line
-    from .errors import FlexarmError
+    from .cmd_sim import HEADER, simulate, summary_line
     from .lcmlog import read_log
     from .proc import log
     from .report import write_compare_report
+    from .run_options import check_config, check_duration
 
-    if not MIN_DURATION_S < args.duration <= MAX_DURATION_S:
-        raise FlexarmError(f"--duration must be in ({MIN_DURATION_S}, {MAX_DURATION_S:g}] s")
-    if args.config is not None and not args.config.is_file():
-        raise FlexarmError(f"{args.config}: no such configuration file")
+    check_duration(args.duration)
+    check_config(args.config)
     build = ensure_built("release")
     args.out.mkdir(parents=True, exist_ok=True)
     results: list[tuple[str, Any, dict[str, Any]]] = []

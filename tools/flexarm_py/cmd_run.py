@@ -16,6 +16,8 @@ import tempfile
 from pathlib import Path
 from typing import Any, Optional
 
+from .run_options import add_config, add_duration, add_law_options, add_out
+
 DEFAULT_DURATION_S = 20.0
 
 
@@ -29,17 +31,15 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                     "and python lcm.EventLog read it; over CAN also every frame, channel FLEXARM_CAN), "
                     "can.blf (CAN runs: python-can, cantools and CAN tools read it), metrics.json, plots/ and "
                     "report.md. With no options: the `paper` scenario, 20 s, lockstep, LCM.")
-    p.add_argument("--controller", choices=["ntsmc", "smc"], help="tracking law (default: from the configuration)")
-    p.add_argument("--switching", choices=["fuzzy", "sat", "sgn"], help="switching term (default: configuration)")
-    p.add_argument("--avsc", choices=["on", "off"], help="vibration suppression (default: configuration)")
+    add_law_options(p, default="configuration")
     p.add_argument("--transport", choices=["lcm", "can"], default="lcm",
                    help="lcm, or can: the arm's CAN nodes on the virtual bus, profile from [transport.can] "
                         "(default lcm)")
     p.add_argument("--clock", choices=["lockstep", "realtime"], default="lockstep",
                    help="lockstep (deterministic, as fast as possible) or realtime (paced to wall time)")
-    p.add_argument("--duration", type=float, default=DEFAULT_DURATION_S, help="simulated seconds (default 20)")
-    p.add_argument("--config", type=Path, help="TOML configuration (default: the paper scenario)")
-    p.add_argument("--out", type=Path, help="run directory (default runs/<UTC time>-<controller>-<clock>)")
+    add_duration(p, DEFAULT_DURATION_S)
+    add_config(p)
+    add_out(p, "run directory (default runs/<UTC time>-<controller>-<clock>)", required=False)
     p.add_argument("--netns", help="run inside this existing network namespace (see `flexarm netns`)")
     p.add_argument("--peer-timeout", type=float, help="seconds without the peer before giving up (default 2)")
     p.add_argument("--no-report", action="store_true", help="skip plots and report.md")
@@ -76,6 +76,7 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
     from .metrics import compute_metrics, timing_metrics
     from .paths import REPO
     from .proc import log
+    from .run_options import law_argv
 
     out.mkdir(parents=True, exist_ok=True)
     commit = _git_commit()
@@ -89,9 +90,7 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
     if quiet:
         plant.append("--quiet")
     firmware = [str(build / "firmware" / "flexarm_firmware"), *common, "--stats", str(out / "firmware_stats.json")]
-    for flag, value in (("--controller", controller), ("--switching", switching), ("--avsc", avsc)):
-        if value:
-            firmware += [flag, value]
+    firmware += law_argv(controller, switching, avsc)
     if inject_load:
         firmware += ["--inject-load", inject_load]
     if pin and (os.cpu_count() or 1) >= 2:  # plant on CPU 0, firmware on CPU 1
@@ -189,19 +188,15 @@ def default_out(controller: Optional[str], clock: str) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
-    from .cmd_sim import MAX_DURATION_S, MIN_DURATION_S
     from .errors import FlexarmError
+    from .run_options import check_config, check_duration, check_out
 
-    if not MIN_DURATION_S < args.duration <= MAX_DURATION_S:
-        raise FlexarmError(f"--duration must be in ({MIN_DURATION_S}, {MAX_DURATION_S:g}] s "
-                           "(windowed metrics are over [2 s, T])")
-    if args.config is not None and not args.config.is_file():
-        raise FlexarmError(f"{args.config}: no such configuration file")
+    check_duration(args.duration)
+    check_config(args.config)
     if args.peer_timeout is not None and not args.peer_timeout > 0:
         raise FlexarmError("--peer-timeout must be positive")
     out: Path = args.out or default_out(args.controller, args.clock)
-    if out.exists() and not out.is_dir():
-        raise FlexarmError(f"--out {out}: exists and is not a directory")
+    check_out(out)
     build = ensure_built("release")
     m = sil_run(build, out, controller=args.controller, switching=args.switching, avsc=args.avsc, clock=args.clock,
                 duration=args.duration, config=args.config, netns=args.netns, peer_timeout=args.peer_timeout,

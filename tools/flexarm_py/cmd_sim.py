@@ -7,8 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-MIN_DURATION_S = 2.0   # metrics are over [2 s, T]
-MAX_DURATION_S = 1e5
+from .run_options import add_config, add_duration, add_law_options, add_out
 
 COMPARE_CASES = [  # (label, controller, switching, avsc, extra config)
     ("NTSMC fuzzy + AVSC (paper)", "ntsmc", "fuzzy", "on"),
@@ -26,12 +25,10 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                     "DIR/sim.lcmlog (LCM event log: run info, truth, sample, command, telemetry "
                     "per tick) and DIR/metrics.json. --compare runs SMC and NTSMC with AVSC on "
                     "and off and prints the paper's comparison.")
-    p.add_argument("--controller", choices=["ntsmc", "smc"], help="tracking law (default: from the configuration)")
-    p.add_argument("--switching", choices=["fuzzy", "sat", "sgn"], help="switching term (default: from the configuration)")
-    p.add_argument("--avsc", choices=["on", "off"], help="vibration suppression (default: from the configuration)")
-    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
-    p.add_argument("--config", type=Path, help="TOML configuration (default: the paper scenario)")
-    p.add_argument("--out", type=Path, required=True, help="output directory (created)")
+    add_law_options(p)
+    add_duration(p, 10.0)
+    add_config(p)
+    add_out(p, "output directory (created)")
     p.add_argument("--compare", action="store_true",
                    help="run the SMC / NTSMC x AVSC on / off matrix into DIR/<case>/ and print a table")
     p.set_defaults(func=run, needs_venv=True)
@@ -61,14 +58,13 @@ def simulate(build: Path, out: Path, controller: str | None, switching: str | No
     from .lcmlog import read_log
     from .metrics import compute_metrics
     from .proc import run as run_cmd
+    from .run_options import law_argv
 
     out.mkdir(parents=True, exist_ok=True)
     argv: list[str] = [str(build / "plant_sil" / "flexarm_sim"), "--out", str(out), "--duration", repr(duration),
                        "--git-commit", _git_commit(),
                        "--tool-versions", f"python {platform.python_version()}, numpy {numpy.__version__}"]
-    for flag, value in (("--controller", controller), ("--switching", switching), ("--avsc", avsc)):
-        if value:
-            argv += [flag, value]
+    argv += law_argv(controller, switching, avsc)
     if config:
         argv += ["--config", str(config)]
     if quiet:
@@ -104,15 +100,11 @@ HEADER = (f"{'case':<28} {'settle_s':>8} {'pos_rms':>8} {'pos_max':>8} {'att_rms
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
-    from .errors import FlexarmError
+    from .run_options import check_config, check_duration, check_out
 
-    if not MIN_DURATION_S < args.duration <= MAX_DURATION_S:
-        raise FlexarmError(f"--duration must be in ({MIN_DURATION_S}, {MAX_DURATION_S:g}] s "
-                           "(windowed metrics are over [2 s, T])")
-    if args.out.exists() and not args.out.is_dir():
-        raise FlexarmError(f"--out {args.out}: exists and is not a directory")
-    if args.config is not None and not args.config.is_file():
-        raise FlexarmError(f"{args.config}: no such configuration file")
+    check_duration(args.duration)
+    check_out(args.out)
+    check_config(args.config)
     build = ensure_built("release")
     if not args.compare:
         m = simulate(build, args.out, args.controller, args.switching, args.avsc, args.duration, args.config)

@@ -1,0 +1,65 @@
+"""The closed-loop run options shared by `run`, `sim` and `compare`, and their plumbing.
+
+One definition of each option (name, choices, help) and of its validation; a command picks
+the ones it has, with its own default and wording where they differ (`run` simulates 20 s by
+default, `sim` and `compare` 10 s; `--out` is optional for `run` only). Standard library only:
+the subcommands register their options with whatever python3 started tools/flexarm.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Optional
+
+from .errors import FlexarmError
+
+CONTROLLERS = ("ntsmc", "smc")
+SWITCHINGS = ("fuzzy", "sat", "sgn")
+AVSC = ("on", "off")
+MIN_DURATION_S = 2.0   # metrics are over [2 s, T]
+MAX_DURATION_S = 1e5
+
+
+def add_law_options(p: argparse.ArgumentParser, default: str = "from the configuration") -> None:
+    """--controller, --switching, --avsc (unset: the configuration's); `default` words that."""
+    p.add_argument("--controller", choices=list(CONTROLLERS), help="tracking law (default: from the configuration)")
+    p.add_argument("--switching", choices=list(SWITCHINGS), help=f"switching term (default: {default})")
+    p.add_argument("--avsc", choices=list(AVSC), help=f"vibration suppression (default: {default})")
+
+
+def add_duration(p: argparse.ArgumentParser, default: float, what: str = "simulated seconds") -> None:
+    p.add_argument("--duration", type=float, default=default, help=f"{what} (default {default:g})")
+
+
+def add_config(p: argparse.ArgumentParser, what: str = "TOML configuration") -> None:
+    p.add_argument("--config", type=Path, help=f"{what} (default: the paper scenario)")
+
+
+def add_out(p: argparse.ArgumentParser, help_text: str, required: bool = True) -> None:
+    p.add_argument("--out", type=Path, required=required, help=help_text)
+
+
+def check_duration(duration: float) -> None:
+    if not MIN_DURATION_S < duration <= MAX_DURATION_S:
+        raise FlexarmError(f"--duration must be in ({MIN_DURATION_S}, {MAX_DURATION_S:g}] s "
+                           "(windowed metrics are over [2 s, T])")
+
+
+def check_config(config: Optional[Path]) -> None:
+    if config is not None and not config.is_file():
+        raise FlexarmError(f"{config}: no such configuration file")
+
+
+def check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise FlexarmError(f"--out {out}: exists and is not a directory")
+
+
+def law_argv(controller: Optional[str], switching: Optional[str], avsc: Optional[str]) -> list[str]:
+    """The law options for a flexarm binary (flexarm_sim, flexarm_firmware); unset ones left out."""
+    argv: list[str] = []
+    for flag, value in (("--controller", controller), ("--switching", switching), ("--avsc", avsc)):
+        if value:
+            argv += [flag, value]
+    return argv
