@@ -70,16 +70,16 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
             peer_timeout: Optional[float], quiet: bool = False, pin: bool = True,
             inject_load: Optional[str] = None, transport: str = "lcm") -> dict[str, Any]:
     """Runs one SIL and returns its metrics (also written to out/metrics.json)."""
-    from .cmd_sim import _git_commit
     from .errors import FlexarmError
     from .lcmlog import read_log
     from .metrics import compute_metrics, timing_metrics
     from .paths import REPO
     from .proc import log
+    from .provenance import git_commit, law_configuration, role_of
     from .run_options import law_argv
 
     out.mkdir(parents=True, exist_ok=True)
-    commit = _git_commit()
+    commit = git_commit()
     common = ["--clock", clock, "--transport", transport, "--git-commit", commit]
     if config:
         common += ["--config", str(config.resolve())]
@@ -113,16 +113,10 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
     pl_stats = json.loads((out / "plant_stats.json").read_text())
     metrics.update(timing_metrics(runlog, fw_stats, pl_stats))
     metrics["realtime_factor"] = pl_stats["realtime_factor"]
-    fw_role = next((i["role"] for i in runlog.run_info if i["role"].startswith("firmware")), "")
-    role = dict(kv.split("=", 1) for kv in fw_role.split()[1:])
-    metrics["configuration"] = {
-        "mode": "sil", "transport": transport, "clock": clock, "controller": role.get("controller", ""),
-        "switching": role.get("switching", ""), "avsc": role.get("avsc", ""),
-        "ntsmc_regularized": role.get("regularized", "") == "true", "duration_s": duration,
-        "config": str(config) if config else "paper (built-in)",
-        "gain_hash": next((i["gain_hash"] for i in runlog.run_info if i["gain_hash"]), ""), "git_commit": commit,
-        "netns": netns or "private",
-    }
+    role = role_of(runlog, "firmware")
+    metrics["configuration"] = {"mode": "sil", "transport": transport, "clock": clock,
+                                **law_configuration(runlog, role, duration, config, commit),
+                                "netns": netns or "private"}
     if transport == "can":
         from .can_export import export_can_log, summary_line
         metrics["configuration"]["can_profile"] = role.get("profile", "")

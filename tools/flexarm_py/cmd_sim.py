@@ -34,36 +34,19 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.set_defaults(func=run, needs_venv=True)
 
 
-def _git_commit() -> str:
-    import subprocess
-
-    from .paths import REPO
-    try:
-        sha = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True,
-                             check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True).stdout.strip()
-        return sha + ("-dirty" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def simulate(build: Path, out: Path, controller: str | None, switching: str | None, avsc: str | None,
              duration: float, config: Path | None, quiet: bool = False) -> dict[str, Any]:
     """Runs flexarm_sim into out/ and returns the metrics (also written to out/metrics.json)."""
-    import platform
-
-    import numpy
-
     from .lcmlog import read_log
     from .metrics import compute_metrics
     from .proc import run as run_cmd
+    from .provenance import git_commit, law_configuration, role_of, tool_versions
     from .run_options import law_argv
 
     out.mkdir(parents=True, exist_ok=True)
+    commit = git_commit()
     argv: list[str] = [str(build / "plant_sil" / "flexarm_sim"), "--out", str(out), "--duration", repr(duration),
-                       "--git-commit", _git_commit(),
-                       "--tool-versions", f"python {platform.python_version()}, numpy {numpy.__version__}"]
+                       "--git-commit", commit, "--tool-versions", tool_versions()]
     argv += law_argv(controller, switching, avsc)
     if config:
         argv += ["--config", str(config)]
@@ -74,13 +57,7 @@ def simulate(build: Path, out: Path, controller: str | None, switching: str | No
     metrics = compute_metrics(log)
     info = json.loads((out / "sim_info.json").read_text())
     metrics["realtime_factor"] = info["realtime_factor"]
-    role = dict(kv.split("=", 1) for kv in log.run_info[0]["role"].split()[1:]) if log.run_info else {}
-    metrics["configuration"] = {
-        "mode": "sim", "controller": role.get("controller", ""), "switching": role.get("switching", ""),
-        "avsc": role.get("avsc", ""), "ntsmc_regularized": role.get("regularized", "") == "true",
-        "duration_s": duration, "config": str(config) if config else "paper (built-in)",
-        "gain_hash": log.run_info[0]["gain_hash"] if log.run_info else "", "git_commit": _git_commit(),
-    }
+    metrics["configuration"] = {"mode": "sim", **law_configuration(log, role_of(log), duration, config, commit)}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     return metrics
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from .errors import FlexarmError
 from .lcmlog import COMMAND, TIMING, TRUTH, RunLog
+from .provenance import config_toml_of
 
 WINDOW_START_S = 2.0
 
@@ -48,11 +49,7 @@ def desired_pose(log: RunLog, t: np.ndarray) -> np.ndarray:
     """Xc^d(t) of the run's [scenario] (from its run info; the paper's when absent)."""
     import tomllib
 
-    scenario: dict[str, Any] = {}
-    for info in log.run_info:
-        if info["config_toml"]:
-            scenario = tomllib.loads(info["config_toml"]).get("scenario", {})
-            break
+    scenario: dict[str, Any] = tomllib.loads(config_toml_of(log)).get("scenario", {})
     c = np.asarray(scenario.get("traj_center", [2.5, 4.0, 0.0]), dtype=float)
     a = np.asarray(scenario.get("traj_amplitude", [0.1, 0.1, 0.1]), dtype=float)
     w = float(scenario.get("traj_omega_rad_s", 2.0))
