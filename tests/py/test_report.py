@@ -140,6 +140,10 @@ def test_compare_report(on: Run, off: Run, tmp_path: Path) -> None:
     ratio = off.metrics["vibration"]["eta1_rms_mm"] / on.metrics["vibration"]["eta1_rms_mm"]
     assert ratio > 1
     assert f"AVSC on reduces eta1 RMS over [2 s, T] by {_g(ratio)}x" in md
+    # The paper's claims follow, each with a computed verdict (their logic: test_claims.py).
+    claims = md.split("## The paper's claims", 1)[1].split("## Plots", 1)[0]
+    assert "| 1 | the tracking error of the NTSMC converges" in claims
+    assert claims.count("| not testable |") >= 1   # no SMC case here: the law comparisons cannot be made
 
 
 def test_missing_channel_or_field_is_a_flexarm_error(on: Run, tmp_path: Path) -> None:

@@ -1,6 +1,6 @@
 """The comparison report: out_dir/report.md with one metrics row and one configuration row per
-case, the conclusions computed from the metrics (conclusions.py) and the overlay figures
-(compare_plots.py) under out_dir/plots/.
+case, the conclusions computed from the metrics (conclusions.py), the paper's claims with
+their verdicts (claims.py) and the overlay figures (compare_plots.py) under out_dir/plots/.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from ..lcmlog import RunLog
 from ..metrics import WINDOW_START_S
 from . import compare_plots as cp
 from .cases import make_case
+from .claims import claims_markdown
 from .conclusions import conclusions
 from .markdown import clear_stale, embed, fmt, get, make_dirs, table, write_md
 from .plotting import style
@@ -61,6 +62,8 @@ def write_compare_report(out_dir: Path, cases: list[tuple[str, RunLog, dict[str,
     lines += ["", "## Conclusions (computed from the metrics above)", ""]
     concl = conclusions(cs)
     lines += [f"- {s}" for s in concl] if concl else ["- (no comparable pairs of cases)"]
+    lines += ["", "## The paper's claims (verdicts computed from the metrics above)", ""]
+    lines += claims_markdown([(c.label, c.metrics) for c in cs])
     lines += ["", "## Plots", ""]
     embed(lines, plots)
     return write_md(out_dir / "report.md", lines)
