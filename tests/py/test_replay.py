@@ -5,7 +5,7 @@ command must come out bit for bit as recorded.
 Logs: fresh `tools/flexarm sim --duration 3` runs (NTSMC fuzzy, SMC sat), SIL runs over LCM
 (`tools/flexarm run`, lockstep and real time, in a private network namespace), and copies of
 the sim log altered with python `lcm.EventLog` (one command, one sample, the run info, a cut
-tail). Reference: issue "Timing and determinism", part Replay; docs/sil.md (tick semantics).
+tail); run directories in place of their log. Reference: issue "Timing and determinism", part Replay; docs/sil.md (tick semantics).
 """
 
 from __future__ import annotations
@@ -257,6 +257,10 @@ def test_sil_lockstep_log_replays_bit_for_bit(tmp_path: Path) -> None:
     rp = replay(log, tmp_path)
     assert_identical(rp, TICKS_3S)
     assert rp.result is not None and rp.result["role"].startswith("firmware clock=lockstep")
+    # The run directory `flexarm run` prints stands for its run.lcmlog.
+    rp_dir = replay(log.parent, tmp_path)
+    assert_identical(rp_dir, TICKS_3S)
+    assert rp_dir.result == rp.result
 
 
 def check_realtime_replay(log: Path, tmp_path: Path, lcm: ModuleType, types: ModuleType) -> dict[str, Any]:
@@ -347,7 +351,27 @@ def test_bad_inputs_exit_2_with_a_message(paper_log: Path, tmp_path: Path, lcm_m
         assert rp.result is None
 
 
+def test_run_directory_stands_for_its_log(paper_log: Path, tmp_path: Path) -> None:
+    """A run directory is replayed through the log in it; without one (or with both kinds)
+    the error names what is missing, exit 2."""
+    rp = replay(paper_log.parent, tmp_path)   # `flexarm sim --out DIR`: DIR/sim.lcmlog
+    assert_identical(rp, TICKS_3S)
+    empty = tmp_path / "empty_run"
+    empty.mkdir()
+    (empty / "metrics.json").write_text("{}\n")
+    rp = replay(empty, tmp_path)
+    assert rp.rc == 2 and rp.result is None, rp.describe()
+    assert "run.lcmlog" in rp.stderr and "sim.lcmlog" in rp.stderr, rp.stderr
+    both = tmp_path / "both"
+    both.mkdir()
+    for name in ("run.lcmlog", "sim.lcmlog"):
+        (both / name).write_bytes(paper_log.read_bytes())
+    rp = replay(both, tmp_path)
+    assert rp.rc == 2 and "holds both" in rp.stderr, rp.describe()
+
+
 def test_help_exits_0() -> None:
     r = front_door("replay", "--help")
     assert r.returncode == 0, r.stderr
     assert "bit for bit" in r.stdout and "--json" in r.stdout
+    assert "run directory" in r.stdout
