@@ -13,7 +13,7 @@ import numpy as np
 from ..metrics import settle_time, total_variation_rate
 from .cases import Case
 from .markdown import Plot, fmt, get
-from .plotting import log_limits, new_figure, plot, positive, save
+from .plotting import finish, log_limits, new_figure, plot, positive
 from .series import TRACK_BOUND_MM, window, zoom_window
 
 
@@ -49,10 +49,8 @@ def fig_cmp_error(cases: list[Case], path: Path) -> Plot:
     ax.set_ylabel("x-y position error norm [mm]")
     fig.legend(loc="outside lower center", ncol=min(3, len(cases) + 1))
     ax.set_title("dotted verticals: time each case settles below 1 mm for good", fontsize=8)
-    fig.suptitle(title)
-    save(fig, path)
     st = ", ".join(f"{c.label} {fmt(settle_time(c.run.t, c.run.pos_err_mm, TRACK_BOUND_MM))} s" for c in cases)
-    return Plot(path.stem, title, f"Look at where each curve last crosses the 1 mm line ({st}).")
+    return finish(fig, title, path, f"Look at where each curve last crosses the 1 mm line ({st}).")
 
 
 def fig_cmp_eta1(cases: list[Case], path: Path) -> Plot:
@@ -68,11 +66,9 @@ def fig_cmp_eta1(cases: list[Case], path: Path) -> Plot:
         a.set_title(fam[0].family_name)
         a.legend(loc="upper right")
     ax[-1].set_xlabel("t [s]")
-    fig.suptitle(title)
-    save(fig, path)
-    return Plot(path.stem, title,
-                 "Look at the dashed (AVSC off) curves ringing at the first-mode frequency while the "
-                 "solid (AVSC on) ones stay near zero after the transient.")
+    return finish(fig, title, path,
+                  "Look at the dashed (AVSC off) curves ringing at the first-mode frequency while the "
+                  "solid (AVSC on) ones stay near zero after the transient.")
 
 
 def fig_cmp_tau2(cases: list[Case], path: Path) -> Plot:
@@ -92,11 +88,9 @@ def fig_cmp_tau2(cases: list[Case], path: Path) -> Plot:
         x.set_title(f"{c.label}  (TV of tau_2 in window {fmt(tv)} N m/s)", fontsize=8, loc="left")
     ax[-1].set_xlabel("t [s]")
     ax[-1].set_xlim(a, b)
-    fig.suptitle(title)
-    save(fig, path)
     note = ("Look at high-frequency switching in each panel (each has its own y scale): " +
             ", ".join(f"{lbl} {fmt(v)} N m/s" for lbl, v in tv_win) + " (tau_2 total variation in the window).")
-    return Plot(path.stem, title, note)
+    return finish(fig, title, path, note)
 
 
 def fig_cmp_tv(cases: list[Case], path: Path) -> Plot:
@@ -121,11 +115,9 @@ def fig_cmp_tv(cases: list[Case], path: Path) -> Plot:
     else:
         ax.set_xlim(0, 1.18 * float(pos.max()) if pos.size else 1.0)
     ax.grid(axis="y", visible=False)
-    fig.suptitle(title)
-    save(fig, path)
-    return Plot(path.stem, title,
-                 "Look at the bar lengths: a longer bar means more torque variation per second "
-                 "(hatched: AVSC off); values are metrics.effort.tau_tv_Nm_per_s.")
+    return finish(fig, title, path,
+                  "Look at the bar lengths: a longer bar means more torque variation per second "
+                  "(hatched: AVSC off); values are metrics.effort.tau_tv_Nm_per_s.")
 
 
 def fig_cmp_envelope(cases: list[Case], path: Path) -> Plot:
@@ -145,9 +137,7 @@ def fig_cmp_envelope(cases: list[Case], path: Path) -> Plot:
                  fontsize=8)
     log_limits(ax, envs)
     fig.legend(loc="outside lower center", ncol=min(3, len(cases)))
-    fig.suptitle(title)
-    save(fig, path)
-    return Plot(path.stem, title,
-                 "Look at the vertical gap between solid (AVSC on) and dashed (AVSC off) curves of the same "
-                 "controller: on a log axis it is the vibration reduction factor.")
+    return finish(fig, title, path,
+                  "Look at the vertical gap between solid (AVSC on) and dashed (AVSC off) curves of the same "
+                  "controller: on a log axis it is the vibration reduction factor.")
 

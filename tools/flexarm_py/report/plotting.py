@@ -10,6 +10,8 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from .markdown import Plot
+
 DPI = 110
 MAX_PLOT_POINTS = 40_000    # longer series are thinned for plotting
 
@@ -40,9 +42,11 @@ def new_figure(rows: int, cols: int = 1, height_per_row: float = 1.9, width: flo
     return fig, [ax for row in axes for ax in row]
 
 
-def save(fig: Any, path: Path) -> Path:
+def finish(fig: Any, title: str, path: Path, note: str) -> Plot:
+    """Titles the figure, writes it to path as PNG and returns its Plot."""
+    fig.suptitle(title)
     fig.savefig(path, dpi=DPI, format="png")
-    return path
+    return Plot(path.stem, title, note)
 
 
 def thin(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..metrics import rms, settle_time
 from .markdown import Plot, fmt, get
-from .plotting import log_limits, new_figure, plot, positive, save
+from .plotting import finish, log_limits, new_figure, plot, positive
 from .series import GRASP_BAND_N, GRASP_TARGET_N, TRACK_BOUND_MM, Run, window, zoom_window
 
 
@@ -27,14 +27,12 @@ def fig_base(r: Run, fig_no: str, label: str, path: Path) -> Plot:
     ax[1].set_ylabel("$y_b$ [m]")
     ax[2].set_ylabel(r"$\theta_b$ [mrad]")
     ax[2].set_xlabel("t [s]")
-    fig.suptitle(title)
-    save(fig, path)
     d = r.q[:, :3] - r.q[0, :3]
     i = np.argmax(np.abs(d), axis=0)
     note = (f"The base floats in reaction to the arm: look at the drift from the start pose, largest "
             f"|dxb| = {fmt(1e3 * abs(d[i[0], 0]))} mm, |dyb| = {fmt(1e3 * abs(d[i[1], 1]))} mm, "
             f"|dthb| = {fmt(1e3 * abs(d[i[2], 2]))} mrad.")
-    return Plot(path.stem, title, note)
+    return finish(fig, title, path, note)
 
 
 def fig_tracking(r: Run, fig_no: str, label: str, path: Path, metrics: dict[str, Any]) -> Plot:
@@ -47,13 +45,11 @@ def fig_tracking(r: Run, fig_no: str, label: str, path: Path, metrics: dict[str,
         ax[k].set_ylabel(names[k])
     fig.legend(handles=[ax[0].lines[0], ax[0].lines[1]], loc="outside lower center", ncol=2)
     ax[2].set_xlabel("t [s]")
-    fig.suptitle(title)
-    save(fig, path)
     ts = get(metrics, "tracking.t_settle_1mm_s")
     ts_txt = fmt(ts) if ts is not None else fmt(settle_time(r.t, r.pos_err_mm, TRACK_BOUND_MM))
     note = (f"Look at how fast the actual pose (coloured) lands on the desired one (dashed): the x-y "
             f"error stays below {fmt(TRACK_BOUND_MM)} mm from t = {ts_txt} s on.")
-    return Plot(path.stem, title, note)
+    return finish(fig, title, path, note)
 
 
 def fig_error(r: Run, fig_no: str, label: str, path: Path) -> Plot:
@@ -77,12 +73,10 @@ def fig_error(r: Run, fig_no: str, label: str, path: Path) -> Plot:
     ax[3].set_ylabel("x-y error norm [mm]")
     ax[3].legend(loc="lower left", ncol=3)
     ax[3].set_xlabel("t [s]")
-    fig.suptitle(title)
-    save(fig, path)
     w = window(r.t)
     note = (f"Look at the log panel: the x-y error norm crosses the {fmt(TRACK_BOUND_MM)} mm line "
             f"for good at t = {fmt(ts)} s; over [2 s, T] it peaks at {fmt(float(r.pos_err_mm[w].max()))} mm.")
-    return Plot(path.stem, title, note)
+    return finish(fig, title, path, note)
 
 
 def fig_modal_force(r: Run, label: str, path: Path) -> Plot:
@@ -94,8 +88,6 @@ def fig_modal_force(r: Run, label: str, path: Path) -> Plot:
         ax[k].set_ylabel(f"$F_{{m{k + 1}}}$ [N]")
     fig.legend(handles=[ax[0].lines[0], ax[0].lines[1]], loc="outside lower center", ncol=2)
     ax[1].set_xlabel("t [s]")
-    fig.suptitle(title)
-    save(fig, path)
     if not np.any(r.fm):
         note = "F_m is identically zero (AVSC off): the flexible mode is left to itself."
     else:
@@ -107,7 +99,7 @@ def fig_modal_force(r: Run, label: str, path: Path) -> Plot:
         note = (f"Look at the start-up transient (peaks {fmt(peak[0])} N, {fmt(peak[1])} N) and the small "
                 f"steady level after it (RMS over [2 s, T] {fmt(level[0])} N, {fmt(level[1])} N); "
                 f"saturated in {sat} ticks.")
-    return Plot(path.stem, title, note)
+    return finish(fig, title, path, note)
 
 
 def fig_modal_coords(r: Run, label: str, path: Path) -> Plot:
@@ -118,14 +110,12 @@ def fig_modal_coords(r: Run, label: str, path: Path) -> Plot:
     ax[0].set_ylabel(r"$\eta_1$ [mm]")
     ax[1].set_ylabel(r"$\eta_2$ [mm]")
     ax[1].set_xlabel("t [s]")
-    fig.suptitle(title)
-    save(fig, path)
     w = window(r.t)
     e1 = 1e3 * np.abs(r.q[w, 6]).max()
     e2 = 1e3 * np.abs(r.q[w, 7]).max()
     note = (f"Look at the amplitude left after the transient: max |eta1| over [2 s, T] is {fmt(e1)} mm, "
             f"max |eta2| {fmt(e2)} mm (the second mode is much stiffer).")
-    return Plot(path.stem, title, note)
+    return finish(fig, title, path, note)
 
 
 def fig_grasp(r: Run, label: str, path: Path) -> Plot:
@@ -149,13 +139,11 @@ def fig_grasp(r: Run, label: str, path: Path) -> Plot:
     ax[1].set_ylabel("$F_c$ [N]")
     ax[1].set_xlabel("t [s]")
     ax[0].set_xlabel("t [s]")
-    fig.suptitle(title)
-    save(fig, path)
     inside = bool(np.all((fz >= lo) & (fz <= hi)))
     note = (f"Look at the zoom: after t = {fmt(float(r.t[z][0]))} s the force ranges over "
             f"[{fmt(float(fz.min()))}, {fmt(float(fz.max()))}] N, "
             f"{'inside' if inside else 'NOT inside'} the {band} band.")
-    return Plot(path.stem, title, note)
+    return finish(fig, title, path, note)
 
 
 def fig_torques(r: Run, label: str, path: Path) -> Plot:
@@ -172,12 +160,10 @@ def fig_torques(r: Run, label: str, path: Path) -> Plot:
     ins.text(0.02, 0.95, f"zoom t in [{fmt(a)}, {fmt(b)}] s", transform=ins.transAxes, fontsize=7,
              va="top", ha="left")
     ins.tick_params(labelsize=6)
-    fig.suptitle(title)
-    save(fig, path)
     peak = np.abs(r.tau).max(axis=0)
     note = (f"Look at the start-up peaks ({', '.join(fmt(p) for p in peak)} N m) and, in the inset, "
             f"whether tau_2 chatters once the sliding surface is reached.")
-    return Plot(path.stem, title, note)
+    return finish(fig, title, path, note)
 
 
 def fig_timing(timing: dict[str, np.ndarray], path: Path) -> Plot:
@@ -206,12 +192,10 @@ def fig_timing(timing: dict[str, np.ndarray], path: Path) -> Plot:
     ax[2].set_ylabel("wake latency [µs]")
     ax[2].set_xlabel(xl)
     ax[2].sharex(ax[1])
-    fig.suptitle(title)
-    save(fig, path)
     note = (f"Look at the histogram's tail (max {fmt(float(fin.max()))} µs, p99 "
             f"{fmt(float(np.percentile(fin, 99)))} µs) and at latency spikes in the time series "
             f"(max {fmt(float(np.nanmax(lat)))} µs).")
-    return Plot(path.stem, title, note)
+    return finish(fig, title, path, note)
 
 
 def fig_can_bus(frames: dict[str, np.ndarray], mode: np.ndarray, tc: np.ndarray, rate_hz: float,
@@ -238,10 +222,8 @@ def fig_can_bus(frames: dict[str, np.ndarray], mode: np.ndarray, tc: np.ndarray,
     plot(ax[2], tc, (mode == 1).astype(float), color="C3", lw=0.8)
     ax[2].set_ylabel("SAFE applied")
     ax[2].set_xlabel("t [s]")
-    fig.suptitle(title)
-    save(fig, path)
     note = (f"Worst period {fmt(float(load.max()) if n else 0.0)} %, mean {fmt(float(load.mean()) if n else 0.0)} % "
             f"(the periodic schedule's worst tick is 57.6 % in the FD profile, docs/can.md); "
             f"{int((mode == 1).sum())} ticks in the safe state.")
-    return Plot(path.stem, title, note)
+    return finish(fig, title, path, note)
 
