@@ -7,15 +7,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from .cmd_compare import CASES
 from .run_options import add_config, add_duration, add_law_options, add_out
-
-COMPARE_CASES = [  # (label, controller, switching, avsc, extra config)
-    ("NTSMC fuzzy + AVSC (paper)", "ntsmc", "fuzzy", "on"),
-    ("NTSMC fuzzy, AVSC off", "ntsmc", "fuzzy", "off"),
-    ("SMC sat + AVSC", "smc", "sat", "on"),
-    ("SMC sat, AVSC off", "smc", "sat", "off"),
-]
-
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     p = subparsers.add_parser(
@@ -90,8 +83,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"metrics: {args.out / 'metrics.json'}  log_digest {m['log_digest'][:16]}")
         return 0
     results: dict[str, Any] = {}
-    for label, controller, switching, avsc in COMPARE_CASES:
-        slug = f"{controller}-{switching}-avsc-{avsc}"
+    for slug, label, controller, switching, avsc, unregularized in CASES:
+        if unregularized:  # the NTSMC as written needs its own configuration file: `flexarm compare`
+            continue
         print(f"flexarm: sim {label} ...", flush=True)
         results[slug] = {"label": label, **simulate(build, args.out / slug, controller, switching, avsc,
                                                     args.duration, args.config, quiet=True)}
