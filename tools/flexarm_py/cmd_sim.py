@@ -7,16 +7,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-MIN_DURATION_S = 2.0   # metrics are over [2 s, T]
-MAX_DURATION_S = 1e5
-
-COMPARE_CASES = [  # (label, controller, switching, avsc, extra config)
-    ("NTSMC fuzzy + AVSC (paper)", "ntsmc", "fuzzy", "on"),
-    ("NTSMC fuzzy, AVSC off", "ntsmc", "fuzzy", "off"),
-    ("SMC sat + AVSC", "smc", "sat", "on"),
-    ("SMC sat, AVSC off", "smc", "sat", "off"),
-]
-
+from .cmd_compare import CASES
+from .run_options import add_config, add_duration, add_law_options, add_out
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     p = subparsers.add_parser(
@@ -26,49 +18,29 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                     "DIR/sim.lcmlog (LCM event log: run info, truth, sample, command, telemetry "
                     "per tick) and DIR/metrics.json. --compare runs SMC and NTSMC with AVSC on "
                     "and off and prints the paper's comparison.")
-    p.add_argument("--controller", choices=["ntsmc", "smc"], help="tracking law (default: from the configuration)")
-    p.add_argument("--switching", choices=["fuzzy", "sat", "sgn"], help="switching term (default: from the configuration)")
-    p.add_argument("--avsc", choices=["on", "off"], help="vibration suppression (default: from the configuration)")
-    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
-    p.add_argument("--config", type=Path, help="TOML configuration (default: the paper scenario)")
-    p.add_argument("--out", type=Path, required=True, help="output directory (created)")
+    add_law_options(p)
+    add_duration(p, 10.0)
+    add_config(p)
+    add_out(p, "output directory (created)")
     p.add_argument("--compare", action="store_true",
                    help="run the SMC / NTSMC x AVSC on / off matrix into DIR/<case>/ and print a table")
     p.set_defaults(func=run, needs_venv=True)
 
 
-def _git_commit() -> str:
-    import subprocess
-
-    from .paths import REPO
-    try:
-        sha = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True,
-                             check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True).stdout.strip()
-        return sha + ("-dirty" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def simulate(build: Path, out: Path, controller: str | None, switching: str | None, avsc: str | None,
              duration: float, config: Path | None, quiet: bool = False) -> dict[str, Any]:
     """Runs flexarm_sim into out/ and returns the metrics (also written to out/metrics.json)."""
-    import platform
-
-    import numpy
-
     from .lcmlog import read_log
     from .metrics import compute_metrics
     from .proc import run as run_cmd
+    from .provenance import git_commit, law_configuration, role_of, tool_versions
+    from .run_options import law_argv
 
     out.mkdir(parents=True, exist_ok=True)
+    commit = git_commit()
     argv: list[str] = [str(build / "plant_sil" / "flexarm_sim"), "--out", str(out), "--duration", repr(duration),
-                       "--git-commit", _git_commit(),
-                       "--tool-versions", f"python {platform.python_version()}, numpy {numpy.__version__}"]
-    for flag, value in (("--controller", controller), ("--switching", switching), ("--avsc", avsc)):
-        if value:
-            argv += [flag, value]
+                       "--git-commit", commit, "--tool-versions", tool_versions()]
+    argv += law_argv(controller, switching, avsc)
     if config:
         argv += ["--config", str(config)]
     if quiet:
@@ -78,13 +50,7 @@ def simulate(build: Path, out: Path, controller: str | None, switching: str | No
     metrics = compute_metrics(log)
     info = json.loads((out / "sim_info.json").read_text())
     metrics["realtime_factor"] = info["realtime_factor"]
-    role = dict(kv.split("=", 1) for kv in log.run_info[0]["role"].split()[1:]) if log.run_info else {}
-    metrics["configuration"] = {
-        "mode": "sim", "controller": role.get("controller", ""), "switching": role.get("switching", ""),
-        "avsc": role.get("avsc", ""), "ntsmc_regularized": role.get("regularized", "") == "true",
-        "duration_s": duration, "config": str(config) if config else "paper (built-in)",
-        "gain_hash": log.run_info[0]["gain_hash"] if log.run_info else "", "git_commit": _git_commit(),
-    }
+    metrics["configuration"] = {"mode": "sim", **law_configuration(log, role_of(log), duration, config, commit)}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     return metrics
 
@@ -104,15 +70,11 @@ HEADER = (f"{'case':<28} {'settle_s':>8} {'pos_rms':>8} {'pos_max':>8} {'att_rms
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
-    from .errors import FlexarmError
+    from .run_options import check_config, check_duration, check_out
 
-    if not MIN_DURATION_S < args.duration <= MAX_DURATION_S:
-        raise FlexarmError(f"--duration must be in ({MIN_DURATION_S}, {MAX_DURATION_S:g}] s "
-                           "(windowed metrics are over [2 s, T])")
-    if args.out.exists() and not args.out.is_dir():
-        raise FlexarmError(f"--out {args.out}: exists and is not a directory")
-    if args.config is not None and not args.config.is_file():
-        raise FlexarmError(f"{args.config}: no such configuration file")
+    check_duration(args.duration)
+    check_out(args.out)
+    check_config(args.config)
     build = ensure_built("release")
     if not args.compare:
         m = simulate(build, args.out, args.controller, args.switching, args.avsc, args.duration, args.config)
@@ -121,8 +83,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"metrics: {args.out / 'metrics.json'}  log_digest {m['log_digest'][:16]}")
         return 0
     results: dict[str, Any] = {}
-    for label, controller, switching, avsc in COMPARE_CASES:
-        slug = f"{controller}-{switching}-avsc-{avsc}"
+    for slug, label, controller, switching, avsc, unregularized in CASES:
+        if unregularized:  # the NTSMC as written needs its own configuration file: `flexarm compare`
+            continue
         print(f"flexarm: sim {label} ...", flush=True)
         results[slug] = {"label": label, **simulate(build, args.out / slug, controller, switching, avsc,
                                                     args.duration, args.config, quiet=True)}
