@@ -19,5 +19,5 @@ add_executable(flexarm_sim sim_main.cpp)
 target_link_libraries(flexarm_sim PRIVATE flexarm_closed_loop flexarm_lcm_bus)
 
 # The spacecraft-arm process of the SIL (LCM), which also writes the run's event log.
-add_executable(flexarm_plant_sil sil_main.cpp can_arm_nodes.cpp)
+add_executable(flexarm_plant_sil sil_main.cpp lcm_plant_node.cpp can_arm_nodes.cpp)
 target_link_libraries(flexarm_plant_sil PRIVATE flexarm_plant flexarm_lcm_bus flexarm_can)

@@ -1,9 +1,13 @@
 # The flight software: one executive that runs the controller step over either transport,
 # the telemetry downlink; and the flight computer's process.
 add_library(flexarm_fsw STATIC
-  telemetry_link.cpp
+  mode_manager.cpp
   executive.cpp
-  can_flight_computer.cpp)
+  lcm_link.cpp
+  can_link.cpp
+  can_flight_computer.cpp
+  telemetry_link.cpp
+  firmware_app.cpp)
 target_include_directories(flexarm_fsw PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
 target_link_libraries(flexarm_fsw PUBLIC flexarm_config flexarm_lcm_bus flexarm_can)
 

@@ -1,104 +1,77 @@
 #pragma once
-// The firmware's executive: one rate group at the control rate. Each cycle takes the
-// latest sensor sample, validates it, runs the controller step, publishes the command,
-// the controller telemetry and the cycle's timing (F Prime rate-group style: cycle slips,
-// deadline misses, worst execution time). Two clocks:
-//  - lockstep: the cycle is driven by the plant's samples (deterministic);
-//  - real time: absolute deadlines on CLOCK_MONOTONIC (clock_nanosleep TIMER_ABSTIME);
-//    overrun policy "skip": missed deadlines are counted as slips and not run late.
-// After boot() nothing allocates, locks or throws.
+// The flight software's executive: one rate group at the control rate that, every tick,
+// collects the tick's sample from the control transport (a ControlLink: LCM or the arm's CAN
+// bus), lets the mode manager judge it, runs the composite controller's step (or commands the
+// safe state), sends the command, and downlinks the controller and timing records
+// (F Prime rate-group style: cycle slips, deadline misses, worst execution time). Two clocks:
+//  - lockstep: the ticks follow the data (deterministic): a tick ends when the transport has
+//    its sample (or, over CAN, when EGSE ends it);
+//  - real time: absolute deadlines (platform/rate_group.hpp), overrun policy "skip".
+// After construction nothing allocates, locks or throws.
 
-#include <flexarm/actuator_cmd_t.hpp>
-#include <flexarm/run_control_t.hpp>
-#include <flexarm/sensor_sample_t.hpp>
+#include <cstdint>
 
-#include "fsw/telemetry_link.hpp"
-#include "platform/clock.hpp"
-#include "platform/timing_histogram.hpp"
 #include "core/control/composite_controller.hpp"
-#include "drivers/lcm/lcm_bus.hpp"
+#include "fsw/control_link.hpp"
+#include "fsw/mode_manager.hpp"
+#include "fsw/telemetry_link.hpp"
+#include "platform/rate_group.hpp"
 
 namespace flexarm {
 
 struct ExecutiveOptions {
   bool realtime = false;
-  double peer_timeout_s = 2.0;    // no sample for this long: stop with an error
-  double phase = 0.25;            // real time: cycle start after the sample's arrival, in periods
-  // Test hook for the overload test: busy-wait this long in every `inject_every`-th cycle.
-  double inject_load_us = 0.0;
-  int inject_every = 0;
-  std::int64_t last_tick = -1;    // stop after this tick (-1: run until the plant says stop)
+  double peer_timeout_s = 2.0;          // no data for this long: stop with an error
+  std::int64_t first_tick = 0;          // tick of the first cycle
+  // Real time: the first deadline, in periods after run() starts, and the end of each tick's
+  // collection window, in periods after its deadline.
+  double first_deadline_periods = 1.0;
+  double collect_periods = 0.0;
 };
 
-struct ExecutiveStats {
-  std::int64_t cycles = 0;
-  std::int64_t samples_received = 0;
-  std::int64_t rejected_samples = 0;
-  std::int64_t lost_samples = 0;
-  std::int64_t commands_sent = 0;
-  std::int64_t publish_failures = 0;
-  std::int64_t cycle_slips = 0;
-  std::int64_t deadline_misses = 0;
-  std::int64_t cycles_without_sample = 0;
-  std::int64_t superseded_samples = 0;  // accepted, then replaced by a newer one before a cycle used it
-  double max_exec_us = 0.0;
-  std::int64_t last_tick = -1;
-  TimingHistogram exec_us;          // per cycle, fixed buffers
-  TimingHistogram wake_latency_us;  // real time only
+struct ExecutiveStats : RateGroupStats {
+  std::int64_t cycles = 0;                 // ticks that ended in a command
+  std::int64_t cycles_without_sample = 0;  // real time: deadlines with no new data (no command)
+  std::int64_t last_tick = -1;             // tick of the last command
 };
 
 enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError };
 
-class FirmwareExecutive {
+class FlightExecutive {
  public:
-  // telemetry_batch: cycles per telemetry/timing message, 1..kMaxTelemetryBatch.
-  FirmwareExecutive(const ControllerParams& params, const AvscGain& gain, LcmBus& bus, int telemetry_batch);
-  bool boot(std::string& err);  // subscribes; may allocate
-  // Publishes heartbeats until the first sample arrives (or the peer timeout passes).
-  bool wait_for_plant(double timeout_s);
+  // telemetry: the downlink of controller and timing records, or nullptr. hold_ticks: how
+  // long held data may be used (mode_manager.hpp).
+  FlightExecutive(const ControllerParams& params, const AvscGain& gain, ControlLink& link, TelemetryLink* telemetry,
+                  std::int64_t hold_ticks);
+
   ExecutiveExit run(const ExecutiveOptions& opts);
-  // Publishes the telemetry and timing records not yet sent (at stop).
-  void flush_telemetry() { telemetry_.flush(); }
+  // One lockstep tick: begin, collect up to timeout_us, run the cycle. False if no cycle ran
+  // (timeout, stop or a transport error: last_status() says which).
+  bool lockstep_tick(std::int64_t k, std::int64_t timeout_us);
+  ControlLink::Status last_status() const { return last_status_; }
+  void set_hold_ticks(std::int64_t hold_ticks) { modes_.set_hold_ticks(hold_ticks); }
+
   const ExecutiveStats& stats() const { return stats_; }
-  std::int64_t publish_failures() const { return stats_.publish_failures + telemetry_.publish_failures(); }
-
-  // Lockstep step: waits up to timeout_us for messages, runs one cycle if a new valid
-  // sample arrived. Returns true if a cycle ran.
-  bool lockstep_step(std::int64_t timeout_us);
-  bool stop_requested() const { return stop_; }
-  const SensorSample& current_sample() const { return current_; }
-
-  // One cycle on a sample already received (exposed for tests and benchmarks).
-  void cycle(const SensorSample& s, std::int64_t start_ns, double latency_us, double period_us);
-  void set_injected_load(double us, int every) {
-    inject_load_us_ = us;
-    inject_every_ = every;
-  }
+  const ModeStats& mode_stats() const { return modes_.stats(); }
+  bool in_safe_state() const { return modes_.mode() == Mode::kSafe; }
+  const ActuatorCommand& last_command() const { return cmd_; }
+  const ControllerParams& params() const { return controller_.params(); }
 
  private:
-  static void on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
-  static void on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
-  void accept(const SensorSample& in);
+  // The cycle on the link's sample: mode, step or safe state, command, records.
+  void cycle(std::int64_t ready_ns, double latency_us, double period_us);
   ExecutiveExit run_lockstep(const ExecutiveOptions& opts);
   ExecutiveExit run_realtime(const ExecutiveOptions& opts);
 
   CompositeController controller_;
   ControllerState state_;
-  LcmBus& bus_;
+  ControlLink& link_;
+  TelemetryLink* telemetry_;
+  ModeManager modes_;
   ExecutiveStats stats_;
-  // Decode buffer of the receive handler, and the newest accepted sample.
-  SensorSample incoming_;
-  SensorSample current_;
-  bool current_new_ = false;
-  bool stop_ = false;
-  std::int64_t last_cycle_start_ns_ = 0;
-  bool bus_error_ = false;
-  double inject_load_us_ = 0.0;
-  int inject_every_ = 0;
-  sensor_sample_t m_sample_;
-  actuator_cmd_t m_cmd_;
-  TelemetryLink telemetry_;
-  run_control_t m_control_;
+  std::int64_t last_valid_tick_ = -1;  // tick of the last sample that passed validation
+  std::int64_t last_ready_ns_ = 0;     // lockstep: for the period between cycles
+  ControlLink::Status last_status_ = ControlLink::Status::kNoData;
   ActuatorCommand cmd_;
   ControllerTelemetry tm_;
 };

@@ -10,9 +10,22 @@ TelemetryLink::TelemetryLink(LcmBus& bus, int batch)
   m_timing_batch_.count = 0;
 }
 
-void TelemetryLink::add(const ControllerParams& params, const ControllerTelemetry& tm) {
+void TelemetryLink::add(const ControllerParams& params, const ControllerTelemetry& tm, const CycleTimes& times,
+                        const RateGroupStats& rate, const LinkCounts& link) {
   const int n = m_tm_batch_.count;
   to_lcm(params, tm, m_tm_batch_.records[n]);
+  timing_telemetry_t& tr = m_timing_batch_.records[n];
+  tr.tick = tm.tick;
+  tr.exec_us = times.exec_us;
+  tr.wake_latency_us = times.wake_latency_us;
+  tr.period_us = times.period_us;
+  tr.cycle_slips = rate.cycle_slips;
+  tr.deadline_misses = rate.deadline_misses;
+  tr.rejected_samples = link.rejected;
+  tr.lost_samples = link.lost;
+  tr.samples_received = link.received;
+  tr.commands_sent = link.commands_sent;
+  tr.max_exec_us = rate.max_exec_us;
   m_tm_batch_.count = m_timing_batch_.count = n + 1;
   if (n + 1 == batch_) flush();
 }

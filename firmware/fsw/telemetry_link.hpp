@@ -10,17 +10,26 @@
 #include "core/control/composite_controller.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
+#include "fsw/control_link.hpp"
+#include "platform/rate_group.hpp"
 
 namespace flexarm {
+
+// The times of one cycle [us].
+struct CycleTimes {
+  double exec_us = 0.0;          // data ready to command sent
+  double wake_latency_us = 0.0;  // wake-up after the deadline (real time; 0 in lockstep)
+  double period_us = 0.0;        // since the previous cycle's start
+};
 
 class TelemetryLink {
  public:
   // batch: cycles per message, clamped to 1..kMaxTelemetryBatch.
   TelemetryLink(LcmBus& bus, int batch);
-  // The timing record of the cycle being added (fill it, then add()).
-  timing_telemetry_t& timing() { return m_timing_batch_.records[m_tm_batch_.count]; }
-  // Adds the cycle's controller record (and the timing record filled in timing()); publishes a full batch.
-  void add(const ControllerParams& params, const ControllerTelemetry& tm);
+  // Adds the cycle's controller record and its timing record (the cycle's times, the rate
+  // group's and the link's counters); publishes a full batch.
+  void add(const ControllerParams& params, const ControllerTelemetry& tm, const CycleTimes& times,
+           const RateGroupStats& rate, const LinkCounts& link);
   // Publishes the records not yet sent (at stop).
   void flush();
   std::int64_t publish_failures() const { return publish_failures_; }

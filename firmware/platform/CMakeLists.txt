@@ -4,6 +4,7 @@ add_library(flexarm_platform STATIC
   clock.cpp
   command_line.cpp
   config_reader.cpp
+  json_file.cpp
   rate_group.cpp)
 target_include_directories(flexarm_platform PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
-target_link_libraries(flexarm_platform PUBLIC tomlplusplus::tomlplusplus flexarm_options)
+target_link_libraries(flexarm_platform PUBLIC tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json flexarm_options)

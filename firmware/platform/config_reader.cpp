@@ -21,6 +21,21 @@ TableReader::~TableReader() = default;
 
 std::string TableReader::key_path(const char* key) const { return path_.empty() ? key : path_ + "." + key; }
 
+namespace {
+
+std::string repr(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+void TableReader::record(const char* key, const std::string& value, bool set) {
+  if (errors_.trace != nullptr) errors_.trace->keys[key_path(key)] = ConfigTrace::Entry{value, set};
+}
+
 const void* TableReader::node(const char* key) {
   known_.emplace_back(key);
   if (!table_) return nullptr;
@@ -28,6 +43,12 @@ const void* TableReader::node(const char* key) {
 }
 
 double TableReader::number(const char* key, double def, double min, double max) {
+  const double v = read_number(key, def, min, max);
+  record(key, repr(v), table_ != nullptr && table_->get(key) != nullptr);
+  return v;
+}
+
+double TableReader::read_number(const char* key, double def, double min, double max) {
   const auto* n = static_cast<const toml::node*>(node(key));
   if (!n) return def;
   double v;
@@ -49,6 +70,12 @@ double TableReader::number(const char* key, double def, double min, double max) 
 }
 
 long TableReader::integer(const char* key, long def, long min, long max) {
+  const long v = read_integer(key, def, min, max);
+  record(key, std::to_string(v), table_ != nullptr && table_->get(key) != nullptr);
+  return v;
+}
+
+long TableReader::read_integer(const char* key, long def, long min, long max) {
   const auto* n = static_cast<const toml::node*>(node(key));
   if (!n) return def;
   auto i = n->value_exact<int64_t>();
@@ -67,24 +94,28 @@ long TableReader::integer(const char* key, long def, long min, long max) {
 
 bool TableReader::boolean(const char* key, bool def) {
   const auto* n = static_cast<const toml::node*>(node(key));
-  if (!n) return def;
-  auto b = n->value_exact<bool>();
-  if (!b) {
-    errors_.add(key_path(key), "expected true or false");
-    return def;
+  bool v = def;
+  if (n) {
+    if (auto b = n->value_exact<bool>())
+      v = *b;
+    else
+      errors_.add(key_path(key), "expected true or false");
   }
-  return *b;
+  record(key, v ? "true" : "false", n != nullptr);
+  return v;
 }
 
 std::string TableReader::text(const char* key, const std::string& def) {
   const auto* n = static_cast<const toml::node*>(node(key));
-  if (!n) return def;
-  auto s = n->value_exact<std::string>();
-  if (!s) {
-    errors_.add(key_path(key), "expected a string");
-    return def;
+  std::string v = def;
+  if (n) {
+    if (auto s = n->value_exact<std::string>())
+      v = *s;
+    else
+      errors_.add(key_path(key), "expected a string");
   }
-  return *s;
+  record(key, "\"" + v + "\"", n != nullptr);
+  return v;
 }
 
 std::string TableReader::choice(const char* key, const std::string& def, const std::vector<std::string>& allowed) {
@@ -93,12 +124,20 @@ std::string TableReader::choice(const char* key, const std::string& def, const s
     std::string list;
     for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
     errors_.add(key_path(key), "'" + v + "' is not one of: " + list);
+    record(key, "\"" + def + "\"", table_ != nullptr && table_->get(key) != nullptr);
     return def;
   }
   return v;
 }
 
 void TableReader::numbers(const char* key, double* out, int n, double min, double max) {
+  read_numbers(key, out, n, min, max);
+  std::string v;
+  for (int i = 0; i < n; ++i) v += (i ? ", " : "[") + repr(out[i]);
+  record(key, v + "]", table_ != nullptr && table_->get(key) != nullptr);
+}
+
+void TableReader::read_numbers(const char* key, double* out, int n, double min, double max) {
   const auto* nd = static_cast<const toml::node*>(node(key));
   if (!nd) return;
   const toml::array* arr = nd->as_array();
@@ -198,6 +237,15 @@ void check_sections(const toml::table& root, ConfigErrors& errors) {
     else if (!kv.second.is_table())
       errors.add(k, "expected a table [" + k + "]");
   }
+}
+
+bool load_config_document(const std::string& path, ConfigDocument& doc, std::string& err) {
+  std::string text;
+  if (!read_text_file(path, text, err)) return false;
+  ConfigErrors errors;
+  if (doc.load_string(text, errors)) return true;
+  err = "invalid configuration:\n" + errors.joined();
+  return false;
 }
 
 }  // namespace flexarm

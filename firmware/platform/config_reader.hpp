@@ -3,6 +3,7 @@
 // internally, never used in the control loop). Every read names its full key path, checks
 // type and range, and every key a reader did not consume is reported as unknown.
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -14,9 +15,20 @@ class table;
 
 namespace flexarm {
 
+// Optional record of every key the readers read: the value they used and whether the document
+// set it (the test that config/paper.toml states every built-in default uses it).
+struct ConfigTrace {
+  struct Entry {
+    std::string value;
+    bool set = false;
+  };
+  std::map<std::string, Entry> keys;
+};
+
 // Accumulates human-readable errors such as "controller.ntsmc.p: must be odd".
 struct ConfigErrors {
   std::vector<std::string> messages;
+  ConfigTrace* trace = nullptr;
   void add(const std::string& path, const std::string& what) { messages.push_back(path + ": " + what); }
   bool ok() const { return messages.empty(); }
   std::string joined() const;
@@ -46,6 +58,10 @@ class TableReader {
 
  private:
   const void* node(const char* key);
+  void record(const char* key, const std::string& value, bool set);
+  double read_number(const char* key, double def, double min, double max);
+  long read_integer(const char* key, long def, long min, long max);
+  void read_numbers(const char* key, double* out, int n, double min, double max);
   std::string key_path(const char* key) const;
   const toml::table* table_;
   std::string path_;
@@ -77,6 +93,10 @@ class ConfigDocument {
 
 // Reads a whole text file ("" = no file: text stays empty). False with err set otherwise.
 bool read_text_file(const std::string& path, std::string& text, std::string& err);
+
+// Reads and parses the configuration a process runs with ("" = none: the built-in defaults).
+// False with err set ("<file>: ..." or "invalid configuration:" and the errors) otherwise.
+bool load_config_document(const std::string& path, ConfigDocument& doc, std::string& err);
 
 // Checks that the document has only the known top-level sections.
 void check_sections(const toml::table& root, ConfigErrors& errors);

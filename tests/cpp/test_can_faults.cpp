@@ -194,6 +194,56 @@ TEST(CanFaults, DelayAtRateOneHoldsFramesUntilReleaseThenSendsThemInOrder) {
   EXPECT_EQ(bus.faults().delay_overflow, 0u);
 }
 
+// The flight computer's SIL wiring: the injector follows the SYNC frames sent through it, so
+// the flight software needs no hook of the simulation (set_tick, release_delayed, arming).
+TEST(CanFaults, FollowingSyncArmsAtTheFirstSyncTakesItsTickAndReleasesDelayedFramesAfterIt) {
+  FakeBus inner;
+  FaultInjectingBus bus(inner, only(&FaultConfig::delay_rate), 4);
+  bus.follow_sync(Profile::kFd);
+  EXPECT_FALSE(bus.armed());
+  ASSERT_TRUE(bus.send(frame(0)));  // the handshake before SYNC 0: forwarded, not counted
+  EXPECT_EQ(inner.sent.size(), 1u);
+  EXPECT_EQ(total(bus.faults()), 0u);
+  E2eTx tx(Profile::kFd);
+  for (std::int64_t k = 0; k < 3; ++k) {
+    CanFrame sync;
+    ASSERT_TRUE(pack_sync(Profile::kFd, k, tx, sync));
+    const std::size_t before = inner.sent.size();
+    ASSERT_TRUE(bus.send(sync));
+    EXPECT_TRUE(bus.armed());
+    EXPECT_EQ(bus.last_fault(), Fault::kExempt);  // SYNC is the simulation's: never faulted
+    // SYNC k first, then the frames delayed in tick k - 1 (late: after SYNC k).
+    ASSERT_EQ(inner.sent.size(), before + 1 + (k == 0 ? 0u : 2u));
+    EXPECT_TRUE(same(inner.sent[before], sync));
+    for (std::uint32_t i = 0; i < 2; ++i) ASSERT_TRUE(bus.send(frame(static_cast<std::uint32_t>(k) * 2 + i)));
+    EXPECT_EQ(bus.delayed_pending(), 2u);
+  }
+  EXPECT_EQ(bus.faults().delayed, 6u);
+  EXPECT_EQ(bus.faults().exempt, 3u);
+}
+
+TEST(CanFaults, FollowingSyncTimesTheOutageWindowByTheSyncTick) {
+  FakeBus inner;
+  FaultConfig cfg;
+  cfg.outage_node = 2;  // JD1: its state frame 0x182
+  cfg.outage_start_tick = 5;
+  cfg.outage_ticks = 2;
+  FaultInjectingBus bus(inner, cfg, 4);
+  bus.follow_sync(Profile::kFd);
+  E2eTx tx(Profile::kFd);
+  std::vector<std::int64_t> silent;
+  for (std::int64_t k = 0; k < 10; ++k) {
+    CanFrame sync;
+    ASSERT_TRUE(pack_sync(Profile::kFd, k, tx, sync));
+    ASSERT_TRUE(bus.send(sync));
+    const std::size_t before = inner.sent.size();
+    ASSERT_TRUE(bus.send(frame(static_cast<std::uint32_t>(k), 0x182)));
+    if (inner.sent.size() == before) silent.push_back(k);
+  }
+  EXPECT_EQ(silent, (std::vector<std::int64_t>{5, 6}));
+  EXPECT_EQ(bus.faults().outage, 2u);
+}
+
 TEST(CanFaults, DelayQueueOverflowSendsAtOnceAndCounts) {
   FakeBus inner;
   FaultInjectingBus bus(inner, only(&FaultConfig::delay_rate), 4);

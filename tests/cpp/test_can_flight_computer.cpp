@@ -248,7 +248,9 @@ class CanFlightComputerTest : public ::testing::Test {
     explicit Rig(Script script)
         : bus(*samples_, std::move(script)),
           wire(bus, can::FaultConfig{}, static_cast<std::uint64_t>(can::Node::kFc)),
-          fc(ctrl_, compiled_avsc_gain(), wire, kFd, nullptr) {}
+          fc(ctrl_, compiled_avsc_gain(), wire, kFd, nullptr) {
+      wire.follow_sync(kFd);  // as the firmware wires it
+    }
   };
 
   static std::unique_ptr<Rig> started(Script script = nullptr) {
@@ -326,7 +328,10 @@ TEST_F(CanFlightComputerTest, HandshakeNeedsEveryNodeAndStart) {
     ASSERT_TRUE(r.fc.wait_for_start(2.0));
     EXPECT_EQ(r.fc.start_tick(), 0);
     EXPECT_EQ(r.fc.stats().heartbeats_received, kArmNodes);
-    EXPECT_TRUE(r.wire.armed());  // armed by wait_for_start, disarmed by boot()
+    // The handshake is the simulation's: faults are armed from SYNC 0 on, not before.
+    EXPECT_FALSE(r.wire.armed());
+    EXPECT_TRUE(r.fc.lockstep_tick(0, 2000000, CanFcOptions{}));
+    EXPECT_TRUE(r.wire.armed());
   }
 }
 

@@ -9,6 +9,8 @@
 #include <vector>
 
 #include "platform/command_line.hpp"
+#include "config/controller_config.hpp"
+#include "config/transport_config.hpp"
 #include "plant_config.hpp"
 
 namespace flexarm {
@@ -41,6 +43,41 @@ TEST(Config, ShippedPaperFileEqualsDefaults) {
   EXPECT_EQ(from_file.params.gripper.contact_stiffness_N_m, defaults.params.gripper.contact_stiffness_N_m);
   EXPECT_EQ(from_file.base_pose0, defaults.base_pose0);
   EXPECT_EQ(from_file.scenario.traj_center, defaults.scenario.traj_center);
+}
+
+// Every key any reader knows, with the value it uses: [scenario], [plant], [controller] and
+// [transport] of a document.
+ConfigTrace trace_of(const std::string& text) {
+  ConfigTrace trace;
+  ConfigErrors errors;
+  errors.trace = &trace;
+  ConfigDocument doc;
+  EXPECT_TRUE(doc.load_string(text, errors)) << errors.joined();
+  PlantConfig plant;
+  ControllerParams controller;
+  TransportConfig transport;
+  read_plant_config(doc.root(), plant, errors);
+  read_controller_config(doc.root(), controller, errors);
+  read_transport_config(doc.root(), transport, errors);
+  EXPECT_TRUE(errors.ok()) << errors.joined();
+  return trace;
+}
+
+// config/paper.toml documents the built-in defaults: it sets every key, to the default value.
+TEST(Config, ShippedPaperFileStatesEveryDefault) {
+  std::string text, err;
+  ASSERT_TRUE(read_text_file(FLEXARM_SOURCE_DIR "/config/paper.toml", text, err)) << err;
+  const ConfigTrace defaults = trace_of("");
+  const ConfigTrace file = trace_of(text);
+  ASSERT_GT(defaults.keys.size(), 80u);  // the readers were traced
+  for (const auto& [key, d] : defaults.keys) {
+    const auto f = file.keys.find(key);
+    ASSERT_NE(f, file.keys.end()) << key;
+    EXPECT_TRUE(f->second.set) << "config/paper.toml does not set " << key << " (default " << d.value << ")";
+    EXPECT_EQ(f->second.value, d.value) << key;
+    EXPECT_FALSE(d.set) << key;
+  }
+  EXPECT_EQ(file.keys.size(), defaults.keys.size());
 }
 
 TEST(Config, ErrorsNameTheKey) {

@@ -8,6 +8,7 @@
 #include <cstdlib>
 
 #include "fsw/executive.hpp"
+#include "fsw/lcm_link.hpp"
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
@@ -38,14 +39,16 @@ TEST(ExecutiveNoAllocation, LockstepCycleOverLcm) {
   static LcmBus bus;
   std::string err;
   ASSERT_TRUE(bus.open(kDefaultLcmUrl, err)) << err;
-  static FirmwareExecutive exec(cp, compiled_avsc_gain(), bus, 10);
-  ASSERT_TRUE(exec.boot(err)) << err;
+  static LcmLink link(bus, cp.scenario.rate_hz);
+  static TelemetryLink telemetry(bus, 10);
+  static FlightExecutive exec(cp, compiled_avsc_gain(), link, &telemetry, 0);
+  ASSERT_TRUE(link.boot(err)) << err;
   static LcmBus plant_side;  // a second LCM instance plays the plant
   ASSERT_TRUE(plant_side.open(kDefaultLcmUrl, err)) << err;
   auto tick = [&](size_t k) {
     if (!plant_side.publish(kChannelSample, samples[k])) return false;
     for (int tries = 0; tries < 100; ++tries)
-      if (exec.lockstep_step(100000)) return exec.current_sample().tick == samples[k].tick;
+      if (exec.lockstep_tick(static_cast<std::int64_t>(k), 100000)) return link.sample().tick == samples[k].tick;
     return false;
   };
   for (size_t k = 0; k < 1000; ++k) ASSERT_TRUE(tick(k)) << "warm-up tick " << k;
@@ -54,8 +57,9 @@ TEST(ExecutiveNoAllocation, LockstepCycleOverLcm) {
   plant_side.drain();
   EXPECT_EQ(counter.allocations(), 0u);
   EXPECT_EQ(counter.frees(), 0u);
-  EXPECT_EQ(exec.stats().rejected_samples, 0);
-  EXPECT_EQ(exec.stats().commands_sent, static_cast<std::int64_t>(samples.size()));
+  EXPECT_EQ(link.stats().rejected_samples, 0);
+  EXPECT_EQ(link.stats().commands_sent, static_cast<std::int64_t>(samples.size()));
+  EXPECT_EQ(exec.stats().cycles, static_cast<std::int64_t>(samples.size()));
 }
 
 }  // namespace

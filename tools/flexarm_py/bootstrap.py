@@ -21,6 +21,7 @@ DEBIAN_PACKAGES: tuple[str, ...] = (
     "libgtest-dev",
     "libbenchmark-dev",
     "libtomlplusplus-dev",
+    "nlohmann-json3-dev",  # JSON of the stats files (init and shutdown only)
     "libglib2.0-dev",  # LCM's static library links glib
     "pkg-config",
     "python3-venv",

@@ -59,7 +59,6 @@ void CompositeController::step(ControllerState& st, const SensorSample& s, Actua
   if (uj == p.grasp.uj_max_N || uj == p.grasp.uj_min_N) flags |= 1 << 5;
   cmd.uj_N = uj;
   cmd.mode = ActuatorMode::kNormal;
-  ++st.steps;
 
   tm.tick = s.tick;
   tm.xc = m.Xc;

@@ -35,7 +35,6 @@ struct ControllerParams {
 
 struct ControllerState {
   GraspState grasp;
-  std::int64_t steps = 0;
 };
 
 struct ControllerTelemetry {

@@ -19,7 +19,6 @@ double grasp_force_step(const GraspParams& p, GraspState& st, double fc_N, doubl
     const bool unwinds = (uj == p.uj_max_N && err > 0.0) || (uj == p.uj_min_N && err < 0.0);
     if (unwinds) st.integral_Ns = trial_integral;
   }
-  st.last_uj_N = uj;
   return uj;
 }
 

@@ -15,7 +15,6 @@ struct GraspParams {
 
 struct GraspState {
   double integral_Ns = 0.0;  // int (Fc - F_d) dt
-  double last_uj_N = 0.0;    // last output (the safe state holds it)
 };
 
 // One step with measured contact force fc over period dt; returns uj.

@@ -5,10 +5,10 @@
 //   "e2e": {ok, wrong_crc, repeated, skipped, wrong_length, stale},
 //   "injected": {passed, dropped, corrupted, delayed, duplicated, exempt, outage},
 //   "bus": {frames_sent, frames_received, rejected, filtered, send_errors}
-// each preceded by ", ". Stop time only.
+// Stop time only.
 
 #include <cstdint>
-#include <cstdio>
+#include <nlohmann/json.hpp>
 
 #include "drivers/can/can_messages.hpp"
 #include "drivers/can/fault_injector.hpp"
@@ -16,7 +16,7 @@
 namespace flexarm {
 
 template <typename T, std::size_t N>
-void write_can_link_json(std::FILE* f, const can::FrameAssembler<T, N>& assembler, const can::E2eRx& other,
-                         std::int64_t other_rejected, std::int64_t unknown, const can::FaultInjectingBus& bus);
+void add_can_link_json(nlohmann::json& out, const can::FrameAssembler<T, N>& assembler, const can::E2eRx& other,
+                       std::int64_t other_rejected, std::int64_t unknown, const can::FaultInjectingBus& bus);
 
 }  // namespace flexarm

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "drivers/can/can_messages.hpp"
 #include "flexarm_can_dbc.hpp"  // generated from the DBC files: the CANopen-style ids
 
 namespace flexarm::can {
@@ -91,7 +92,25 @@ FaultInjectingBus::FaultInjectingBus(CanBus& inner, const FaultConfig& cfg, std:
       t_delay_(t_corrupt_ + cfg.delay_rate),
       t_duplicate_(t_delay_ + cfg.duplicate_rate) {}
 
+void FaultInjectingBus::follow_sync(Profile profile) {
+  follow_sync_ = true;
+  profile_ = profile;
+  armed_ = false;
+  exempt_id(dbc::kSyncId);
+  exempt_id(dbc::kRunControlId);
+}
+
 bool FaultInjectingBus::send(const CanFrame& frame) {
+  std::int64_t sync_tick = 0;
+  if (!follow_sync_ || !unpack_sync(profile_, frame, sync_tick)) return inject(frame);
+  tick_ = sync_tick;
+  armed_ = true;
+  const bool ok = inject(frame);
+  release_delayed();  // held back by an injected delay: they arrive after SYNC k, late
+  return ok;
+}
+
+bool FaultInjectingBus::inject(const CanFrame& frame) {
   if (!armed_) return inner_.send(frame);
   if (cfg_.outage_node != 0 && !frame.extended && tick_ >= cfg_.outage_start_tick &&
       tick_ - cfg_.outage_start_tick < cfg_.outage_ticks) {

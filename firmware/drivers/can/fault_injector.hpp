@@ -21,6 +21,7 @@
 
 #include "drivers/can/can_bus.hpp"
 #include "drivers/can/can_frame.hpp"
+#include "drivers/can/can_messages.hpp"
 
 namespace flexarm::can {
 
@@ -79,6 +80,12 @@ class FaultInjectingBus final : public CanBus {
   // The sender's current tick, for the outage window.
   void set_tick(std::int64_t tick) { tick_ = tick; }
   bool armed() const { return armed_; }
+  // The flight computer's side of the SIL: the injector follows the SYNC frames its sender
+  // sends, so the flight software sees only a CanBus. Disarmed until the first SYNC (the
+  // handshake before it is the simulation's, its length wall time); each SYNC sets the tick
+  // of the outage window, and the frames an injected delay held back go out right after it
+  // (late); SYNC and RUN_CONTROL, the simulation's lockstep handshake, are never faulted.
+  void follow_sync(Profile profile);
 
   // Decides the frame's fate and forwards it to the inner bus. A dropped or delayed frame
   // returns true (a sender cannot know that the wire lost it); false if an inner send failed.
@@ -102,6 +109,8 @@ class FaultInjectingBus final : public CanBus {
   const char* last_error() const override { return inner_.last_error(); }
 
  private:
+  bool inject(const CanFrame& frame);
+
   CanBus& inner_;
   FaultConfig cfg_;
   std::uint64_t key_;  // (seed, stream) folded into one key of the counter-based generator
@@ -109,6 +118,8 @@ class FaultInjectingBus final : public CanBus {
   double t_drop_, t_corrupt_, t_delay_, t_duplicate_;
   std::uint64_t n_ = 0;  // index of the next non-exempt frame
   bool armed_ = true;
+  bool follow_sync_ = false;
+  Profile profile_ = Profile::kFd;
   std::int64_t tick_ = -1;
   StandardIdSet exempt_;
   FaultCounters counters_{};

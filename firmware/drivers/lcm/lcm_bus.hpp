@@ -31,8 +31,6 @@ class LcmBus {
   }
   // The bytes of the last publish() (for a co-located log writer).
   const std::uint8_t* last_encoded() const { return buf_; }
-  template <typename Msg>
-  int encoded_size(const Msg& msg) const { return msg.getEncodedSize(); }
 
   // Waits until a message is ready or timeout_us passes, then dispatches every pending
   // message. Returns messages handled (0 on timeout), -1 on error.

@@ -1,0 +1,158 @@
+#include "fsw/can_link.hpp"
+
+#include "platform/clock.hpp"
+
+namespace flexarm {
+namespace {
+
+int node_index(can::Node n) { return static_cast<int>(n) - static_cast<int>(can::Node::kJd1); }
+
+}  // namespace
+
+CanLink::CanLink(can::CanBus& bus, can::Profile p, double rate_hz)
+    : bus_(bus), profile_(p), tx_(p), rx_other_(p), asm_(p, rate_hz) {
+  const can::ProfileSpec& spec = can::profile_spec(p);
+  if (const can::FrameSpec* hb = can::find_frame(spec, can::heartbeat_id(can::Node::kFc))) {
+    hb_period_ = hb->period_ticks;
+    hb_slot_ = hb->slot_ticks;
+  }
+}
+
+void CanLink::boot() {
+  bus_.ignore_id(can::dbc::kSyncId);
+  bus_.ignore_id(can::heartbeat_id(can::Node::kFc));
+  for (std::size_t i = 0; i < can::command_frame_count(profile_); ++i) bus_.ignore_id(can::command_frame_id(profile_, i));
+}
+
+void CanLink::handle(const can::CanFrame& f, std::int64_t k) {
+  if (asm_.accept(f) != can::RxResult::kNotMine) return;
+  bool known = false;
+  const can::E2eVerdict v = rx_other_.check(f, k < 0 ? 0 : k, &known);
+  if (!known) {
+    ++stats_.unknown_frames;
+    return;
+  }
+  if (v != can::E2eVerdict::kOk) {
+    ++stats_.e2e_rejected_other;
+    return;
+  }
+  can::Node node;
+  can::NmtState st;
+  std::uint8_t status;
+  can::RunCommand rc;
+  std::int64_t tick;
+  if (can::unpack_heartbeat(profile_, f, node, st, status)) {
+    const int i = node_index(node);
+    if (i >= 0 && i < kArmNodes) {
+      ++stats_.heartbeats_received;
+      node_heard_[i] = true;
+      node_heard_tick_[i] = k < 0 ? 0 : k;
+    }
+  } else if (can::unpack_run_control(profile_, f, rc, tick)) {
+    if (rc == can::RunCommand::kStop) stop_ = true;
+    if (rc == can::RunCommand::kStart && start_tick_ < 0) start_tick_ = tick;
+    if (rc == can::RunCommand::kTickDone) tick_done_ = tick;
+  }
+}
+
+bool CanLink::wait_for_start(double timeout_s) {
+  const std::int64_t deadline = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  constexpr std::int64_t kAnnounceNs = 20000000;  // 50 Hz until EGSE starts the run
+  can::CanFrame f;
+  while (monotonic_ns() < deadline) {
+    if (can::pack_heartbeat(profile_, can::Node::kFc, can::NmtState::kPreOperational, 0, tx_, f) && !bus_.send(f))
+      ++stats_.send_failures;
+    const std::int64_t next = monotonic_ns() + kAnnounceNs;
+    for (std::int64_t now = monotonic_ns(); now < next; now = monotonic_ns()) {
+      const can::RecvStatus r = bus_.recv(f, (next - now) / 1000 + 1);
+      if (r == can::RecvStatus::kError) return false;
+      if (r == can::RecvStatus::kFrame) handle(f, -1);
+      if (stop_) return false;
+      bool all = true;
+      for (bool h : node_heard_) all = all && h;
+      if (start_tick_ >= 0 && all) {
+        // The run's frames count from here: how many announcements went out depends on wall
+        // time, and the run must not (the emulator re-synchronizes at SYNC 0).
+        tx_ = can::E2eTx(profile_);
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
+void CanLink::begin_tick(std::int64_t k, bool safe) {
+  can::CanFrame f;
+  if (!can::pack_sync(profile_, k, tx_, f) || !bus_.send(f)) ++stats_.send_failures;
+  if (k % hb_period_ == hb_slot_) {
+    const std::uint8_t status = safe ? 1 : 0;  // error bit 0: the FC is in the safe state
+    if (!can::pack_heartbeat(profile_, can::Node::kFc, can::NmtState::kOperational, status, tx_, f) || !bus_.send(f))
+      ++stats_.send_failures;
+  }
+  ++stats_.syncs_sent;
+  asm_.begin_tick(k, /*keep_values=*/true);
+}
+
+ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, bool lockstep) {
+  const std::uint64_t accepted_before = asm_.counters().accepted;
+  can::CanFrame f;
+  while (!asm_.complete() && !(lockstep && tick_done_ >= k) && !stop_) {
+    const std::int64_t left_ns = until_ns - monotonic_ns();
+    if (left_ns <= 0) {
+      // Lockstep: the peer never ended the tick. Real time: the window closed; go with what is held.
+      const bool heard = asm_.counters().accepted != accepted_before;
+      return Collected{lockstep ? Status::kNoData : Status::kData, until_ns, heard};
+    }
+    const can::RecvStatus r = bus_.recv(f, left_ns / 1000 + 1);
+    if (r == can::RecvStatus::kError) return Collected{Status::kError, 0, false};
+    if (r == can::RecvStatus::kFrame) handle(f, k);
+  }
+  const bool heard = asm_.counters().accepted != accepted_before;
+  if (stop_) return Collected{Status::kStop, 0, heard};
+  return Collected{Status::kData, monotonic_ns(), heard};
+}
+
+DataAge CanLink::data_age(std::int64_t k) {
+  DataAge age;
+  age.complete = asm_.complete();
+  if (age.complete) ++stats_.complete_samples;
+  asm_.check_fresh(k);  // counts the stale frames per receiver
+  age.oldest_tick = k;
+  for (std::size_t i = 0; i < asm_.frame_count(); ++i) {
+    const std::int64_t t = asm_.data_tick(i);
+    if (t < 0) {
+      age.oldest_tick = -1;  // a frame that never arrived
+      break;
+    }
+    if (t < age.oldest_tick) age.oldest_tick = t;
+  }
+  for (int i = 0; i < kArmNodes; ++i) {
+    const bool lost = !node_heard_[i] || k - node_heard_tick_[i] > heartbeat_timeout_ticks_;
+    if (lost && !node_lost_[i]) ++stats_.node_losses;
+    node_lost_[i] = lost;
+    age.peer_lost = age.peer_lost || lost;
+  }
+  return age;
+}
+
+void CanLink::send(const ActuatorCommand& c) {
+  const std::size_t n = can::pack_command(profile_, c, tx_, frames_, can::kMaxCommandFrames);
+  if (n == 0) ++stats_.send_failures;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (bus_.send(frames_[i]))
+      ++stats_.commands_sent;
+    else
+      ++stats_.send_failures;
+  }
+}
+
+LinkCounts CanLink::counts(std::int64_t cycles) const {
+  LinkCounts c;
+  c.rejected = static_cast<std::int64_t>(asm_.counters().e2e_rejected + asm_.counters().wrong_tick);
+  c.lost = cycles + 1 - stats_.complete_samples;
+  c.received = stats_.complete_samples;
+  c.commands_sent = stats_.commands_sent;
+  return c;
+}
+
+}  // namespace flexarm

@@ -1,0 +1,82 @@
+#pragma once
+// The control transport over the arm's CAN bus: the flight computer (FC, node 1), CANopen
+// style (docs/can.md). Tick k: SYNC k (and the FC's heartbeat in its slot); the arm's nodes
+// answer with their state at t_k, which the SampleAssembler collects; command k goes out in
+// the profile's command frames and the actuator nodes hold it over [t_k, t_k+1).
+//  - lockstep: tick k ends when the sample is complete, or when EGSE reports that the emulated
+//    nodes have answered (RUN_CONTROL TICK_DONE k: whatever was lost stays lost, decided by
+//    frame order, not by a timeout);
+//  - real time: at the end of the collection window at the latest.
+// A frame that did not arrive (lost, corrupted, late, of another tick) leaves the last good
+// data of that frame in the sample, and its age is reported (DataAge); a node whose heartbeat
+// is older than the heartbeat timeout is lost. What follows is the mode manager's decision.
+// The bus is any CanBus (the SIL wraps its fault injector around it). After boot() nothing
+// allocates, locks or throws.
+
+#include <cstdint>
+
+#include "drivers/can/can_bus.hpp"
+#include "drivers/can/can_messages.hpp"
+#include "fsw/control_link.hpp"
+
+namespace flexarm {
+
+inline constexpr int kArmNodes = 7;  // JD1..3, BASE, SGU, PIEZO, GRIP (node ids 2..8)
+
+struct CanLinkStats {
+  std::int64_t syncs_sent = 0;
+  std::int64_t complete_samples = 0;    // ticks with every node frame of the tick
+  std::int64_t node_losses = 0;         // a node's heartbeat went missing (counted once per loss)
+  std::int64_t commands_sent = 0;       // command frames sent
+  std::int64_t send_failures = 0;
+  std::int64_t heartbeats_received = 0; // valid node heartbeats
+  std::int64_t e2e_rejected_other = 0;  // SYNC-less frames (heartbeats, run control) failing E2E
+  std::int64_t unknown_frames = 0;      // ids that are not the profile's
+};
+
+class CanLink final : public ControlLink {
+ public:
+  CanLink(can::CanBus& bus, can::Profile p, double rate_hz);
+  // Filters the FC's own ids (the udp_multicast bus returns a member's own frames).
+  void boot();
+  // Heartbeat PRE_OPERATIONAL every 20 ms until EGSE's START (with every node's heartbeat
+  // heard) or the timeout; false on timeout, STOP or a bus error.
+  bool wait_for_start(double timeout_s);
+  void set_heartbeat_timeout(std::int64_t ticks) { heartbeat_timeout_ticks_ = ticks; }
+
+  void begin_tick(std::int64_t k, bool safe) override;
+  // Reads frames until the sample of tick k is complete, (lockstep) TICK_DONE k arrives, or
+  // until_ns passes (lockstep: no data; real time: the held data is used).
+  Collected collect(std::int64_t k, std::int64_t until_ns, bool lockstep) override;
+  const SensorSample& sample() const override { return asm_.sample(); }
+  DataAge data_age(std::int64_t k) override;
+  void send(const ActuatorCommand& c) override;
+  LinkCounts counts(std::int64_t cycles) const override;
+
+  bool stop_requested() const { return stop_; }
+  std::int64_t start_tick() const { return start_tick_; }
+  const CanLinkStats& stats() const { return stats_; }
+  const can::SampleAssembler& assembler() const { return asm_; }
+  const can::E2eRx& e2e_other() const { return rx_other_; }
+
+ private:
+  void handle(const can::CanFrame& f, std::int64_t k);
+
+  can::CanBus& bus_;
+  can::Profile profile_;
+  can::E2eTx tx_;
+  can::E2eRx rx_other_;  // heartbeats and run control
+  can::SampleAssembler asm_;
+  CanLinkStats stats_;
+  std::int64_t hb_period_ = 100, hb_slot_ = 0;
+  std::int64_t heartbeat_timeout_ticks_ = 350;
+  std::int64_t node_heard_tick_[kArmNodes] = {};  // tick of the node's last valid heartbeat
+  bool node_heard_[kArmNodes] = {};
+  bool node_lost_[kArmNodes] = {};
+  std::int64_t tick_done_ = -1;   // last TICK_DONE from EGSE
+  std::int64_t start_tick_ = -1;  // from START
+  bool stop_ = false;
+  can::CanFrame frames_[can::kMaxCommandFrames];
+};
+
+}  // namespace flexarm

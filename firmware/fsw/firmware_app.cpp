@@ -1,0 +1,231 @@
+#include "fsw/firmware_app.hpp"
+
+#include <cstdio>
+#include <memory>
+
+#include "config/can_backend.hpp"
+#include "config/controller_config.hpp"
+#include "config/transport_config.hpp"
+#include "drivers/can/can_link_json.hpp"
+#include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/run_info.hpp"
+#include "fsw/can_flight_computer.hpp"
+#include "fsw/lcm_link.hpp"
+#include "platform/clock.hpp"
+#include "platform/command_line.hpp"
+#include "platform/json_file.hpp"
+#include "platform/realtime_setup.hpp"
+
+namespace flexarm {
+namespace {
+
+int fail(int code, const std::string& msg) {
+  std::fprintf(stderr, "flexarm firmware: error: %s\n", msg.c_str());
+  return code;
+}
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: flexarm_firmware [--config FILE] [--clock lockstep|realtime] [--transport lcm|can] [--lcm-url URL]\n"
+               "                        [--controller ntsmc|smc] [--switching fuzzy|sat|sgn] [--avsc on|off]\n"
+               "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N]\n"
+               "                        [--inject-load US:EVERY]   (test hook: overload every EVERY-th cycle)\n");
+}
+
+// Test hook of the overload test: a link that burns inject_us before every every-th command,
+// i.e. between the controller step and the command's publication. Never in a real run.
+class LoadInjectingLink final : public ControlLink {
+ public:
+  LoadInjectingLink(ControlLink& inner, double inject_us, int every) : inner_(inner), us_(inject_us), every_(every) {}
+  void begin_tick(std::int64_t k, bool safe) override { inner_.begin_tick(k, safe); }
+  Collected collect(std::int64_t k, std::int64_t until_ns, bool lockstep) override {
+    return inner_.collect(k, until_ns, lockstep);
+  }
+  const SensorSample& sample() const override { return inner_.sample(); }
+  DataAge data_age(std::int64_t k) override { return inner_.data_age(k); }
+  void send(const ActuatorCommand& c) override {
+    if (every_ > 0 && sends_++ % every_ == every_ - 1) {
+      const std::int64_t until = monotonic_ns() + static_cast<std::int64_t>(us_ * 1e3);
+      while (monotonic_ns() < until) {
+      }
+    }
+    inner_.send(c);
+  }
+  LinkCounts counts(std::int64_t cycles) const override { return inner_.counts(cycles); }
+
+ private:
+  ControlLink& inner_;
+  double us_;
+  int every_;
+  std::int64_t sends_ = 0;
+};
+
+struct Boot {
+  ControllerParams params;
+  TransportConfig transport;
+  run_info_t info;
+};
+
+// The configuration and the command line's overrides; "" when valid, else why not.
+std::string configure(const FirmwareArgs& a, Boot& b) {
+  ConfigDocument doc;
+  std::string err;
+  if (!load_config_document(a.config, doc, err)) return err;
+  ConfigErrors errors;
+  read_controller_config(doc.root(), b.params, errors);
+  read_transport_config(doc.root(), b.transport, errors);
+  if (!a.transport.empty()) b.transport.kind = a.transport;
+  if (b.transport.kind == "can") check_can_rate(b.transport.can, b.params.scenario.rate_hz, errors);
+  set_outage_ticks(b.transport.can, b.params.scenario.rate_hz);
+  if (errors.ok()) check_compiled_gain(b.params, errors);
+  if (!errors.ok()) return "refusing to boot: invalid configuration " + a.config + ":\n" + errors.joined();
+  // Values were checked while parsing the arguments.
+  if (!a.controller.empty()) apply_controller_override(b.params, "controller", a.controller);
+  if (!a.switching.empty()) apply_controller_override(b.params, "switching", a.switching);
+  if (!a.avsc.empty()) apply_controller_override(b.params, "avsc", a.avsc);
+  if (!a.lcm_url.empty()) b.transport.lcm_url = a.lcm_url;
+  if (a.peer_timeout_s > 0.0) b.transport.peer_timeout_s = a.peer_timeout_s;
+  if (a.cpu >= 0) b.transport.firmware_rt.cpu = a.cpu;
+  const bool over_can = b.transport.kind == "can";
+  b.info = make_run_info("firmware clock=" + a.clock + " transport=" + b.transport.kind +
+                             (over_can ? std::string(" profile=") + can::to_string(b.transport.can.profile) : "") +
+                             " " + controller_role(b.params),
+                         doc.text(), hex16(compiled_avsc_design_hash()), a.git_commit,
+                         tool_versions_of("flexarm_firmware"));
+  return "";
+}
+
+nlohmann::json executive_json(const ExecutiveStats& st) {
+  return {{"cycles", st.cycles},
+          {"cycle_slips", st.cycle_slips},
+          {"deadline_misses", st.deadline_misses},
+          {"max_exec_us", st.max_exec_us},
+          {"last_tick", st.last_tick},
+          {"histogram", histogram_json(st)}};
+}
+
+int exit_code(ExecutiveExit why, const std::string& lost, const std::string& bus_error) {
+  switch (why) {
+    case ExecutiveExit::kStopped: return 0;
+    case ExecutiveExit::kPeerTimeout: return fail(3, lost);
+    case ExecutiveExit::kBusError: return fail(4, bus_error);
+  }
+  return 4;
+}
+
+int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
+  if (a.inject_every > 0) return fail(2, "--inject-load is a test hook of the LCM executive, not of the CAN flight computer");
+  const CanTransportConfig& cfg = b.transport.can;
+  std::string err;
+  std::unique_ptr<can::CanBus> backend = open_can_backend(cfg, err);
+  if (!backend) return fail(4, err);
+  // The SIL's bus: faults injected into the flight computer's frames (rates 0: a pass-through).
+  static can::FaultInjectingBus wire(*backend, cfg.faults, static_cast<std::uint64_t>(can::Node::kFc));
+  wire.follow_sync(cfg.profile);
+  static TelemetryLink telemetry(lcm, b.transport.telemetry_batch);
+  static CanFlightComputer fc(b.params, compiled_avsc_gain(), wire, cfg.profile, &telemetry);
+  fc.boot();
+  if (!fc.wait_for_start(b.transport.peer_timeout_s))
+    return fail(3, "no START from the arm's nodes within " + std::to_string(b.transport.peer_timeout_s) +
+                       " s of boot (are the plant and the bus up?)");
+  lcm.publish(kChannelRunInfo, b.info);  // once more: the plant is certainly logging now
+  CanFcOptions opts;
+  opts.realtime = a.clock == "realtime";
+  opts.peer_timeout_s = b.transport.peer_timeout_s;
+  opts.collect_phase = cfg.collect_phase;
+  opts.hold_ticks = cfg.hold_ticks;
+  opts.heartbeat_timeout_ticks = static_cast<std::int64_t>(cfg.heartbeat_timeout_s * b.params.scenario.rate_hz);
+  const ExecutiveExit why = fc.run(opts);
+  telemetry.flush();
+  const CanFcStats st = fc.stats();
+  if (!a.stats.empty()) {
+    nlohmann::json j = executive_json(st);
+    j.update({{"transport", "can"}, {"syncs_sent", st.syncs_sent}, {"complete_samples", st.complete_samples},
+              {"held_ticks", st.held_ticks}, {"safe_ticks", st.safe_ticks}, {"safe_entries", st.safe_entries},
+              {"stale_data_ticks", st.stale_data_ticks}, {"invalid_samples", st.invalid_samples},
+              {"node_losses", st.node_losses}, {"lost_node_ticks", st.lost_node_ticks},
+              {"commands_sent", st.commands_sent}, {"send_failures", st.send_failures},
+              {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received}});
+    add_can_link_json(j, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
+    if (!write_json_file(a.stats, j, err)) return fail(4, err);
+  }
+  return exit_code(why,
+                   "no frame from the arm's nodes for " + std::to_string(b.transport.peer_timeout_s) + " s (last tick " +
+                       std::to_string(st.last_tick) + "): bus or plant lost",
+                   std::string("CAN transport error: ") + wire.last_error());
+}
+
+int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
+  static LcmLink link(lcm, b.params.scenario.rate_hz);
+  static LoadInjectingLink loaded(link, a.inject_load_us, a.inject_every);
+  static TelemetryLink telemetry(lcm, b.transport.telemetry_batch);
+  static FlightExecutive exec(b.params, compiled_avsc_gain(), loaded, &telemetry, /*hold_ticks=*/0);
+  std::string err;
+  if (!link.boot(err)) return fail(4, err);
+  if (!link.wait_for_plant(b.transport.peer_timeout_s))
+    return fail(3, "no sample from the plant within " + std::to_string(b.transport.peer_timeout_s) + " s of boot");
+  lcm.publish(kChannelRunInfo, b.info);  // once more, now that the plant is certainly listening
+  ExecutiveOptions opts;
+  opts.realtime = a.clock == "realtime";
+  opts.peer_timeout_s = b.transport.peer_timeout_s;
+  opts.first_deadline_periods = b.transport.firmware_phase;
+  const ExecutiveExit why = exec.run(opts);
+  telemetry.flush();
+  const LcmLinkStats& ls = link.stats();
+  if (!a.stats.empty()) {
+    nlohmann::json j = executive_json(exec.stats());
+    j.update({{"samples_received", ls.samples_received}, {"rejected_samples", ls.rejected_samples},
+              {"lost_samples", ls.lost_samples}, {"commands_sent", ls.commands_sent},
+              {"publish_failures", ls.publish_failures + telemetry.publish_failures()},
+              {"cycles_without_sample", exec.stats().cycles_without_sample},
+              {"superseded_samples", ls.superseded_samples}, {"last_tick", ls.last_tick}});
+    if (!write_json_file(a.stats, j, err)) return fail(4, err);
+  }
+  return exit_code(why,
+                   "no sample from the plant for " + std::to_string(b.transport.peer_timeout_s) + " s (last tick " +
+                       std::to_string(ls.last_tick) + "): peer lost",
+                   "LCM transport error");
+}
+
+}  // namespace
+
+int parse_firmware_args(int argc, char** argv, FirmwareArgs& a) {
+  CommandLine cl;
+  cl.text("--config", &a.config, "a file");
+  cl.choice("--clock", &a.clock, {"lockstep", "realtime"});
+  cl.choice("--transport", &a.transport, {"lcm", "can"});
+  cl.text("--lcm-url", &a.lcm_url, "a URL");
+  cl.choice("--controller", &a.controller, {"ntsmc", "smc"});
+  cl.choice("--switching", &a.switching, {"fuzzy", "sat", "sgn"});
+  cl.choice("--avsc", &a.avsc, {"on", "off"});
+  cl.number("--peer-timeout", &a.peer_timeout_s, 0.0, 1e6, "a positive number of seconds");
+  cl.text("--stats", &a.stats, "a file");
+  cl.custom("--inject-load",
+            [&](const std::string& v) {
+              return std::sscanf(v.c_str(), "%lf:%d", &a.inject_load_us, &a.inject_every) == 2 &&
+                     a.inject_load_us >= 0 && a.inject_every >= 1;
+            },
+            "US:EVERY, e.g. 1500:100");
+  cl.integer("--cpu", &a.cpu, 0, 1023, "a CPU number");
+  cl.text("--git-commit", &a.git_commit, "a value");
+  switch (cl.parse(argc, argv)) {
+    case CommandLine::Result::kHelp: usage(stdout); return 0;
+    case CommandLine::Result::kError: usage(stderr); return fail(2, cl.error());
+    case CommandLine::Result::kOk: break;
+  }
+  return -1;
+}
+
+int run_firmware(const FirmwareArgs& args) {
+  static Boot boot;  // run info and parameters: static storage, set up once
+  const std::string why = configure(args, boot);
+  if (!why.empty()) return fail(2, why);
+  apply_realtime_setup(boot.transport.firmware_rt, "flexarm firmware");  // before LCM starts its receive thread
+  static LcmBus lcm;  // 64 KiB encode buffer: static storage, not the stack
+  std::string err;
+  if (!lcm.open(boot.transport.lcm_url, err)) return fail(4, err);
+  lcm.publish(kChannelRunInfo, boot.info);
+  return boot.transport.kind == "can" ? run_over_can(args, boot, lcm) : run_over_lcm(args, boot, lcm);
+}
+
+}  // namespace flexarm

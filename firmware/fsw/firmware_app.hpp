@@ -1,0 +1,27 @@
+#pragma once
+// The flight computer's process (flexarm_firmware), wired: its command line, its
+// configuration ([scenario], [controller], [transport], the compiled-in AVSC gain checked),
+// the control transport (LCM, or the arm's CAN bus with LCM as the telemetry downlink), the
+// one executive, and the stats file at stop. Exit codes: 0 stopped normally, 2 bad
+// configuration or arguments, 3 peer timeout, 4 transport error.
+
+#include <string>
+
+namespace flexarm {
+
+struct FirmwareArgs {
+  std::string config, clock = "lockstep", transport, lcm_url, controller, switching, avsc, stats,
+      git_commit = "unknown";
+  double peer_timeout_s = -1.0;
+  int cpu = -1;
+  double inject_load_us = 0.0;  // test hook (LCM): busy-wait this long in every inject_every-th cycle
+  int inject_every = 0;
+};
+
+// Reads argv into args. Returns -1 to go on, else the exit code (usage printed).
+int parse_firmware_args(int argc, char** argv, FirmwareArgs& args);
+
+// Boots and runs the flight software; returns the exit code.
+int run_firmware(const FirmwareArgs& args);
+
+}  // namespace flexarm

@@ -1,0 +1,98 @@
+#include "fsw/lcm_link.hpp"
+
+#include <flexarm/run_control_t.hpp>
+
+#include "drivers/lcm/lcm_messages.hpp"
+#include "fsw/sample_validation.hpp"
+#include "platform/clock.hpp"
+
+namespace flexarm {
+
+bool LcmLink::boot(std::string& err) {
+  return bus_.subscribe(kChannelSample, &LcmLink::on_sample, this, 64, err) &&
+         bus_.subscribe(kChannelRunControl, &LcmLink::on_control, this, 16, err);
+}
+
+void LcmLink::on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
+  auto* link = static_cast<LcmLink*>(self);
+  ++link->stats_.samples_received;
+  if (link->m_sample_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
+    ++link->stats_.rejected_samples;  // wrong type, truncated or corrupted
+    return;
+  }
+  from_lcm(link->m_sample_, link->incoming_);
+  link->accept(link->incoming_);
+}
+
+void LcmLink::on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
+  auto* link = static_cast<LcmLink*>(self);
+  run_control_t m{};
+  if (m.decode(data, 0, static_cast<int>(size)) == static_cast<int>(size) && m.command == run_control_t::CMD_STOP &&
+      m.seq >= 0)
+    link->stop_ = true;
+}
+
+void LcmLink::accept(const SensorSample& in) {
+  if (validate_sample(in, stats_.last_tick, rate_hz_) != SampleVerdict::kAccept) {
+    ++stats_.rejected_samples;  // non-finite, stale (duplicate, reordered) or bad time stamp
+    return;
+  }
+  if (stats_.last_tick >= 0 && in.tick > stats_.last_tick + 1) stats_.lost_samples += in.tick - stats_.last_tick - 1;
+  if (current_new_) ++stats_.superseded_samples;  // a newer sample came before the cycle ran
+  current_ = in;
+  current_new_ = true;
+  stats_.last_tick = in.tick;
+}
+
+bool LcmLink::wait_for_plant(double timeout_s) {
+  const std::int64_t deadline = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  run_control_t hb;
+  hb.seq = 0;
+  hb.command = run_control_t::CMD_HEARTBEAT;
+  hb.tick = -1;
+  constexpr std::int64_t kHeartbeatPeriodNs = 20000000;  // 50 Hz until the plant answers
+  while (monotonic_ns() < deadline) {
+    if (!bus_.publish(kChannelRunControl, hb)) ++stats_.publish_failures;
+    ++hb.seq;
+    // Wait out the period: our own heartbeat comes back on the bus and must not speed us up.
+    const std::int64_t next = monotonic_ns() + kHeartbeatPeriodNs;
+    for (std::int64_t now = monotonic_ns(); now < next; now = monotonic_ns()) {
+      if (bus_.wait_and_handle((next - now) / 1000 + 1) < 0) return false;
+      if (current_new_ || stop_) return true;
+    }
+  }
+  return false;
+}
+
+ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, bool lockstep) {
+  if (!lockstep) {
+    // Real time: the cycle's sample handling (the drain) counts in its execution time.
+    const std::int64_t entry = monotonic_ns();
+    if (bus_.drain() < 0) return Collected{Status::kError, entry, false};
+    if (stop_) return Collected{Status::kStop, entry, false};
+    if (!current_new_) return Collected{Status::kNoData, entry, false};
+    current_new_ = false;
+    return Collected{Status::kData, entry, true};
+  }
+  // Lockstep: a sample that arrived with the STOP is still computed (the plant waits for it).
+  for (;;) {
+    if (current_new_) {
+      current_new_ = false;
+      return Collected{Status::kData, monotonic_ns(), true};
+    }
+    if (stop_) return Collected{Status::kStop, 0, false};
+    const std::int64_t left_ns = until_ns - monotonic_ns();
+    if (left_ns <= 0) return Collected{Status::kNoData, 0, false};
+    if (bus_.wait_and_handle(left_ns / 1000 + 1) < 0) return Collected{Status::kError, 0, false};
+  }
+}
+
+void LcmLink::send(const ActuatorCommand& c) {
+  to_lcm(c, m_cmd_);
+  if (bus_.publish(kChannelCommand, m_cmd_))
+    ++stats_.commands_sent;
+  else
+    ++stats_.publish_failures;
+}
+
+}  // namespace flexarm

@@ -1,0 +1,64 @@
+#pragma once
+// The control transport over LCM (docs/sil.md): the plant publishes sample k on
+// FLEXARM_SAMPLE, the flight software answers with command k on FLEXARM_COMMAND; the plant's
+// RUN_CONTROL STOP ends the run. Every sample is validated as it arrives, so a bad one can
+// neither displace a good one nor go uncounted; the newest valid sample waits for the next
+// cycle. A sample is one message: it is complete and of its own tick, never held.
+// After boot() nothing allocates.
+
+#include <flexarm/actuator_cmd_t.hpp>
+#include <flexarm/sensor_sample_t.hpp>
+
+#include <string>
+
+#include "drivers/lcm/lcm_bus.hpp"
+#include "fsw/control_link.hpp"
+
+namespace flexarm {
+
+struct LcmLinkStats {
+  std::int64_t samples_received = 0;
+  std::int64_t rejected_samples = 0;    // malformed, non-finite, stale (duplicate, reordered), bad time
+  std::int64_t lost_samples = 0;        // gaps in the accepted ticks
+  std::int64_t superseded_samples = 0;  // accepted, then replaced by a newer one before a cycle used it
+  std::int64_t commands_sent = 0;
+  std::int64_t publish_failures = 0;
+  std::int64_t last_tick = -1;          // last accepted sample
+};
+
+class LcmLink final : public ControlLink {
+ public:
+  LcmLink(LcmBus& bus, double rate_hz) : bus_(bus), rate_hz_(rate_hz) {}
+  bool boot(std::string& err);  // subscribes; may allocate
+  // Publishes heartbeats until the first sample arrives (or timeout_s passes).
+  bool wait_for_plant(double timeout_s);
+  bool stop_requested() const { return stop_; }
+  const LcmLinkStats& stats() const { return stats_; }
+
+  void begin_tick(std::int64_t, bool) override {}
+  // Lockstep: waits for a new sample until until_ns. Real time: takes what has arrived.
+  Collected collect(std::int64_t k, std::int64_t until_ns, bool lockstep) override;
+  const SensorSample& sample() const override { return current_; }
+  DataAge data_age(std::int64_t) override { return DataAge{true, current_.tick, false}; }
+  void send(const ActuatorCommand& c) override;
+  LinkCounts counts(std::int64_t) const override {
+    return LinkCounts{stats_.rejected_samples, stats_.lost_samples, stats_.samples_received, stats_.commands_sent};
+  }
+
+ private:
+  static void on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
+  static void on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
+  void accept(const SensorSample& in);
+
+  LcmBus& bus_;
+  double rate_hz_;
+  LcmLinkStats stats_;
+  sensor_sample_t m_sample_;   // decode buffer of the receive handler
+  actuator_cmd_t m_cmd_;       // encode buffer of send()
+  SensorSample incoming_;
+  SensorSample current_;       // the newest accepted sample
+  bool current_new_ = false;
+  bool stop_ = false;
+};
+
+}  // namespace flexarm

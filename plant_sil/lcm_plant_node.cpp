@@ -1,0 +1,129 @@
+#include "lcm_plant_node.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+#include <flexarm/run_control_t.hpp>
+
+#include "core/control/safe_state.hpp"
+#include "drivers/lcm/lcm_messages.hpp"
+#include "platform/clock.hpp"
+#include "truth_message.hpp"
+
+namespace flexarm {
+
+LcmPlantNode::LcmPlantNode(const Plant& plant, const SensorModel& sensors, double rate_hz, bool lockstep, LcmBus& bus,
+                           EventLogWriter& log)
+    : plant_(plant),
+      sensors_(sensors),
+      rate_hz_(rate_hz),
+      period_ns_(static_cast<std::int64_t>(1e9 / rate_hz + 0.5)),
+      lockstep_(lockstep),
+      bus_(bus),
+      log_(log) {}
+
+bool LcmPlantNode::boot(std::string& err) {
+  return bus_.subscribe(kChannelCommand, &LcmPlantNode::on_command, this, 64, err);
+}
+
+void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
+  auto* node = static_cast<LcmPlantNode*>(self);
+  node->log_.write_raw(ch, data, size, wall_time_us());
+  ++node->stats_.commands_received;
+  if (node->m_cmd_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
+    ++node->stats_.commands_rejected;
+    return;
+  }
+  ActuatorCommand c;
+  from_lcm(node->m_cmd_, c);
+  bool finite = std::isfinite(c.uj_N);
+  for (double v : c.tau_Nm) finite = finite && std::isfinite(v);
+  for (double v : c.fm_N) finite = finite && std::isfinite(v);
+  if (!finite || c.tick <= node->latest_tick_) {  // garbage, duplicate or reordered
+    ++node->stats_.commands_rejected;
+    return;
+  }
+  node->latest_ = c;
+  node->latest_tick_ = c.tick;
+}
+
+bool LcmPlantNode::publish_sample(const PlantState& state, std::int64_t k, std::int64_t& t_pub_ns) {
+  const double t = static_cast<double>(k) / rate_hz_;
+  to_truth_message(plant_, state, k, t, m_truth_);
+  log_.write(kChannelTruth, m_truth_, wall_time_us());  // truth goes to the log only
+  sensors_.measure(plant_, state, k, t, sample_);
+  to_lcm(sample_, m_sample_);
+  t_pub_ns = monotonic_ns();
+  if (!bus_.publish(kChannelSample, m_sample_)) return false;
+  log_.write_raw(kChannelSample, bus_.last_encoded(), static_cast<std::uint32_t>(m_sample_.getEncodedSize()),
+                 wall_time_us());
+  ++stats_.samples_sent;
+  return true;
+}
+
+int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeout_s,
+                              const volatile std::sig_atomic_t& stop, ActuatorCommand& out, std::string& msg) {
+  const std::int64_t timeout_ns = static_cast<std::int64_t>(timeout_s * 1e9);
+  if (lockstep_) {
+    while (latest_tick_ < k) {  // command k holds over [t_k, t_k+1)
+      const std::int64_t waited = monotonic_ns() - last_cmd_ns_;
+      if (waited > timeout_ns || stop) {
+        msg = "no command for tick " + std::to_string(k) + " within " + std::to_string(timeout_s) + " s: firmware lost";
+        return 3;
+      }
+      if (bus_.wait_and_handle((timeout_ns - waited) / 1000 + 1) < 0) return (msg = "LCM transport error"), 4;
+    }
+    last_cmd_ns_ = monotonic_ns();
+    out = latest_;
+    return 0;
+  }
+  sleep_until_ns(t_start + k * period_ns_ + period_ns_ - period_ns_ / 10, &stop);  // commands arrive within the tick
+  if (bus_.drain() < 0) return (msg = "LCM transport error"), 4;
+  const std::int64_t age = latest_tick_ < 0 ? k + 1 : k - latest_tick_;
+  if (age > 0) ++stats_.stale_ticks;
+  if (age > stats_.max_command_age_ticks) stats_.max_command_age_ticks = age;
+  if (latest_tick_ >= 0 && age * period_ns_ <= timeout_ns) {
+    out = latest_;
+    return 0;
+  }
+  out = safe_command(k, rate_hz_, latest_.uj_N);
+  if (age * period_ns_ <= timeout_ns) return 0;
+  msg = "no command for " + std::to_string(timeout_s) + " s: firmware lost";
+  return 3;
+}
+
+int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
+                      const volatile std::sig_atomic_t& stop, bool quiet, std::string& msg) {
+  stats_.rtt_us.reserve(static_cast<std::size_t>(n_ticks));  // the loop does not allocate
+  const std::int64_t t_start = monotonic_ns() + period_ns_;
+  last_cmd_ns_ = monotonic_ns();
+  std::int64_t next_report = n_ticks / 10;
+  for (std::int64_t k = 0; k < n_ticks; ++k) {
+    if (stop) return (msg = "interrupted at tick " + std::to_string(k)), 3;
+    if (!lockstep_) sleep_until_ns(t_start + k * period_ns_, &stop);
+    std::int64_t t_pub = 0;
+    if (!publish_sample(state, k, t_pub)) return (msg = "publish failed"), 4;
+    ActuatorCommand applied;
+    if (const int code = command_for(k, t_start, timeout_s, stop, applied, msg)) return code;
+    if (lockstep_) stats_.rtt_us.push_back(static_cast<double>(last_cmd_ns_ - t_pub) * 1e-3);
+    plant_.step(state, to_plant_input(applied), k);
+    if (!state.q.allFinite()) return (msg = "plant state became non-finite at tick " + std::to_string(k)), 2;
+    if (k % 100 == 0) log_.flush();  // a killed run leaves a readable log
+    if (!quiet && k == next_report) {
+      std::fprintf(stderr, "plant: %3lld %% (t = %.1f s)\n", static_cast<long long>(100 * k / n_ticks),
+                   static_cast<double>(k) / rate_hz_);
+      next_report += n_ticks / 10;
+    }
+  }
+  return 0;
+}
+
+void LcmPlantNode::send_stop(std::int64_t tick) {
+  run_control_t stop{};
+  stop.seq = 1;
+  stop.command = run_control_t::CMD_STOP;
+  stop.tick = tick;
+  bus_.publish(kChannelRunControl, stop);
+}
+
+}  // namespace flexarm
