@@ -93,6 +93,13 @@ bool apply_controller_override(ControllerParams& p, const std::string& key, cons
   return true;
 }
 
+void apply_controller_overrides(ControllerParams& p, const std::string& controller, const std::string& switching,
+                                const std::string& avsc) {
+  if (!controller.empty()) apply_controller_override(p, "controller", controller);
+  if (!switching.empty()) apply_controller_override(p, "switching", switching);
+  if (!avsc.empty()) apply_controller_override(p, "avsc", avsc);
+}
+
 std::string controller_role(const ControllerParams& p) {
   const char* sw = p.switching.kind == SwitchingKind::kSgn ? "sgn" : p.switching.kind == SwitchingKind::kSat ? "sat" : "fuzzy";
   return std::string("controller=") + (p.law == TrackingLaw::kSmc ? "smc" : "ntsmc") + " switching=" + sw +

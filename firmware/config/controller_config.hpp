@@ -22,6 +22,10 @@ bool load_controller_config_text(const std::string& text, ControllerParams& out,
 // "switching" (fuzzy|sat|sgn) or "avsc" (on|off). False for an unknown key or value.
 bool apply_controller_override(ControllerParams& p, const std::string& key, const std::string& value);
 
+// The command line's overrides (each "" = keep the configuration's); values already checked.
+void apply_controller_overrides(ControllerParams& p, const std::string& controller, const std::string& switching,
+                                const std::string& avsc);
+
 // "controller=ntsmc switching=fuzzy avsc=on regularized=true": the run-info role text that
 // apply_controller_override (and `tools/flexarm replay`) reads back.
 std::string controller_role(const ControllerParams& p);

@@ -80,9 +80,7 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
   if (errors.ok()) check_compiled_gain(b.params, errors);
   if (!errors.ok()) return "refusing to boot: invalid configuration " + a.config + ":\n" + errors.joined();
   // Values were checked while parsing the arguments.
-  if (!a.controller.empty()) apply_controller_override(b.params, "controller", a.controller);
-  if (!a.switching.empty()) apply_controller_override(b.params, "switching", a.switching);
-  if (!a.avsc.empty()) apply_controller_override(b.params, "avsc", a.avsc);
+  apply_controller_overrides(b.params, a.controller, a.switching, a.avsc);
   if (!a.lcm_url.empty()) b.transport.lcm_url = a.lcm_url;
   if (a.peer_timeout_s > 0.0) b.transport.peer_timeout_s = a.peer_timeout_s;
   if (a.cpu >= 0) b.transport.firmware_rt.cpu = a.cpu;
