@@ -24,8 +24,12 @@ import random
 import select
 import sys
 import time
+from pathlib import Path
 
-URL = "udpm://239.255.76.67:7667?ttl=0"
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+from flexarm_py import network  # noqa: E402
+
+URL = network.LCM_URL
 SAMPLE = "FLEXARM_SAMPLE"
 COMMAND = "FLEXARM_COMMAND"
 START_AFTER_TICK = 100   # inject only once the loop runs (the firmware has accepted samples)

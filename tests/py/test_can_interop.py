@@ -43,11 +43,12 @@ BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release")
 PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
 GTEST_DIR = BUILD_DIR / "tests" / "cpp"
 FRONT_DOOR = REPO / "tools" / "flexarm"
-GROUP, PORT = "239.74.163.2", 43113
 from netns_probe import NETNS_SETUP, netns_problem  # noqa: E402
 sys.path.insert(0, str(REPO / "tools"))
 
-from flexarm_py import can_dbc  # noqa: E402
+from flexarm_py import can_dbc, network  # noqa: E402
+
+GROUP, PORT = network.CAN_GROUP, network.CAN_PORT
 
 
 # ============================================================================================

@@ -47,7 +47,10 @@ INJECT = Path(__file__).resolve().parent / "sil_inject.py"
 GAIN_HEADER = BUILD_DIR / "generated" / "avsc_gain_generated.hpp"
 LOGPLAYER = Path(sysconfig.get_paths()["platlib"]) / "bin" / "lcm-logplayer"
 
-URL = "udpm://239.255.76.67:7667?ttl=0"
+sys.path.insert(0, str(REPO / "tools"))
+from flexarm_py import network  # noqa: E402
+
+URL = network.LCM_URL
 SAMPLE, COMMAND, TRUTH, RUN_INFO = "FLEXARM_SAMPLE", "FLEXARM_COMMAND", "FLEXARM_TRUTH", "FLEXARM_RUN_INFO"
 TICKS_10S = 10_000
 PEER_TIMEOUT_S = 0.5

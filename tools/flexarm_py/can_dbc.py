@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Set, Tuple, TypeVar, Union
 
+from . import network
 from .paths import REPO
 
 DBC_DIR: Path = REPO / "firmware" / "drivers" / "can"
@@ -29,8 +30,8 @@ PROFILES: Dict[str, Path] = {"fd": DBC_DIR / "flexarm.dbc", "classic": DBC_DIR /
 COMMON_FRAMES = ("RUN_CONTROL", "SYNC", "HB_FC", "HB_JD1", "HB_JD2", "HB_JD3", "HB_BASE", "HB_SGU",
                  "HB_PIEZO", "HB_GRIP")
 FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
-DEFAULT_GROUP = "239.74.163.2"
-DEFAULT_PORT = 43113
+DEFAULT_GROUP = network.CAN_GROUP
+DEFAULT_PORT = network.CAN_PORT
 
 #: Signals of the state and command frames that are protocol rather than values: the E2E header,
 #: the encoding status, the actuator mode and the low bits of the tick.

@@ -11,16 +11,15 @@ import sys
 from pathlib import Path
 from typing import Any, Callable, List, Optional
 
+from .can_dbc import DEFAULT_GROUP as _DEFAULT_GROUP, DEFAULT_PORT as _DEFAULT_PORT  # standard library only
 from .paths import ENTRY_SCRIPT
 
 _PROFILES = ("fd", "classic")
-_DEFAULT_GROUP = "239.74.163.2"  # as can_dbc.DEFAULT_GROUP (kept literal: this module is imported for --help)
-_DEFAULT_PORT = 43113
 
 _DESCRIPTION = """\
 The arm's CAN bus: one CAN FD profile at 1 kHz (firmware/drivers/can/flexarm.dbc) and a classical
 CAN profile at 250 Hz (firmware/drivers/can/flexarm_classic.dbc), carried between processes by
-python-can's udp_multicast wire format (IPv4 group 239.74.163.2, port 43113), which the C++
+python-can's udp_multicast wire format (IPv4 group {group}, port {port}), which the C++
 firmware and plant speak natively. See docs/can.md for the frames, E2E protection and bus load.
 
 Subcommands:
@@ -58,7 +57,7 @@ def _decoder_args(p: argparse.ArgumentParser) -> None:
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     p = subparsers.add_parser("can", help="the arm's CAN bus: DBC path, monitor, log, decode, export",
-                              description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+                              description=_DESCRIPTION.format(group=_DEFAULT_GROUP, port=_DEFAULT_PORT), formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="can_command", metavar="SUBCOMMAND", required=True)
 
     d = sub.add_parser("dbc", help="print the path of the DBC file",
