@@ -143,21 +143,13 @@ void ArmModel::kinematics(const Vec8& q, const Vec8& qd, ArmKinematics& k) const
   k.Jc_dot_qd << k.beta_O3 - w3sq * dc * k.e[3], 0.0;
 }
 
-template <int N>
-void ArmModel::mass_and_bias_lower(const Vec8& q, const Vec8& qd, const ArmKinematics& k,
-                                   Eigen::Matrix<double, N, N>& M, Eigen::Matrix<double, N, 1>& h) const {
-  static_assert(N >= kNq, "the arm coordinates lead");
-  // M = M_const + A^T A and h = A^T b with A the stacked weighted Jacobian (14 x 8): the
-  // centres of links 1, 2 and of the payload weighted by sqrt(mass), and the beam. Each row
-  // pair of A is nonzero only on its first columns; P and ph accumulate its Gram terms.
-  Vec2 P[kTri];
-  Vec2 ph[kNq];
+// Both parts are inlined into mass_and_bias_lower so that the Gram arrays stay in registers
+// (out of line they cost the plant tick 0.7 % more instructions).
+__attribute__((always_inline)) inline void ArmModel::beam_gram(const Vec8& q, const Vec8& qd, const ArmKinematics& k, Vec2* P, Vec2* ph) const {
+  // Assigns (first) every Gram term of the beam's rows; the bodies add to them.
   Vec2 a[kNq];
   const Vec2 ex(1.0, 0.0), ey(0.0, 1.0);
-  const double* L = p_.link_length_m;
-  const double R0 = p_.base_radius_m;
   const Eigen::Matrix4d& U = S_chol_upper_;
-
   // Beam: velocity = sum_k b_k(x) c_k with c_k = Gamma_k qd + gbeta_k, weighted by chol(S):
   // rows 2r of A are sum_{c >= r} U(r, c) Gamma_c. Gamma_0 = J_O3, Gamma_1 = n3 on the angle
   // columns, Gamma_{2+i} = n3 on eta_i and -eta_i e3 on the angle columns.
@@ -217,6 +209,13 @@ void ArmModel::mass_and_bias_lower(const Vec8& q, const Vec8& qd, const ArmKinem
     ph[kEta1] += ph1;
     ph[kEta2] += ph2;
   }
+}
+
+__attribute__((always_inline)) inline void ArmModel::body_gram(const ArmKinematics& k, Vec2* P, Vec2* ph) const {
+  Vec2 a[kNq];
+  const Vec2 ex(1.0, 0.0), ey(0.0, 1.0);
+  const double* L = p_.link_length_m;
+  const double R0 = p_.base_radius_m;
   {
     // Payload centre: columns xb .. th3.
     const double sm = sqrt_mass_[2];
@@ -250,6 +249,20 @@ void ArmModel::mass_and_bias_lower(const Vec8& q, const Vec8& qd, const ArmKinem
     a[kTh2] = sm * t2;
     add_gram<5, false>(P, ph, a, sm * (beta2 - k.omega[2] * k.omega[2] * half2 * k.e[2]));
   }
+}
+
+template <int N>
+void ArmModel::mass_and_bias_lower(const Vec8& q, const Vec8& qd, const ArmKinematics& k,
+                                   Eigen::Matrix<double, N, N>& M, Eigen::Matrix<double, N, 1>& h) const {
+  static_assert(N >= kNq, "the arm coordinates lead");
+  // M = M_const + A^T A and h = A^T b with A the stacked weighted Jacobian (14 x 8): the
+  // centres of links 1, 2 and of the payload weighted by sqrt(mass), and the beam. Each row
+  // pair of A is nonzero only on its first columns; P and ph accumulate its Gram terms
+  // (beam first: it assigns them).
+  Vec2 P[kTri];
+  Vec2 ph[kNq];
+  beam_gram(q, qd, k, P, ph);
+  body_gram(k, P, ph);
 
 #pragma GCC unroll 8
   for (int i = 0; i < kNq; ++i) {

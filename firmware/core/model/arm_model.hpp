@@ -76,6 +76,10 @@ class ArmModel {
   double elastic_energy(const Vec8& q) const;
 
  private:
+  // The Gram terms of mass_and_bias_lower: the beam's rows (assigned), the rigid bodies' (added).
+  void beam_gram(const Vec8& q, const Vec8& qd, const ArmKinematics& k, Vec2* P, Vec2* ph) const;
+  void body_gram(const ArmKinematics& k, Vec2* P, Vec2* ph) const;
+
   ArmParams p_;
   double k_modal_[kNModes];
   Eigen::Matrix4d S_;
