@@ -5,7 +5,7 @@
 // computer makes the plant advance to t_k (one step per tick, with the command of each tick
 // held over [t_k, t_k+1)) and every sensor node answer with its state at t_k. So the plant
 // needs no clock of its own: lockstep or real time is the flight computer's choice, and in
-// lockstep the trajectory semantics are those over LCM (plant-model.md section 8).
+// lockstep the trajectory semantics are those over LCM (docs/model.md §8).
 //
 // The actuator nodes apply the command frames of tick k when they are complete and valid
 // (E2E); otherwise they hold the last good command for at most hold_ticks, then apply the safe

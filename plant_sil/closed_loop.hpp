@@ -1,6 +1,6 @@
 #pragma once
 // In-process closed loop: the firmware's controller step and the plant in one process, no
-// transport, with the tick semantics of plant-model.md section 8: sample k is the state at
+// transport, with the tick semantics of docs/model.md §8: sample k is the state at
 // t_k, command k is computed from sample k and held over [t_k, t_k+1). This is the
 // reference the SIL processes are compared against, bit for bit.
 

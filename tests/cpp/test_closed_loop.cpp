@@ -104,7 +104,7 @@ TEST(ClosedLoop, NtsmcEffortWithinThreeTimesSmcSat) {
   const RunSummary ntsmc = run(TrackingLaw::kNtsmc, SwitchingKind::kFuzzy, true);
   const RunSummary smc = run(TrackingLaw::kSmc, SwitchingKind::kSat, true);
   EXPECT_LT(ntsmc.tau_tv_per_s, 3.0 * smc.tau_tv_per_s);
-  // NTSMC reaches 1 mm sooner than SMC (plant-model.md section 5: ~0.45 s vs ~0.9 s).
+  // NTSMC reaches 1 mm sooner than SMC (docs/model.md §5: ~0.45 s vs ~0.9 s).
   EXPECT_LT(ntsmc.t_settle_1mm_s, smc.t_settle_1mm_s);
   // The paper's law as written chatters at 1 kHz: far more torque variation.
   const RunSummary raw = run(TrackingLaw::kNtsmc, SwitchingKind::kFuzzy, true, 10.0, false);

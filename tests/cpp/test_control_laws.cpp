@@ -1,4 +1,4 @@
-// Each control law against hand-derived values (plant-model.md sections 4-6).
+// Each control law against hand-derived values (docs/model.md §4-§6).
 
 #include <gtest/gtest.h>
 

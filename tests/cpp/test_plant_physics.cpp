@@ -1,5 +1,5 @@
 // Physics validation of the plant against invariants and independent references
-// (plant-model.md section 7): an independent point-cloud kinetic energy, finite-difference
+// (docs/model.md §7): an independent point-cloud kinetic energy, finite-difference
 // Christoffel symbols, momentum and energy conservation, analytic modal frequencies.
 
 #include <gtest/gtest.h>
@@ -206,7 +206,7 @@ TEST(PlantPhysics, PayloadPoseAtInitialState) {
   EXPECT_NEAR(out.payload_pose(0), 2.6, 1e-12);
   EXPECT_NEAR(out.payload_pose(1), 4.0, 1e-12);
   EXPECT_NEAR(out.payload_pose(2), 0.1, 1e-12);
-  // The elbow branch of plant-model.md section 5.
+  // The elbow branch of docs/model.md §5.
   EXPECT_NEAR(s.q(kTh1), 2.972021, 5e-6);
   EXPECT_NEAR(s.q(kTh2), -1.697440, 5e-6);
   EXPECT_NEAR(s.q(kTh3), -1.174582, 5e-6);

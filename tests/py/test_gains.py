@@ -1,10 +1,10 @@
-"""Tests of the AVSC gain design `tools/flexarm gains` (plant-model.md section 6) and of the
+"""Tests of the AVSC gain design `tools/flexarm gains` (docs/model.md §6) and of the
 gain compiled into the firmware (build/<tree>/generated/avsc_gain_generated.hpp, written by
 the same command from FLEXARM_GAINS_CONFIG, see firmware/CMakeLists.txt).
 
 The CARE is checked independently of tools/flexarm_py/gains.py: the modal model, the
 Riccati residual and a Hamiltonian (stable invariant subspace) CARE solver are written
-here with numpy only. Reference numbers: plant-model.md section 6.
+here with numpy only. Reference numbers: docs/model.md §6.
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 
 Most tests call the C++ driver $FLEXARM_BUILD_DIR/plant_sil/flexarm_plant_open directly
 (fast, no build step); the tests marked "front door" go through tools/flexarm, which
-builds build/release first. Reference numbers: /work/shared/design/plant-model.md
-sections 1, 2, 5 and 7.
+builds build/release first. Reference numbers: docs/model.md
+§1, §2, §5 and §7.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ EXTRA_COLUMNS = ["xc", "yc", "thc", "contact_force_N", "energy_J", "work_actuato
                  "work_nonconservative_J", "px", "py", "Lz"]
 
 ZERO_COMMANDS = [(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)]
-# A nonzero table within the ranges of plant-model.md section 7 (tau within +-5 N m,
+# A nonzero table within the ranges of docs/model.md §7 (tau within +-5 N m,
 # F_m within +-0.5 N, uj within 0..20 N); rows fall between ticks too. uj stays > 0 so the
 # hook keeps its grip: releasing it (uj = 0) and re-grabbing with 20 N slams the hook into
 # the payload at ~1.3 m/s, and that single impact tick (the contact force jumps from 0 to
@@ -52,7 +52,7 @@ DRIVEN_COMMANDS = [
     (1.65, 0.5, 5.0, -1.5, -0.4, -0.1, 3.0),
 ]
 
-# Free response: initial modal deflection, no modal damping (plant-model.md section 7).
+# Free response: initial modal deflection, no modal damping (docs/model.md §7).
 FREE_RESPONSE_TOML = "[plant]\neta0_m = [0.01, 0.002]\nmodal_damping_ratio = 0.0\n"
 # "Undamped" (section 7): zeta = 0, bj = 0, cc = 0; disturbances are switched off by flag.
 UNDAMPED_TOML = ("[plant]\nmodal_damping_ratio = 0.0\n\n"

@@ -3,7 +3,7 @@ build/release): metrics.json, the paper scenario's bounds, determinism, the AVSC
 comparisons, the LCM log and its log_digest, and bad inputs.
 
 Every run goes through the front door (it builds build/release first, a no-op when up to
-date). Each 10 s run takes about 1 s. Reference: plant-model.md sections 5, 6 and 8; the
+date). Each 10 s run takes about 1 s. Reference: docs/model.md §5, §6 and §8; the
 log_digest definition is the docstring of tools/flexarm_py/lcmlog.py.
 """
 

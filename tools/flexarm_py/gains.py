@@ -1,4 +1,4 @@
-"""AVSC gain design (paper eq. 36-39, plant-model.md section 6): the LQR of the modal model
+"""AVSC gain design (paper eq. 36-39, docs/model.md §6): the LQR of the modal model
 x = [eta, eta_dot], x_dot = A x + B u2, A = [[0, I], [-K, -C]], B = [0; I] (modal mass 1),
 K_ii = EI (i pi / L)^4 L / 2, C = diag(2 zeta sqrt(K_ii)). P solves the CARE
 A^T P + P A - P B R^-1 B^T P + W = 0; gain G = R^-1 B^T P, u2 = -G x.

@@ -1,5 +1,5 @@
 #pragma once
-// Active vibration suppression (paper eq. 34-41, corrected per plant-model.md section 6).
+// Active vibration suppression (paper eq. 34-41, corrected per docs/model.md §6).
 // Modal model x = [eta, eta_dot], x_dot = A x + B u2 with A = [[0, I], [-K, -C]], B = [0; I];
 // u2 = -G x with the LQR gain G = R^-1 B^T P computed offline (tools/flexarm gains) and
 // compiled in. The modal actuators apply

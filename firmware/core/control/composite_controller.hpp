@@ -1,5 +1,5 @@
 #pragma once
-// The composite law (paper eq. 32, 43; plant-model.md sections 4-6):
+// The composite law (paper eq. 32, 43; docs/model.md §4-§6):
 //   tau = A_k u1 + H2 N2^-1 F_m,  F_m from the AVSC,  uj from the grasp-force loop,
 // with u1 from the NTSMC (default) or the SMC baseline. One step is a pure function of
 // (parameters, state, sample) -> (command, telemetry): no clock, no globals, no I/O, no

@@ -1,6 +1,6 @@
 #pragma once
 // Grasp-force loop on the gripper (paper eq. 33 with the gripper's unit Jacobian,
-// plant-model.md section 4): uj = F_d - K_I int (Fc - F_d) dt, output limited to
+// docs/model.md §4): uj = F_d - K_I int (Fc - F_d) dt, output limited to
 // [uj_min, uj_max] with conditional-integration anti-windup (the integral freezes while
 // the output is saturated and the error would drive it further).
 

@@ -1,6 +1,6 @@
 #pragma once
-// The controller's model of the arm in payload space (paper eq. 14-20, plant-model.md
-// section 3), evaluated once per control step from a sensor sample with nominal
+// The controller's model of the arm in payload space (paper eq. 14-20, docs/model.md
+// §3), evaluated once per control step from a sensor sample with nominal
 // parameters. Fixed-size, allocation-free.
 
 #include <Eigen/Core>

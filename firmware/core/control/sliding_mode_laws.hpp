@@ -1,5 +1,5 @@
 #pragma once
-// Payload-space sliding-mode laws (paper section 3, corrected per plant-model.md 5).
+// Payload-space sliding-mode laws (paper section 3, corrected per docs/model.md §5).
 // Both give the commanded payload acceleration input u1 of x2_dot = f1 + u1 (eq. 20).
 //   SMC   (eq. 22, 24): s = e_dot + K1 e,
 //                        u1 = -f1_hat + Xd_dd - K1 e_dot + switching(s)

@@ -1,6 +1,6 @@
 #pragma once
 // Physical parameters of the free-floating base + 3-link arm (link 3 flexible) + payload.
-// Defaults are Table 1 of the paper with the decisions of docs/model.md (plant-model.md):
+// Defaults are Table 1 of the paper with the decisions of docs/model.md §1:
 // joint 1 on the base's +y rim, rods of uniform density, Table 1's I_i as extra hub inertia.
 // SI units throughout.
 
