@@ -1,7 +1,7 @@
 #pragma once
 // The truth model of the SIL: free-floating base + 3-link arm (link 3 flexible, 2 assumed
 // modes) + grasped payload + gripper hook, integrated with fixed-step RK4.
-// q9 = [xb, yb, thb, th1, th2, th3, eta1, eta2, sj]; SI units. See plant_sil/docs/plant.md.
+// q9 = [xb, yb, thb, th1, th2, th3, eta1, eta2, sj]; SI units. See docs/model.md §1-§4 and §7.
 // After construction nothing allocates: step() is safe for a real-time loop.
 
 #include <Eigen/Cholesky>

@@ -44,7 +44,7 @@ if(NOT FLEXARM_SANITIZE)
   flexarm_gtest(test_can_no_allocation SOURCES test_can_no_allocation.cpp malloc_counter.cpp LIBS flexarm_can
                 LABELS no_asan)
 endif()
-# The flight computer on the arm's CAN bus (firmware/app/can_flight_computer.*) over a scripted bus.
+# The flight computer on the arm's CAN bus (firmware/fsw/can_flight_computer.*) over a scripted bus.
 flexarm_gtest(test_can_flight_computer SOURCES test_can_flight_computer.cpp LIBS flexarm_closed_loop flexarm_fsw)
 if(NOT FLEXARM_SANITIZE)
   flexarm_gtest(test_can_fc_no_allocation SOURCES test_can_fc_no_allocation.cpp malloc_counter.cpp

@@ -16,7 +16,7 @@ FrameFormat classic(std::uint8_t n, bool ext = false) { return FrameFormat{n, fa
 FrameFormat fd(std::uint8_t n, bool brs = true) { return FrameFormat{n, true, brs, false}; }
 
 TEST(CanBusTiming, ClassicalFrameBits) {
-  // transports.md: a classical 8-byte frame with an 11-bit id is 111 bits, 135 worst case.
+  // docs/can.md, "Bus timing and load": a classical 8-byte frame with an 11-bit id is 111 bits, 135 worst case.
   EXPECT_EQ(frame_bits(classic(8), Stuffing::kNone).total(), 111u);
   EXPECT_EQ(frame_bits(classic(8), Stuffing::kWorstCase).total(), 135u);
   EXPECT_EQ(frame_bits(classic(8), Stuffing::kWorstCase).data, 0u);
@@ -91,7 +91,7 @@ TEST(CanBusTiming, ClassicProfileAtItsRateIsUnder60PercentWorstCase) {
 }
 
 TEST(CanBusTiming, FullStateAt1kHzDoesNotFitClassicalCanAt1Mbit) {
-  // transports.md: the arm's state at 1 kHz does not fit classical CAN at 1 Mbit/s.
+  // docs/can.md, "Bus timing and load": the arm's state at 1 kHz does not fit classical CAN at 1 Mbit/s.
   const BitRates one{1'000'000, 1'000'000};
   const BusLoad worst = profile_bus_load(dbc::classic::kProfile, Stuffing::kWorstCase, &one, 1000.0);
   const BusLoad plain = profile_bus_load(dbc::classic::kProfile, Stuffing::kNone, &one, 1000.0);

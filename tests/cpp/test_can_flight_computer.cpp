@@ -1,4 +1,4 @@
-// The flight computer on the arm's CAN bus (firmware/app/can_flight_computer.*) against an
+// The flight computer on the arm's CAN bus (firmware/fsw/can_flight_computer.*) against an
 // in-memory scripted bus that plays the arm's nodes and EGSE as plant_sil/can_arm_nodes.cpp
 // does: on SYNC k the heartbeats due, the six FD state frames of tick k (packed from samples of
 // the paper scenario with the nodes' own E2E counters), then RUN_CONTROL TICK_DONE k. No

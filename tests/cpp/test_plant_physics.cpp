@@ -307,7 +307,7 @@ double free_energy_drift(int substeps) {
 
 // RK4 damps an oscillator by (omega h)^6 / 72 in energy per step, so for mode 2
 // (140.5 rad/s, ~40 % of E0 here) the drift at h = 5e-4 is ~6.6e-6 and falls as h^5
-// (docs/plant.md, "energy drift"). A wrong EOM drifts at O(1) instead.
+// (docs/model.md, "Decisions flexarm took": energy-drift figure). A wrong EOM drifts at O(1) instead.
 TEST(PlantPhysics, EnergyDriftUndampedIsRk4Truncation) {
   const double d2 = free_energy_drift(2);  // h = 5e-4
   const double d4 = free_energy_drift(4);  // h = 2.5e-4

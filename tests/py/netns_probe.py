@@ -1,5 +1,5 @@
 """Whether the tests can make a private network namespace with loopback multicast
-(design/transports.md), shared by the test files that run traffic inside one."""
+(docs/sil.md), shared by the test files that run traffic inside one."""
 
 from __future__ import annotations
 

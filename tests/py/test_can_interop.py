@@ -1,6 +1,6 @@
 """Interop of the C++ CAN transport with the unmodified python-can udp_multicast bus, cantools
 and the python-can logger, over real sockets, each test inside a fresh private network
-namespace (`unshare -n`, lo up with multicast routed over it: design/transports.md), so no
+namespace (`unshare -n`, lo up with multicast routed over it: docs/sil.md), so no
 datagram leaves it. Skipped as a whole when `unshare -n` does not work here.
 
 - C++ -> python: build/release/tests/cpp/flexarm_can_probe sends RUN_CONTROL, heartbeats and per

@@ -288,7 +288,7 @@ def test_every_frame_passes_e2e_and_counters_advance_by_one(run: CanRun) -> None
         assert can_dbc.e2e_crc(can_dbc.data_id(m), e.data) == e.data[0], (m.name, e.frame.tick)
     # Rolling counters, per id: within the start handshake (tick -1) and from SYNC 0 on (the
     # flight computer restarts its counters there: the run's frames must not depend on how
-    # many announcements the handshake took; firmware/app/can_flight_computer.cpp).
+    # many announcements the handshake took; firmware/fsw/can_link.cpp).
     for in_run in (False, True):
         last: Dict[int, int] = {}
         for e in run.frames:

@@ -1,5 +1,5 @@
 """Tests of the SIL over the arm's CAN bus: `tools/flexarm run --transport can`, the firmware as
-flight computer (firmware/app/can_flight_computer.*) and the plant as the arm's nodes
+flight computer (firmware/fsw/can_flight_computer.*) and the plant as the arm's nodes
 (plant_sil/can_arm_nodes.*), over python-can's udp_multicast wire format inside the private
 network namespace that `flexarm run` creates.
 

@@ -12,7 +12,7 @@ build/release/firmware/flexarm_firmware.
   test's namespace), bad configuration and arguments.
 
 Every run happens inside a private network namespace that the test (or `flexarm run`)
-creates with `unshare -n`, with lo up and multicast routed over it (design/transports.md):
+creates with `unshare -n`, with lo up and multicast routed over it (docs/sil.md):
 no traffic leaves it. Skipped as a whole when `unshare -n` does not work.
 """
 

@@ -4,7 +4,7 @@ K_ii = EI (i pi / L)^4 L / 2, C = diag(2 zeta sqrt(K_ii)). P solves the CARE
 A^T P + P A - P B R^-1 B^T P + W = 0; gain G = R^-1 B^T P, u2 = -G x.
 
 The design inputs are hashed (FNV-1a 64 over their IEEE-754 little-endian bytes, in the order
-of AvscDesign in firmware/control/avsc.hpp) so the firmware can refuse a configuration that
+of AvscDesign in firmware/core/control/avsc.hpp) so the firmware can refuse a configuration that
 does not match the gain compiled into it.
 """
 

@@ -23,7 +23,7 @@ GRACE_S = 2.0
 
 
 def setup_loopback_multicast() -> None:
-    """Inside a fresh namespace: bring lo up and route multicast over it (transports.md)."""
+    """Inside a fresh namespace: bring lo up and route multicast over it (docs/sil.md)."""
     for cmd in (["ip", "link", "set", "lo", "up"], ["ip", "link", "set", "lo", "multicast", "on"],
                 ["ip", "route", "replace", "224.0.0.0/4", "dev", "lo"]):
         r = subprocess.run(cmd, capture_output=True, text=True)

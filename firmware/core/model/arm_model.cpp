@@ -46,7 +46,7 @@ ArmModel::ArmModel(const ArmParams& params) : p_(params) {
     const double beta = (i + 1) * kPi / L;
     k_modal_[i] = p_.link3_EI_Nm2 * beta * beta * beta * beta * L / 2.0;
   }
-  // Exact integrals of the basis products (docs/model.md section "beam").
+  // Exact integrals of the basis products (docs/model.md §2, the beam integral S).
   const double int_s[2] = {2.0 * L / kPi, 0.0};                    // int sin(i pi x/L)
   const double int_xs[2] = {L * L / kPi, -L * L / (2.0 * kPi)};    // int x sin(i pi x/L)
   S_ << L, L * L / 2.0, int_s[0], int_s[1],
