@@ -96,6 +96,7 @@ def test_extraction_finds_paths_and_skips_non_paths() -> None:
 
 
 def test_checker_catches_planted_bad_references() -> None:
+    # The planted references are split ("a" "b") so that this file does not contain them.
     known = known_paths(tracked_files())
     good = ("The squeeze loop (docs/model.md §4, firmware/core/control/grasp_force_loop.cpp).\n"
             '#include "config/transport_config.hpp"\n')
@@ -103,11 +104,12 @@ def test_checker_catches_planted_bad_references() -> None:
     planted = ("// moved: firmware/" "control/avsc.hpp\n"
                "// outside: see plant-" "model.md section 8\n"
                "// outside: .." "/shared/notes.txt\n"
-               '#include "config/nope_config.hpp"\n')
+               '#include "config/' 'nope_config.hpp"\n')
     found = list(bad_references("x.hpp", planted, known))
     assert [n for n, _ in found] == [1, 2, 3, 4], found
-    assert list(bad_references("docs/x.md", "[the CAN page](can.md#tests)\n", known)) == []
-    assert [n for n, _ in bad_references("docs/x.md", "[gone](plant.md)\n", known)] == [1]
+    page = "docs/" "page.md"  # a page in docs/ (split so this file does not name it)
+    assert list(bad_references(page, "[the CAN page](can.md#tests)\n", known)) == []
+    assert [n for n, _ in bad_references(page, "[gone](plant.md)\n", known)] == [1]
 
 
 def test_every_reference_is_in_the_repository() -> None:
