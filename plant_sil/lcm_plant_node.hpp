@@ -1,7 +1,7 @@
 #pragma once
 // The spacecraft arm on LCM, as the SIL plant runs it (docs/sil.md): it publishes sample k on
 // FLEXARM_SAMPLE and applies the flight software's command k over [t_k, t_k+1), with the tick
-// semantics of the model decisions (docs/model.md):
+// semantics of docs/model.md §8:
 //  - lockstep: publish sample k, wait for command k, advance;
 //  - real time: paced to wall time (absolute deadlines); over [t_k, t_k+1) it applies the
 //    latest command received by 0.9 of the period (the age is counted, not assumed); with no
