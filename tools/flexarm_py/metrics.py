@@ -13,6 +13,7 @@ import numpy as np
 
 from .errors import FlexarmError
 from .lcmlog import COMMAND, TIMING, TRUTH, RunLog
+from .paths import REPO
 from .provenance import config_toml_of
 
 WINDOW_START_S = 2.0
@@ -49,10 +50,12 @@ def desired_pose(log: RunLog, t: np.ndarray) -> np.ndarray:
     """Xc^d(t) of the run's [scenario] (from its run info; the paper's when absent)."""
     import tomllib
 
-    scenario: dict[str, Any] = tomllib.loads(config_toml_of(log)).get("scenario", {})
-    c = np.asarray(scenario.get("traj_center", [2.5, 4.0, 0.0]), dtype=float)
-    a = np.asarray(scenario.get("traj_amplitude", [0.1, 0.1, 0.1]), dtype=float)
-    w = float(scenario.get("traj_omega_rad_s", 2.0))
+    # The built-in defaults are config/paper.toml's (a test holds the C++ defaults to it).
+    scenario: dict[str, Any] = dict(tomllib.loads((REPO / "config" / "paper.toml").read_text())["scenario"])
+    scenario.update(tomllib.loads(config_toml_of(log)).get("scenario", {}))
+    c = np.asarray(scenario["traj_center"], dtype=float)
+    a = np.asarray(scenario["traj_amplitude"], dtype=float)
+    w = float(scenario["traj_omega_rad_s"])
     return np.column_stack([c[0] + a[0] * np.cos(w * t), c[1] + a[1] * np.sin(w * t), c[2] + a[2] * np.cos(w * t)])
 
 
