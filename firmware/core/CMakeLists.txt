@@ -13,7 +13,7 @@ add_custom_command(
   OUTPUT "${_gain_header}" "${_gain_json}"
   COMMAND "${FLEXARM_PYTHON}" "${PROJECT_SOURCE_DIR}/tools/flexarm" gains --config "${FLEXARM_GAINS_CONFIG}"
           --out "${_gain_json}" --header "${_gain_header}"
-  DEPENDS "${FLEXARM_GAINS_CONFIG}" "${PROJECT_SOURCE_DIR}/tools/flexarm_py/gains.py"
+  DEPENDS "${FLEXARM_GAINS_CONFIG}" "${PROJECT_SOURCE_DIR}/config/paper.toml" "${PROJECT_SOURCE_DIR}/tools/flexarm_py/gains.py"
           "${PROJECT_SOURCE_DIR}/tools/flexarm_py/cmd_gains.py"
   COMMENT "AVSC LQR gain from ${FLEXARM_GAINS_CONFIG}"
   VERBATIM)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import struct
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Optional
 
@@ -21,16 +21,19 @@ import numpy as np
 import scipy.linalg
 
 from .errors import FlexarmError
+from .paths import REPO
+
+PAPER_CONFIG = REPO / "config" / "paper.toml"
 
 
 @dataclass
 class AvscDesign:
-    W_diag: list[float] = field(default_factory=lambda: [6.0, 6.0, 6.0, 6.0])
-    R_diag: list[float] = field(default_factory=lambda: [1.5, 1.5])
-    modal_damping_ratio: float = 0.005
-    link3_EI_Nm2: float = 200.0
-    link3_mass_kg: float = 2.0
-    link3_length_m: float = 2.0
+    W_diag: list[float]
+    R_diag: list[float]
+    modal_damping_ratio: float
+    link3_EI_Nm2: float
+    link3_mass_kg: float
+    link3_length_m: float
 
     def values(self) -> list[float]:
         return [*self.W_diag, *self.R_diag, self.modal_damping_ratio, self.link3_EI_Nm2,
@@ -75,19 +78,33 @@ def _table(root: dict[str, Any], dotted: str) -> dict[str, Any]:
     return table
 
 
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        root: dict[str, Any] = tomllib.loads(path.read_text())
+        return root
+    except OSError as e:
+        raise FlexarmError(f"{path}: cannot read: {e.strerror}") from e
+    except UnicodeDecodeError as e:
+        raise FlexarmError(f"{path}: not UTF-8 text: {e}") from e
+    except tomllib.TOMLDecodeError as e:
+        raise FlexarmError(f"{path}: invalid TOML: {e}") from e
+
+
+def paper_design() -> AvscDesign:
+    """The built-in design: config/paper.toml's, which states every default of the firmware
+    (tests/cpp/test_config.cpp holds the two together)."""
+    controller = _read_toml(PAPER_CONFIG)["controller"]
+    lqr, arm = controller["lqr"], controller["arm"]
+    return AvscDesign(W_diag=[float(v) for v in lqr["W_diag"]], R_diag=[float(v) for v in lqr["R_diag"]],
+                      modal_damping_ratio=float(lqr["modal_damping_ratio"]),
+                      link3_EI_Nm2=float(arm["link3_EI_Nm2"]), link3_mass_kg=float(arm["link_mass_kg"][2]),
+                      link3_length_m=float(arm["link_length_m"][2]))
+
+
 def read_design(config: Optional[Path]) -> AvscDesign:
-    """The design of [controller.lqr] and [controller.arm] (paper defaults when absent)."""
-    root: dict[str, Any] = {}
-    if config is not None:
-        try:
-            root = tomllib.loads(config.read_text())
-        except OSError as e:
-            raise FlexarmError(f"{config}: cannot read: {e.strerror}") from e
-        except UnicodeDecodeError as e:
-            raise FlexarmError(f"{config}: not UTF-8 text: {e}") from e
-        except tomllib.TOMLDecodeError as e:
-            raise FlexarmError(f"{config}: invalid TOML: {e}") from e
-    d = AvscDesign()
+    """The design of [controller.lqr] and [controller.arm] (the built-in ones when absent)."""
+    root: dict[str, Any] = _read_toml(config) if config is not None else {}
+    d = paper_design()
     lqr = _table(root, "controller.lqr")
     unknown = set(lqr) - {"W_diag", "R_diag", "modal_damping_ratio"}
     if unknown:
@@ -97,8 +114,9 @@ def read_design(config: Optional[Path]) -> AvscDesign:
     d.modal_damping_ratio = _number(lqr, "modal_damping_ratio", d.modal_damping_ratio, "controller.lqr", 0.0, 1.0)
     arm = _table(root, "controller.arm")
     d.link3_EI_Nm2 = _number(arm, "link3_EI_Nm2", d.link3_EI_Nm2, "controller.arm", 1e-3, 1e12)
-    d.link3_mass_kg = _numbers(arm, "link_mass_kg", [2.0, 2.0, d.link3_mass_kg], "controller.arm", 1e-3, 1e9)[2]
-    d.link3_length_m = _numbers(arm, "link_length_m", [2.0, 2.0, d.link3_length_m], "controller.arm", 1e-2, 100.0)[2]
+    # Links 1 and 2 do not enter the modal model: only the array's shape and ranges are checked.
+    d.link3_mass_kg = _numbers(arm, "link_mass_kg", [d.link3_mass_kg] * 3, "controller.arm", 1e-3, 1e9)[2]
+    d.link3_length_m = _numbers(arm, "link_length_m", [d.link3_length_m] * 3, "controller.arm", 1e-2, 100.0)[2]
     return d
 
 
