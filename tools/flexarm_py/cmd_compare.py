@@ -9,16 +9,9 @@ import json
 from pathlib import Path
 from typing import Any, Optional
 
+from .compare_cases import CASES
 from .run_options import add_config, add_duration, add_out
 
-# (slug, label, controller, switching, avsc, unregularized NTSMC)
-CASES = [
-    ("ntsmc-fuzzy-avsc-on", "NTSMC fuzzy + AVSC (paper)", "ntsmc", "fuzzy", "on", False),
-    ("ntsmc-fuzzy-avsc-off", "NTSMC fuzzy, AVSC off", "ntsmc", "fuzzy", "off", False),
-    ("smc-sat-avsc-on", "SMC sat + AVSC", "smc", "sat", "on", False),
-    ("smc-sat-avsc-off", "SMC sat, AVSC off", "smc", "sat", "off", False),
-    ("ntsmc-as-written", "NTSMC as written (unregularized)", "ntsmc", "fuzzy", "on", True),
-]
 
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .cmd_compare import CASES
+from .compare_cases import CASES
 from .run_options import add_config, add_duration, add_law_options, add_out
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
