@@ -7,6 +7,7 @@
 
 #include "config/scenario_config.hpp"
 #include "core/control/composite_controller.hpp"
+#include "platform/command_line.hpp"
 #include "platform/config_reader.hpp"
 
 namespace flexarm {
@@ -21,6 +22,10 @@ bool load_controller_config_text(const std::string& text, ControllerParams& out,
 // Command-line / run-info overrides of the configuration: key "controller" (ntsmc|smc),
 // "switching" (fuzzy|sat|sgn) or "avsc" (on|off). False for an unknown key or value.
 bool apply_controller_override(ControllerParams& p, const std::string& key, const std::string& value);
+
+// The command line's --controller ntsmc|smc, --switching fuzzy|sat|sgn, --avsc on|off, each
+// "" when not given; the values apply_controller_override takes.
+void add_controller_options(CommandLine& cl, std::string* controller, std::string* switching, std::string* avsc);
 
 // The command line's overrides (each "" = keep the configuration's); values already checked.
 void apply_controller_overrides(ControllerParams& p, const std::string& controller, const std::string& switching,
