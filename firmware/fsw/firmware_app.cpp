@@ -156,8 +156,10 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
 int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   static LcmLink link(lcm, b.params.scenario.rate_hz);
   static LoadInjectingLink loaded(link, a.inject_load_us, a.inject_every);
+  ControlLink& control = a.inject_every > 0 ? static_cast<ControlLink&>(loaded) : link;
   static TelemetryLink telemetry(lcm, b.transport.telemetry_batch);
-  static FlightExecutive exec(b.params, compiled_avsc_gain(), loaded, &telemetry, /*hold_ticks=*/0);
+  // A sample over LCM is one message: never held, so no hold time applies.
+  static FlightExecutive exec(b.params, compiled_avsc_gain(), control, &telemetry, /*hold_ticks=*/0);
   std::string err;
   if (!link.boot(err)) return fail(4, err);
   if (!link.wait_for_plant(b.transport.peer_timeout_s))
