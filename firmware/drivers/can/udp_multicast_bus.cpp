@@ -261,6 +261,92 @@ int find_key(const Item& k) {
   return -1;
 }
 
+// The can.Message arguments a datagram gives, with python-can's defaults for absent keys.
+struct MessageArgs {
+  std::uint64_t id = 0;
+  bool extended = true, remote = false, error = false, fd = false, brs = false, esi = false;
+  bool have_dlc = false;
+  std::uint64_t dlc = 0;
+  const std::uint8_t* data = nullptr;
+  std::uint64_t data_len = 0;
+};
+
+// One value of a known key (not timestamp or channel, which are skipped) into a.
+DatagramError read_arg(int key, const Item& v, MessageArgs& a) {
+  switch (key) {
+    case kArbitrationId:
+      if (v.kind == Kind::kNegInt) return DatagramError::kIdOutOfRange;
+      if (v.kind != Kind::kUint) return DatagramError::kBadType;
+      a.id = v.u;
+      return DatagramError::kNone;
+    case kDlc:
+      if (v.kind == Kind::kNil) return DatagramError::kNone;
+      if (v.kind == Kind::kNegInt) return DatagramError::kDlcMismatch;
+      if (v.kind != Kind::kUint) return DatagramError::kBadType;
+      a.have_dlc = true;
+      a.dlc = v.u;
+      return DatagramError::kNone;
+    case kData:
+      if (v.kind == Kind::kNil) return DatagramError::kNone;
+      if (v.kind != Kind::kBin) return DatagramError::kBadType;
+      a.data = v.p;
+      a.data_len = v.len;
+      return DatagramError::kNone;
+    default: break;  // the flags
+  }
+  if (v.kind != Kind::kBool) return DatagramError::kBadType;
+  bool* flag = key == kIsExtendedId ? &a.extended
+               : key == kIsRemoteFrame ? &a.remote
+               : key == kIsErrorFrame ? &a.error
+               : key == kIsFd ? &a.fd
+               : key == kBitrateSwitch ? &a.brs
+               : key == kErrorStateIndicator ? &a.esi
+                                             : nullptr;  // is_rx: accepted, not used
+  if (flag != nullptr) *flag = v.b;
+  return DatagramError::kNone;
+}
+
+// The map's pairs (their count already checked against the bytes left) into a.
+DatagramError read_args(Reader& r, std::uint64_t pairs, MessageArgs& a) {
+  unsigned seen = 0;
+  DatagramError e = DatagramError::kNone;
+  for (std::uint64_t i = 0; i < pairs; ++i) {
+    Item k;
+    if ((e = r.next(k)) != DatagramError::kNone) return e;
+    if (k.kind != Kind::kStr) return DatagramError::kKeyNotString;
+    const int key = find_key(k);
+    if (key < 0) return DatagramError::kUnknownKey;
+    if ((seen & (1u << key)) != 0) return DatagramError::kDuplicateKey;
+    seen |= 1u << key;
+    if (key == kTimestamp || key == kChannel) {  // python-can replaces the timestamp; the channel is not used
+      if ((e = r.skip()) != DatagramError::kNone) return e;
+      continue;
+    }
+    Item v;
+    if ((e = r.next(v)) != DatagramError::kNone) return e;
+    if ((e = read_arg(key, v, a)) != DatagramError::kNone) return e;
+  }
+  return DatagramError::kNone;
+}
+
+// can.Message._check, in its order, then what the arm's bus does not carry. Settles
+// data_len (remote frames) and dlc (absent: the data's length).
+DatagramError check_args(MessageArgs& a) {
+  if (a.remote && a.error) return DatagramError::kRemoteFrame;
+  if (a.remote && a.fd) return DatagramError::kRemoteFrame;
+  if (a.id > (a.extended ? kMaxExtendedId : kMaxStandardId)) return DatagramError::kIdOutOfRange;
+  if (a.remote) a.data_len = 0;  // python-can drops the data of remote frames
+  if (!a.have_dlc) a.dlc = a.data_len;
+  if (a.dlc > (a.fd ? kFdMaxLen : kClassicMaxLen)) return DatagramError::kTooLong;
+  if (!a.remote && a.dlc != a.data_len) return DatagramError::kDlcMismatch;
+  if (!a.fd && (a.brs || a.esi)) return DatagramError::kFlagsWithoutFd;
+  // Valid for python-can; not carried by the arm's bus.
+  if (a.remote) return DatagramError::kRemoteFrame;
+  if (a.error) return DatagramError::kErrorFrame;
+  if (a.fd && !is_valid_fd_length(a.data_len)) return DatagramError::kInvalidFdLength;
+  return DatagramError::kNone;
+}
+
 double realtime_s() {
   timespec ts{};
   clock_gettime(CLOCK_REALTIME, &ts);
@@ -334,86 +420,17 @@ DatagramError decode_datagram(const std::uint8_t* in, std::size_t n, CanFrame& f
   if (e != DatagramError::kNone) return e;
   if (top.kind != Kind::kMap) return DatagramError::kNotAMap;
   if (top.len > r.remaining()) return DatagramError::kTruncated;
-
-  // can.Message defaults for keys that are absent.
-  std::uint64_t id = 0;
-  bool extended = true, remote = false, error = false, fd = false, brs = false, esi = false;
-  bool have_dlc = false;
-  std::uint64_t dlc = 0;
-  const std::uint8_t* data = nullptr;
-  std::uint64_t data_len = 0;
-  unsigned seen = 0;
-
-  for (std::uint64_t i = 0; i < top.len; ++i) {
-    Item k;
-    if ((e = r.next(k)) != DatagramError::kNone) return e;
-    if (k.kind != Kind::kStr) return DatagramError::kKeyNotString;
-    const int key = find_key(k);
-    if (key < 0) return DatagramError::kUnknownKey;
-    if ((seen & (1u << key)) != 0) return DatagramError::kDuplicateKey;
-    seen |= 1u << key;
-    if (key == kTimestamp || key == kChannel) {  // python-can replaces the timestamp; the channel is not used
-      if ((e = r.skip()) != DatagramError::kNone) return e;
-      continue;
-    }
-    Item v;
-    if ((e = r.next(v)) != DatagramError::kNone) return e;
-    switch (key) {
-      case kArbitrationId:
-        if (v.kind == Kind::kNegInt) return DatagramError::kIdOutOfRange;
-        if (v.kind != Kind::kUint) return DatagramError::kBadType;
-        id = v.u;
-        break;
-      case kDlc:
-        if (v.kind == Kind::kNil) break;
-        if (v.kind == Kind::kNegInt) return DatagramError::kDlcMismatch;
-        if (v.kind != Kind::kUint) return DatagramError::kBadType;
-        have_dlc = true;
-        dlc = v.u;
-        break;
-      case kData:
-        if (v.kind == Kind::kNil) break;
-        if (v.kind != Kind::kBin) return DatagramError::kBadType;
-        data = v.p;
-        data_len = v.len;
-        break;
-      default: {  // the flags
-        if (v.kind != Kind::kBool) return DatagramError::kBadType;
-        bool* flag = key == kIsExtendedId ? &extended
-                     : key == kIsRemoteFrame ? &remote
-                     : key == kIsErrorFrame ? &error
-                     : key == kIsFd ? &fd
-                     : key == kBitrateSwitch ? &brs
-                     : key == kErrorStateIndicator ? &esi
-                                                   : nullptr;  // is_rx: accepted, not used
-        if (flag != nullptr) *flag = v.b;
-        break;
-      }
-    }
-  }
+  MessageArgs a;
+  if ((e = read_args(r, top.len, a)) != DatagramError::kNone) return e;
   if (r.remaining() != 0) return DatagramError::kTrailingBytes;
-
-  // can.Message._check, in its order.
-  if (remote && error) return DatagramError::kRemoteFrame;
-  if (remote && fd) return DatagramError::kRemoteFrame;
-  if (id > (extended ? kMaxExtendedId : kMaxStandardId)) return DatagramError::kIdOutOfRange;
-  if (remote) data_len = 0;  // python-can drops the data of remote frames
-  if (!have_dlc) dlc = data_len;
-  if (dlc > (fd ? kFdMaxLen : kClassicMaxLen)) return DatagramError::kTooLong;
-  if (!remote && dlc != data_len) return DatagramError::kDlcMismatch;
-  if (!fd && (brs || esi)) return DatagramError::kFlagsWithoutFd;
-  // Valid for python-can; not carried by the arm's bus.
-  if (remote) return DatagramError::kRemoteFrame;
-  if (error) return DatagramError::kErrorFrame;
-  if (fd && !is_valid_fd_length(data_len)) return DatagramError::kInvalidFdLength;
-
-  f.id = static_cast<std::uint32_t>(id);
-  f.extended = extended;
-  f.fd = fd;
-  f.brs = brs;
-  f.esi = esi;
-  f.len = static_cast<std::uint8_t>(data_len);
-  if (data_len > 0) std::memcpy(f.data, data, static_cast<std::size_t>(data_len));
+  if ((e = check_args(a)) != DatagramError::kNone) return e;
+  f.id = static_cast<std::uint32_t>(a.id);
+  f.extended = a.extended;
+  f.fd = a.fd;
+  f.brs = a.brs;
+  f.esi = a.esi;
+  f.len = static_cast<std::uint8_t>(a.data_len);
+  if (a.data_len > 0) std::memcpy(f.data, a.data, static_cast<std::size_t>(a.data_len));
   return DatagramError::kNone;
 }
 
