@@ -54,66 +54,76 @@ def machine() -> dict[str, Any]:
     return {"cpu": cpu, "cores": os.cpu_count(), "kernel": platform.release(), "python": platform.python_version()}
 
 
-def run(args: argparse.Namespace) -> int:
-    from .build import ensure_built
+def google_benchmark(build: Path, repetitions: int) -> dict[str, Any]:
+    """The suite's JSON report, aggregates only."""
     from .errors import FlexarmError
     from .proc import log
 
-    if args.repetitions < 1:
-        raise FlexarmError("--repetitions must be >= 1")
-    build = ensure_built("release")
     bench = build / "tests" / "bench" / "flexarm_bench"
-    log(f"running {bench.name} ({args.repetitions} repetitions)")
-    proc = subprocess.run([str(bench), "--benchmark_format=json", f"--benchmark_repetitions={args.repetitions}",
+    log(f"running {bench.name} ({repetitions} repetitions)")
+    proc = subprocess.run([str(bench), "--benchmark_format=json", f"--benchmark_repetitions={repetitions}",
                            "--benchmark_report_aggregates_only=true"], capture_output=True, text=True)
     if proc.returncode != 0:
         raise FlexarmError(f"{bench.name} failed:\n{proc.stderr[-2000:]}")
-    data = json.loads(proc.stdout)
+    data: dict[str, Any] = json.loads(proc.stdout)
+    return data
+
+
+def timing_result(data: dict[str, Any]) -> dict[str, Any]:
+    """The median CPU times in us (None where a benchmark is missing)."""
     medians: dict[str, float] = {}
     for b in data["benchmarks"]:
         if b.get("aggregate_name") == "median":
             scale = {"ns": 1e-3, "us": 1.0, "ms": 1e3}[b["time_unit"]]
             medians[b["run_name"]] = b["cpu_time"] * scale
-    result: dict[str, Any] = {
+    return {
         "controller_step_us_median": medians.get("BM_ControllerStep"),
         "plant_tick_us_median": medians.get("BM_PlantTick"),
         "inproc_tick_us_median": medians.get("BM_InProcessTick"),
         "inproc_rtf": 1000.0 / medians["BM_InProcessTick"] if "BM_InProcessTick" in medians else None,
     }
-    if not args.no_callgrind:
-        cost = build / "tests" / "bench" / "flexarm_cost"
-        log("counting instructions with callgrind")
-        result["controller_step_instructions"] = instructions_per_step(cost, "controller")
-        result["plant_tick_instructions"] = instructions_per_step(cost, "plant")
-    if not args.no_sil:
-        import statistics
-        import tempfile
 
-        from .cmd_run import sil_run
-        for transport in ("lcm", "can"):
-            rtf, p50, p99, load_max, load_mean = [], [], [], [], []
-            with tempfile.TemporaryDirectory() as tmp:
-                for i in range(args.sil_runs):
-                    log(f"lockstep SIL over {transport.upper()}, 10 s, run {i + 1}/{args.sil_runs}")
-                    m = sil_run(build, Path(tmp) / f"r{i}", controller=None, switching=None, avsc=None,
-                                clock="lockstep", duration=10.0, config=None, netns=None, peer_timeout=None,
-                                quiet=True, transport=transport)
-                    tp = m["transport"]
-                    rtf.append(m["realtime_factor"])
-                    p50.append(tp["rtt_us_p50"])
-                    p99.append(tp["rtt_us_p99"])
-                    if transport == "can":
-                        load_max.append(tp["bus_load_max_pct"])
-                        load_mean.append(tp["bus_load_mean_pct"])
-            result[f"{transport}_lockstep_rtf"] = statistics.median(rtf)
-            result[f"{transport}_rtt_us_p50"] = statistics.median(p50)
-            result[f"{transport}_rtt_us_p99"] = statistics.median(p99)
-            if load_max:
-                result["can_bus_load_max_pct"] = max(load_max)
-                result["can_bus_load_mean_pct"] = statistics.median(load_mean)
-    result["machine"] = machine()
-    result["repetitions"] = args.repetitions
-    result["benchmark_context"] = data.get("context", {})
+
+def add_instruction_counts(build: Path, result: dict[str, Any]) -> None:
+    from .proc import log
+
+    cost = build / "tests" / "bench" / "flexarm_cost"
+    log("counting instructions with callgrind")
+    result["controller_step_instructions"] = instructions_per_step(cost, "controller")
+    result["plant_tick_instructions"] = instructions_per_step(cost, "plant")
+
+
+def add_sil_medians(build: Path, transport: str, runs: int, result: dict[str, Any]) -> None:
+    """Medians over `runs` 10 s lockstep SIL runs over one transport (CAN: the bus load too)."""
+    import statistics
+    import tempfile
+
+    from .cmd_run import sil_run
+    from .proc import log
+
+    rtf, p50, p99, load_max, load_mean = [], [], [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(runs):
+            log(f"lockstep SIL over {transport.upper()}, 10 s, run {i + 1}/{runs}")
+            m = sil_run(build, Path(tmp) / f"r{i}", controller=None, switching=None, avsc=None,
+                        clock="lockstep", duration=10.0, config=None, netns=None, peer_timeout=None,
+                        quiet=True, transport=transport)
+            tp = m["transport"]
+            rtf.append(m["realtime_factor"])
+            p50.append(tp["rtt_us_p50"])
+            p99.append(tp["rtt_us_p99"])
+            if transport == "can":
+                load_max.append(tp["bus_load_max_pct"])
+                load_mean.append(tp["bus_load_mean_pct"])
+    result[f"{transport}_lockstep_rtf"] = statistics.median(rtf)
+    result[f"{transport}_rtt_us_p50"] = statistics.median(p50)
+    result[f"{transport}_rtt_us_p99"] = statistics.median(p99)
+    if load_max:
+        result["can_bus_load_max_pct"] = max(load_max)
+        result["can_bus_load_mean_pct"] = statistics.median(load_mean)
+
+
+def print_table(result: dict[str, Any]) -> None:
     rows = [("controller step", "controller_step_us_median", "controller_step_instructions", "<= 3 us"),
             ("plant tick (2 RK4 substeps)", "plant_tick_us_median", "plant_tick_instructions", "<= 6 us"),
             ("in-process closed-loop tick", "inproc_tick_us_median", None, "<= 10 us")]
@@ -130,6 +140,26 @@ def run(args: argparse.Namespace) -> int:
               f"p50 {result['can_rtt_us_p50']:.1f} us, p99 {result['can_rtt_us_p99']:.1f} us; measured bus load "
               f"max {result['can_bus_load_max_pct']:.1f} %, mean {result['can_bus_load_mean_pct']:.1f} % (limit 60 %)")
     print(f"machine: {result['machine']['cpu']}, {result['machine']['cores']} cores")
+
+
+def run(args: argparse.Namespace) -> int:
+    from .build import ensure_built
+    from .errors import FlexarmError
+
+    if args.repetitions < 1:
+        raise FlexarmError("--repetitions must be >= 1")
+    build = ensure_built("release")
+    data = google_benchmark(build, args.repetitions)
+    result = timing_result(data)
+    if not args.no_callgrind:
+        add_instruction_counts(build, result)
+    if not args.no_sil:
+        for transport in ("lcm", "can"):
+            add_sil_medians(build, transport, args.sil_runs, result)
+    result["machine"] = machine()
+    result["repetitions"] = args.repetitions
+    result["benchmark_context"] = data.get("context", {})
+    print_table(result)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(result, indent=2) + "\n")
