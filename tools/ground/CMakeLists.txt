@@ -1,4 +1,4 @@
 # Ground tools in C++: they read a run's log, never fly. `tools/flexarm replay` runs this one.
-add_executable(flexarm_replay replay_main.cpp)
+add_executable(flexarm_replay replay_main.cpp replay_log.cpp replay_config.cpp replay_compare.cpp replay_report.cpp)
 target_link_libraries(flexarm_replay PRIVATE flexarm_config flexarm_lcm_bus flexarm_can)
 set_target_properties(flexarm_replay PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/firmware")
