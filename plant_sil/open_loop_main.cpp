@@ -120,11 +120,7 @@ int main(int argc, char** argv) {
   cl.text("--config", &config, "a file");
   cl.number("--duration", &duration, 0.0, 1e6, "a positive number of seconds");
   cl.toggle("--no-disturbances", &no_dist);
-  switch (cl.parse(argc, argv)) {
-    case flexarm::CommandLine::Result::kHelp: usage(stdout); return 0;
-    case flexarm::CommandLine::Result::kError: usage(stderr); return fail(cl.error());
-    case flexarm::CommandLine::Result::kOk: break;
-  }
+  if (const int code = cl.parse_for_main(argc, argv, usage, fail); code >= 0) return code;
   if (commands.empty() || out_path.empty() || duration < 0.0) {
     usage(stderr);
     return fail("--commands, --duration and --out are required");

@@ -35,6 +35,14 @@ int fail(int code, const std::string& msg) {
   return code;
 }
 
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--transport lcm|can]\n"
+               "                         [--duration T]\n"
+               "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA]\n"
+               "                         [--no-disturbances] [--quiet] [--cpu N]\n");
+}
+
 struct Args {
   std::string config, clock = "lockstep", transport, lcm_url, log, stats, git_commit = "unknown";
   double duration_s = 20.0, peer_timeout_s = -1.0;
@@ -56,15 +64,9 @@ int parse(int argc, char** argv, Args& a) {
   cl.number("--peer-timeout", &a.peer_timeout_s, 0.0, 1e6, "a positive number of seconds");
   cl.toggle("--no-disturbances", &a.no_disturbances);
   cl.toggle("--quiet", &a.quiet);
-  const flexarm::CommandLine::Result r = cl.parse(argc, argv);
-  if (r != flexarm::CommandLine::Result::kOk)
-    std::fprintf(r == flexarm::CommandLine::Result::kHelp ? stdout : stderr,
-                 "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--transport lcm|can]\n"
-                 "                         [--duration T]\n"
-                 "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA]\n"
-                 "                         [--no-disturbances] [--quiet] [--cpu N]\n");
-  if (r == flexarm::CommandLine::Result::kHelp) return 0;
-  if (r == flexarm::CommandLine::Result::kError) return fail(2, cl.error());
+  if (const int code = cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(2, msg); });
+      code >= 0)
+    return code;
   if (a.log.empty()) return fail(2, "--log FILE is required");
   return -1;
 }

@@ -50,11 +50,7 @@ int parse(int argc, char** argv, Args& a) {
   cl.text("--git-commit", &a.git_commit, "a value");
   cl.text("--tool-versions", &a.tool_versions, "a value");
   cl.toggle("--quiet", &a.quiet);
-  switch (cl.parse(argc, argv)) {
-    case flexarm::CommandLine::Result::kHelp: usage(stdout); return 0;
-    case flexarm::CommandLine::Result::kError: usage(stderr); return fail(cl.error());
-    case flexarm::CommandLine::Result::kOk: break;
-  }
+  if (const int code = cl.parse_for_main(argc, argv, usage, fail); code >= 0) return code;
   if (a.out_dir.empty()) {
     usage(stderr);
     return fail("--out DIR is required");

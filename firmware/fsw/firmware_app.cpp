@@ -206,12 +206,7 @@ int parse_firmware_args(int argc, char** argv, FirmwareArgs& a) {
             "US:EVERY, e.g. 1500:100");
   cl.integer("--cpu", &a.cpu, 0, 1023, "a CPU number");
   cl.text("--git-commit", &a.git_commit, "a value");
-  switch (cl.parse(argc, argv)) {
-    case CommandLine::Result::kHelp: usage(stdout); return 0;
-    case CommandLine::Result::kError: usage(stderr); return fail(2, cl.error());
-    case CommandLine::Result::kOk: break;
-  }
-  return -1;
+  return cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(2, msg); });
 }
 
 int run_firmware(const FirmwareArgs& args) {

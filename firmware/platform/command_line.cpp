@@ -94,4 +94,13 @@ CommandLine::Result CommandLine::parse(int argc, char** argv) {
   return Result::kOk;
 }
 
+int CommandLine::parse_for_main(int argc, char** argv, void (*usage)(std::FILE*), int (*fail)(const std::string&)) {
+  switch (parse(argc, argv)) {
+    case Result::kHelp: usage(stdout); return 0;
+    case Result::kError: usage(stderr); return fail(error_);
+    case Result::kOk: break;
+  }
+  return -1;
+}
+
 }  // namespace flexarm

@@ -4,6 +4,7 @@
 // gives the first error as one sentence ("--duration needs a positive number of seconds",
 // "--clock: lockstep or realtime", "unknown argument '--x'").
 
+#include <cstdio>
 #include <functional>
 #include <string>
 #include <vector>
@@ -32,6 +33,9 @@ class CommandLine {
   // -h / --help give kHelp. On kError, error() says why.
   Result parse(int argc, char** argv);
   const std::string& error() const { return error_; }
+  // parse() as the programs' mains use it: -1 to go on; --help: usage(stdout), 0; an error:
+  // usage(stderr), then fail(error()), which prints it and gives the exit code.
+  int parse_for_main(int argc, char** argv, void (*usage)(std::FILE*), int (*fail)(const std::string&));
 
  private:
   struct Option {

@@ -69,11 +69,7 @@ int parse(int argc, char** argv, Args& a) {
   cl.toggle("--quiet", &a.quiet);
   std::vector<std::string> logs;
   cl.positional(&logs, 1, "LOG");
-  switch (cl.parse(argc, argv)) {
-    case flexarm::CommandLine::Result::kHelp: usage(stdout); return 0;
-    case flexarm::CommandLine::Result::kError: usage(stderr); return fail(cl.error());
-    case flexarm::CommandLine::Result::kOk: break;
-  }
+  if (const int code = cl.parse_for_main(argc, argv, usage, fail); code >= 0) return code;
   if (!logs.empty()) a.log_path = logs[0];
   if (a.log_path.empty()) {
     usage(stderr);
