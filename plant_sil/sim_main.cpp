@@ -43,9 +43,7 @@ int parse(int argc, char** argv, Args& a) {
   flexarm::CommandLine cl;
   cl.text("--out", &a.out_dir, "a directory");
   cl.text("--config", &a.config, "a file");
-  cl.choice("--controller", &a.controller, {"ntsmc", "smc"});
-  cl.choice("--switching", &a.switching, {"fuzzy", "sat", "sgn"});
-  cl.choice("--avsc", &a.avsc, {"on", "off"});
+  flexarm::add_controller_options(cl, &a.controller, &a.switching, &a.avsc);
   cl.number("--duration", &a.duration_s, 0.0, 1e5, "a positive number of seconds");
   cl.text("--git-commit", &a.git_commit, "a value");
   cl.text("--tool-versions", &a.tool_versions, "a value");

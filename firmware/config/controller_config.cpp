@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <toml++/toml.h>
 
+#include "platform/command_line.hpp"
+
 namespace flexarm {
 
 void read_controller_config(const toml::table& root, ControllerParams& c, ConfigErrors& errors) {
@@ -91,6 +93,12 @@ bool apply_controller_override(ControllerParams& p, const std::string& key, cons
     return false;
   }
   return true;
+}
+
+void add_controller_options(CommandLine& cl, std::string* controller, std::string* switching, std::string* avsc) {
+  cl.choice("--controller", controller, {"ntsmc", "smc"});
+  cl.choice("--switching", switching, {"fuzzy", "sat", "sgn"});
+  cl.choice("--avsc", avsc, {"on", "off"});
 }
 
 void apply_controller_overrides(ControllerParams& p, const std::string& controller, const std::string& switching,

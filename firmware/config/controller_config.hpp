@@ -11,6 +11,8 @@
 
 namespace flexarm {
 
+class CommandLine;
+
 void read_controller_config(const toml::table& root, ControllerParams& out, ConfigErrors& errors);
 
 // Loads a file ("" = built-in defaults: the `paper` scenario) and checks the compiled-in
@@ -21,6 +23,9 @@ bool load_controller_config_text(const std::string& text, ControllerParams& out,
 // Command-line / run-info overrides of the configuration: key "controller" (ntsmc|smc),
 // "switching" (fuzzy|sat|sgn) or "avsc" (on|off). False for an unknown key or value.
 bool apply_controller_override(ControllerParams& p, const std::string& key, const std::string& value);
+
+// The command line's --controller, --switching and --avsc: the values apply_controller_override takes.
+void add_controller_options(CommandLine& cl, std::string* controller, std::string* switching, std::string* avsc);
 
 // The command line's overrides (each "" = keep the configuration's); values already checked.
 void apply_controller_overrides(ControllerParams& p, const std::string& controller, const std::string& switching,

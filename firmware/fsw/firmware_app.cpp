@@ -193,9 +193,7 @@ int parse_firmware_args(int argc, char** argv, FirmwareArgs& a) {
   cl.choice("--clock", &a.clock, {"lockstep", "realtime"});
   cl.choice("--transport", &a.transport, {"lcm", "can"});
   cl.text("--lcm-url", &a.lcm_url, "a URL");
-  cl.choice("--controller", &a.controller, {"ntsmc", "smc"});
-  cl.choice("--switching", &a.switching, {"fuzzy", "sat", "sgn"});
-  cl.choice("--avsc", &a.avsc, {"on", "off"});
+  add_controller_options(cl, &a.controller, &a.switching, &a.avsc);
   cl.number("--peer-timeout", &a.peer_timeout_s, 0.0, 1e6, "a positive number of seconds");
   cl.text("--stats", &a.stats, "a file");
   cl.custom("--inject-load",
