@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <toml++/toml.h>
 
+#include "platform/command_line.hpp"
+
 namespace flexarm {
 
 void read_controller_config(const toml::table& root, ControllerParams& c, ConfigErrors& errors) {

@@ -12,6 +12,8 @@
 
 namespace flexarm {
 
+class CommandLine;
+
 void read_controller_config(const toml::table& root, ControllerParams& out, ConfigErrors& errors);
 
 // Loads a file ("" = built-in defaults: the `paper` scenario) and checks the compiled-in
