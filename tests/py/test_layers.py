@@ -54,8 +54,8 @@ def layer_of_include(quoted: bool, name: str, includer: str) -> Optional[str]:
         return GENERATED[name]
     if not quoted:
         return "drivers" if name.startswith("flexarm/") else None  # LCM types, or a system header
-    if includer == "plant_sil" and "/" not in name:
-        return "plant_sil"
+    if includer in ("plant_sil", "ground") and "/" not in name:
+        return includer  # a header of its own folder
     head = name.split("/")
     if head[0] == "core":
         return "core/" + head[1] if len(head) > 2 else "core"
