@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <toml++/toml.h>
@@ -206,21 +207,30 @@ bool ConfigDocument::load_string(const std::string& text, ConfigErrors& errors) 
 bool read_text_file(const std::string& path, std::string& text, std::string& err) {
   text.clear();
   if (path.empty()) return true;
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {  // opens fine and reads as empty: the defaults, silently
+    err = path + ": is a directory, not a configuration file";
+    return false;
+  }
   std::ifstream f(path);
   if (!f) {
     err = path + ": cannot open configuration file";
     return false;
   }
   std::stringstream ss;
-  ss << f.rdbuf();
+  ss << f.rdbuf();  // an empty file leaves ss failed with nothing read: the defaults, correctly
   text = ss.str();
+  if (f.bad()) {
+    err = path + ": cannot read configuration file";
+    return false;
+  }
   return true;
 }
 
 bool ConfigDocument::load_file(const std::string& path, ConfigErrors& errors) {
   std::string text, err;
   if (!read_text_file(path, text, err)) {
-    errors.add(path, "cannot open configuration file");
+    errors.messages.push_back(err);  // "<path>: why"
     return false;
   }
   return load_string(text, errors);

@@ -111,6 +111,16 @@ TEST(Config, MissingFileIsAnError) {
   EXPECT_NE(errors.joined().find("cannot open"), std::string::npos);
 }
 
+TEST(Config, ADirectoryIsNotAConfigurationFile) {
+  PlantConfig cfg;
+  ConfigErrors errors;
+  EXPECT_FALSE(load_plant_config(FLEXARM_SOURCE_DIR "/config", cfg, errors));
+  EXPECT_NE(errors.joined().find("is a directory"), std::string::npos) << errors.joined();
+  std::string text, err;
+  EXPECT_FALSE(read_text_file(FLEXARM_SOURCE_DIR "/config", text, err));
+  EXPECT_NE(err.find("is a directory"), std::string::npos) << err;
+}
+
 TEST(Config, UnreachableInitialPoseIsAnError) {
   PlantConfig cfg;
   ConfigErrors errors;
