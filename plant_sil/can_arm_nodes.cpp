@@ -1,5 +1,6 @@
 #include "can_arm_nodes.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -8,6 +9,7 @@
 #include "core/control/safe_state.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "platform/clock.hpp"
+#include "round_trip.hpp"
 #include "truth_message.hpp"
 
 namespace flexarm {
@@ -146,7 +148,7 @@ void CanArmNodes::handle(const can::CanFrame& f, bool& got_sync, std::int64_t& s
   const can::RxResult r = cmd_asm_.accept(f);
   if (r != can::RxResult::kNotMine) {
     if (r == can::RxResult::kAccepted && cmd_asm_.complete() && rtt_pending_) {
-      stats_.rtt_us.push_back(static_cast<double>(monotonic_ns() - t_answer_ns_) * 1e-3);  // capacity reserved
+      keep_round_trip(stats_.rtt_us, static_cast<double>(monotonic_ns() - t_answer_ns_) * 1e-3);
       rtt_pending_ = false;
     }
     return;
@@ -246,7 +248,7 @@ void CanArmNodes::apply_and_step(PlantState& state, std::int64_t k) {
 
 int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, const volatile std::sig_atomic_t& stop,
                      void (*idle)(void*), void* user, bool quiet, std::string& msg) {
-  stats_.rtt_us.reserve(static_cast<std::size_t>(n_ticks) + 1);
+  reserve_round_trips(stats_.rtt_us, static_cast<std::size_t>(n_ticks) + 1);
   const std::int64_t timeout_ns = static_cast<std::int64_t>(timeout_s * 1e9);
   std::int64_t last_sync_ns = monotonic_ns();
   std::int64_t next_report = n_ticks / 10;

@@ -8,6 +8,7 @@
 #include "core/control/safe_state.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "platform/clock.hpp"
+#include "round_trip.hpp"
 #include "truth_message.hpp"
 
 namespace flexarm {
@@ -94,7 +95,7 @@ int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeo
 
 int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
                       const volatile std::sig_atomic_t& stop, bool quiet, std::string& msg) {
-  stats_.rtt_us.reserve(static_cast<std::size_t>(n_ticks));  // the loop does not allocate
+  reserve_round_trips(stats_.rtt_us, static_cast<std::size_t>(n_ticks));
   const std::int64_t t_start = monotonic_ns() + period_ns_;
   last_cmd_ns_ = monotonic_ns();
   std::int64_t next_report = n_ticks / 10;
@@ -105,7 +106,7 @@ int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
     if (!publish_sample(state, k, t_pub)) return (msg = "publish failed"), 4;
     ActuatorCommand applied;
     if (const int code = command_for(k, t_start, timeout_s, stop, applied, msg)) return code;
-    if (lockstep_) stats_.rtt_us.push_back(static_cast<double>(last_cmd_ns_ - t_pub) * 1e-3);
+    if (lockstep_) keep_round_trip(stats_.rtt_us, static_cast<double>(last_cmd_ns_ - t_pub) * 1e-3);
     plant_.step(state, to_plant_input(applied), k);
     if (!state.q.allFinite()) return (msg = "plant state became non-finite at tick " + std::to_string(k)), 2;
     if (k % 100 == 0) log_.flush();  // a killed run leaves a readable log
