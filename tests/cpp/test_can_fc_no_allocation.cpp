@@ -232,6 +232,7 @@ TEST_F(CanFcNoAllocation, LockstepTicksOverAScriptedBus) {
   NodeEmulator nodes(*samples_);
   ScriptedArmBus bus(nodes);
   can::FaultInjectingBus wire(bus, can::FaultConfig{}, static_cast<std::uint64_t>(can::Node::kFc));
+  wire.follow_sync(kFd);  // as the firmware wires it: the SYNC-following path is counted too
   auto fc = std::make_unique<CanFlightComputer>(ctrl_, compiled_avsc_gain(), wire, kFd, nullptr);
   fc->boot();
   ASSERT_TRUE(fc->wait_for_start(2.0));
@@ -300,6 +301,7 @@ TEST_F(CanFcNoAllocation, LockstepTicksOverUdpMulticastInAPrivateNetworkNamespac
   node_bus->ignore_id(kRunControlId);
   NodeEmulator nodes(*samples_);
   can::FaultInjectingBus wire(*fc_bus, can::FaultConfig{}, static_cast<std::uint64_t>(can::Node::kFc));
+  wire.follow_sync(kFd);
   auto fc = std::make_unique<CanFlightComputer>(ctrl_, compiled_avsc_gain(), wire, kFd, nullptr);
   fc->boot();
   std::atomic<bool> quit{false};

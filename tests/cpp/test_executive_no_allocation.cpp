@@ -9,6 +9,7 @@
 
 #include "fsw/executive.hpp"
 #include "fsw/lcm_link.hpp"
+#include "platform/clock.hpp"
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
@@ -60,6 +61,70 @@ TEST(ExecutiveNoAllocation, LockstepCycleOverLcm) {
   EXPECT_EQ(link.stats().rejected_samples, 0);
   EXPECT_EQ(link.stats().commands_sent, static_cast<std::int64_t>(samples.size()));
   EXPECT_EQ(exec.stats().cycles, static_cast<std::int64_t>(samples.size()));
+}
+
+// A link that has sample k ready at once, every tick, until it reports STOP at stop_tick.
+class ReadyLink final : public ControlLink {
+ public:
+  explicit ReadyLink(const std::vector<SensorSample>& samples) : samples_(samples) {}
+  std::int64_t stop_tick = 0;
+  std::int64_t sent = 0;
+  void begin_tick(std::int64_t k, bool) override { k_ = k; }
+  Collected collect(std::int64_t k, std::int64_t, bool) override {
+    if (k >= stop_tick || static_cast<std::size_t>(k) >= samples_.size()) return Collected{Status::kStop, 0, false};
+    return Collected{Status::kData, monotonic_ns(), true};
+  }
+  const SensorSample& sample() const override { return samples_[static_cast<std::size_t>(k_)]; }
+  DataAge data_age(std::int64_t k) override { return DataAge{true, k, false}; }
+  void send(const ActuatorCommand&) override { ++sent; }
+  LinkCounts counts(std::int64_t) const override { return LinkCounts{}; }
+
+ private:
+  const std::vector<SensorSample>& samples_;
+  std::int64_t k_ = 0;
+};
+
+// The real-time loop (rate group, deadlines, histograms, the cycle, the telemetry batches) on
+// its own: nothing in it allocates either.
+TEST(ExecutiveNoAllocation, RealTimeLoop) {
+  if (!enter_private_netns()) GTEST_SKIP() << "cannot create a private network namespace (needs root or CAP_SYS_ADMIN)";
+  PlantConfig pc;
+  ControllerParams cp;
+  ConfigErrors errors;
+  ASSERT_TRUE(load_plant_config("", pc, errors)) << errors.joined();
+  ASSERT_TRUE(load_controller_config("", cp, errors)) << errors.joined();
+  ClosedLoop loop(pc, cp, compiled_avsc_gain());
+  std::vector<SensorSample> samples;
+  samples.reserve(3000);
+  for (int k = 0; k < 3000; ++k) {
+    loop.step();
+    samples.push_back(loop.sample());
+  }
+  static LcmBus bus;  // the telemetry downlink publishes for real
+  std::string err;
+  ASSERT_TRUE(bus.open(kDefaultLcmUrl, err)) << err;
+  static TelemetryLink telemetry(bus, 10);
+  ReadyLink link(samples);
+  FlightExecutive exec(cp, compiled_avsc_gain(), link, &telemetry, 0);
+  ExecutiveOptions opts;
+  opts.realtime = true;
+  opts.first_deadline_periods = 0.25;
+  link.stop_tick = 200;  // warm-up
+  ASSERT_EQ(exec.run(opts), ExecutiveExit::kStopped);
+  const std::int64_t warm = link.sent;
+  link.stop_tick = 2200;
+  opts.first_tick = 200;
+  testing::MallocCounter counter;
+  EXPECT_EQ(exec.run(opts), ExecutiveExit::kStopped);
+  EXPECT_EQ(counter.allocations(), 0u);
+  EXPECT_EQ(counter.frees(), 0u);
+  // Every tick that the rate group did not skip ran a cycle and sent its command (an overrun at
+  // the end may skip past the last tick, hence >=).
+  const std::int64_t sent = link.sent - warm;
+  EXPECT_LE(sent, 2000);
+  EXPECT_GT(sent, 1000);
+  EXPECT_GE(sent + exec.stats().cycle_slips, 2000) << "slips " << exec.stats().cycle_slips;
+  EXPECT_EQ(exec.stats().exec_us.count(), exec.stats().cycles);
 }
 
 }  // namespace

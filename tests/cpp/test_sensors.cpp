@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "plant_config.hpp"
+#include "round_trip.hpp"
 
 namespace flexarm {
 namespace {
@@ -79,6 +80,28 @@ TEST(Sensors, QuantizationRoundsToTheStep) {
   EXPECT_NEAR(out.modal_coord[0], 0.01235, 1e-15);
   EXPECT_NEAR(std::remainder(out.joint_angle[0], 1e-3), 0.0, 1e-12);
   EXPECT_LE(std::abs(out.joint_angle[0] - r.s.q(kTh1)), 0.5e-3 + 1e-15);
+}
+
+}  // namespace
+}  // namespace flexarm
+
+namespace flexarm {
+namespace {
+
+// The SIL plants' round-trip record: preallocated and capped, then full (never reallocated).
+TEST(RoundTrips, CappedPreallocationAndNoGrowth) {
+  std::vector<double> v;
+  reserve_round_trips(v, 5);
+  const std::size_t cap = v.capacity();
+  ASSERT_GE(cap, 5u);
+  for (int i = 0; i < 100; ++i) keep_round_trip(v, i);
+  EXPECT_EQ(v.size(), cap);
+  EXPECT_EQ(v.capacity(), cap);
+  EXPECT_EQ(v.front(), 0.0);
+  std::vector<double> big;
+  reserve_round_trips(big, std::size_t{1} << 40);  // a huge --duration: bounded, no bad_alloc
+  EXPECT_LE(big.capacity(), kMaxRttSamples + 16);
+  EXPECT_GE(big.capacity(), kMaxRttSamples);
 }
 
 }  // namespace

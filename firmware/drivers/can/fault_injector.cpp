@@ -102,7 +102,8 @@ void FaultInjectingBus::follow_sync(Profile profile) {
 
 bool FaultInjectingBus::send(const CanFrame& frame) {
   std::int64_t sync_tick = 0;
-  if (!follow_sync_ || !unpack_sync(profile_, frame, sync_tick)) return inject(frame);
+  // The id first: only SYNC is decoded, every other frame goes straight to the injection.
+  if (!follow_sync_ || frame.id != dbc::kSyncId || !unpack_sync(profile_, frame, sync_tick)) return inject(frame);
   tick_ = sync_tick;
   armed_ = true;
   const bool ok = inject(frame);
