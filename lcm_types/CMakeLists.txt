@@ -15,7 +15,7 @@ set(FLEXARM_LCM_PY_DIR "${FLEXARM_LCM_GEN_DIR}/python" CACHE INTERNAL "Generated
 
 set(_types sensor_sample_t actuator_cmd_t ctrl_telemetry_t timing_telemetry_t plant_truth_t
            ctrl_telemetry_batch_t timing_batch_t
-           run_control_t run_info_t can_frame_t)
+           run_control_t run_info_t can_frame_t mode_event_t)
 
 set(_lcm_files "")
 set(_outputs "${FLEXARM_LCM_PY_DIR}/flexarm/__init__.py")

@@ -8,6 +8,7 @@
 
 #include "core/control/safe_state.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
+#include "mode_event_log.hpp"
 #include "platform/clock.hpp"
 #include "round_trip.hpp"
 #include "truth_message.hpp"
@@ -78,7 +79,7 @@ CanArmNodes::CanArmNodes(const Plant& plant, const SensorModel& sensors, double 
       sensors_(sensors),
       rate_hz_(rate_hz),
       profile_(profile),
-      hold_ticks_(hold_ticks),
+      hold_(hold_ticks, rate_hz),
       heartbeat_timeout_ticks_(heartbeat_timeout_ticks),
       lockstep_(lockstep),
       wire_(wire),
@@ -101,7 +102,6 @@ CanArmNodes::CanArmNodes(const Plant& plant, const SensorModel& sensors, double 
   wire_.exempt_id(kSyncId);
   wire_.exempt_id(kRunControlId);
   wire_.set_armed(false);  // until SYNC 0: the handshake is the simulation's
-  last_good_.mode = ActuatorMode::kSafe;
 }
 
 void CanArmNodes::send(const can::CanFrame& f) {
@@ -213,32 +213,15 @@ void CanArmNodes::apply_and_step(PlantState& state, std::int64_t k) {
   const bool fc_lost = k - fc_heard_tick_ > heartbeat_timeout_ticks_;
   if (fc_lost && !fc_lost_) ++stats_.fc_heartbeat_losses;
   fc_lost_ = fc_lost;
-  const bool complete = k == answered_ && cmd_asm_.complete();
-  if (complete) {
-    ++stats_.commands_complete;
-    last_good_ = cmd_asm_.command();
-    last_good_tick_ = k;
+  bool complete = k == answered_ && cmd_asm_.complete();
+  if (complete && !command_finite(cmd_asm_.command())) {
+    ++stats_.non_finite_commands;  // valid frames, values no actuator may apply: as if missing
+    complete = false;
   }
-  ActuatorCommand applied;
-  if (complete && !fc_lost) {
-    safe_ = false;
-    applied = last_good_;
-  } else if (!fc_lost && last_good_tick_ >= 0 && k - last_good_tick_ <= hold_ticks_) {
-    ++stats_.held_ticks;
-    applied = last_good_;
-    applied.tick = k;
-    applied.t_s = static_cast<double>(k) / rate_hz_;
-  } else {
-    if (!safe_) ++stats_.safe_entries;
-    safe_ = true;
-    ++stats_.safe_ticks;
-    if (fc_lost) ++stats_.lost_fc_ticks;
-    applied = safe_command(k, rate_hz_, last_good_tick_ >= 0 ? last_good_.uj_N : 0.0);
-  }
-  if (applied.mode == ActuatorMode::kSafe) {
-    if (k == last_good_tick_) ++stats_.fc_safe_ticks;
-    applied = safe_command(k, rate_hz_, applied.uj_N);
-  }
+  if (complete) ++stats_.commands_complete;
+  if (complete && !fc_lost && cmd_asm_.command().mode == ActuatorMode::kSafe) ++stats_.fc_safe_ticks;
+  const ActuatorCommand applied = hold_.apply(k, complete ? &cmd_asm_.command() : nullptr, k, fc_lost);
+  if (hold_.changed()) log_mode_event(log_, k, hold_);
   to_lcm(applied, m_cmd_);
   log_.write(kChannelCommand, m_cmd_, wall_time_us());
   plant_.step(state, to_plant_input(applied), k);

@@ -34,8 +34,9 @@
 #include "drivers/can/bus_timing.hpp"
 #include "drivers/can/can_messages.hpp"
 #include "drivers/can/fault_injector.hpp"
-#include "event_log.hpp"
+#include "actuator_hold.hpp"
 #include "config/transport_config.hpp"
+#include "event_log.hpp"
 #include "plant.hpp"
 #include "sensors.hpp"
 
@@ -82,13 +83,10 @@ struct CanPlantStats {
   std::int64_t stale_syncs = 0;        // SYNC of a tick already answered (ignored)
   std::int64_t skipped_sync_ticks = 0; // ticks without a SYNC (real time: lost or late), stepped through
   std::int64_t commands_complete = 0;  // ticks whose command frames all arrived valid
-  std::int64_t held_ticks = 0;         // the last good command was held
-  std::int64_t safe_ticks = 0;         // the actuators' own safe state (command too old)
-  std::int64_t safe_entries = 0;
   std::int64_t fc_safe_ticks = 0;      // the flight computer commanded SAFE
+  std::int64_t non_finite_commands = 0; // complete and valid on the bus, but not finite: refused
   std::int64_t fc_heartbeats = 0;
   std::int64_t fc_heartbeat_losses = 0; // the flight computer's heartbeat went missing (once per loss)
-  std::int64_t lost_fc_ticks = 0;       // safe because the flight computer was lost
   std::int64_t e2e_rejected_other = 0; // SYNC / heartbeat frames failing E2E
   std::int64_t unknown_frames = 0;
   std::vector<double> rtt_us;          // lockstep: answer sent -> command complete (preallocated)
@@ -110,6 +108,8 @@ class CanArmNodes {
   int run(PlantState& state, std::int64_t n_ticks, double timeout_s, const volatile std::sig_atomic_t& stop,
           void (*idle)(void*), void* user, bool quiet, std::string& msg);
   const CanPlantStats& stats() const { return stats_; }
+  // held_ticks, safe_ticks, safe_entries, recoveries, lost_fc_ticks: the actuators' hold.
+  const ActuatorHoldStats& hold() const { return hold_.stats(); }
   const can::CommandAssembler& commands() const { return cmd_asm_; }
   const can::E2eRx& e2e_other() const { return rx_other_; }
   std::int64_t send_failures() const { return send_failures_; }
@@ -125,7 +125,7 @@ class CanArmNodes {
   const SensorModel& sensors_;
   double rate_hz_;
   can::Profile profile_;
-  std::int64_t hold_ticks_;
+  ActuatorHold hold_;
   std::int64_t heartbeat_timeout_ticks_;
   std::int64_t fc_heard_tick_ = 0;  // tick of the flight computer's last valid heartbeat
   bool fc_lost_ = false;
@@ -140,9 +140,6 @@ class CanArmNodes {
   std::int64_t hb_period_[8] = {}, hb_slot_[8] = {};
   std::int64_t answered_ = -1;        // last tick answered
   std::int64_t plant_tick_ = 0;       // the state is at t_plant_tick
-  std::int64_t last_good_tick_ = -1;  // tick of the last good command
-  ActuatorCommand last_good_;
-  bool safe_ = false;
   std::int64_t t_answer_ns_ = 0;
   bool rtt_pending_ = false;
   std::int64_t send_failures_ = 0;

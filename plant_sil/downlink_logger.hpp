@@ -1,6 +1,6 @@
 #pragma once
 // The flight software's LCM downlink as the SIL plant records it: its run info, controller
-// telemetry and timing batches and run control go to the run's event log as they arrive,
+// telemetry and timing batches, mode events and run control go to the run's event log as they arrive,
 // over either control transport. Before the run only the firmware publishes on RUN_CONTROL
 // (heartbeats), so a message there means it is up and waiting.
 
@@ -20,7 +20,7 @@ class DownlinkLogger {
   DownlinkLogger(LcmBus& bus, EventLogWriter& log) : bus_(bus), log_(log) {}
   // Subscribes (init time; may allocate).
   bool boot(std::string& err) {
-    return bus_.subscribe("FLEXARM_(TELEMETRY|TIMING|RUN_INFO)", &DownlinkLogger::on_message, this, 256, err) &&
+    return bus_.subscribe("FLEXARM_(TELEMETRY|TIMING|RUN_INFO|MODE)", &DownlinkLogger::on_message, this, 256, err) &&
            bus_.subscribe(kChannelRunControl, &DownlinkLogger::on_control, this, 64, err);
   }
   bool firmware_heard() const { return firmware_heard_; }

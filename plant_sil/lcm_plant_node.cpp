@@ -5,23 +5,24 @@
 
 #include <flexarm/run_control_t.hpp>
 
-#include "core/control/safe_state.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
+#include "mode_event_log.hpp"
 #include "platform/clock.hpp"
 #include "round_trip.hpp"
 #include "truth_message.hpp"
 
 namespace flexarm {
 
-LcmPlantNode::LcmPlantNode(const Plant& plant, const SensorModel& sensors, double rate_hz, bool lockstep, LcmBus& bus,
-                           EventLogWriter& log)
+LcmPlantNode::LcmPlantNode(const Plant& plant, const SensorModel& sensors, double rate_hz, bool lockstep,
+                           std::int64_t hold_ticks, LcmBus& bus, EventLogWriter& log)
     : plant_(plant),
       sensors_(sensors),
       rate_hz_(rate_hz),
       period_ns_(static_cast<std::int64_t>(1e9 / rate_hz + 0.5)),
       lockstep_(lockstep),
       bus_(bus),
-      log_(log) {}
+      log_(log),
+      hold_(hold_ticks, rate_hz) {}
 
 bool LcmPlantNode::boot(std::string& err) {
   return bus_.subscribe(kChannelCommand, &LcmPlantNode::on_command, this, 64, err);
@@ -37,10 +38,7 @@ void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uin
   }
   ActuatorCommand c;
   from_lcm(node->m_cmd_, c);
-  bool finite = std::isfinite(c.uj_N);
-  for (double v : c.tau_Nm) finite = finite && std::isfinite(v);
-  for (double v : c.fm_N) finite = finite && std::isfinite(v);
-  if (!finite || c.tick <= node->latest_tick_) {  // garbage, duplicate or reordered
+  if (!command_finite(c) || c.tick <= node->latest_tick_) {  // garbage, duplicate or reordered
     ++node->stats_.commands_rejected;
     return;
   }
@@ -75,22 +73,22 @@ int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeo
       if (bus_.wait_and_handle((timeout_ns - waited) / 1000 + 1) < 0) return (msg = "LCM transport error"), 4;
     }
     last_cmd_ns_ = monotonic_ns();
-    out = latest_;
-    return 0;
+    out = hold_.apply(k, &latest_, latest_tick_, false);
+  } else {
+    sleep_until_ns(t_start + k * period_ns_ + period_ns_ - period_ns_ / 10, &stop);  // commands arrive within the tick
+    if (bus_.drain() < 0) return (msg = "LCM transport error"), 4;
+    const std::int64_t age = latest_tick_ < 0 ? k + 1 : k - latest_tick_;
+    if (age > 0) ++stats_.stale_ticks;
+    if (age > stats_.max_command_age_ticks) stats_.max_command_age_ticks = age;
+    // The actuators' hold: the newest command while at most hold_ticks old, then the safe state.
+    out = hold_.apply(k, latest_tick_ >= 0 ? &latest_ : nullptr, latest_tick_, false);
+    if (age * period_ns_ > timeout_ns) {
+      msg = "no command for " + std::to_string(timeout_s) + " s: firmware lost";
+      return 3;
+    }
   }
-  sleep_until_ns(t_start + k * period_ns_ + period_ns_ - period_ns_ / 10, &stop);  // commands arrive within the tick
-  if (bus_.drain() < 0) return (msg = "LCM transport error"), 4;
-  const std::int64_t age = latest_tick_ < 0 ? k + 1 : k - latest_tick_;
-  if (age > 0) ++stats_.stale_ticks;
-  if (age > stats_.max_command_age_ticks) stats_.max_command_age_ticks = age;
-  if (latest_tick_ >= 0 && age * period_ns_ <= timeout_ns) {
-    out = latest_;
-    return 0;
-  }
-  out = safe_command(k, rate_hz_, latest_.uj_N);
-  if (age * period_ns_ <= timeout_ns) return 0;
-  msg = "no command for " + std::to_string(timeout_s) + " s: firmware lost";
-  return 3;
+  if (hold_.changed()) log_mode_event(log_, k, hold_);
+  return 0;
 }
 
 int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,

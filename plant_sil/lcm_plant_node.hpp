@@ -4,8 +4,10 @@
 // semantics of docs/model.md §8:
 //  - lockstep: publish sample k, wait for command k, advance;
 //  - real time: paced to wall time (absolute deadlines); over [t_k, t_k+1) it applies the
-//    latest command received by 0.9 of the period (the age is counted, not assumed); with no
-//    command yet, or one older than the peer timeout, the safe actuator state.
+//    latest command received by 0.9 of the period (the age is counted, not assumed) while it is
+//    at most [safety] hold_ticks old; with no command yet, or an older one, the safe actuator
+//    state (actuator_hold.hpp, the CAN actuator nodes' policy too); none for the peer timeout:
+//    the firmware is lost.
 // It is the run's logger: every message of the run goes to the event log as it arrives
 // (truth, samples, commands, the firmware's telemetry and run info), so that no extra process
 // wakes for each message. Same shape as CanArmNodes (can_arm_nodes.hpp), its CAN sibling.
@@ -19,6 +21,7 @@
 #include <flexarm/plant_truth_t.hpp>
 #include <flexarm/sensor_sample_t.hpp>
 
+#include "actuator_hold.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
 #include "event_log.hpp"
 #include "plant.hpp"
@@ -37,8 +40,8 @@ struct LcmPlantStats {
 
 class LcmPlantNode {
  public:
-  LcmPlantNode(const Plant& plant, const SensorModel& sensors, double rate_hz, bool lockstep, LcmBus& bus,
-               EventLogWriter& log);
+  LcmPlantNode(const Plant& plant, const SensorModel& sensors, double rate_hz, bool lockstep, std::int64_t hold_ticks,
+               LcmBus& bus, EventLogWriter& log);
   // Subscribes to the commands (init time; may allocate).
   bool boot(std::string& err);
   // Ticks 0 .. n_ticks - 1. Exit code: 0, 3 (firmware lost or interrupted), 2 (plant
@@ -48,6 +51,7 @@ class LcmPlantNode {
   // Tells the firmware to stop (RUN_CONTROL STOP at tick).
   void send_stop(std::int64_t tick);
   const LcmPlantStats& stats() const { return stats_; }
+  const ActuatorHoldStats& hold() const { return hold_.stats(); }
 
  private:
   static void on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self);
@@ -71,6 +75,7 @@ class LcmPlantNode {
   ActuatorCommand latest_;           // newest accepted command
   std::int64_t latest_tick_ = -1;
   std::int64_t last_cmd_ns_ = 0;     // lockstep: when the last command arrived
+  ActuatorHold hold_;
 };
 
 }  // namespace flexarm

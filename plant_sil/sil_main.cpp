@@ -14,6 +14,7 @@
 
 #include "can_arm_nodes.hpp"
 #include "config/can_backend.hpp"
+#include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
 #include "downlink_logger.hpp"
 #include "drivers/can/can_link_json.hpp"
@@ -74,6 +75,7 @@ int parse(int argc, char** argv, Args& a) {
 struct Setup {
   flexarm::PlantConfig cfg;
   flexarm::TransportConfig transport;
+  flexarm::SafetyConfig safety;
   std::string config_text;
 };
 
@@ -85,6 +87,7 @@ std::string configure(const Args& a, Setup& s) {
   flexarm::ConfigErrors errors;
   flexarm::read_plant_config(doc.root(), s.cfg, errors);
   flexarm::read_transport_config(doc.root(), s.transport, errors);
+  flexarm::read_safety_config(doc.root(), s.safety, errors);
   if (!a.transport.empty()) s.transport.kind = a.transport;
   if (s.transport.kind == "can") flexarm::check_can_rate(s.transport.can, s.cfg.scenario.rate_hz, errors);
   flexarm::set_outage_ticks(s.transport.can, s.cfg.scenario.rate_hz);
@@ -138,7 +141,7 @@ int run_over_can(const Run& r) {
   static flexarm::RecordingCanBus recorder(*backend, r.log, can.profile, 1.0 / rate);
   // Stream 2..8 would be the nodes'; the emulator sends for all of them as one sender.
   static flexarm::can::FaultInjectingBus wire(recorder, can.faults, 0x100);
-  static flexarm::CanArmNodes nodes(r.plant, r.sensors, rate, can.profile, can.hold_ticks,
+  static flexarm::CanArmNodes nodes(r.plant, r.sensors, rate, can.profile, r.setup.safety.hold_ticks,
                                     std::llround(can.heartbeat_timeout_s * rate), r.args.clock != "realtime", wire,
                                     r.log);
   const double timeout_s = r.setup.transport.peer_timeout_s;
@@ -152,9 +155,11 @@ int run_over_can(const Run& r) {
   nlohmann::json j = {{"transport", "can"}, {"profile", flexarm::can::to_string(can.profile)},
                       {"steps", st.ticks}, {"syncs", st.syncs}, {"stale_syncs", st.stale_syncs},
                       {"skipped_sync_ticks", st.skipped_sync_ticks}, {"commands_complete", st.commands_complete},
-                      {"held_ticks", st.held_ticks}, {"safe_ticks", st.safe_ticks}, {"safe_entries", st.safe_entries},
+                      {"held_ticks", nodes.hold().held_ticks}, {"safe_ticks", nodes.hold().safe_ticks},
+                      {"safe_entries", nodes.hold().safe_entries}, {"recoveries", nodes.hold().recoveries},
                       {"fc_safe_ticks", st.fc_safe_ticks}, {"fc_heartbeats", st.fc_heartbeats},
-                      {"fc_heartbeat_losses", st.fc_heartbeat_losses}, {"lost_fc_ticks", st.lost_fc_ticks},
+                      {"fc_heartbeat_losses", st.fc_heartbeat_losses}, {"lost_fc_ticks", nodes.hold().lost_fc_ticks},
+                      {"non_finite_commands", st.non_finite_commands},
                       {"send_failures", nodes.send_failures()}, {"frames_recorded", recorder.frames_recorded()},
                       {"bus_load_max_pct", 100.0 * recorder.max_period_load()},
                       {"bus_load_mean_pct", 100.0 * recorder.mean_period_load()}};
@@ -168,8 +173,8 @@ int run_over_can(const Run& r) {
 }
 
 int run_over_lcm(const Run& r) {
-  static flexarm::LcmPlantNode node(r.plant, r.sensors, r.setup.cfg.scenario.rate_hz, r.args.clock != "realtime", r.bus,
-                                    r.log);
+  static flexarm::LcmPlantNode node(r.plant, r.sensors, r.setup.cfg.scenario.rate_hz, r.args.clock != "realtime",
+                                    r.setup.safety.hold_ticks, r.bus, r.log);
   std::string err;
   if (!node.boot(err)) return fail(4, err);
   if (!r.downlink.wait_for_firmware(r.setup.transport.peer_timeout_s, g_signal, err)) return fail(3, err);
@@ -182,7 +187,9 @@ int run_over_lcm(const Run& r) {
   std::sort(rtt.begin(), rtt.end());
   nlohmann::json j = {{"samples_sent", st.samples_sent}, {"commands_received", st.commands_received},
                       {"commands_rejected", st.commands_rejected}, {"stale_ticks", st.stale_ticks},
-                      {"max_command_age_ticks", st.max_command_age_ticks}};
+                      {"max_command_age_ticks", st.max_command_age_ticks},
+                      {"held_ticks", node.hold().held_ticks}, {"safe_ticks", node.hold().safe_ticks},
+                      {"safe_entries", node.hold().safe_entries}, {"recoveries", node.hold().recoveries}};
   flexarm::add_percentiles(j, "rtt_us_", rtt.data(), rtt.size());
   return finish(r, code, err, j, wall, "");
 }

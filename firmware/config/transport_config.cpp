@@ -18,7 +18,7 @@ void read_can_config(TableReader& transport, CanTransportConfig& c, ConfigErrors
   c.port = static_cast<int>(r.integer("port", c.port, 1, 65535));
   c.interface = r.text("interface", c.interface);
   c.pace = r.boolean("pace", c.pace);
-  c.hold_ticks = r.integer("hold_ticks", c.hold_ticks, 0, 1000);
+  r.integer("hold_ticks", 10, 0, 1000);  // checked here, used as [safety] hold_ticks (safety_config.hpp)
   c.heartbeat_timeout_s = r.number("heartbeat_timeout_s", c.heartbeat_timeout_s, 0.15, 60.0);
   c.collect_phase = r.number("collect_phase", c.collect_phase, 0.1, 0.9);
   TableReader f(r.subtable("faults"), "transport.can.faults", errors);

@@ -22,9 +22,6 @@ struct CanTransportConfig {
   int port = can::kDefaultPort;
   std::string interface = "vcan0";        // socketcan interface
   bool pace = false;                      // pace frames to the bit rate (worst-case stuffing)
-  // Missing node data (flight computer) or a missing command (actuator nodes): the last good
-  // value is used for at most this many ticks, then the safe actuator state.
-  std::int64_t hold_ticks = 10;
   double heartbeat_timeout_s = 0.35;      // a node silent this long is lost (3.5 heartbeat periods)
   double collect_phase = 0.6;             // real time: the flight computer computes this fraction of a period after SYNC
   can::FaultConfig faults;                // seeded bus faults, applied by every sender

@@ -2,6 +2,7 @@
 # the telemetry downlink; and the flight computer's process.
 add_library(flexarm_fsw STATIC
   mode_manager.cpp
+  sample_monitor.cpp
   executive.cpp
   lcm_link.cpp
   can_link.cpp

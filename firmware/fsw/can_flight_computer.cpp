@@ -18,6 +18,7 @@ CanFcStats CanFlightComputer::stats() const {
   static_cast<ExecutiveStats&>(s) = exec_.stats();
   static_cast<CanLinkStats&>(s) = link_.stats();
   static_cast<ModeStats&>(s) = exec_.mode_stats();
+  s.monitor = exec_.monitor_stats();
   return s;
 }
 

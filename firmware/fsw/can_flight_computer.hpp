@@ -14,19 +14,23 @@ struct CanFcOptions {
   bool realtime = false;
   double peer_timeout_s = 2.0;                 // no node frame for this long: stop with an error
   double collect_phase = 0.6;                  // real time: compute at the latest this fraction of a period after SYNC
-  std::int64_t hold_ticks = 10;                // a missing frame's last good data is used this many ticks at most
+  std::int64_t hold_ticks = SafetyConfig{}.hold_ticks;        // [safety] (mode_manager.hpp)
+  std::int64_t recover_ticks = SafetyConfig{}.recover_ticks;
   std::int64_t heartbeat_timeout_ticks = 350;
 };
 
 // Every counter of the flight computer, as its stats file and the tests see them.
-struct CanFcStats : ExecutiveStats, CanLinkStats, ModeStats {};
+struct CanFcStats : ExecutiveStats, CanLinkStats, ModeStats {
+  MonitorStats monitor;
+};
 
 class CanFlightComputer {
  public:
   // bus: the FC's view of the arm's bus. telemetry: the downlink, or nullptr.
+  // safety: the plausibility limits; its hold and recovery times come with the options.
   CanFlightComputer(const ControllerParams& params, const AvscGain& gain, can::CanBus& bus, can::Profile p,
-                    TelemetryLink* telemetry)
-      : link_(bus, p, params.scenario.rate_hz), exec_(params, gain, link_, telemetry, CanFcOptions{}.hold_ticks) {}
+                    TelemetryLink* telemetry, const SafetyConfig& safety = SafetyConfig{})
+      : link_(bus, p, params.scenario.rate_hz), exec_(params, gain, link_, telemetry, safety) {}
 
   void boot() { link_.boot(); }
   bool wait_for_start(double timeout_s) { return link_.wait_for_start(timeout_s); }
@@ -50,7 +54,7 @@ class CanFlightComputer {
  private:
   void apply(const CanFcOptions& opts) {
     link_.set_heartbeat_timeout(opts.heartbeat_timeout_ticks);
-    exec_.set_hold_ticks(opts.hold_ticks);
+    exec_.set_policy(opts.hold_ticks, opts.recover_ticks);
   }
 
   CanLink link_;

@@ -101,7 +101,7 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
     if (left_ns <= 0) {
       // Lockstep: the peer never ended the tick. Real time: the window closed; go with what is held.
       const bool heard = asm_.counters().accepted != accepted_before;
-      return Collected{lockstep ? Status::kNoData : Status::kData, until_ns, heard};
+      return Collected{lockstep ? Status::kNoData : Status::kData, until_ns, heard, k};
     }
     const can::RecvStatus r = bus_.recv(f, left_ns / 1000 + 1);
     if (r == can::RecvStatus::kError) return Collected{Status::kError, 0, false};
@@ -109,7 +109,7 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
   }
   const bool heard = asm_.counters().accepted != accepted_before;
   if (stop_) return Collected{Status::kStop, 0, heard};
-  return Collected{Status::kData, monotonic_ns(), heard};
+  return Collected{Status::kData, monotonic_ns(), heard, k};
 }
 
 DataAge CanLink::data_age(std::int64_t k) {

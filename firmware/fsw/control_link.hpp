@@ -38,6 +38,8 @@ class ControlLink {
     Status status = Status::kNoData;
     std::int64_t ready_ns = 0;  // when the data was ready: the execution time counts from here
     bool heard = false;         // the peer was heard since the last collect (liveness)
+    std::int64_t tick = -1;     // kData: the tick to compute (-1: the sample's)
+    bool new_sample = true;     // kData: sample() is new (false: the tick came without its sample)
   };
 
   ControlLink() = default;
@@ -49,7 +51,7 @@ class ControlLink {
   virtual void begin_tick(std::int64_t k, bool safe) = 0;
   // Waits for the data of tick k until until_ns; lockstep: the peer may end the tick early.
   virtual Collected collect(std::int64_t k, std::int64_t until_ns, bool lockstep) = 0;
-  // The sample of the last kData, and the age of its parts at tick k.
+  // The newest sample, and the age of its parts at tick k.
   virtual const SensorSample& sample() const = 0;
   virtual DataAge data_age(std::int64_t k) = 0;
   virtual void send(const ActuatorCommand& c) = 0;

@@ -1,28 +1,52 @@
 #include "fsw/executive.hpp"
 
 #include "core/control/safe_state.hpp"
-#include "fsw/sample_validation.hpp"
+#include "fsw/command_check.hpp"
 #include "platform/clock.hpp"
 
 namespace flexarm {
 
 FlightExecutive::FlightExecutive(const ControllerParams& params, const AvscGain& gain, ControlLink& link,
-                                 TelemetryLink* telemetry, std::int64_t hold_ticks)
-    : controller_(params, gain), link_(link), telemetry_(telemetry), modes_(hold_ticks) {}
+                                 TelemetryLink* telemetry, const SafetyConfig& safety)
+    : controller_(params, gain),
+      link_(link),
+      telemetry_(telemetry),
+      modes_(safety.hold_ticks, safety.recover_ticks),
+      monitor_(safety, params.scenario.rate_hz) {}
 
-void FlightExecutive::cycle(std::int64_t ready_ns, double latency_us, double period_us) {
+void FlightExecutive::cycle(std::int64_t k, bool new_sample, std::int64_t ready_ns, double latency_us,
+                            double period_us) {
   const SensorSample& s = link_.sample();
-  const std::int64_t k = s.tick;
   const double rate = controller_.params().scenario.rate_hz;
   const DataAge age = link_.data_age(k);
-  const bool valid =
-      modes_.fresh_enough(k, age) && validate_sample(s, last_valid_tick_, rate) == SampleVerdict::kAccept;
-  const Mode mode = modes_.update(k, age, valid);
+  const MonitorVerdict v = new_sample ? monitor_.check(s) : MonitorVerdict{};
+  const bool good = new_sample && v.good();
+  if (good) {
+    last_good_ = s;
+    last_good_oldest_ = age.oldest_tick;
+  }
+  // Judged on the data the controller would use: the new sample if good, else the last good one.
+  const DataAge used = good ? age : DataAge{false, last_good_oldest_, age.peer_lost};
+  Mode mode = modes_.update(k, used, good && age.complete, new_sample && !v.good());
   if (mode != Mode::kSafe) {
-    last_valid_tick_ = k;
-    controller_.step(state_, s, cmd_, tm_);
-  } else {
+    SensorSample& in = last_good_;  // the held sample runs as tick k: time and integrators advance
+    in.tick = k;
+    in.t_s = static_cast<double>(k) / rate;
+    controller_.step(state_, in, ctrl_cmd_, tm_);
+    if (!command_in_limits(ctrl_cmd_, controller_.params())) {
+      modes_.reject_output(k);
+      mode = Mode::kSafe;
+    }
+  }
+  if (mode == Mode::kSafe) {
     cmd_ = safe_command(k, rate, cmd_.uj_N);  // the gripper keeps its squeeze
+  } else if (mode == Mode::kRecovering) {
+    const double w = modes_.blend();  // bumpless: from the safe state's zeros to the controller's
+    cmd_ = ctrl_cmd_;
+    for (double& t : cmd_.tau_Nm) t *= w;
+    for (double& f : cmd_.fm_N) f *= w;
+  } else {
+    cmd_ = ctrl_cmd_;
   }
   link_.send(cmd_);
   ++stats_.cycles;
@@ -31,9 +55,19 @@ void FlightExecutive::cycle(std::int64_t ready_ns, double latency_us, double per
   // goes out after the record is complete, so its publishing time is not in the record.
   const double exec_us = static_cast<double>(monotonic_ns() - ready_ns) * 1e-3;
   stats_.record(exec_us, latency_us);
-  if (telemetry_ != nullptr && mode != Mode::kSafe)  // controller records exist for the ticks that ran it
+  if (telemetry_ == nullptr) return;
+  if (modes_.changed()) telemetry_->mode_event(modes_.last_change(), v);
+  if (mode != Mode::kSafe)  // controller records exist for the ticks that ran it
     telemetry_->add(controller_.params(), tm_, CycleTimes{exec_us, latency_us, period_us}, stats_,
                     link_.counts(stats_.cycles));
+}
+
+void FlightExecutive::no_data_cycle() {
+  ++stats_.cycles_without_sample;
+  ++no_data_ticks_;
+  const std::int64_t k = stats_.last_tick + no_data_ticks_;
+  modes_.update(k, DataAge{false, last_good_oldest_, false}, false, false);
+  if (telemetry_ != nullptr && modes_.changed()) telemetry_->mode_event(modes_.last_change(), MonitorVerdict{});
 }
 
 bool FlightExecutive::lockstep_tick(std::int64_t k, std::int64_t timeout_us) {
@@ -41,7 +75,8 @@ bool FlightExecutive::lockstep_tick(std::int64_t k, std::int64_t timeout_us) {
   const ControlLink::Collected c = link_.collect(k, monotonic_ns() + timeout_us * 1000, /*lockstep=*/true);
   last_status_ = c.status;
   if (c.status != ControlLink::Status::kData) return false;
-  cycle(c.ready_ns, 0.0, last_ready_ns_ != 0 ? static_cast<double>(c.ready_ns - last_ready_ns_) * 1e-3 : 0.0);
+  cycle(c.tick >= 0 ? c.tick : link_.sample().tick, c.new_sample, c.ready_ns, 0.0,
+        last_ready_ns_ != 0 ? static_cast<double>(c.ready_ns - last_ready_ns_) * 1e-3 : 0.0);
   last_ready_ns_ = c.ready_ns;
   return true;
 }
@@ -79,10 +114,13 @@ ExecutiveExit FlightExecutive::run_realtime(const ExecutiveOptions& opts) {
     if (c.status == ControlLink::Status::kError) return ExecutiveExit::kBusError;
     if (c.heard) last_heard = monotonic_ns();
     if (monotonic_ns() - last_heard > timeout_ns) return ExecutiveExit::kPeerTimeout;
-    if (c.status == ControlLink::Status::kData)
-      cycle(c.ready_ns, rate_group.latency_us(), rate_group.period_us());
-    else
-      ++stats_.cycles_without_sample;  // nothing to compute: the transport's hold and safe state apply
+    if (c.status == ControlLink::Status::kData) {
+      no_data_ticks_ = 0;
+      cycle(c.tick >= 0 ? c.tick : link_.sample().tick, c.new_sample, c.ready_ns, rate_group.latency_us(),
+            rate_group.period_us());
+    } else {
+      no_data_cycle();  // nothing to command: the actuators' hold and safe state apply
+    }
     rate_group.finish(monotonic_ns());
   }
 }

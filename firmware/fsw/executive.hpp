@@ -11,9 +11,11 @@
 
 #include <cstdint>
 
+#include "config/safety_config.hpp"
 #include "core/control/composite_controller.hpp"
 #include "fsw/control_link.hpp"
 #include "fsw/mode_manager.hpp"
+#include "fsw/sample_monitor.hpp"
 #include "fsw/telemetry_link.hpp"
 #include "platform/rate_group.hpp"
 
@@ -39,27 +41,33 @@ enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError };
 
 class FlightExecutive {
  public:
-  // telemetry: the downlink of controller and timing records, or nullptr. hold_ticks: how
-  // long held data may be used (mode_manager.hpp).
+  // telemetry: the downlink of controller, timing and mode records, or nullptr. safety: the
+  // hold / recovery policy and the plausibility limits (mode_manager.hpp, sample_monitor.hpp).
   FlightExecutive(const ControllerParams& params, const AvscGain& gain, ControlLink& link, TelemetryLink* telemetry,
-                  std::int64_t hold_ticks);
+                  const SafetyConfig& safety);
 
   ExecutiveExit run(const ExecutiveOptions& opts);
   // One lockstep tick: begin, collect up to timeout_us, run the cycle. False if no cycle ran
   // (timeout, stop or a transport error: last_status() says which).
   bool lockstep_tick(std::int64_t k, std::int64_t timeout_us);
   ControlLink::Status last_status() const { return last_status_; }
-  void set_hold_ticks(std::int64_t hold_ticks) { modes_.set_hold_ticks(hold_ticks); }
 
   const ExecutiveStats& stats() const { return stats_; }
   const ModeStats& mode_stats() const { return modes_.stats(); }
+  const MonitorStats& monitor_stats() const { return monitor_.stats(); }
+  Mode mode() const { return modes_.mode(); }
+  void set_policy(std::int64_t hold_ticks, std::int64_t recover_ticks) { modes_.set_policy(hold_ticks, recover_ticks); }
   bool in_safe_state() const { return modes_.mode() == Mode::kSafe; }
   const ActuatorCommand& last_command() const { return cmd_; }
   const ControllerParams& params() const { return controller_.params(); }
 
  private:
-  // The cycle on the link's sample: mode, step or safe state, command, records.
-  void cycle(std::int64_t ready_ns, double latency_us, double period_us);
+  // The cycle of tick k: plausibility, mode, step (on the new or the held sample) or safe
+  // state, output check, command, records.
+  void cycle(std::int64_t k, bool new_sample, std::int64_t ready_ns, double latency_us, double period_us);
+  // Real time, a deadline without new data and no command (LCM: the plant's actuators hold):
+  // the mode still follows the age of the data.
+  void no_data_cycle();
   ExecutiveExit run_lockstep(const ExecutiveOptions& opts);
   ExecutiveExit run_realtime(const ExecutiveOptions& opts);
 
@@ -68,11 +76,15 @@ class FlightExecutive {
   ControlLink& link_;
   TelemetryLink* telemetry_;
   ModeManager modes_;
+  SampleMonitor monitor_;
   ExecutiveStats stats_;
-  std::int64_t last_valid_tick_ = -1;  // tick of the last sample that passed validation
+  SensorSample last_good_;              // the newest plausible sample: what hold runs on
+  std::int64_t last_good_oldest_ = -1;  // tick of its oldest part (-1: none yet)
+  std::int64_t no_data_ticks_ = 0;      // real time: deadlines without data since the last cycle
   std::int64_t last_ready_ns_ = 0;     // lockstep: for the period between cycles
   ControlLink::Status last_status_ = ControlLink::Status::kNoData;
   ActuatorCommand cmd_;
+  ActuatorCommand ctrl_cmd_;  // the controller's, before the output check and the blend
   ControllerTelemetry tm_;
 };
 

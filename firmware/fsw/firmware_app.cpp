@@ -5,6 +5,7 @@
 
 #include "config/can_backend.hpp"
 #include "config/controller_config.hpp"
+#include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
 #include "drivers/can/can_link_json.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
@@ -63,6 +64,7 @@ class LoadInjectingLink final : public ControlLink {
 struct Boot {
   ControllerParams params;
   TransportConfig transport;
+  SafetyConfig safety;
   run_info_t info;
 };
 
@@ -74,6 +76,7 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
   ConfigErrors errors;
   read_controller_config(doc.root(), b.params, errors);
   read_transport_config(doc.root(), b.transport, errors);
+  read_safety_config(doc.root(), b.safety, errors);
   if (!a.transport.empty()) b.transport.kind = a.transport;
   if (b.transport.kind == "can") check_can_rate(b.transport.can, b.params.scenario.rate_hz, errors);
   set_outage_ticks(b.transport.can, b.params.scenario.rate_hz);
@@ -91,6 +94,26 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
                          doc.text(), hex16(compiled_avsc_design_hash()), a.git_commit,
                          tool_versions_of("flexarm_firmware"));
   return "";
+}
+
+// The mode manager's and the sample monitor's counters (metrics.json "modes" / "faults").
+nlohmann::json safety_json(const ModeStats& m, const MonitorStats& mon) {
+  return {{"hold_ticks", m.held_ticks},
+          {"safe_ticks", m.safe_ticks},
+          {"safe_entries", m.safe_entries},
+          {"recoveries", m.recoveries},
+          {"recovering_ticks", m.recovering_ticks},
+          {"stale_data_ticks", m.stale_data_ticks},
+          {"invalid_samples", m.invalid_samples},
+          {"lost_node_ticks", m.lost_node_ticks},
+          {"bad_outputs", m.bad_outputs},
+          {"mode_changes", m.mode_changes},
+          {"monitor",
+           {{"checked", mon.checked},
+            {"non_finite", mon.non_finite},
+            {"out_of_range", mon.out_of_range},
+            {"jump", mon.jumps},
+            {"frozen", mon.frozen}}}};
 }
 
 nlohmann::json executive_json(const ExecutiveStats& st) {
@@ -121,7 +144,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   static can::FaultInjectingBus wire(*backend, cfg.faults, static_cast<std::uint64_t>(can::Node::kFc));
   wire.follow_sync(cfg.profile);
   static TelemetryLink telemetry(lcm, b.transport.telemetry_batch);
-  static CanFlightComputer fc(b.params, compiled_avsc_gain(), wire, cfg.profile, &telemetry);
+  static CanFlightComputer fc(b.params, compiled_avsc_gain(), wire, cfg.profile, &telemetry, b.safety);
   fc.boot();
   if (!fc.wait_for_start(b.transport.peer_timeout_s))
     return fail(3, "no START from the arm's nodes within " + std::to_string(b.transport.peer_timeout_s) +
@@ -131,7 +154,8 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   opts.realtime = a.clock == "realtime";
   opts.peer_timeout_s = b.transport.peer_timeout_s;
   opts.collect_phase = cfg.collect_phase;
-  opts.hold_ticks = cfg.hold_ticks;
+  opts.hold_ticks = b.safety.hold_ticks;
+  opts.recover_ticks = b.safety.recover_ticks;
   opts.heartbeat_timeout_ticks = static_cast<std::int64_t>(cfg.heartbeat_timeout_s * b.params.scenario.rate_hz);
   const ExecutiveExit why = fc.run(opts);
   telemetry.flush();
@@ -144,6 +168,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"node_losses", st.node_losses}, {"lost_node_ticks", st.lost_node_ticks},
               {"commands_sent", st.commands_sent}, {"send_failures", st.send_failures},
               {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received}});
+    j["safety"] = safety_json(st, st.monitor);
     add_can_link_json(j, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
     if (!write_json_file(a.stats, j, err)) return fail(4, err);
   }
@@ -154,12 +179,11 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
 }
 
 int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
-  static LcmLink link(lcm, b.params.scenario.rate_hz);
+  static LcmLink link(lcm, b.params.scenario.rate_hz, b.transport.peer_timeout_s);
   static LoadInjectingLink loaded(link, a.inject_load_us, a.inject_every);
   ControlLink& control = a.inject_every > 0 ? static_cast<ControlLink&>(loaded) : link;
   static TelemetryLink telemetry(lcm, b.transport.telemetry_batch);
-  // A sample over LCM is one message: never held, so no hold time applies.
-  static FlightExecutive exec(b.params, compiled_avsc_gain(), control, &telemetry, /*hold_ticks=*/0);
+  static FlightExecutive exec(b.params, compiled_avsc_gain(), control, &telemetry, b.safety);
   std::string err;
   if (!link.boot(err)) return fail(4, err);
   if (!link.wait_for_plant(b.transport.peer_timeout_s))
@@ -178,7 +202,8 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"lost_samples", ls.lost_samples}, {"commands_sent", ls.commands_sent},
               {"publish_failures", ls.publish_failures + telemetry.publish_failures()},
               {"cycles_without_sample", exec.stats().cycles_without_sample},
-              {"superseded_samples", ls.superseded_samples}, {"last_tick", ls.last_tick}});
+              {"superseded_samples", ls.superseded_samples}, {"last_tick", ls.last_tick},
+              {"future_samples", ls.future_samples}, {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())}});
     if (!write_json_file(a.stats, j, err)) return fail(4, err);
   }
   return exit_code(why,

@@ -33,8 +33,10 @@ void LcmLink::on_control(const char*, const std::uint8_t* data, std::uint32_t si
 }
 
 void LcmLink::accept(const SensorSample& in) {
-  if (validate_sample(in, stats_.last_tick, rate_hz_) != SampleVerdict::kAccept) {
-    ++stats_.rejected_samples;  // non-finite, stale (duplicate, reordered) or bad time stamp
+  const SampleVerdict v = check_sequence(in, stats_.last_tick, rate_hz_, max_gap_);
+  if (v != SampleVerdict::kAccept) {
+    ++stats_.rejected_samples;  // stale (duplicate, reordered), bad time stamp or from the future
+    if (v == SampleVerdict::kFuture) ++stats_.future_samples;
     return;
   }
   if (stats_.last_tick >= 0 && in.tick > stats_.last_tick + 1) stats_.lost_samples += in.tick - stats_.last_tick - 1;

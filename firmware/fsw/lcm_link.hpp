@@ -18,7 +18,8 @@ namespace flexarm {
 
 struct LcmLinkStats {
   std::int64_t samples_received = 0;
-  std::int64_t rejected_samples = 0;    // malformed, non-finite, stale (duplicate, reordered), bad time
+  std::int64_t rejected_samples = 0;    // malformed, stale (duplicate, reordered), bad time, future
+  std::int64_t future_samples = 0;      // of them: a tick further ahead than the peer timeout allows
   std::int64_t lost_samples = 0;        // gaps in the accepted ticks
   std::int64_t superseded_samples = 0;  // accepted, then replaced by a newer one before a cycle used it
   std::int64_t commands_sent = 0;
@@ -28,7 +29,9 @@ struct LcmLinkStats {
 
 class LcmLink final : public ControlLink {
  public:
-  LcmLink(LcmBus& bus, double rate_hz) : bus_(bus), rate_hz_(rate_hz) {}
+  // peer_timeout_s: the plant cannot run further ahead unheard (ticks beyond are refused).
+  LcmLink(LcmBus& bus, double rate_hz, double peer_timeout_s = 2.0)
+      : bus_(bus), rate_hz_(rate_hz), max_gap_(static_cast<std::int64_t>(peer_timeout_s * rate_hz) + 1) {}
   bool boot(std::string& err);  // subscribes; may allocate
   // Publishes heartbeats until the first sample arrives (or timeout_s passes).
   bool wait_for_plant(double timeout_s);
@@ -39,7 +42,7 @@ class LcmLink final : public ControlLink {
   // Lockstep: waits for a new sample until until_ns. Real time: takes what has arrived.
   Collected collect(std::int64_t k, std::int64_t until_ns, bool lockstep) override;
   const SensorSample& sample() const override { return current_; }
-  DataAge data_age(std::int64_t) override { return DataAge{true, current_.tick, false}; }
+  DataAge data_age(std::int64_t k) override { return DataAge{current_.tick == k, current_.tick, false}; }
   void send(const ActuatorCommand& c) override;
   LinkCounts counts(std::int64_t) const override {
     return LinkCounts{stats_.rejected_samples, stats_.lost_samples, stats_.samples_received, stats_.commands_sent};
@@ -52,6 +55,7 @@ class LcmLink final : public ControlLink {
 
   LcmBus& bus_;
   double rate_hz_;
+  std::int64_t max_gap_;
   LcmLinkStats stats_;
   sensor_sample_t m_sample_;   // decode buffer of the receive handler
   actuator_cmd_t m_cmd_;       // encode buffer of send()

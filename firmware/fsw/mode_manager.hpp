@@ -1,11 +1,15 @@
 #pragma once
-// The flight software's mode: one policy for every transport (docs/sil.md, docs/can.md).
-//  - normal: the sample is of this tick, valid, every node alive: run the controller;
-//  - hold:   some part of the sample is held from an earlier tick, at most hold_ticks old:
-//            run the controller on it;
-//  - safe:   data older than that, a sample that fails validation, or a lost node: command
-//            the safe state (core/control/safe_state.hpp); left at the first good tick.
-// Pure bookkeeping on what the transport reports: no clock, no I/O, no allocation.
+// The flight software's mode: one policy for every transport (docs/sil.md, "Safety").
+//  - normal:     this tick's data is complete, fresh and plausible: run the controller on it;
+//  - hold:       data missing, held from an earlier tick or implausible: run the controller on
+//                the last good data while it is at most hold_ticks old;
+//  - safe:       older than that, a lost node, or a controller output that failed its check:
+//                command the safe state (core/control/safe_state.hpp);
+//  - recovering: after the safe state, recover_ticks consecutive good ticks are needed; over
+//                them the controller runs and its command is blended in, weight n/recover_ticks
+//                at the n-th (bumpless transfer), then normal. A bad tick returns to safe.
+// Pure bookkeeping on what the transport and the sample monitor report: no clock, no I/O, no
+// allocation.
 
 #include <cstdint>
 
@@ -13,34 +17,66 @@
 
 namespace flexarm {
 
-enum class Mode : std::uint8_t { kNormal, kHold, kSafe };
+enum class Mode : std::uint8_t { kNormal, kHold, kSafe, kRecovering };
+const char* to_string(Mode m);
+
+// Why the mode changed (the mode event's cause).
+enum class ModeCause : std::uint8_t { kNone, kGoodData, kMissingData, kStaleData, kImplausible, kLostNode, kBadOutput };
+const char* to_string(ModeCause c);
 
 struct ModeStats {
-  std::int64_t held_ticks = 0;        // computed with some part held from an earlier tick
+  std::int64_t held_ticks = 0;        // computed on data held from an earlier tick
   std::int64_t safe_ticks = 0;        // ticks that commanded the safe state
   std::int64_t safe_entries = 0;      // transitions into the safe state
-  std::int64_t stale_data_ticks = 0;  // safe because a part was older than hold_ticks
-  std::int64_t invalid_samples = 0;   // safe because the sample failed validation (e.g. NaN)
+  std::int64_t recoveries = 0;        // transitions from recovering to normal
+  std::int64_t recovering_ticks = 0;  // ticks in recovering (blended command)
+  std::int64_t stale_data_ticks = 0;  // safe because the usable data was older than hold_ticks
+  std::int64_t invalid_samples = 0;   // ticks whose new sample was implausible (held or safe)
   std::int64_t lost_node_ticks = 0;   // safe because a node was lost
+  std::int64_t bad_outputs = 0;       // controller commands refused by the output check
+  std::int64_t mode_changes = 0;
+};
+
+struct ModeChange {
+  std::int64_t tick = -1;
+  Mode from = Mode::kNormal;
+  Mode to = Mode::kNormal;
+  ModeCause cause = ModeCause::kNone;
 };
 
 class ModeManager {
  public:
-  explicit ModeManager(std::int64_t hold_ticks) : hold_ticks_(hold_ticks) {}
-  void set_hold_ticks(std::int64_t hold_ticks) { hold_ticks_ = hold_ticks; }
+  ModeManager(std::int64_t hold_ticks, std::int64_t recover_ticks)
+      : hold_ticks_(hold_ticks), recover_ticks_(recover_ticks < 1 ? 1 : recover_ticks) {}
+  void set_policy(std::int64_t hold_ticks, std::int64_t recover_ticks) {
+    hold_ticks_ = hold_ticks;
+    recover_ticks_ = recover_ticks < 1 ? 1 : recover_ticks;
+  }
 
-  // The mode of tick k, from the age of its data and the sample's validation.
-  Mode update(std::int64_t k, const DataAge& age, bool sample_valid);
-  // Whether data of this age at tick k may still be used (hold), before validation.
-  bool fresh_enough(std::int64_t k, const DataAge& age) const {
-    return age.oldest_tick >= 0 && k - age.oldest_tick <= hold_ticks_;
+  // The mode of tick k. age: of the data the controller would use (the new sample's if it is
+  // good, else the last good one's); good: a new sample of tick k, complete and plausible;
+  // implausible: a new sample came and failed the monitor.
+  Mode update(std::int64_t k, const DataAge& age, bool good, bool implausible);
+  // The controller's command of this tick failed its check: safe from this tick on.
+  void reject_output(std::int64_t k);
+  // Weight of the controller's command in this tick's (1 but in recovering).
+  double blend() const {
+    return mode_ == Mode::kRecovering ? static_cast<double>(good_run_) / static_cast<double>(recover_ticks_) : 1.0;
   }
   Mode mode() const { return mode_; }
   const ModeStats& stats() const { return stats_; }
+  // The transition of the last update / reject_output, if it changed the mode.
+  bool changed() const { return changed_; }
+  const ModeChange& last_change() const { return change_; }
 
  private:
+  void enter(std::int64_t k, Mode m, ModeCause why);
   std::int64_t hold_ticks_;
+  std::int64_t recover_ticks_;
+  std::int64_t good_run_ = 0;  // consecutive good ticks since the safe state
   Mode mode_ = Mode::kNormal;
+  bool changed_ = false;
+  ModeChange change_;
   ModeStats stats_;
 };
 

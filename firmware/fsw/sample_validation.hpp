@@ -13,6 +13,7 @@ enum class SampleVerdict {
   kNonFinite,  // NaN or Inf in any field
   kStale,      // tick older than or equal to the last accepted one (duplicate or reordered)
   kBadTime,    // t_s disagrees with tick / rate
+  kFuture,     // tick further ahead than the peer could have run unheard (a foreign or corrupt sender)
 };
 
 inline bool all_finite(const SensorSample& s) {
@@ -25,12 +26,21 @@ inline bool all_finite(const SensorSample& s) {
   return ok;
 }
 
-// last_tick: the last accepted tick (-1 before the first).
+// The transport's checks: the sample is the next one in sequence. last_tick: the last accepted
+// tick (-1 before the first); max_gap: the most ticks the peer may run unheard. Its values are
+// the sample monitor's (sample_monitor.hpp).
+inline SampleVerdict check_sequence(const SensorSample& s, std::int64_t last_tick, double rate_hz,
+                                    std::int64_t max_gap = INT64_MAX / 2) {
+  if (s.tick <= last_tick) return SampleVerdict::kStale;
+  if (s.tick > (last_tick < 0 ? 0 : last_tick) + max_gap) return SampleVerdict::kFuture;
+  if (!(std::abs(s.t_s - static_cast<double>(s.tick) / rate_hz) <= 1e-6 / rate_hz)) return SampleVerdict::kBadTime;
+  return SampleVerdict::kAccept;
+}
+
+// Sequence and finiteness together (the CAN codec's round-trip tests).
 inline SampleVerdict validate_sample(const SensorSample& s, std::int64_t last_tick, double rate_hz) {
   if (!all_finite(s)) return SampleVerdict::kNonFinite;
-  if (s.tick <= last_tick) return SampleVerdict::kStale;
-  if (std::abs(s.t_s - static_cast<double>(s.tick) / rate_hz) > 1e-6 / rate_hz) return SampleVerdict::kBadTime;
-  return SampleVerdict::kAccept;
+  return check_sequence(s, last_tick, rate_hz);
 }
 
 }  // namespace flexarm

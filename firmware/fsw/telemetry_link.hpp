@@ -5,12 +5,15 @@
 // bus). Fixed-size batches: nothing allocates.
 
 #include <flexarm/ctrl_telemetry_batch_t.hpp>
+#include <flexarm/mode_event_t.hpp>
 #include <flexarm/timing_batch_t.hpp>
 
 #include "core/control/composite_controller.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "fsw/control_link.hpp"
+#include "fsw/mode_manager.hpp"
+#include "fsw/sample_monitor.hpp"
 #include "platform/rate_group.hpp"
 
 namespace flexarm {
@@ -30,6 +33,8 @@ class TelemetryLink {
   // group's and the link's counters); publishes a full batch.
   void add(const ControllerParams& params, const ControllerTelemetry& tm, const CycleTimes& times,
            const RateGroupStats& rate, const LinkCounts& link);
+  // Publishes a mode change at once (rare: not batched), with the monitor's verdict of the tick.
+  void mode_event(const ModeChange& change, const MonitorVerdict& verdict);
   // Publishes the records not yet sent (at stop).
   void flush();
   std::int64_t publish_failures() const { return publish_failures_; }
@@ -40,6 +45,7 @@ class TelemetryLink {
   std::int64_t publish_failures_ = 0;
   ctrl_telemetry_batch_t m_tm_batch_;
   timing_batch_t m_timing_batch_;
+  mode_event_t m_mode_;
 };
 
 }  // namespace flexarm

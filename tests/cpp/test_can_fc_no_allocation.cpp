@@ -206,15 +206,20 @@ class CanFcNoAllocation : public ::testing::Test {
     EXPECT_EQ(s.send_failures, 0);
     EXPECT_GE(s.held_ticks, 80);  // the single losses and corruptions, and the SGU gap before it is stale
     // SGU_STATE lost in [5000, 5040): last accepted at 4999, stale from 5010 (> hold_ticks 10)
-    // until 5040 (the first frame back fails E2E as "skipped"); NORMAL from 5041.
+    // until 5040 (the first frame back fails E2E as "skipped"); recovering from 5041, NORMAL
+    // after recover_ticks good ticks.
     EXPECT_EQ(s.stale_data_ticks, 31);
-    EXPECT_EQ(s.invalid_samples, 1);  // the NaN of tick 8000
+    EXPECT_EQ(s.invalid_samples, 1);  // the NaN of tick 8000: held, not safe
+    EXPECT_EQ(s.monitor.non_finite, 1);
     // SGU's heartbeat (slot 62) lost in [9000, 9400): last heard at 8962, lost from 8962 + 350 + 1;
     // the one of 9462 fails E2E ("skipped"), the one of 9562 ends the loss.
     EXPECT_EQ(s.node_losses, 1);
     EXPECT_EQ(s.lost_node_ticks, 9562 - 9313);
-    EXPECT_EQ(s.safe_entries, 3);
-    EXPECT_EQ(s.safe_ticks, s.stale_data_ticks + s.invalid_samples + s.lost_node_ticks);
+    EXPECT_EQ(s.safe_entries, 2);
+    EXPECT_EQ(s.safe_ticks, s.stale_data_ticks + s.lost_node_ticks);
+    EXPECT_EQ(s.recoveries, 2);
+    EXPECT_EQ(s.recovering_ticks, 2 * (SafetyConfig{}.recover_ticks - 1));
+    EXPECT_EQ(s.bad_outputs, 0);
   }
 
   static PlantConfig plant_cfg_;

@@ -533,27 +533,27 @@ TEST_F(CanFlightComputerTest, HoldForHoldTicksThenSafeThenNormalAgain) {
   EXPECT_EQ(r->bus.fc_heartbeats()[1].status, 0);
 }
 
-TEST_F(CanFlightComputerTest, NanInAStateFrameIsAnInvalidSampleAndSafe) {
+TEST_F(CanFlightComputerTest, NanInAStateFrameIsImplausibleAndTheLastGoodSampleIsHeld) {
   auto r = started([](std::int64_t k, TickPlan& p) { p.nan = k == 30; });
   CanFcOptions opts;
   const std::vector<TickLog> log = run_ticks(*r, 0, 40, opts);
   ASSERT_EQ(log.size(), 40u);
   // FD carries the NaN as float32: the frame is valid for E2E, the sample is complete, and the
-  // firmware's finite check rejects it.
+  // sample monitor refuses it: tick 30 runs on tick 29's sample (hold), never on the NaN.
   EXPECT_TRUE(log[30].complete);
   EXPECT_TRUE(std::isnan(log[30].sample.joint_rate[2]));
-  EXPECT_TRUE(log[30].safe);
-  EXPECT_TRUE(is_zero_safe(log[30].cmd));
-  EXPECT_EQ(log[30].cmd.uj_N, log[29].cmd.uj_N);
-  for (std::int64_t k = 0; k < 40; ++k) EXPECT_TRUE(k == 30 || !log[k].safe) << "tick " << k;
-  EXPECT_EQ(log[31].cmd.mode, ActuatorMode::kNormal);
+  for (std::int64_t k = 0; k < 40; ++k) EXPECT_FALSE(log[k].safe) << "tick " << k;
+  EXPECT_FALSE(is_zero_safe(log[30].cmd));
+  for (double t : log[30].cmd.tau_Nm) EXPECT_TRUE(std::isfinite(t));
+  EXPECT_EQ(log[30].cmd.mode, ActuatorMode::kNormal);
   const CanFcStats& s = r->fc.stats();
   EXPECT_EQ(s.invalid_samples, 1);
-  EXPECT_EQ(s.safe_ticks, 1);
-  EXPECT_EQ(s.safe_entries, 1);
-  EXPECT_EQ(s.stale_data_ticks, 0);
+  EXPECT_EQ(s.monitor.non_finite, 1);
+  EXPECT_EQ(s.held_ticks, 1);
+  EXPECT_EQ(s.safe_ticks, 0);
+  EXPECT_EQ(s.safe_entries, 0);
   EXPECT_EQ(s.complete_samples, 40);
-  EXPECT_EQ(r->bus.commands()[30].mode, ActuatorMode::kSafe);
+  EXPECT_EQ(r->bus.commands()[30].mode, ActuatorMode::kNormal);
 }
 
 TEST_F(CanFlightComputerTest, CorruptedCrcAndWrongTickLowAreNotUsed) {

@@ -42,7 +42,7 @@ TEST(ExecutiveNoAllocation, LockstepCycleOverLcm) {
   ASSERT_TRUE(bus.open(kDefaultLcmUrl, err)) << err;
   static LcmLink link(bus, cp.scenario.rate_hz);
   static TelemetryLink telemetry(bus, 10);
-  static FlightExecutive exec(cp, compiled_avsc_gain(), link, &telemetry, 0);
+  static FlightExecutive exec(cp, compiled_avsc_gain(), link, &telemetry, SafetyConfig{});
   ASSERT_TRUE(link.boot(err)) << err;
   static LcmBus plant_side;  // a second LCM instance plays the plant
   ASSERT_TRUE(plant_side.open(kDefaultLcmUrl, err)) << err;
@@ -105,7 +105,7 @@ TEST(ExecutiveNoAllocation, RealTimeLoop) {
   ASSERT_TRUE(bus.open(kDefaultLcmUrl, err)) << err;
   static TelemetryLink telemetry(bus, 10);
   ReadyLink link(samples);
-  FlightExecutive exec(cp, compiled_avsc_gain(), link, &telemetry, 0);
+  FlightExecutive exec(cp, compiled_avsc_gain(), link, &telemetry, SafetyConfig{});
   ExecutiveOptions opts;
   opts.realtime = true;
   opts.first_deadline_periods = 0.25;

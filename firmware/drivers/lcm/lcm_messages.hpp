@@ -20,6 +20,7 @@ constexpr const char* kChannelTruth = "FLEXARM_TRUTH";
 constexpr const char* kChannelRunInfo = "FLEXARM_RUN_INFO";
 constexpr const char* kChannelTiming = "FLEXARM_TIMING";
 constexpr const char* kChannelRunControl = "FLEXARM_RUN_CONTROL";
+constexpr const char* kChannelMode = "FLEXARM_MODE";
 // The LCM network of a run: multicast that never leaves the host (TTL 0).
 constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0";
 
