@@ -59,6 +59,8 @@ class FlightExecutive {
   void set_policy(std::int64_t hold_ticks, std::int64_t recover_ticks) { modes_.set_policy(hold_ticks, recover_ticks); }
   bool in_safe_state() const { return modes_.mode() == Mode::kSafe; }
   const ActuatorCommand& last_command() const { return cmd_; }
+  // The controller's own command of the last cycle that ran it (before the blend of recovering).
+  const ActuatorCommand& controller_command() const { return ctrl_cmd_; }
   const ControllerParams& params() const { return controller_.params(); }
 
  private:

@@ -85,8 +85,9 @@ MonitorVerdict SampleMonitor::check(const SensorSample& s) {
       same_[c] = 0;
       moved_[c] = 0.0;
     }
-    const bool should_move =
-        kChannels[c].rate >= 0 ? moved_[c] > 1e-6 * (std::fabs(x[c]) > 1.0 ? std::fabs(x[c]) : 1.0) : x[c] != 0.0;
+    // Moved: by more than a few float32 steps of the value (CAN carries float32: a slow channel
+    // repeats there while it moves less than one step).
+    const bool should_move = kChannels[c].rate >= 0 ? moved_[c] > 1e-6 * std::fabs(x[c]) + 1e-15 : x[c] != 0.0;
     if (v.good() && same_[c] >= freeze_ticks_ && should_move) v = MonitorVerdict{Plausibility::kFrozen, c};
   }
   for (int c = 0; c < kSampleChannels; ++c) prev_[c] = x[c];

@@ -29,6 +29,7 @@ if(NOT FLEXARM_SANITIZE)
 endif()
 
 flexarm_gtest(test_json_file SOURCES test_json_file.cpp LIBS flexarm_platform)
+flexarm_gtest(test_safety SOURCES test_safety.cpp LIBS flexarm_closed_loop flexarm_fsw)
 flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_config)
 flexarm_gtest(test_onboard_model SOURCES test_onboard_model.cpp LIBS flexarm_config flexarm_plant)
 flexarm_gtest(test_closed_loop SOURCES test_closed_loop.cpp LIBS flexarm_closed_loop)

@@ -10,6 +10,7 @@
 
 #include "platform/command_line.hpp"
 #include "config/controller_config.hpp"
+#include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
 #include "plant_config.hpp"
 
@@ -46,7 +47,7 @@ TEST(Config, ShippedPaperFileEqualsDefaults) {
 }
 
 // Every key any reader knows, with the value it uses: [scenario], [plant], [controller] and
-// [transport] of a document.
+// [transport], [safety] of a document.
 ConfigTrace trace_of(const std::string& text) {
   ConfigTrace trace;
   ConfigErrors errors;
@@ -56,9 +57,11 @@ ConfigTrace trace_of(const std::string& text) {
   PlantConfig plant;
   ControllerParams controller;
   TransportConfig transport;
+  SafetyConfig safety;
   read_plant_config(doc.root(), plant, errors);
   read_controller_config(doc.root(), controller, errors);
   read_transport_config(doc.root(), transport, errors);
+  read_safety_config(doc.root(), safety, errors);
   EXPECT_TRUE(errors.ok()) << errors.joined();
   return trace;
 }
@@ -129,6 +132,29 @@ TEST(Config, UnreachableInitialPoseIsAnError) {
   std::string err;
   EXPECT_FALSE(make_initial_state(cfg, s, err));
   EXPECT_NE(err.find("reach"), std::string::npos);
+}
+
+TEST(Config, SafetyHoldTicksHasOneValue) {
+  auto read = [](const std::string& text, SafetyConfig& s) {
+    ConfigErrors errors;
+    ConfigDocument doc;
+    EXPECT_TRUE(doc.load_string(text, errors));
+    read_safety_config(doc.root(), s, errors);
+    return errors;
+  };
+  SafetyConfig a, b, c;
+  EXPECT_TRUE(read("[transport.can]\nhold_ticks = 7\n", a).ok());
+  EXPECT_EQ(a.hold_ticks, 7);  // the older key alone still sets it
+  EXPECT_TRUE(read("[safety]\nhold_ticks = 7\n[transport.can]\nhold_ticks = 7\n", b).ok());
+  const ConfigErrors e = read("[safety]\nhold_ticks = 7\n[transport.can]\nhold_ticks = 8\n", c);
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.joined().find("transport.can.hold_ticks"), std::string::npos) << e.joined();
+  SafetyConfig d;
+  const ConfigErrors f = read("[safety]\nhold_ticks = 60\nfreeze_ticks = 50\n", d);
+  EXPECT_NE(f.joined().find("safety.freeze_ticks"), std::string::npos) << f.joined();
+  SafetyConfig g;
+  const ConfigErrors h = read("[safety.limits]\njoint_angle_rad = [6.3]\n", g);
+  EXPECT_NE(h.joined().find("safety.limits.joint_angle_rad"), std::string::npos) << h.joined();
 }
 
 }  // namespace
