@@ -72,7 +72,7 @@ can::RecvStatus RecordingCanBus::recv(can::CanFrame& f, std::int64_t timeout_us)
 
 // ---- the nodes -------------------------------------------------------------------------------
 
-CanArmNodes::CanArmNodes(const Plant& plant, const SensorModel& sensors, double rate_hz, can::Profile profile,
+CanArmNodes::CanArmNodes(const Plant& plant, SensorModel& sensors, double rate_hz, can::Profile profile,
                          std::int64_t hold_ticks, std::int64_t heartbeat_timeout_ticks, bool lockstep,
                          can::FaultInjectingBus& wire, EventLogWriter& log)
     : plant_(plant),

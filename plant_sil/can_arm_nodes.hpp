@@ -96,7 +96,7 @@ struct CanPlantStats {
 class CanArmNodes {
  public:
   // wire: the plant's bus through the fault injector (rates 0: a pass-through).
-  CanArmNodes(const Plant& plant, const SensorModel& sensors, double rate_hz, can::Profile profile,
+  CanArmNodes(const Plant& plant, SensorModel& sensors, double rate_hz, can::Profile profile,
               std::int64_t hold_ticks, std::int64_t heartbeat_timeout_ticks, bool lockstep,
               can::FaultInjectingBus& wire, EventLogWriter& log);
   // Waits for the flight computer's heartbeat, then announces the nodes (boot-up heartbeats)
@@ -122,7 +122,7 @@ class CanArmNodes {
   void send(const can::CanFrame& f);
 
   const Plant& plant_;
-  const SensorModel& sensors_;
+  SensorModel& sensors_;
   double rate_hz_;
   can::Profile profile_;
   ActuatorHold hold_;

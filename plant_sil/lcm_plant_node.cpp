@@ -13,7 +13,7 @@
 
 namespace flexarm {
 
-LcmPlantNode::LcmPlantNode(const Plant& plant, const SensorModel& sensors, double rate_hz, bool lockstep,
+LcmPlantNode::LcmPlantNode(const Plant& plant, SensorModel& sensors, double rate_hz, bool lockstep,
                            std::int64_t hold_ticks, LcmBus& bus, EventLogWriter& log)
     : plant_(plant),
       sensors_(sensors),

@@ -40,7 +40,7 @@ struct LcmPlantStats {
 
 class LcmPlantNode {
  public:
-  LcmPlantNode(const Plant& plant, const SensorModel& sensors, double rate_hz, bool lockstep, std::int64_t hold_ticks,
+  LcmPlantNode(const Plant& plant, SensorModel& sensors, double rate_hz, bool lockstep, std::int64_t hold_ticks,
                LcmBus& bus, EventLogWriter& log);
   // Subscribes to the commands (init time; may allocate).
   bool boot(std::string& err);
@@ -61,7 +61,7 @@ class LcmPlantNode {
                   ActuatorCommand& out, std::string& msg);
 
   const Plant& plant_;
-  const SensorModel& sensors_;
+  SensorModel& sensors_;
   double rate_hz_;
   std::int64_t period_ns_;
   bool lockstep_;

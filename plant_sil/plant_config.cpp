@@ -2,10 +2,62 @@
 
 #include <toml++/toml.h>
 
+#include <cmath>
+#include <string>
+#include <vector>
+
 #include "core/control/desired_trajectory.hpp"
+#include "core/sample_channels.hpp"
 #include "core/model/inverse_kinematics.hpp"
 
 namespace flexarm {
+namespace {
+
+// [[faults.sensor]]: channel, kind, start_s, duration_s, value (sensors.hpp, docs/sil.md "Faults").
+void read_sensor_faults(const toml::table& root, PlantConfig& c, ConfigErrors& errors) {
+  const toml::node* faults = root.get("faults");
+  if (faults == nullptr) return;
+  if (!faults->is_table()) return;  // check_sections reports it
+  for (const auto& kv : *faults->as_table())
+    if (kv.first.str() != "sensor") errors.add("faults." + std::string(kv.first.str()), "unknown key (expected sensor)");
+  const toml::node* list = faults->as_table()->get("sensor");
+  if (list == nullptr) return;
+  const toml::array* arr = list->as_array();
+  if (arr == nullptr) return errors.add("faults.sensor", "expected an array of tables [[faults.sensor]]");
+  const double rate = c.scenario.rate_hz;
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    const std::string path = "faults.sensor[" + std::to_string(i) + "]";
+    const toml::table* t = (*arr)[i].as_table();
+    if (t == nullptr) {
+      errors.add(path, "expected a table");
+      continue;
+    }
+    TableReader f(t, path, errors);
+    std::vector<std::string> channels(std::begin(kSampleChannelNames), std::end(kSampleChannelNames));
+    const std::string channel = f.choice("channel", channels[0], channels);
+    std::vector<std::string> kinds(std::begin(kSensorFaultKindNames), std::end(kSensorFaultKindNames));
+    const std::string kind = f.choice("kind", kinds[0], kinds);
+    const double start = f.number("start_s", 0.0, 0.0, 1e6);
+    const double duration = f.number("duration_s", 1e6, 1.0 / rate, 1e6);
+    const double value = f.number("value", 0.0, -1e6, 1e6);
+    f.finish();
+    if (c.sensors.n_faults == kMaxSensorFaults) {
+      errors.add(path, "at most " + std::to_string(kMaxSensorFaults) + " sensor faults");
+      continue;
+    }
+    SensorFault& sf = c.sensors.faults[c.sensors.n_faults++];
+    for (int k = 0; k < kSensorFaultKinds; ++k)
+      if (kind == kinds[static_cast<std::size_t>(k)]) sf.kind = static_cast<SensorFaultKind>(k);
+    for (int k = 0; k < kSampleChannels; ++k)
+      if (channel == channels[static_cast<std::size_t>(k)]) sf.channel = k;
+    sf.start_tick = std::llround(start * rate);
+    sf.end_tick = std::llround((start + duration) * rate);
+    sf.start_s = static_cast<double>(sf.start_tick) / rate;
+    sf.value = value;
+  }
+}
+
+}  // namespace
 
 void read_plant_config(const toml::table& root, PlantConfig& c, ConfigErrors& errors) {
   check_sections(root, errors);
@@ -60,6 +112,7 @@ void read_plant_config(const toml::table& root, PlantConfig& c, ConfigErrors& er
     t.finish();
   }
   r.finish();
+  read_sensor_faults(root, c, errors);
   // Stability of the explicit integrator: omega h <= ~0.3 for the stiffest mode (hook contact).
   const double h = c.params.tick_s / c.params.substeps;
   const double w_contact = std::sqrt(c.params.gripper.contact_stiffness_N_m / c.params.gripper.hook_mass_kg);

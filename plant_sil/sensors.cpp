@@ -1,6 +1,9 @@
 #include "sensors.hpp"
 
 #include <cmath>
+#include <limits>
+
+#include "core/sample_channels.hpp"
 
 namespace flexarm {
 namespace {
@@ -28,7 +31,30 @@ double SensorModel::gaussian(std::int64_t tick, int channel) const {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);  // Box-Muller
 }
 
-void SensorModel::measure(const Plant& plant, const PlantState& s, std::int64_t tick, double t_s, SensorSample& o) const {
+const char* const kSensorFaultKindNames[kSensorFaultKinds] = {"freeze", "stick", "bias", "step", "nan", "noise"};
+
+void SensorModel::apply_faults(std::int64_t tick, SensorSample& o) {
+  for (int i = 0; i < p_.n_faults; ++i) {
+    const SensorFault& f = p_.faults[i];
+    if (tick < f.start_tick || tick >= f.end_tick) continue;
+    double& v = sample_channel(o, f.channel);
+    switch (f.kind) {
+      case SensorFaultKind::kFreeze:
+        if (tick == f.start_tick) frozen_[i] = v;
+        v = frozen_[i];
+        break;
+      case SensorFaultKind::kStick: v = f.value; break;
+      case SensorFaultKind::kBias: v += f.value * (o.t_s - f.start_s); break;
+      case SensorFaultKind::kStep: v += f.value; break;
+      case SensorFaultKind::kNan: v = std::numeric_limits<double>::quiet_NaN(); break;
+      case SensorFaultKind::kNoise: v += f.value * gaussian(tick, 32 + i); break;  // channels 32+: the faults' own streams
+      case SensorFaultKind::kCount: break;
+    }
+    ++injected_[static_cast<int>(f.kind)];
+  }
+}
+
+void SensorModel::measure(const Plant& plant, const PlantState& s, std::int64_t tick, double t_s, SensorSample& o) {
   o.tick = tick;
   o.t_s = t_s;
   int ch = 0;
@@ -42,6 +68,7 @@ void SensorModel::measure(const Plant& plant, const PlantState& s, std::int64_t 
   o.grip_force_N = quantize(noisy(plant.contact_force(s.q, s.qd), p_.grip_force_noise_N), p_.grip_force_quantum_N);
   o.hook_pos_m = noisy(s.q(kSj), p_.hook_noise_m);
   o.hook_rate_mps = s.qd(kSj);
+  apply_faults(tick, o);
 }
 
 }  // namespace flexarm

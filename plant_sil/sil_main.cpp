@@ -104,7 +104,7 @@ struct Run {
   const Args& args;
   const Setup& setup;
   const flexarm::Plant& plant;
-  const flexarm::SensorModel& sensors;
+  flexarm::SensorModel& sensors;
   flexarm::PlantState& state;
   flexarm::EventLogWriter& log;
   flexarm::LcmBus& bus;
@@ -113,6 +113,9 @@ struct Run {
 };
 
 int finish(const Run& r, int code, const std::string& msg, nlohmann::json stats, double wall_s, const char* how) {
+  nlohmann::json& injected = stats["faults_injected"] = nlohmann::json::object();  // [faults] sensor, samples altered
+  for (int k = 0; k < flexarm::kSensorFaultKinds; ++k)
+    if (r.sensors.injected()[k] > 0) injected[flexarm::kSensorFaultKindNames[k]] = r.sensors.injected()[k];
   r.downlink.collect_tail(100);  // the firmware's last telemetry batches
   r.log.close();
   stats.update({{"ticks", r.n_ticks()}, {"wall_s", wall_s}, {"realtime_factor", r.args.duration_s / wall_s},
@@ -205,7 +208,7 @@ int main(int argc, char** argv) {
   std::string err;
   if (!flexarm::make_initial_state(setup.cfg, state, err)) return fail(2, err);
   const flexarm::Plant plant(setup.cfg.params);
-  const flexarm::SensorModel sensors(setup.cfg.sensors);
+  static flexarm::SensorModel sensors(setup.cfg.sensors);
   std::signal(SIGTERM, on_signal);
   std::signal(SIGINT, on_signal);
   flexarm::EventLogWriter log(args.log);

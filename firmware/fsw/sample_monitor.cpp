@@ -5,23 +5,23 @@
 namespace flexarm {
 namespace {
 
+// Group and rate channel of each sample channel (core/sample_channels.hpp's order).
 struct Channel {
-  const char* name;
   SensorGroup group;
   int rate;  // the channel measuring this one's rate of change, -1 if none
 };
 
 constexpr Channel kChannels[kSampleChannels] = {
-    {"base_pose[0]", SensorGroup::kBasePosition, 3},  {"base_pose[1]", SensorGroup::kBasePosition, 4},
-    {"base_pose[2]", SensorGroup::kBaseAttitude, 5},  {"base_rate[0]", SensorGroup::kBaseSpeed, -1},
-    {"base_rate[1]", SensorGroup::kBaseSpeed, -1},    {"base_rate[2]", SensorGroup::kBaseRate, -1},
-    {"joint_angle[0]", SensorGroup::kJointAngle, 9},  {"joint_angle[1]", SensorGroup::kJointAngle, 10},
-    {"joint_angle[2]", SensorGroup::kJointAngle, 11}, {"joint_rate[0]", SensorGroup::kJointRate, -1},
-    {"joint_rate[1]", SensorGroup::kJointRate, -1},   {"joint_rate[2]", SensorGroup::kJointRate, -1},
-    {"modal_coord[0]", SensorGroup::kModalCoord, 14}, {"modal_coord[1]", SensorGroup::kModalCoord, 15},
-    {"modal_rate[0]", SensorGroup::kModalRate, -1},   {"modal_rate[1]", SensorGroup::kModalRate, -1},
-    {"grip_force_N", SensorGroup::kGripForce, -1},    {"hook_pos_m", SensorGroup::kHookPos, 18},
-    {"hook_rate_mps", SensorGroup::kHookRate, -1},
+    {SensorGroup::kBasePosition, 3},  {SensorGroup::kBasePosition, 4},
+    {SensorGroup::kBaseAttitude, 5},  {SensorGroup::kBaseSpeed, -1},
+    {SensorGroup::kBaseSpeed, -1},    {SensorGroup::kBaseRate, -1},
+    {SensorGroup::kJointAngle, 9},  {SensorGroup::kJointAngle, 10},
+    {SensorGroup::kJointAngle, 11}, {SensorGroup::kJointRate, -1},
+    {SensorGroup::kJointRate, -1},   {SensorGroup::kJointRate, -1},
+    {SensorGroup::kModalCoord, 14}, {SensorGroup::kModalCoord, 15},
+    {SensorGroup::kModalRate, -1},   {SensorGroup::kModalRate, -1},
+    {SensorGroup::kGripForce, -1},    {SensorGroup::kHookPos, 18},
+    {SensorGroup::kHookRate, -1},
 };
 
 }  // namespace
@@ -36,22 +36,6 @@ const char* to_string(Plausibility p) {
   }
   return "?";
 }
-
-const char* sample_channel_name(int c) { return c >= 0 && c < kSampleChannels ? kChannels[c].name : "none"; }
-
-double& sample_channel(SensorSample& s, int c) {
-  if (c < 3) return s.base_pose[c];
-  if (c < 6) return s.base_rate[c - 3];
-  if (c < 9) return s.joint_angle[c - 6];
-  if (c < 12) return s.joint_rate[c - 9];
-  if (c < 14) return s.modal_coord[c - 12];
-  if (c < 16) return s.modal_rate[c - 14];
-  if (c == 16) return s.grip_force_N;
-  if (c == 17) return s.hook_pos_m;
-  return s.hook_rate_mps;
-}
-
-double sample_channel(const SensorSample& s, int c) { return sample_channel(const_cast<SensorSample&>(s), c); }
 
 SampleMonitor::SampleMonitor(const SafetyConfig& cfg, double rate_hz)
     : freeze_ticks_(cfg.freeze_ticks), dt_(1.0 / rate_hz) {

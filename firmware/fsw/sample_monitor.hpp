@@ -9,17 +9,17 @@
 
 #include "config/safety_config.hpp"
 #include "core/interfaces.hpp"
+#include "core/sample_channels.hpp"
 
 namespace flexarm {
 
-constexpr int kSampleChannels = 19;  // the doubles of SensorSample after t_s
 
 enum class Plausibility : std::uint8_t { kGood, kNonFinite, kOutOfRange, kJump, kFrozen };
 const char* to_string(Plausibility p);
 
 struct MonitorVerdict {
   Plausibility what = Plausibility::kGood;
-  int channel = -1;  // the first channel that failed (sample_channel_name), -1 when good
+  int channel = -1;  // the first channel that failed (core/sample_channels.hpp), -1 when good
   bool good() const { return what == Plausibility::kGood; }
 };
 
@@ -31,11 +31,6 @@ struct MonitorStats {
   std::int64_t frozen = 0;
 };
 
-// "joint_angle[1]", ... in SensorSample's field order.
-const char* sample_channel_name(int channel);
-// The channel's value in s.
-double sample_channel(const SensorSample& s, int channel);
-double& sample_channel(SensorSample& s, int channel);
 
 class SampleMonitor {
  public:

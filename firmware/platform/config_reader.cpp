@@ -239,11 +239,11 @@ bool ConfigDocument::load_file(const std::string& path, ConfigErrors& errors) {
 const toml::table& ConfigDocument::root() const { return impl_->table; }
 
 void check_sections(const toml::table& root, ConfigErrors& errors) {
-  static const char* kSections[] = {"scenario", "plant", "controller", "transport", "safety"};
+  static const char* kSections[] = {"scenario", "plant", "controller", "transport", "safety", "faults"};
   for (const auto& kv : root) {
     const std::string k(kv.first.str());
     if (std::find(std::begin(kSections), std::end(kSections), k) == std::end(kSections))
-      errors.add(k, "unknown section (expected scenario, plant, controller, transport, safety)");
+      errors.add(k, "unknown section (expected scenario, plant, controller, transport, safety, faults)");
     else if (!kv.second.is_table())
       errors.add(k, "expected a table [" + k + "]");
   }

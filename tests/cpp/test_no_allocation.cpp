@@ -21,7 +21,7 @@ TEST(NoAllocation, PlantStepAndSensorsInSteadyState) {
   cfg.sensors.joint_angle_noise = 1e-6;  // exercise the noise path too
   cfg.sensors.modal_quantum_m = 1e-7;
   const Plant plant(cfg.params);
-  const SensorModel sensors(cfg.sensors);
+  SensorModel sensors(cfg.sensors);
   PlantState s;
   std::string err;
   ASSERT_TRUE(make_initial_state(cfg, s, err));

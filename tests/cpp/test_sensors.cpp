@@ -43,7 +43,7 @@ TEST(Sensors, SeededNoiseHasTheConfiguredSpreadAndIsReproducible) {
   r.cfg.sensors.joint_angle_noise = 1e-4;
   r.cfg.sensors.seed = 42;
   const Plant plant(r.cfg.params);
-  const SensorModel sensors(r.cfg.sensors);
+  SensorModel sensors(r.cfg.sensors);
   double sum = 0.0, sum2 = 0.0;
   const int n = 20000;
   for (int k = 0; k < n; ++k) {

@@ -34,6 +34,7 @@ TRUTH = "FLEXARM_TRUTH"
 RUN_INFO = "FLEXARM_RUN_INFO"
 TIMING = "FLEXARM_TIMING"
 CAN = "FLEXARM_CAN"
+MODE = "FLEXARM_MODE"
 DIGEST_CHANNELS = (SAMPLE, COMMAND)
 
 
@@ -59,15 +60,17 @@ _FIELDS: dict[str, dict[str, int]] = {
     TRUTH: {"tick": 1, "t_s": 1, "q": 9, "qd": 9, "payload_pose": 3, "contact_force_N": 1,
             "energy_J": 1, "work_actuators_J": 1, "work_nonconservative_J": 1, "momentum": 3},
     CAN: {"tick": 1, "direction": 1, "id": 1, "len": 1, "frame_time_ns": 1},
+    MODE: {"tick": 1, "source": 1, "from_mode": 1, "to_mode": 1, "cause": 1, "plausibility": 1, "channel": 1},
     TIMING: {"tick": 1, "exec_us": 1, "wake_latency_us": 1, "period_us": 1, "cycle_slips": 1,
              "deadline_misses": 1, "rejected_samples": 1, "lost_samples": 1, "max_exec_us": 1},
 }
 _TYPE_OF = {SAMPLE: "sensor_sample_t", COMMAND: "actuator_cmd_t", TELEMETRY: "ctrl_telemetry_batch_t",
-            TRUTH: "plant_truth_t", TIMING: "timing_batch_t", CAN: "can_frame_t"}
+            TRUTH: "plant_truth_t", TIMING: "timing_batch_t", CAN: "can_frame_t",
+            MODE: "mode_event_t"}
 BATCHED = (TELEMETRY, TIMING)  # these carry `count` records of several control cycles
 
 
-_INTEGER_FIELDS = {"tick", "mode", "saturated", "cycle_slips", "deadline_misses", "rejected_samples",
+_INTEGER_FIELDS = {"tick", "mode", "saturated", "source", "from_mode", "to_mode", "cause", "plausibility", "channel", "cycle_slips", "deadline_misses", "rejected_samples",
                    "lost_samples", "direction", "id", "len", "frame_time_ns"}
 
 
@@ -119,8 +122,8 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
     if out.counts.get(CAN):
         out.can_digest = can_sha.hexdigest()
     for ch, cols in rows.items():
-        if ch in (TIMING, CAN) and not cols["tick"]:
-            continue  # no timing channel (in-process run), no CAN frames (not a CAN run)
+        if ch in (TIMING, CAN, MODE) and not cols["tick"]:
+            continue  # no timing channel (in-process run), no CAN frames (not a CAN run), no mode change
         out.channels[ch] = {k: np.asarray(v, dtype=np.int64 if k in _INTEGER_FIELDS else float)
                             for k, v in cols.items()}
     return out

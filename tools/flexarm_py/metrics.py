@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FlexarmError
-from .lcmlog import COMMAND, TIMING, TRUTH, RunLog
+from .lcmlog import COMMAND, MODE, TIMING, TRUTH, RunLog
 from .paths import REPO
 from .provenance import config_toml_of
 
@@ -140,6 +140,7 @@ def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dic
             "cycle_slips": int(firmware_stats.get("cycle_slips", timing["cycle_slips"][-1])),
             "deadline_misses": int(firmware_stats.get("deadline_misses", timing["deadline_misses"][-1])),
         }
+    out.update(safety_metrics(log, firmware_stats, plant_stats))
     if firmware_stats.get("transport") == "can":
         out["transport"] = can_transport_metrics(log, firmware_stats, plant_stats)
         return out
@@ -155,6 +156,37 @@ def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dic
         out["transport"].update({k: float(plant_stats[k]) for k in
                                  ("rtt_us_p50", "rtt_us_p99", "rtt_us_p999", "rtt_us_max")})
     return out
+
+
+_MODE_KEYS = ("hold_ticks", "safe_ticks", "safe_entries", "recoveries")
+
+
+def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[str, Any]:
+    """`modes` (the flight software's mode manager and the plant's actuators: hold, safe, entries,
+    recoveries) and `faults` (what was injected and what detected it, counts per kind) of a SIL run
+    (docs/sil.md, "Safety")."""
+    safety = fw.get("safety", {})
+    firmware = {k: int(safety.get(k, 0)) for k in _MODE_KEYS}
+    firmware.update({k: int(safety.get(k, 0)) for k in ("recovering_ticks", "stale_data_ticks", "invalid_samples",
+                                                       "lost_node_ticks", "bad_outputs", "mode_changes")})
+    plant = {k: int(pl.get("held_ticks" if k == "hold_ticks" else k, 0)) for k in _MODE_KEYS}
+    injected = {k: int(v) for k, v in pl.get("faults_injected", {}).items()}
+    for side in (fw, pl):  # the CAN senders' frame faults
+        for k, v in side.get("injected", {}).items():
+            if k not in ("pass", "exempt"):
+                injected[f"frame_{k}"] = injected.get(f"frame_{k}", 0) + int(v)
+    detected = {k: int(v) for k, v in safety.get("monitor", {}).items() if k != "checked"}
+    detected["rejected_samples"] = int(fw.get("rejected_samples", 0))
+    detected["rejected_commands"] = int(pl.get("commands_rejected", 0)) + int(pl.get("non_finite_commands", 0))
+    if "e2e" in fw:
+        for side in (fw, pl):
+            for k, v in side["e2e"].items():
+                if k != "ok":
+                    detected[f"e2e_{k}"] = detected.get(f"e2e_{k}", 0) + int(v)
+    events = log.channels.get(MODE)
+    return {"modes": {"firmware": firmware, "plant": plant,
+                      "events": int(events["tick"].size) if events is not None else 0},
+            "faults": {"injected": injected, "detected": detected}}
 
 
 def can_transport_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[str, Any]:

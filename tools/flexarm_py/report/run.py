@@ -11,6 +11,7 @@ import numpy as np
 
 from ..lcmlog import CAN, COMMAND, RunLog
 from ..metrics import WINDOW_START_S
+from . import faults as rf
 from . import run_plots as rp
 from .markdown import Plot, clear_stale, embed, fmt, make_dirs, table, unit, write_md
 from .plotting import style
@@ -18,7 +19,7 @@ from .series import extract
 
 RUN_PLOTS = ("base_pose", "payload_tracking", "tracking_error", "modal_force", "modal_coords",
              "grasp_force", "joint_torques", "timing", "can_bus")
-_GROUPS = ("tracking", "vibration", "grasp", "effort", "momentum_drift", "timing", "transport")
+_GROUPS = ("tracking", "vibration", "grasp", "effort", "momentum_drift", "timing", "transport", "modes", "faults")
 
 
 def _controller_names(config: dict[str, Any]) -> tuple[str, str, str]:
@@ -100,6 +101,8 @@ def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title:
     lines += table(("key", "value"), config.items()) if config else ["(no configuration in the metrics)"]
     lines += ["", "## Metrics", ""]
     lines += table(("group", "metric", "value", "unit"), _metrics_rows(metrics))
+    rate = float(round(1.0 / float(np.median(np.diff(r.tc))))) if r.tc.size > 1 else 1000.0  # the control rate
+    lines += rf.section(log, metrics, rate)
     lines += ["", "## Plots", ""]
     embed(lines, plots)
     return write_md(run_dir / "report.md", lines)

@@ -1,0 +1,84 @@
+"""The report's "Modes and faults" section: what the mode managers did (hold, safe, recovery
+on the flight software's side and the plant's actuators'), what was injected and what detected
+it, and the fault timeline: each injected sensor fault's window beside the mode changes that
+followed (channel FLEXARM_MODE), in tick order."""
+
+from __future__ import annotations
+
+import tomllib
+from typing import Any
+
+from ..lcmlog import MODE, RunLog
+from .markdown import table
+
+MODES = ("normal", "hold", "safe", "recovering")
+CAUSES = ("none", "good data", "missing data", "stale data", "implausible", "lost node", "bad output")
+PLAUSIBILITY = ("", "non-finite", "out of range", "jump", "frozen")
+CHANNELS = ("base_pose[0]", "base_pose[1]", "base_pose[2]", "base_rate[0]", "base_rate[1]", "base_rate[2]",
+            "joint_angle[0]", "joint_angle[1]", "joint_angle[2]", "joint_rate[0]", "joint_rate[1]",
+            "joint_rate[2]", "modal_coord[0]", "modal_coord[1]", "modal_rate[0]", "modal_rate[1]",
+            "grip_force_N", "hook_pos_m", "hook_rate_mps")
+MAX_EVENTS = 60  # timeline rows at most; the counts cover the rest
+
+
+def _name(names: tuple[str, ...], i: int) -> str:
+    return names[i] if 0 <= i < len(names) else str(i)
+
+
+def sensor_faults(log: RunLog) -> list[dict[str, Any]]:
+    """[[faults.sensor]] of the run's configuration (from its run info)."""
+    for info in log.run_info:
+        try:
+            doc = tomllib.loads(info.get("config_toml", ""))
+        except tomllib.TOMLDecodeError:
+            continue
+        faults = doc.get("faults", {}).get("sensor", [])
+        if faults:
+            return [f for f in faults if isinstance(f, dict)]
+    return []
+
+
+def timeline(log: RunLog, rate_hz: float) -> list[tuple[str, str, str, str]]:
+    """Rows (t, source, what, detail) of injected faults and mode changes, in time order."""
+    rows: list[tuple[float, str, str, str]] = []
+    for f in sensor_faults(log):
+        start = float(f.get("start_s", 0.0))
+        dur = f.get("duration_s")
+        end = f" until {start + float(dur):.3f} s" if dur is not None else " to the end"
+        value = f" value {f['value']}" if "value" in f else ""
+        rows.append((start, "injected", f"{f.get('kind', 'freeze')} {f.get('channel', '?')}", f"from {start:.3f} s{end}{value}"))
+    ev = log.channels.get(MODE)
+    if ev is not None:
+        for i in range(ev["tick"].size):
+            t = float(ev["tick"][i]) / rate_hz
+            src = "firmware" if int(ev["source"][i]) == 0 else "plant actuators"
+            what = f"{_name(MODES, int(ev['from_mode'][i]))} -> {_name(MODES, int(ev['to_mode'][i]))}"
+            detail = _name(CAUSES, int(ev["cause"][i]))
+            p = int(ev["plausibility"][i])
+            if p > 0:
+                detail += f": {_name(PLAUSIBILITY, p)} {_name(CHANNELS, int(ev['channel'][i]))}"
+            rows.append((t, src, what, detail))
+    rows.sort(key=lambda r: r[0])
+    return [(f"{t:.3f}", s, w, d) for t, s, w, d in rows]
+
+
+def section(log: RunLog, metrics: dict[str, Any], rate_hz: float) -> list[str]:
+    """Markdown lines of the section (empty for a run without mode data)."""
+    modes = metrics.get("modes")
+    if not isinstance(modes, dict):
+        return []
+    lines = ["", "## Modes and faults", ""]
+    sides = [(name, modes[name]) for name in ("firmware", "plant") if isinstance(modes.get(name), dict)]
+    keys = ("hold_ticks", "safe_ticks", "safe_entries", "recoveries")
+    lines += table(("side", *keys), [(name, *(m.get(k, 0) for k in keys)) for name, m in sides])
+    faults = metrics.get("faults", {})
+    for what in ("injected", "detected"):
+        counts = {k: v for k, v in faults.get(what, {}).items() if v}
+        lines += ["", f"{what.capitalize()}: " + (", ".join(f"{k} {v}" for k, v in counts.items()) or "none") + "."]
+    rows = timeline(log, rate_hz)
+    if rows:
+        lines += ["", "Timeline (t [s]; injected faults and every mode change):", ""]
+        lines += table(("t", "source", "what", "detail"), rows[:MAX_EVENTS])
+        if len(rows) > MAX_EVENTS:
+            lines += ["", f"({len(rows) - MAX_EVENTS} more rows not shown.)"]
+    return lines
