@@ -9,6 +9,7 @@
 #include "core/control/safe_state.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "platform/clock.hpp"
+#include "platform/exit_codes.hpp"
 #include "round_trip.hpp"
 #include "truth_message.hpp"
 
@@ -257,19 +258,19 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
     if (stop) {
       send_stop(answered_ < 0 ? 0 : answered_);
       msg = "interrupted at tick " + std::to_string(plant_tick_);
-      return 3;
+      return kExitInterrupted;
     }
     const std::int64_t waited = monotonic_ns() - last_sync_ns;
     if (waited > timeout_ns) {
       msg = "no SYNC from the flight computer for " + std::to_string(timeout_s) + " s after tick " +
             std::to_string(answered_) + ": flight computer lost";
-      return 3;
+      return kExitPeerLost;
     }
     // Bounded waits, so that a signal is seen within 100 ms.
     const can::RecvStatus r = wire_.recv(f, std::min<std::int64_t>((timeout_ns - waited) / 1000 + 1, 100000));
     if (r == can::RecvStatus::kError) {
       msg = std::string("CAN bus error: ") + wire_.last_error();
-      return 4;
+      return kExitTransport;
     }
     if (r != can::RecvStatus::kFrame) continue;
     bool got_sync = false;
@@ -297,7 +298,7 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
       if (!state.q.allFinite()) {
         send_stop(plant_tick_);
         msg = "plant state became non-finite at tick " + std::to_string(plant_tick_);
-        return 2;
+        return kExitPlantDiverged;
       }
     }
     if (plant_tick_ >= n_ticks) {
@@ -306,7 +307,11 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
     }
     answer(state, j);
     if (idle != nullptr) idle(user);
-    if (j % 100 == 0) log_.flush();  // a killed run leaves a readable log
+    if (j % 100 == 0 && !log_.flush()) {  // a killed run leaves a readable log
+      send_stop(plant_tick_);
+      msg = log_.error();
+      return kExitIo;
+    }
     if (!quiet && j == next_report && n_ticks >= 10) {
       std::fprintf(stderr, "plant: %3lld %% (t = %.1f s)\n", static_cast<long long>(100 * j / n_ticks),
                    static_cast<double>(j) / rate_hz_);

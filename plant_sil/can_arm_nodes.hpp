@@ -106,7 +106,8 @@ class CanArmNodes {
   bool handshake(double timeout_s, const volatile std::sig_atomic_t& stop, std::string& err);
   // Answers SYNC 0 .. n_ticks - 1 and steps the plant between them; at SYNC n_ticks (or on a
   // signal) sends STOP. idle(user) runs once per tick (the telemetry downlink's log).
-  // Exit code: 0, 3 (flight computer lost or interrupted), 2 (plant diverged), 4 (bus error).
+  // Exit code (platform/exit_codes.hpp): 0, kExitPeerLost, kExitInterrupted (stop set),
+  // kExitPlantDiverged, kExitTransport, kExitIo (the log).
   int run(PlantState& state, std::int64_t n_ticks, double timeout_s, const volatile std::sig_atomic_t& stop,
           void (*idle)(void*), void* user, bool quiet, std::string& msg);
   const CanPlantStats& stats() const { return stats_; }

@@ -8,6 +8,7 @@
 #include "core/control/safe_state.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "platform/clock.hpp"
+#include "platform/exit_codes.hpp"
 #include "round_trip.hpp"
 #include "truth_message.hpp"
 
@@ -68,18 +69,19 @@ int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeo
   if (lockstep_) {
     while (latest_tick_ < k) {  // command k holds over [t_k, t_k+1)
       const std::int64_t waited = monotonic_ns() - last_cmd_ns_;
-      if (waited > timeout_ns || stop) {
+      if (stop) return (msg = "interrupted while waiting for the command of tick " + std::to_string(k)), kExitInterrupted;
+      if (waited > timeout_ns) {
         msg = "no command for tick " + std::to_string(k) + " within " + std::to_string(timeout_s) + " s: firmware lost";
-        return 3;
+        return kExitPeerLost;
       }
-      if (bus_.wait_and_handle((timeout_ns - waited) / 1000 + 1) < 0) return (msg = "LCM transport error"), 4;
+      if (bus_.wait_and_handle((timeout_ns - waited) / 1000 + 1) < 0) return (msg = "LCM transport error"), kExitTransport;
     }
     last_cmd_ns_ = monotonic_ns();
     out = latest_;
     return 0;
   }
   sleep_until_ns(t_start + k * period_ns_ + period_ns_ - period_ns_ / 10, &stop);  // commands arrive within the tick
-  if (bus_.drain() < 0) return (msg = "LCM transport error"), 4;
+  if (bus_.drain() < 0) return (msg = "LCM transport error"), kExitTransport;
   const std::int64_t age = latest_tick_ < 0 ? k + 1 : k - latest_tick_;
   if (age > 0) ++stats_.stale_ticks;
   if (age > stats_.max_command_age_ticks) stats_.max_command_age_ticks = age;
@@ -90,7 +92,7 @@ int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeo
   out = safe_command(k, rate_hz_, latest_.uj_N);
   if (age * period_ns_ <= timeout_ns) return 0;
   msg = "no command for " + std::to_string(timeout_s) + " s: firmware lost";
-  return 3;
+  return kExitPeerLost;
 }
 
 int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
@@ -100,16 +102,17 @@ int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
   last_cmd_ns_ = monotonic_ns();
   std::int64_t next_report = n_ticks / 10;
   for (std::int64_t k = 0; k < n_ticks; ++k) {
-    if (stop) return (msg = "interrupted at tick " + std::to_string(k)), 3;
+    if (stop) return (msg = "interrupted at tick " + std::to_string(k)), kExitInterrupted;
     if (!lockstep_) sleep_until_ns(t_start + k * period_ns_, &stop);
     std::int64_t t_pub = 0;
-    if (!publish_sample(state, k, t_pub)) return (msg = "publish failed"), 4;
+    if (!publish_sample(state, k, t_pub)) return (msg = "publish failed"), kExitTransport;
     ActuatorCommand applied;
     if (const int code = command_for(k, t_start, timeout_s, stop, applied, msg)) return code;
     if (lockstep_) keep_round_trip(stats_.rtt_us, static_cast<double>(last_cmd_ns_ - t_pub) * 1e-3);
     plant_.step(state, to_plant_input(applied), k);
-    if (!state.q.allFinite()) return (msg = "plant state became non-finite at tick " + std::to_string(k)), 2;
-    if (k % 100 == 0) log_.flush();  // a killed run leaves a readable log
+    if (!state.q.allFinite())
+      return (msg = "plant state became non-finite at tick " + std::to_string(k)), kExitPlantDiverged;
+    if (k % 100 == 0 && !log_.flush()) return (msg = log_.error()), kExitIo;  // a killed run leaves a readable log
     if (!quiet && k == next_report) {
       std::fprintf(stderr, "plant: %3lld %% (t = %.1f s)\n", static_cast<long long>(100 * k / n_ticks),
                    static_cast<double>(k) / rate_hz_);

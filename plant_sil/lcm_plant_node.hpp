@@ -41,8 +41,9 @@ class LcmPlantNode {
                EventLogWriter& log);
   // Subscribes to the commands (init time; may allocate).
   bool boot(std::string& err);
-  // Ticks 0 .. n_ticks - 1. Exit code: 0, 3 (firmware lost or interrupted), 2 (plant
-  // diverged), 4 (transport error), with msg saying why.
+  // Ticks 0 .. n_ticks - 1. Exit code (platform/exit_codes.hpp): 0, kExitPeerLost,
+  // kExitInterrupted (stop set), kExitPlantDiverged, kExitTransport, kExitIo (the log), with
+  // msg saying why.
   int run(PlantState& state, std::int64_t n_ticks, double timeout_s, const volatile std::sig_atomic_t& stop,
           bool quiet, std::string& msg);
   // Tells the firmware to stop (RUN_CONTROL STOP at tick).

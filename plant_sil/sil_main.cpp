@@ -21,14 +21,13 @@
 #include "drivers/lcm/run_info.hpp"
 #include "lcm_plant_node.hpp"
 #include "platform/command_line.hpp"
+#include "platform/exit_codes.hpp"
 #include "platform/json_file.hpp"
 #include "platform/realtime_setup.hpp"
+#include "platform/signals.hpp"
 #include "plant_config.hpp"
 
 namespace {
-
-volatile std::sig_atomic_t g_signal = 0;
-void on_signal(int s) { g_signal = s; }
 
 int fail(int code, const std::string& msg) {
   std::fprintf(stderr, "flexarm plant: error: %s\n", msg.c_str());
@@ -64,10 +63,10 @@ int parse(int argc, char** argv, Args& a) {
   cl.number("--peer-timeout", &a.peer_timeout_s, 0.0, 1e6, "a positive number of seconds");
   cl.toggle("--no-disturbances", &a.no_disturbances);
   cl.toggle("--quiet", &a.quiet);
-  if (const int code = cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(2, msg); });
+  if (const int code = cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(flexarm::kExitBadConfiguration, msg); });
       code >= 0)
     return code;
-  if (a.log.empty()) return fail(2, "--log FILE is required");
+  if (a.log.empty()) return fail(flexarm::kExitBadConfiguration, "--log FILE is required");
   return -1;
 }
 
@@ -109,14 +108,26 @@ struct Run {
   std::int64_t n_ticks() const { return std::llround(args.duration_s * setup.cfg.scenario.rate_hz); }
 };
 
+// The end of every run that started, whatever stopped it: the firmware's last telemetry
+// batches and the log closed, then the stats file (with the exit code). A log or stats file
+// that could not be written makes it an I/O error, whatever else happened.
 int finish(const Run& r, int code, const std::string& msg, nlohmann::json stats, double wall_s, const char* how) {
   r.downlink.collect_tail(100);  // the firmware's last telemetry batches
-  r.log.close();
+  const bool log_ok = r.log.close();
+  std::string why = msg;
+  if (!log_ok && code != flexarm::kExitIo) {
+    if (code != flexarm::kExitOk) std::fprintf(stderr, "flexarm plant: error: %s\n", msg.c_str());
+    why = r.log.error();
+    code = flexarm::kExitIo;
+  }
   stats.update({{"ticks", r.n_ticks()}, {"wall_s", wall_s}, {"realtime_factor", r.args.duration_s / wall_s},
-                {"clock", r.args.clock}});
+                {"clock", r.args.clock}, {"exit_code", code}, {"exit_reason", code ? why : std::string("completed")}});
   std::string err;
-  if (!r.args.stats.empty() && !flexarm::write_json_file(r.args.stats, stats, err)) return fail(4, err);
-  if (code) return fail(code, msg);
+  if (!r.args.stats.empty() && !flexarm::write_json_file(r.args.stats, stats, err)) {
+    if (code != flexarm::kExitOk) std::fprintf(stderr, "flexarm plant: error: %s\n", why.c_str());
+    return fail(flexarm::kExitIo, err);
+  }
+  if (code) return fail(code, why);
   if (!r.args.quiet)
     std::fprintf(stderr, "plant: 100 %% (%lld ticks in %.2f s, %.1fx real time%s)\n",
                  static_cast<long long>(r.n_ticks()), wall_s, r.args.duration_s / wall_s, how);
@@ -134,7 +145,7 @@ int run_over_can(const Run& r) {
   const double rate = r.setup.cfg.scenario.rate_hz;
   std::string err;
   std::unique_ptr<flexarm::can::CanBus> backend = flexarm::open_can_backend(can, err);
-  if (!backend) return fail(4, err);
+  if (!backend) return fail(flexarm::kExitTransport, err);
   static flexarm::RecordingCanBus recorder(*backend, r.log, can.profile, 1.0 / rate);
   // Stream 2..8 would be the nodes'; the emulator sends for all of them as one sender.
   static flexarm::can::FaultInjectingBus wire(recorder, can.faults, 0x100);
@@ -142,9 +153,10 @@ int run_over_can(const Run& r) {
                                     std::llround(can.heartbeat_timeout_s * rate), r.args.clock != "realtime", wire,
                                     r.log);
   const double timeout_s = r.setup.transport.peer_timeout_s;
-  if (!nodes.handshake(timeout_s, g_signal, err)) return fail(3, err);
+  if (!nodes.handshake(timeout_s, flexarm::stop_signal_flag(), err))
+    return fail(flexarm::stop_signalled() ? flexarm::kExitInterrupted : flexarm::kExitPeerLost, err);
   const auto w0 = std::chrono::steady_clock::now();
-  const int code = nodes.run(r.state, r.n_ticks(), timeout_s, g_signal, drain_lcm, &r.bus, r.args.quiet, err);
+  const int code = nodes.run(r.state, r.n_ticks(), timeout_s, flexarm::stop_signal_flag(), drain_lcm, &r.bus, r.args.quiet, err);
   const double wall = seconds_since(w0);
   const flexarm::CanPlantStats& st = nodes.stats();
   std::vector<double> rtt = st.rtt_us;
@@ -171,10 +183,12 @@ int run_over_lcm(const Run& r) {
   static flexarm::LcmPlantNode node(r.plant, r.sensors, r.setup.cfg.scenario.rate_hz, r.args.clock != "realtime", r.bus,
                                     r.log);
   std::string err;
-  if (!node.boot(err)) return fail(4, err);
-  if (!r.downlink.wait_for_firmware(r.setup.transport.peer_timeout_s, g_signal, err)) return fail(3, err);
+  if (!node.boot(err)) return fail(flexarm::kExitTransport, err);
+  if (!r.downlink.wait_for_firmware(r.setup.transport.peer_timeout_s, flexarm::stop_signal_flag(), err))
+    return fail(flexarm::stop_signalled() ? flexarm::kExitInterrupted : flexarm::kExitPeerLost, err);
   const auto w0 = std::chrono::steady_clock::now();
-  const int code = node.run(r.state, r.n_ticks(), r.setup.transport.peer_timeout_s, g_signal, r.args.quiet, err);
+  const int code = node.run(r.state, r.n_ticks(), r.setup.transport.peer_timeout_s, flexarm::stop_signal_flag(), r.args.quiet,
+                            err);
   const double wall = seconds_since(w0);
   node.send_stop(r.n_ticks());
   const flexarm::LcmPlantStats& st = node.stats();
@@ -193,21 +207,21 @@ int main(int argc, char** argv) {
   Args args;
   if (const int code = parse(argc, argv, args); code >= 0) return code;
   static Setup setup;
-  if (const std::string why = configure(args, setup); !why.empty()) return fail(2, why);
+  flexarm::install_stop_signal_handlers();  // before any thread starts (blocked until the waits)
+  if (const std::string why = configure(args, setup); !why.empty()) return fail(flexarm::kExitBadConfiguration, why);
   flexarm::PlantState state;
   std::string err;
-  if (!flexarm::make_initial_state(setup.cfg, state, err)) return fail(2, err);
+  if (!flexarm::make_initial_state(setup.cfg, state, err)) return fail(flexarm::kExitBadConfiguration, err);
   const flexarm::Plant plant(setup.cfg.params);
   const flexarm::SensorModel sensors(setup.cfg.sensors);
-  std::signal(SIGTERM, on_signal);
-  std::signal(SIGINT, on_signal);
   flexarm::EventLogWriter log(args.log);
-  if (!log.ok()) return fail(2, args.log + ": cannot create the log");
+  if (!log.ok()) return fail(flexarm::kExitIo, log.error());
   flexarm::apply_realtime_setup(setup.transport.plant_rt, "flexarm plant");  // before LCM starts its receive thread
   static flexarm::LcmBus bus;
-  if (!bus.open(setup.transport.lcm_url, err)) return fail(4, err);
+  if (!bus.open(setup.transport.lcm_url, err)) return fail(flexarm::kExitTransport, err);
   static flexarm::DownlinkLogger downlink(bus, log);
-  if (!downlink.boot(err)) return fail(4, err);
+  if (!downlink.boot(err)) return fail(flexarm::kExitTransport, err);
+  flexarm::unblock_stop_signals();  // LCM's receive thread exists: signals now interrupt this one
   const bool over_can = setup.transport.kind == "can";
   // The plant runs no controller: its run info carries no gain hash (the firmware's does).
   const flexarm::run_info_t info = flexarm::make_run_info(
@@ -216,6 +230,7 @@ int main(int argc, char** argv) {
           (args.no_disturbances ? " disturbances=off" : ""),
       setup.config_text, "", args.git_commit, flexarm::tool_versions_of("flexarm_plant_sil"));
   log.write(flexarm::kChannelRunInfo, info, flexarm::wall_time_us());  // the log begins with the run info
+  if (!log.flush()) return fail(flexarm::kExitIo, log.error());
   const Run run{args, setup, plant, sensors, state, log, bus, downlink};
   return over_can ? run_over_can(run) : run_over_lcm(run);
 }

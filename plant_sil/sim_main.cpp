@@ -1,6 +1,9 @@
 // flexarm_sim: the in-process closed-loop harness behind `tools/flexarm sim`. Writes an LCM
 // event log (DIR/sim.lcmlog: run info, then per tick truth, sample, command, telemetry,
 // stamped with simulated time so the file is bit-reproducible) and DIR/sim_info.json.
+// SIGINT/SIGTERM stop it at a tick boundary; every write of the log is checked. Exit codes
+// (platform/exit_codes.hpp): 0 done, 2 bad configuration or arguments, 5 plant diverged,
+// 6 interrupted, 7 the log or sim_info.json could not be written.
 
 #include <chrono>
 #include <cmath>
@@ -17,14 +20,23 @@
 #include "platform/command_line.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/run_info.hpp"
+#include "platform/exit_codes.hpp"
 #include "platform/json_file.hpp"
+#include "platform/signals.hpp"
 
 namespace {
 
-int fail(const std::string& msg) {
+int fail(int code, const std::string& msg) {
   std::fprintf(stderr, "flexarm sim: error: %s\n", msg.c_str());
-  return 2;
+  return code;
 }
+
+int usage_error(const std::string& msg) { return fail(flexarm::kExitBadConfiguration, msg); }
+
+struct Stopped {
+  int code = flexarm::kExitOk;
+  std::string why;
+};
 
 void usage(FILE* out) {
   std::fprintf(out,
@@ -48,10 +60,10 @@ int parse(int argc, char** argv, Args& a) {
   cl.text("--git-commit", &a.git_commit, "a value");
   cl.text("--tool-versions", &a.tool_versions, "a value");
   cl.toggle("--quiet", &a.quiet);
-  if (const int code = cl.parse_for_main(argc, argv, usage, fail); code >= 0) return code;
+  if (const int code = cl.parse_for_main(argc, argv, usage, usage_error); code >= 0) return code;
   if (a.out_dir.empty()) {
     usage(stderr);
-    return fail("--out DIR is required");
+    return usage_error("--out DIR is required");
   }
   return -1;
 }
@@ -71,8 +83,8 @@ std::string configure(const Args& a, flexarm::PlantConfig& plant, flexarm::Contr
   return "";
 }
 
-// Runs n ticks into the log, stamped with simulated time. "" or why it stopped.
-std::string simulate(flexarm::ClosedLoop& loop, const flexarm::ControllerParams& ctrl, const flexarm::ScenarioParams& sc,
+// Runs n ticks into the log, stamped with simulated time; why it stopped early, if it did.
+Stopped simulate(flexarm::ClosedLoop& loop, const flexarm::ControllerParams& ctrl, const flexarm::ScenarioParams& sc,
                      long long n_ticks, bool quiet, flexarm::EventLogWriter& log) {
   flexarm::sensor_sample_t m_sample;
   flexarm::actuator_cmd_t m_cmd;
@@ -94,42 +106,58 @@ std::string simulate(flexarm::ClosedLoop& loop, const flexarm::ControllerParams&
       log.write(flexarm::kChannelTelemetry, m_tm, utime);
       m_tm.count = 0;
     }
-    if (!loop.state().q.allFinite()) return "plant state became non-finite at tick " + std::to_string(k);
+    if (!loop.state().q.allFinite())
+      return {flexarm::kExitPlantDiverged, "plant state became non-finite at tick " + std::to_string(k)};
+    if (k % 1000 == 0 && !log.flush()) return {flexarm::kExitIo, log.error()};
+    if (flexarm::stop_signalled()) {
+      if (m_tm.count > 0) log.write(flexarm::kChannelTelemetry, m_tm, utime);  // the last, partial batch
+      return {flexarm::kExitInterrupted, std::string("interrupted by ") + flexarm::stop_signal_name() +
+                                             " after tick " + std::to_string(k) + "; the log holds ticks 0.." +
+                                             std::to_string(k)};
+    }
     if (!quiet && k == next_report) {
       std::fprintf(stderr, "\rsim: %3lld %%", 100 * k / n_ticks);
       next_report += n_ticks / 10;
     }
   }
   if (!quiet) std::fprintf(stderr, "\rsim: 100 %%\n");
-  return "";
+  return {};
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   Args a;
+  flexarm::install_stop_signal_handlers();
+  flexarm::unblock_stop_signals();  // no other thread: the flag is all there is
   if (const int code = parse(argc, argv, a); code >= 0) return code;
   flexarm::PlantConfig plant_cfg;
   flexarm::ControllerParams ctrl;
   std::string config_text;
-  if (const std::string why = configure(a, plant_cfg, ctrl, config_text); !why.empty()) return fail(why);
+  if (const std::string why = configure(a, plant_cfg, ctrl, config_text); !why.empty()) return usage_error(why);
   flexarm::ClosedLoop loop(plant_cfg, ctrl, flexarm::compiled_avsc_gain());
-  if (!loop.ok()) return fail(loop.error());
+  if (!loop.ok()) return usage_error(loop.error());
   flexarm::EventLogWriter log(a.out_dir + "/sim.lcmlog");
-  if (!log.ok()) return fail(a.out_dir + "/sim.lcmlog: cannot create (does the directory exist?)");
+  if (!log.ok()) return fail(flexarm::kExitIo, log.error() + " (does the directory exist?)");
   log.write(flexarm::kChannelRunInfo,
             flexarm::make_run_info("sim " + flexarm::controller_role(ctrl), config_text,
                                    flexarm::hex16(flexarm::compiled_avsc_design_hash()), a.git_commit, a.tool_versions),
             0);
   const long long n_ticks = std::llround(a.duration_s * plant_cfg.scenario.rate_hz);
   const auto wall0 = std::chrono::steady_clock::now();
-  if (const std::string why = simulate(loop, ctrl, plant_cfg.scenario, n_ticks, a.quiet, log); !why.empty())
-    return fail(why);
+  Stopped stopped = simulate(loop, ctrl, plant_cfg.scenario, n_ticks, a.quiet, log);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  if (!log.ok()) return fail("writing the log failed");
+  if (!log.close() && stopped.code != flexarm::kExitIo) {
+    if (stopped.code != flexarm::kExitOk) fail(stopped.code, stopped.why);
+    stopped = {flexarm::kExitIo, log.error()};
+  }
   const nlohmann::json info = {{"ticks", n_ticks}, {"duration_s", a.duration_s}, {"wall_s", wall},
-                               {"realtime_factor", a.duration_s / wall}};
+                               {"realtime_factor", a.duration_s / wall}, {"exit_code", stopped.code},
+                               {"exit_reason", stopped.code ? stopped.why : std::string("completed")}};
   std::string err;
-  if (!flexarm::write_json_file(a.out_dir + "/sim_info.json", info, err)) return fail(err);
-  return 0;
+  if (!flexarm::write_json_file(a.out_dir + "/sim_info.json", info, err)) {
+    if (stopped.code != flexarm::kExitOk) fail(stopped.code, stopped.why);
+    return fail(flexarm::kExitIo, err);
+  }
+  return stopped.code == flexarm::kExitOk ? 0 : fail(stopped.code, stopped.why);
 }

@@ -1,6 +1,7 @@
 #include "fsw/can_link.hpp"
 
 #include "platform/clock.hpp"
+#include "platform/signals.hpp"
 
 namespace flexarm {
 namespace {
@@ -67,7 +68,7 @@ bool CanLink::wait_for_start(double timeout_s) {
       const can::RecvStatus r = bus_.recv(f, (next - now) / 1000 + 1);
       if (r == can::RecvStatus::kError) return false;
       if (r == can::RecvStatus::kFrame) handle(f, -1);
-      if (stop_) return false;
+      if (stop_ || stop_signalled()) return false;
       bool all = true;
       for (bool h : node_heard_) all = all && h;
       if (start_tick_ >= 0 && all) {
@@ -97,6 +98,7 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
   const std::uint64_t accepted_before = asm_.counters().accepted;
   can::CanFrame f;
   while (!asm_.complete() && !(lockstep && tick_done_ >= k) && !stop_) {
+    if (stop_signalled()) return Collected{Status::kNoData, 0, false};  // the executive sees the signal
     const std::int64_t left_ns = until_ns - monotonic_ns();
     if (left_ns <= 0) {
       // Lockstep: the peer never ended the tick. Real time: the window closed; go with what is held.

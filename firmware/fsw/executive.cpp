@@ -3,6 +3,7 @@
 #include "core/control/safe_state.hpp"
 #include "fsw/sample_validation.hpp"
 #include "platform/clock.hpp"
+#include "platform/signals.hpp"
 
 namespace flexarm {
 
@@ -53,7 +54,9 @@ ExecutiveExit FlightExecutive::run(const ExecutiveOptions& opts) {
 ExecutiveExit FlightExecutive::run_lockstep(const ExecutiveOptions& opts) {
   const std::int64_t timeout_us = static_cast<std::int64_t>(opts.peer_timeout_s * 1e6);
   for (std::int64_t k = opts.first_tick;; ++k) {
+    if (stop_signalled()) return ExecutiveExit::kInterrupted;
     if (lockstep_tick(k, timeout_us)) continue;
+    if (stop_signalled()) return ExecutiveExit::kInterrupted;
     switch (last_status_) {
       case ControlLink::Status::kStop: return ExecutiveExit::kStopped;
       case ControlLink::Status::kError: return ExecutiveExit::kBusError;
@@ -72,6 +75,7 @@ ExecutiveExit FlightExecutive::run_realtime(const ExecutiveOptions& opts) {
   rate_group.start(last_heard + static_cast<std::int64_t>(opts.first_deadline_periods * period), opts.first_tick);
   for (;;) {
     rate_group.wait();
+    if (stop_signalled()) return ExecutiveExit::kInterrupted;
     link_.begin_tick(rate_group.cycle(), in_safe_state());
     const ControlLink::Collected c = link_.collect(rate_group.cycle(), rate_group.deadline_ns() + collect_ns, false);
     last_status_ = c.status;

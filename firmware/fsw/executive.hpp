@@ -35,7 +35,8 @@ struct ExecutiveStats : RateGroupStats {
   std::int64_t last_tick = -1;             // tick of the last command
 };
 
-enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError };
+// kInterrupted: SIGINT/SIGTERM (platform/signals.hpp), seen at a tick boundary.
+enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError, kInterrupted };
 
 class FlightExecutive {
  public:

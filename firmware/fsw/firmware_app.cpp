@@ -13,8 +13,10 @@
 #include "fsw/lcm_link.hpp"
 #include "platform/clock.hpp"
 #include "platform/command_line.hpp"
+#include "platform/exit_codes.hpp"
 #include "platform/json_file.hpp"
 #include "platform/realtime_setup.hpp"
+#include "platform/signals.hpp"
 
 namespace flexarm {
 namespace {
@@ -102,30 +104,36 @@ nlohmann::json executive_json(const ExecutiveStats& st) {
           {"histogram", histogram_json(st)}};
 }
 
-int exit_code(ExecutiveExit why, const std::string& lost, const std::string& bus_error) {
+int exit_code(ExecutiveExit why, const std::string& lost, const std::string& bus_error, std::int64_t last_tick) {
   switch (why) {
-    case ExecutiveExit::kStopped: return 0;
-    case ExecutiveExit::kPeerTimeout: return fail(3, lost);
-    case ExecutiveExit::kBusError: return fail(4, bus_error);
+    case ExecutiveExit::kStopped: return kExitOk;
+    case ExecutiveExit::kPeerTimeout: return fail(kExitPeerLost, lost);
+    case ExecutiveExit::kBusError: return fail(kExitTransport, bus_error);
+    case ExecutiveExit::kInterrupted:
+      return fail(kExitInterrupted, std::string("interrupted by ") + stop_signal_name() + " after tick " +
+                                        std::to_string(last_tick) + "; last telemetry and stats written");
   }
-  return 4;
+  return kExitTransport;
 }
 
 int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
-  if (a.inject_every > 0) return fail(2, "--inject-load is a test hook of the LCM executive, not of the CAN flight computer");
+  if (a.inject_every > 0) return fail(kExitBadConfiguration, "--inject-load is a test hook of the LCM executive, not of the CAN flight computer");
   const CanTransportConfig& cfg = b.transport.can;
   std::string err;
   std::unique_ptr<can::CanBus> backend = open_can_backend(cfg, err);
-  if (!backend) return fail(4, err);
+  if (!backend) return fail(kExitTransport, err);
   // The SIL's bus: faults injected into the flight computer's frames (rates 0: a pass-through).
   static can::FaultInjectingBus wire(*backend, cfg.faults, static_cast<std::uint64_t>(can::Node::kFc));
   wire.follow_sync(cfg.profile);
   static TelemetryLink telemetry(lcm, b.transport.telemetry_batch);
   static CanFlightComputer fc(b.params, compiled_avsc_gain(), wire, cfg.profile, &telemetry);
   fc.boot();
-  if (!fc.wait_for_start(b.transport.peer_timeout_s))
-    return fail(3, "no START from the arm's nodes within " + std::to_string(b.transport.peer_timeout_s) +
+  unblock_stop_signals();  // the LCM thread exists: signals now interrupt this one
+  if (!fc.wait_for_start(b.transport.peer_timeout_s)) {
+    if (stop_signalled()) return fail(kExitInterrupted, std::string("interrupted by ") + stop_signal_name() + " at boot");
+    return fail(kExitPeerLost, "no START from the arm's nodes within " + std::to_string(b.transport.peer_timeout_s) +
                        " s of boot (are the plant and the bus up?)");
+  }
   lcm.publish(kChannelRunInfo, b.info);  // once more: the plant is certainly logging now
   CanFcOptions opts;
   opts.realtime = a.clock == "realtime";
@@ -145,12 +153,12 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"commands_sent", st.commands_sent}, {"send_failures", st.send_failures},
               {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received}});
     add_can_link_json(j, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
-    if (!write_json_file(a.stats, j, err)) return fail(4, err);
+    if (!write_json_file(a.stats, j, err)) return fail(kExitIo, err);
   }
   return exit_code(why,
                    "no frame from the arm's nodes for " + std::to_string(b.transport.peer_timeout_s) + " s (last tick " +
                        std::to_string(st.last_tick) + "): bus or plant lost",
-                   std::string("CAN transport error: ") + wire.last_error());
+                   std::string("CAN transport error: ") + wire.last_error(), st.last_tick);
 }
 
 int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
@@ -161,9 +169,13 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   // A sample over LCM is one message: never held, so no hold time applies.
   static FlightExecutive exec(b.params, compiled_avsc_gain(), control, &telemetry, /*hold_ticks=*/0);
   std::string err;
-  if (!link.boot(err)) return fail(4, err);
-  if (!link.wait_for_plant(b.transport.peer_timeout_s))
-    return fail(3, "no sample from the plant within " + std::to_string(b.transport.peer_timeout_s) + " s of boot");
+  if (!link.boot(err)) return fail(kExitTransport, err);
+  unblock_stop_signals();  // the LCM thread exists: signals now interrupt this one
+  if (!link.wait_for_plant(b.transport.peer_timeout_s)) {
+    if (stop_signalled()) return fail(kExitInterrupted, std::string("interrupted by ") + stop_signal_name() + " at boot");
+    return fail(kExitPeerLost,
+                "no sample from the plant within " + std::to_string(b.transport.peer_timeout_s) + " s of boot");
+  }
   lcm.publish(kChannelRunInfo, b.info);  // once more, now that the plant is certainly listening
   ExecutiveOptions opts;
   opts.realtime = a.clock == "realtime";
@@ -179,12 +191,12 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"publish_failures", ls.publish_failures + telemetry.publish_failures()},
               {"cycles_without_sample", exec.stats().cycles_without_sample},
               {"superseded_samples", ls.superseded_samples}, {"last_tick", ls.last_tick}});
-    if (!write_json_file(a.stats, j, err)) return fail(4, err);
+    if (!write_json_file(a.stats, j, err)) return fail(kExitIo, err);
   }
   return exit_code(why,
                    "no sample from the plant for " + std::to_string(b.transport.peer_timeout_s) + " s (last tick " +
                        std::to_string(ls.last_tick) + "): peer lost",
-                   "LCM transport error");
+                   "LCM transport error", exec.stats().last_tick);
 }
 
 }  // namespace
@@ -206,17 +218,18 @@ int parse_firmware_args(int argc, char** argv, FirmwareArgs& a) {
             "US:EVERY, e.g. 1500:100");
   cl.integer("--cpu", &a.cpu, 0, 1023, "a CPU number");
   cl.text("--git-commit", &a.git_commit, "a value");
-  return cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(2, msg); });
+  return cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(kExitBadConfiguration, msg); });
 }
 
 int run_firmware(const FirmwareArgs& args) {
+  install_stop_signal_handlers();  // before any thread starts (blocked until the loop's waits)
   static Boot boot;  // run info and parameters: static storage, set up once
   const std::string why = configure(args, boot);
-  if (!why.empty()) return fail(2, why);
+  if (!why.empty()) return fail(kExitBadConfiguration, why);
   apply_realtime_setup(boot.transport.firmware_rt, "flexarm firmware");  // before LCM starts its receive thread
   static LcmBus lcm;  // 64 KiB encode buffer: static storage, not the stack
   std::string err;
-  if (!lcm.open(boot.transport.lcm_url, err)) return fail(4, err);
+  if (!lcm.open(boot.transport.lcm_url, err)) return fail(kExitTransport, err);
   lcm.publish(kChannelRunInfo, boot.info);
   return boot.transport.kind == "can" ? run_over_can(args, boot, lcm) : run_over_lcm(args, boot, lcm);
 }

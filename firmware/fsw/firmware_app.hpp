@@ -2,8 +2,11 @@
 // The flight computer's process (flexarm_firmware), wired: its command line, its
 // configuration ([scenario], [controller], [transport], the compiled-in AVSC gain checked),
 // the control transport (LCM, or the arm's CAN bus with LCM as the telemetry downlink), the
-// one executive, and the stats file at stop. Exit codes: 0 stopped normally, 2 bad
-// configuration or arguments, 3 peer timeout, 4 transport error.
+// one executive, and the stats file at stop. SIGINT/SIGTERM stop it at a tick boundary
+// (platform/signals.hpp): the last telemetry batch and the stats file are still written.
+// Exit codes (platform/exit_codes.hpp): 0 stopped normally (the plant's STOP), 2 bad
+// configuration or arguments, 3 peer lost, 4 transport error, 6 interrupted, 7 the stats
+// file could not be written.
 
 #include <string>
 

@@ -5,6 +5,7 @@
 #include "drivers/lcm/lcm_messages.hpp"
 #include "fsw/sample_validation.hpp"
 #include "platform/clock.hpp"
+#include "platform/signals.hpp"
 
 namespace flexarm {
 
@@ -59,6 +60,7 @@ bool LcmLink::wait_for_plant(double timeout_s) {
     for (std::int64_t now = monotonic_ns(); now < next; now = monotonic_ns()) {
       if (bus_.wait_and_handle((next - now) / 1000 + 1) < 0) return false;
       if (current_new_ || stop_) return true;
+      if (stop_signalled()) return false;
     }
   }
   return false;
@@ -81,6 +83,7 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
       return Collected{Status::kData, monotonic_ns(), true};
     }
     if (stop_) return Collected{Status::kStop, 0, false};
+    if (stop_signalled()) return Collected{Status::kNoData, 0, false};  // the executive sees the signal
     const std::int64_t left_ns = until_ns - monotonic_ns();
     if (left_ns <= 0) return Collected{Status::kNoData, 0, false};
     if (bus_.wait_and_handle(left_ns / 1000 + 1) < 0) return Collected{Status::kError, 0, false};

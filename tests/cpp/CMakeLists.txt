@@ -29,6 +29,8 @@ if(NOT FLEXARM_SANITIZE)
 endif()
 
 flexarm_gtest(test_json_file SOURCES test_json_file.cpp LIBS flexarm_platform)
+# SIGINT/SIGTERM end the executive at a tick boundary; the run log's writes are checked.
+flexarm_gtest(test_stop_signals SOURCES test_stop_signals.cpp LIBS flexarm_closed_loop flexarm_fsw)
 flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_config)
 flexarm_gtest(test_onboard_model SOURCES test_onboard_model.cpp LIBS flexarm_config flexarm_plant)
 flexarm_gtest(test_closed_loop SOURCES test_closed_loop.cpp LIBS flexarm_closed_loop)

@@ -1,0 +1,113 @@
+// "Nothing lost", in process: SIGINT/SIGTERM (platform/signals.hpp) stop the executive at a
+// tick boundary in both clocks, after the command of the tick in progress, and the run log
+// writer reports a failed write (a full disk) with the file's name instead of losing events.
+
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <vector>
+
+#include "closed_loop.hpp"
+#include "config/controller_config.hpp"
+#include "event_log.hpp"
+#include "fsw/executive.hpp"
+#include "platform/clock.hpp"
+#include "platform/signals.hpp"
+
+#include <flexarm/plant_truth_t.hpp>
+
+namespace flexarm {
+namespace {
+
+// Sample k ready at once every tick; the "signal" arrives while command signal_tick is sent.
+class SignallingLink final : public ControlLink {
+ public:
+  explicit SignallingLink(const std::vector<SensorSample>& samples) : samples_(samples) {}
+  std::int64_t signal_tick = 0;
+  std::int64_t sent = 0, last_sent_tick = -1;
+  void begin_tick(std::int64_t k, bool) override { k_ = k; }
+  Collected collect(std::int64_t k, std::int64_t, bool) override {
+    if (static_cast<std::size_t>(k) >= samples_.size()) return Collected{Status::kStop, 0, false};
+    return Collected{Status::kData, monotonic_ns(), true};
+  }
+  const SensorSample& sample() const override { return samples_[static_cast<std::size_t>(k_)]; }
+  DataAge data_age(std::int64_t k) override { return DataAge{true, k, false}; }
+  void send(const ActuatorCommand& c) override {
+    ++sent;
+    last_sent_tick = c.tick;
+    if (c.tick == signal_tick) std::raise(SIGTERM);  // the real handler sets the flag
+  }
+  LinkCounts counts(std::int64_t) const override { return LinkCounts{}; }
+
+ private:
+  const std::vector<SensorSample>& samples_;
+  std::int64_t k_ = 0;
+};
+
+std::vector<SensorSample> paper_samples(int n, ControllerParams& cp) {
+  PlantConfig pc;
+  ConfigErrors errors;
+  EXPECT_TRUE(load_plant_config("", pc, errors)) << errors.joined();
+  EXPECT_TRUE(load_controller_config("", cp, errors)) << errors.joined();
+  ClosedLoop loop(pc, cp, compiled_avsc_gain());
+  std::vector<SensorSample> samples;
+  for (int k = 0; k < n; ++k) {
+    loop.step();
+    samples.push_back(loop.sample());
+  }
+  return samples;
+}
+
+class StopSignals : public testing::TestWithParam<bool> {
+ protected:
+  void SetUp() override {
+    install_stop_signal_handlers();
+    unblock_stop_signals();
+    set_stop_signal_for_test(0);
+  }
+  void TearDown() override { set_stop_signal_for_test(0); }
+};
+
+TEST_P(StopSignals, EndTheRunAtTheNextTickBoundary) {
+  ControllerParams cp;
+  const std::vector<SensorSample> samples = paper_samples(500, cp);
+  SignallingLink link(samples);
+  link.signal_tick = 123;
+  FlightExecutive exec(cp, compiled_avsc_gain(), link, nullptr, 0);
+  ExecutiveOptions opts;
+  opts.realtime = GetParam();
+  opts.first_deadline_periods = 0.25;
+  EXPECT_EQ(exec.run(opts), ExecutiveExit::kInterrupted);
+  EXPECT_TRUE(stop_signalled());
+  EXPECT_STREQ(stop_signal_name(), "SIGTERM");
+  // The tick in progress was completed (its command sent), and no other began.
+  EXPECT_EQ(link.last_sent_tick, 123);
+  EXPECT_EQ(exec.stats().last_tick, 123);
+  if (!opts.realtime) {
+    EXPECT_EQ(link.sent, 124);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Clocks, StopSignals, testing::Values(false, true),
+                         [](const testing::TestParamInfo<bool>& i) { return i.param ? "RealTime" : "Lockstep"; });
+
+TEST(EventLogWriter, AFullDiskIsAnErrorNamingTheFile) {
+  EventLogWriter log("/dev/full");  // every write: ENOSPC
+  ASSERT_TRUE(log.ok()) << log.error();
+  plant_truth_t m{};
+  for (int i = 0; i < 10; ++i) log.write("FLEXARM_TRUTH", m, i);
+  EXPECT_FALSE(log.flush());
+  EXPECT_FALSE(log.ok());
+  EXPECT_NE(log.error().find("/dev/full"), std::string::npos) << log.error();
+  EXPECT_NE(log.error().find("No space left on device"), std::string::npos) << log.error();
+  EXPECT_FALSE(log.close());  // and it stays an error
+}
+
+TEST(EventLogWriter, AnUncreatableLogIsAnErrorNamingTheFile) {
+  EventLogWriter log("/nonexistent-dir/run.lcmlog");
+  EXPECT_FALSE(log.ok());
+  EXPECT_NE(log.error().find("/nonexistent-dir/run.lcmlog: cannot create"), std::string::npos) << log.error();
+}
+
+}  // namespace
+}  // namespace flexarm
