@@ -62,4 +62,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f"flexarm: error: {e}", file=sys.stderr)
         return e.exit_code
     except KeyboardInterrupt:
-        return 130
+        from .exit_codes import INTERRUPTED
+        print("flexarm: interrupted", file=sys.stderr)
+        return INTERRUPTED

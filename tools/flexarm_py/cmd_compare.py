@@ -5,7 +5,6 @@ over the SIL (default) or in process; a table, plots and report.md."""
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any, Optional
 
@@ -25,7 +24,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                         "CAN bus; inproc: `flexarm sim`")
     add_duration(p, 10.0, what="simulated seconds per case")
     add_config(p, what="base configuration")
-    add_out(p, "output directory")
+    add_out(p, "output directory, new or empty: one run directory per case in it")
     p.add_argument("--readme", action="store_true",
                    help="rewrite the README's table of the paper's claims (between the claims markers) from this "
                         "comparison")
@@ -58,17 +57,26 @@ def _case_config(base: Optional[Path], unregularized: bool, case_dir: Path) -> O
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
+    from .run_dir import RunStatus
+    from .run_options import check_config, check_duration, check_out
+
+    check_duration(args.duration)
+    check_config(args.config)
+    check_out(args.out)  # never a reused directory: each case's run directory is new
+    build = ensure_built("release")
+    args.out.mkdir(parents=True, exist_ok=True)
+    with RunStatus(args.out):
+        return _compare(args, build)
+
+
+def _compare(args: argparse.Namespace, build: Path) -> int:
     from .cmd_run import sil_run
     from .cmd_sim import HEADER, simulate, summary_line
     from .lcmlog import read_log
     from .proc import log
     from .report import write_compare_report
-    from .run_options import check_config, check_duration
+    from .run_dir import write_json_atomic
 
-    check_duration(args.duration)
-    check_config(args.config)
-    build = ensure_built("release")
-    args.out.mkdir(parents=True, exist_ok=True)
     results: list[tuple[str, Any, dict[str, Any]]] = []
     for i, (slug, label, controller, switching, avsc, unreg) in enumerate(CASES):
         log(f"[{i + 1}/{len(CASES)}] {label}")
@@ -85,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         results.append((label, read_log(logfile, build), m))
     report = write_compare_report(args.out, results, title=f"SMC vs NTSMC, AVSC on vs off ({args.transport}, "
                                                              f"{args.duration:g} s)")
-    (args.out / "compare.json").write_text(json.dumps({label: m for label, _, m in results}, indent=2) + "\n")
+    write_json_atomic(args.out / "compare.json", {label: m for label, _, m in results})
     print(HEADER)
     for label, _, m in results:
         print(summary_line(label, m))

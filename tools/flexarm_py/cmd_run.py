@@ -1,12 +1,15 @@
 """`flexarm run`: the SIL over LCM or over the arm's virtual CAN bus. Plant and firmware as
 separate processes in a private network namespace (or a user's, with --netns), lockstep or
 real time; then metrics.json, plots and report.md from the run's LCM log (and, over CAN,
-can.blf: the bus as the plant saw it)."""
+can.blf: the bus as the plant saw it).
+
+The run directory is this run's alone (flexarm_py/run_dir.py): a unique default name, a
+non-empty --out refused, results written atomically, status.json saying how the run ended.
+The exit code is the one of the process that ended the run (flexarm_py/exit_codes.py)."""
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
 import os
 import shutil
@@ -39,7 +42,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                    help="lockstep (deterministic, as fast as possible) or realtime (paced to wall time)")
     add_duration(p, DEFAULT_DURATION_S)
     add_config(p)
-    add_out(p, "run directory (default runs/<UTC time>-<controller>-<clock>)", required=False)
+    add_out(p, "run directory, new or empty (default runs/<UTC time>-<controller>-<clock>-<random>)", required=False)
     p.add_argument("--netns", help="run inside this existing network namespace (see `flexarm netns`)")
     p.add_argument("--peer-timeout", type=float, help="seconds without the peer before giving up (default 2)")
     p.add_argument("--no-report", action="store_true", help="skip plots and report.md")
@@ -68,17 +71,41 @@ def netns_prefix(netns: Optional[str]) -> list[str]:
 def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Optional[str], avsc: Optional[str],
             clock: str, duration: float, config: Optional[Path], netns: Optional[str],
             peer_timeout: Optional[float], quiet: bool = False, pin: bool = True,
-            inject_load: Optional[str] = None, transport: str = "lcm") -> dict[str, Any]:
-    """Runs one SIL and returns its metrics (also written to out/metrics.json)."""
+            inject_load: Optional[str] = None, transport: str = "lcm",
+            report_title: Optional[str] = None) -> dict[str, Any]:
+    """Runs one SIL into out (new or empty) and returns its metrics (also written to
+    out/metrics.json; with report_title, where "{controller}" is replaced by the run's law, also
+    report.md and plots/). out/status.json follows
+    the run from start to end, whatever ends it."""
+    from .run_dir import RunStatus
+
+    out.mkdir(parents=True, exist_ok=True)
+    with RunStatus(out) as status:
+        m = _sil_run(build, out, status, controller=controller, switching=switching, avsc=avsc, clock=clock,
+                     duration=duration, config=config, netns=netns, peer_timeout=peer_timeout, quiet=quiet,
+                     pin=pin, inject_load=inject_load, transport=transport)
+        if report_title is not None:
+            from .lcmlog import read_log
+            from .report import write_run_report
+            write_run_report(out, read_log(out / "run.lcmlog", build), m,
+                             title=report_title.format(controller=m["configuration"]["controller"]))
+        return m
+
+
+def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], switching: Optional[str],
+             avsc: Optional[str], clock: str, duration: float, config: Optional[Path], netns: Optional[str],
+             peer_timeout: Optional[float], quiet: bool, pin: bool, inject_load: Optional[str],
+             transport: str) -> dict[str, Any]:
+    from . import exit_codes
     from .errors import FlexarmError
     from .lcmlog import read_log
     from .metrics import compute_metrics, timing_metrics
     from .paths import REPO
     from .proc import log
     from .provenance import git_commit, law_configuration, role_of
+    from .run_dir import write_json_atomic
     from .run_options import law_argv
 
-    out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
     common = ["--clock", clock, "--transport", transport, "--git-commit", commit]
     if config:
@@ -98,15 +125,20 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
         firmware += ["--cpu", "1"]
     wall_limit = 60.0 + (3.0 if clock == "lockstep" else 1.5) * duration
     spec = out / "sil_spec.json"
-    spec.write_text(json.dumps({"plant": plant, "firmware": firmware, "wall_limit_s": wall_limit}, indent=1))
-    cmd = [*netns_prefix(netns), sys.executable, "-m", "flexarm_py.sil", "--spec", str(spec)]
+    write_json_atomic(spec, {"plant": plant, "firmware": firmware, "wall_limit_s": wall_limit})
+    result = out / "supervisor.json"
+    cmd = [*netns_prefix(netns), sys.executable, "-m", "flexarm_py.sil", "--spec", str(spec), "--result", str(result)]
     if not netns:
         cmd.append("--setup-netns")
     env = {**os.environ, "PYTHONPATH": str(REPO / "tools")}
     log(f"SIL {clock}: plant + firmware ({controller or 'config'}) over {transport.upper()} for {duration:g} s -> {out}")
     rc = _run_forwarding_signals(cmd, env)
+    outcome = json.loads(result.read_text()) if result.is_file() else {}
+    status.set_exit_codes(outcome.get("exit_codes", {}))
     if rc != 0:
-        raise FlexarmError(f"SIL run failed (exit {rc}); the log so far is in {out / 'run.lcmlog'}")
+        why = outcome.get("reason", f"the supervisor exited with code {rc}")
+        code = rc if rc in exit_codes.CODES.values() else exit_codes.TOOL_ERROR
+        raise FlexarmError(f"SIL run failed: {why}; the log so far is in {out / 'run.lcmlog'}", code)
     runlog = read_log(out / "run.lcmlog", build)
     metrics = compute_metrics(runlog)
     fw_stats = json.loads((out / "firmware_stats.json").read_text())
@@ -123,7 +155,7 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
         exported = export_can_log(out / "run.lcmlog", out / "can.blf", build)
         if not quiet:
             log(summary_line(exported))
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_json_atomic(out / "metrics.json", metrics)
     return metrics
 
 
@@ -175,9 +207,10 @@ def print_summary(m: dict[str, Any], out: Path) -> None:
 
 
 def default_out(controller: Optional[str], clock: str) -> Path:
+    """A new directory runs/<UTC time to the ms>-<controller>-<clock>-<random> (created)."""
     from .paths import REPO
-    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    return REPO / "runs" / f"{stamp}-{controller or 'paper'}-{clock}"
+    from .run_dir import unique_dir
+    return unique_dir(REPO / "runs", f"{controller or 'paper'}-{clock}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -189,16 +222,13 @@ def run(args: argparse.Namespace) -> int:
     check_config(args.config)
     if args.peer_timeout is not None and not args.peer_timeout > 0:
         raise FlexarmError("--peer-timeout must be positive")
-    out: Path = args.out or default_out(args.controller, args.clock)
-    check_out(out)
+    if args.out is not None:
+        check_out(args.out)  # before the build and before any process: never a reused directory
     build = ensure_built("release")
+    out: Path = args.out or default_out(args.controller, args.clock)
+    title = None if args.no_report else f"SIL over {args.transport.upper()} ({args.clock}): {{controller}}"
     m = sil_run(build, out, controller=args.controller, switching=args.switching, avsc=args.avsc, clock=args.clock,
                 duration=args.duration, config=args.config, netns=args.netns, peer_timeout=args.peer_timeout,
-                pin=not args.no_pin, inject_load=args.inject_load, transport=args.transport)
-    if not args.no_report:
-        from .lcmlog import read_log
-        from .report import write_run_report
-        write_run_report(out, read_log(out / "run.lcmlog", build), m,
-                         title=f"SIL over {args.transport.upper()} ({args.clock}): {m['configuration']['controller']}")
+                pin=not args.no_pin, inject_load=args.inject_load, transport=args.transport, report_title=title)
     print_summary(m, out)
     return 0

@@ -1,4 +1,6 @@
-"""`flexarm sim`: the in-process closed loop (controller + plant, no transport)."""
+"""`flexarm sim`: the in-process closed loop (controller + plant, no transport). Its --out is
+new or empty, its results are written atomically and status.json says how the run ended
+(flexarm_py/run_dir.py); the exit code is flexarm_sim's (flexarm_py/exit_codes.py)."""
 
 from __future__ import annotations
 
@@ -21,7 +23,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     add_law_options(p)
     add_duration(p, 10.0)
     add_config(p)
-    add_out(p, "output directory (created)")
+    add_out(p, "output directory, new or empty (created)")
     p.add_argument("--compare", action="store_true",
                    help="run the SMC / NTSMC x AVSC on / off matrix into DIR/<case>/ and print a table")
     p.set_defaults(func=run, needs_venv=True)
@@ -29,14 +31,26 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
 
 def simulate(build: Path, out: Path, controller: str | None, switching: str | None, avsc: str | None,
              duration: float, config: Path | None, quiet: bool = False) -> dict[str, Any]:
-    """Runs flexarm_sim into out/ and returns the metrics (also written to out/metrics.json)."""
+    """Runs flexarm_sim into out/ and returns the metrics (also written to out/metrics.json);
+    out/status.json follows the run from start to end."""
+    from .run_dir import RunStatus
+
+    out.mkdir(parents=True, exist_ok=True)
+    with RunStatus(out) as status:
+        return _simulate(build, out, status, controller, switching, avsc, duration, config, quiet)
+
+
+def _simulate(build: Path, out: Path, status: Any, controller: str | None, switching: str | None,
+              avsc: str | None, duration: float, config: Path | None, quiet: bool) -> dict[str, Any]:
+    from . import exit_codes
+    from .errors import FlexarmError
     from .lcmlog import read_log
     from .metrics import compute_metrics
     from .proc import run as run_cmd
     from .provenance import git_commit, law_configuration, role_of, tool_versions
+    from .run_dir import write_json_atomic
     from .run_options import law_argv
 
-    out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
     argv: list[str] = [str(build / "plant_sil" / "flexarm_sim"), "--out", str(out), "--duration", repr(duration),
                        "--git-commit", commit, "--tool-versions", tool_versions()]
@@ -45,13 +59,17 @@ def simulate(build: Path, out: Path, controller: str | None, switching: str | No
         argv += ["--config", str(config)]
     if quiet:
         argv.append("--quiet")
-    run_cmd(argv)
+    rc = run_cmd(argv, check=False)
+    status.set_exit_codes({"sim": rc})
+    if rc != 0:
+        code = rc if rc in exit_codes.CODES.values() else exit_codes.TOOL_ERROR
+        raise FlexarmError(f"flexarm_sim failed: {exit_codes.meaning(rc)} (exit {rc}); see its message above", code)
     log = read_log(out / "sim.lcmlog", build)
     metrics = compute_metrics(log)
     info = json.loads((out / "sim_info.json").read_text())
     metrics["realtime_factor"] = info["realtime_factor"]
     metrics["configuration"] = {"mode": "sim", **law_configuration(log, role_of(log), duration, config, commit)}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_json_atomic(out / "metrics.json", metrics)
     return metrics
 
 
@@ -98,5 +116,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"\nAVSC: first-mode RMS over [2, T] s {off['vibration']['eta1_rms_mm'] / ref['vibration']['eta1_rms_mm']:.1f}x "
           f"smaller with AVSC on (NTSMC); torque TV NTSMC / SMC-sat = "
           f"{ref['effort']['tau_tv_Nm_per_s'] / smc['effort']['tau_tv_Nm_per_s']:.2f}")
-    (args.out / "compare.json").write_text(json.dumps(results, indent=2) + "\n")
+    from .run_dir import write_json_atomic
+    write_json_atomic(args.out / "compare.json", results)
     return 0

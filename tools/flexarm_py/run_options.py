@@ -52,8 +52,9 @@ def check_config(config: Optional[Path]) -> None:
 
 
 def check_out(out: Path) -> None:
-    if out.exists() and not out.is_dir():
-        raise FlexarmError(f"--out {out}: exists and is not a directory")
+    """--out must be new or an empty directory: a run directory is never reused (run_dir.py)."""
+    from .run_dir import check_fresh
+    check_fresh(out)
 
 
 def law_argv(controller: Optional[str], switching: Optional[str], avsc: Optional[str]) -> list[str]:

@@ -3,6 +3,12 @@ namespace, shows the plant's progress, and stops everything cleanly. If either p
 dies, the other is stopped (SIGTERM, then SIGKILL after 2 s) and the run fails within
 seconds; the log written so far stays readable (the plant flushes it every 100 ticks).
 
+Exit code (flexarm_py/exit_codes.py): 0 when both processes completed; the code of the
+process that failed first (3 peer lost, 5 plant diverged, ...); 6 when the supervisor itself
+was interrupted (SIGINT, SIGTERM: the children get SIGTERM and write their files); 1 on a
+wall-time overrun or a child killed by a signal. With `--result FILE` it also writes both
+processes' exit codes and the reason there (JSON), for the run's status.json.
+
 Run inside a private network namespace by `flexarm run` (`unshare -n`), or inside a
 user's namespace with `ip netns exec NAME`. Standard library only.
 """
@@ -17,6 +23,8 @@ import sys
 import time
 from pathlib import Path
 from typing import Optional
+
+from . import exit_codes
 
 POLL_S = 0.05
 GRACE_S = 2.0
@@ -49,45 +57,66 @@ def _on_sigterm(signum: int, frame: object) -> None:
     raise Terminated()
 
 
-def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float) -> int:
+def _failure_code(code: int) -> int:
+    """The run's exit code for a child's: its own when it is one of ours, else TOOL_ERROR."""
+    return code if code in exit_codes.CODES.values() and code != exit_codes.OK else exit_codes.TOOL_ERROR
+
+
+def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float,
+              result: Optional[Path] = None) -> int:
     signal.signal(signal.SIGTERM, _on_sigterm)  # a CI timeout or `kill` still stops the children
     plant = subprocess.Popen(plant_cmd)
     firmware = subprocess.Popen(firmware_cmd)
     procs = {"plant": plant, "firmware": firmware}
     t0 = time.monotonic()
     rc = 0
+    reason = "completed"
     try:
         while True:
             codes = {name: p.poll() for name, p in procs.items()}
             failed = [n for n, c in codes.items() if c not in (None, 0)]
             if failed:
                 name = failed[0]
-                print(f"flexarm run: error: the {name} exited with code {codes[name]}; stopping the run",
-                      file=sys.stderr)
-                rc = 1
+                code = codes[name]
+                assert code is not None
+                reason = f"the {name} exited with code {code} ({exit_codes.meaning(code)})"
+                print(f"flexarm run: error: {reason}; stopping the run", file=sys.stderr)
+                rc = _failure_code(code)
                 break
             if codes["plant"] == 0:
                 try:  # the firmware stops on the plant's STOP message
                     firmware.wait(3.0)
                 except subprocess.TimeoutExpired:
-                    print("flexarm run: error: the firmware did not stop after the plant finished", file=sys.stderr)
-                    rc = 1
+                    reason = "the firmware did not stop after the plant finished"
+                    print(f"flexarm run: error: {reason}", file=sys.stderr)
+                    rc = exit_codes.TOOL_ERROR
                 else:
-                    rc = 0 if firmware.returncode == 0 else 1
+                    if firmware.returncode != 0:
+                        reason = (f"the firmware exited with code {firmware.returncode} "
+                                  f"({exit_codes.meaning(firmware.returncode)})")
+                        rc = _failure_code(firmware.returncode)
                 break
             if time.monotonic() - t0 > wall_limit_s:
-                print(f"flexarm run: error: run exceeded {wall_limit_s:.0f} s of wall time", file=sys.stderr)
-                rc = 1
+                reason = f"run exceeded {wall_limit_s:.0f} s of wall time"
+                print(f"flexarm run: error: {reason}", file=sys.stderr)
+                rc = exit_codes.TOOL_ERROR
                 break
             time.sleep(POLL_S)
     except KeyboardInterrupt:
-        rc = 130
+        rc, reason = exit_codes.INTERRUPTED, "interrupted (SIGINT)"
     except Terminated:
         print("flexarm run: terminated; stopping plant and firmware", file=sys.stderr)
-        rc = 143
+        rc, reason = exit_codes.INTERRUPTED, "interrupted (SIGTERM)"
     finally:
+        for sig in (signal.SIGTERM, signal.SIGINT):  # a second signal must not cut the cleanup short
+            signal.signal(sig, signal.SIG_IGN)
         for p in procs.values():
             stop(p)
+        if result is not None:
+            codes = {name: p.returncode for name, p in procs.items() if p.returncode is not None}
+            tmp = result.with_name(result.name + ".tmp")
+            tmp.write_text(json.dumps({"exit_codes": codes, "reason": reason, "exit_code": rc}) + "\n")
+            tmp.replace(result)
     return rc
 
 
@@ -95,11 +124,12 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap = argparse.ArgumentParser(description="internal: supervise one SIL run (see `flexarm run`)")
     ap.add_argument("--spec", type=Path, required=True, help="JSON with plant, firmware argv and wall limit")
     ap.add_argument("--setup-netns", action="store_true", help="configure lo for multicast first")
+    ap.add_argument("--result", type=Path, help="write the processes' exit codes and the reason here (JSON)")
     args = ap.parse_args(argv)
     spec = json.loads(args.spec.read_text())
     if args.setup_netns:
         setup_loopback_multicast()
-    return supervise(spec["plant"], spec["firmware"], float(spec["wall_limit_s"]))
+    return supervise(spec["plant"], spec["firmware"], float(spec["wall_limit_s"]), args.result)
 
 
 if __name__ == "__main__":

@@ -110,8 +110,9 @@ def embed(lines: list[str], plots: list[Plot]) -> None:
 
 
 def write_md(path: Path, lines: list[str]) -> Path:
-    path.write_text("\n".join(lines).rstrip() + "\n", encoding="utf-8")
-    return path
+    """Writes the report whole or not at all (run_dir.write_atomic)."""
+    from ..run_dir import write_atomic
+    return write_atomic(path, "\n".join(lines).rstrip() + "\n")
 
 
 def ratio(a: Optional[float], b: Optional[float]) -> Optional[float]:
