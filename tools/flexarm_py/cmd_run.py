@@ -103,7 +103,7 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     from .paths import REPO
     from .proc import log
     from .provenance import git_commit, law_configuration, role_of
-    from .run_dir import write_json_atomic
+    from .run_dir import write_atomic, write_json_atomic
     from .run_options import law_argv
 
     commit = git_commit()
@@ -127,6 +127,8 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     spec = out / "sil_spec.json"
     write_json_atomic(spec, {"plant": plant, "firmware": firmware, "wall_limit_s": wall_limit})
     result = out / "supervisor.json"
+    from .sil import RESULT_RESERVE
+    write_atomic(result, "{}".ljust(RESULT_RESERVE - 1) + "\n")  # reserves the blocks of the outcome
     cmd = [*netns_prefix(netns), sys.executable, "-m", "flexarm_py.sil", "--spec", str(spec), "--result", str(result)]
     if not netns:
         cmd.append("--setup-netns")

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FlexarmError
-from .lcmlog import COMMAND, TIMING, TRUTH, RunLog
+from .lcmlog import CAN, COMMAND, SAMPLE, TELEMETRY, TIMING, TRUTH, RunLog
 from .paths import REPO
 from .provenance import config_toml_of
 
@@ -118,7 +118,21 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
         },
         "ticks": int(n),
         "log_digest": log.digest,
+        "log_events": log_events(log),
     }
+
+
+def log_events(log: RunLog) -> dict[str, int]:
+    """What the log holds, counted: events per kind, and the controller and timing records the
+    batches carry (the nothing-lost tests reconcile them with the processes' counters)."""
+    def records(ch: str) -> int:
+        return int(log.channels[ch]["tick"].size) if ch in log.channels else 0
+    c = log.counts
+    return {"events": sum(c.values()), "samples": c.get(SAMPLE, 0), "commands": c.get(COMMAND, 0),
+            "truth": c.get(TRUTH, 0), "telemetry_batches": c.get(TELEMETRY, 0),
+            "telemetry_records": records(TELEMETRY), "timing_batches": c.get(TIMING, 0),
+            "timing_records": records(TIMING), "can_frames": c.get(CAN, 0),
+            "undecodable": sum(log.undecodable.values())}
 
 
 def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dict[str, Any]) -> dict[str, Any]:

@@ -37,6 +37,7 @@ from . import exit_codes
 from .errors import FlexarmError
 
 STATUS_FILE = "status.json"
+STATUS_RESERVE = 4096  # bytes: status.json is padded with blanks to this size (still JSON)
 
 
 def utc_now() -> str:
@@ -116,7 +117,20 @@ class RunStatus:
         self._write()
 
     def _write(self) -> None:
-        write_json_atomic(self.path, self.doc)
+        text = json.dumps(self.doc, indent=2) + "\n"
+        try:
+            # Padded to STATUS_RESERVE bytes: the file holds its blocks for the final status.
+            write_atomic(self.path, text.ljust(STATUS_RESERVE - 1) + "\n")
+        except FlexarmError:
+            # A full disk (the run's own log filled it): overwrite in place, in the blocks the
+            # "running" status reserved, so that the reason still reaches the directory.
+            try:
+                with open(self.path, "r+", encoding="utf-8") as f:
+                    f.write(text.ljust(STATUS_RESERVE - 1) + "\n")
+                    f.flush()
+                    os.fsync(f.fileno())
+            except OSError as e:
+                raise FlexarmError(f"{self.path}: write failed ({e.strerror or e})", exit_codes.IO) from e
 
     def __enter__(self) -> "RunStatus":
         return self

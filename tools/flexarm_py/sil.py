@@ -49,12 +49,11 @@ def stop(p: subprocess.Popen[bytes]) -> None:
             p.wait()
 
 
-class Terminated(Exception):
-    pass
+_signals: list[int] = []  # SIGINT / SIGTERM received, in order
 
 
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise Terminated()
+def _on_signal(signum: int, frame: object) -> None:
+    _signals.append(signum)  # the loop looks at it every POLL_S; nothing is raised mid-cleanup
 
 
 def _failure_code(code: int) -> int:
@@ -64,7 +63,8 @@ def _failure_code(code: int) -> int:
 
 def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float,
               result: Optional[Path] = None) -> int:
-    signal.signal(signal.SIGTERM, _on_sigterm)  # a CI timeout or `kill` still stops the children
+    for sig in (signal.SIGTERM, signal.SIGINT):  # a CI timeout, `kill` or Ctrl-C still stops the children
+        signal.signal(sig, _on_signal)
     plant = subprocess.Popen(plant_cmd)
     firmware = subprocess.Popen(firmware_cmd)
     procs = {"plant": plant, "firmware": firmware}
@@ -73,6 +73,11 @@ def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float
     reason = "completed"
     try:
         while True:
+            if _signals:
+                name = signal.Signals(_signals[0]).name
+                print(f"flexarm run: {name}; stopping plant and firmware", file=sys.stderr)
+                rc, reason = exit_codes.INTERRUPTED, f"interrupted ({name})"
+                break
             codes = {name: p.poll() for name, p in procs.items()}
             failed = [n for n, c in codes.items() if c not in (None, 0)]
             if failed:
@@ -102,22 +107,28 @@ def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float
                 rc = exit_codes.TOOL_ERROR
                 break
             time.sleep(POLL_S)
-    except KeyboardInterrupt:
-        rc, reason = exit_codes.INTERRUPTED, "interrupted (SIGINT)"
-    except Terminated:
-        print("flexarm run: terminated; stopping plant and firmware", file=sys.stderr)
-        rc, reason = exit_codes.INTERRUPTED, "interrupted (SIGTERM)"
     finally:
-        for sig in (signal.SIGTERM, signal.SIGINT):  # a second signal must not cut the cleanup short
-            signal.signal(sig, signal.SIG_IGN)
         for p in procs.values():
             stop(p)
         if result is not None:
             codes = {name: p.returncode for name, p in procs.items() if p.returncode is not None}
-            tmp = result.with_name(result.name + ".tmp")
-            tmp.write_text(json.dumps({"exit_codes": codes, "reason": reason, "exit_code": rc}) + "\n")
-            tmp.replace(result)
+            write_result(result, {"exit_codes": codes, "reason": reason, "exit_code": rc})
     return rc
+
+
+RESULT_RESERVE = 4096  # bytes: the result file is padded to this size (still JSON)
+
+
+def write_result(path: Path, value: dict[str, object]) -> None:
+    """The result, padded to RESULT_RESERVE bytes and written in place when the file exists:
+    `flexarm run` creates it before the run, so that the outcome of a run that filled the disk
+    still fits in the blocks it reserved."""
+    text = json.dumps(value).ljust(RESULT_RESERVE - 1) + "\n"
+    try:
+        with open(path, "r+" if path.exists() else "w", encoding="utf-8") as f:
+            f.write(text)
+    except OSError as e:
+        print(f"flexarm run: error: {path}: cannot write the run's result ({e.strerror or e})", file=sys.stderr)
 
 
 def main(argv: Optional[list[str]] = None) -> int:
