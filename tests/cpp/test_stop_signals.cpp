@@ -19,12 +19,13 @@
 namespace flexarm {
 namespace {
 
-// Sample k ready at once every tick; the "signal" arrives while command signal_tick is sent.
+// Sample k ready at once every tick; the "signal" arrives while the first command at or after
+// signal_tick is sent (real time may skip a tick on a loaded machine).
 class SignallingLink final : public ControlLink {
  public:
   explicit SignallingLink(const std::vector<SensorSample>& samples) : samples_(samples) {}
   std::int64_t signal_tick = 0;
-  std::int64_t sent = 0, last_sent_tick = -1;
+  std::int64_t sent = 0, last_sent_tick = -1, signalled_tick = -1;
   void begin_tick(std::int64_t k, bool) override { k_ = k; }
   Collected collect(std::int64_t k, std::int64_t, bool) override {
     if (static_cast<std::size_t>(k) >= samples_.size()) return Collected{Status::kStop, 0, false};
@@ -35,7 +36,10 @@ class SignallingLink final : public ControlLink {
   void send(const ActuatorCommand& c) override {
     ++sent;
     last_sent_tick = c.tick;
-    if (c.tick == signal_tick) std::raise(SIGTERM);  // the real handler sets the flag
+    if (c.tick >= signal_tick && signalled_tick < 0) {
+      signalled_tick = c.tick;
+      std::raise(SIGTERM);  // the real handler sets the flag
+    }
   }
   LinkCounts counts(std::int64_t) const override { return LinkCounts{}; }
 
@@ -81,9 +85,11 @@ TEST_P(StopSignals, EndTheRunAtTheNextTickBoundary) {
   EXPECT_TRUE(stop_signalled());
   EXPECT_STREQ(stop_signal_name(), "SIGTERM");
   // The tick in progress was completed (its command sent), and no other began.
-  EXPECT_EQ(link.last_sent_tick, 123);
-  EXPECT_EQ(exec.stats().last_tick, 123);
+  ASSERT_GE(link.signalled_tick, 123);
+  EXPECT_EQ(link.last_sent_tick, link.signalled_tick);
+  EXPECT_EQ(exec.stats().last_tick, link.signalled_tick);
   if (!opts.realtime) {
+    EXPECT_EQ(link.signalled_tick, 123);
     EXPECT_EQ(link.sent, 124);
   }
 }
