@@ -34,6 +34,7 @@
 #include "drivers/can/bus_timing.hpp"
 #include "drivers/can/can_messages.hpp"
 #include "drivers/can/fault_injector.hpp"
+#include "drivers/lcm/run_identity.hpp"
 #include "actuator_hold.hpp"
 #include "config/transport_config.hpp"
 #include "event_log.hpp"
@@ -109,6 +110,11 @@ class CanArmNodes {
   int run(PlantState& state, std::int64_t n_ticks, double timeout_s, const volatile std::sig_atomic_t& stop,
           void (*idle)(void*), void* user, bool quiet, std::string& msg);
   const CanPlantStats& stats() const { return stats_; }
+  // The run's identity on the sample and command messages it logs.
+  void set_identity(const RunIdentity& id) {
+    stamp(m_sample_, id);
+    stamp(m_cmd_, id);
+  }
   // held_ticks, safe_ticks, safe_entries, recoveries, lost_fc_ticks: the actuators' hold.
   const ActuatorHoldStats& hold() const { return hold_.stats(); }
   const can::CommandAssembler& commands() const { return cmd_asm_; }
@@ -146,8 +152,8 @@ class CanArmNodes {
   std::int64_t send_failures_ = 0;
   can::CanFrame frames_[can::kMaxSampleFrames];
   SensorSample sample_;
-  sensor_sample_t m_sample_;
-  actuator_cmd_t m_cmd_;
+  sensor_sample_t m_sample_{};
+  actuator_cmd_t m_cmd_{};
   plant_truth_t m_truth_;
 };
 

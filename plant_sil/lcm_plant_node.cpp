@@ -15,7 +15,8 @@
 namespace flexarm {
 
 LcmPlantNode::LcmPlantNode(const Plant& plant, SensorModel& sensors, double rate_hz, bool lockstep,
-                           std::int64_t hold_ticks, LcmBus& bus, EventLogWriter& log)
+                           std::int64_t hold_ticks, LcmBus& bus, EventLogWriter& log, const RunIdentity& id,
+                           bool resync)
     : plant_(plant),
       sensors_(sensors),
       rate_hz_(rate_hz),
@@ -23,7 +24,11 @@ LcmPlantNode::LcmPlantNode(const Plant& plant, SensorModel& sensors, double rate
       lockstep_(lockstep),
       bus_(bus),
       log_(log),
-      hold_(hold_ticks, rate_hz) {}
+      hold_(hold_ticks, rate_hz),
+      peer_(id),
+      resync_(resync) {
+  stamp(m_sample_, id);
+}
 
 bool LcmPlantNode::boot(std::string& err) {
   return bus_.subscribe(kChannelCommand, &LcmPlantNode::on_command, this, 64, err);
@@ -31,11 +36,27 @@ bool LcmPlantNode::boot(std::string& err) {
 
 void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
   auto* node = static_cast<LcmPlantNode*>(self);
-  node->log_.write_raw(ch, data, size, wall_time_us());
   ++node->stats_.commands_received;
   if (node->m_cmd_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
+    node->log_.write_raw(ch, data, size, wall_time_us());  // garbage stays where it came
     ++node->stats_.commands_rejected;
     return;
+  }
+  const PeerIdentity::Verdict who = node->peer_.check(node->m_cmd_.run_id, node->m_cmd_.epoch);
+  // Another run's message is kept as evidence, off the run's channels (its metrics, digest).
+  const bool foreign = who == PeerIdentity::Verdict::kForeign || who == PeerIdentity::Verdict::kOwn;
+  node->log_.write_raw(foreign ? kChannelForeign : ch, data, size, wall_time_us());
+  switch (who) {
+    case PeerIdentity::Verdict::kPeer: break;
+    case PeerIdentity::Verdict::kRestarted:
+      ++node->stats_.peer_restarts;  // a new firmware: its commands are taken as they come (resync)
+      if (!node->resync_) node->restarted_ = true;
+      break;
+    case PeerIdentity::Verdict::kForeign:
+    case PeerIdentity::Verdict::kOwn:
+      ++node->stats_.foreign_messages;
+      ++node->stats_.commands_rejected;
+      return;
   }
   ActuatorCommand c;
   from_lcm(node->m_cmd_, c);
@@ -106,6 +127,10 @@ int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
     if (!publish_sample(state, k, t_pub)) return (msg = "publish failed"), kExitTransport;
     ActuatorCommand applied;
     if (const int code = command_for(k, t_start, timeout_s, stop, applied, msg)) return code;
+    if (restarted_)
+      return (msg = "the firmware restarted (a new boot epoch) at tick " + std::to_string(k) +
+                    ": stopping ([safety] on_peer_restart = \"stop\")"),
+             kExitPeerLost;
     if (lockstep_) keep_round_trip(stats_.rtt_us, static_cast<double>(last_cmd_ns_ - t_pub) * 1e-3);
     plant_.step(state, to_plant_input(applied), k);
     if (!state.q.allFinite())
@@ -122,6 +147,7 @@ int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
 
 void LcmPlantNode::send_stop(std::int64_t tick) {
   run_control_t stop{};
+  stamp(stop, peer_.self());
   stop.seq = 1;
   stop.command = run_control_t::CMD_STOP;
   stop.tick = tick;

@@ -23,6 +23,7 @@
 
 #include "actuator_hold.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
+#include "drivers/lcm/run_identity.hpp"
 #include "event_log.hpp"
 #include "plant.hpp"
 #include "sensors.hpp"
@@ -32,7 +33,9 @@ namespace flexarm {
 struct LcmPlantStats {
   std::int64_t samples_sent = 0;
   std::int64_t commands_received = 0;      // every command message (the bad ones also count as rejected)
-  std::int64_t commands_rejected = 0;      // malformed, non-finite, duplicate or reordered
+  std::int64_t commands_rejected = 0;      // malformed, non-finite, duplicate, reordered or foreign
+  std::int64_t foreign_messages = 0;       // of them: another run's (ignored)
+  std::int64_t peer_restarts = 0;          // the firmware came back with a new boot epoch
   std::int64_t stale_ticks = 0;            // real time: ticks that applied an older command
   std::int64_t max_command_age_ticks = 0;
   std::vector<double> rtt_us;              // lockstep: sample published -> command k received (preallocated)
@@ -40,8 +43,9 @@ struct LcmPlantStats {
 
 class LcmPlantNode {
  public:
+  // id: this process's identity; resync: go on with a restarted firmware's commands (else stop).
   LcmPlantNode(const Plant& plant, SensorModel& sensors, double rate_hz, bool lockstep, std::int64_t hold_ticks,
-               LcmBus& bus, EventLogWriter& log);
+               LcmBus& bus, EventLogWriter& log, const RunIdentity& id = RunIdentity{}, bool resync = false);
   // Subscribes to the commands (init time; may allocate).
   bool boot(std::string& err);
   // Ticks 0 .. n_ticks - 1. Exit code (platform/exit_codes.hpp): 0, kExitPeerLost,
@@ -69,14 +73,17 @@ class LcmPlantNode {
   LcmBus& bus_;
   EventLogWriter& log_;
   LcmPlantStats stats_;
-  actuator_cmd_t m_cmd_;
-  sensor_sample_t m_sample_;
+  actuator_cmd_t m_cmd_{};
+  sensor_sample_t m_sample_{};
   plant_truth_t m_truth_;
   SensorSample sample_;
   ActuatorCommand latest_;           // newest accepted command
   std::int64_t latest_tick_ = -1;
   std::int64_t last_cmd_ns_ = 0;     // lockstep: when the last command arrived
   ActuatorHold hold_;
+  PeerIdentity peer_;
+  bool resync_;
+  bool restarted_ = false;  // the firmware restarted and the policy is to stop
 };
 
 }  // namespace flexarm

@@ -39,7 +39,7 @@ void usage(FILE* out) {
   std::fprintf(out,
                "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--transport lcm|can]\n"
                "                         [--duration T]\n"
-               "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA]\n"
+               "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--run-id ID]\n"
                "                         [--no-disturbances] [--quiet] [--cpu N]\n");
 }
 
@@ -48,6 +48,7 @@ struct Args {
   double duration_s = 20.0, peer_timeout_s = -1.0;
   bool no_disturbances = false, quiet = false;
   int cpu = -1;
+  long long run_id = 0;  // the run's identity (drivers/lcm/run_identity.hpp); 0: started by hand
 };
 
 int parse(int argc, char** argv, Args& a) {
@@ -60,6 +61,7 @@ int parse(int argc, char** argv, Args& a) {
   cl.text("--stats", &a.stats, "a file");
   cl.integer("--cpu", &a.cpu, 0, 1023, "a CPU number");
   cl.text("--git-commit", &a.git_commit, "a value");
+  cl.integer("--run-id", &a.run_id, 0LL, 0x7fffffffffffffffLL, "a non-negative integer");
   cl.number("--duration", &a.duration_s, 0.0, 1e6, "a positive number of seconds");
   cl.number("--peer-timeout", &a.peer_timeout_s, 0.0, 1e6, "a positive number of seconds");
   cl.toggle("--no-disturbances", &a.no_disturbances);
@@ -108,6 +110,7 @@ struct Run {
   flexarm::EventLogWriter& log;
   flexarm::LcmBus& bus;
   flexarm::DownlinkLogger& downlink;
+  flexarm::RunIdentity id;
   std::int64_t n_ticks() const { return std::llround(args.duration_s * setup.cfg.scenario.rate_hz); }
 };
 
@@ -158,6 +161,7 @@ int run_over_can(const Run& r) {
   static flexarm::CanArmNodes nodes(r.plant, r.sensors, rate, can.profile, r.setup.safety.hold_ticks,
                                     std::llround(can.heartbeat_timeout_s * rate), r.args.clock != "realtime", wire,
                                     r.log);
+  nodes.set_identity(r.id);
   const double timeout_s = r.setup.transport.peer_timeout_s;
   if (!nodes.handshake(timeout_s, flexarm::stop_signal_flag(), err))
     return fail(flexarm::stop_signalled() ? flexarm::kExitInterrupted : flexarm::kExitPeerLost, err);
@@ -189,7 +193,8 @@ int run_over_can(const Run& r) {
 
 int run_over_lcm(const Run& r) {
   static flexarm::LcmPlantNode node(r.plant, r.sensors, r.setup.cfg.scenario.rate_hz, r.args.clock != "realtime",
-                                    r.setup.safety.hold_ticks, r.bus, r.log);
+                                    r.setup.safety.hold_ticks, r.bus, r.log, r.id,
+                                    r.setup.safety.on_peer_restart == "resync");
   std::string err;
   if (!node.boot(err)) return fail(flexarm::kExitTransport, err);
   if (!r.downlink.wait_for_firmware(r.setup.transport.peer_timeout_s, flexarm::stop_signal_flag(), err))
@@ -205,6 +210,8 @@ int run_over_lcm(const Run& r) {
   nlohmann::json j = {{"samples_sent", st.samples_sent}, {"commands_received", st.commands_received},
                       {"commands_rejected", st.commands_rejected}, {"stale_ticks", st.stale_ticks},
                       {"max_command_age_ticks", st.max_command_age_ticks},
+                      {"foreign_messages", st.foreign_messages + r.downlink.foreign_messages()},
+                      {"peer_restarts", st.peer_restarts},
                       {"held_ticks", node.hold().held_ticks}, {"safe_ticks", node.hold().safe_ticks},
                       {"safe_entries", node.hold().safe_entries}, {"recoveries", node.hold().recoveries}};
   flexarm::add_percentiles(j, "rtt_us_", rtt.data(), rtt.size());
@@ -229,18 +236,20 @@ int main(int argc, char** argv) {
   flexarm::apply_realtime_setup(setup.transport.plant_rt, "flexarm plant");  // before LCM starts its receive thread
   static flexarm::LcmBus bus;
   if (!bus.open(setup.transport.lcm_url, err)) return fail(flexarm::kExitTransport, err);
-  static flexarm::DownlinkLogger downlink(bus, log);
+  const flexarm::RunIdentity id{args.run_id, flexarm::new_boot_epoch()};
+  static flexarm::DownlinkLogger downlink(bus, log, id);
   if (!downlink.boot(err)) return fail(flexarm::kExitTransport, err);
   flexarm::unblock_stop_signals();  // LCM's receive thread exists: signals now interrupt this one
   const bool over_can = setup.transport.kind == "can";
   // The plant runs no controller: its run info carries no gain hash (the firmware's does).
-  const flexarm::run_info_t info = flexarm::make_run_info(
+  flexarm::run_info_t info = flexarm::make_run_info(
       "plant clock=" + args.clock + " transport=" + setup.transport.kind +
           (over_can ? std::string(" profile=") + flexarm::can::to_string(setup.transport.can.profile) : "") +
           (args.no_disturbances ? " disturbances=off" : ""),
       setup.config_text, "", args.git_commit, flexarm::tool_versions_of("flexarm_plant_sil"));
+  flexarm::stamp(info, id);
   log.write(flexarm::kChannelRunInfo, info, flexarm::wall_time_us());  // the log begins with the run info
   if (!log.flush()) return fail(flexarm::kExitIo, log.error());
-  const Run run{args, setup, plant, sensors, state, log, bus, downlink};
+  const Run run{args, setup, plant, sensors, state, log, bus, downlink, id};
   return over_can ? run_over_can(run) : run_over_lcm(run);
 }

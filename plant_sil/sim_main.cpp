@@ -86,9 +86,9 @@ std::string configure(const Args& a, flexarm::PlantConfig& plant, flexarm::Contr
 // Runs n ticks into the log, stamped with simulated time; why it stopped early, if it did.
 Stopped simulate(flexarm::ClosedLoop& loop, const flexarm::ControllerParams& ctrl, const flexarm::ScenarioParams& sc,
                      long long n_ticks, bool quiet, flexarm::EventLogWriter& log) {
-  flexarm::sensor_sample_t m_sample;
-  flexarm::actuator_cmd_t m_cmd;
-  flexarm::ctrl_telemetry_batch_t m_tm;  // batched as the firmware does by default (full batches)
+  flexarm::sensor_sample_t m_sample{};  // identity 0: the in-process harness is no run of the SIL
+  flexarm::actuator_cmd_t m_cmd{};
+  flexarm::ctrl_telemetry_batch_t m_tm{};  // batched as the firmware does by default (full batches)
   m_tm.count = 0;
   flexarm::plant_truth_t m_truth;
   long long next_report = n_ticks / 10;

@@ -13,6 +13,7 @@ void read_safety_config(const toml::table& root, SafetyConfig& c, ConfigErrors& 
   c.hold_ticks = r.integer("hold_ticks", c.hold_ticks, 0, 1000);
   c.recover_ticks = r.integer("recover_ticks", c.recover_ticks, 1, 10000);
   c.freeze_ticks = r.integer("freeze_ticks", c.freeze_ticks, 2, 1000000);
+  c.on_peer_restart = r.choice("on_peer_restart", c.on_peer_restart, {"stop", "resync"});
   TableReader l(r.subtable("limits"), "safety.limits", errors);
   for (int g = 0; g < kSensorGroups; ++g) {
     double v[2] = {c.limits[g].max_abs, c.limits[g].max_step};

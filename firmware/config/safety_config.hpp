@@ -4,6 +4,7 @@
 // (LCM plant, CAN actuator nodes), which hold a missing command for the same hold_ticks.
 
 #include <cstdint>
+#include <string>
 
 #include "platform/config_reader.hpp"
 
@@ -41,6 +42,10 @@ struct SafetyConfig {
   std::int64_t recover_ticks = 10;
   // A channel bit-identical this many samples while it should move is frozen.
   std::int64_t freeze_ticks = 50;
+  // The peer came back with a new boot epoch (a restart): "stop" the run naming the cause, or
+  // "resync" (the flight software starts again from the new peer's first sample, through the
+  // safe state and a recovery; the actuators stay safe until its commands come).
+  std::string on_peer_restart = "stop";
   ChannelLimit limits[kSensorGroups] = {
       {100.0, 0.01},   // base_position_m
       {3.2, 0.01},     // base_attitude_rad

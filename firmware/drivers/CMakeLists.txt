@@ -1,5 +1,5 @@
 # The buses: LCM (messages of lcm_types/) and the arm's CAN bus (docs/can.md).
-add_library(flexarm_lcm_bus STATIC lcm/lcm_bus.cpp lcm/run_info.cpp)
+add_library(flexarm_lcm_bus STATIC lcm/lcm_bus.cpp lcm/run_info.cpp lcm/run_identity.cpp)
 target_include_directories(flexarm_lcm_bus PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
 target_link_libraries(flexarm_lcm_bus PUBLIC flexarm_control flexarm_lcm_types flexarm_platform)
 

@@ -40,6 +40,7 @@ class ControlLink {
     bool heard = false;         // the peer was heard since the last collect (liveness)
     std::int64_t tick = -1;     // kData: the tick to compute (-1: the sample's)
     bool new_sample = true;     // kData: sample() is new (false: the tick came without its sample)
+    bool peer_restarted = false;  // kData: the peer restarted (new boot epoch); sample() is its first
   };
 
   ControlLink() = default;

@@ -13,7 +13,8 @@ FlightExecutive::FlightExecutive(const ControllerParams& params, const AvscGain&
       link_(link),
       telemetry_(telemetry),
       modes_(safety.hold_ticks, safety.recover_ticks),
-      monitor_(safety, params.scenario.rate_hz) {}
+      monitor_(safety, params.scenario.rate_hz),
+      safety_(safety) {}
 
 void FlightExecutive::cycle(std::int64_t k, bool new_sample, std::int64_t ready_ns, double latency_us,
                             double period_us) {
@@ -63,6 +64,22 @@ void FlightExecutive::cycle(std::int64_t k, bool new_sample, std::int64_t ready_
                     link_.counts(stats_.cycles));
 }
 
+bool FlightExecutive::on_peer_restart(std::int64_t k) {
+  if (!resync_on_restart_) {
+    peer_restarted_ = true;
+    return false;
+  }
+  // Resynchronize: the controller starts again from the new peer's first sample, from the safe
+  // state through a recovery; nothing of the old peer's data is held.
+  state_ = ControllerState{};
+  monitor_ = SampleMonitor(safety_, controller_.params().scenario.rate_hz);
+  last_good_oldest_ = -1;
+  no_data_ticks_ = 0;
+  modes_.force_safe(k, ModeCause::kPeerRestart);
+  if (telemetry_ != nullptr && modes_.changed()) telemetry_->mode_event(modes_.last_change(), MonitorVerdict{});
+  return true;
+}
+
 void FlightExecutive::no_data_cycle() {
   ++stats_.cycles_without_sample;
   ++no_data_ticks_;
@@ -76,6 +93,7 @@ bool FlightExecutive::lockstep_tick(std::int64_t k, std::int64_t timeout_us) {
   const ControlLink::Collected c = link_.collect(k, monotonic_ns() + timeout_us * 1000, /*lockstep=*/true);
   last_status_ = c.status;
   if (c.status != ControlLink::Status::kData) return false;
+  if (c.peer_restarted && !on_peer_restart(c.tick >= 0 ? c.tick : link_.sample().tick)) return false;
   cycle(c.tick >= 0 ? c.tick : link_.sample().tick, c.new_sample, c.ready_ns, 0.0,
         last_ready_ns_ != 0 ? static_cast<double>(c.ready_ns - last_ready_ns_) * 1e-3 : 0.0);
   last_ready_ns_ = c.ready_ns;
@@ -92,6 +110,7 @@ ExecutiveExit FlightExecutive::run_lockstep(const ExecutiveOptions& opts) {
     if (stop_signalled()) return ExecutiveExit::kInterrupted;
     if (lockstep_tick(k, timeout_us)) continue;
     if (stop_signalled()) return ExecutiveExit::kInterrupted;
+    if (peer_restarted_) return ExecutiveExit::kPeerRestarted;
     switch (last_status_) {
       case ControlLink::Status::kStop: return ExecutiveExit::kStopped;
       case ControlLink::Status::kError: return ExecutiveExit::kBusError;
@@ -120,6 +139,8 @@ ExecutiveExit FlightExecutive::run_realtime(const ExecutiveOptions& opts) {
     if (monotonic_ns() - last_heard > timeout_ns) return ExecutiveExit::kPeerTimeout;
     if (c.status == ControlLink::Status::kData) {
       no_data_ticks_ = 0;
+      if (c.peer_restarted && !on_peer_restart(c.tick >= 0 ? c.tick : link_.sample().tick))
+        return ExecutiveExit::kPeerRestarted;
       cycle(c.tick >= 0 ? c.tick : link_.sample().tick, c.new_sample, c.ready_ns, rate_group.latency_us(),
             rate_group.period_us());
     } else {

@@ -38,7 +38,8 @@ struct ExecutiveStats : RateGroupStats {
 };
 
 // kInterrupted: SIGINT/SIGTERM (platform/signals.hpp), seen at a tick boundary.
-enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError, kInterrupted };
+// kPeerRestarted: the peer came back with a new boot epoch and the policy is to stop.
+enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError, kInterrupted, kPeerRestarted };
 
 class FlightExecutive {
  public:
@@ -58,6 +59,8 @@ class FlightExecutive {
   const MonitorStats& monitor_stats() const { return monitor_.stats(); }
   Mode mode() const { return modes_.mode(); }
   void set_policy(std::int64_t hold_ticks, std::int64_t recover_ticks) { modes_.set_policy(hold_ticks, recover_ticks); }
+  // A restarted peer: resynchronize (true) or stop (false, the default) ([safety] on_peer_restart).
+  void set_resync_on_restart(bool resync) { resync_on_restart_ = resync; }
   bool in_safe_state() const { return modes_.mode() == Mode::kSafe; }
   const ActuatorCommand& last_command() const { return cmd_; }
   // The controller's own command of the last cycle that ran it (before the blend of recovering).
@@ -71,6 +74,8 @@ class FlightExecutive {
   // Real time, a deadline without new data and no command (LCM: the plant's actuators hold):
   // the mode still follows the age of the data.
   void no_data_cycle();
+  // The peer restarted before tick k: false to stop, else the state is reset and safe.
+  bool on_peer_restart(std::int64_t k);
   ExecutiveExit run_lockstep(const ExecutiveOptions& opts);
   ExecutiveExit run_realtime(const ExecutiveOptions& opts);
 
@@ -80,6 +85,9 @@ class FlightExecutive {
   TelemetryLink* telemetry_;
   ModeManager modes_;
   SampleMonitor monitor_;
+  SafetyConfig safety_;
+  bool resync_on_restart_ = false;
+  bool peer_restarted_ = false;
   ExecutiveStats stats_;
   SensorSample last_good_;              // the newest plausible sample: what hold runs on
   std::int64_t last_good_oldest_ = -1;  // tick of its oldest part (-1: none yet)

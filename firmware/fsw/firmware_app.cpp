@@ -31,7 +31,7 @@ void usage(FILE* out) {
   std::fprintf(out,
                "usage: flexarm_firmware [--config FILE] [--clock lockstep|realtime] [--transport lcm|can] [--lcm-url URL]\n"
                "                        [--controller ntsmc|smc] [--switching fuzzy|sat|sgn] [--avsc on|off]\n"
-               "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N]\n"
+               "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N] [--run-id ID]\n"
                "                        [--inject-load US:EVERY]   (test hook: overload every EVERY-th cycle)\n");
 }
 
@@ -67,6 +67,7 @@ struct Boot {
   ControllerParams params;
   TransportConfig transport;
   SafetyConfig safety;
+  RunIdentity id;
   run_info_t info;
 };
 
@@ -95,6 +96,8 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
                              " " + controller_role(b.params),
                          doc.text(), hex16(compiled_avsc_design_hash()), a.git_commit,
                          tool_versions_of("flexarm_firmware"));
+  b.id = RunIdentity{a.run_id, new_boot_epoch()};
+  stamp(b.info, b.id);
   return "";
 }
 
@@ -135,6 +138,9 @@ int exit_code(ExecutiveExit why, const std::string& lost, const std::string& bus
     case ExecutiveExit::kInterrupted:
       return fail(kExitInterrupted, std::string("interrupted by ") + stop_signal_name() + " after tick " +
                                         std::to_string(last_tick) + "; last telemetry and stats written");
+    case ExecutiveExit::kPeerRestarted:
+      return fail(kExitPeerLost, "the plant restarted (a new boot epoch) after tick " + std::to_string(last_tick) +
+                                     ": stopping ([safety] on_peer_restart = \"stop\")");
   }
   return kExitTransport;
 }
@@ -148,7 +154,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   // The SIL's bus: faults injected into the flight computer's frames (rates 0: a pass-through).
   static can::FaultInjectingBus wire(*backend, cfg.faults, static_cast<std::uint64_t>(can::Node::kFc));
   wire.follow_sync(cfg.profile);
-  static TelemetryLink telemetry(lcm, b.transport.telemetry_batch);
+  static TelemetryLink telemetry(lcm, b.transport.telemetry_batch, b.id);
   static CanFlightComputer fc(b.params, compiled_avsc_gain(), wire, cfg.profile, &telemetry, b.safety);
   fc.boot();
   unblock_stop_signals();  // the LCM thread exists: signals now interrupt this one
@@ -187,11 +193,12 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
 }
 
 int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
-  static LcmLink link(lcm, b.params.scenario.rate_hz, b.transport.peer_timeout_s);
+  static LcmLink link(lcm, b.params.scenario.rate_hz, b.transport.peer_timeout_s, b.id);
   static LoadInjectingLink loaded(link, a.inject_load_us, a.inject_every);
   ControlLink& control = a.inject_every > 0 ? static_cast<ControlLink&>(loaded) : link;
-  static TelemetryLink telemetry(lcm, b.transport.telemetry_batch);
+  static TelemetryLink telemetry(lcm, b.transport.telemetry_batch, b.id);
   static FlightExecutive exec(b.params, compiled_avsc_gain(), control, &telemetry, b.safety);
+  exec.set_resync_on_restart(b.safety.on_peer_restart == "resync");
   std::string err;
   if (!link.boot(err)) return fail(kExitTransport, err);
   unblock_stop_signals();  // the LCM thread exists: signals now interrupt this one
@@ -215,7 +222,8 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"publish_failures", ls.publish_failures + telemetry.publish_failures()},
               {"cycles_without_sample", exec.stats().cycles_without_sample},
               {"superseded_samples", ls.superseded_samples}, {"last_tick", ls.last_tick},
-              {"future_samples", ls.future_samples}, {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())}});
+              {"future_samples", ls.future_samples}, {"foreign_messages", ls.foreign_messages},
+              {"peer_restarts", ls.peer_restarts}, {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())}});
     if (!write_json_file(a.stats, j, err)) return fail(kExitIo, err);
   }
   return exit_code(why,
@@ -243,6 +251,7 @@ int parse_firmware_args(int argc, char** argv, FirmwareArgs& a) {
             "US:EVERY, e.g. 1500:100");
   cl.integer("--cpu", &a.cpu, 0, 1023, "a CPU number");
   cl.text("--git-commit", &a.git_commit, "a value");
+  cl.integer("--run-id", &a.run_id, 0LL, 0x7fffffffffffffffLL, "a non-negative integer");
   return cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(kExitBadConfiguration, msg); });
 }
 

@@ -21,6 +21,20 @@ void LcmLink::on_sample(const char*, const std::uint8_t* data, std::uint32_t siz
     ++link->stats_.rejected_samples;  // wrong type, truncated or corrupted
     return;
   }
+  switch (link->peer_.check(link->m_sample_.run_id, link->m_sample_.epoch)) {
+    case PeerIdentity::Verdict::kPeer: break;
+    case PeerIdentity::Verdict::kRestarted:
+      ++link->stats_.peer_restarts;  // a new plant: its ticks start again, from this sample
+      link->restarted_ = true;
+      link->stats_.last_tick = -1;
+      link->current_new_ = false;
+      break;
+    case PeerIdentity::Verdict::kForeign:
+    case PeerIdentity::Verdict::kOwn:
+      ++link->stats_.foreign_messages;
+      ++link->stats_.rejected_samples;
+      return;
+  }
   from_lcm(link->m_sample_, link->incoming_);
   link->accept(link->incoming_);
 }
@@ -28,9 +42,14 @@ void LcmLink::on_sample(const char*, const std::uint8_t* data, std::uint32_t siz
 void LcmLink::on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
   auto* link = static_cast<LcmLink*>(self);
   run_control_t m{};
-  if (m.decode(data, 0, static_cast<int>(size)) == static_cast<int>(size) && m.command == run_control_t::CMD_STOP &&
-      m.seq >= 0)
-    link->stop_ = true;
+  if (m.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) return;
+  const PeerIdentity::Verdict v = link->peer_.check(m.run_id, m.epoch);
+  if (v == PeerIdentity::Verdict::kOwn) return;  // our heartbeat, looped back
+  if (v == PeerIdentity::Verdict::kForeign) {
+    ++link->stats_.foreign_messages;  // another run's STOP is never obeyed
+    return;
+  }
+  if (m.command == run_control_t::CMD_STOP && m.seq >= 0) link->stop_ = true;
 }
 
 void LcmLink::accept(const SensorSample& in) {
@@ -49,7 +68,8 @@ void LcmLink::accept(const SensorSample& in) {
 
 bool LcmLink::wait_for_plant(double timeout_s) {
   const std::int64_t deadline = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
-  run_control_t hb;
+  run_control_t hb{};
+  stamp(hb, peer_.self());
   hb.seq = 0;
   hb.command = run_control_t::CMD_HEARTBEAT;
   hb.tick = -1;
@@ -76,13 +96,19 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
     if (stop_) return Collected{Status::kStop, entry, false};
     if (!current_new_) return Collected{Status::kNoData, entry, false};
     current_new_ = false;
-    return Collected{Status::kData, entry, true};
+    Collected c{Status::kData, entry, true};
+    c.peer_restarted = restarted_;
+    restarted_ = false;
+    return c;
   }
   // Lockstep: a sample that arrived with the STOP is still computed (the plant waits for it).
   for (;;) {
     if (current_new_) {
       current_new_ = false;
-      return Collected{Status::kData, monotonic_ns(), true};
+      Collected c{Status::kData, monotonic_ns(), true};
+      c.peer_restarted = restarted_;
+      restarted_ = false;
+      return c;
     }
     if (stop_) return Collected{Status::kStop, 0, false};
     if (stop_signalled()) return Collected{Status::kNoData, 0, false};  // the executive sees the signal
@@ -94,6 +120,7 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
 
 void LcmLink::send(const ActuatorCommand& c) {
   to_lcm(c, m_cmd_);
+  stamp(m_cmd_, peer_.self());
   if (bus_.publish(kChannelCommand, m_cmd_))
     ++stats_.commands_sent;
   else

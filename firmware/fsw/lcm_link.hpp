@@ -12,6 +12,7 @@
 #include <string>
 
 #include "drivers/lcm/lcm_bus.hpp"
+#include "drivers/lcm/run_identity.hpp"
 #include "fsw/control_link.hpp"
 
 namespace flexarm {
@@ -20,6 +21,8 @@ struct LcmLinkStats {
   std::int64_t samples_received = 0;
   std::int64_t rejected_samples = 0;    // malformed, stale (duplicate, reordered), bad time, future
   std::int64_t future_samples = 0;      // of them: a tick further ahead than the peer timeout allows
+  std::int64_t foreign_messages = 0;    // samples or run control of another run (ignored)
+  std::int64_t peer_restarts = 0;       // the plant came back with a new boot epoch
   std::int64_t lost_samples = 0;        // gaps in the accepted ticks
   std::int64_t superseded_samples = 0;  // accepted, then replaced by a newer one before a cycle used it
   std::int64_t commands_sent = 0;
@@ -30,8 +33,9 @@ struct LcmLinkStats {
 class LcmLink final : public ControlLink {
  public:
   // peer_timeout_s: the plant cannot run further ahead unheard (ticks beyond are refused).
-  LcmLink(LcmBus& bus, double rate_hz, double peer_timeout_s = 2.0)
-      : bus_(bus), rate_hz_(rate_hz), max_gap_(static_cast<std::int64_t>(peer_timeout_s * rate_hz) + 1) {}
+  // id: this process's identity (run_identity.hpp).
+  LcmLink(LcmBus& bus, double rate_hz, double peer_timeout_s = 2.0, const RunIdentity& id = RunIdentity{})
+      : bus_(bus), rate_hz_(rate_hz), max_gap_(static_cast<std::int64_t>(peer_timeout_s * rate_hz) + 1), peer_(id) {}
   bool boot(std::string& err);  // subscribes; may allocate
   // Publishes heartbeats until the first sample arrives (or timeout_s passes).
   bool wait_for_plant(double timeout_s);
@@ -56,13 +60,15 @@ class LcmLink final : public ControlLink {
   LcmBus& bus_;
   double rate_hz_;
   std::int64_t max_gap_;
+  PeerIdentity peer_;
   LcmLinkStats stats_;
-  sensor_sample_t m_sample_;   // decode buffer of the receive handler
-  actuator_cmd_t m_cmd_;       // encode buffer of send()
+  sensor_sample_t m_sample_{};  // decode buffer of the receive handler
+  actuator_cmd_t m_cmd_{};      // encode buffer of send()
   SensorSample incoming_;
   SensorSample current_;       // the newest accepted sample
   bool current_new_ = false;
   bool stop_ = false;
+  bool restarted_ = false;  // the peer's new epoch, until a collect reports it
 };
 
 }  // namespace flexarm

@@ -21,6 +21,7 @@ const char* to_string(ModeCause c) {
     case ModeCause::kImplausible: return "implausible";
     case ModeCause::kLostNode: return "lost_node";
     case ModeCause::kBadOutput: return "bad_output";
+    case ModeCause::kPeerRestart: return "peer_restart";
   }
   return "?";
 }
@@ -70,6 +71,12 @@ Mode ModeManager::update(std::int64_t k, const DataAge& age, bool good, bool imp
   enter(k, Mode::kSafe, why);
   ++stats_.safe_ticks;
   return mode_;
+}
+
+void ModeManager::force_safe(std::int64_t k, ModeCause why) {
+  changed_ = false;
+  good_run_ = 0;
+  enter(k, Mode::kSafe, why);
 }
 
 void ModeManager::reject_output(std::int64_t k) {

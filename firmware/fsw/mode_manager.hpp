@@ -21,7 +21,9 @@ enum class Mode : std::uint8_t { kNormal, kHold, kSafe, kRecovering };
 const char* to_string(Mode m);
 
 // Why the mode changed (the mode event's cause).
-enum class ModeCause : std::uint8_t { kNone, kGoodData, kMissingData, kStaleData, kImplausible, kLostNode, kBadOutput };
+enum class ModeCause : std::uint8_t {
+  kNone, kGoodData, kMissingData, kStaleData, kImplausible, kLostNode, kBadOutput, kPeerRestart
+};
 const char* to_string(ModeCause c);
 
 struct ModeStats {
@@ -59,6 +61,8 @@ class ModeManager {
   Mode update(std::int64_t k, const DataAge& age, bool good, bool implausible);
   // The controller's command of this tick failed its check: safe from this tick on.
   void reject_output(std::int64_t k);
+  // The peer restarted: safe from tick k, a recovery needed.
+  void force_safe(std::int64_t k, ModeCause why);
   // Weight of the controller's command in this tick's (1 but in recovering).
   double blend() const {
     return mode_ == Mode::kRecovering ? static_cast<double>(good_run_) / static_cast<double>(recover_ticks_) : 1.0;

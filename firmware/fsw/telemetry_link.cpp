@@ -17,10 +17,13 @@ static_assert(static_cast<int>(Plausibility::kFrozen) == mode_event_t::PLAUS_FRO
                   static_cast<int>(Plausibility::kNonFinite) == mode_event_t::PLAUS_NON_FINITE,
               "Plausibility is numbered as mode_event_t's PLAUS_*");
 
-TelemetryLink::TelemetryLink(LcmBus& bus, int batch)
-    : bus_(bus), batch_(batch < 1 ? 1 : (batch > kMaxTelemetryBatch ? kMaxTelemetryBatch : batch)) {
+TelemetryLink::TelemetryLink(LcmBus& bus, int batch, const RunIdentity& id)
+    : bus_(bus), batch_(batch < 1 ? 1 : (batch > kMaxTelemetryBatch ? kMaxTelemetryBatch : batch)), id_(id) {
   m_tm_batch_.count = 0;
   m_timing_batch_.count = 0;
+  stamp(m_tm_batch_, id_);
+  stamp(m_timing_batch_, id_);
+  stamp(m_mode_, id_);
 }
 
 void TelemetryLink::add(const ControllerParams& params, const ControllerTelemetry& tm, const CycleTimes& times,

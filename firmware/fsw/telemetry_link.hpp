@@ -11,6 +11,7 @@
 #include "core/control/composite_controller.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/run_identity.hpp"
 #include "fsw/control_link.hpp"
 #include "fsw/mode_manager.hpp"
 #include "fsw/sample_monitor.hpp"
@@ -27,8 +28,8 @@ struct CycleTimes {
 
 class TelemetryLink {
  public:
-  // batch: cycles per message, clamped to 1..kMaxTelemetryBatch.
-  TelemetryLink(LcmBus& bus, int batch);
+  // batch: cycles per message, clamped to 1..kMaxTelemetryBatch; id: stamped on every message.
+  TelemetryLink(LcmBus& bus, int batch, const RunIdentity& id = RunIdentity{});
   // Adds the cycle's controller record and its timing record (the cycle's times, the rate
   // group's and the link's counters); publishes a full batch.
   void add(const ControllerParams& params, const ControllerTelemetry& tm, const CycleTimes& times,
@@ -42,6 +43,7 @@ class TelemetryLink {
  private:
   LcmBus& bus_;
   int batch_;
+  RunIdentity id_;
   std::int64_t publish_failures_ = 0;
   ctrl_telemetry_batch_t m_tm_batch_;
   timing_batch_t m_timing_batch_;

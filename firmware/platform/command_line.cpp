@@ -48,6 +48,19 @@ void CommandLine::integer(const std::string& flag, int* dst, int lo, int hi, con
                       flag + " needs " + what});
 }
 
+void CommandLine::integer(const std::string& flag, long long* dst, long long lo, long long hi, const std::string& what) {
+  options_.push_back({flag, true,
+                      [dst, lo, hi](const std::string& v) {
+                        char* end = nullptr;
+                        errno = 0;
+                        const long long x = std::strtoll(v.c_str(), &end, 10);
+                        if (v.empty() || *end != '\0' || errno != 0 || x < lo || x > hi) return false;
+                        *dst = x;
+                        return true;
+                      },
+                      flag + " needs " + what});
+}
+
 void CommandLine::toggle(const std::string& flag, bool* dst) {
   options_.push_back({flag, false, [dst](const std::string&) { return *dst = true, true; }, ""});
 }

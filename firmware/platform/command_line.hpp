@@ -23,6 +23,7 @@ class CommandLine {
   void number(const std::string& flag, double* dst, double lo, double hi, const std::string& what);
   // --flag INTEGER with lo <= INTEGER <= hi.
   void integer(const std::string& flag, int* dst, int lo, int hi, const std::string& what);
+  void integer(const std::string& flag, long long* dst, long long lo, long long hi, const std::string& what);
   // --flag alone sets *dst.
   void toggle(const std::string& flag, bool* dst);
   // --flag VALUE parsed by parse (false: "<flag> needs <what>").

@@ -280,12 +280,17 @@ def test_lockstep_transport_counts_every_message(sil: SilRun) -> None:
 
 # --- 2. bit identity with the in-process run ------------------------------------------------
 
+def without_identity(data: bytes) -> bytes:
+    """The payload with run_id and epoch (the 12 bytes after LCM's type hash) zeroed."""
+    return data[:8] + bytes(12) + data[20:]
+
+
 def digest_of(events: list[tuple[str, bytes]]) -> str:
     """log_digest as defined in the docstring of tools/flexarm_py/lcmlog.py, written anew."""
     sha = hashlib.sha256()
     for ch, data in events:
         if ch in (SAMPLE, COMMAND):
-            sha.update(ch.encode() + b"\0" + len(data).to_bytes(4, "big") + data)
+            sha.update(ch.encode() + b"\0" + len(data).to_bytes(4, "big") + without_identity(data))
     return sha.hexdigest()
 
 
@@ -320,6 +325,8 @@ def test_lockstep_messages_are_byte_identical_to_sim(sil: SilRun, sim: SilRun, l
         assert [t for t, _ in a] == list(range(TICKS_10S)), f"SIL {ch}: ticks are not 0..{TICKS_10S - 1} in order"
         assert [t for t, _ in b] == list(range(TICKS_10S)), f"sim {ch}: ticks are not 0..{TICKS_10S - 1} in order"
         for (tick, x), (_, y) in zip(a, b):
+            if ch != TRUTH:  # who sent it differs (the run's identity, the harness's none), not what
+                x, y = without_identity(x), without_identity(y)
             if x != y:
                 mx, my = typ.decode(x), typ.decode(y)
                 diff = [f for f in typ.__slots__ if getattr(mx, f) != getattr(my, f)]

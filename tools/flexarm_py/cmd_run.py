@@ -107,7 +107,9 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     from .run_options import law_argv
 
     commit = git_commit()
-    common = ["--clock", clock, "--transport", transport, "--git-commit", commit]
+    # The run's identity: messages of any other run (or sender) are counted and ignored.
+    run_id = int.from_bytes(os.urandom(8), "big") & 0x7FFF_FFFF_FFFF_FFFF or 1
+    common = ["--clock", clock, "--transport", transport, "--git-commit", commit, "--run-id", str(run_id)]
     if config:
         common += ["--config", str(config.resolve())]
     if peer_timeout:
@@ -150,7 +152,7 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     role = role_of(runlog, "firmware")
     metrics["configuration"] = {"mode": "sil", "transport": transport, "clock": clock,
                                 **law_configuration(runlog, role, duration, config, commit),
-                                "netns": netns or "private"}
+                                "netns": netns or "private", "run_id": run_id}
     if transport == "can":
         from .can_export import export_can_log, summary_line
         metrics["configuration"]["can_profile"] = role.get("profile", "")

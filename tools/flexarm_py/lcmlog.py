@@ -3,9 +3,10 @@ and the run's `log_digest`.
 
 log_digest = SHA-256 over the ordered sample and command messages: for each event on
 FLEXARM_SAMPLE or FLEXARM_COMMAND, in log order, the channel name, a NUL byte, the payload
-length as a 4-byte big-endian integer and the payload. Event timestamps and every other
-channel (truth, telemetry, timing) are left out, so a lockstep SIL run and the in-process
-run of the same configuration have the same digest.
+length as a 4-byte big-endian integer and the payload with its identity (run id and boot epoch,
+IDENTITY_BYTES after the type hash: who sent it, not what it computed) zeroed. Event timestamps
+and every other channel (truth, telemetry, timing) are left out, so two runs of one
+configuration, and a lockstep SIL run and the in-process run of it, have the same digest.
 
 can_digest (CAN runs): the same construction over the FLEXARM_CAN events from the first SYNC
 on (tick >= 0; the handshake before it depends on wall time): every frame the plant sent and
@@ -35,7 +36,16 @@ RUN_INFO = "FLEXARM_RUN_INFO"
 TIMING = "FLEXARM_TIMING"
 CAN = "FLEXARM_CAN"
 MODE = "FLEXARM_MODE"
+FOREIGN = "FLEXARM_FOREIGN"  # well-formed messages of another run, kept as evidence by the run's logger
 DIGEST_CHANNELS = (SAMPLE, COMMAND)
+IDENTITY_BYTES = slice(8, 20)  # run_id (int64) and epoch (int32) after LCM's 8-byte type hash
+
+
+def canonical(payload: bytes) -> bytes:
+    """The payload with its identity zeroed (what log_digest and replay compare)."""
+    if len(payload) < IDENTITY_BYTES.stop:
+        return payload
+    return payload[:IDENTITY_BYTES.start] + bytes(IDENTITY_BYTES.stop - IDENTITY_BYTES.start) + payload[IDENTITY_BYTES.stop:]
 
 
 def lcm_types(build_dir: Path) -> ModuleType:
@@ -101,7 +111,7 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
         ch = ev.channel
         out.counts[ch] = out.counts.get(ch, 0) + 1
         if ch in DIGEST_CHANNELS:
-            sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + ev.data)
+            sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + canonical(ev.data))
         elif ch == CAN and struct.unpack_from(">q", ev.data, 8)[0] >= 0:  # after the 8-byte type hash
             can_sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + ev.data)
         if ch in decoders:

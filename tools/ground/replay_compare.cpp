@@ -25,6 +25,13 @@ nlohmann::ordered_json json_double(double v) {
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
+// Equal payloads but for the identity (who sent it: the replay is not the flight computer).
+bool same_computation(const std::uint8_t* a, const std::uint8_t* b, std::size_t n) {
+  const std::size_t end = kIdentityOffset + kIdentityBytes;
+  if (n < end) return std::memcmp(a, b, n) == 0;
+  return std::memcmp(a, b, kIdentityOffset) == 0 && std::memcmp(a + end, b + end, n - end) == 0;
+}
+
 // The command as the actuator nodes decode it: pack_command, then the CommandAssembler.
 class CanCodec {
  public:
@@ -117,7 +124,7 @@ class Replayer {
       ++t_.compared_payloads;
       checked_[it->second] = true;
       const std::uint8_t* p = rec_.payload(it->second);
-      if (std::memcmp(p, encoded_.data(), rec_.size) == 0) continue;
+      if (same_computation(p, encoded_.data(), rec_.size)) continue;
       if (!differs && t_.first_mismatch < 0) record_first_diff(p);
       differs = true;
     }

@@ -21,8 +21,16 @@ constexpr const char* kChannelRunInfo = "FLEXARM_RUN_INFO";
 constexpr const char* kChannelTiming = "FLEXARM_TIMING";
 constexpr const char* kChannelRunControl = "FLEXARM_RUN_CONTROL";
 constexpr const char* kChannelMode = "FLEXARM_MODE";
+// Where the run's logger keeps well-formed messages of another run (never used, kept as evidence).
+constexpr const char* kChannelForeign = "FLEXARM_FOREIGN";
 // The LCM network of a run: multicast that never leaves the host (TTL 0).
 constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0";
+
+// Where the identity (run_identity.hpp) lies in every encoded message of the run: the first
+// fields after LCM's 8-byte type hash, run_id (8 bytes) and epoch (4). What compares what a run
+// computed (log_digest, replay) leaves these bytes out.
+constexpr int kIdentityOffset = 8;
+constexpr int kIdentityBytes = 12;
 
 // Control cycles per telemetry / timing batch message at most: the capacity of the arrays of
 // ctrl_telemetry_batch_t and timing_batch_t (lcm_types/), which stay the one source.

@@ -1,0 +1,216 @@
+"""Faults and hostile input, end to end (docs/sil.md, "Safety"): each sensor fault kind over
+LCM and over CAN (lockstep, so every count is exact and reproducible), what detects it and
+what mode follows, with the outcome bounded; and identity: a foreign process sending
+well-formed messages of every type during a run is counted and ignored, and two runs of one
+configuration keep one log_digest whatever their identities.
+
+Each run goes through `tools/flexarm run` in its own private network namespace."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
+BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
+LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
+FRONT_DOOR = REPO / "tools" / "flexarm"
+PLANT = BUILD_DIR / "plant_sil" / "flexarm_plant_sil"
+FIRMWARE = BUILD_DIR / "firmware" / "flexarm_firmware"
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(REPO / "tools"))
+from netns_probe import netns_problem  # noqa: E402
+from flexarm_py import network  # noqa: E402
+
+_NETNS_PROBLEM = netns_problem()
+pytestmark = pytest.mark.skipif(_NETNS_PROBLEM is not None, reason=f"no private network namespace: {_NETNS_PROBLEM}")
+
+HOLD, RECOVER, FREEZE = 10, 10, 50  # [safety] of config/paper.toml
+RATE = 1000.0
+FAULT_AT_S = 1.0
+
+
+@dataclass
+class Run:
+    dir: Path
+    metrics: dict[str, Any]
+    events: list[dict[str, int]]  # FLEXARM_MODE, in log order
+
+    def firmware_events(self) -> list[dict[str, int]]:
+        return [e for e in self.events if e["source"] == 0]
+
+
+def mode_events(log: Path) -> list[dict[str, int]]:
+    sys.path.insert(0, str(LCM_PY))
+    import lcm
+    from flexarm import mode_event_t
+    out = []
+    ev_log = lcm.EventLog(str(log), "r")
+    for ev in ev_log:
+        if ev.channel == "FLEXARM_MODE":
+            m = mode_event_t.decode(ev.data)
+            out.append({k: int(getattr(m, k)) for k in ("tick", "source", "from_mode", "to_mode", "cause",
+                                                         "plausibility", "channel")})
+    ev_log.close()
+    return out
+
+
+def run(out: Path, faults: str, *args: str) -> Run:
+    cfg = out.parent / f"{out.name}.toml"
+    cfg.write_text(faults)
+    r = subprocess.run([sys.executable, str(FRONT_DOOR), "run", "--out", str(out), "--no-report", "--config",
+                        str(cfg), *args], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, f"flexarm run {args} failed ({r.returncode}):\n{r.stderr[-3000:]}"
+    return Run(out, json.loads((out / "metrics.json").read_text()), mode_events(out / "run.lcmlog"))
+
+
+def sensor_fault(channel: str, kind: str, duration_s: float, value: float = 0.0) -> str:
+    return (f'[[faults.sensor]]\nchannel = "{channel}"\nkind = "{kind}"\nstart_s = {FAULT_AT_S}\n'
+            f"duration_s = {duration_s}\nvalue = {value}\n")
+
+
+MODE = {"normal": 0, "hold": 1, "safe": 2, "recovering": 3}
+JOINT2 = 7  # joint_angle[1] in the sample's channel order
+
+
+@pytest.fixture(scope="module", params=["lcm", "can"])
+def freeze(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Run:
+    """joint_angle[1] frozen for 0.5 s from t = 1 s, in a 3 s lockstep run."""
+    d = tmp_path_factory.mktemp(f"freeze_{request.param}")
+    return run(d / "run", sensor_fault("joint_angle[1]", "freeze", 0.5), "--transport", request.param,
+               "--duration", "3")
+
+
+def test_a_frozen_encoder_is_detected_held_then_safe_and_the_payload_is_kept(freeze: Run) -> None:
+    m = freeze.metrics
+    k0 = int(FAULT_AT_S * RATE)
+    assert m["faults"]["injected"]["freeze"] == 500, m["faults"]
+    # Detected freeze_ticks after it began, every sample of it after that (over CAN float32 too).
+    assert m["faults"]["detected"]["frozen"] == 500 - FREEZE, m["faults"]
+    fw = freeze.firmware_events()
+    assert [(e["from_mode"], e["to_mode"]) for e in fw] == [(0, 1), (1, 2), (2, 3), (3, 0)], fw
+    hold, safe, recovering, normal = (e["tick"] for e in fw)
+    assert hold == k0 + FREEZE and fw[0]["plausibility"] == 4 and fw[0]["channel"] == JOINT2, fw
+    assert safe == hold + HOLD, "the last good sample is held hold_ticks, then the safe state"
+    # The sensor moves again at k0 + 500: the first sample is a jump (refused), then good ones.
+    assert recovering == k0 + 500 + 1 and normal == recovering + RECOVER - 1, fw
+    assert m["modes"]["firmware"]["safe_entries"] == 1 and m["modes"]["firmware"]["recoveries"] == 1
+    assert m["modes"]["firmware"]["safe_ticks"] == recovering - safe
+    # The payload is never released: the squeeze is kept through the safe state.
+    assert m["grasp"]["fg_min_after_1s_N"] > 5.0, m["grasp"]
+    # The actuators saw every command arrive: they never held.
+    assert m["modes"]["plant"]["safe_entries"] == 0 and m["modes"]["plant"]["hold_ticks"] == 0
+
+
+@pytest.mark.parametrize("transport", ["lcm", "can"])
+def test_a_nan_burst_shorter_than_the_hold_is_held_through(tmp_path: Path, transport: str) -> None:
+    r = run(tmp_path / "run", sensor_fault("modal_rate[0]", "nan", 0.005), "--transport", transport,
+            "--duration", "2")
+    m = r.metrics
+    assert m["faults"]["injected"]["nan"] == 5
+    assert m["faults"]["detected"]["non_finite"] == 5, m["faults"]
+    assert m["modes"]["firmware"]["hold_ticks"] == 5 and m["modes"]["firmware"]["safe_entries"] == 0, m["modes"]
+    assert m["tracking"]["pos_max_after_1s_mm"] < 1.0, "held 5 ticks on the last good sample: tracking kept"
+
+
+@pytest.mark.parametrize("kind,channel,value,detection", [
+    ("stick", "joint_angle[0]", 7.0, "out_of_range"),  # beyond joint_angle_rad's 6.3
+    ("step", "base_pose[2]", 0.05, "jump"),           # beyond base_attitude_rad's 0.01 per tick
+    ("noise", "joint_rate[2]", 1.0, "jump"),          # sigma 1 rad/s against 0.2 per tick
+])
+def test_each_sensor_fault_kind_is_detected_as_what_it_is(tmp_path: Path, kind: str, channel: str, value: float,
+                                                          detection: str) -> None:
+    r = run(tmp_path / "run", sensor_fault(channel, kind, 0.2, value), "--duration", "2")
+    f = r.metrics["faults"]
+    assert f["injected"][kind] == 200, f
+    assert f["detected"][detection] >= 1, f
+    others = {k: v for k, v in f["detected"].items() if k != detection and v and k in ("non_finite", "out_of_range",
+                                                                                       "jump", "frozen")}
+    if kind != "noise":  # a burst also has in-range samples, and its end is a jump back
+        assert set(others) <= {"jump"}, f
+    assert r.firmware_events()[0]["from_mode"] == MODE["normal"]
+    assert r.firmware_events()[0]["plausibility"] > 0 and r.firmware_events()[0]["channel"] >= 0
+
+
+def test_a_slow_bias_drift_is_not_detected_and_the_report_says_so(tmp_path: Path) -> None:
+    """What the limits cannot see, shown: a drift of 0.01 rad/s (1e-5 rad per tick) passes."""
+    r = run(tmp_path / "run", sensor_fault("joint_angle[2]", "bias", 0.5, 0.01), "--duration", "2")
+    f = r.metrics["faults"]
+    assert f["injected"]["bias"] == 500
+    assert not any(f["detected"][k] for k in ("non_finite", "out_of_range", "jump", "frozen")), f
+    assert r.metrics["modes"]["firmware"]["safe_entries"] == 0
+
+
+FOREIGN = r'''
+import sys, time
+sys.path.insert(0, sys.argv[1])
+import lcm
+from flexarm import (sensor_sample_t, actuator_cmd_t, run_control_t, ctrl_telemetry_batch_t, timing_batch_t,
+                     mode_event_t)
+lc = lcm.LCM(sys.argv[2])
+seen = {"tick": -1}
+def on_sample(ch, data):
+    seen["tick"] = sensor_sample_t.decode(data).tick
+lc.subscribe("FLEXARM_SAMPLE", on_sample)
+end = time.monotonic() + 30
+while seen["tick"] < 200 and time.monotonic() < end:
+    lc.handle_timeout(10)
+sent = 0
+for i in range(300):
+    k = seen["tick"] + 1
+    s = sensor_sample_t(); s.run_id = 12345; s.epoch = 7; s.tick = k; s.t_s = k / 1000.0
+    c = actuator_cmd_t(); c.run_id = 12345; c.epoch = 7; c.tick = k; c.t_s = k / 1000.0; c.tau_Nm = [400.0] * 3
+    stop = run_control_t(); stop.run_id = 12345; stop.epoch = 7; stop.command = run_control_t.CMD_STOP; stop.tick = k
+    tm = ctrl_telemetry_batch_t(); tm.run_id = 12345; tm.epoch = 7; tm.count = 0
+    tb = timing_batch_t(); tb.run_id = 12345; tb.epoch = 7; tb.count = 0
+    me = mode_event_t(); me.run_id = 12345; me.epoch = 7; me.tick = k; me.to_mode = 2
+    for ch, m in (("FLEXARM_SAMPLE", s), ("FLEXARM_COMMAND", c), ("FLEXARM_RUN_CONTROL", stop),
+                  ("FLEXARM_TELEMETRY", tm), ("FLEXARM_TIMING", tb), ("FLEXARM_MODE", me)):
+        lc.publish(ch, m.encode()); sent += 1
+    lc.handle_timeout(2)
+print("SENT", sent)
+'''
+
+
+def test_a_foreign_sender_of_every_message_type_is_counted_and_ignored(tmp_path: Path) -> None:
+    """Another process in the run's namespace publishes well-formed messages of every type, of
+    another run (samples one tick ahead, commands of 400 N m, STOP, telemetry, mode events):
+    none is obeyed, all are counted, the run computes what a clean run computes."""
+    clean = run(tmp_path / "clean", "", "--duration", "2")
+    d = tmp_path / "attacked"
+    d.mkdir()
+    (d / "foreign.py").write_text(FOREIGN)
+    name = f"flexarm-foreign-{os.getpid()}"
+    up = subprocess.run([sys.executable, str(FRONT_DOOR), "netns", "up", name], capture_output=True, text=True)
+    assert up.returncode == 0, up.stderr
+    try:
+        foreign = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(d / "foreign.py"), str(LCM_PY),
+                                    network.LCM_URL], stdout=subprocess.PIPE, text=True)
+        run(d / "run", "", "--duration", "2", "--netns", name)
+        out, _ = foreign.communicate(timeout=60)
+    finally:
+        subprocess.run([sys.executable, str(FRONT_DOOR), "netns", "down", name], capture_output=True)
+    assert "SENT 1800" in out, out
+    m = json.loads((d / "run" / "metrics.json").read_text())
+    fw = json.loads((d / "run" / "firmware_stats.json").read_text())
+    pl = json.loads((d / "run" / "plant_stats.json").read_text())
+    assert fw["foreign_messages"] >= 600, fw  # its samples and STOPs
+    assert pl["foreign_messages"] >= 1200, pl  # its commands, telemetry, timing, run control and mode events
+    assert m["log_digest"] == clean.metrics["log_digest"], "nothing foreign reached what the run computed"
+    assert m["ticks"] == 2000
+
+
+def test_two_runs_of_one_configuration_have_one_digest_whatever_their_identity(tmp_path: Path) -> None:
+    a = run(tmp_path / "a", "", "--duration", "1")
+    b = run(tmp_path / "b", "", "--duration", "1")
+    assert a.metrics["configuration"]["run_id"] != b.metrics["configuration"]["run_id"]
+    assert a.metrics["log_digest"] == b.metrics["log_digest"]
