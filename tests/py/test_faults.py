@@ -114,12 +114,12 @@ def test_a_frozen_encoder_is_detected_held_then_safe_and_the_payload_is_kept(fre
 @pytest.mark.parametrize("transport", ["lcm", "can"])
 def test_a_nan_burst_shorter_than_the_hold_is_held_through(tmp_path: Path, transport: str) -> None:
     r = run(tmp_path / "run", sensor_fault("modal_rate[0]", "nan", 0.005), "--transport", transport,
-            "--duration", "2")
+            "--duration", "2.5")
     m = r.metrics
     assert m["faults"]["injected"]["nan"] == 5
     assert m["faults"]["detected"]["non_finite"] == 5, m["faults"]
     assert m["modes"]["firmware"]["hold_ticks"] == 5 and m["modes"]["firmware"]["safe_entries"] == 0, m["modes"]
-    assert m["tracking"]["pos_max_after_1s_mm"] < 1.0, "held 5 ticks on the last good sample: tracking kept"
+    assert m["tracking"]["pos_max_after_0p6s_mm"] < 1.0, "held 5 ticks on the last good sample: tracking kept"
 
 
 @pytest.mark.parametrize("kind,channel,value,detection", [
@@ -129,7 +129,7 @@ def test_a_nan_burst_shorter_than_the_hold_is_held_through(tmp_path: Path, trans
 ])
 def test_each_sensor_fault_kind_is_detected_as_what_it_is(tmp_path: Path, kind: str, channel: str, value: float,
                                                           detection: str) -> None:
-    r = run(tmp_path / "run", sensor_fault(channel, kind, 0.2, value), "--duration", "2")
+    r = run(tmp_path / "run", sensor_fault(channel, kind, 0.2, value), "--duration", "2.5")
     f = r.metrics["faults"]
     assert f["injected"][kind] == 200, f
     assert f["detected"][detection] >= 1, f
@@ -143,7 +143,7 @@ def test_each_sensor_fault_kind_is_detected_as_what_it_is(tmp_path: Path, kind: 
 
 def test_a_slow_bias_drift_is_not_detected_and_the_report_says_so(tmp_path: Path) -> None:
     """What the limits cannot see, shown: a drift of 0.01 rad/s (1e-5 rad per tick) passes."""
-    r = run(tmp_path / "run", sensor_fault("joint_angle[2]", "bias", 0.5, 0.01), "--duration", "2")
+    r = run(tmp_path / "run", sensor_fault("joint_angle[2]", "bias", 0.5, 0.01), "--duration", "2.5")
     f = r.metrics["faults"]
     assert f["injected"]["bias"] == 500
     assert not any(f["detected"][k] for k in ("non_finite", "out_of_range", "jump", "frozen")), f
@@ -185,7 +185,7 @@ def test_a_foreign_sender_of_every_message_type_is_counted_and_ignored(tmp_path:
     """Another process in the run's namespace publishes well-formed messages of every type, of
     another run (samples one tick ahead, commands of 400 N m, STOP, telemetry, mode events):
     none is obeyed, all are counted, the run computes what a clean run computes."""
-    clean = run(tmp_path / "clean", "", "--duration", "2")
+    clean = run(tmp_path / "clean", "", "--duration", "2.5")
     d = tmp_path / "attacked"
     d.mkdir()
     (d / "foreign.py").write_text(FOREIGN)
@@ -195,7 +195,7 @@ def test_a_foreign_sender_of_every_message_type_is_counted_and_ignored(tmp_path:
     try:
         foreign = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(d / "foreign.py"), str(LCM_PY),
                                     network.LCM_URL], stdout=subprocess.PIPE, text=True)
-        run(d / "run", "", "--duration", "2", "--netns", name)
+        run(d / "run", "", "--duration", "2.5", "--netns", name)
         out, _ = foreign.communicate(timeout=60)
     finally:
         subprocess.run([sys.executable, str(FRONT_DOOR), "netns", "down", name], capture_output=True)
@@ -206,11 +206,11 @@ def test_a_foreign_sender_of_every_message_type_is_counted_and_ignored(tmp_path:
     assert fw["foreign_messages"] >= 600, fw  # its samples and STOPs
     assert pl["foreign_messages"] >= 1200, pl  # its commands, telemetry, timing, run control and mode events
     assert m["log_digest"] == clean.metrics["log_digest"], "nothing foreign reached what the run computed"
-    assert m["ticks"] == 2000
+    assert m["ticks"] == 2500
 
 
 def test_two_runs_of_one_configuration_have_one_digest_whatever_their_identity(tmp_path: Path) -> None:
-    a = run(tmp_path / "a", "", "--duration", "1")
-    b = run(tmp_path / "b", "", "--duration", "1")
+    a = run(tmp_path / "a", "", "--duration", "2.5")
+    b = run(tmp_path / "b", "", "--duration", "2.5")
     assert a.metrics["configuration"]["run_id"] != b.metrics["configuration"]["run_id"]
     assert a.metrics["log_digest"] == b.metrics["log_digest"]
