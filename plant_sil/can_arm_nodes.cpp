@@ -288,6 +288,9 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
       send_stop(n_ticks);
       return 0;
     }
+    // A stall before the answer of SYNC j: the flight computer waits (lockstep) or holds;
+    // the wait for the next SYNC starts when we are back.
+    if (faults_ != nullptr && faults_->at_tick(j) > 0) last_sync_ns = monotonic_ns();
     answer(state, j);
     if (idle != nullptr) idle(user);
     if (j % 100 == 0 && !log_.flush()) {  // a killed run leaves a readable log

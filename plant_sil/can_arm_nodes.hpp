@@ -37,6 +37,7 @@
 #include "actuator_hold.hpp"
 #include "config/transport_config.hpp"
 #include "event_log.hpp"
+#include "platform/process_fault.hpp"
 #include "plant.hpp"
 #include "sensors.hpp"
 
@@ -115,6 +116,8 @@ class CanArmNodes {
   const can::E2eRx& e2e_other() const { return rx_other_; }
   std::int64_t send_failures() const { return send_failures_; }
   void send_stop(std::int64_t tick);
+  // [[faults.process]] of the plant, checked before each SYNC's answer (init time; nullptr: none).
+  void set_process_faults(ProcessFaultInjector* faults) { faults_ = faults; }
 
  private:
   void handle(const can::CanFrame& f, bool& got_sync, std::int64_t& sync_tick);
@@ -149,6 +152,7 @@ class CanArmNodes {
   sensor_sample_t m_sample_;
   actuator_cmd_t m_cmd_;
   plant_truth_t m_truth_;
+  ProcessFaultInjector* faults_ = nullptr;
 };
 
 }  // namespace flexarm

@@ -96,10 +96,16 @@ int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeo
 int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
                       const volatile std::sig_atomic_t& stop, bool quiet, std::string& msg) {
   reserve_round_trips(stats_.rtt_us, static_cast<std::size_t>(n_ticks));
-  const std::int64_t t_start = monotonic_ns() + period_ns_;
+  std::int64_t t_start = monotonic_ns() + period_ns_;
   last_cmd_ns_ = monotonic_ns();
   std::int64_t next_report = n_ticks / 10;
   for (std::int64_t k = 0; k < n_ticks; ++k) {
+    if (faults_ != nullptr) {
+      if (const std::int64_t stopped = faults_->at_tick(k)) {  // a stall: the simulated world stopped with us
+        t_start += stopped;
+        last_cmd_ns_ += stopped;
+      }
+    }
     if (stop) return (msg = "interrupted at tick " + std::to_string(k)), kExitInterrupted;
     if (!lockstep_) sleep_until_ns(t_start + k * period_ns_, &stop);
     std::int64_t t_pub = 0;

@@ -24,6 +24,7 @@
 #include "actuator_hold.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
 #include "event_log.hpp"
+#include "platform/process_fault.hpp"
 #include "plant.hpp"
 #include "sensors.hpp"
 
@@ -53,6 +54,8 @@ class LcmPlantNode {
   void send_stop(std::int64_t tick);
   const LcmPlantStats& stats() const { return stats_; }
   const ActuatorHoldStats& hold() const { return hold_.stats(); }
+  // [[faults.process]] of the plant, checked at every tick boundary (init time; nullptr: none).
+  void set_process_faults(ProcessFaultInjector* faults) { faults_ = faults; }
 
  private:
   static void on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self);
@@ -77,6 +80,7 @@ class LcmPlantNode {
   std::int64_t latest_tick_ = -1;
   std::int64_t last_cmd_ns_ = 0;     // lockstep: when the last command arrived
   ActuatorHold hold_;
+  ProcessFaultInjector* faults_ = nullptr;
 };
 
 }  // namespace flexarm

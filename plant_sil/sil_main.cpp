@@ -14,6 +14,7 @@
 
 #include "can_arm_nodes.hpp"
 #include "config/can_backend.hpp"
+#include "config/process_fault_config.hpp"
 #include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
 #include "downlink_logger.hpp"
@@ -75,8 +76,11 @@ struct Setup {
   flexarm::PlantConfig cfg;
   flexarm::TransportConfig transport;
   flexarm::SafetyConfig safety;
+  flexarm::ProcessFaultPlan faults;  // [[faults.process]] with target "plant"
   std::string config_text;
 };
+
+flexarm::ProcessFaultInjector g_faults;  // armed at boot; checked at every tick boundary
 
 // The configuration with the command line's overrides; "" when valid, else why not.
 std::string configure(const Args& a, Setup& s) {
@@ -87,6 +91,7 @@ std::string configure(const Args& a, Setup& s) {
   flexarm::read_plant_config(doc.root(), s.cfg, errors);
   flexarm::read_transport_config(doc.root(), s.transport, errors);
   flexarm::read_safety_config(doc.root(), s.safety, errors);
+  flexarm::read_process_faults(doc.root(), s.cfg.scenario.rate_hz, "plant", s.faults, errors);
   if (!a.transport.empty()) s.transport.kind = a.transport;
   if (s.transport.kind == "can") flexarm::check_can_rate(s.transport.can, s.cfg.scenario.rate_hz, errors);
   flexarm::set_outage_ticks(s.transport.can, s.cfg.scenario.rate_hz);
@@ -118,6 +123,8 @@ int finish(const Run& r, int code, const std::string& msg, nlohmann::json stats,
   nlohmann::json& injected = stats["faults_injected"] = nlohmann::json::object();  // [faults] sensor, samples altered
   for (int k = 0; k < flexarm::kSensorFaultKinds; ++k)
     if (r.sensors.injected()[k] > 0) injected[flexarm::kSensorFaultKindNames[k]] = r.sensors.injected()[k];
+  stats["process_faults"] = {{"stalls", g_faults.stalls()}, {"stalled_s", g_faults.stalled_s()},
+                             {"last_stall_tick", g_faults.last_stall_tick()}};  // [[faults.process]] (a kill leaves none)
   r.downlink.collect_tail(100);  // the firmware's last telemetry batches
   const bool log_ok = r.log.close();
   std::string why = msg;
@@ -158,6 +165,7 @@ int run_over_can(const Run& r) {
   static flexarm::CanArmNodes nodes(r.plant, r.sensors, rate, can.profile, r.setup.safety.hold_ticks,
                                     std::llround(can.heartbeat_timeout_s * rate), r.args.clock != "realtime", wire,
                                     r.log);
+  nodes.set_process_faults(&g_faults);
   const double timeout_s = r.setup.transport.peer_timeout_s;
   if (!nodes.handshake(timeout_s, flexarm::stop_signal_flag(), err))
     return fail(flexarm::stop_signalled() ? flexarm::kExitInterrupted : flexarm::kExitPeerLost, err);
@@ -190,6 +198,7 @@ int run_over_can(const Run& r) {
 int run_over_lcm(const Run& r) {
   static flexarm::LcmPlantNode node(r.plant, r.sensors, r.setup.cfg.scenario.rate_hz, r.args.clock != "realtime",
                                     r.setup.safety.hold_ticks, r.bus, r.log);
+  node.set_process_faults(&g_faults);
   std::string err;
   if (!node.boot(err)) return fail(flexarm::kExitTransport, err);
   if (!r.downlink.wait_for_firmware(r.setup.transport.peer_timeout_s, flexarm::stop_signal_flag(), err))
@@ -219,6 +228,7 @@ int main(int argc, char** argv) {
   static Setup setup;
   flexarm::install_stop_signal_handlers();  // before any thread starts (blocked until the waits)
   if (const std::string why = configure(args, setup); !why.empty()) return fail(flexarm::kExitBadConfiguration, why);
+  g_faults.arm(setup.faults, "plant");
   flexarm::PlantState state;
   std::string err;
   if (!flexarm::make_initial_state(setup.cfg, state, err)) return fail(flexarm::kExitBadConfiguration, err);

@@ -10,6 +10,7 @@ ExecutiveExit CanFlightComputer::run(const CanFcOptions& opts) {
   e.first_tick = link_.start_tick() < 0 ? 0 : link_.start_tick();
   e.first_deadline_periods = 1.0;  // SYNC 0 one period after START
   e.collect_periods = opts.collect_phase;
+  e.faults = opts.faults;
   return exec_.run(e);
 }
 

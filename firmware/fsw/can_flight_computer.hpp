@@ -17,6 +17,7 @@ struct CanFcOptions {
   std::int64_t hold_ticks = SafetyConfig{}.hold_ticks;        // [safety] (mode_manager.hpp)
   std::int64_t recover_ticks = SafetyConfig{}.recover_ticks;
   std::int64_t heartbeat_timeout_ticks = 350;
+  ProcessFaultInjector* faults = nullptr;      // [[faults.process]] of the firmware, or nullptr
 };
 
 // Every counter of the flight computer, as its stats file and the tests see them.

@@ -89,6 +89,7 @@ ExecutiveExit FlightExecutive::run(const ExecutiveOptions& opts) {
 ExecutiveExit FlightExecutive::run_lockstep(const ExecutiveOptions& opts) {
   const std::int64_t timeout_us = static_cast<std::int64_t>(opts.peer_timeout_s * 1e6);
   for (std::int64_t k = opts.first_tick;; ++k) {
+    if (opts.faults != nullptr) opts.faults->at_tick(k);  // a stall: the peer waits for this tick
     if (stop_signalled()) return ExecutiveExit::kInterrupted;
     if (lockstep_tick(k, timeout_us)) continue;
     if (stop_signalled()) return ExecutiveExit::kInterrupted;
@@ -110,6 +111,9 @@ ExecutiveExit FlightExecutive::run_realtime(const ExecutiveOptions& opts) {
   rate_group.start(last_heard + static_cast<std::int64_t>(opts.first_deadline_periods * period), opts.first_tick);
   for (;;) {
     rate_group.wait();
+    // A stall: this cycle runs late (a deadline miss, the missed deadlines skipped); the peer
+    // was not the one away, so it gets a fresh timeout.
+    if (opts.faults != nullptr && opts.faults->at_tick(rate_group.cycle()) > 0) last_heard = monotonic_ns();
     if (stop_signalled()) return ExecutiveExit::kInterrupted;
     link_.begin_tick(rate_group.cycle(), in_safe_state());
     const ControlLink::Collected c = link_.collect(rate_group.cycle(), rate_group.deadline_ns() + collect_ns, false);

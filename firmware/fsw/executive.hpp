@@ -17,6 +17,7 @@
 #include "fsw/mode_manager.hpp"
 #include "fsw/sample_monitor.hpp"
 #include "fsw/telemetry_link.hpp"
+#include "platform/process_fault.hpp"
 #include "platform/rate_group.hpp"
 
 namespace flexarm {
@@ -29,6 +30,9 @@ struct ExecutiveOptions {
   // collection window, in periods after its deadline.
   double first_deadline_periods = 1.0;
   double collect_periods = 0.0;
+  // [[faults.process]] of the firmware (platform/process_fault.hpp): checked at every tick
+  // boundary, before the tick's work; nullptr: none.
+  ProcessFaultInjector* faults = nullptr;
 };
 
 struct ExecutiveStats : RateGroupStats {

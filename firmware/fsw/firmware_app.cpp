@@ -5,6 +5,7 @@
 
 #include "config/can_backend.hpp"
 #include "config/controller_config.hpp"
+#include "config/process_fault_config.hpp"
 #include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
 #include "drivers/can/can_link_json.hpp"
@@ -67,8 +68,17 @@ struct Boot {
   ControllerParams params;
   TransportConfig transport;
   SafetyConfig safety;
+  ProcessFaultPlan faults;  // [[faults.process]] with target "firmware"
   run_info_t info;
 };
+
+ProcessFaultInjector g_faults;  // armed at boot; checked by the executive at every tick boundary
+
+// The process faults this firmware injected (metrics.json faults.injected; a kill leaves none).
+nlohmann::json process_faults_json() {
+  return {{"stalls", g_faults.stalls()}, {"stalled_s", g_faults.stalled_s()},
+          {"last_stall_tick", g_faults.last_stall_tick()}};
+}
 
 // The configuration and the command line's overrides; "" when valid, else why not.
 std::string configure(const FirmwareArgs& a, Boot& b) {
@@ -79,6 +89,7 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
   read_controller_config(doc.root(), b.params, errors);
   read_transport_config(doc.root(), b.transport, errors);
   read_safety_config(doc.root(), b.safety, errors);
+  read_process_faults(doc.root(), b.params.scenario.rate_hz, "firmware", b.faults, errors);
   if (!a.transport.empty()) b.transport.kind = a.transport;
   if (b.transport.kind == "can") check_can_rate(b.transport.can, b.params.scenario.rate_hz, errors);
   set_outage_ticks(b.transport.can, b.params.scenario.rate_hz);
@@ -165,6 +176,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   opts.hold_ticks = b.safety.hold_ticks;
   opts.recover_ticks = b.safety.recover_ticks;
   opts.heartbeat_timeout_ticks = static_cast<std::int64_t>(cfg.heartbeat_timeout_s * b.params.scenario.rate_hz);
+  opts.faults = &g_faults;
   const ExecutiveExit why = fc.run(opts);
   telemetry.flush();
   const CanFcStats st = fc.stats();
@@ -177,6 +189,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"commands_sent", st.commands_sent}, {"send_failures", st.send_failures},
               {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received}});
     j["safety"] = safety_json(st, st.monitor);
+    j["process_faults"] = process_faults_json();
     add_can_link_json(j, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
     if (!write_json_file(a.stats, j, err)) return fail(kExitIo, err);
   }
@@ -205,6 +218,7 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   opts.realtime = a.clock == "realtime";
   opts.peer_timeout_s = b.transport.peer_timeout_s;
   opts.first_deadline_periods = b.transport.firmware_phase;
+  opts.faults = &g_faults;
   const ExecutiveExit why = exec.run(opts);
   telemetry.flush();
   const LcmLinkStats& ls = link.stats();
@@ -215,7 +229,8 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"publish_failures", ls.publish_failures + telemetry.publish_failures()},
               {"cycles_without_sample", exec.stats().cycles_without_sample},
               {"superseded_samples", ls.superseded_samples}, {"last_tick", ls.last_tick},
-              {"future_samples", ls.future_samples}, {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())}});
+              {"future_samples", ls.future_samples}, {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())},
+              {"process_faults", process_faults_json()}});
     if (!write_json_file(a.stats, j, err)) return fail(kExitIo, err);
   }
   return exit_code(why,
@@ -251,6 +266,7 @@ int run_firmware(const FirmwareArgs& args) {
   static Boot boot;  // run info and parameters: static storage, set up once
   const std::string why = configure(args, boot);
   if (!why.empty()) return fail(kExitBadConfiguration, why);
+  g_faults.arm(boot.faults, "firmware");
   apply_realtime_setup(boot.transport.firmware_rt, "flexarm firmware");  // before LCM starts its receive thread
   static LcmBus lcm;  // 64 KiB encode buffer: static storage, not the stack
   std::string err;

@@ -1,11 +1,12 @@
 # Services every process shares and no control law knows: clock, rate group, real-time
 # setup, command line, the TOML reader, the JSON writer,
-# the exit codes and the stop signals.
+# the exit codes, the stop signals and the process faults.
 add_library(flexarm_platform STATIC
   clock.cpp
   command_line.cpp
   config_reader.cpp
   json_file.cpp
+  process_fault.cpp
   rate_group.cpp
   signals.cpp)
 target_include_directories(flexarm_platform PUBLIC "${PROJECT_SOURCE_DIR}/firmware")

@@ -4,12 +4,17 @@
 
 #include <toml++/toml.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 #include <cstdio>
 #include <string>
 #include <vector>
 
 #include "platform/command_line.hpp"
 #include "config/controller_config.hpp"
+#include "config/process_fault_config.hpp"
 #include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
 #include "plant_config.hpp"
@@ -155,6 +160,99 @@ TEST(Config, SafetyHoldTicksHasOneValue) {
   SafetyConfig g;
   const ConfigErrors h = read("[safety.limits]\njoint_angle_rad = [6.3]\n", g);
   EXPECT_NE(h.joined().find("safety.limits.joint_angle_rad"), std::string::npos) << h.joined();
+}
+
+// [[faults.process]]: each process keeps its own entries; every entry is checked by both.
+TEST(Config, ProcessFaultsAreReadPerTargetAndValidated) {
+  auto read = [](const std::string& text, const char* target, ProcessFaultPlan& plan) {
+    ConfigErrors errors;
+    ConfigDocument doc;
+    EXPECT_TRUE(doc.load_string(text, errors));
+    read_process_faults(doc.root(), 1000.0, target, plan, errors);
+    return errors;
+  };
+  const std::string two =
+      "[[faults.process]]\ntarget = \"firmware\"\nkind = \"stall\"\nat_s = 1.2345\nduration_s = 0.3\n"
+      "[[faults.process]]\ntarget = \"plant\"\nkind = \"kill\"\nat_s = 2\n";
+  ProcessFaultPlan fw, pl;
+  EXPECT_TRUE(read(two, "firmware", fw).ok());
+  ASSERT_EQ(fw.n, 1);
+  EXPECT_EQ(fw.faults[0].kind, ProcessFaultKind::kStall);
+  EXPECT_EQ(fw.faults[0].tick, 1235);  // the tick boundary of at_s
+  EXPECT_DOUBLE_EQ(fw.faults[0].duration_s, 0.3);
+  EXPECT_TRUE(read(two, "plant", pl).ok());
+  ASSERT_EQ(pl.n, 1);
+  EXPECT_EQ(pl.faults[0].kind, ProcessFaultKind::kKill);
+  EXPECT_EQ(pl.faults[0].tick, 2000);
+  // The plant's reader knows the table too (and still refuses what it does not know).
+  PlantConfig cfg;
+  ConfigErrors e0;
+  EXPECT_TRUE(load(two, cfg, e0)) << e0.joined();
+  ConfigErrors e1;
+  EXPECT_FALSE(load("[faults]\nproces = 1\n", cfg, e1));
+  EXPECT_NE(e1.joined().find("faults.proces: unknown key"), std::string::npos) << e1.joined();
+  struct Case {
+    const char* toml;
+    const char* expect;
+  } cases[] = {
+      {"[[faults.process]]\ntarget = \"gripper\"\nkind = \"kill\"\nat_s = 1\n", "faults.process[0].target: 'gripper'"},
+      {"[[faults.process]]\ntarget = \"plant\"\nkind = \"hang\"\nat_s = 1\n", "faults.process[0].kind: 'hang'"},
+      {"[[faults.process]]\ntarget = \"plant\"\nkind = \"kill\"\nat_s = -1\n", "faults.process[0].at_s: value -1 out of range"},
+      {"[[faults.process]]\ntarget = \"plant\"\nkind = \"stall\"\nat_s = 1\nduration_s = -0.5\n",
+       "faults.process[0].duration_s: value -0.5 out of range"},
+      {"[[faults.process]]\ntarget = \"plant\"\nkind = \"stall\"\nat_s = 1\n", "faults.process[0].duration_s: required"},
+      {"[[faults.process]]\ntarget = \"plant\"\nkind = \"kill\"\nat_s = 1\nduration_s = 1\n",
+       "faults.process[0].duration_s: only for a stall"},
+      {"[[faults.process]]\ntarget = \"plant\"\nkind = \"kill\"\n", "faults.process[0].at_s: required"},
+      {"[[faults.process]]\ntarget = \"plant\"\nkind = \"kill\"\nat_s = 1\nsignal = 9\n",
+       "faults.process[0].signal: unknown key"},
+      {"[faults]\nprocess = 1\n", "faults.process: expected an array of tables"},
+  };
+  for (const Case& c : cases)
+    for (const char* target : {"firmware", "plant"}) {
+      ProcessFaultPlan plan;
+      const ConfigErrors e = read(c.toml, target, plan);
+      EXPECT_NE(e.joined().find(c.expect), std::string::npos) << "got:\n" << e.joined() << "for:\n" << c.toml;
+    }
+}
+
+// The injector is one comparison until a fault is due; a plan is fired in tick order.
+TEST(ProcessFaults, NothingFiresBeforeItsTick) {
+  ProcessFaultPlan plan;
+  plan.n = 1;
+  plan.faults[0].kind = ProcessFaultKind::kKill;
+  plan.faults[0].tick = 1000000;
+  ProcessFaultInjector inj;
+  inj.arm(plan, "test");
+  for (std::int64_t k = 0; k < 1000; ++k) EXPECT_EQ(inj.at_tick(k), 0);
+  EXPECT_EQ(inj.stalls(), 0);
+}
+
+// A stall stops the process at its tick until SIGCONT (the supervisor's part, here the test's),
+// then at_tick returns the time stopped; a kill ends it by SIGKILL at its tick.
+TEST(ProcessFaults, AStallStopsAtItsTickUntilContinuedAndAKillKills) {
+  ProcessFaultPlan plan;
+  plan.n = 2;
+  plan.faults[0] = ProcessFault{ProcessFaultKind::kKill, 20, 0.02, 0.0};
+  plan.faults[1] = ProcessFault{ProcessFaultKind::kStall, 10, 0.01, 0.05};  // sorted by arm()
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ProcessFaultInjector inj;
+    inj.arm(plan, "test");
+    for (std::int64_t k = 0; k < 20; ++k)
+      if (inj.at_tick(k) > 0 && (k != 10 || inj.stalls() != 1 || inj.last_stall_tick() != 10)) _exit(3);
+    inj.at_tick(20);  // the kill
+    _exit(4);
+  }
+  int st = 0;
+  ASSERT_EQ(waitpid(pid, &st, WUNTRACED), pid);
+  ASSERT_TRUE(WIFSTOPPED(st)) << st;
+  usleep(50000);
+  kill(pid, SIGCONT);
+  ASSERT_EQ(waitpid(pid, &st, 0), pid);
+  ASSERT_TRUE(WIFSIGNALED(st)) << (WIFEXITED(st) ? WEXITSTATUS(st) : -1);
+  EXPECT_EQ(WTERMSIG(st), SIGKILL);
 }
 
 }  // namespace

@@ -125,7 +125,9 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
         firmware += ["--cpu", "1"]
     wall_limit = 60.0 + (3.0 if clock == "lockstep" else 1.5) * duration
     spec = out / "sil_spec.json"
-    write_json_atomic(spec, {"plant": plant, "firmware": firmware, "wall_limit_s": wall_limit})
+    faults, config_timeout = process_faults_of(config)
+    write_json_atomic(spec, {"plant": plant, "firmware": firmware, "wall_limit_s": wall_limit,
+                             "process_faults": faults, "peer_timeout_s": peer_timeout or config_timeout})
     result = out / "supervisor.json"
     from .sil import RESULT_RESERVE
     write_atomic(result, "{}".ljust(RESULT_RESERVE - 1) + "\n")  # reserves the blocks of the outcome
@@ -137,6 +139,8 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     rc = _run_forwarding_signals(cmd, env)
     outcome = json.loads(result.read_text()) if result.is_file() else {}
     status.set_exit_codes(outcome.get("exit_codes", {}))
+    if faults:
+        status.set_process_faults(outcome.get("process_faults", []))
     if rc != 0:
         why = outcome.get("reason", f"the supervisor exited with code {rc}")
         code = rc if rc in exit_codes.CODES.values() else exit_codes.TOOL_ERROR
@@ -159,6 +163,24 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
             log(summary_line(exported))
     write_json_atomic(out / "metrics.json", metrics)
     return metrics
+
+
+def process_faults_of(config: Optional[Path]) -> tuple[list[dict[str, Any]], float]:
+    """The configuration's [[faults.process]] entries and its [transport] peer_timeout_s, for the
+    supervisor (the processes validate both: a bad entry stops them before the run)."""
+    import tomllib
+
+    if config is None:
+        return [], 2.0
+    try:
+        doc = tomllib.loads(config.read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return [], 2.0  # the processes report it, naming the file
+    entries = doc.get("faults", {}).get("process", [])
+    faults = [{k: e[k] for k in ("target", "kind", "at_s", "duration_s") if k in e}
+              for e in entries if isinstance(e, dict)] if isinstance(entries, list) else []
+    timeout = doc.get("transport", {}).get("peer_timeout_s", 2.0)
+    return faults, float(timeout) if isinstance(timeout, (int, float)) else 2.0
 
 
 def _run_forwarding_signals(cmd: list[str], env: dict[str, str]) -> int:

@@ -185,6 +185,9 @@ def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[
                                                        "lost_node_ticks", "bad_outputs", "mode_changes")})
     plant = {k: int(pl.get("held_ticks" if k == "hold_ticks" else k, 0)) for k in _MODE_KEYS}
     injected = {k: int(v) for k, v in pl.get("faults_injected", {}).items()}
+    for side, name in ((fw, "firmware"), (pl, "plant")):  # [[faults.process]]: the stalls each process took
+        if int(side.get("process_faults", {}).get("stalls", 0)) > 0:
+            injected[f"stall_{name}"] = int(side["process_faults"]["stalls"])
     for side in (fw, pl):  # the CAN senders' frame faults
         for k, v in side.get("injected", {}).items():
             if k not in ("pass", "exempt"):

@@ -112,6 +112,11 @@ class RunStatus:
         self.doc["exit_codes"] = dict(codes)
         self._write()
 
+    def set_process_faults(self, seen: list[dict[str, Any]]) -> None:
+        """The injected process faults the supervisor saw ([[faults.process]]: stalls, kills)."""
+        self.doc["process_faults"] = list(seen)
+        self._write()
+
     def finish(self, status: str, reason: str, exit_code: int) -> None:
         self.doc.update(status=status, reason=reason, exit_code=exit_code, finished_utc=utc_now())
         self._write()

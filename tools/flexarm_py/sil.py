@@ -9,6 +9,14 @@ was interrupted (SIGINT, SIGTERM: the children get SIGTERM and write their files
 wall-time overrun or a child killed by a signal. With `--result FILE` it also writes both
 processes' exit codes and the reason there (JSON), for the run's status.json.
 
+Process faults ([[faults.process]], docs/sil.md "Process faults"): the processes stop or kill
+themselves at a tick boundary; the supervisor, given the faults in the spec, sees a stall
+(the child's state is T in /proc/PID/stat) and continues it (SIGCONT) after the stall's
+duration of wall time, and after an injected kill (the child ended by SIGKILL) it lets the
+survivor detect the loss by itself, for at most its peer timeout and a margin, and ends the run
+with the survivor's exit code (3, peer lost). The result file lists what it saw
+(`process_faults`).
+
 Run inside a private network namespace by `flexarm run` (`unshare -n`), or inside a
 user's namespace with `ip netns exec NAME`. Standard library only.
 """
@@ -22,7 +30,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 from . import exit_codes
 
@@ -39,9 +47,23 @@ def setup_loopback_multicast() -> None:
             sys.exit(f"flexarm run: error: {' '.join(cmd)} failed: {r.stderr.strip()}")
 
 
+KILL_MARGIN_S = 3.0  # after an injected kill: the survivor's peer timeout plus this, at most
+
+
+def is_stopped(p: subprocess.Popen[bytes]) -> bool:
+    """The child is stopped (SIGSTOP): state T in /proc/PID/stat (False when it is gone)."""
+    try:
+        stat = Path(f"/proc/{p.pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat[stat.rindex(")") + 2:].startswith("T")
+
+
 def stop(p: subprocess.Popen[bytes]) -> None:
     if p.poll() is None:
         p.send_signal(signal.SIGTERM)
+        if is_stopped(p):  # a stalled child: SIGTERM waits for it to run again
+            p.send_signal(signal.SIGCONT)
         try:
             p.wait(GRACE_S)
         except subprocess.TimeoutExpired:
@@ -61,14 +83,66 @@ def _failure_code(code: int) -> int:
     return code if code in exit_codes.CODES.values() and code != exit_codes.OK else exit_codes.TOOL_ERROR
 
 
+class ProcessFaults:
+    """The run's [[faults.process]] (as the spec lists them) and what the supervisor saw of
+    them: stalls continued after their duration, kills observed."""
+
+    def __init__(self, faults: list[dict[str, Any]], procs: dict[str, subprocess.Popen[bytes]], t0: float) -> None:
+        self.pending = {n: sorted((f for f in faults if f.get("target") == n), key=lambda f: float(f["at_s"]))
+                        for n in procs}
+        self.procs, self.t0 = procs, t0
+        self.stalled: dict[str, tuple[float, dict[str, Any]]] = {}  # name -> (stopped at, fault)
+        self.seen: list[dict[str, Any]] = []  # the result's process_faults
+
+    def poll(self) -> None:
+        """Continues every stalled child whose stall has lasted its duration."""
+        now = time.monotonic()
+        for name, p in self.procs.items():
+            if name in self.stalled:
+                since, f = self.stalled[name]
+                if now - since >= float(f["duration_s"]):
+                    p.send_signal(signal.SIGCONT)
+                    del self.stalled[name]
+                    self.seen.append({"target": name, "kind": "stall", "at_s": f["at_s"],
+                                      "stopped_wall_s": round(since - self.t0, 3),
+                                      "continued_after_s": round(time.monotonic() - since, 3)})
+                    print(f"flexarm run: the {name} was stalled {time.monotonic() - since:.2f} s (injected); "
+                          "continued", file=sys.stderr)
+            elif p.returncode is None and self._next(name, "stall") is not None and is_stopped(p):
+                f = self._next(name, "stall")
+                assert f is not None
+                self.pending[name].remove(f)
+                self.stalled[name] = (now, f)
+
+    def killed(self, name: str, code: int) -> bool:
+        """The child ended by SIGKILL and a kill of it is configured: the injected kill (recorded)."""
+        f = self._next(name, "kill")
+        if code != -signal.SIGKILL or f is None:
+            return False
+        self.pending[name].remove(f)
+        self.seen.append({"target": name, "kind": "kill", "at_s": f["at_s"],
+                          "died_wall_s": round(time.monotonic() - self.t0, 3)})
+        return True
+
+    def stalled_now(self) -> list[str]:
+        return list(self.stalled)
+
+    def _next(self, name: str, kind: str) -> Optional[dict[str, Any]]:
+        return next((f for f in self.pending[name] if f.get("kind") == kind), None)
+
+
 def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float,
-              result: Optional[Path] = None) -> int:
+              result: Optional[Path] = None, process_faults: Optional[list[dict[str, Any]]] = None,
+              peer_timeout_s: float = 2.0) -> int:
     for sig in (signal.SIGTERM, signal.SIGINT):  # a CI timeout, `kill` or Ctrl-C still stops the children
         signal.signal(sig, _on_signal)
     plant = subprocess.Popen(plant_cmd)
     firmware = subprocess.Popen(firmware_cmd)
     procs = {"plant": plant, "firmware": firmware}
     t0 = time.monotonic()
+    faults = ProcessFaults(process_faults or [], procs, t0)
+    killed: Optional[str] = None  # the child an injected kill ended
+    kill_deadline = 0.0
     rc = 0
     reason = "completed"
     try:
@@ -78,13 +152,41 @@ def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float
                 print(f"flexarm run: {name}; stopping plant and firmware", file=sys.stderr)
                 rc, reason = exit_codes.INTERRUPTED, f"interrupted ({name})"
                 break
+            faults.poll()
             codes = {name: p.poll() for name, p in procs.items()}
+            if killed is None:
+                for name, code in codes.items():
+                    if code is not None and faults.killed(name, code):
+                        killed, kill_deadline = name, time.monotonic() + peer_timeout_s + KILL_MARGIN_S
+                        print(f"flexarm run: the {name} was killed (injected fault); waiting for the other to "
+                              "notice", file=sys.stderr)
+            if killed is not None:
+                survivor = "plant" if killed == "firmware" else "firmware"
+                code = codes[survivor]
+                if code is None and time.monotonic() < kill_deadline:
+                    time.sleep(POLL_S)
+                    continue
+                if code is None:
+                    reason = (f"the {survivor} did not stop within {peer_timeout_s + KILL_MARGIN_S:g} s of the "
+                              f"injected kill of the {killed}")
+                    rc = exit_codes.TOOL_ERROR
+                elif code == 0:
+                    reason = f"the {killed} was killed (injected fault) and the {survivor} completed"
+                    rc = exit_codes.TOOL_ERROR
+                else:
+                    reason = (f"the {survivor} exited with code {code} ({exit_codes.meaning(code)}) after the "
+                              f"injected kill of the {killed}")
+                    rc = _failure_code(code)
+                print(f"flexarm run: error: {reason}; stopping the run", file=sys.stderr)
+                break
             failed = [n for n, c in codes.items() if c not in (None, 0)]
             if failed:
                 name = failed[0]
                 code = codes[name]
                 assert code is not None
                 reason = f"the {name} exited with code {code} ({exit_codes.meaning(code)})"
+                for other in faults.stalled_now():
+                    reason += f" while the {other} was stalled (injected fault)"
                 print(f"flexarm run: error: {reason}; stopping the run", file=sys.stderr)
                 rc = _failure_code(code)
                 break
@@ -112,7 +214,10 @@ def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float
             stop(p)
         if result is not None:
             codes = {name: p.returncode for name, p in procs.items() if p.returncode is not None}
-            write_result(result, {"exit_codes": codes, "reason": reason, "exit_code": rc})
+            outcome: dict[str, object] = {"exit_codes": codes, "reason": reason, "exit_code": rc}
+            if process_faults:
+                outcome["process_faults"] = faults.seen
+            write_result(result, outcome)
     return rc
 
 
@@ -140,7 +245,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     spec = json.loads(args.spec.read_text())
     if args.setup_netns:
         setup_loopback_multicast()
-    return supervise(spec["plant"], spec["firmware"], float(spec["wall_limit_s"]), args.result)
+    return supervise(spec["plant"], spec["firmware"], float(spec["wall_limit_s"]), args.result,
+                     spec.get("process_faults"), float(spec.get("peer_timeout_s", 2.0)))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,59 @@
+#pragma once
+// Process faults ([[faults.process]], docs/sil.md "Process faults"): the process itself stalls
+// or dies at the tick boundary of a given scenario time, so that in lockstep the fault point
+// is a function of the configuration alone.
+//  - stall: raise(SIGSTOP) stops the whole process (every thread) until a SIGCONT; the SIL's
+//    supervisor (tools/flexarm_py/sil.py) sends it after the stall's duration of wall time.
+//    at_tick() then returns how long the process was stopped, so that a real-time caller can
+//    carry on (the firmware's rate group skips the missed deadlines; the plant re-bases its
+//    pacing: its simulated world was stopped with it).
+//  - kill: raise(SIGKILL), no cleanup: no stats file, the log as far as it was flushed.
+// The message naming the fault goes to stderr first (formatted at arm(), written with
+// write(2)). At every other tick at_tick() is one comparison: no allocation, no system call.
+
+#include <cstdint>
+
+namespace flexarm {
+
+enum class ProcessFaultKind : std::uint8_t { kStall, kKill };
+constexpr int kMaxProcessFaults = 4;
+
+struct ProcessFault {
+  ProcessFaultKind kind = ProcessFaultKind::kStall;
+  std::int64_t tick = 0;    // the tick boundary: before tick `tick` runs
+  double at_s = 0.0;        // tick / rate (scenario time)
+  double duration_s = 0.0;  // stall: wall time until the supervisor continues the process
+};
+
+// One process's faults, in tick order.
+struct ProcessFaultPlan {
+  ProcessFault faults[kMaxProcessFaults];
+  int n = 0;
+};
+
+class ProcessFaultInjector {
+ public:
+  ProcessFaultInjector() = default;
+  // Init time: the plan (sorted by tick here) and the process's name in the messages.
+  void arm(const ProcessFaultPlan& plan, const char* who);
+
+  // At the boundary of tick k, before its work: fires the faults due (tick <= k). A kill does
+  // not return; a stall returns the nanoseconds the process was stopped (> 0); else 0.
+  std::int64_t at_tick(std::int64_t k) { return k < next_tick_ ? 0 : fire(k); }
+
+  std::int64_t stalls() const { return stalls_; }     // stalls injected (and continued)
+  double stalled_s() const { return stalled_s_; }     // wall time stopped, summed
+  std::int64_t last_stall_tick() const { return last_stall_tick_; }
+
+ private:
+  std::int64_t fire(std::int64_t k);
+  ProcessFaultPlan plan_;
+  int next_ = 0;
+  std::int64_t next_tick_ = INT64_MAX;
+  char who_[16] = {};
+  std::int64_t stalls_ = 0;
+  double stalled_s_ = 0.0;
+  std::int64_t last_stall_tick_ = -1;
+};
+
+}  // namespace flexarm
