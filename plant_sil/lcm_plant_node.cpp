@@ -101,9 +101,10 @@ int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
   std::int64_t next_report = n_ticks / 10;
   for (std::int64_t k = 0; k < n_ticks; ++k) {
     if (faults_ != nullptr) {
-      if (const std::int64_t stopped = faults_->at_tick(k)) {  // a stall: the simulated world stopped with us
-        t_start += stopped;
-        last_cmd_ns_ += stopped;
+      if (const std::int64_t stopped = faults_->at_tick(k)) {  // a stall: the simulated world stopped with us,
+        const std::int64_t shift = (stopped / period_ns_ + 1) * period_ns_;  // resumed on its old tick grid
+        t_start += shift;                                                   // (the firmware's phase kept)
+        last_cmd_ns_ += shift;
       }
     }
     if (stop) return (msg = "interrupted at tick " + std::to_string(k)), kExitInterrupted;

@@ -166,6 +166,7 @@ def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float
                 if code is None and time.monotonic() < kill_deadline:
                     time.sleep(POLL_S)
                     continue
+                faults.seen[-1]["survivor_ended_wall_s"] = round(time.monotonic() - t0, 3)
                 if code is None:
                     reason = (f"the {survivor} did not stop within {peer_timeout_s + KILL_MARGIN_S:g} s of the "
                               f"injected kill of the {killed}")
