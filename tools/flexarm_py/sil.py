@@ -108,11 +108,11 @@ class ProcessFaults:
                                       "continued_after_s": round(time.monotonic() - since, 3)})
                     print(f"flexarm run: the {name} was stalled {time.monotonic() - since:.2f} s (injected); "
                           "continued", file=sys.stderr)
-            elif p.returncode is None and self._next(name, "stall") is not None and is_stopped(p):
-                f = self._next(name, "stall")
-                assert f is not None
-                self.pending[name].remove(f)
-                self.stalled[name] = (now, f)
+            else:
+                due = self._next(name, "stall")  # a stop no fault explains is left alone
+                if due is not None and p.returncode is None and is_stopped(p):
+                    self.pending[name].remove(due)
+                    self.stalled[name] = (now, due)
 
     def killed(self, name: str, code: int) -> bool:
         """The child ended by SIGKILL and a kill of it is configured: the injected kill (recorded)."""

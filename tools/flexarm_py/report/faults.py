@@ -1,7 +1,7 @@
 """The report's "Modes and faults" section: what the mode managers did (hold, safe, recovery
 on the flight software's side and the plant's actuators'), what was injected and what detected
-it, and the fault timeline: each injected sensor fault's window beside the mode changes that
-followed (channel FLEXARM_MODE), in tick order."""
+it, and the fault timeline: each injected sensor fault's window and process fault beside the
+mode changes that followed (channel FLEXARM_MODE), in tick order."""
 
 from __future__ import annotations
 
@@ -38,6 +38,19 @@ def sensor_faults(log: RunLog) -> list[dict[str, Any]]:
     return []
 
 
+def process_faults(log: RunLog) -> list[dict[str, Any]]:
+    """[[faults.process]] of the run's configuration (from its run info)."""
+    for info in log.run_info:
+        try:
+            doc = tomllib.loads(info.get("config_toml", ""))
+        except tomllib.TOMLDecodeError:
+            continue
+        faults = doc.get("faults", {}).get("process", [])
+        if faults:
+            return [f for f in faults if isinstance(f, dict)]
+    return []
+
+
 def timeline(log: RunLog, rate_hz: float) -> list[tuple[str, str, str, str]]:
     """Rows (t, source, what, detail) of injected faults and mode changes, in time order."""
     rows: list[tuple[float, str, str, str]] = []
@@ -47,6 +60,10 @@ def timeline(log: RunLog, rate_hz: float) -> list[tuple[str, str, str, str]]:
         end = f" until {start + float(dur):.3f} s" if dur is not None else " to the end"
         value = f" value {f['value']}" if "value" in f else ""
         rows.append((start, "injected", f"{f.get('kind', 'freeze')} {f.get('channel', '?')}", f"from {start:.3f} s{end}{value}"))
+    for f in process_faults(log):
+        at = float(f.get("at_s", 0.0))
+        dur = f" for {float(f['duration_s']):g} s of wall time" if "duration_s" in f else ""
+        rows.append((at, "injected", f"{f.get('kind', '?')} {f.get('target', '?')}", f"at {at:.3f} s{dur}"))
     ev = log.channels.get(MODE)
     if ev is not None:
         for i in range(ev["tick"].size):
