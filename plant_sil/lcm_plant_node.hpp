@@ -25,6 +25,7 @@
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/run_identity.hpp"
 #include "event_log.hpp"
+#include "platform/process_fault.hpp"
 #include "plant.hpp"
 #include "sensors.hpp"
 
@@ -57,6 +58,8 @@ class LcmPlantNode {
   void send_stop(std::int64_t tick);
   const LcmPlantStats& stats() const { return stats_; }
   const ActuatorHoldStats& hold() const { return hold_.stats(); }
+  // [[faults.process]] of the plant, checked at every tick boundary (init time; nullptr: none).
+  void set_process_faults(ProcessFaultInjector* faults) { faults_ = faults; }
 
  private:
   static void on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self);
@@ -84,6 +87,7 @@ class LcmPlantNode {
   PeerIdentity peer_;
   bool resync_;
   bool restarted_ = false;  // the firmware restarted and the policy is to stop
+  ProcessFaultInjector* faults_ = nullptr;
 };
 
 }  // namespace flexarm
