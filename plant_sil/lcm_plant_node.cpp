@@ -6,6 +6,7 @@
 #include <flexarm/run_control_t.hpp>
 
 #include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/message_crc.hpp"
 #include "mode_event_log.hpp"
 #include "platform/clock.hpp"
 #include "platform/exit_codes.hpp"
@@ -16,7 +17,7 @@ namespace flexarm {
 
 LcmPlantNode::LcmPlantNode(const Plant& plant, SensorModel& sensors, double rate_hz, bool lockstep,
                            std::int64_t hold_ticks, LcmBus& bus, EventLogWriter& log, const RunIdentity& id,
-                           bool resync)
+                           bool resync, const MessageFaultConfig& faults)
     : plant_(plant),
       sensors_(sensors),
       rate_hz_(rate_hz),
@@ -26,18 +27,23 @@ LcmPlantNode::LcmPlantNode(const Plant& plant, SensorModel& sensors, double rate
       log_(log),
       hold_(hold_ticks, rate_hz),
       peer_(id),
-      resync_(resync) {
+      resync_(resync),
+      samples_(bus, kChannelSample, faults, /*stream=*/1),
+      faults_active_(faults.any()) {
   stamp(m_sample_, id);
 }
 
 bool LcmPlantNode::boot(std::string& err) {
-  return bus_.subscribe(kChannelCommand, &LcmPlantNode::on_command, this, 64, err);
+  return bus_.subscribe(kChannelCommand, &LcmPlantNode::on_command, this, 64, err) &&
+         bus_.subscribe(kChannelRunControl, &LcmPlantNode::on_control, this, 64, err);
 }
 
 void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
   auto* node = static_cast<LcmPlantNode*>(self);
   ++node->stats_.commands_received;
-  if (node->m_cmd_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
+  const bool crc_ok = sealed(data, static_cast<int>(size));
+  if (!crc_ok) ++node->stats_.crc_failures;
+  if (!crc_ok || node->m_cmd_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
     node->log_.write_raw(ch, data, size, wall_time_us());  // garbage stays where it came
     ++node->stats_.commands_rejected;
     return;
@@ -52,6 +58,10 @@ void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uin
       ++node->stats_.peer_restarts;  // a new firmware: its commands are taken as they come (resync)
       if (!node->resync_) node->restarted_ = true;
       break;
+    case PeerIdentity::Verdict::kSuspect:
+      ++node->stats_.suspect_messages;  // an unknown epoch without a boot heartbeat: corrupted
+      ++node->stats_.commands_rejected;
+      return;
     case PeerIdentity::Verdict::kForeign:
     case PeerIdentity::Verdict::kOwn:
       ++node->stats_.foreign_messages;
@@ -60,7 +70,9 @@ void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uin
   }
   ActuatorCommand c;
   from_lcm(node->m_cmd_, c);
-  if (!command_finite(c) || c.tick <= node->latest_tick_) {  // garbage, duplicate or reordered
+  // Garbage, a duplicate or reordered one, or one of a tick not yet sampled (from the future).
+  const bool on_time = std::fabs(c.t_s - static_cast<double>(c.tick) / node->rate_hz_) <= 1e-6 / node->rate_hz_;
+  if (!command_finite(c) || c.tick <= node->latest_tick_ || c.tick > node->published_tick_ || !on_time) {
     ++node->stats_.commands_rejected;
     return;
   }
@@ -75,18 +87,53 @@ bool LcmPlantNode::publish_sample(const PlantState& state, std::int64_t k, std::
   sensors_.measure(plant_, state, k, t, sample_);
   to_lcm(sample_, m_sample_);
   t_pub_ns = monotonic_ns();
-  if (!bus_.publish(kChannelSample, m_sample_)) return false;
-  log_.write_raw(kChannelSample, bus_.last_encoded(), static_cast<std::uint32_t>(m_sample_.getEncodedSize()),
-                 wall_time_us());
+  const int n = bus_.encode(m_sample_);
+  if (n <= 0) return false;
+  seal(bus_.encoded(), n);
+  published_tick_ = k;
+  // What goes on the wire goes to the log (after the message faults: as the firmware sees it).
+  const FaultySender::Sent sent = samples_.send(bus_.last_encoded(), n, [&](const std::uint8_t* p, int size) {
+    log_.write_raw(kChannelSample, p, static_cast<std::uint32_t>(size), wall_time_us());
+  });
+  if (!sent.ok) return false;
   ++stats_.samples_sent;
+  // Under message faults every lockstep tick ends with a marker, after every copy of its sample:
+  // the firmware's tick ends with or without the data, and the log's order is the wire's.
+  if (lockstep_ && samples_.active()) send_control(run_control_t::CMD_TICK, k);
   return true;
+}
+
+void LcmPlantNode::send_control(std::int32_t command, std::int64_t tick) {
+  run_control_t m{};
+  stamp(m, peer_.self());
+  m.seq = ++control_seq_;
+  m.command = command;
+  m.tick = tick;
+  bus_.publish(kChannelRunControl, m);
+}
+
+void LcmPlantNode::on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
+  auto* node = static_cast<LcmPlantNode*>(self);
+  run_control_t m{};
+  if (m.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) return;
+  // A boot heartbeat announces a (re)started firmware; TICK_DONE ends a tick whose command was lost.
+  const PeerIdentity::Verdict v =
+      node->peer_.check(m.run_id, m.epoch, m.command == run_control_t::CMD_HEARTBEAT);
+  if (v == PeerIdentity::Verdict::kRestarted) {
+    ++node->stats_.peer_restarts;
+    if (!node->resync_) node->restarted_ = true;
+  }
+  if (v != PeerIdentity::Verdict::kPeer) return;
+  if (m.command == run_control_t::CMD_TICK_DONE && m.tick > node->tick_done_) node->tick_done_ = m.tick;
 }
 
 int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeout_s,
                               const volatile std::sig_atomic_t& stop, ActuatorCommand& out, std::string& msg) {
   const std::int64_t timeout_ns = static_cast<std::int64_t>(timeout_s * 1e9);
   if (lockstep_) {
-    while (latest_tick_ < k) {  // command k holds over [t_k, t_k+1)
+    // Command k holds over [t_k, t_k+1). Under message faults the firmware's TICK_DONE ends the
+    // tick (with or without the command), after every copy it sent: what is logged is the wire's.
+    while (faults_active_ ? tick_done_ < k : latest_tick_ < k) {
       const std::int64_t waited = monotonic_ns() - last_cmd_ns_;
       if (stop) return (msg = "interrupted while waiting for the command of tick " + std::to_string(k)), kExitInterrupted;
       if (waited > timeout_ns) {
@@ -96,7 +143,7 @@ int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeo
       if (bus_.wait_and_handle((timeout_ns - waited) / 1000 + 1) < 0) return (msg = "LCM transport error"), kExitTransport;
     }
     last_cmd_ns_ = monotonic_ns();
-    out = hold_.apply(k, &latest_, latest_tick_, false);
+    out = hold_.apply(k, latest_tick_ >= 0 ? &latest_ : nullptr, latest_tick_, false);
   } else {
     sleep_until_ns(t_start + k * period_ns_ + period_ns_ - period_ns_ / 10, &stop);  // commands arrive within the tick
     if (bus_.drain() < 0) return (msg = "LCM transport error"), kExitTransport;
@@ -153,12 +200,7 @@ int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
 }
 
 void LcmPlantNode::send_stop(std::int64_t tick) {
-  run_control_t stop{};
-  stamp(stop, peer_.self());
-  stop.seq = 1;
-  stop.command = run_control_t::CMD_STOP;
-  stop.tick = tick;
-  bus_.publish(kChannelRunControl, stop);
+  send_control(run_control_t::CMD_STOP, tick);
 }
 
 }  // namespace flexarm

@@ -22,6 +22,7 @@
 #include <flexarm/sensor_sample_t.hpp>
 
 #include "actuator_hold.hpp"
+#include "drivers/lcm/faulty_sender.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/run_identity.hpp"
 #include "event_log.hpp"
@@ -37,6 +38,8 @@ struct LcmPlantStats {
   std::int64_t commands_rejected = 0;      // malformed, non-finite, duplicate, reordered or foreign
   std::int64_t foreign_messages = 0;       // of them: another run's (ignored)
   std::int64_t peer_restarts = 0;          // the firmware came back with a new boot epoch
+  std::int64_t suspect_messages = 0;       // an unknown epoch without a restart's announcement (ignored)
+  std::int64_t crc_failures = 0;           // failed the E2E CRC (message_crc.hpp): corrupted
   std::int64_t stale_ticks = 0;            // real time: ticks that applied an older command
   std::int64_t max_command_age_ticks = 0;
   std::vector<double> rtt_us;              // lockstep: sample published -> command k received (preallocated)
@@ -46,7 +49,8 @@ class LcmPlantNode {
  public:
   // id: this process's identity; resync: go on with a restarted firmware's commands (else stop).
   LcmPlantNode(const Plant& plant, SensorModel& sensors, double rate_hz, bool lockstep, std::int64_t hold_ticks,
-               LcmBus& bus, EventLogWriter& log, const RunIdentity& id = RunIdentity{}, bool resync = false);
+               LcmBus& bus, EventLogWriter& log, const RunIdentity& id = RunIdentity{}, bool resync = false,
+               const MessageFaultConfig& faults = MessageFaultConfig{});
   // Subscribes to the commands (init time; may allocate).
   bool boot(std::string& err);
   // Ticks 0 .. n_ticks - 1. Exit code (platform/exit_codes.hpp): 0, kExitPeerLost,
@@ -58,11 +62,14 @@ class LcmPlantNode {
   void send_stop(std::int64_t tick);
   const LcmPlantStats& stats() const { return stats_; }
   const ActuatorHoldStats& hold() const { return hold_.stats(); }
+  const MessageFaults& sample_faults() const { return samples_.faults(); }
   // [[faults.process]] of the plant, checked at every tick boundary (init time; nullptr: none).
   void set_process_faults(ProcessFaultInjector* faults) { faults_ = faults; }
 
  private:
   static void on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self);
+  static void on_control(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self);
+  void send_control(std::int32_t command, std::int64_t tick);
   bool publish_sample(const PlantState& state, std::int64_t k, std::int64_t& t_pub_ns);
   // The command to apply over [t_k, t_k+1); 0 or an exit code with msg.
   int command_for(std::int64_t k, std::int64_t t_start, double timeout_s, const volatile std::sig_atomic_t& stop,
@@ -87,6 +94,11 @@ class LcmPlantNode {
   PeerIdentity peer_;
   bool resync_;
   bool restarted_ = false;  // the firmware restarted and the policy is to stop
+  FaultySender samples_;    // the sample channel, through the [faults] message faults
+  bool faults_active_;      // [faults] message faults in the run: both sides mark every tick's end
+  std::int64_t tick_done_ = -1;
+  std::int64_t published_tick_ = -1;  // the last sample sent: no command can answer a later one  // lockstep: the firmware's last TICK_DONE (its command may be lost)
+  std::int64_t control_seq_ = 0;
   ProcessFaultInjector* faults_ = nullptr;
 };
 

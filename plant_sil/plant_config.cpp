@@ -18,9 +18,7 @@ void read_sensor_faults(const toml::table& root, PlantConfig& c, ConfigErrors& e
   const toml::node* faults = root.get("faults");
   if (faults == nullptr) return;
   if (!faults->is_table()) return;  // check_sections reports it
-  for (const auto& kv : *faults->as_table())
-    if (kv.first.str() != "sensor" && kv.first.str() != "process")  // process: config/process_fault_config.hpp
-      errors.add("faults." + std::string(kv.first.str()), "unknown key (expected sensor, process)");
+  // [faults]' other keys: config/message_fault_config.hpp (which reports the unknown ones).
   const toml::node* list = faults->as_table()->get("sensor");
   if (list == nullptr) return;
   const toml::array* arr = list->as_array();

@@ -4,17 +4,10 @@
 #include <limits>
 
 #include "core/sample_channels.hpp"
+#include "platform/counter_rng.hpp"
 
 namespace flexarm {
 namespace {
-
-// SplitMix64 finalizer: a good 64-bit mix, used as a counter-based generator.
-inline std::uint64_t mix64(std::uint64_t z) {
-  z += 0x9E3779B97F4A7C15ull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
 
 inline double unit_open(std::uint64_t bits) {  // (0, 1)
   return (static_cast<double>(bits >> 11) + 0.5) * (1.0 / 9007199254740992.0);

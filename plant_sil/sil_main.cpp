@@ -14,6 +14,7 @@
 
 #include "can_arm_nodes.hpp"
 #include "config/can_backend.hpp"
+#include "config/message_fault_config.hpp"
 #include "config/process_fault_config.hpp"
 #include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
@@ -78,6 +79,7 @@ struct Setup {
   flexarm::PlantConfig cfg;
   flexarm::TransportConfig transport;
   flexarm::SafetyConfig safety;
+  flexarm::MessageFaultConfig message_faults;  // [faults] rates (over CAN: in transport.can.faults)
   flexarm::ProcessFaultPlan faults;  // [[faults.process]] with target "plant"
   std::string config_text;
 };
@@ -93,6 +95,7 @@ std::string configure(const Args& a, Setup& s) {
   flexarm::read_plant_config(doc.root(), s.cfg, errors);
   flexarm::read_transport_config(doc.root(), s.transport, errors);
   flexarm::read_safety_config(doc.root(), s.safety, errors);
+  flexarm::read_message_faults(doc.root(), s.transport, s.message_faults, errors);
   flexarm::read_process_faults(doc.root(), s.cfg.scenario.rate_hz, "plant", s.faults, errors);
   if (!a.transport.empty()) s.transport.kind = a.transport;
   if (s.transport.kind == "can") flexarm::check_can_rate(s.transport.can, s.cfg.scenario.rate_hz, errors);
@@ -123,7 +126,9 @@ struct Run {
 // batches and the log closed, then the stats file (with the exit code). A log or stats file
 // that could not be written makes it an I/O error, whatever else happened.
 int finish(const Run& r, int code, const std::string& msg, nlohmann::json stats, double wall_s, const char* how) {
-  nlohmann::json& injected = stats["faults_injected"] = nlohmann::json::object();  // [faults] sensor, samples altered
+  nlohmann::json message_faults = stats.value("message_faults_injected", nlohmann::json::object());
+  stats.erase("message_faults_injected");
+  nlohmann::json& injected = stats["faults_injected"] = message_faults;  // + [faults] sensor: samples altered
   for (int k = 0; k < flexarm::kSensorFaultKinds; ++k)
     if (r.sensors.injected()[k] > 0) injected[flexarm::kSensorFaultKindNames[k]] = r.sensors.injected()[k];
   stats["process_faults"] = {{"stalls", g_faults.stalls()}, {"stalled_s", g_faults.stalled_s()},
@@ -148,6 +153,14 @@ int finish(const Run& r, int code, const std::string& msg, nlohmann::json stats,
     std::fprintf(stderr, "plant: 100 %% (%lld ticks in %.2f s, %.1fx real time%s)\n",
                  static_cast<long long>(r.n_ticks()), wall_s, r.args.duration_s / wall_s, how);
   return 0;
+}
+
+// The sample faults injected, per fate but pass ("sample_drop": n, ...).
+nlohmann::json sample_fates(const flexarm::MessageFaults& f) {
+  nlohmann::json j = nlohmann::json::object();
+  for (int i = 1; i < flexarm::kMessageFates; ++i)
+    if (f.counts()[i] > 0) j[std::string("sample_") + flexarm::to_string(static_cast<flexarm::MessageFate>(i))] = f.counts()[i];
+  return j;
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -202,7 +215,7 @@ int run_over_can(const Run& r) {
 int run_over_lcm(const Run& r) {
   static flexarm::LcmPlantNode node(r.plant, r.sensors, r.setup.cfg.scenario.rate_hz, r.args.clock != "realtime",
                                     r.setup.safety.hold_ticks, r.bus, r.log, r.id,
-                                    r.setup.safety.on_peer_restart == "resync");
+                                    r.setup.safety.on_peer_restart == "resync", r.setup.message_faults);
   node.set_process_faults(&g_faults);
   std::string err;
   if (!node.boot(err)) return fail(flexarm::kExitTransport, err);
@@ -220,7 +233,9 @@ int run_over_lcm(const Run& r) {
                       {"commands_rejected", st.commands_rejected}, {"stale_ticks", st.stale_ticks},
                       {"max_command_age_ticks", st.max_command_age_ticks},
                       {"foreign_messages", st.foreign_messages + r.downlink.foreign_messages()},
-                      {"peer_restarts", st.peer_restarts},
+                      {"peer_restarts", st.peer_restarts}, {"suspect_messages", st.suspect_messages},
+                      {"crc_failures", st.crc_failures},
+                      {"message_faults_injected", sample_fates(node.sample_faults())},
                       {"held_ticks", node.hold().held_ticks}, {"safe_ticks", node.hold().safe_ticks},
                       {"safe_entries", node.hold().safe_entries}, {"recoveries", node.hold().recoveries}};
   flexarm::add_percentiles(j, "rtt_us_", rtt.data(), rtt.size());

@@ -5,6 +5,7 @@ add_library(flexarm_config STATIC
   controller_config.cpp
   transport_config.cpp
   safety_config.cpp
+  message_fault_config.cpp
   process_fault_config.cpp
   can_backend.cpp)
 target_include_directories(flexarm_config PUBLIC "${PROJECT_SOURCE_DIR}/firmware")

@@ -5,6 +5,7 @@
 
 #include "config/can_backend.hpp"
 #include "config/controller_config.hpp"
+#include "config/message_fault_config.hpp"
 #include "config/process_fault_config.hpp"
 #include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
@@ -69,6 +70,7 @@ struct Boot {
   TransportConfig transport;
   SafetyConfig safety;
   RunIdentity id;
+  MessageFaultConfig message_faults;  // [faults] rates (over CAN: in transport.can.faults)
   ProcessFaultPlan faults;  // [[faults.process]] with target "firmware"
   run_info_t info;
 };
@@ -90,6 +92,7 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
   read_controller_config(doc.root(), b.params, errors);
   read_transport_config(doc.root(), b.transport, errors);
   read_safety_config(doc.root(), b.safety, errors);
+  read_message_faults(doc.root(), b.transport, b.message_faults, errors);
   read_process_faults(doc.root(), b.params.scenario.rate_hz, "firmware", b.faults, errors);
   if (!a.transport.empty()) b.transport.kind = a.transport;
   if (b.transport.kind == "can") check_can_rate(b.transport.can, b.params.scenario.rate_hz, errors);
@@ -130,6 +133,14 @@ nlohmann::json safety_json(const ModeStats& m, const MonitorStats& mon) {
             {"out_of_range", mon.out_of_range},
             {"jump", mon.jumps},
             {"frozen", mon.frozen}}}};
+}
+
+// The message faults a sender injected, per fate but pass ("command_drop": n, ...).
+nlohmann::json fates_json(const char* prefix, const MessageFaults& f) {
+  nlohmann::json j = nlohmann::json::object();
+  for (int i = 1; i < kMessageFates; ++i)
+    if (f.counts()[i] > 0) j[std::string(prefix) + to_string(static_cast<MessageFate>(i))] = f.counts()[i];
+  return j;
 }
 
 nlohmann::json executive_json(const ExecutiveStats& st) {
@@ -206,7 +217,8 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
 }
 
 int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
-  static LcmLink link(lcm, b.params.scenario.rate_hz, b.transport.peer_timeout_s, b.id);
+  static LcmLink link(lcm, b.params.scenario.rate_hz, b.transport.peer_timeout_s, b.id, b.message_faults,
+                      a.clock != "realtime");
   static LoadInjectingLink loaded(link, a.inject_load_us, a.inject_every);
   ControlLink& control = a.inject_every > 0 ? static_cast<ControlLink&>(loaded) : link;
   static TelemetryLink telemetry(lcm, b.transport.telemetry_batch, b.id);
@@ -237,7 +249,11 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"cycles_without_sample", exec.stats().cycles_without_sample},
               {"superseded_samples", ls.superseded_samples}, {"last_tick", ls.last_tick},
               {"future_samples", ls.future_samples}, {"foreign_messages", ls.foreign_messages},
-              {"peer_restarts", ls.peer_restarts}, {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())},
+              {"peer_restarts", ls.peer_restarts}, {"late_samples", ls.late_samples},
+              {"suspect_messages", ls.suspect_messages}, {"crc_failures", ls.crc_failures},
+              {"ticks_without_sample", ls.ticks_without_sample},
+              {"faults_injected", fates_json("command_", link.command_faults())},
+              {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())},
               {"process_faults", process_faults_json()}});
     if (!write_json_file(a.stats, j, err)) return fail(kExitIo, err);
   }

@@ -3,6 +3,7 @@
 #include <flexarm/run_control_t.hpp>
 
 #include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/message_crc.hpp"
 #include "fsw/sample_validation.hpp"
 #include "platform/clock.hpp"
 #include "platform/signals.hpp"
@@ -17,17 +18,28 @@ bool LcmLink::boot(std::string& err) {
 void LcmLink::on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
   auto* link = static_cast<LcmLink*>(self);
   ++link->stats_.samples_received;
+  if (!sealed(data, static_cast<int>(size))) {
+    ++link->stats_.crc_failures;  // corrupted (or not a sample at all)
+    ++link->stats_.rejected_samples;
+    return;
+  }
   if (link->m_sample_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
     ++link->stats_.rejected_samples;  // wrong type, truncated or corrupted
     return;
   }
-  switch (link->peer_.check(link->m_sample_.run_id, link->m_sample_.epoch)) {
+  switch (link->peer_.check(link->m_sample_.run_id, link->m_sample_.epoch, link->m_sample_.tick == 0)) {
     case PeerIdentity::Verdict::kPeer: break;
+    case PeerIdentity::Verdict::kSuspect:
+      ++link->stats_.suspect_messages;  // an unknown epoch that announces nothing: corrupted
+      ++link->stats_.rejected_samples;
+      return;
     case PeerIdentity::Verdict::kRestarted:
       ++link->stats_.peer_restarts;  // a new plant: its ticks start again, from this sample
       link->restarted_ = true;
       link->stats_.last_tick = -1;
       link->current_new_ = false;
+      link->next_tick_ = -1;
+      link->tick_marker_ = -1;
       break;
     case PeerIdentity::Verdict::kForeign:
     case PeerIdentity::Verdict::kOwn:
@@ -45,11 +57,13 @@ void LcmLink::on_control(const char*, const std::uint8_t* data, std::uint32_t si
   if (m.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) return;
   const PeerIdentity::Verdict v = link->peer_.check(m.run_id, m.epoch);
   if (v == PeerIdentity::Verdict::kOwn) return;  // our heartbeat, looped back
-  if (v == PeerIdentity::Verdict::kForeign) {
-    ++link->stats_.foreign_messages;  // another run's STOP is never obeyed
-    return;
+  if (v == PeerIdentity::Verdict::kForeign || v == PeerIdentity::Verdict::kSuspect) {
+    ++(v == PeerIdentity::Verdict::kForeign ? link->stats_.foreign_messages : link->stats_.suspect_messages);
+    return;  // another run's (or a corrupted) STOP is never obeyed
   }
   if (m.command == run_control_t::CMD_STOP && m.seq >= 0) link->stop_ = true;
+  if (m.command == run_control_t::CMD_TICK && m.tick > link->tick_marker_ && m.tick <= link->stats_.last_tick + link->max_gap_)
+    link->tick_marker_ = m.tick;
 }
 
 void LcmLink::accept(const SensorSample& in) {
@@ -102,12 +116,24 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
     return c;
   }
   // Lockstep: a sample that arrived with the STOP is still computed (the plant waits for it).
+  // Ticks follow the samples; a TICK marker ends a tick whose sample was lost (message faults).
   for (;;) {
     if (current_new_) {
       current_new_ = false;
-      Collected c{Status::kData, monotonic_ns(), true};
+      if (!restarted_ && next_tick_ >= 0 && current_.tick < next_tick_) {
+        ++stats_.late_samples;  // its tick already ran without it (a delayed sample)
+        continue;
+      }
+      next_tick_ = current_.tick + 1;
+      Collected c{Status::kData, monotonic_ns(), true, current_.tick};
       c.peer_restarted = restarted_;
       restarted_ = false;
+      return c;
+    }
+    if (next_tick_ >= 0 && tick_marker_ >= next_tick_) {
+      ++stats_.ticks_without_sample;
+      Collected c{Status::kData, monotonic_ns(), true, next_tick_++};
+      c.new_sample = false;  // the executive holds the last good one
       return c;
     }
     if (stop_) return Collected{Status::kStop, 0, false};
@@ -121,10 +147,21 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
 void LcmLink::send(const ActuatorCommand& c) {
   to_lcm(c, m_cmd_);
   stamp(m_cmd_, peer_.self());
-  if (bus_.publish(kChannelCommand, m_cmd_))
+  const int n = bus_.encode(m_cmd_);
+  if (n > 0) seal(bus_.encoded(), n);
+  const FaultySender::Sent sent = commands_.send(bus_.last_encoded(), n, [](const std::uint8_t*, int) {});
+  if (sent.ok)
     ++stats_.commands_sent;
   else
     ++stats_.publish_failures;
+  if (lockstep_faults_) {  // under message faults every tick ends with TICK_DONE, after every copy
+    run_control_t done{};
+    stamp(done, peer_.self());
+    done.seq = ++control_seq_;
+    done.command = run_control_t::CMD_TICK_DONE;
+    done.tick = c.tick;
+    if (!bus_.publish(kChannelRunControl, done)) ++stats_.publish_failures;
+  }
 }
 
 }  // namespace flexarm

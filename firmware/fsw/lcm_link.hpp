@@ -11,7 +11,9 @@
 
 #include <string>
 
+#include "drivers/lcm/faulty_sender.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
+#include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/run_identity.hpp"
 #include "fsw/control_link.hpp"
 
@@ -23,6 +25,10 @@ struct LcmLinkStats {
   std::int64_t future_samples = 0;      // of them: a tick further ahead than the peer timeout allows
   std::int64_t foreign_messages = 0;    // samples or run control of another run (ignored)
   std::int64_t peer_restarts = 0;       // the plant came back with a new boot epoch
+  std::int64_t suspect_messages = 0;    // an unknown epoch without a restart's announcement (ignored)
+  std::int64_t crc_failures = 0;        // failed the E2E CRC (message_crc.hpp): corrupted
+  std::int64_t late_samples = 0;        // lockstep: arrived after their tick ran without them
+  std::int64_t ticks_without_sample = 0;  // lockstep: ended by the plant's TICK marker (sample lost)
   std::int64_t lost_samples = 0;        // gaps in the accepted ticks
   std::int64_t superseded_samples = 0;  // accepted, then replaced by a newer one before a cycle used it
   std::int64_t commands_sent = 0;
@@ -34,8 +40,17 @@ class LcmLink final : public ControlLink {
  public:
   // peer_timeout_s: the plant cannot run further ahead unheard (ticks beyond are refused).
   // id: this process's identity (run_identity.hpp).
-  LcmLink(LcmBus& bus, double rate_hz, double peer_timeout_s = 2.0, const RunIdentity& id = RunIdentity{})
-      : bus_(bus), rate_hz_(rate_hz), max_gap_(static_cast<std::int64_t>(peer_timeout_s * rate_hz) + 1), peer_(id) {}
+  // faults: the message faults of the commands ([faults]; lockstep: a faulted command is
+  // followed by TICK_DONE, so the plant's tick ends without it).
+  LcmLink(LcmBus& bus, double rate_hz, double peer_timeout_s = 2.0, const RunIdentity& id = RunIdentity{},
+          const MessageFaultConfig& faults = MessageFaultConfig{}, bool lockstep = true)
+      : bus_(bus),
+        rate_hz_(rate_hz),
+        max_gap_(static_cast<std::int64_t>(peer_timeout_s * rate_hz) + 1),
+        peer_(id),
+        commands_(bus, kChannelCommand, faults, /*stream=*/2),
+        lockstep_faults_(lockstep && faults.any()) {}
+  const MessageFaults& command_faults() const { return commands_.faults(); }
   bool boot(std::string& err);  // subscribes; may allocate
   // Publishes heartbeats until the first sample arrives (or timeout_s passes).
   bool wait_for_plant(double timeout_s);
@@ -69,6 +84,11 @@ class LcmLink final : public ControlLink {
   bool current_new_ = false;
   bool stop_ = false;
   bool restarted_ = false;  // the peer's new epoch, until a collect reports it
+  FaultySender commands_;
+  bool lockstep_faults_;
+  std::int64_t next_tick_ = -1;    // lockstep: the tick to compute next (-1: the first sample's)
+  std::int64_t tick_marker_ = -1;  // lockstep: the plant's last TICK marker
+  std::int64_t control_seq_ = 0;
 };
 
 }  // namespace flexarm

@@ -175,6 +175,8 @@ const toml::table* TableReader::subtable(const char* key) {
   return t;
 }
 
+void TableReader::elsewhere(const char* key) { known_.emplace_back(key); }
+
 void TableReader::finish() {
   finished_ = true;
   if (!table_) return;

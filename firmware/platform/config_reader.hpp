@@ -51,6 +51,7 @@ class TableReader {
   void numbers(const char* key, double* out, int n, double min, double max);
 
   const toml::table* subtable(const char* key);  // marks key as known; null when absent
+  void elsewhere(const char* key);               // marks key as known: read by another reader
   const std::string& path() const { return path_; }
 
   // Reports keys present in the table but never read. Call after all reads.

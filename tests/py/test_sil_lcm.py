@@ -281,8 +281,9 @@ def test_lockstep_transport_counts_every_message(sil: SilRun) -> None:
 # --- 2. bit identity with the in-process run ------------------------------------------------
 
 def without_identity(data: bytes) -> bytes:
-    """The payload with run_id and epoch (the 12 bytes after LCM's type hash) zeroed."""
-    return data[:8] + bytes(12) + data[20:]
+    """The payload with run_id and epoch (the 12 bytes after LCM's type hash) and the closing
+    CRC-32 (4 bytes, over them too) zeroed."""
+    return data[:8] + bytes(12) + data[20:-4] + bytes(4)
 
 
 def digest_of(events: list[tuple[str, bytes]]) -> str:

@@ -28,6 +28,7 @@ DEBIAN_PACKAGES: tuple[str, ...] = (
     "iproute2",  # `ip` inside the private network namespace of SIL runs
     "valgrind",
     "ninja-build",
+    "zlib1g-dev",  # CRC-32 of the LCM control messages
 )
 # Tools checked by command rather than by package, since they may come from elsewhere
 # than Debian (e.g. a newer cmake in /usr/local); installed from Debian when absent.

@@ -4,7 +4,8 @@ and the run's `log_digest`.
 log_digest = SHA-256 over the ordered sample and command messages: for each event on
 FLEXARM_SAMPLE or FLEXARM_COMMAND, in log order, the channel name, a NUL byte, the payload
 length as a 4-byte big-endian integer and the payload with its identity (run id and boot epoch,
-IDENTITY_BYTES after the type hash: who sent it, not what it computed) zeroed. Event timestamps
+IDENTITY_BYTES after the type hash: who sent it, not what it computed) and its CRC (which
+covers the identity) zeroed. Event timestamps
 and every other channel (truth, telemetry, timing) are left out, so two runs of one
 configuration, and a lockstep SIL run and the in-process run of it, have the same digest.
 
@@ -41,11 +42,15 @@ DIGEST_CHANNELS = (SAMPLE, COMMAND)
 IDENTITY_BYTES = slice(8, 20)  # run_id (int64) and epoch (int32) after LCM's 8-byte type hash
 
 
+CRC_BYTES = 4  # the E2E CRC-32 closing sensor_sample_t and actuator_cmd_t (it covers the identity)
+
+
 def canonical(payload: bytes) -> bytes:
-    """The payload with its identity zeroed (what log_digest and replay compare)."""
-    if len(payload) < IDENTITY_BYTES.stop:
+    """The payload with its identity and its CRC zeroed (what log_digest and replay compare)."""
+    if len(payload) < IDENTITY_BYTES.stop + CRC_BYTES:
         return payload
-    return payload[:IDENTITY_BYTES.start] + bytes(IDENTITY_BYTES.stop - IDENTITY_BYTES.start) + payload[IDENTITY_BYTES.stop:]
+    return (payload[:IDENTITY_BYTES.start] + bytes(IDENTITY_BYTES.stop - IDENTITY_BYTES.start)
+            + payload[IDENTITY_BYTES.stop:-CRC_BYTES] + bytes(CRC_BYTES))
 
 
 def lcm_types(build_dir: Path) -> ModuleType:

@@ -184,7 +184,7 @@ def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[
     firmware.update({k: int(safety.get(k, 0)) for k in ("recovering_ticks", "stale_data_ticks", "invalid_samples",
                                                        "lost_node_ticks", "bad_outputs", "mode_changes")})
     plant = {k: int(pl.get("held_ticks" if k == "hold_ticks" else k, 0)) for k in _MODE_KEYS}
-    injected = {k: int(v) for k, v in pl.get("faults_injected", {}).items()}
+    injected = {k: int(v) for side in (pl, fw) for k, v in side.get("faults_injected", {}).items()}
     for side, name in ((fw, "firmware"), (pl, "plant")):  # [[faults.process]]: the stalls each process took
         if int(side.get("process_faults", {}).get("stalls", 0)) > 0:
             injected[f"stall_{name}"] = int(side["process_faults"]["stalls"])
@@ -194,6 +194,8 @@ def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[
                 injected[f"frame_{k}"] = injected.get(f"frame_{k}", 0) + int(v)
     detected = {k: int(v) for k, v in safety.get("monitor", {}).items() if k != "checked"}
     detected["rejected_samples"] = int(fw.get("rejected_samples", 0))
+    detected["late_samples"] = int(fw.get("late_samples", 0))
+    detected["ticks_without_sample"] = int(fw.get("ticks_without_sample", 0))
     detected["rejected_commands"] = int(pl.get("commands_rejected", 0)) + int(pl.get("non_finite_commands", 0))
     if "e2e" in fw:
         for side in (fw, pl):

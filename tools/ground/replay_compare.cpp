@@ -6,6 +6,7 @@
 #include <flexarm/sensor_sample_t.hpp>
 
 #include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/message_crc.hpp"
 
 namespace flexarm::replay {
 namespace {
@@ -25,11 +26,12 @@ nlohmann::ordered_json json_double(double v) {
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-// Equal payloads but for the identity (who sent it: the replay is not the flight computer).
+// Equal payloads but for the identity and the CRC over it (who sent it: the replay is not the
+// flight computer).
 bool same_computation(const std::uint8_t* a, const std::uint8_t* b, std::size_t n) {
   const std::size_t end = kIdentityOffset + kIdentityBytes;
-  if (n < end) return std::memcmp(a, b, n) == 0;
-  return std::memcmp(a, b, kIdentityOffset) == 0 && std::memcmp(a + end, b + end, n - end) == 0;
+  if (n < end + kCrcBytes) return std::memcmp(a, b, n) == 0;
+  return std::memcmp(a, b, kIdentityOffset) == 0 && std::memcmp(a + end, b + end, n - end - kCrcBytes) == 0;
 }
 
 // The command as the actuator nodes decode it: pack_command, then the CommandAssembler.

@@ -5,6 +5,7 @@
 
 #include "drivers/can/can_messages.hpp"
 #include "flexarm_can_dbc.hpp"  // generated from the DBC files: the CANopen-style ids
+#include "platform/counter_rng.hpp"
 
 namespace flexarm::can {
 namespace {
@@ -17,17 +18,8 @@ bool is_node_function_code(std::uint32_t code) {
   return false;
 }
 
-// SplitMix64 finalizer (as in plant_sil/sensors.cpp): the counter-based generator, so a
-// frame's draw depends on its index alone, never on how many draws came before.
-std::uint64_t mix64(std::uint64_t z) {
-  z += 0x9E3779B97F4A7C15ull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-
-// [0, 1) from the top 53 bits: a rate of 1 always fires, a rate of 0 never.
-double unit(std::uint64_t bits) { return static_cast<double>(bits >> 11) * (1.0 / 9007199254740992.0); }
+// A frame's draw depends on its index alone (platform/counter_rng.hpp).
+double unit(std::uint64_t bits) { return unit_interval(bits); }
 
 // Slack for the sum: 0.2 + 0.4 + 0.3 + 0.1 must pass although it rounds above 1. Harmless: the
 // last fault's effective rate is then short by at most this much.

@@ -29,7 +29,18 @@ class LcmBus {
     const int n = msg.encode(buf_, 0, kBufSize);
     return n > 0 && lcm_publish(lcm_, channel, buf_, static_cast<unsigned>(n)) == 0;
   }
-  // The bytes of the last publish() (for a co-located log writer).
+  // Publishes bytes already encoded (a held or altered message: message_faults.hpp).
+  bool publish_raw(const char* channel, const std::uint8_t* data, int size) {
+    return size > 0 && lcm_publish(lcm_, channel, data, static_cast<unsigned>(size)) == 0;
+  }
+  // Encodes msg into the preallocated buffer only (publish_raw sends it): its size, or -1.
+  template <typename Msg>
+  int encode(const Msg& msg) {
+    return msg.encode(buf_, 0, kBufSize);
+  }
+  // The buffer of the last encode(), to seal it (message_crc.hpp) before publish_raw.
+  std::uint8_t* encoded() { return buf_; }
+  // The bytes of the last publish() or encode() (for a co-located log writer).
   const std::uint8_t* last_encoded() const { return buf_; }
 
   // Waits until a message is ready or timeout_us passes, then dispatches every pending

@@ -23,17 +23,21 @@ void stamp(Msg& m, const RunIdentity& id) {
   m.epoch = id.epoch;
 }
 
-// The peer a receiver follows: learnt from its first message of this run.
+// The peer a receiver follows: learnt from its first message of this run. A message with
+// another epoch is a restart only if it announces one (a process starting: the plant's sample
+// of tick 0, the firmware's boot heartbeat); otherwise it is suspect (a corrupted epoch) and
+// ignored, so one flipped bit never passes for a restart.
 class PeerIdentity {
  public:
-  enum class Verdict : std::uint8_t { kPeer, kForeign, kOwn, kRestarted };
+  enum class Verdict : std::uint8_t { kPeer, kForeign, kOwn, kRestarted, kSuspect };
   explicit PeerIdentity(const RunIdentity& self) : self_(self) {}
   // The verdict on a message's identity; a restart is reported once, then followed.
-  Verdict check(std::int64_t run_id, std::int32_t epoch) {
+  Verdict check(std::int64_t run_id, std::int32_t epoch, bool announces_start = false) {
     if (run_id != self_.run_id) return Verdict::kForeign;
     if (self_.epoch != 0 && epoch == self_.epoch) return Verdict::kOwn;  // 0: no epoch (tests, the harness)
     if (peer_epoch_ == 0) peer_epoch_ = epoch;
     if (epoch == peer_epoch_) return Verdict::kPeer;
+    if (!announces_start) return Verdict::kSuspect;
     peer_epoch_ = epoch;
     return Verdict::kRestarted;
   }
