@@ -34,8 +34,8 @@ LcmPlantNode::LcmPlantNode(const Plant& plant, SensorModel& sensors, double rate
 }
 
 bool LcmPlantNode::boot(std::string& err) {
-  return bus_.subscribe(kChannelCommand, &LcmPlantNode::on_command, this, 64, err) &&
-         bus_.subscribe(kChannelRunControl, &LcmPlantNode::on_control, this, 64, err);
+  return bus_.subscribe(kChannelCommand, &LcmPlantNode::on_command, this, LcmBus::kControlQueue, err) &&
+         bus_.subscribe(kChannelRunControl, &LcmPlantNode::on_control, this, LcmBus::kControlQueue, err);
 }
 
 void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/control/desired_trajectory.hpp"
+#include "config/message_fault_config.hpp"
 #include "core/sample_channels.hpp"
 #include "core/model/inverse_kinematics.hpp"
 
@@ -18,7 +19,11 @@ void read_sensor_faults(const toml::table& root, PlantConfig& c, ConfigErrors& e
   const toml::node* faults = root.get("faults");
   if (faults == nullptr) return;
   if (!faults->is_table()) return;  // check_sections reports it
-  // [faults]' other keys: config/message_fault_config.hpp (which reports the unknown ones).
+  // [faults]' other keys: config/message_fault_config.hpp; read here too for its checks, so that
+  // the plant's configuration alone refuses a mistake in them.
+  TransportConfig transport;
+  MessageFaultConfig messages;
+  read_message_faults(root, transport, messages, errors);
   const toml::node* list = faults->as_table()->get("sensor");
   if (list == nullptr) return;
   const toml::array* arr = list->as_array();

@@ -98,6 +98,7 @@ std::string configure(const Args& a, Setup& s) {
   flexarm::read_message_faults(doc.root(), s.transport, s.message_faults, errors);
   flexarm::read_process_faults(doc.root(), s.cfg.scenario.rate_hz, "plant", s.faults, errors);
   if (!a.transport.empty()) s.transport.kind = a.transport;
+  flexarm::apply_message_faults_to_can(s.message_faults, s.transport, errors);
   if (s.transport.kind == "can") flexarm::check_can_rate(s.transport.can, s.cfg.scenario.rate_hz, errors);
   flexarm::set_outage_ticks(s.transport.can, s.cfg.scenario.rate_hz);
   if (!errors.ok()) return "invalid configuration " + a.config + ":\n" + errors.joined();

@@ -17,6 +17,10 @@ void read_message_faults(const toml::table& root, TransportConfig& transport, Me
   r.elsewhere("process");  // [[faults.process]]
   r.finish();
   if (const std::string why = check(c); !why.empty()) errors.add("faults", why);
+  apply_message_faults_to_can(c, transport, errors);
+}
+
+void apply_message_faults_to_can(const MessageFaultConfig& c, TransportConfig& transport, ConfigErrors& errors) {
   if (!c.any() || transport.kind != "can") return;
   can::FaultConfig& bus = transport.can.faults;
   if (bus.drop_rate > 0.0 || bus.corrupt_rate > 0.0 || bus.delay_rate > 0.0 || bus.duplicate_rate > 0.0)

@@ -16,5 +16,8 @@ namespace flexarm {
 // Reads [faults]' scalar keys into out (and, for a CAN run, into transport.can.faults).
 void read_message_faults(const toml::table& root, TransportConfig& transport, MessageFaultConfig& out,
                          ConfigErrors& errors);
+// For a CAN run, the rates into transport.can.faults (again once the command line has set the
+// transport's kind).
+void apply_message_faults_to_can(const MessageFaultConfig& c, TransportConfig& transport, ConfigErrors& errors);
 
 }  // namespace flexarm

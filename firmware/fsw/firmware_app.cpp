@@ -95,6 +95,7 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
   read_message_faults(doc.root(), b.transport, b.message_faults, errors);
   read_process_faults(doc.root(), b.params.scenario.rate_hz, "firmware", b.faults, errors);
   if (!a.transport.empty()) b.transport.kind = a.transport;
+  apply_message_faults_to_can(b.message_faults, b.transport, errors);
   if (b.transport.kind == "can") check_can_rate(b.transport.can, b.params.scenario.rate_hz, errors);
   set_outage_ticks(b.transport.can, b.params.scenario.rate_hz);
   if (errors.ok()) check_compiled_gain(b.params, errors);

@@ -11,8 +11,8 @@
 namespace flexarm {
 
 bool LcmLink::boot(std::string& err) {
-  return bus_.subscribe(kChannelSample, &LcmLink::on_sample, this, 64, err) &&
-         bus_.subscribe(kChannelRunControl, &LcmLink::on_control, this, 16, err);
+  return bus_.subscribe(kChannelSample, &LcmLink::on_sample, this, LcmBus::kControlQueue, err) &&
+         bus_.subscribe(kChannelRunControl, &LcmLink::on_control, this, LcmBus::kControlQueue, err);
 }
 
 void LcmLink::on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
@@ -67,6 +67,11 @@ void LcmLink::on_control(const char*, const std::uint8_t* data, std::uint32_t si
 }
 
 void LcmLink::accept(const SensorSample& in) {
+  if (next_tick_ >= 0 && in.tick < next_tick_ && in.tick > stats_.last_tick) {
+    ++stats_.late_samples;  // lockstep: its tick already ran without it (a delayed sample)
+    stats_.last_tick = in.tick;
+    return;
+  }
   const SampleVerdict v = check_sequence(in, stats_.last_tick, rate_hz_, max_gap_);
   if (v != SampleVerdict::kAccept) {
     ++stats_.rejected_samples;  // stale (duplicate, reordered), bad time stamp or from the future
@@ -120,10 +125,6 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
   for (;;) {
     if (current_new_) {
       current_new_ = false;
-      if (!restarted_ && next_tick_ >= 0 && current_.tick < next_tick_) {
-        ++stats_.late_samples;  // its tick already ran without it (a delayed sample)
-        continue;
-      }
       next_tick_ = current_.tick + 1;
       Collected c{Status::kData, monotonic_ns(), true, current_.tick};
       c.peer_restarted = restarted_;

@@ -29,7 +29,13 @@ struct ConfigTrace {
 struct ConfigErrors {
   std::vector<std::string> messages;
   ConfigTrace* trace = nullptr;
-  void add(const std::string& path, const std::string& what) { messages.push_back(path + ": " + what); }
+  // Each message once (two readers of one table, e.g. [faults], see the same mistake).
+  void add(const std::string& path, const std::string& what) {
+    const std::string m = path + ": " + what;
+    for (const std::string& e : messages)
+      if (e == m) return;
+    messages.push_back(m);
+  }
   bool ok() const { return messages.empty(); }
   std::string joined() const;
 };

@@ -13,6 +13,7 @@
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/message_crc.hpp"
 #include "malloc_counter.hpp"
 
 namespace flexarm {
@@ -47,7 +48,9 @@ TEST(ExecutiveNoAllocation, LockstepCycleOverLcm) {
   static LcmBus plant_side;  // a second LCM instance plays the plant
   ASSERT_TRUE(plant_side.open(kDefaultLcmUrl, err)) << err;
   auto tick = [&](size_t k) {
-    if (!plant_side.publish(kChannelSample, samples[k])) return false;
+    const int n = plant_side.encode(samples[k]);
+    seal(plant_side.encoded(), n);  // the E2E CRC, as the plant sends it
+    if (!plant_side.publish_raw(kChannelSample, plant_side.encoded(), n)) return false;
     for (int tries = 0; tries < 100; ++tries)
       if (exec.lockstep_tick(static_cast<std::int64_t>(k), 100000)) return link.sample().tick == samples[k].tick;
     return false;

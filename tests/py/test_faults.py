@@ -151,7 +151,7 @@ def test_a_slow_bias_drift_is_not_detected_and_the_report_says_so(tmp_path: Path
 
 
 FOREIGN = r'''
-import sys, time
+import sys, time, zlib
 sys.path.insert(0, sys.argv[1])
 import lcm
 from flexarm import (sensor_sample_t, actuator_cmd_t, run_control_t, ctrl_telemetry_batch_t, timing_batch_t,
@@ -175,7 +175,10 @@ for i in range(300):
     me = mode_event_t(); me.run_id = 12345; me.epoch = 7; me.tick = k; me.to_mode = 2
     for ch, m in (("FLEXARM_SAMPLE", s), ("FLEXARM_COMMAND", c), ("FLEXARM_RUN_CONTROL", stop),
                   ("FLEXARM_TELEMETRY", tm), ("FLEXARM_TIMING", tb), ("FLEXARM_MODE", me)):
-        lc.publish(ch, m.encode()); sent += 1
+        data = bytearray(m.encode())
+        if ch in ("FLEXARM_SAMPLE", "FLEXARM_COMMAND"):  # it knows the layout: a valid E2E CRC
+            data[-4:] = zlib.crc32(bytes(data[:-4])).to_bytes(4, "big")
+        lc.publish(ch, bytes(data)); sent += 1
     lc.handle_timeout(2)
 print("SENT", sent)
 '''
@@ -214,3 +217,75 @@ def test_two_runs_of_one_configuration_have_one_digest_whatever_their_identity(t
     b = run(tmp_path / "b", "", "--duration", "2.5")
     assert a.metrics["configuration"]["run_id"] != b.metrics["configuration"]["run_id"]
     assert a.metrics["log_digest"] == b.metrics["log_digest"]
+
+
+MESSAGE_FAULTS = ("[faults]\ndrop_rate = 0.01\ncorrupt_rate = 0.01\ndelay_rate = 0.01\nduplicate_rate = 0.01\n"
+                  "reorder_rate = 0.01\nseed = 3\n")
+
+
+@pytest.fixture(scope="module")
+def message_faults(tmp_path_factory: pytest.TempPathFactory) -> tuple[Run, Run]:
+    """Every LCM message fault at 1 % each on samples and commands, 4 s lockstep, twice."""
+    d = tmp_path_factory.mktemp("msgfaults")
+    return (run(d / "a", MESSAGE_FAULTS, "--duration", "4"), run(d / "b", MESSAGE_FAULTS, "--duration", "4"))
+
+
+def test_lcm_message_faults_are_each_detected_and_the_payload_tracked(message_faults: tuple[Run, Run]) -> None:
+    r = message_faults[0]
+    inj, det = r.metrics["faults"]["injected"], r.metrics["faults"]["detected"]
+    fw = json.loads((r.dir / "firmware_stats.json").read_text())
+    pl = json.loads((r.dir / "plant_stats.json").read_text())
+    for side in ("sample", "command"):
+        for kind in ("drop", "corrupt", "delay", "duplicate", "reorder"):
+            assert inj.get(f"{side}_{kind}", 0) >= 10, inj  # ~40 each in 4000 messages
+    # Every corrupted message fails its CRC: none is decoded, let alone applied.
+    assert fw["crc_failures"] == inj["sample_corrupt"] and pl["crc_failures"] == inj["command_corrupt"], (fw, pl)
+    # A tick whose sample did not come intact in time (dropped, corrupted, held back) runs on
+    # the last good sample: exactly those ticks, each ended by the plant's TICK marker.
+    missing = sum(inj[f"sample_{k}"] for k in ("drop", "corrupt", "delay", "reorder"))
+    assert det["ticks_without_sample"] == missing == r.metrics["modes"]["firmware"]["hold_ticks"], (det, inj)
+    # Likewise the actuators hold exactly the ticks whose command did not come.
+    assert r.metrics["modes"]["plant"]["hold_ticks"] == sum(inj[f"command_{k}"] for k in
+                                                            ("drop", "corrupt", "delay", "reorder"))
+    # Duplicates, delayed and reordered copies arrive and are refused as stale or late.
+    refused = fw["rejected_samples"] - fw["crc_failures"] + fw["late_samples"]
+    assert refused >= inj["sample_duplicate"] + inj["sample_reorder"] + inj["sample_delay"], fw
+    assert fw["late_samples"] >= 1
+    # Isolated single-tick gaps: never the safe state; tracking as without faults.
+    assert r.metrics["modes"]["firmware"]["safe_entries"] == 0 and r.metrics["modes"]["plant"]["safe_entries"] == 0
+    assert r.metrics["tracking"]["pos_max_after_0p6s_mm"] < 1.0, r.metrics["tracking"]
+    assert r.metrics["grasp"]["fg_min_after_1s_N"] > 9.0
+
+
+def test_lcm_message_faults_are_reproducible_bit_for_bit(message_faults: tuple[Run, Run]) -> None:
+    a, b = message_faults
+    assert a.metrics["faults"] == b.metrics["faults"]
+    assert a.metrics["log_digest"] == b.metrics["log_digest"]
+
+
+def test_the_faults_table_drives_the_can_bus_faults_too(tmp_path: Path) -> None:
+    r = run(tmp_path / "run", "[faults]\ndrop_rate = 0.01\ncorrupt_rate = 0.01\nseed = 5\n", "--transport", "can",
+            "--duration", "2.5")
+    inj, det = r.metrics["faults"]["injected"], r.metrics["faults"]["detected"]
+    assert inj.get("frame_dropped", 0) > 50 and inj.get("frame_corrupted", 0) > 50, inj
+    assert det.get("e2e_wrong_crc", 0) >= inj["frame_corrupted"] // 2, det  # the receivers' E2E sees them
+    assert r.metrics["tracking"]["pos_max_after_0p6s_mm"] < 1.0
+
+
+@pytest.mark.parametrize("text,key", [
+    ("[faults]\ndrop_rate = 1.5\n", "faults.drop_rate"),
+    ("[faults]\ndrop_rat = 0.1\n", "faults.drop_rat: unknown key"),
+    ("[faults]\ndrop_rate = 0.6\ncorrupt_rate = 0.6\n", "sum to more than 1"),
+    ('[[faults.sensor]]\nchannel = "joint_angle[7]"\nkind = "freeze"\n', "faults.sensor[0].channel"),
+    ('[[faults.sensor]]\nchannel = "joint_angle[1]"\nkind = "melt"\n', "faults.sensor[0].kind"),
+    ("[safety]\nrecover_ticks = 0\n", "safety.recover_ticks"),
+    ("[safety.limits]\njoint_angle_rad = [6.3]\n", "safety.limits.joint_angle_rad"),
+    ('[safety]\non_peer_restart = "retry"\n', "safety.on_peer_restart"),
+])
+def test_bad_fault_and_safety_configuration_is_refused_naming_the_key(tmp_path: Path, text: str, key: str) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text)
+    for exe in (PLANT,) if "faults.sensor" in key else (PLANT, FIRMWARE):  # sensors: the plant's
+        args = [str(exe), "--config", str(cfg)] + (["--log", str(tmp_path / "x.lcmlog")] if exe == PLANT else [])
+        r = subprocess.run(args, capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2 and key in r.stderr, (exe.name, r.returncode, r.stderr)

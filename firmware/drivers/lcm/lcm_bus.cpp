@@ -59,7 +59,7 @@ int LcmBus::wait_and_handle(std::int64_t timeout_us) {
     }
     if (r == 0) return handled;
     if (lcm_handle(lcm_) != 0) return -1;
-    ++handled;
+    if (++handled == kMaxHandledPerWait) return handled;  // a flood costs at most this much per call
     ts = timespec{0, 0};  // then drain whatever else is ready
   }
 }

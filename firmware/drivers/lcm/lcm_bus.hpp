@@ -43,8 +43,13 @@ class LcmBus {
   // The bytes of the last publish() or encode() (for a co-located log writer).
   const std::uint8_t* last_encoded() const { return buf_; }
 
-  // Waits until a message is ready or timeout_us passes, then dispatches every pending
-  // message. Returns messages handled (0 on timeout), -1 on error.
+  // Waits until a message is ready or timeout_us passes, then dispatches the pending messages,
+  // kMaxHandledPerWait at most (a flood of any channel cannot hold a caller: it calls again if
+  // it still waits for its data). Returns messages handled (0 on timeout), -1 on error.
+  static constexpr int kMaxHandledPerWait = 64;
+  // Messages a control subscription queues before LCM drops the oldest (a burst of foreign or
+  // faulted messages must not push out the run's own).
+  static constexpr int kControlQueue = 1024;
   int wait_and_handle(std::int64_t timeout_us);
   // Dispatches pending messages without blocking.
   int drain() { return wait_and_handle(0); }
