@@ -19,5 +19,9 @@ add_executable(flexarm_sim sim_main.cpp)
 target_link_libraries(flexarm_sim PRIVATE flexarm_closed_loop flexarm_lcm_bus)
 
 # The spacecraft-arm process of the SIL (LCM), which also writes the run's event log.
-add_executable(flexarm_plant_sil sil_main.cpp lcm_plant_node.cpp can_arm_nodes.cpp)
-target_link_libraries(flexarm_plant_sil PRIVATE flexarm_plant flexarm_lcm_bus flexarm_can)
+# Its parts in a library, so that tests (tests/fuzz) drive them as the process does.
+add_library(flexarm_plant_sil_lib STATIC lcm_plant_node.cpp can_arm_nodes.cpp sil_args.cpp)
+target_include_directories(flexarm_plant_sil_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(flexarm_plant_sil_lib PUBLIC flexarm_plant flexarm_lcm_bus flexarm_can)
+add_executable(flexarm_plant_sil sil_main.cpp)
+target_link_libraries(flexarm_plant_sil PRIVATE flexarm_plant_sil_lib)

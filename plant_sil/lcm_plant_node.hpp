@@ -49,8 +49,11 @@ class LcmPlantNode {
   void send_stop(std::int64_t tick);
   const LcmPlantStats& stats() const { return stats_; }
 
- private:
+  // The receive handler LCM calls with each command's bytes (subscribed by boot()); public so
+  // that the fuzz harnesses (tests/fuzz) feed it bytes exactly as LCM would.
   static void on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self);
+
+ private:
   bool publish_sample(const PlantState& state, std::int64_t k, std::int64_t& t_pub_ns);
   // The command to apply over [t_k, t_k+1); 0 or an exit code with msg.
   int command_for(std::int64_t k, std::int64_t t_start, double timeout_s, const volatile std::sig_atomic_t& stop,

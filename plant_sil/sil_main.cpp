@@ -20,10 +20,10 @@
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/run_info.hpp"
 #include "lcm_plant_node.hpp"
-#include "platform/command_line.hpp"
 #include "platform/json_file.hpp"
 #include "platform/realtime_setup.hpp"
 #include "plant_config.hpp"
+#include "sil_args.hpp"
 
 namespace {
 
@@ -35,42 +35,6 @@ int fail(int code, const std::string& msg) {
   return code;
 }
 
-void usage(FILE* out) {
-  std::fprintf(out,
-               "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--transport lcm|can]\n"
-               "                         [--duration T]\n"
-               "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA]\n"
-               "                         [--no-disturbances] [--quiet] [--cpu N]\n");
-}
-
-struct Args {
-  std::string config, clock = "lockstep", transport, lcm_url, log, stats, git_commit = "unknown";
-  double duration_s = 20.0, peer_timeout_s = -1.0;
-  bool no_disturbances = false, quiet = false;
-  int cpu = -1;
-};
-
-int parse(int argc, char** argv, Args& a) {
-  flexarm::CommandLine cl;
-  cl.text("--config", &a.config, "a file");
-  cl.choice("--clock", &a.clock, {"lockstep", "realtime"});
-  cl.choice("--transport", &a.transport, {"lcm", "can"});
-  cl.text("--lcm-url", &a.lcm_url, "a URL");
-  cl.text("--log", &a.log, "a file");
-  cl.text("--stats", &a.stats, "a file");
-  cl.integer("--cpu", &a.cpu, 0, 1023, "a CPU number");
-  cl.text("--git-commit", &a.git_commit, "a value");
-  cl.number("--duration", &a.duration_s, 0.0, 1e6, "a positive number of seconds");
-  cl.number("--peer-timeout", &a.peer_timeout_s, 0.0, 1e6, "a positive number of seconds");
-  cl.toggle("--no-disturbances", &a.no_disturbances);
-  cl.toggle("--quiet", &a.quiet);
-  if (const int code = cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(2, msg); });
-      code >= 0)
-    return code;
-  if (a.log.empty()) return fail(2, "--log FILE is required");
-  return -1;
-}
-
 struct Setup {
   flexarm::PlantConfig cfg;
   flexarm::TransportConfig transport;
@@ -78,7 +42,7 @@ struct Setup {
 };
 
 // The configuration with the command line's overrides; "" when valid, else why not.
-std::string configure(const Args& a, Setup& s) {
+std::string configure(const flexarm::PlantSilArgs& a, Setup& s) {
   flexarm::ConfigDocument doc;
   std::string err;
   if (!flexarm::load_config_document(a.config, doc, err)) return err;
@@ -98,7 +62,7 @@ std::string configure(const Args& a, Setup& s) {
 }
 
 struct Run {
-  const Args& args;
+  const flexarm::PlantSilArgs& args;
   const Setup& setup;
   const flexarm::Plant& plant;
   const flexarm::SensorModel& sensors;
@@ -190,8 +154,8 @@ int run_over_lcm(const Run& r) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  Args args;
-  if (const int code = parse(argc, argv, args); code >= 0) return code;
+  flexarm::PlantSilArgs args;
+  if (const int code = flexarm::parse_plant_sil_args(argc, argv, args); code >= 0) return code;
   static Setup setup;
   if (const std::string why = configure(args, setup); !why.empty()) return fail(2, why);
   flexarm::PlantState state;

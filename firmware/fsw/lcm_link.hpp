@@ -45,9 +45,12 @@ class LcmLink final : public ControlLink {
     return LinkCounts{stats_.rejected_samples, stats_.lost_samples, stats_.samples_received, stats_.commands_sent};
   }
 
- private:
+  // The receive handlers LCM calls with each message's bytes (subscribed by boot()); public so
+  // that the fuzz harnesses (tests/fuzz) feed them bytes exactly as LCM would.
   static void on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
   static void on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
+
+ private:
   void accept(const SensorSample& in);
 
   LcmBus& bus_;

@@ -1,0 +1,19 @@
+#pragma once
+// The command line of the SIL plant process (flexarm_plant_sil, sil_main.cpp), apart from its
+// main so that it is tested (and fuzzed, tests/fuzz) as the process parses it.
+
+#include <string>
+
+namespace flexarm {
+
+struct PlantSilArgs {
+  std::string config, clock = "lockstep", transport, lcm_url, log, stats, git_commit = "unknown";
+  double duration_s = 20.0, peer_timeout_s = -1.0;
+  bool no_disturbances = false, quiet = false;
+  int cpu = -1;
+};
+
+// Reads argv into args. Returns -1 to go on, else the exit code (usage or the error printed).
+int parse_plant_sil_args(int argc, char** argv, PlantSilArgs& a);
+
+}  // namespace flexarm
