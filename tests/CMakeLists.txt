@@ -1,8 +1,10 @@
-# Tests: C++ unit and physics tests (tests/cpp), benchmarks (tests/bench), and the Python
+# Tests: C++ unit and physics tests (tests/cpp), benchmarks (tests/bench), the fuzz harnesses'
+# seed checks (tests/fuzz; the fuzzers themselves run in the clang tree), and the Python
 # tests (tests/py) that run as one ctest test through the venv's pytest.
 
 add_subdirectory(cpp)
 add_subdirectory(bench)
+add_subdirectory(fuzz)
 
 # Labelled no_asan: the Python tests drive the release binaries, so running them again in
 # the sanitizer tree would only duplicate them (tools/flexarm runs that tree with -LE no_asan).

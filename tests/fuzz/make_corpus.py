@@ -1,0 +1,215 @@
+#!/usr/bin/env python3
+"""Regenerate the fuzz harnesses' seed corpora (tests/fuzz/corpus/<harness>/) from real runs.
+
+    .venv/bin/python tests/fuzz/make_corpus.py [--build build/release] [--keep DIR]
+
+Runs, each for 2.5 s and in a temporary directory (kept with --keep): the in-process loop
+(`flexarm sim`), the SIL over LCM (`flexarm run`), over CAN FD and over classical CAN
+(`flexarm run --transport can`), then writes, replacing what was there:
+
+- lcm_sample: FLEXARM_SAMPLE payloads of the sim log, as the firmware receives them;
+- lcm_command: FLEXARM_COMMAND payloads of the sim log and FLEXARM_RUN_CONTROL payloads of
+  the LCM run's log (what the plant and the firmware receive);
+- udp_datagram: frames of the CAN runs (FLEXARM_CAN) packed by python-can's own
+  udp_multicast `pack_message`, one per frame kind and profile;
+- can_frames: two consecutive ticks of a CAN run's traffic from a SYNC on (valid E2E CRCs and
+  counters), in the harness's input format (harness_can_frames.cpp);
+- config: config/paper.toml, the runs' configurations and small valid variants;
+- cli: the command lines the runs gave the firmware and the plant (sil_spec.json), their
+  file names reduced to base names (no machine's paths in the corpus).
+
+Every seed must be accepted by today's code: the test fuzz_seeds.<harness> checks it, so a
+change of a message format (e.g. a new header field) fails there until this is re-run.
+The output is deterministic for given code and configuration (lockstep runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, Dict, Iterator, List, Sequence, Tuple
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "tools"))
+
+from flexarm_py import can_dbc  # noqa: E402
+from flexarm_py.lcmlog import CAN, COMMAND, SAMPLE, lcm_types  # noqa: E402
+
+CORPUS = REPO / "tests" / "fuzz" / "corpus"
+FLEXARM = REPO / "tools" / "flexarm"
+RUN_CONTROL = "FLEXARM_RUN_CONTROL"
+# Ticks of the runs whose messages become seeds (spread over the transient and the hold).
+SEED_TICKS = (0, 1, 2, 3, 10, 50, 100, 333, 750, 1000, 1800, 2499)
+CAN_WINDOW_TICKS = 2
+RUN_SECONDS = "2.5"  # the shortest run the tools take (their metrics window starts at 2 s)
+CLASSIC_CONFIG = """[scenario]
+rate_hz = 250.0
+
+[transport]
+kind = "can"
+
+[transport.can]
+profile = "classic"
+"""
+CONFIG_VARIANTS: Dict[str, str] = {
+    "empty.toml": "",
+    "scenario.toml": "[scenario]\nrate_hz = 1000.0\n",
+    "can.toml": "[transport]\nkind = \"can\"\n",
+    "classic.toml": CLASSIC_CONFIG,
+}
+
+
+def _run(args: Sequence[str]) -> None:
+    print("+ " + " ".join(args), flush=True)
+    subprocess.run([sys.executable, str(FLEXARM), *args], check=True, cwd=REPO)
+
+
+def _events(log: Path, channel: str) -> Iterator[bytes]:
+    import lcm
+
+    for ev in lcm.EventLog(str(log), "r"):
+        if ev.channel == channel:
+            yield bytes(ev.data)
+
+
+def _write(harness: str, files: Dict[str, bytes]) -> None:
+    out = CORPUS / harness
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    for name, data in sorted(files.items()):
+        (out / name).write_bytes(data)
+    print(f"{harness}: {len(files)} seeds in {out.relative_to(REPO)}")
+
+
+def _by_tick(payloads: Iterator[bytes], decode: Any) -> Dict[int, bytes]:
+    found: Dict[int, bytes] = {}
+    for data in payloads:
+        tick = int(decode(data).tick)
+        if tick in SEED_TICKS and tick not in found:
+            found[tick] = data
+    return found
+
+
+def _frames(log: Path, types: Any) -> List[Any]:
+    """The CAN frames of a run from its first SYNC on, in the order the plant saw them."""
+    return [f for f in (types.can_frame_t.decode(d) for d in _events(log, CAN)) if f.tick >= 0]
+
+
+def _frame_bytes(f: Any) -> bytes:
+    return bytes(f.data[:f.len])
+
+
+def _datagrams(frames: List[Any], profile: str) -> Dict[str, bytes]:
+    import can
+    from can.interfaces.udp_multicast.utils import pack_message
+
+    out: Dict[str, bytes] = {}
+    for f in frames:
+        name = f"{profile}-{f.id:03x}"
+        if name in out:
+            continue
+        msg = can.Message(timestamp=1.0 + f.tick * 1e-3, arbitration_id=f.id, is_extended_id=bool(f.extended),
+                          is_fd=bool(f.fd), bitrate_switch=bool(f.brs), data=_frame_bytes(f))
+        out[name] = pack_message(msg)
+    return out
+
+
+def _can_windows(frames: List[Any], profile: str, sync_id: int, count: int) -> Dict[str, bytes]:
+    """Windows of CAN_WINDOW_TICKS ticks of traffic, each from a SYNC on, spread over the run."""
+    syncs = [i for i, f in enumerate(frames) if f.id == sync_id]
+    if len(syncs) <= CAN_WINDOW_TICKS:
+        raise SystemExit(f"{profile}: only {len(syncs)} SYNC frames in the run")
+    starts = sorted({syncs[(len(syncs) - CAN_WINDOW_TICKS - 1) * i // max(count - 1, 1)] for i in range(count)})
+    out: Dict[str, bytes] = {}
+    for start in starts:
+        end = syncs[syncs.index(start) + CAN_WINDOW_TICKS]
+        blob = bytearray([1 if profile == "classic" else 0])
+        for f in frames[start:end]:
+            flags = (1 if f.fd else 0) | (2 if f.brs else 0)
+            blob += bytes([f.id & 0xFF, (f.id >> 8) & 0xFF, flags, f.len]) + _frame_bytes(f)
+        out[f"{profile}-tick{frames[start].tick:04d}"] = bytes(blob)
+    return out
+
+
+def _command_lines(spec: Path, tag: str) -> Dict[str, bytes]:
+    """The programs' arguments: paths reduced to base names, the commit to a fixed one."""
+    def clean(prev: str, arg: str) -> str:
+        if prev == "--git-commit":
+            return "0" * 40
+        return Path(arg).name if arg.startswith("/") else arg
+
+    argv = json.loads(spec.read_text())
+    out: Dict[str, bytes] = {}
+    for program, selector in (("firmware", 0), ("plant", 1)):
+        given = argv[program][1:]
+        args = [clean(prev, a) for prev, a in zip(["", *given], given)]
+        out[f"{tag}-{program}"] = bytes([selector]) + "\0".join(args).encode()
+    return out
+
+
+def _runs(tmp: Path) -> Tuple[Path, Path, Path, Path]:
+    sim, lcm_run, fd_run, classic_run = tmp / "sim", tmp / "lcm", tmp / "can-fd", tmp / "can-classic"
+    (tmp / "classic.toml").write_text(CLASSIC_CONFIG)
+    _run(["sim", "--duration", RUN_SECONDS, "--out", str(sim)])
+    _run(["run", "--duration", RUN_SECONDS, "--out", str(lcm_run)])
+    _run(["run", "--transport", "can", "--duration", RUN_SECONDS, "--out", str(fd_run)])
+    _run(["run", "--transport", "can", "--duration", RUN_SECONDS, "--config", str(tmp / "classic.toml"),
+          "--out", str(classic_run)])
+    return sim, lcm_run, fd_run, classic_run
+
+
+def make(build: Path, tmp: Path) -> None:
+    types = lcm_types(build)
+    sim, lcm_run, fd_run, classic_run = _runs(tmp)
+
+    samples = _by_tick(_events(sim / "sim.lcmlog", SAMPLE), types.sensor_sample_t.decode)
+    _write("lcm_sample", {f"sample-tick{t:04d}": d for t, d in samples.items()})
+
+    commands = _by_tick(_events(sim / "sim.lcmlog", COMMAND), types.actuator_cmd_t.decode)
+    seeds = {f"command-tick{t:04d}": d for t, d in commands.items()}
+    for data in _events(lcm_run / "run.lcmlog", RUN_CONTROL):
+        m = types.run_control_t.decode(data)
+        seeds.setdefault(f"run-control-cmd{m.command}", data)
+    _write("lcm_command", seeds)
+
+    fd_frames, classic_frames = _frames(fd_run / "run.lcmlog", types), _frames(classic_run / "run.lcmlog", types)
+    _write("udp_datagram", {**_datagrams(fd_frames, "fd"), **_datagrams(classic_frames, "classic")})
+
+    sync_fd = can_dbc.load("fd").get_message_by_name("SYNC").frame_id
+    sync_classic = can_dbc.load("classic").get_message_by_name("SYNC").frame_id
+    _write("can_frames", {**_can_windows(fd_frames, "fd", sync_fd, 8),
+                          **_can_windows(classic_frames, "classic", sync_classic, 4)})
+
+    configs = {name: text.encode() for name, text in CONFIG_VARIANTS.items()}
+    configs["paper.toml"] = (REPO / "config" / "paper.toml").read_bytes()
+    _write("config", configs)
+
+    cli: Dict[str, bytes] = {}
+    for run_dir, tag in ((lcm_run, "lcm"), (fd_run, "can-fd"), (classic_run, "can-classic")):
+        cli.update(_command_lines(run_dir / "sil_spec.json", tag))
+    _write("cli", cli)
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0] if __doc__ else None)
+    p.add_argument("--build", type=Path, default=REPO / "build" / "release",
+                   help="build tree whose generated LCM types decode the logs (default build/release)")
+    p.add_argument("--keep", type=Path, help="run directory to keep (default: a temporary one)")
+    args = p.parse_args()
+    if args.keep is not None:
+        args.keep.mkdir(parents=True, exist_ok=True)
+        make(args.build.resolve(), args.keep.resolve())
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            make(args.build.resolve(), Path(tmp))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

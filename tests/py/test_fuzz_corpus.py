@@ -1,0 +1,113 @@
+"""The fuzz harnesses' seed corpora (tests/fuzz/corpus/, docs/fuzzing.md) and their checker.
+
+The ctest tests fuzz_seeds.<harness> run each harness's seed checker over its committed corpus
+(every seed must still be accepted). Here: that checker really fails on a seed today's code
+refuses (one broken copy per harness, the way a format change would break it), the corpora
+stay small and free of machine paths, every harness has seeds, and the generator is typed.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Callable, Dict
+
+import pytest
+
+REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
+BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
+FUZZ = REPO / "tests" / "fuzz"
+CORPUS = FUZZ / "corpus"
+HARNESSES = sorted(p.stem[len("harness_"):] for p in FUZZ.glob("harness_*.cpp"))
+MAX_SEEDS = 48
+MAX_SEED_BYTES = 16 * 1024
+
+
+def _flip_fingerprint(b: bytes) -> bytes:
+    return bytes([b[0] ^ 0xFF]) + b[1:]  # the LCM type hash: another message type
+
+
+def _unknown_section(b: bytes) -> bytes:
+    return b + b"\n[telemetry]\nrate = 1\n"
+
+
+def _unknown_option(b: bytes) -> bytes:
+    return b + b"\0--no-such-option"
+
+
+def _drop_last_byte(b: bytes) -> bytes:
+    return b[:-1]  # msgpack: truncated inside the map
+
+
+def _bad_crcs(b: bytes) -> bytes:
+    # Every frame's E2E CRC (first data byte) flipped: no sample and no command completes.
+    out, i = bytearray(b), 1
+    while i + 4 <= len(out):
+        n = out[i + 3]
+        if n > 0 and i + 4 < len(out):
+            out[i + 4] ^= 0x5A
+        i += 4 + n
+    return bytes(out)
+
+
+BREAK: Dict[str, Callable[[bytes], bytes]] = {
+    "lcm_sample": _flip_fingerprint, "lcm_command": _flip_fingerprint, "udp_datagram": _drop_last_byte,
+    "can_frames": _bad_crcs, "config": _unknown_section, "cli": _unknown_option,
+}
+
+
+def _checker(harness: str) -> Path:
+    exe = BUILD / "fuzz" / f"fuzz_seeds_{harness}"
+    if not exe.exists():
+        pytest.fail(f"{exe} not built (tests/fuzz/CMakeLists.txt builds it in every tree)")
+    return exe
+
+
+def test_every_harness_has_seeds_and_a_way_to_break_them() -> None:
+    assert HARNESSES == sorted(BREAK), HARNESSES
+    for h in HARNESSES:
+        seeds = sorted((CORPUS / h).iterdir())
+        assert 1 <= len(seeds) <= MAX_SEEDS, (h, len(seeds))
+        for s in seeds:
+            data = s.read_bytes()
+            assert len(data) <= MAX_SEED_BYTES, s  # the empty configuration: the defaults
+            assert b"/tmp/" not in data and b"/home/" not in data and b"/work/" not in data, s
+
+
+@pytest.mark.parametrize("harness", HARNESSES)
+def test_checker_accepts_the_corpus(harness: str) -> None:
+    r = subprocess.run([str(_checker(harness)), "--accept", str(CORPUS / harness)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert f"{len(list((CORPUS / harness).iterdir()))} inputs, 0 not accepted" in r.stdout
+
+
+@pytest.mark.parametrize("harness", HARNESSES)
+def test_checker_fails_on_a_seed_the_code_refuses(harness: str, tmp_path: Path) -> None:
+    shutil.copytree(CORPUS / harness, tmp_path / harness)
+    victim = sorted((tmp_path / harness).iterdir())[-1]
+    victim.write_bytes(BREAK[harness](victim.read_bytes()))
+    r = subprocess.run([str(_checker(harness)), "--accept", str(tmp_path / harness)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert f"not accepted by today's code: {victim}" in r.stderr
+    assert "make_corpus.py" in r.stderr
+    # Replaying (regression inputs need not be accepted) only fails on a crash.
+    r = subprocess.run([str(_checker(harness)), "--replay", str(tmp_path / harness)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_checker_refuses_an_empty_directory(tmp_path: Path) -> None:
+    r = subprocess.run([str(_checker(HARNESSES[0])), "--accept", str(tmp_path)], capture_output=True, text=True)
+    assert r.returncode == 2 and "no inputs" in r.stderr
+
+
+def test_make_corpus_passes_mypy_strict() -> None:
+    r = subprocess.run([sys.executable, "-m", "mypy", "--strict", "--ignore-missing-imports", "--no-error-summary",
+                        "--cache-dir", str(BUILD / "mypy_cache"), str(FUZZ / "make_corpus.py")],
+                       cwd=REPO / "tools", capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-2000:]
