@@ -28,6 +28,8 @@ DEBIAN_PACKAGES: tuple[str, ...] = (
     "iproute2",  # `ip` inside the private network namespace of SIL runs
     "valgrind",
     "ninja-build",
+    "clang",  # the fuzz tree (build/fuzz): libFuzzer harnesses, docs/fuzzing.md
+    "libclang-rt-dev",  # libFuzzer and the sanitizer runtimes of Debian's default clang
 )
 # Tools checked by command rather than by package, since they may come from elsewhere
 # than Debian (e.g. a newer cmake in /usr/local); installed from Debian when absent.

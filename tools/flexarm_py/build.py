@@ -5,9 +5,11 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import shutil
+import subprocess
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, Optional
 
 from .bootstrap import bootstrap, venv_platlib
 from .errors import FlexarmError
@@ -20,12 +22,17 @@ class Tree:
     name: str
     build_type: str
     sanitize: bool
+    fuzz: bool = False  # the clang tree of the libFuzzer harnesses (tests/fuzz) only
 
 
 TREES: dict[str, Tree] = {
     "release": Tree("release", "Release", sanitize=False),
     "asan": Tree("asan", "RelWithDebInfo", sanitize=True),
+    "fuzz": Tree("fuzz", "RelWithDebInfo", sanitize=False, fuzz=True),
 }
+
+# The fuzz tree's compilers: libFuzzer comes with clang only (Debian: clang, libclang-rt-dev).
+FUZZ_CC, FUZZ_CXX = "clang", "clang++"
 
 # Arguments of the last successful configure of a tree. Re-configuring is skipped while
 # they are unchanged: Ninja re-runs CMake by itself when a CMakeLists.txt changes.
@@ -49,13 +56,35 @@ def _tree(name: str) -> Tree:
 
 
 def _configure_args(tree: Tree) -> list[str]:
-    return [
+    args = [
         "cmake", "-G", "Ninja", "-S", str(REPO), "-B", str(build_dir(tree.name)),
         f"-DCMAKE_BUILD_TYPE={tree.build_type}",
         f"-DFLEXARM_SANITIZE={'ON' if tree.sanitize else 'OFF'}",
         f"-DFLEXARM_PYTHON={venv_python()}",
         f"-DCMAKE_PREFIX_PATH={venv_platlib()}",
     ]
+    if tree.fuzz:
+        args += ["-DFLEXARM_FUZZ=ON", f"-DCMAKE_C_COMPILER={FUZZ_CC}", f"-DCMAKE_CXX_COMPILER={FUZZ_CXX}"]
+    return args
+
+
+def fuzz_unavailable() -> Optional[str]:
+    """Why the fuzz tree cannot be built here (no clang, or no libFuzzer), or None."""
+    for tool in (FUZZ_CC, FUZZ_CXX):
+        if shutil.which(tool) is None:
+            return f"{tool} not found (Debian packages clang and libclang-rt-dev)"
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "probe.cpp"
+        src.write_text("#include <cstddef>\n#include <cstdint>\n"
+                       "extern \"C\" int LLVMFuzzerTestOneInput(const std::uint8_t*, std::size_t) "
+                       "{ return 0; }\n")
+        r = subprocess.run([FUZZ_CXX, "-fsanitize=fuzzer,address,undefined", str(src),
+                            "-o", str(Path(tmp) / "probe")],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if r.returncode != 0:
+        last = r.stderr.strip().splitlines()[-1:] or ["(no message)"]
+        return f"{FUZZ_CXX} cannot link libFuzzer ({last[0]}; Debian package libclang-rt-dev)"
+    return None
 
 
 def _cached_generator(cache: Path) -> str:

@@ -1,4 +1,6 @@
-"""`flexarm test`: bootstrap, build the release and ASan trees, run ctest in both."""
+"""`flexarm test`: bootstrap, build the release and ASan trees, run ctest in both; then the
+clang tree of the fuzz harnesses (build/fuzz, a bounded run of each), or say loudly that it
+is skipped when clang / libFuzzer is missing."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ from pathlib import Path
 from dataclasses import dataclass
 from typing import Optional
 
-from .build import ensure_built
+from .build import ensure_built, fuzz_unavailable
 from .errors import FlexarmError
 from .paths import build_dir
 from .proc import log, run_tee
@@ -23,6 +25,8 @@ _TREES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("release", ()),
     ("asan", ("-LE", "no_asan")),
 )
+# The clang tree: only the fuzz harnesses, each fuzzed for a bounded time (tests/fuzz).
+_FUZZ_TREE: tuple[str, tuple[str, ...]] = ("fuzz", ())
 # Backstop against a hung test (e.g. an LCM self-test blocking): a test's own TIMEOUT
 # property takes precedence.
 _DEFAULT_TEST_TIMEOUT_S = 600
@@ -37,6 +41,7 @@ class Result:
     failed: int
     ok: bool
     note: str = ""
+    skipped: bool = False
 
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
@@ -45,10 +50,12 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
         description="Install missing Debian packages (root) or say which, create/update "
         ".venv from requirements.txt, configure and build build/release (Release) and "
         "build/asan (RelWithDebInfo + ASan/UBSan) with Ninja, then run ctest in both "
-        "(tests labelled no_asan are skipped in build/asan). Idempotent; a re-run with "
+        "(tests labelled no_asan are skipped in build/asan), then build/fuzz with clang "
+        "(the libFuzzer harnesses of tests/fuzz, each fuzzed for a bounded time; SKIPPED, "
+        "and said so, where clang or libFuzzer is missing). Idempotent; a re-run with "
         "nothing changed only re-runs the tests.")
     p.add_argument("--release-only", action="store_true",
-                   help="build and test build/release only")
+                   help="build and test build/release only (no asan, no fuzz tree)")
     p.add_argument("-R", dest="regex", metavar="REGEX",
                    help="run only tests matching REGEX (forwarded to ctest -R)")
     p.set_defaults(func=run, needs_venv=False)
@@ -59,9 +66,9 @@ def _ctest(tree: str, extra: tuple[str, ...], regex: Optional[str]) -> Result:
            *extra]
     if regex is not None:
         cmd += ["-R", regex]
-    # The release tree always has tests; an empty selection there means something broke.
+    # The release and fuzz trees always have tests; an empty selection there means something broke.
     # The ASan tree may legitimately select none (e.g. with -R matching only no_asan tests).
-    cmd += ["--no-tests=error" if tree == "release" and regex is None else "--no-tests=ignore"]
+    cmd += ["--no-tests=error" if tree in ("release", "fuzz") and regex is None else "--no-tests=ignore"]
     start = time.monotonic()
     rc, out = run_tee(cmd, cwd=build_dir(tree))
     seconds = time.monotonic() - start
@@ -94,6 +101,20 @@ def _cross_build_determinism() -> Result:
     return Result("determinism", 1 if same else 0, 0 if same else 1, same)
 
 
+def _fuzz_tree(regex: Optional[str]) -> Result:
+    """Build and test build/fuzz, or a skipped result that says why (never a silent pass)."""
+    name, extra = _FUZZ_TREE
+    why = fuzz_unavailable()
+    if why is not None:
+        log(f"build/{name}: SKIPPED, the fuzz harnesses were not run: {why}")
+        return Result(name, 0, 0, True, note=f"SKIPPED: {why}", skipped=True)
+    try:
+        ensure_built(name)
+    except FlexarmError as e:
+        raise FlexarmError(f"build of build/{name} failed: {e}", e.exit_code or 1)
+    return _ctest(name, extra, regex)
+
+
 def run(args: argparse.Namespace) -> int:
     trees = _TREES[:1] if args.release_only else _TREES
     for name, _ in trees:
@@ -102,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
         except FlexarmError as e:
             raise FlexarmError(f"build of build/{name} failed: {e}", e.exit_code or 1)
     results = [_ctest(name, extra, args.regex) for name, extra in trees]
+    if not args.release_only:
+        results.append(_fuzz_tree(args.regex))
     if not args.release_only and args.regex is None:
         results.append(_cross_build_determinism())
 
@@ -110,7 +133,8 @@ def run(args: argparse.Namespace) -> int:
     for r in results:
         if r.note:
             log(f"build/{r.tree}: {r.note}")
-        print(f"{r.tree}: {r.passed} passed, {r.failed} failed")
+        print(f"{r.tree}: SKIPPED ({r.note})" if r.skipped else
+              f"{r.tree}: {r.passed} passed, {r.failed} failed")
     print(f"total: {sum(r.passed for r in results)} passed, "
           f"{sum(r.failed for r in results)} failed")
     return 0 if all(r.ok for r in results) else 1
