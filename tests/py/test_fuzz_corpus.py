@@ -111,3 +111,29 @@ def test_make_corpus_passes_mypy_strict() -> None:
                         "--cache-dir", str(BUILD / "mypy_cache"), str(FUZZ / "make_corpus.py")],
                        cwd=REPO / "tools", capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-2000:]
+
+
+def test_fuzz_command_has_help_naming_every_harness() -> None:
+    r = subprocess.run([sys.executable, str(REPO / "tools" / "flexarm"), "fuzz", "--help"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    for h in HARNESSES:
+        assert h in r.stdout, h
+
+
+def test_fuzz_tree_without_clang_is_reported_skipped(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    sys.path.insert(0, str(REPO / "tools"))
+    from flexarm_py import cmd_test
+
+    def no_clang() -> str:
+        return "clang++ not found (Debian packages clang and libclang-rt-dev)"
+
+    def must_not_build(tree: str) -> Path:
+        raise AssertionError(f"built {tree} without clang")
+
+    monkeypatch.setattr(cmd_test, "fuzz_unavailable", no_clang)
+    monkeypatch.setattr(cmd_test, "ensure_built", must_not_build)
+    r = cmd_test._fuzz_tree(None)
+    assert r.skipped and r.ok and r.passed == 0 and r.failed == 0
+    assert r.note.startswith("SKIPPED: clang++ not found")
+    assert "SKIPPED" in capsys.readouterr().err
