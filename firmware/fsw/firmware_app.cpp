@@ -1,6 +1,8 @@
 #include "fsw/firmware_app.hpp"
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 
 #include "config/can_backend.hpp"
@@ -22,6 +24,22 @@ namespace {
 int fail(int code, const std::string& msg) {
   std::fprintf(stderr, "flexarm firmware: error: %s\n", msg.c_str());
   return code;
+}
+
+// --inject-load US:EVERY, exactly: 0 <= US <= 1e6 (finite: it becomes a number of nanoseconds),
+// 1 <= EVERY <= 1e9, nothing after. (sscanf("%lf:%d") took "inf:1", whose conversion to
+// nanoseconds is undefined, and ignored trailing characters; found while fuzzing, docs/fuzzing.md.)
+bool parse_inject_load(const std::string& v, double& us, int& every) {
+  const char* s = v.c_str();
+  char* end = nullptr;
+  const double u = std::strtod(s, &end);
+  if (end == s || *end != ':' || !std::isfinite(u) || u < 0.0 || u > 1e6) return false;
+  const char* n_begin = end + 1;
+  const long n = std::strtol(n_begin, &end, 10);
+  if (end == n_begin || *end != '\0' || n < 1 || n > 1000000000L) return false;
+  us = u;
+  every = static_cast<int>(n);
+  return true;
 }
 
 void usage(FILE* out) {
@@ -198,12 +216,8 @@ int parse_firmware_args(int argc, char** argv, FirmwareArgs& a) {
   add_controller_options(cl, &a.controller, &a.switching, &a.avsc);
   cl.number("--peer-timeout", &a.peer_timeout_s, 0.0, 1e6, "a positive number of seconds");
   cl.text("--stats", &a.stats, "a file");
-  cl.custom("--inject-load",
-            [&](const std::string& v) {
-              return std::sscanf(v.c_str(), "%lf:%d", &a.inject_load_us, &a.inject_every) == 2 &&
-                     a.inject_load_us >= 0 && a.inject_every >= 1;
-            },
-            "US:EVERY, e.g. 1500:100");
+  cl.custom("--inject-load", [&](const std::string& v) { return parse_inject_load(v, a.inject_load_us, a.inject_every); },
+            "US:EVERY, e.g. 1500:100 (US at most 1e6)");
   cl.integer("--cpu", &a.cpu, 0, 1023, "a CPU number");
   cl.text("--git-commit", &a.git_commit, "a value");
   return cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(2, msg); });

@@ -37,7 +37,9 @@ int run_firmware_parser(int argc, char** argv) {
     FUZZ_CHECK(one_of(a.avsc, {"", "on", "off"}));
     FUZZ_CHECK(positive_or_unset(a.peer_timeout_s));
     FUZZ_CHECK(a.cpu >= -1 && a.cpu <= 1023);
-    FUZZ_CHECK(a.inject_every == 0 || (a.inject_every >= 1 && a.inject_load_us >= 0.0));
+    // The load hook becomes a number of nanoseconds: finite and bounded.
+    FUZZ_CHECK(a.inject_every >= 0 && std::isfinite(a.inject_load_us) && a.inject_load_us >= 0.0 &&
+               a.inject_load_us <= 1e6);
   }
   return code;
 }

@@ -42,7 +42,10 @@ int main(int argc, char** argv) {
       ++rejected;
     }
   }
-  std::printf("%s %s: %zu inputs, %d not accepted\n", argv[0], argv[2], files.size(), rejected);
+  if (must_accept)
+    std::printf("%s %s: %zu inputs, %d not accepted\n", argv[0], argv[2], files.size(), rejected);
+  else
+    std::printf("%s %s: %zu inputs replayed\n", argv[0], argv[2], files.size());
   if (rejected > 0)
     std::fprintf(stderr,
                  "the seed corpus no longer matches the message formats: regenerate it with "

@@ -137,3 +137,13 @@ def test_fuzz_tree_without_clang_is_reported_skipped(monkeypatch: pytest.MonkeyP
     assert r.skipped and r.ok and r.passed == 0 and r.failed == 0
     assert r.note.startswith("SKIPPED: clang++ not found")
     assert "SKIPPED" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value", ["inf:1", "1e300:1", "1500:100x", "1500", "-1:5", "1500:0", "1500:99999999999"])
+def test_firmware_refuses_a_bad_inject_load(value: str) -> None:
+    # Found while fuzzing the command line: sscanf took "inf:1" (undefined once turned into
+    # nanoseconds) and ignored trailing characters. tests/fuzz/regressions/cli holds the inputs.
+    fw = BUILD / "firmware" / "flexarm_firmware"
+    r = subprocess.run([str(fw), "--inject-load", value], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2, (value, r.stderr)
+    assert "--inject-load needs US:EVERY" in r.stderr, r.stderr
