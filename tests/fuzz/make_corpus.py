@@ -175,6 +175,10 @@ def make(build: Path, tmp: Path) -> None:
     seeds = {f"command-tick{t:04d}": d for t, d in commands.items()}
     for data in _events(lcm_run / "run.lcmlog", RUN_CONTROL):
         m = types.run_control_t.decode(data)
+        if m.command == types.run_control_t.CMD_HEARTBEAT:
+            # How many heartbeats went before the log began depends on wall time: seq 0.
+            m.seq = 0
+            data = m.encode()
         seeds.setdefault(f"run-control-cmd{m.command}", data)
     _write("lcm_command", seeds)
 
