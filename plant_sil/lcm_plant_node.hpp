@@ -66,10 +66,15 @@ class LcmPlantNode {
   // [[faults.process]] of the plant, checked at every tick boundary (init time; nullptr: none).
   void set_process_faults(ProcessFaultInjector* faults) { faults_ = faults; }
 
- private:
+  // The receive handler LCM calls with each command's bytes (subscribed by boot()); public so
+  // that the fuzz harnesses (tests/fuzz) feed it bytes exactly as LCM would.
   static void on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self);
   static void on_control(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self);
   void send_control(std::int32_t command, std::int64_t tick);
+  // As if samples up to tick had been sent (the fuzz harness: commands of any tick may come).
+  void assume_published(std::int64_t tick) { published_tick_ = tick; }
+
+ private:
   bool publish_sample(const PlantState& state, std::int64_t k, std::int64_t& t_pub_ns);
   // The command to apply over [t_k, t_k+1); 0 or an exit code with msg.
   int command_for(std::int64_t k, std::int64_t t_start, double timeout_s, const volatile std::sig_atomic_t& stop,

@@ -32,7 +32,7 @@ inline bool all_finite(const SensorSample& s) {
 inline SampleVerdict check_sequence(const SensorSample& s, std::int64_t last_tick, double rate_hz,
                                     std::int64_t max_gap = INT64_MAX / 2) {
   if (s.tick <= last_tick) return SampleVerdict::kStale;
-  if (s.tick > (last_tick < 0 ? 0 : last_tick) + max_gap) return SampleVerdict::kFuture;
+  if (last_tick >= 0 && s.tick > last_tick + max_gap) return SampleVerdict::kFuture;  // the first may be any
   if (!(std::abs(s.t_s - static_cast<double>(s.tick) / rate_hz) <= 1e-6 / rate_hz)) return SampleVerdict::kBadTime;
   return SampleVerdict::kAccept;
 }
