@@ -44,37 +44,58 @@ SampleMonitor::SampleMonitor(const SafetyConfig& cfg, double rate_hz)
 
 MonitorVerdict SampleMonitor::check(const SensorSample& s) {
   ++stats_.checked;
-  MonitorVerdict v;
+  // The channels in order (core/sample_channels.hpp), copied field by field: one pass below.
   double x[kSampleChannels];
-  for (int c = 0; c < kSampleChannels; ++c) x[c] = sample_channel(s, c);
-  for (int c = 0; c < kSampleChannels && v.good(); ++c)
-    if (!std::isfinite(x[c])) v = MonitorVerdict{Plausibility::kNonFinite, c};
-  if (!v.good()) {
-    ++stats_.non_finite;
-    return v;  // prev_ keeps the last finite sample
+  for (int i = 0; i < 3; ++i) {
+    x[i] = s.base_pose[i];
+    x[3 + i] = s.base_rate[i];
+    x[6 + i] = s.joint_angle[i];
+    x[9 + i] = s.joint_rate[i];
   }
-  const double gap = prev_tick_ < 0 ? 0.0 : static_cast<double>(s.tick - prev_tick_);
-  for (int c = 0; c < kSampleChannels; ++c) {
-    if (v.good() && std::fabs(x[c]) > limit_[c].max_abs) v = MonitorVerdict{Plausibility::kOutOfRange, c};
-    if (v.good() && prev_tick_ >= 0 && std::fabs(x[c] - prev_[c]) > limit_[c].max_step * gap)
-      v = MonitorVerdict{Plausibility::kJump, c};
+  for (int i = 0; i < 2; ++i) {
+    x[12 + i] = s.modal_coord[i];
+    x[14 + i] = s.modal_rate[i];
   }
-  // Frozen: repeats while its rate channel says it moved (positions), or while non-zero (the
-  // rest). The counts run on every finite sample, so a frozen channel stays refused.
+  x[16] = s.grip_force_N;
+  x[17] = s.hook_pos_m;
+  x[18] = s.hook_rate_mps;
+  bool finite = true;
+  for (double v : x) finite = finite && std::isfinite(v);
+  if (!finite) {
+    for (int c = 0; c < kSampleChannels; ++c)
+      if (!std::isfinite(x[c])) {
+        ++stats_.non_finite;
+        return MonitorVerdict{Plausibility::kNonFinite, c};  // prev_ keeps the last finite sample
+      }
+  }
+  MonitorVerdict v;
+  const bool first = prev_tick_ < 0;
+  const double gap = first ? 0.0 : static_cast<double>(s.tick - prev_tick_);
   for (int c = 0; c < kSampleChannels; ++c) {
-    if (prev_tick_ >= 0 && x[c] == prev_[c]) {
+    const double d = x[c] - prev_[c];
+    if (v.good()) {
+      if (std::fabs(x[c]) > limit_[c].max_abs)
+        v = MonitorVerdict{Plausibility::kOutOfRange, c};
+      else if (!first && std::fabs(d) > limit_[c].max_step * gap)
+        v = MonitorVerdict{Plausibility::kJump, c};
+    }
+    // Frozen: repeats while its rate channel says it moved (positions; by more than a few
+    // float32 steps of the value: CAN carries float32, where a slow channel repeats while it
+    // moves less than one step), or while non-zero (the rest). The counts run on every finite
+    // sample, so a frozen channel stays refused.
+    if (!first && d == 0.0) {
       ++same_[c];
-      if (kChannels[c].rate >= 0) moved_[c] += std::fabs(x[kChannels[c].rate]) * dt_ * gap;
+      const int r = kChannels[c].rate;
+      if (r >= 0) moved_[c] += std::fabs(x[r]) * dt_ * gap;
+      if (v.good() && same_[c] >= freeze_ticks_ &&
+          (r >= 0 ? moved_[c] > 1e-6 * std::fabs(x[c]) + 1e-15 : x[c] != 0.0))
+        v = MonitorVerdict{Plausibility::kFrozen, c};
     } else {
       same_[c] = 0;
       moved_[c] = 0.0;
     }
-    // Moved: by more than a few float32 steps of the value (CAN carries float32: a slow channel
-    // repeats there while it moves less than one step).
-    const bool should_move = kChannels[c].rate >= 0 ? moved_[c] > 1e-6 * std::fabs(x[c]) + 1e-15 : x[c] != 0.0;
-    if (v.good() && same_[c] >= freeze_ticks_ && should_move) v = MonitorVerdict{Plausibility::kFrozen, c};
+    prev_[c] = x[c];
   }
-  for (int c = 0; c < kSampleChannels; ++c) prev_[c] = x[c];
   prev_tick_ = s.tick;
   switch (v.what) {
     case Plausibility::kOutOfRange: ++stats_.out_of_range; break;

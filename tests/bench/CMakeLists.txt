@@ -1,7 +1,7 @@
 # Google Benchmark suite behind `tools/flexarm bench`.
 add_executable(flexarm_bench bench_plant.cpp bench_controller.cpp)
-target_link_libraries(flexarm_bench PRIVATE flexarm_closed_loop benchmark::benchmark_main flexarm_options)
+target_link_libraries(flexarm_bench PRIVATE flexarm_closed_loop flexarm_fsw benchmark::benchmark_main flexarm_options)
 
 # Deterministic cost (instructions per step) under callgrind.
 add_executable(flexarm_cost cost_main.cpp)
-target_link_libraries(flexarm_cost PRIVATE flexarm_closed_loop flexarm_options)
+target_link_libraries(flexarm_cost PRIVATE flexarm_closed_loop flexarm_fsw flexarm_options)

@@ -5,6 +5,9 @@
 
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
+#include "fsw/command_check.hpp"
+#include "fsw/mode_manager.hpp"
+#include "fsw/sample_monitor.hpp"
 
 namespace {
 
@@ -43,6 +46,39 @@ void BM_ControllerStep(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ControllerStep)->Unit(benchmark::kMicrosecond);
+
+// The flight software's checks of one cycle around the step (docs/sil.md "Safety"): the
+// sample monitor, the mode manager and the output check, on the same samples.
+void BM_SafetyChecks(benchmark::State& state) {
+  Setup s;
+  if (!s.ok) {
+    state.SkipWithError("config");
+    return;
+  }
+  flexarm::ClosedLoop loop(s.pc, s.cp, flexarm::compiled_avsc_gain());
+  std::vector<flexarm::SensorSample> samples;
+  std::vector<flexarm::ActuatorCommand> commands;
+  for (int k = 0; k < 2000; ++k) {
+    loop.step();
+    samples.push_back(loop.sample());
+    commands.push_back(loop.command());
+  }
+  const flexarm::SafetyConfig safety;
+  flexarm::SampleMonitor monitor(safety, s.cp.scenario.rate_hz);
+  flexarm::ModeManager modes(safety.hold_ticks, safety.recover_ticks);
+  std::int64_t k = 0;
+  for (auto _ : state) {
+    const std::size_t i = static_cast<std::size_t>(k % 2000);
+    if (i == 0) monitor = flexarm::SampleMonitor(safety, s.cp.scenario.rate_hz);  // a new pass: no jump
+    flexarm::SensorSample in = samples[i];
+    in.tick = k;
+    const flexarm::MonitorVerdict v = monitor.check(in);
+    benchmark::DoNotOptimize(modes.update(k, flexarm::DataAge{true, k, false}, v.good(), !v.good()));
+    benchmark::DoNotOptimize(flexarm::command_in_limits(commands[i], s.cp));
+    ++k;
+  }
+}
+BENCHMARK(BM_SafetyChecks)->Unit(benchmark::kMicrosecond);
 
 void BM_InProcessTick(benchmark::State& state) {
   Setup s;

@@ -39,3 +39,12 @@ def test_instruction_budget(what: str) -> None:
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
 def test_counts_are_repeatable() -> None:
     assert instructions_per_step("controller") == instructions_per_step("controller")
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
+def test_the_safety_checks_cost_under_a_tenth_of_the_step() -> None:
+    """Issue 11's bound: the checks the flight software adds around each step (sample monitor,
+    mode manager, output check) cost less than 10 % of the controller step's instructions."""
+    checks, step = instructions_per_step("checks"), instructions_per_step("controller")
+    print(f"checks {checks:.0f} instructions per cycle = {100 * checks / step:.1f} % of the step's {step:.0f}")
+    assert 50 < checks < 0.10 * step, (checks, step)
