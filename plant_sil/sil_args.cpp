@@ -18,7 +18,7 @@ void usage(FILE* out) {
                "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--transport lcm|can]\n"
                "                         [--duration T]\n"
                "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--run-id ID]\n"
-               "                         [--no-disturbances] [--quiet] [--cpu N]\n");
+               "                         [--no-disturbances] [--quiet] [--cpu N] [--restarted]\n");
 }
 
 }  // namespace
@@ -38,6 +38,7 @@ int parse_plant_sil_args(int argc, char** argv, PlantSilArgs& a) {
   cl.number("--peer-timeout", &a.peer_timeout_s, 0.0, 1e6, "a positive number of seconds");
   cl.toggle("--no-disturbances", &a.no_disturbances);
   cl.toggle("--quiet", &a.quiet);
+  cl.toggle("--restarted", &a.restarted);
   if (const int code = cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(kExitBadConfiguration, msg); });
       code >= 0)
     return code;

@@ -95,7 +95,7 @@ int finish(const Run& r, int code, const std::string& msg, nlohmann::json stats,
   for (int k = 0; k < flexarm::kSensorFaultKinds; ++k)
     if (r.sensors.injected()[k] > 0) injected[flexarm::kSensorFaultKindNames[k]] = r.sensors.injected()[k];
   stats["process_faults"] = {{"stalls", g_faults.stalls()}, {"stalled_s", g_faults.stalled_s()},
-                             {"last_stall_tick", g_faults.last_stall_tick()}};  // [[faults.process]] (a kill leaves none)
+                             {"last_stall_tick", g_faults.last_stall_tick()}, {"restarts", g_faults.restarts()}};  // [[faults.process]] (a kill leaves none)
   r.downlink.collect_tail(100);  // the firmware's last telemetry batches
   const bool log_ok = r.log.close();
   std::string why = msg;
@@ -192,7 +192,7 @@ int run_over_lcm(const Run& r) {
   const flexarm::LcmPlantStats& st = node.stats();
   std::vector<double> rtt = st.rtt_us;
   std::sort(rtt.begin(), rtt.end());
-  nlohmann::json j = {{"samples_sent", st.samples_sent}, {"commands_received", st.commands_received},
+  nlohmann::json j = {{"samples_sent", st.samples_sent}, {"samples_resent", st.samples_resent}, {"commands_received", st.commands_received},
                       {"commands_rejected", st.commands_rejected}, {"stale_ticks", st.stale_ticks},
                       {"max_command_age_ticks", st.max_command_age_ticks},
                       {"foreign_messages", st.foreign_messages + r.downlink.foreign_messages()},
@@ -213,7 +213,7 @@ int main(int argc, char** argv) {
   static Setup setup;
   flexarm::install_stop_signal_handlers();  // before any thread starts (blocked until the waits)
   if (const std::string why = configure(args, setup); !why.empty()) return fail(flexarm::kExitBadConfiguration, why);
-  g_faults.arm(setup.faults, "plant");
+  g_faults.arm(setup.faults, "plant", args.restarted);
   flexarm::PlantState state;
   std::string err;
   if (!flexarm::make_initial_state(setup.cfg, state, err)) return fail(flexarm::kExitBadConfiguration, err);

@@ -27,11 +27,13 @@ void read_process_faults(const toml::table& root, double rate_hz, const char* ta
       if (t->get(key) == nullptr) errors.add(path + "." + key, "required");
     TableReader f(t, path, errors);
     const std::string who = f.choice("target", "firmware", {"firmware", "plant"});
-    const std::string kind = f.choice("kind", "stall", {"stall", "kill"});
+    const std::string kind = f.choice("kind", "stall", {"stall", "kill", "restart"});
     const double at_s = f.number("at_s", 0.0, 0.0, 1e6);
-    const bool stall = kind == "stall";
-    if (stall && t->get("duration_s") == nullptr) errors.add(path + ".duration_s", "required for a stall");
-    if (!stall && t->get("duration_s") != nullptr) errors.add(path + ".duration_s", "only for a stall (a kill is for good)");
+    const bool stall = kind == "stall", restart = kind == "restart";
+    if ((stall || restart) && t->get("duration_s") == nullptr)
+      errors.add(path + ".duration_s", stall ? "required for a stall" : "required for a restart (the downtime)");
+    if (kind == "kill" && t->get("duration_s") != nullptr)
+      errors.add(path + ".duration_s", "only for a stall or a restart (a kill is for good)");
     const double duration_s = f.number("duration_s", 0.0, 1e-3, 1e4);
     f.finish();
     int& n = per_target[who == "plant" ? 1 : 0];
@@ -41,10 +43,10 @@ void read_process_faults(const toml::table& root, double rate_hz, const char* ta
     }
     if (who != target) continue;
     ProcessFault& pf = out.faults[out.n++];
-    pf.kind = stall ? ProcessFaultKind::kStall : ProcessFaultKind::kKill;
+    pf.kind = stall ? ProcessFaultKind::kStall : restart ? ProcessFaultKind::kRestart : ProcessFaultKind::kKill;
     pf.tick = std::llround(at_s * rate_hz);
     pf.at_s = static_cast<double>(pf.tick) / rate_hz;
-    pf.duration_s = stall ? duration_s : 0.0;
+    pf.duration_s = stall || restart ? duration_s : 0.0;
   }
 }
 

@@ -2,9 +2,10 @@
 // [[faults.process]]: the process faults of a run (docs/sil.md, "Process faults"), read and
 // validated by both processes from the one [faults] table; each keeps its own:
 //   target     = "firmware" | "plant"
-//   kind       = "stall" | "kill"
+//   kind       = "stall" | "kill" | "restart" (a kill, then the supervisor starts it again)
 //   at_s       = scenario time [s] >= 0: the fault comes at the boundary of the tick at_s * rate
-//   duration_s = stall only, > 0: wall time [s] until the supervisor continues the process
+//   duration_s = stall and restart, > 0: wall time [s] until the supervisor continues the
+//                process (stall) or starts it again (restart: the downtime)
 
 #include "platform/config_reader.hpp"
 #include "platform/process_fault.hpp"

@@ -52,7 +52,8 @@ void usage(FILE* out) {
                "usage: flexarm_firmware [--config FILE] [--clock lockstep|realtime] [--transport lcm|can] [--lcm-url URL]\n"
                "                        [--controller ntsmc|smc] [--switching fuzzy|sat|sgn] [--avsc on|off]\n"
                "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N] [--run-id ID]\n"
-               "                        [--inject-load US:EVERY]   (test hook: overload every EVERY-th cycle)\n");
+               "                        [--inject-load US:EVERY]   (test hook: overload every EVERY-th cycle)\n"
+               "                        [--restarted]   (started again after an injected restart: not injected again)\n");
 }
 
 // Test hook of the overload test: a link that burns inject_us before every every-th command,
@@ -98,7 +99,7 @@ ProcessFaultInjector g_faults;  // armed at boot; checked by the executive at ev
 // The process faults this firmware injected (metrics.json faults.injected; a kill leaves none).
 nlohmann::json process_faults_json() {
   return {{"stalls", g_faults.stalls()}, {"stalled_s", g_faults.stalled_s()},
-          {"last_stall_tick", g_faults.last_stall_tick()}};
+          {"last_stall_tick", g_faults.last_stall_tick()}, {"restarts", g_faults.restarts()}};
 }
 
 // The configuration and the command line's overrides; "" when valid, else why not.
@@ -268,7 +269,8 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"cycles_without_sample", exec.stats().cycles_without_sample},
               {"superseded_samples", ls.superseded_samples}, {"last_tick", ls.last_tick},
               {"future_samples", ls.future_samples}, {"foreign_messages", ls.foreign_messages},
-              {"peer_restarts", ls.peer_restarts}, {"late_samples", ls.late_samples},
+              {"peer_restarts", ls.peer_restarts}, {"quiet_heartbeats", ls.quiet_heartbeats},
+              {"late_samples", ls.late_samples},
               {"suspect_messages", ls.suspect_messages}, {"crc_failures", ls.crc_failures},
               {"ticks_without_sample", ls.ticks_without_sample},
               {"faults_injected", fates_json("command_", link.command_faults())},
@@ -298,6 +300,7 @@ int parse_firmware_args(int argc, char** argv, FirmwareArgs& a) {
   cl.integer("--cpu", &a.cpu, 0, 1023, "a CPU number");
   cl.text("--git-commit", &a.git_commit, "a value");
   cl.integer("--run-id", &a.run_id, 0LL, 0x7fffffffffffffffLL, "a non-negative integer");
+  cl.toggle("--restarted", &a.restarted);
   return cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(kExitBadConfiguration, msg); });
 }
 
@@ -306,7 +309,7 @@ int run_firmware(const FirmwareArgs& args) {
   static Boot boot;  // run info and parameters: static storage, set up once
   const std::string why = configure(args, boot);
   if (!why.empty()) return fail(kExitBadConfiguration, why);
-  g_faults.arm(boot.faults, "firmware");
+  g_faults.arm(boot.faults, "firmware", args.restarted);
   apply_realtime_setup(boot.transport.firmware_rt, "flexarm firmware");  // before LCM starts its receive thread
   static LcmBus lcm;  // 64 KiB encode buffer: static storage, not the stack
   std::string err;

@@ -20,6 +20,7 @@ struct FirmwareArgs {
   double inject_load_us = 0.0;  // test hook (LCM): busy-wait this long in every inject_every-th cycle
   int inject_every = 0;
   long long run_id = 0;  // the run's identity (drivers/lcm/run_identity.hpp); 0: started by hand
+  bool restarted = false;  // started again by the supervisor after an injected restart ([[faults.process]])
 };
 
 // Reads argv into args. Returns -1 to go on, else the exit code (usage printed).

@@ -18,8 +18,13 @@ void say(const char* who, const char* what, const ProcessFault& f, std::int64_t 
                     ? std::snprintf(line, sizeof line,
                                     "flexarm %s: fault: stall at tick %lld (at_s %g) for %g s: SIGSTOP %s\n", who,
                                     static_cast<long long>(k), f.at_s, f.duration_s, what)
-                    : std::snprintf(line, sizeof line, "flexarm %s: fault: kill at tick %lld (at_s %g): SIGKILL\n",
-                                    who, static_cast<long long>(k), f.at_s);
+                : f.kind == ProcessFaultKind::kKill
+                    ? std::snprintf(line, sizeof line, "flexarm %s: fault: kill at tick %lld (at_s %g): SIGKILL\n",
+                                    who, static_cast<long long>(k), f.at_s)
+                    : std::snprintf(line, sizeof line,
+                                    "flexarm %s: fault: restart at tick %lld (at_s %g): SIGKILL, started again "
+                                    "after %g s\n",
+                                    who, static_cast<long long>(k), f.at_s, f.duration_s);
   if (n > 0) {
     const ssize_t w = ::write(STDERR_FILENO, line, std::min<std::size_t>(static_cast<std::size_t>(n), sizeof line - 1));
     (void)w;  // a message on the way to a fault: nothing to do if stderr is gone
@@ -28,8 +33,11 @@ void say(const char* who, const char* what, const ProcessFault& f, std::int64_t 
 
 }  // namespace
 
-void ProcessFaultInjector::arm(const ProcessFaultPlan& plan, const char* who) {
-  plan_ = plan;
+void ProcessFaultInjector::arm(const ProcessFaultPlan& plan, const char* who, bool restarted) {
+  plan_ = ProcessFaultPlan{};
+  for (int i = 0; i < plan.n; ++i)
+    if (!restarted || plan.faults[i].kind != ProcessFaultKind::kRestart) plan_.faults[plan_.n++] = plan.faults[i];
+  restarts_ = restarted ? 1 : 0;
   std::stable_sort(plan_.faults, plan_.faults + plan_.n,
                    [](const ProcessFault& a, const ProcessFault& b) { return a.tick < b.tick; });
   std::snprintf(who_, sizeof who_, "%s", who);
@@ -41,7 +49,7 @@ std::int64_t ProcessFaultInjector::fire(std::int64_t k) {
   std::int64_t stopped_ns = 0;
   while (next_ < plan_.n && plan_.faults[next_].tick <= k) {
     const ProcessFault& f = plan_.faults[next_++];
-    if (f.kind == ProcessFaultKind::kKill) {
+    if (f.kind != ProcessFaultKind::kStall) {  // a kill, or a restart (the supervisor starts us again)
       say(who_, "", f, k);
       std::raise(SIGKILL);
     }

@@ -8,6 +8,9 @@
 //    carry on (the firmware's rate group skips the missed deadlines; the plant re-bases its
 //    pacing: its simulated world was stopped with it).
 //  - kill: raise(SIGKILL), no cleanup: no stats file, the log as far as it was flushed.
+//  - restart: the same kill; the supervisor starts the same command line again after the
+//    restart's duration (wall time), with --restarted, so that the new process does not
+//    inject the restart again (arm(..., restarted = true) leaves the restarts out).
 // The message naming the fault goes to stderr first (formatted at arm(), written with
 // write(2)). At every other tick at_tick() is one comparison: no allocation, no system call.
 
@@ -15,14 +18,14 @@
 
 namespace flexarm {
 
-enum class ProcessFaultKind : std::uint8_t { kStall, kKill };
+enum class ProcessFaultKind : std::uint8_t { kStall, kKill, kRestart };
 constexpr int kMaxProcessFaults = 4;
 
 struct ProcessFault {
   ProcessFaultKind kind = ProcessFaultKind::kStall;
   std::int64_t tick = 0;    // the tick boundary: before tick `tick` runs
   double at_s = 0.0;        // tick / rate (scenario time)
-  double duration_s = 0.0;  // stall: wall time until the supervisor continues the process
+  double duration_s = 0.0;  // stall: wall time until the supervisor continues the process; restart: the downtime
 };
 
 // One process's faults, in tick order.
@@ -34,8 +37,10 @@ struct ProcessFaultPlan {
 class ProcessFaultInjector {
  public:
   ProcessFaultInjector() = default;
-  // Init time: the plan (sorted by tick here) and the process's name in the messages.
-  void arm(const ProcessFaultPlan& plan, const char* who);
+  // Init time: the plan (sorted by tick here) and the process's name in the messages;
+  // restarted: this process is the restart of one an injected restart killed (its restarts
+  // are not injected again; counted as restarts()).
+  void arm(const ProcessFaultPlan& plan, const char* who, bool restarted = false);
 
   // At the boundary of tick k, before its work: fires the faults due (tick <= k). A kill does
   // not return; a stall returns the nanoseconds the process was stopped (> 0); else 0.
@@ -44,6 +49,7 @@ class ProcessFaultInjector {
   std::int64_t stalls() const { return stalls_; }     // stalls injected (and continued)
   double stalled_s() const { return stalled_s_; }     // wall time stopped, summed
   std::int64_t last_stall_tick() const { return last_stall_tick_; }
+  std::int64_t restarts() const { return restarts_; }  // 1: this process is a restart
 
  private:
   std::int64_t fire(std::int64_t k);
@@ -54,6 +60,7 @@ class ProcessFaultInjector {
   std::int64_t stalls_ = 0;
   double stalled_s_ = 0.0;
   std::int64_t last_stall_tick_ = -1;
+  std::int64_t restarts_ = 0;
 };
 
 }  // namespace flexarm

@@ -87,7 +87,7 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
         if report_title is not None:
             from .lcmlog import read_log
             from .report import write_run_report
-            write_run_report(out, read_log(out / "run.lcmlog", build), m,
+            write_run_report(out, read_log(out / m["configuration"]["log"], build), m,
                              title=report_title.format(controller=m["configuration"]["controller"]))
         return m
 
@@ -147,7 +147,10 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
         why = outcome.get("reason", f"the supervisor exited with code {rc}")
         code = rc if rc in exit_codes.CODES.values() else exit_codes.TOOL_ERROR
         raise FlexarmError(f"SIL run failed: {why}; the log so far is in {out / 'run.lcmlog'}", code)
-    runlog = read_log(out / "run.lcmlog", build)
+    # A restarted plant ran the scenario again from tick 0 into its own log (sil.restart_log):
+    # the metrics are of the run that completed, the last plant's.
+    logs = [str(f["log"]) for f in outcome.get("process_faults", []) if f.get("kind") == "restart" and "log" in f]
+    runlog = read_log(out / (logs[-1] if logs else "run.lcmlog"), build)
     metrics = compute_metrics(runlog)
     fw_stats = json.loads((out / "firmware_stats.json").read_text())
     pl_stats = json.loads((out / "plant_stats.json").read_text())
@@ -156,7 +159,8 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     role = role_of(runlog, "firmware")
     metrics["configuration"] = {"mode": "sil", "transport": transport, "clock": clock,
                                 **law_configuration(runlog, role, duration, config, commit),
-                                "netns": netns or "private", "run_id": run_id}
+                                "netns": netns or "private", "run_id": run_id,
+                                "log": logs[-1] if logs else "run.lcmlog"}
     if transport == "can":
         from .can_export import export_can_log, summary_line
         metrics["configuration"]["can_profile"] = role.get("profile", "")

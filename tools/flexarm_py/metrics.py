@@ -188,6 +188,8 @@ def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[
     for side, name in ((fw, "firmware"), (pl, "plant")):  # [[faults.process]]: the stalls each process took
         if int(side.get("process_faults", {}).get("stalls", 0)) > 0:
             injected[f"stall_{name}"] = int(side["process_faults"]["stalls"])
+        if int(side.get("process_faults", {}).get("restarts", 0)) > 0:  # the stats of the restarted process
+            injected[f"restart_{name}"] = int(side["process_faults"]["restarts"])
     for side in (fw, pl):  # the CAN senders' frame faults
         for k, v in side.get("injected", {}).items():
             if k not in ("pass", "exempt"):

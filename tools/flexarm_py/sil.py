@@ -14,8 +14,11 @@ themselves at a tick boundary; the supervisor, given the faults in the spec, see
 (the child's state is T in /proc/PID/stat) and continues it (SIGCONT) after the stall's
 duration of wall time, and after an injected kill (the child ended by SIGKILL) it lets the
 survivor detect the loss by itself, for at most its peer timeout and a margin, and ends the run
-with the survivor's exit code (3, peer lost). The result file lists what it saw
-(`process_faults`).
+with the survivor's exit code (3, peer lost). After an injected restart (a kill too) it starts
+the same command line again after the restart's duration, once, with `--restarted` (so that the
+new process does not inject it again) and, for the plant, its own log (`run.restart1.lcmlog`
+beside `run.lcmlog`: the first plant's log is kept as it was at the kill); while the process is
+down its absence ends nothing. The result file lists what it saw (`process_faults`).
 
 Run inside a private network namespace by `flexarm run` (`unshare -n`), or inside a
 user's namespace with `ip netns exec NAME`. Standard library only.
@@ -83,20 +86,69 @@ def _failure_code(code: int) -> int:
     return code if code in exit_codes.CODES.values() and code != exit_codes.OK else exit_codes.TOOL_ERROR
 
 
+def restart_log(log: str, n: int) -> str:
+    """The log of the n-th restart of the plant: run.lcmlog -> run.restart<n>.lcmlog."""
+    stem = log[:-len(".lcmlog")] if log.endswith(".lcmlog") else log
+    return f"{stem}.restart{n}.lcmlog"
+
+
+def restart_argv(name: str, argv: list[str], n: int) -> list[str]:
+    """The command line of a process started again after an injected restart: the same, with
+    --restarted, and for the plant the log of its restart (restart_log)."""
+    out = list(argv)
+    if name == "plant" and "--log" in out:
+        i = out.index("--log") + 1
+        out[i] = restart_log(out[i], n)
+    return [*out, "--restarted"]
+
+
 class ProcessFaults:
     """The run's [[faults.process]] (as the spec lists them) and what the supervisor saw of
-    them: stalls continued after their duration, kills observed."""
+    them: stalls continued after their duration, kills observed, restarts started again."""
 
-    def __init__(self, faults: list[dict[str, Any]], procs: dict[str, subprocess.Popen[bytes]], t0: float) -> None:
+    def __init__(self, faults: list[dict[str, Any]], procs: dict[str, subprocess.Popen[bytes]], t0: float,
+                 argv: Optional[dict[str, list[str]]] = None) -> None:
         self.pending = {n: sorted((f for f in faults if f.get("target") == n), key=lambda f: float(f["at_s"]))
                         for n in procs}
         self.procs, self.t0 = procs, t0
+        self.argv = argv or {}
         self.stalled: dict[str, tuple[float, dict[str, Any]]] = {}  # name -> (stopped at, fault)
+        self.down: dict[str, tuple[float, dict[str, Any]]] = {}  # name -> (killed at, its restart), until started
+        self.restarts: dict[str, int] = {}  # name -> restarts started
         self.seen: list[dict[str, Any]] = []  # the result's process_faults
 
+    def restarting(self, name: str, code: int) -> bool:
+        """The child ended by SIGKILL and a restart of it is configured: the injected restart
+        (recorded; poll() starts it again after its duration)."""
+        f = self._next(name, "restart")
+        if code != -signal.SIGKILL or f is None or name in self.down:
+            return False
+        self.pending[name].remove(f)
+        self.down[name] = (time.monotonic(), f)
+        self.seen.append({"target": name, "kind": "restart", "at_s": f["at_s"],
+                          "died_wall_s": round(time.monotonic() - self.t0, 3)})
+        return True
+
+    def restarted(self) -> list[str]:
+        return [str(f["target"]) for f in self.seen if f["kind"] == "restart"]
+
     def poll(self) -> None:
-        """Continues every stalled child whose stall has lasted its duration."""
+        """Continues every stalled child whose stall has lasted its duration, and starts again
+        every child whose restart's downtime is over."""
         now = time.monotonic()
+        for name, (since, f) in list(self.down.items()):
+            if now - since >= float(f["duration_s"]):
+                n = self.restarts[name] = self.restarts.get(name, 0) + 1
+                argv = restart_argv(name, self.argv[name], n)
+                self.procs[name] = subprocess.Popen(argv)
+                del self.down[name]
+                entry = next(e for e in reversed(self.seen) if e["target"] == name and e["kind"] == "restart")
+                entry.update({"started_wall_s": round(time.monotonic() - self.t0, 3),
+                              "down_s": round(time.monotonic() - since, 3)})
+                if name == "plant" and "--log" in argv:
+                    entry["log"] = Path(argv[argv.index("--log") + 1]).name
+                print(f"flexarm run: the {name} was down {time.monotonic() - since:.2f} s (injected restart); "
+                      "started again", file=sys.stderr)
         for name, p in self.procs.items():
             if name in self.stalled:
                 since, f = self.stalled[name]
@@ -140,7 +192,7 @@ def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float
     firmware = subprocess.Popen(firmware_cmd)
     procs = {"plant": plant, "firmware": firmware}
     t0 = time.monotonic()
-    faults = ProcessFaults(process_faults or [], procs, t0)
+    faults = ProcessFaults(process_faults or [], procs, t0, {"plant": plant_cmd, "firmware": firmware_cmd})
     killed: Optional[str] = None  # the child an injected kill ended
     kill_deadline = 0.0
     rc = 0
@@ -154,6 +206,12 @@ def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float
                 break
             faults.poll()
             codes = {name: p.poll() for name, p in procs.items()}
+            for name, code in list(codes.items()):
+                if code is not None and faults.restarting(name, code):
+                    print(f"flexarm run: the {name} was killed (injected restart); starting it again in "
+                          f"{float(faults.down[name][1]['duration_s']):g} s", file=sys.stderr)
+                if name in faults.down:
+                    del codes[name]  # down for its restart: its absence ends nothing
             if killed is None:
                 for name, code in codes.items():
                     if code is not None and faults.killed(name, code):
@@ -188,10 +246,16 @@ def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float
                 reason = f"the {name} exited with code {code} ({exit_codes.meaning(code)})"
                 for other in faults.stalled_now():
                     reason += f" while the {other} was stalled (injected fault)"
+                for other in faults.down:
+                    reason += f" while the {other} was down for its restart (injected fault)"
+                for other in faults.restarted():
+                    if other not in faults.down:
+                        reason += f" after the injected restart of the {other}"
                 print(f"flexarm run: error: {reason}; stopping the run", file=sys.stderr)
                 rc = _failure_code(code)
                 break
-            if codes["plant"] == 0:
+            if codes.get("plant") == 0:
+                firmware = procs["firmware"]
                 try:  # the firmware stops on the plant's STOP message
                     firmware.wait(3.0)
                 except subprocess.TimeoutExpired:
