@@ -103,6 +103,17 @@ bool LcmPlantNode::publish_sample(const PlantState& state, std::int64_t k, std::
   return true;
 }
 
+bool LcmPlantNode::resend_sample() {
+  const int n = bus_.encode(m_sample_);  // still the sample of published_tick_
+  if (n <= 0) return false;
+  seal(bus_.encoded(), n);
+  const FaultySender::Sent sent = samples_.send(bus_.last_encoded(), n, [&](const std::uint8_t* p, int size) {
+    log_.write_raw(kChannelSample, p, static_cast<std::uint32_t>(size), wall_time_us());
+  });
+  if (sent.ok) ++stats_.samples_resent;
+  return sent.ok;
+}
+
 void LcmPlantNode::send_control(std::int32_t command, std::int64_t tick) {
   run_control_t m{};
   stamp(m, peer_.self());
@@ -122,6 +133,7 @@ void LcmPlantNode::on_control(const char*, const std::uint8_t* data, std::uint32
   if (v == PeerIdentity::Verdict::kRestarted) {
     ++node->stats_.peer_restarts;
     if (!node->resync_) node->restarted_ = true;
+    node->resend_ = node->resync_;  // lockstep: the new firmware waits for a sample, we for its command
   }
   if (v != PeerIdentity::Verdict::kPeer) return;
   if (m.command == run_control_t::CMD_TICK_DONE && m.tick > node->tick_done_) node->tick_done_ = m.tick;
@@ -136,6 +148,11 @@ int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeo
     while (faults_active_ ? tick_done_ < k : latest_tick_ < k) {
       const std::int64_t waited = monotonic_ns() - last_cmd_ns_;
       if (stop) return (msg = "interrupted while waiting for the command of tick " + std::to_string(k)), kExitInterrupted;
+      if (restarted_) return 0;  // run() names the restart ([safety] on_peer_restart = "stop")
+      if (resend_) {  // a restarted firmware (resync): it starts from this tick's sample, sent again
+        resend_ = false;
+        if (!resend_sample()) return (msg = "publish failed"), kExitTransport;
+      }
       if (waited > timeout_ns) {
         msg = "no command for tick " + std::to_string(k) + " within " + std::to_string(timeout_s) + " s: firmware lost";
         return kExitPeerLost;
@@ -181,6 +198,7 @@ int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
     if (!publish_sample(state, k, t_pub)) return (msg = "publish failed"), kExitTransport;
     ActuatorCommand applied;
     if (const int code = command_for(k, t_start, timeout_s, stop, applied, msg)) return code;
+    resend_ = false;  // real time: the next tick's sample is the new firmware's first
     if (restarted_)
       return (msg = "the firmware restarted (a new boot epoch) at tick " + std::to_string(k) +
                     ": stopping ([safety] on_peer_restart = \"stop\")"),

@@ -10,7 +10,11 @@
 //    the firmware is lost.
 // It is the run's logger: every message of the run goes to the event log as it arrives
 // (truth, samples, commands, the firmware's telemetry and run info), so that no extra process
-// wakes for each message. Same shape as CanArmNodes (can_arm_nodes.hpp), its CAN sibling.
+// wakes for each message. A restarted firmware (its boot heartbeat with a new epoch): with
+// [safety] on_peer_restart = "stop" the run ends (exit 3, naming it); with "resync" the new
+// firmware's commands are taken as they come, the actuators holding, then safe, until then (in
+// lockstep the sample the plant waits on is sent again, since the new firmware waits for one).
+// Same shape as CanArmNodes (can_arm_nodes.hpp), its CAN sibling.
 
 #include <csignal>
 #include <cstdint>
@@ -34,6 +38,7 @@ namespace flexarm {
 
 struct LcmPlantStats {
   std::int64_t samples_sent = 0;
+  std::int64_t samples_resent = 0;         // lockstep: the sample a restarted firmware waits for, sent again
   std::int64_t commands_received = 0;      // every command message (the bad ones also count as rejected)
   std::int64_t commands_rejected = 0;      // malformed, non-finite, duplicate, reordered or foreign
   std::int64_t foreign_messages = 0;       // of them: another run's (ignored)
@@ -76,6 +81,7 @@ class LcmPlantNode {
 
  private:
   bool publish_sample(const PlantState& state, std::int64_t k, std::int64_t& t_pub_ns);
+  bool resend_sample();  // the last sample again (its tick's), for a restarted firmware
   // The command to apply over [t_k, t_k+1); 0 or an exit code with msg.
   int command_for(std::int64_t k, std::int64_t t_start, double timeout_s, const volatile std::sig_atomic_t& stop,
                   ActuatorCommand& out, std::string& msg);
@@ -99,6 +105,7 @@ class LcmPlantNode {
   PeerIdentity peer_;
   bool resync_;
   bool restarted_ = false;  // the firmware restarted and the policy is to stop
+  bool resend_ = false;     // the firmware restarted (resync): lockstep sends the current sample again
   FaultySender samples_;    // the sample channel, through the [faults] message faults
   bool faults_active_;      // [faults] message faults in the run: both sides mark every tick's end
   std::int64_t tick_done_ = -1;

@@ -83,6 +83,22 @@ void LcmLink::accept(const SensorSample& in) {
   current_ = in;
   current_new_ = true;
   stats_.last_tick = in.tick;
+  last_sample_ns_ = monotonic_ns();
+}
+
+void LcmLink::heartbeat_if_quiet() {
+  const std::int64_t now = monotonic_ns();
+  if (now - last_sample_ns_ < kHeartbeatPeriodNs || now - last_heartbeat_ns_ < kHeartbeatPeriodNs) return;
+  last_heartbeat_ns_ = now;
+  run_control_t hb{};
+  stamp(hb, peer_.self());
+  hb.seq = ++control_seq_;
+  hb.command = run_control_t::CMD_HEARTBEAT;
+  hb.tick = stats_.last_tick;
+  if (bus_.publish(kChannelRunControl, hb))
+    ++stats_.quiet_heartbeats;
+  else
+    ++stats_.publish_failures;
 }
 
 bool LcmLink::wait_for_plant(double timeout_s) {
@@ -92,7 +108,6 @@ bool LcmLink::wait_for_plant(double timeout_s) {
   hb.seq = 0;
   hb.command = run_control_t::CMD_HEARTBEAT;
   hb.tick = -1;
-  constexpr std::int64_t kHeartbeatPeriodNs = 20000000;  // 50 Hz until the plant answers
   while (monotonic_ns() < deadline) {
     if (!bus_.publish(kChannelRunControl, hb)) ++stats_.publish_failures;
     ++hb.seq;
@@ -113,7 +128,10 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
     const std::int64_t entry = monotonic_ns();
     if (bus_.drain() < 0) return Collected{Status::kError, entry, false};
     if (stop_) return Collected{Status::kStop, entry, false};
-    if (!current_new_) return Collected{Status::kNoData, entry, false};
+    if (!current_new_) {
+      heartbeat_if_quiet();
+      return Collected{Status::kNoData, entry, false};
+    }
     current_new_ = false;
     Collected c{Status::kData, entry, true};
     c.peer_restarted = restarted_;
@@ -139,9 +157,11 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
     }
     if (stop_) return Collected{Status::kStop, 0, false};
     if (stop_signalled()) return Collected{Status::kNoData, 0, false};  // the executive sees the signal
+    heartbeat_if_quiet();
     const std::int64_t left_ns = until_ns - monotonic_ns();
     if (left_ns <= 0) return Collected{Status::kNoData, 0, false};
-    if (bus_.wait_and_handle(left_ns / 1000 + 1) < 0) return Collected{Status::kError, 0, false};
+    const std::int64_t wait_ns = left_ns < kHeartbeatPeriodNs ? left_ns : kHeartbeatPeriodNs;
+    if (bus_.wait_and_handle(wait_ns / 1000 + 1) < 0) return Collected{Status::kError, 0, false};
   }
 }
 

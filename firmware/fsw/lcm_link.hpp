@@ -4,6 +4,9 @@
 // RUN_CONTROL STOP ends the run. Every sample is validated as it arrives, so a bad one can
 // neither displace a good one nor go uncounted; the newest valid sample waits for the next
 // cycle. A sample is one message: it is complete and of its own tick, never held.
+// While no sample comes (a plant stalled, killed or restarting), the link publishes a heartbeat
+// on RUN_CONTROL every 20 ms, as at boot: a restarted plant starts its run when it hears the
+// firmware (docs/sil.md, "Restart"); its first sample, of tick 0 with a new epoch, is the restart.
 // After boot() nothing allocates.
 
 #include <flexarm/actuator_cmd_t.hpp>
@@ -33,6 +36,7 @@ struct LcmLinkStats {
   std::int64_t superseded_samples = 0;  // accepted, then replaced by a newer one before a cycle used it
   std::int64_t commands_sent = 0;
   std::int64_t publish_failures = 0;
+  std::int64_t quiet_heartbeats = 0;    // heartbeats sent while no sample came (after boot)
   std::int64_t last_tick = -1;          // last accepted sample
 };
 
@@ -74,6 +78,9 @@ class LcmLink final : public ControlLink {
 
  private:
   void accept(const SensorSample& in);
+  // A heartbeat when no sample was accepted for kHeartbeatPeriodNs (at most one per period).
+  void heartbeat_if_quiet();
+  static constexpr std::int64_t kHeartbeatPeriodNs = 20000000;  // 50 Hz, as at boot
 
   LcmBus& bus_;
   double rate_hz_;
@@ -92,6 +99,8 @@ class LcmLink final : public ControlLink {
   std::int64_t next_tick_ = -1;    // lockstep: the tick to compute next (-1: the first sample's)
   std::int64_t tick_marker_ = -1;  // lockstep: the plant's last TICK marker
   std::int64_t control_seq_ = 0;
+  std::int64_t last_sample_ns_ = 0;     // when a sample was last accepted (monotonic)
+  std::int64_t last_heartbeat_ns_ = 0;  // when the last quiet heartbeat went out
 };
 
 }  // namespace flexarm

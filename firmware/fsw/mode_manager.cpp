@@ -76,6 +76,12 @@ Mode ModeManager::update(std::int64_t k, const DataAge& age, bool good, bool imp
 void ModeManager::force_safe(std::int64_t k, ModeCause why) {
   changed_ = false;
   good_run_ = 0;
+  if (mode_ == Mode::kSafe) {  // already safe (a peer away longer than the hold): the cause is news
+    changed_ = true;
+    change_ = ModeChange{k, Mode::kSafe, Mode::kSafe, why};
+    ++stats_.mode_changes;
+    return;
+  }
   enter(k, Mode::kSafe, why);
 }
 

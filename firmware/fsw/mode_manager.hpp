@@ -61,7 +61,8 @@ class ModeManager {
   Mode update(std::int64_t k, const DataAge& age, bool good, bool implausible);
   // The controller's command of this tick failed its check: safe from this tick on.
   void reject_output(std::int64_t k);
-  // The peer restarted: safe from tick k, a recovery needed.
+  // The peer restarted: safe from tick k, a recovery needed. Already safe: a change safe -> safe
+  // with this cause all the same (the mode event that names the restart).
   void force_safe(std::int64_t k, ModeCause why);
   // Weight of the controller's command in this tick's (1 but in recovering).
   double blend() const {
