@@ -155,11 +155,14 @@ void CanArmNodes::handle(const can::CanFrame& f, bool& got_sync, std::int64_t& s
     return;
   }
   bool known = false;
-  if (rx_other_.check(f, answered_ < 0 ? 0 : answered_, &known) != can::E2eVerdict::kOk) {
+  const can::E2eVerdict v = rx_other_.check(f, answered_ < 0 ? 0 : answered_, &known);
+  if (v != can::E2eVerdict::kOk) {
     if (known)
       ++stats_.e2e_rejected_other;
     else
       ++stats_.unknown_frames;
+    // The CRC is good, the counter not: a restarted sender counts from the start again.
+    if (v == can::E2eVerdict::kSkipped || v == can::E2eVerdict::kRepeated) note_restart(f);
     return;
   }
   can::Node node;
@@ -172,7 +175,19 @@ void CanArmNodes::handle(const can::CanFrame& f, bool& got_sync, std::int64_t& s
   } else if (can::unpack_heartbeat(profile_, f, node, st, status) && node == can::Node::kFc) {
     ++stats_.fc_heartbeats;
     fc_heard_tick_ = answered_ < 0 ? 0 : answered_;
+    note_restart(f);
   }
+}
+
+void CanArmNodes::note_restart(const can::CanFrame& f) {
+  can::Node node;
+  can::NmtState st;
+  std::uint8_t status;
+  if (answered_ < 0 || !can::unpack_heartbeat(profile_, f, node, st, status) || node != can::Node::kFc ||
+      st != can::NmtState::kPreOperational)
+    return;
+  if (!fc_restarted_) ++stats_.peer_restarts;
+  fc_restarted_ = true;
 }
 
 void CanArmNodes::answer(const PlantState& state, std::int64_t j) {
@@ -259,6 +274,12 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
     bool got_sync = false;
     std::int64_t j = 0;
     handle(f, got_sync, j);
+    if (fc_restarted_) {  // over CAN a restarted flight computer ends the run (docs/sil.md, "Restart")
+      send_stop(answered_);
+      msg = "the flight computer restarted (its pre-operational heartbeat after tick " + std::to_string(answered_) +
+            "): stopping (over CAN a restarted peer always ends the run)";
+      return kExitPeerLost;
+    }
     if (!got_sync) continue;
     if (j <= answered_) {
       ++stats_.stale_syncs;

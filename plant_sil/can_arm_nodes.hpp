@@ -88,6 +88,7 @@ struct CanPlantStats {
   std::int64_t fc_safe_ticks = 0;      // the flight computer commanded SAFE
   std::int64_t non_finite_commands = 0; // complete and valid on the bus, but not finite: refused
   std::int64_t fc_heartbeats = 0;
+  std::int64_t peer_restarts = 0;       // the flight computer's pre-operational heartbeat mid-run: it restarted
   std::int64_t fc_heartbeat_losses = 0; // the flight computer's heartbeat went missing (once per loss)
   std::int64_t e2e_rejected_other = 0; // SYNC / heartbeat frames failing E2E
   std::int64_t unknown_frames = 0;
@@ -127,6 +128,9 @@ class CanArmNodes {
 
  private:
   void handle(const can::CanFrame& f, bool& got_sync, std::int64_t& sync_tick);
+  // The flight computer's pre-operational heartbeat (it boots and asks for START) mid-run.
+  void note_restart(const can::CanFrame& f);
+  bool fc_restarted_ = false;
   void answer(const PlantState& state, std::int64_t j);
   void apply_and_step(PlantState& state, std::int64_t k);
   void send(const can::CanFrame& f);

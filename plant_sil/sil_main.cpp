@@ -160,7 +160,7 @@ int run_over_can(const Run& r) {
                       {"skipped_sync_ticks", st.skipped_sync_ticks}, {"commands_complete", st.commands_complete},
                       {"held_ticks", nodes.hold().held_ticks}, {"safe_ticks", nodes.hold().safe_ticks},
                       {"safe_entries", nodes.hold().safe_entries}, {"recoveries", nodes.hold().recoveries},
-                      {"fc_safe_ticks", st.fc_safe_ticks}, {"fc_heartbeats", st.fc_heartbeats},
+                      {"fc_safe_ticks", st.fc_safe_ticks}, {"fc_heartbeats", st.fc_heartbeats}, {"peer_restarts", st.peer_restarts},
                       {"fc_heartbeat_losses", st.fc_heartbeat_losses}, {"lost_fc_ticks", nodes.hold().lost_fc_ticks},
                       {"non_finite_commands", st.non_finite_commands},
                       {"send_failures", nodes.send_failures()}, {"frames_recorded", recorder.frames_recorded()},

@@ -35,6 +35,8 @@ void CanLink::handle(const can::CanFrame& f, std::int64_t k) {
   }
   if (v != can::E2eVerdict::kOk) {
     ++stats_.e2e_rejected_other;
+    // The CRC is good, the counter not: a restarted sender counts from the start again.
+    if (v == can::E2eVerdict::kSkipped || v == can::E2eVerdict::kRepeated) note_restart(f, k);
     return;
   }
   can::Node node;
@@ -49,11 +51,23 @@ void CanLink::handle(const can::CanFrame& f, std::int64_t k) {
       node_heard_[i] = true;
       node_heard_tick_[i] = k < 0 ? 0 : k;
     }
+    note_restart(f, k);
   } else if (can::unpack_run_control(profile_, f, rc, tick)) {
     if (rc == can::RunCommand::kStop) stop_ = true;
     if (rc == can::RunCommand::kStart && start_tick_ < 0) start_tick_ = tick;
     if (rc == can::RunCommand::kTickDone) tick_done_ = tick;
   }
+}
+
+void CanLink::note_restart(const can::CanFrame& f, std::int64_t k) {
+  can::Node node;
+  can::NmtState st;
+  std::uint8_t status;
+  if (k < 0 || !can::unpack_heartbeat(profile_, f, node, st, status) || st != can::NmtState::kBootUp) return;
+  const int i = node_index(node);
+  if (i < 0 || i >= kArmNodes) return;
+  if (!restarted_) ++stats_.peer_restarts;
+  restarted_ = true;
 }
 
 bool CanLink::wait_for_start(double timeout_s) {
@@ -100,10 +114,14 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
   while (!asm_.complete() && !(lockstep && tick_done_ >= k) && !stop_) {
     if (stop_signalled()) return Collected{Status::kNoData, 0, false};  // the executive sees the signal
     const std::int64_t left_ns = until_ns - monotonic_ns();
-    if (left_ns <= 0) {
-      // Lockstep: the peer never ended the tick. Real time: the window closed; go with what is held.
+    if (left_ns <= 0 || restarted_) {
+      // Lockstep: the peer never ended the tick. Real time: the window closed; go with what is
+      // held. A restarted plant: now (the executive stops on it, whatever the window).
       const bool heard = asm_.counters().accepted != accepted_before;
-      return Collected{lockstep ? Status::kNoData : Status::kData, until_ns, heard, k};
+      Collected c{lockstep && !restarted_ ? Status::kNoData : Status::kData, until_ns, heard, k};
+      c.peer_restarted = restarted_;
+      restarted_ = false;
+      return c;
     }
     const can::RecvStatus r = bus_.recv(f, left_ns / 1000 + 1);
     if (r == can::RecvStatus::kError) return Collected{Status::kError, 0, false};
@@ -111,7 +129,10 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
   }
   const bool heard = asm_.counters().accepted != accepted_before;
   if (stop_) return Collected{Status::kStop, 0, heard};
-  return Collected{Status::kData, monotonic_ns(), heard, k};
+  Collected c{Status::kData, monotonic_ns(), heard, k};
+  c.peer_restarted = restarted_;
+  restarted_ = false;
+  return c;
 }
 
 DataAge CanLink::data_age(std::int64_t k) {

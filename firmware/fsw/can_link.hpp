@@ -30,6 +30,7 @@ struct CanLinkStats {
   std::int64_t commands_sent = 0;       // command frames sent
   std::int64_t send_failures = 0;
   std::int64_t heartbeats_received = 0; // valid node heartbeats
+  std::int64_t peer_restarts = 0;       // an arm node's boot-up heartbeat mid-run: the plant restarted
   std::int64_t e2e_rejected_other = 0;  // SYNC-less frames (heartbeats, run control) failing E2E
   std::int64_t unknown_frames = 0;      // ids that are not the profile's
 };
@@ -76,6 +77,9 @@ class CanLink final : public ControlLink {
   std::int64_t tick_done_ = -1;   // last TICK_DONE from EGSE
   std::int64_t start_tick_ = -1;  // from START
   bool stop_ = false;
+  bool restarted_ = false;  // a node's boot-up heartbeat mid-run, until a collect reports it
+  // A node's boot-up heartbeat (CANopen: a node that (re)started) after the run began.
+  void note_restart(const can::CanFrame& f, std::int64_t k);
   can::CanFrame frames_[can::kMaxCommandFrames];
 };
 

@@ -172,7 +172,8 @@ nlohmann::json executive_json(const ExecutiveStats& st) {
           {"histogram", histogram_json(st)}};
 }
 
-int exit_code(ExecutiveExit why, const std::string& lost, const std::string& bus_error, std::int64_t last_tick) {
+int exit_code(ExecutiveExit why, const std::string& lost, const std::string& bus_error, std::int64_t last_tick,
+              const std::string& restarted) {
   switch (why) {
     case ExecutiveExit::kStopped: return kExitOk;
     case ExecutiveExit::kPeerTimeout: return fail(kExitPeerLost, lost);
@@ -181,8 +182,7 @@ int exit_code(ExecutiveExit why, const std::string& lost, const std::string& bus
       return fail(kExitInterrupted, std::string("interrupted by ") + stop_signal_name() + " after tick " +
                                         std::to_string(last_tick) + "; last telemetry and stats written");
     case ExecutiveExit::kPeerRestarted:
-      return fail(kExitPeerLost, "the plant restarted (a new boot epoch) after tick " + std::to_string(last_tick) +
-                                     ": stopping ([safety] on_peer_restart = \"stop\")");
+      return fail(kExitPeerLost, restarted);
   }
   return kExitTransport;
 }
@@ -197,11 +197,16 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   static can::FaultInjectingBus wire(*backend, cfg.faults, static_cast<std::uint64_t>(can::Node::kFc));
   wire.follow_sync(cfg.profile);
   static TelemetryLink telemetry(lcm, b.transport.telemetry_batch, b.id);
+  // A restarted plant (its nodes' boot-up heartbeats mid-run) ends the run whatever [safety]
+  // on_peer_restart says: the executive's default, stop (docs/sil.md, "Restart").
   static CanFlightComputer fc(b.params, compiled_avsc_gain(), wire, cfg.profile, &telemetry, b.safety);
   fc.boot();
   unblock_stop_signals();  // the LCM thread exists: signals now interrupt this one
   if (!fc.wait_for_start(b.transport.peer_timeout_s)) {
     if (stop_signalled()) return fail(kExitInterrupted, std::string("interrupted by ") + stop_signal_name() + " at boot");
+    if (fc.stop_requested())  // nodes already running: to them this flight computer is a restart
+      return fail(kExitPeerLost, "STOP from the arm's nodes before START: they were running and took this boot for a "
+                                 "restarted flight computer");
     return fail(kExitPeerLost, "no START from the arm's nodes within " + std::to_string(b.transport.peer_timeout_s) +
                        " s of boot (are the plant and the bus up?)");
   }
@@ -224,7 +229,8 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"stale_data_ticks", st.stale_data_ticks}, {"invalid_samples", st.invalid_samples},
               {"node_losses", st.node_losses}, {"lost_node_ticks", st.lost_node_ticks},
               {"commands_sent", st.commands_sent}, {"send_failures", st.send_failures},
-              {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received}});
+              {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received},
+              {"peer_restarts", st.peer_restarts}});
     j["safety"] = safety_json(st, st.monitor);
     j["process_faults"] = process_faults_json();
     add_can_link_json(j, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
@@ -233,7 +239,9 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   return exit_code(why,
                    "no frame from the arm's nodes for " + std::to_string(b.transport.peer_timeout_s) + " s (last tick " +
                        std::to_string(st.last_tick) + "): bus or plant lost",
-                   std::string("CAN transport error: ") + wire.last_error(), st.last_tick);
+                   std::string("CAN transport error: ") + wire.last_error(), st.last_tick,
+                   "the arm's nodes restarted (a boot-up heartbeat) after tick " + std::to_string(st.last_tick) +
+                       ": stopping (over CAN a restarted peer always ends the run)");
 }
 
 int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
@@ -281,7 +289,9 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   return exit_code(why,
                    "no sample from the plant for " + std::to_string(b.transport.peer_timeout_s) + " s (last tick " +
                        std::to_string(ls.last_tick) + "): peer lost",
-                   "LCM transport error", exec.stats().last_tick);
+                   "LCM transport error", exec.stats().last_tick,
+                   "the plant restarted (a new boot epoch) after tick " + std::to_string(exec.stats().last_tick) +
+                       ": stopping ([safety] on_peer_restart = \"stop\")");
 }
 
 }  // namespace
