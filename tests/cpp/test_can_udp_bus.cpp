@@ -14,7 +14,9 @@
 #include <chrono>
 #include <cstring>
 #include <random>
+#include <atomic>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "drivers/can/udp_multicast_bus.hpp"
@@ -412,6 +414,51 @@ TEST(UdpMulticastBusSocket, MalformedDatagramsAreRejectedAndCounted) {
   EXPECT_EQ(rx.counters().rejected(DatagramError::kUnknownKey), 1u);
   EXPECT_EQ(rx.counters().rejected(DatagramError::kBadType), 1u);
   EXPECT_EQ(rx.counters().rejected(DatagramError::kOversize), 1u);
+  ::close(raw);
+}
+
+// A flood of garbage: recv() returns at its deadline (checked after every rejected read) and,
+// whatever the timeout, after PosixCanBus::kMaxDiscardedPerRecv rejected reads; the frame after
+// the flood is returned behind what is left of it.
+TEST(UdpMulticastBusSocket, AFloodOfGarbageEndsRecvAtItsBound) {
+  SKIP_WITHOUT_MULTICAST();
+  UdpMulticastCanBus rx;
+  std::string err;
+  ASSERT_TRUE(rx.open(test_config(), err)) << err;
+  const int raw = ::socket(AF_INET, SOCK_DGRAM, 0);
+  ASSERT_GE(raw, 0);
+  const int ttl = 0;  // never beyond this host
+  ASSERT_EQ(setsockopt(raw, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, sizeof ttl), 0);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(kTestPort);
+  inet_pton(AF_INET, kDefaultGroup, &to.sin_addr);
+  std::atomic<bool> done{false};
+  std::atomic<long> sent{0};
+  std::thread flooder([&] {
+    const std::uint8_t junk[] = {0x81, 0xA4, 'j', 'u', 'n', 'k'};
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(400);
+    while (!done && std::chrono::steady_clock::now() < until)
+      if (::sendto(raw, junk, sizeof junk, 0, reinterpret_cast<sockaddr*>(&to), sizeof to) > 0) ++sent;
+  });
+  while (sent < 2000) std::this_thread::yield();
+  CanFrame g;
+  const auto t0 = std::chrono::steady_clock::now();
+  const RecvStatus r = rx.recv(g, 20'000);
+  const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r, RecvStatus::kTimeout);
+  EXPECT_LT(dt, 0.1);
+  const std::uint64_t before = rx.stats().rejected;
+  EXPECT_EQ(rx.recv(g, -1), RecvStatus::kTimeout);  // "forever", yet bounded by the count
+  EXPECT_LE(rx.stats().rejected - before, static_cast<std::uint64_t>(PosixCanBus::kMaxDiscardedPerRecv));
+  EXPECT_GT(rx.stats().rejected, 0u);
+  done = true;
+  flooder.join();
+  ASSERT_EQ(::sendto(raw, kPythonCanFd12.data(), kPythonCanFd12.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof to),
+            static_cast<ssize_t>(kPythonCanFd12.size()));
+  bool got = false;
+  for (int i = 0; i < 10000 && !got; ++i) got = rx.recv(g, 100'000) == RecvStatus::kFrame;
+  EXPECT_TRUE(got);
   ::close(raw);
 }
 

@@ -11,7 +11,9 @@ namespace flexarm::can {
 
 enum class RecvStatus {
   kFrame,    // a valid frame was stored
-  kTimeout,  // nothing valid arrived within the timeout (rejected input is counted, not returned)
+  kTimeout,  // nothing valid arrived within the timeout (rejected input is counted, not returned),
+             // or a flood of input to discard ended the call early (the socket backends' bound:
+             // posix_can_bus.hpp): a caller that still waits calls again
   kError,    // the socket failed (see last_error())
 };
 

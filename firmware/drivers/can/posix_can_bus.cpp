@@ -54,12 +54,21 @@ RecvStatus PosixCanBus::recv_failed(const char* what, int err) {
 RecvStatus PosixCanBus::recv(CanFrame& frame, std::int64_t timeout_us) {
   if (fd_ < 0) return recv_failed("recv on a closed bus", 0);
   const std::int64_t deadline = timeout_us >= 0 ? monotonic_ns() + timeout_us * 1000 : 0;
+  // A flood of input that is not returned (rejected, filtered) ends the call at its deadline,
+  // checked on every such read, and after kMaxDiscardedPerRecv of them at most (a poll too).
+  int discarded = 0;
+  const auto flooded = [&]() {
+    return ++discarded >= kMaxDiscardedPerRecv || (timeout_us > 0 && monotonic_ns() >= deadline);
+  };
   for (;;) {
     switch (read_frame(frame)) {
-      case ReadResult::kRetry: continue;
+      case ReadResult::kRetry:
+        if (flooded()) return RecvStatus::kTimeout;
+        continue;
       case ReadResult::kError: return recv_failed(read_call_, errno);
       case ReadResult::kRejected:
         ++stats_.rejected;
+        if (flooded()) return RecvStatus::kTimeout;
         continue;
       case ReadResult::kWouldBlock: {
         pollfd pfd{fd_, POLLIN, 0};
@@ -80,6 +89,7 @@ RecvStatus PosixCanBus::recv(CanFrame& frame, std::int64_t timeout_us) {
       case ReadResult::kFrame:
         if (!frame.extended && ignored_.contains(frame.id)) {
           ++stats_.filtered;
+          if (flooded()) return RecvStatus::kTimeout;
           continue;
         }
         ++stats_.frames_received;

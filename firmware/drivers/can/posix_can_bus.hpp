@@ -21,7 +21,11 @@ class PosixCanBus : public CanBus {
   void close();
 
   bool is_open() const override { return fd_ >= 0; }
+  // Bounded: returns kTimeout at its deadline even while input keeps arriving that it discards
+  // (rejected or filtered: the deadline is checked after every such read), and after
+  // kMaxDiscardedPerRecv discarded reads in one call whatever the timeout (a poll with 0 too).
   RecvStatus recv(CanFrame& frame, std::int64_t timeout_us) final;
+  static constexpr int kMaxDiscardedPerRecv = 256;
   void ignore_id(std::uint32_t id) override { ignored_.insert(id); }
   int fileno() const override { return fd_; }
   const CanBusStats& stats() const override { return stats_; }
