@@ -48,6 +48,10 @@ void CanLink::handle(const can::CanFrame& f, std::int64_t k) {
       ++stats_.heartbeats_received;
       node_heard_[i] = true;
       node_heard_tick_[i] = k < 0 ? 0 : k;
+      // During the run (k >= 0) a node that says it is not operational (NMT stopped,
+      // pre-operational, a reboot) has no valid data to give: lost until it is operational again.
+      node_not_operational_[i] = k >= 0 && st != can::NmtState::kOperational;
+      if (node_not_operational_[i]) ++stats_.nmt_not_operational;
     }
   } else if (can::unpack_run_control(profile_, f, rc, tick)) {
     if (rc == can::RunCommand::kStop) stop_ = true;
@@ -129,7 +133,8 @@ DataAge CanLink::data_age(std::int64_t k) {
     if (t < age.oldest_tick) age.oldest_tick = t;
   }
   for (int i = 0; i < kArmNodes; ++i) {
-    const bool lost = !node_heard_[i] || k - node_heard_tick_[i] > heartbeat_timeout_ticks_;
+    const bool lost =
+        !node_heard_[i] || k - node_heard_tick_[i] > heartbeat_timeout_ticks_ || node_not_operational_[i];
     if (lost && !node_lost_[i]) ++stats_.node_losses;
     node_lost_[i] = lost;
     age.peer_lost = age.peer_lost || lost;

@@ -30,6 +30,9 @@ struct CanLinkStats {
   std::int64_t commands_sent = 0;       // command frames sent
   std::int64_t send_failures = 0;
   std::int64_t heartbeats_received = 0; // valid node heartbeats
+  std::int64_t nmt_not_operational = 0; // of them, during the run, with an NMT state other than operational
+                                        // (stopped, pre-operational, boot-up): the node is lost until an
+                                        // operational heartbeat comes
   std::int64_t e2e_rejected_other = 0;  // SYNC-less frames (heartbeats, run control) failing E2E
   std::int64_t unknown_frames = 0;      // ids that are not the profile's
 };
@@ -72,6 +75,7 @@ class CanLink final : public ControlLink {
   std::int64_t heartbeat_timeout_ticks_ = 350;
   std::int64_t node_heard_tick_[kArmNodes] = {};  // tick of the node's last valid heartbeat
   bool node_heard_[kArmNodes] = {};
+  bool node_not_operational_[kArmNodes] = {};  // its last heartbeat of the run said stopped or pre-operational
   bool node_lost_[kArmNodes] = {};
   std::int64_t tick_done_ = -1;   // last TICK_DONE from EGSE
   std::int64_t start_tick_ = -1;  // from START

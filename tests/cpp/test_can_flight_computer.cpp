@@ -55,6 +55,7 @@ struct TickPlan {
   std::uint32_t wrong_tick = 0;      // bit i: state frame i carries the TickLow of tick k - 1 (E2E valid)
   std::uint32_t duplicate = 0;       // bit i: state frame i sent twice (same counter)
   std::uint32_t mute_heartbeat = 0;  // bit n: the heartbeat of kNodes[n] lost on the wire
+  std::uint32_t stopped_heartbeat = 0;  // bit n: the heartbeat of kNodes[n] says NMT stopped
   bool nan = false;                  // joint_rate[2] of the sample is NaN
 };
 using Script = std::function<void(std::int64_t k, TickPlan& plan)>;
@@ -161,7 +162,11 @@ class ScriptedArmBus final : public can::CanBus {
     if (plan.answer) {
       for (int n = 0; n < kArmNodes; ++n)
         if (k % hb_period_[n] == hb_slot_[n] &&
-            can::pack_heartbeat(kFd, kNodes[n], can::NmtState::kOperational, 0, tx_, f) &&
+            can::pack_heartbeat(kFd, kNodes[n],
+                                (plan.stopped_heartbeat & bit(static_cast<std::size_t>(n))) != 0
+                                    ? can::NmtState::kStopped
+                                    : can::NmtState::kOperational,
+                                0, tx_, f) &&
             (plan.mute_heartbeat & bit(static_cast<std::size_t>(n))) == 0)
           push(f);
       SensorSample s = samples_[static_cast<std::size_t>(k) % samples_.size()];
@@ -658,6 +663,28 @@ TEST_F(CanFlightComputerTest, LostHeartbeatPutsTheFcInTheSafeState) {
   // The FC's heartbeat carries the safe state in status bit 0 (ticks 300 and 400).
   for (const auto& hb : r->bus.fc_heartbeats())
     EXPECT_EQ(hb.status, (hb.tick >= lost_at && hb.tick < 462) ? 1 : 0) << "FC heartbeat at tick " << hb.tick;
+}
+
+TEST_F(CanFlightComputerTest, ANodeThatSaysItIsNotOperationalIsLostUntilItIsAgain) {
+  // SGU's heartbeat (slot 62 of 100) at tick 162 says NMT stopped; the next one, at 262, operational.
+  auto r = started([](std::int64_t k, TickPlan& p) {
+    if (k == 162) p.stopped_heartbeat = bit(kSguNode);
+  });
+  CanFcOptions opts;
+  const std::vector<TickLog> log = run_ticks(*r, 0, 320, opts);
+  ASSERT_EQ(log.size(), 320u);
+  for (std::int64_t k = 0; k < 162; ++k) EXPECT_FALSE(log[k].safe) << "tick " << k;
+  for (std::int64_t k = 162; k < 262; ++k) {
+    EXPECT_TRUE(log[k].safe) << "tick " << k;
+    EXPECT_TRUE(is_zero_safe(log[k].cmd)) << "tick " << k;
+  }
+  for (std::int64_t k = 262; k < 320; ++k) EXPECT_FALSE(log[k].safe) << "tick " << k;
+  const CanFcStats& s = r->fc.stats();
+  EXPECT_EQ(s.nmt_not_operational, 1);
+  EXPECT_EQ(s.node_losses, 1);
+  EXPECT_EQ(s.safe_entries, 1);
+  EXPECT_EQ(s.lost_node_ticks, 100);
+  EXPECT_EQ(s.complete_samples, 320);  // the state frames never stopped: the NMT state alone
 }
 
 TEST_F(CanFlightComputerTest, StopEndsTheRun) {
