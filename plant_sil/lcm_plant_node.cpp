@@ -44,7 +44,10 @@ void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uin
   const bool crc_ok = sealed(data, static_cast<int>(size));
   if (!crc_ok) ++node->stats_.crc_failures;
   if (!crc_ok || node->m_cmd_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
-    node->log_.write_raw(ch, data, size, wall_time_us());  // garbage stays where it came
+    // The run's own garbage (corrupted) stays where it came; another sender's bytes (a flood)
+    // are kept off the run's channels, like a foreign message.
+    const bool ours = carries_run_id(data, size, node->peer_.self().run_id);
+    node->log_.write_raw(ours ? ch : kChannelForeign, data, size, wall_time_us());
     ++node->stats_.commands_rejected;
     return;
   }
@@ -115,7 +118,10 @@ void LcmPlantNode::send_control(std::int32_t command, std::int64_t tick) {
 void LcmPlantNode::on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
   auto* node = static_cast<LcmPlantNode*>(self);
   run_control_t m{};
-  if (m.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) return;
+  if (m.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
+    ++node->stats_.control_rejected;  // not a run_control_t (a flood of garbage)
+    return;
+  }
   // A boot heartbeat announces a (re)started firmware; TICK_DONE ends a tick whose command was lost.
   const PeerIdentity::Verdict v =
       node->peer_.check(m.run_id, m.epoch, m.command == run_control_t::CMD_HEARTBEAT);
@@ -123,6 +129,7 @@ void LcmPlantNode::on_control(const char*, const std::uint8_t* data, std::uint32
     ++node->stats_.peer_restarts;
     if (!node->resync_) node->restarted_ = true;
   }
+  if (v == PeerIdentity::Verdict::kForeign) ++node->stats_.control_foreign;
   if (v != PeerIdentity::Verdict::kPeer) return;
   if (m.command == run_control_t::CMD_TICK_DONE && m.tick > node->tick_done_) node->tick_done_ = m.tick;
 }

@@ -40,6 +40,8 @@ struct LcmPlantStats {
   std::int64_t peer_restarts = 0;          // the firmware came back with a new boot epoch
   std::int64_t suspect_messages = 0;       // an unknown epoch without a restart's announcement (ignored)
   std::int64_t crc_failures = 0;           // failed the E2E CRC (message_crc.hpp): corrupted
+  std::int64_t control_rejected = 0;       // RUN_CONTROL messages that do not decode (ignored)
+  std::int64_t control_foreign = 0;        // RUN_CONTROL messages of another run (ignored)
   std::int64_t stale_ticks = 0;            // real time: ticks that applied an older command
   std::int64_t max_command_age_ticks = 0;
   std::vector<double> rtt_us;              // lockstep: sample published -> command k received (preallocated)

@@ -15,6 +15,7 @@
 #include "can_arm_nodes.hpp"
 #include "config/can_backend.hpp"
 #include "config/message_fault_config.hpp"
+#include "config/flood_fault_config.hpp"
 #include "config/process_fault_config.hpp"
 #include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
@@ -60,6 +61,7 @@ std::string configure(const flexarm::PlantSilArgs& a, Setup& s) {
   flexarm::read_message_faults(doc.root(), s.transport, s.message_faults, errors);
   flexarm::read_process_faults(doc.root(), s.cfg.scenario.rate_hz, "plant", s.faults, errors);
   if (!a.transport.empty()) s.transport.kind = a.transport;
+  flexarm::read_flood_faults(doc.root(), s.transport.kind, errors);  // sent by the supervisor's flooder
   flexarm::apply_message_faults_to_can(s.message_faults, s.transport, errors);
   if (s.transport.kind == "can") flexarm::check_can_rate(s.transport.can, s.cfg.scenario.rate_hz, errors);
   flexarm::set_outage_ticks(s.transport.can, s.cfg.scenario.rate_hz);
@@ -197,7 +199,8 @@ int run_over_lcm(const Run& r) {
                       {"max_command_age_ticks", st.max_command_age_ticks},
                       {"foreign_messages", st.foreign_messages + r.downlink.foreign_messages()},
                       {"peer_restarts", st.peer_restarts}, {"suspect_messages", st.suspect_messages},
-                      {"crc_failures", st.crc_failures},
+                      {"crc_failures", st.crc_failures}, {"control_rejected", st.control_rejected},
+                      {"control_foreign", st.control_foreign},
                       {"message_faults_injected", sample_fates(node.sample_faults())},
                       {"held_ticks", node.hold().held_ticks}, {"safe_ticks", node.hold().safe_ticks},
                       {"safe_entries", node.hold().safe_entries}, {"recoveries", node.hold().recoveries}};

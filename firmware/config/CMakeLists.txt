@@ -7,6 +7,7 @@ add_library(flexarm_config STATIC
   safety_config.cpp
   message_fault_config.cpp
   process_fault_config.cpp
+  flood_fault_config.cpp
   can_backend.cpp)
 target_include_directories(flexarm_config PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
 target_link_libraries(flexarm_config PUBLIC flexarm_control flexarm_platform flexarm_lcm_bus flexarm_can)

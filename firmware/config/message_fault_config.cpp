@@ -15,6 +15,7 @@ void read_message_faults(const toml::table& root, TransportConfig& transport, Me
   c.seed = static_cast<std::uint64_t>(r.integer("seed", static_cast<long>(c.seed), 0, 0x7FFFFFFFL));
   r.elsewhere("sensor");   // [[faults.sensor]]: the plant's sensor model
   r.elsewhere("process");  // [[faults.process]]
+  r.elsewhere("flood");    // [[faults.flood]]: flood_fault_config.hpp
   r.finish();
   if (const std::string why = check(c); !why.empty()) errors.add("faults", why);
   apply_message_faults_to_can(c, transport, errors);

@@ -8,6 +8,7 @@
 #include "config/can_backend.hpp"
 #include "config/controller_config.hpp"
 #include "config/message_fault_config.hpp"
+#include "config/flood_fault_config.hpp"
 #include "config/process_fault_config.hpp"
 #include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
@@ -113,6 +114,7 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
   read_message_faults(doc.root(), b.transport, b.message_faults, errors);
   read_process_faults(doc.root(), b.params.scenario.rate_hz, "firmware", b.faults, errors);
   if (!a.transport.empty()) b.transport.kind = a.transport;
+  read_flood_faults(doc.root(), b.transport.kind, errors);  // sent by the supervisor's flooder
   apply_message_faults_to_can(b.message_faults, b.transport, errors);
   if (b.transport.kind == "can") check_can_rate(b.transport.can, b.params.scenario.rate_hz, errors);
   set_outage_ticks(b.transport.can, b.params.scenario.rate_hz);
@@ -223,7 +225,8 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"stale_data_ticks", st.stale_data_ticks}, {"invalid_samples", st.invalid_samples},
               {"node_losses", st.node_losses}, {"lost_node_ticks", st.lost_node_ticks},
               {"commands_sent", st.commands_sent}, {"send_failures", st.send_failures},
-              {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received}});
+              {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received},
+              {"nmt_not_operational", st.nmt_not_operational}});
     j["safety"] = safety_json(st, st.monitor);
     j["process_faults"] = process_faults_json();
     add_can_link_json(j, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
@@ -270,6 +273,7 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"future_samples", ls.future_samples}, {"foreign_messages", ls.foreign_messages},
               {"peer_restarts", ls.peer_restarts}, {"late_samples", ls.late_samples},
               {"suspect_messages", ls.suspect_messages}, {"crc_failures", ls.crc_failures},
+              {"control_rejected", ls.control_rejected},
               {"ticks_without_sample", ls.ticks_without_sample},
               {"faults_injected", fates_json("command_", link.command_faults())},
               {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())},

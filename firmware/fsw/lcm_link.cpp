@@ -54,7 +54,10 @@ void LcmLink::on_sample(const char*, const std::uint8_t* data, std::uint32_t siz
 void LcmLink::on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
   auto* link = static_cast<LcmLink*>(self);
   run_control_t m{};
-  if (m.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) return;
+  if (m.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
+    ++link->stats_.control_rejected;  // not a run_control_t (a flood of garbage)
+    return;
+  }
   const PeerIdentity::Verdict v = link->peer_.check(m.run_id, m.epoch);
   if (v == PeerIdentity::Verdict::kOwn) return;  // our heartbeat, looped back
   if (v == PeerIdentity::Verdict::kForeign || v == PeerIdentity::Verdict::kSuspect) {

@@ -27,6 +27,7 @@ struct LcmLinkStats {
   std::int64_t peer_restarts = 0;       // the plant came back with a new boot epoch
   std::int64_t suspect_messages = 0;    // an unknown epoch without a restart's announcement (ignored)
   std::int64_t crc_failures = 0;        // failed the E2E CRC (message_crc.hpp): corrupted
+  std::int64_t control_rejected = 0;    // RUN_CONTROL messages that do not decode (ignored)
   std::int64_t late_samples = 0;        // lockstep: arrived after their tick ran without them
   std::int64_t ticks_without_sample = 0;  // lockstep: ended by the plant's TICK marker (sample lost)
   std::int64_t lost_samples = 0;        // gaps in the accepted ticks

@@ -282,6 +282,16 @@ def test_the_faults_table_drives_the_can_bus_faults_too(tmp_path: Path) -> None:
     ("[safety]\nrecover_ticks = 0\n", "safety.recover_ticks"),
     ("[safety.limits]\njoint_angle_rad = [6.3]\n", "safety.limits.joint_angle_rad"),
     ('[safety]\non_peer_restart = "retry"\n', "safety.on_peer_restart"),
+    ('[[faults.flood]]\nchannel = "FLEXARM_TRUTH"\nkind = "garbage"\nrate_hz = 100\nat_s = 0\nduration_s = 1\n',
+     "faults.flood[0].channel"),
+    ('[[faults.flood]]\nchannel = "FLEXARM_SAMPLE"\nkind = "noise"\nrate_hz = 100\nat_s = 0\nduration_s = 1\n',
+     "faults.flood[0].kind"),
+    ('[[faults.flood]]\nchannel = "FLEXARM_SAMPLE"\nkind = "garbage"\nat_s = 0\nduration_s = 1\n',
+     "faults.flood[0].rate_hz: required"),
+    ('[[faults.flood]]\nchannel = "can"\nkind = "garbage"\nrate_hz = 100\nat_s = 0\nduration_s = 1\n',
+     "faults.flood[0].channel"),
+    ('[[faults.flood]]\nchannel = "FLEXARM_SAMPLE"\nkind = "garbage"\nrate_hz = 100\nat_s = 0\nduration_s = 1\n'
+     'burst = 3\n', "faults.flood[0].burst: unknown key"),
 ])
 def test_bad_fault_and_safety_configuration_is_refused_naming_the_key(tmp_path: Path, text: str, key: str) -> None:
     cfg = tmp_path / "bad.toml"

@@ -32,6 +32,15 @@ constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0";
 constexpr int kIdentityOffset = 8;
 constexpr int kIdentityBytes = 12;
 
+// The encoded bytes carry run_id where the identity lies (a message that failed to decode
+// may still be the run's own, corrupted; bytes of any other sender are not).
+inline bool carries_run_id(const std::uint8_t* data, std::uint32_t size, std::int64_t run_id) {
+  if (size < static_cast<std::uint32_t>(kIdentityOffset + 8)) return false;
+  std::uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v = (v << 8) | data[kIdentityOffset + i];
+  return static_cast<std::int64_t>(v) == run_id;
+}
+
 // Control cycles per telemetry / timing batch message at most: the capacity of the arrays of
 // ctrl_telemetry_batch_t and timing_batch_t (lcm_types/), which stay the one source.
 constexpr int kMaxTelemetryBatch = 10;
