@@ -129,7 +129,8 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     spec = out / "sil_spec.json"
     faults, config_timeout = process_faults_of(config)
     write_json_atomic(spec, {"plant": plant, "firmware": firmware, "wall_limit_s": wall_limit,
-                             "process_faults": faults, "peer_timeout_s": peer_timeout or config_timeout})
+                             "process_faults": faults, "peer_timeout_s": peer_timeout or config_timeout,
+                             "floods": floods_of_config(config, out)})
     result = out / "supervisor.json"
     from .sil import RESULT_RESERVE
     write_atomic(result, "{}".ljust(RESULT_RESERVE - 1) + "\n")  # reserves the blocks of the outcome
@@ -153,6 +154,8 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     pl_stats = json.loads((out / "plant_stats.json").read_text())
     metrics.update(timing_metrics(runlog, fw_stats, pl_stats))
     metrics["realtime_factor"] = pl_stats["realtime_factor"]
+    from .flood import add_flood_records
+    add_flood_records(metrics, out)
     role = role_of(runlog, "firmware")
     metrics["configuration"] = {"mode": "sil", "transport": transport, "clock": clock,
                                 **law_configuration(runlog, role, duration, config, commit),
@@ -183,6 +186,20 @@ def process_faults_of(config: Optional[Path]) -> tuple[list[dict[str, Any]], flo
               for e in entries if isinstance(e, dict)] if isinstance(entries, list) else []
     timeout = doc.get("transport", {}).get("peer_timeout_s", 2.0)
     return faults, float(timeout) if isinstance(timeout, (int, float)) else 2.0
+
+
+def floods_of_config(config: Optional[Path], out: Path) -> list[dict[str, Any]]:
+    """The configuration's [[faults.flood]] entries for the supervisor's flooders (flood.py)."""
+    import tomllib
+
+    from .flood import floods_of
+
+    if config is None:
+        return []
+    try:
+        return floods_of(tomllib.loads(config.read_text()), out)
+    except (OSError, tomllib.TOMLDecodeError):
+        return []  # the processes report it, naming the file
 
 
 def _run_forwarding_signals(cmd: list[str], env: dict[str, str]) -> int:

@@ -197,6 +197,8 @@ def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[
     detected["late_samples"] = int(fw.get("late_samples", 0))
     detected["ticks_without_sample"] = int(fw.get("ticks_without_sample", 0))
     detected["rejected_commands"] = int(pl.get("commands_rejected", 0)) + int(pl.get("non_finite_commands", 0))
+    detected["rejected_control"] = int(fw.get("control_rejected", 0)) + int(pl.get("control_rejected", 0))
+    detected["foreign_messages"] = int(fw.get("foreign_messages", 0)) + int(pl.get("foreign_messages", 0))
     if "e2e" in fw:
         for side in (fw, pl):
             for k, v in side["e2e"].items():

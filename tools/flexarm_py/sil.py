@@ -17,6 +17,9 @@ survivor detect the loss by itself, for at most its peer timeout and a margin, a
 with the survivor's exit code (3, peer lost). The result file lists what it saw
 (`process_faults`).
 
+Floods ([[faults.flood]], docs/sil.md "Floods"): one flooder per entry (flexarm_py/flood.py),
+started beside the processes in the same namespace and stopped after them.
+
 Run inside a private network namespace by `flexarm run` (`unshare -n`), or inside a
 user's namespace with `ip netns exec NAME`. Standard library only.
 """
@@ -246,8 +249,31 @@ def main(argv: Optional[list[str]] = None) -> int:
     spec = json.loads(args.spec.read_text())
     if args.setup_netns:
         setup_loopback_multicast()
-    return supervise(spec["plant"], spec["firmware"], float(spec["wall_limit_s"]), args.result,
-                     spec.get("process_faults"), float(spec.get("peer_timeout_s", 2.0)))
+    flooders = start_flooders(spec.get("floods", []))
+    try:
+        return supervise(spec["plant"], spec["firmware"], float(spec["wall_limit_s"]), args.result,
+                         spec.get("process_faults"), float(spec.get("peer_timeout_s", 2.0)))
+    finally:
+        stop_flooders(flooders)
+
+
+def start_flooders(floods: list[dict[str, Any]]) -> list[subprocess.Popen[bytes]]:
+    """[[faults.flood]]: one flooder (flexarm_py/flood.py) per entry, in this namespace, started
+    with the processes; each writes its record file when its flood ends or it is stopped."""
+    return [subprocess.Popen([sys.executable, "-m", "flexarm_py.flood", "--flood", json.dumps(f)]) for f in floods]
+
+
+def stop_flooders(flooders: list[subprocess.Popen[bytes]]) -> None:
+    """Stops the flooders still sending (SIGTERM: each writes its record) once the run is over."""
+    for p in flooders:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    for p in flooders:
+        try:
+            p.wait(GRACE_S)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
 
 
 if __name__ == "__main__":
