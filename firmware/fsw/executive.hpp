@@ -65,6 +65,8 @@ class FlightExecutive {
   void set_policy(std::int64_t hold_ticks, std::int64_t recover_ticks) { modes_.set_policy(hold_ticks, recover_ticks); }
   // A restarted peer: resynchronize (true) or stop (false, the default) ([safety] on_peer_restart).
   void set_resync_on_restart(bool resync) { resync_on_restart_ = resync; }
+  // Boot in the safe state (a process started again mid-run): the first good samples recover.
+  void start_in_safe_state() { modes_.force_safe(-1, ModeCause::kRestarted); }
   bool in_safe_state() const { return modes_.mode() == Mode::kSafe; }
   const ActuatorCommand& last_command() const { return cmd_; }
   // The controller's own command of the last cycle that ran it (before the blend of recovering).

@@ -254,6 +254,9 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   static TelemetryLink telemetry(lcm, b.transport.telemetry_batch, b.id);
   static FlightExecutive exec(b.params, compiled_avsc_gain(), control, &telemetry, b.safety);
   exec.set_resync_on_restart(b.safety.on_peer_restart == "resync");
+  // Started again mid-run: its first commands ramp in from the safe state (a recovery), as after
+  // any safe state, rather than at full torque from a controller with no history.
+  if (a.restarted) exec.start_in_safe_state();
   std::string err;
   if (!link.boot(err)) return fail(kExitTransport, err);
   unblock_stop_signals();  // the LCM thread exists: signals now interrupt this one

@@ -22,6 +22,7 @@ const char* to_string(ModeCause c) {
     case ModeCause::kLostNode: return "lost_node";
     case ModeCause::kBadOutput: return "bad_output";
     case ModeCause::kPeerRestart: return "peer_restart";
+    case ModeCause::kRestarted: return "restarted";
   }
   return "?";
 }

@@ -22,7 +22,7 @@ const char* to_string(Mode m);
 
 // Why the mode changed (the mode event's cause).
 enum class ModeCause : std::uint8_t {
-  kNone, kGoodData, kMissingData, kStaleData, kImplausible, kLostNode, kBadOutput, kPeerRestart
+  kNone, kGoodData, kMissingData, kStaleData, kImplausible, kLostNode, kBadOutput, kPeerRestart, kRestarted
 };
 const char* to_string(ModeCause c);
 

@@ -11,7 +11,8 @@ static_assert(static_cast<int>(Mode::kNormal) == mode_event_t::MODE_NORMAL &&
               "Mode is numbered as mode_event_t's MODE_*");
 static_assert(static_cast<int>(ModeCause::kBadOutput) == mode_event_t::CAUSE_BAD_OUTPUT &&
                   static_cast<int>(ModeCause::kImplausible) == mode_event_t::CAUSE_IMPLAUSIBLE &&
-                  static_cast<int>(ModeCause::kGoodData) == mode_event_t::CAUSE_GOOD_DATA,
+                  static_cast<int>(ModeCause::kGoodData) == mode_event_t::CAUSE_GOOD_DATA &&
+                  static_cast<int>(ModeCause::kRestarted) == mode_event_t::CAUSE_RESTARTED,
               "ModeCause is numbered as mode_event_t's CAUSE_*");
 static_assert(static_cast<int>(Plausibility::kFrozen) == mode_event_t::PLAUS_FROZEN &&
                   static_cast<int>(Plausibility::kNonFinite) == mode_event_t::PLAUS_NON_FINITE,

@@ -12,7 +12,7 @@ from ..lcmlog import MODE, RunLog
 from .markdown import table
 
 MODES = ("normal", "hold", "safe", "recovering")
-CAUSES = ("none", "good data", "missing data", "stale data", "implausible", "lost node", "bad output", "peer restart")
+CAUSES = ("none", "good data", "missing data", "stale data", "implausible", "lost node", "bad output", "peer restart", "restarted")
 PLAUSIBILITY = ("", "non-finite", "out of range", "jump", "frozen")
 CHANNELS = ("base_pose[0]", "base_pose[1]", "base_pose[2]", "base_rate[0]", "base_rate[1]", "base_rate[2]",
             "joint_angle[0]", "joint_angle[1]", "joint_angle[2]", "joint_rate[0]", "joint_rate[1]",
