@@ -111,7 +111,7 @@ void CanArmNodes::send(const can::CanFrame& f) {
 
 void CanArmNodes::send_stop(std::int64_t tick) {
   can::CanFrame f;
-  if (can::pack_run_control(profile_, can::RunCommand::kStop, tick, tx_, f)) send(f);
+  if (can::pack_run_control(profile_, can::RunCommand::kStop, tick, tx_, f, run_token_)) send(f);
 }
 
 bool CanArmNodes::handshake(double timeout_s, const volatile std::sig_atomic_t& stop, std::string& err) {
@@ -141,7 +141,7 @@ bool CanArmNodes::handshake(double timeout_s, const volatile std::sig_atomic_t& 
   }
   for (can::Node n : kArmNodes)
     if (can::pack_heartbeat(profile_, n, can::NmtState::kBootUp, 0, tx_, f)) send(f);
-  if (can::pack_run_control(profile_, can::RunCommand::kStart, 0, tx_, f)) send(f);
+  if (can::pack_run_control(profile_, can::RunCommand::kStart, 0, tx_, f, run_token_)) send(f);
   return true;
 }
 
@@ -209,7 +209,7 @@ void CanArmNodes::answer(const PlantState& state, std::int64_t j) {
     view_.accept(frames_[i]);
     send(frames_[i]);
   }
-  if (lockstep_ && can::pack_run_control(profile_, can::RunCommand::kTickDone, j, tx_, f)) send(f);
+  if (lockstep_ && can::pack_run_control(profile_, can::RunCommand::kTickDone, j, tx_, f, run_token_)) send(f);
   t_answer_ns_ = monotonic_ns();
   rtt_pending_ = lockstep_;
   to_lcm(view_.sample(), m_sample_);

@@ -116,6 +116,7 @@ class CanArmNodes {
   void set_identity(const RunIdentity& id) {
     stamp(m_sample_, id);
     stamp(m_cmd_, id);
+    run_token_ = can::run_token(id.run_id);  // on its RUN_CONTROL: the run's identity in the handshake
   }
   // held_ticks, safe_ticks, safe_entries, recoveries, lost_fc_ticks: the actuators' hold.
   const ActuatorHoldStats& hold() const { return hold_.stats(); }
@@ -157,6 +158,7 @@ class CanArmNodes {
   std::int64_t t_answer_ns_ = 0;
   bool rtt_pending_ = false;
   std::int64_t send_failures_ = 0;
+  std::uint8_t run_token_ = 0;
   can::CanFrame frames_[can::kMaxSampleFrames];
   SensorSample sample_;
   sensor_sample_t m_sample_{};

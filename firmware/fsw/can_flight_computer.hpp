@@ -34,6 +34,7 @@ class CanFlightComputer {
       : link_(bus, p, params.scenario.rate_hz), exec_(params, gain, link_, telemetry, safety) {}
 
   void boot() { link_.boot(); }
+  void set_run_token(std::uint8_t token) { link_.set_run_token(token); }
   bool wait_for_start(double timeout_s) { return link_.wait_for_start(timeout_s); }
   ExecutiveExit run(const CanFcOptions& opts);
   // One lockstep tick (exposed for tests): SYNC k, collect until complete or TICK_DONE k (or

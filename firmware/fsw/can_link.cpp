@@ -56,7 +56,11 @@ void CanLink::handle(const can::CanFrame& f, std::int64_t k) {
       if (node_not_operational_[i]) ++stats_.nmt_not_operational;
     }
     note_restart(f, k);
-  } else if (can::unpack_run_control(profile_, f, rc, tick)) {
+  } else if (std::uint8_t token = 0; can::unpack_run_control(profile_, f, rc, tick, &token)) {
+    if (token != run_token_) {
+      ++stats_.foreign_run_control;  // another run's START, STOP or TICK_DONE: never obeyed
+      return;
+    }
     if (rc == can::RunCommand::kStop) stop_ = true;
     if (rc == can::RunCommand::kStart && start_tick_ < 0) start_tick_ = tick;
     if (rc == can::RunCommand::kTickDone) tick_done_ = tick;

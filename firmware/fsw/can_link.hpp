@@ -30,6 +30,7 @@ struct CanLinkStats {
   std::int64_t commands_sent = 0;       // command frames sent
   std::int64_t send_failures = 0;
   std::int64_t heartbeats_received = 0; // valid node heartbeats
+  std::int64_t foreign_run_control = 0; // RUN_CONTROL of another run (its token): ignored
   std::int64_t peer_restarts = 0;       // an arm node's boot-up heartbeat mid-run: the plant restarted
   std::int64_t nmt_not_operational = 0; // of them, during the run, with an NMT state other than operational
                                         // (stopped, pre-operational, boot-up): the node is lost until an
@@ -43,6 +44,8 @@ class CanLink final : public ControlLink {
   CanLink(can::CanBus& bus, can::Profile p, double rate_hz);
   // Filters the FC's own ids (the udp_multicast bus returns a member's own frames).
   void boot();
+  // The run's token (can::run_token of the run id): RUN_CONTROL with another is ignored.
+  void set_run_token(std::uint8_t token) { run_token_ = token; }
   // Heartbeat PRE_OPERATIONAL every 20 ms until EGSE's START (with every node's heartbeat
   // heard) or the timeout; false on timeout, STOP or a bus error.
   bool wait_for_start(double timeout_s);
@@ -81,6 +84,7 @@ class CanLink final : public ControlLink {
   std::int64_t tick_done_ = -1;   // last TICK_DONE from EGSE
   std::int64_t start_tick_ = -1;  // from START
   bool stop_ = false;
+  std::uint8_t run_token_ = 0;
   bool restarted_ = false;  // a node's boot-up heartbeat mid-run, until a collect reports it
   // A node's boot-up heartbeat (CANopen: a node that (re)started) after the run began.
   void note_restart(const can::CanFrame& f, std::int64_t k);

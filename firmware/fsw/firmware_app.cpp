@@ -202,6 +202,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   // A restarted plant (its nodes' boot-up heartbeats mid-run) ends the run whatever [safety]
   // on_peer_restart says: the executive's default, stop (docs/sil.md, "Restart").
   static CanFlightComputer fc(b.params, compiled_avsc_gain(), wire, cfg.profile, &telemetry, b.safety);
+  fc.set_run_token(can::run_token(b.id.run_id));
   fc.boot();
   unblock_stop_signals();  // the LCM thread exists: signals now interrupt this one
   if (!fc.wait_for_start(b.transport.peer_timeout_s)) {
@@ -232,7 +233,8 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"node_losses", st.node_losses}, {"lost_node_ticks", st.lost_node_ticks},
               {"commands_sent", st.commands_sent}, {"send_failures", st.send_failures},
               {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received},
-              {"peer_restarts", st.peer_restarts}, {"nmt_not_operational", st.nmt_not_operational}});
+              {"peer_restarts", st.peer_restarts}, {"nmt_not_operational", st.nmt_not_operational},
+              {"foreign_run_control", st.foreign_run_control}});
     j["safety"] = safety_json(st, st.monitor);
     j["process_faults"] = process_faults_json();
     add_can_link_json(j, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);

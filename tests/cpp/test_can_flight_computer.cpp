@@ -50,6 +50,7 @@ struct TickPlan {
   bool answer = true;                // false: silence (no heartbeat, no state frame, no TICK_DONE)
   bool tick_done = true;             // RUN_CONTROL TICK_DONE k after the node frames
   bool stop = false;                 // RUN_CONTROL STOP k, last
+  std::uint8_t stop_token = 0;       // the run token of that STOP (the FC's is 0)
   std::uint32_t drop = 0;            // bit i: state frame i lost on the wire (packed: its E2E counter advanced)
   std::uint32_t corrupt = 0;         // bit i: one data bit of state frame i flipped after E2E protection
   std::uint32_t wrong_tick = 0;      // bit i: state frame i carries the TickLow of tick k - 1 (E2E valid)
@@ -190,7 +191,7 @@ class ScriptedArmBus final : public can::CanBus {
       }
       if (plan.tick_done && can::pack_run_control(kFd, can::RunCommand::kTickDone, k, tx_, f)) push(f);
     }
-    if (plan.stop && can::pack_run_control(kFd, can::RunCommand::kStop, k, tx_, f)) push(f);
+    if (plan.stop && can::pack_run_control(kFd, can::RunCommand::kStop, k, tx_, f, plan.stop_token)) push(f);
   }
 
   const std::vector<SensorSample>& samples_;
@@ -704,6 +705,26 @@ TEST_F(CanFlightComputerTest, StopEndsTheRun) {
   EXPECT_EQ(r->fc.stats().last_tick, 149);
   EXPECT_EQ(r->fc.stats().syncs_sent, 151);
   EXPECT_EQ(r->fc.stats().complete_samples, 150);
+}
+
+// A STOP of another run (its token) is counted and never obeyed; the run's own ends the run.
+TEST_F(CanFlightComputerTest, AStopOfAnotherRunIsIgnored) {
+  auto r = started([](std::int64_t k, TickPlan& p) {
+    if (k == 100) {
+      p.stop = true;
+      p.stop_token = can::run_token(0x12345678);
+    }
+    if (k == 150) {
+      p.answer = false;
+      p.stop = true;
+    }
+  });
+  ASSERT_NE(can::run_token(0x12345678), 0);
+  CanFcOptions opts;
+  opts.peer_timeout_s = 5.0;
+  EXPECT_EQ(r->fc.run(opts), ExecutiveExit::kStopped);
+  EXPECT_EQ(r->fc.stats().foreign_run_control, 1);
+  EXPECT_EQ(r->fc.stats().cycles, 150);
 }
 
 TEST_F(CanFlightComputerTest, SilenceEndsALockstepTickWithinTheTimeout) {

@@ -258,7 +258,7 @@ def child_python_to_cpp(profile: str, ticks: str) -> Dict[str, Any]:
         exp["command"]["mode"] = int(c["mode"])
         expected[k] = exp
         time.sleep(0.001)
-    send("RUN_CONTROL", {"Command": 1, "Tick": n - 1})
+    send("RUN_CONTROL", {"Command": 1, "RunToken": 0, "Tick": n - 1})
     rc = p.wait(timeout=20)
     bus.shutdown()
     out = lines.rest(timeout=5)

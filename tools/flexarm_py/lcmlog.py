@@ -11,7 +11,8 @@ configuration, and a lockstep SIL run and the in-process run of it, have the sam
 
 can_digest (CAN runs): the same construction over the FLEXARM_CAN events from the first SYNC
 on (tick >= 0; the handshake before it depends on wall time): every frame the plant sent and
-received, in order (tick, direction, id, flags, data; no time stamps).
+received, in order (tick, direction, id, flags, data; no time stamps), RUN_CONTROL's run token
+and the E2E CRC over it zeroed (the run's identity, not what it computed).
 """
 
 from __future__ import annotations
@@ -43,6 +44,22 @@ IDENTITY_BYTES = slice(8, 20)  # run_id (int64) and epoch (int32) after LCM's 8-
 
 
 CRC_BYTES = 4  # the E2E CRC-32 closing sensor_sample_t and actuator_cmd_t (it covers the identity)
+
+
+# can_frame_t: type hash (8), tick (8), direction (1), id (4), extended, fd, brs, len (1 each),
+# then the frame's data; RUN_CONTROL (standard id 0) carries the E2E CRC in data byte 0 and the
+# run token (docs/can.md) in byte 3.
+_CAN_ID_OFFSET, _CAN_DATA_OFFSET, _RUN_CONTROL_ID = 17, 25, 0
+
+
+def can_canonical(event: bytes) -> bytes:
+    """A FLEXARM_CAN event with RUN_CONTROL's token and CRC zeroed (what can_digest hashes)."""
+    if len(event) < _CAN_DATA_OFFSET + 4 or struct.unpack_from(">i", event, _CAN_ID_OFFSET)[0] != _RUN_CONTROL_ID:
+        return event
+    b = bytearray(event)
+    b[_CAN_DATA_OFFSET] = 0
+    b[_CAN_DATA_OFFSET + 3] = 0
+    return bytes(b)
 
 
 def canonical(payload: bytes) -> bytes:
@@ -118,7 +135,7 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
         if ch in DIGEST_CHANNELS:
             sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + canonical(ev.data))
         elif ch == CAN and struct.unpack_from(">q", ev.data, 8)[0] >= 0:  # after the 8-byte type hash
-            can_sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + ev.data)
+            can_sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + can_canonical(ev.data))
         if ch in decoders:
             try:
                 msg = decoders[ch].decode(ev.data)

@@ -313,16 +313,18 @@ bool pack_heartbeat(Profile p, Node node, NmtState state, std::uint8_t status, E
   return d != nullptr && d->tx(d->id, p == Profile::kFd, state, status, tx, out);
 }
 
-bool pack_run_control(Profile p, RunCommand cmd, std::int64_t tick, E2eTx& tx, CanFrame& out) {
+bool pack_run_control(Profile p, RunCommand cmd, std::int64_t tick, E2eTx& tx, CanFrame& out, std::uint8_t token) {
   if (tick < 0 || tick > static_cast<std::int64_t>(0xFFFFFFFFu) || tx.profile() != p) return false;
   if (p == Profile::kFd) {
     flexarm_run_control_t m{};
     m.command = static_cast<std::uint8_t>(cmd);
+    m.run_token = token;
     m.tick = static_cast<std::uint32_t>(tick);
     return finish(flexarm_run_control_pack, m, fdb::RUN_CONTROL::kId, true, tx, out);
   }
   flexarm_classic_run_control_t m{};
   m.command = static_cast<std::uint8_t>(cmd);
+  m.run_token = token;
   m.tick = static_cast<std::uint32_t>(tick);
   return finish(flexarm_classic_run_control_pack, m, cdb::RUN_CONTROL::kId, false, tx, out);
 }
@@ -350,20 +352,24 @@ bool unpack_heartbeat(Profile p, const CanFrame& f, Node& node, NmtState& state,
   return d->rx(f, state, status);
 }
 
-bool unpack_run_control(Profile p, const CanFrame& f, RunCommand& cmd, std::int64_t& tick) {
+bool unpack_run_control(Profile p, const CanFrame& f, RunCommand& cmd, std::int64_t& tick, std::uint8_t* token) {
   if (!frame_is(p, f, p == Profile::kFd ? fdb::RUN_CONTROL::kId : cdb::RUN_CONTROL::kId)) return false;
   std::uint8_t c;
+  std::uint8_t t;
   if (p == Profile::kFd) {
     flexarm_run_control_t m{};
     if (flexarm_run_control_unpack(&m, f.data, f.len) != 0) return false;
     c = m.command;
+    t = m.run_token;
     tick = m.tick;
   } else {
     flexarm_classic_run_control_t m{};
     if (flexarm_classic_run_control_unpack(&m, f.data, f.len) != 0) return false;
     c = m.command;
+    t = m.run_token;
     tick = m.tick;
   }
+  if (token != nullptr) *token = t;
   if (c > static_cast<std::uint8_t>(RunCommand::kTickDone)) return false;
   cmd = static_cast<RunCommand>(c);
   return true;

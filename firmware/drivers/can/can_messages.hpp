@@ -97,14 +97,24 @@ std::size_t pack_command(Profile p, const ActuatorCommand& c, E2eTx& tx, CanFram
 // SYNC k (0 <= tick < 2^32), a heartbeat, run control. False if a value does not fit.
 bool pack_sync(Profile p, std::int64_t tick, E2eTx& tx, CanFrame& out);
 bool pack_heartbeat(Profile p, Node node, NmtState state, std::uint8_t status, E2eTx& tx, CanFrame& out);
-bool pack_run_control(Profile p, RunCommand cmd, std::int64_t tick, E2eTx& tx, CanFrame& out);
+// token: the run's identity in the handshake (run_token of the run id; 0 for runs by hand).
+bool pack_run_control(Profile p, RunCommand cmd, std::int64_t tick, E2eTx& tx, CanFrame& out, std::uint8_t token = 0);
 
 // --- receive ---------------------------------------------------------------------------------
 
 // Field decoders of the frames above (no E2E check: see E2eRx); false if f is not such a frame.
 bool unpack_sync(Profile p, const CanFrame& f, std::int64_t& tick);
 bool unpack_heartbeat(Profile p, const CanFrame& f, Node& node, NmtState& state, std::uint8_t& status);
-bool unpack_run_control(Profile p, const CanFrame& f, RunCommand& cmd, std::int64_t& tick);
+bool unpack_run_control(Profile p, const CanFrame& f, RunCommand& cmd, std::int64_t& tick,
+                        std::uint8_t* token = nullptr);
+// The 8 bits of a run id RUN_CONTROL carries (all of its bytes folded): a frame of another run
+// is refused unless its token collides (1 in 256; the E2E counter and the tick checks remain).
+constexpr std::uint8_t run_token(std::int64_t run_id) {
+  std::uint64_t v = static_cast<std::uint64_t>(run_id);
+  std::uint8_t t = 0;
+  for (int i = 0; i < 8; ++i, v >>= 8) t = static_cast<std::uint8_t>(t ^ (v & 0xFFu));
+  return t;
+}
 
 enum class RxResult : std::uint8_t {
   kAccepted,     // E2E ok, of the current tick: stored
