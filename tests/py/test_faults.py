@@ -300,3 +300,33 @@ def test_bad_fault_and_safety_configuration_is_refused_naming_the_key(tmp_path: 
         args = [str(exe), "--config", str(cfg)] + (["--log", str(tmp_path / "x.lcmlog")] if exe == PLANT else [])
         r = subprocess.run(args, capture_output=True, text=True, timeout=30)
         assert r.returncode == 2 and key in r.stderr, (exe.name, r.returncode, r.stderr)
+
+
+def test_run_faults_file_is_added_to_the_configuration(tmp_path: Path) -> None:
+    """`tools/flexarm run --faults FILE`: the file's [faults] join --config's document for the
+    run (kept whole in the run directory as config.toml), detected as from the configuration."""
+    faults = tmp_path / "freeze.toml"
+    faults.write_text(sensor_fault("joint_angle[1]", "freeze", 0.5))
+    base = tmp_path / "base.toml"
+    base.write_text("[safety]\nhold_ticks = 5\n")
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, str(FRONT_DOOR), "run", "--out", str(out), "--no-report", "--duration", "3",
+                        "--config", str(base), "--faults", str(faults)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "[[faults.sensor]]" in (out / "config.toml").read_text()
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["faults"]["injected"]["freeze"] == 500
+    fw = [e for e in mode_events(out / "run.lcmlog") if e["source"] == 0]
+    assert fw[1]["tick"] - fw[0]["tick"] == 5, fw  # the base's hold_ticks, not the default's
+
+
+@pytest.mark.parametrize("text,why", [("[plant]\nsubsteps = 2\n", "only [faults] and [safety]"),
+                                      ("[faults\n", "not valid TOML")])
+def test_a_bad_faults_file_is_refused_before_anything_starts(tmp_path: Path, text: str, why: str) -> None:
+    faults = tmp_path / "bad.toml"
+    faults.write_text(text)
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, str(FRONT_DOOR), "run", "--out", str(out), "--faults", str(faults)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and why in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not out.exists(), "nothing started, no run directory"

@@ -42,6 +42,10 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                    help="lockstep (deterministic, as fast as possible) or realtime (paced to wall time)")
     add_duration(p, DEFAULT_DURATION_S)
     add_config(p)
+    p.add_argument("--faults", type=Path, metavar="FILE",
+                   help="a TOML file of [faults] (message faults, [[faults.sensor]], [[faults.process]], "
+                        "[[faults.flood]]) and/or [safety], added to the configuration for this run "
+                        "(docs/sil.md, \"Safety\"); the run directory keeps the whole as config.toml")
     add_out(p, "run directory, new or empty (default runs/<UTC time>-<controller>-<clock>-<random>)", required=False)
     p.add_argument("--netns", help="run inside this existing network namespace (see `flexarm netns`)")
     p.add_argument("--peer-timeout", type=float, help="seconds without the peer before giving up (default 2)")
@@ -260,6 +264,44 @@ def default_out(controller: Optional[str], clock: str) -> Path:
     return unique_dir(REPO / "runs", f"{controller or 'paper'}-{clock}")
 
 
+def read_faults_file(path: Path) -> str:
+    """The text of a --faults file: TOML with only [faults] and [safety] (checked now, before
+    anything starts; what the keys say is checked by both processes at boot)."""
+    import tomllib
+
+    from .errors import FlexarmError
+    try:
+        text = path.read_text()
+        doc = tomllib.loads(text)
+    except OSError as e:
+        raise FlexarmError(f"--faults {path}: {e.strerror or e}") from e
+    except tomllib.TOMLDecodeError as e:
+        raise FlexarmError(f"--faults {path}: not valid TOML: {e}") from e
+    other = sorted(set(doc) - {"faults", "safety"})
+    if other:
+        raise FlexarmError(f"--faults {path}: only [faults] and [safety] belong there, not {', '.join(other)}")
+    return text
+
+
+def with_faults(out: Path, config: Optional[Path], faults: Path, faults_text: str) -> Path:
+    """out/config.toml: the configuration (or none: the paper scenario) and the faults file, one
+    document; an error naming both when they set the same table."""
+    import tomllib
+
+    from .errors import FlexarmError
+    base = config.read_text() if config is not None else ""
+    merged = f"{base.rstrip()}\n\n# --faults {faults.name}\n{faults_text}" if base else faults_text
+    try:
+        tomllib.loads(merged)
+    except tomllib.TOMLDecodeError as e:
+        raise FlexarmError(f"--faults {faults} and --config {config}: they set the same table ({e}); "
+                           "put the faults in one of them") from e
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "config.toml"
+    path.write_text(merged)
+    return path
+
+
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
     from .errors import FlexarmError
@@ -271,11 +313,15 @@ def run(args: argparse.Namespace) -> int:
         raise FlexarmError("--peer-timeout must be positive")
     if args.out is not None:
         check_out(args.out)  # before the build and before any process: never a reused directory
+    faults_text = read_faults_file(args.faults) if args.faults is not None else None
     build = ensure_built("release")
     out: Path = args.out or default_out(args.controller, args.clock)
+    config: Optional[Path] = args.config
+    if faults_text is not None:
+        config = with_faults(out, args.config, args.faults, faults_text)
     title = None if args.no_report else f"SIL over {args.transport.upper()} ({args.clock}): {{controller}}"
     m = sil_run(build, out, controller=args.controller, switching=args.switching, avsc=args.avsc, clock=args.clock,
-                duration=args.duration, config=args.config, netns=args.netns, peer_timeout=args.peer_timeout,
+                duration=args.duration, config=config, netns=args.netns, peer_timeout=args.peer_timeout,
                 pin=not args.no_pin, inject_load=args.inject_load, transport=args.transport, report_title=title)
     print_summary(m, out)
     return 0
