@@ -330,3 +330,21 @@ def test_a_bad_faults_file_is_refused_before_anything_starts(tmp_path: Path, tex
                        capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and why in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not out.exists(), "nothing started, no run directory"
+
+
+def test_a_run_that_never_settles_writes_strict_json_and_says_so(tmp_path: Path) -> None:
+    """A biased strain gauge (a persistent 10 mm step on eta1, consistent after its onset)
+    keeps the payload from settling: metrics.json still parses as strict JSON (the settle time
+    is null, not a bare NaN) and the summary says it never settles."""
+    cfg = tmp_path / "step.toml"
+    cfg.write_text('[[faults.sensor]]\nchannel = "modal_coord[0]"\nkind = "step"\nstart_s = 0.5\nvalue = 0.01\n')
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, str(FRONT_DOOR), "run", "--out", str(out), "--no-report", "--duration", "3",
+                        "--config", str(cfg)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+
+    def no_constants(name: str) -> None:
+        raise AssertionError(f"metrics.json holds {name}: not JSON")
+    m = json.loads((out / "metrics.json").read_text(), parse_constant=no_constants)
+    assert m["tracking"]["t_settle_1mm_s"] is None
+    assert "never settles to 1 mm" in r.stdout + r.stderr

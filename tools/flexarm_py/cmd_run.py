@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -234,7 +235,10 @@ def _run_forwarding_signals(cmd: list[str], env: dict[str, str]) -> int:
 def print_summary(m: dict[str, Any], out: Path) -> None:
     tr, vb, gr, ef = m["tracking"], m["vibration"], m["grasp"], m["effort"]
     tm, tp = m.get("timing", {}), m["transport"]
-    print(f"payload: settles to 1 mm at {tr['t_settle_1mm_s']:.3f} s, RMS {tr['pos_rms_mm']:.4f} mm, "
+    settle = tr["t_settle_1mm_s"]
+    settles = (f"settles to 1 mm at {settle:.3f} s" if isinstance(settle, float) and math.isfinite(settle)
+               else "never settles to 1 mm within the run")
+    print(f"payload: {settles}, RMS {tr['pos_rms_mm']:.4f} mm, "
           f"max {tr['pos_max_mm']:.4f} mm, attitude RMS {tr['att_rms_mrad']:.4f} mrad (over [2 s, T])")
     print(f"vibration: eta1 RMS {vb['eta1_rms_mm']:.4f} mm, max {vb['eta1_max_mm']:.4f} mm; "
           f"grasp {gr['fg_mean_N']:.3f} +- {gr['fg_std_N']:.3f} N; torque TV {ef['tau_tv_Nm_per_s']:.1f} N m/s")

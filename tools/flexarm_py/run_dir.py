@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import math
 import os
 import secrets
 from pathlib import Path
@@ -94,8 +95,21 @@ def write_atomic(path: Path, text: str) -> Path:
     return path
 
 
+def json_safe(value: Any) -> Any:
+    """value with every non-finite float as None: JSON has no NaN, and a bare NaN (e.g. the
+    settle time of a payload that never settles) makes the file unreadable to strict parsers."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
 def write_json_atomic(path: Path, value: Any) -> Path:
-    return write_atomic(path, json.dumps(value, indent=2) + "\n")
+    """path as strict JSON (non-finite numbers written as null), whole or not at all."""
+    return write_atomic(path, json.dumps(json_safe(value), indent=2, allow_nan=False) + "\n")
 
 
 class RunStatus:
