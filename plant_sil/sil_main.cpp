@@ -22,6 +22,7 @@
 #include "downlink_logger.hpp"
 #include "drivers/can/can_link_json.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/message_faults_json.hpp"
 #include "drivers/lcm/run_info.hpp"
 #include "lcm_plant_node.hpp"
 #include "platform/exit_codes.hpp"
@@ -120,14 +121,6 @@ int finish(const Run& r, int code, const std::string& msg, nlohmann::json stats,
   return 0;
 }
 
-// The sample faults injected, per fate but pass ("sample_drop": n, ...).
-nlohmann::json sample_fates(const flexarm::MessageFaults& f) {
-  nlohmann::json j = nlohmann::json::object();
-  for (int i = 1; i < flexarm::kMessageFates; ++i)
-    if (f.counts()[i] > 0) j[std::string("sample_") + flexarm::to_string(static_cast<flexarm::MessageFate>(i))] = f.counts()[i];
-  return j;
-}
-
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -201,7 +194,7 @@ int run_over_lcm(const Run& r) {
                       {"peer_restarts", st.peer_restarts}, {"suspect_messages", st.suspect_messages},
                       {"crc_failures", st.crc_failures}, {"control_rejected", st.control_rejected},
                       {"control_foreign", st.control_foreign},
-                      {"message_faults_injected", sample_fates(node.sample_faults())},
+                      {"message_faults_injected", flexarm::fates_json("sample_", node.sample_faults())},
                       {"held_ticks", node.hold().held_ticks}, {"safe_ticks", node.hold().safe_ticks},
                       {"safe_entries", node.hold().safe_entries}, {"recoveries", node.hold().recoveries}};
   flexarm::add_percentiles(j, "rtt_us_", rtt.data(), rtt.size());

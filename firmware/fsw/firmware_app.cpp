@@ -14,6 +14,7 @@
 #include "config/transport_config.hpp"
 #include "drivers/can/can_link_json.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/message_faults_json.hpp"
 #include "drivers/lcm/run_info.hpp"
 #include "fsw/can_flight_computer.hpp"
 #include "fsw/lcm_link.hpp"
@@ -155,14 +156,6 @@ nlohmann::json safety_json(const ModeStats& m, const MonitorStats& mon) {
             {"out_of_range", mon.out_of_range},
             {"jump", mon.jumps},
             {"frozen", mon.frozen}}}};
-}
-
-// The message faults a sender injected, per fate but pass ("command_drop": n, ...).
-nlohmann::json fates_json(const char* prefix, const MessageFaults& f) {
-  nlohmann::json j = nlohmann::json::object();
-  for (int i = 1; i < kMessageFates; ++i)
-    if (f.counts()[i] > 0) j[std::string(prefix) + to_string(static_cast<MessageFate>(i))] = f.counts()[i];
-  return j;
 }
 
 nlohmann::json executive_json(const ExecutiveStats& st) {

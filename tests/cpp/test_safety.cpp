@@ -10,7 +10,13 @@
 
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
+#include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/message_crc.hpp"
+#include "drivers/lcm/message_faults.hpp"
+#include "drivers/lcm/run_identity.hpp"
+#include "fsw/command_check.hpp"
 #include "fsw/executive.hpp"
+#include "fsw/lcm_link.hpp"
 #include "fsw/mode_manager.hpp"
 #include "fsw/sample_monitor.hpp"
 #include "platform/clock.hpp"
@@ -212,6 +218,99 @@ TEST(Executive, SampleGapHoldsThenSafeThenABumplessRecovery) {
   EXPECT_EQ(exec.mode_stats().recoveries, 1);
   EXPECT_EQ(exec.mode_stats().safe_entries, 1);
   EXPECT_EQ(exec.mode_stats().held_ticks, 10);
+}
+
+TEST(CommandCheck, NonFiniteOrBeyondTheLimitsIsRefused) {
+  ControllerParams cp;
+  ActuatorCommand c;
+  c.uj_N = 10.0;
+  EXPECT_TRUE(command_in_limits(c, cp));
+  ActuatorCommand nan = c;
+  nan.tau_Nm[1] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(command_in_limits(nan, cp));
+  ActuatorCommand big = c;
+  big.fm_N[0] = cp.fm_max_N(0) * 1.001;
+  EXPECT_FALSE(command_in_limits(big, cp));
+  ActuatorCommand push = c;
+  push.uj_N = cp.grasp.uj_min_N - 1.0;  // the hook only pulls
+  EXPECT_FALSE(command_in_limits(push, cp));
+}
+
+TEST(Identity, PeersForeignersOwnMessagesSuspectsAndAnnouncedRestarts) {
+  PeerIdentity id(RunIdentity{42, 7});
+  EXPECT_EQ(id.check(41, 9), PeerIdentity::Verdict::kForeign);
+  EXPECT_EQ(id.check(42, 7), PeerIdentity::Verdict::kOwn);
+  EXPECT_EQ(id.check(42, 9), PeerIdentity::Verdict::kPeer);  // the first peer epoch is learnt
+  EXPECT_EQ(id.check(42, 9 ^ 0x100), PeerIdentity::Verdict::kSuspect);  // one flipped bit: no restart
+  EXPECT_EQ(id.peer_epoch(), 9);
+  EXPECT_EQ(id.check(42, 11, /*announces_start=*/true), PeerIdentity::Verdict::kRestarted);
+  EXPECT_EQ(id.check(42, 11), PeerIdentity::Verdict::kPeer);
+  EXPECT_EQ(id.check(42, 9), PeerIdentity::Verdict::kSuspect);  // the old one is gone
+}
+
+// A sample as the plant sends it: identity, encoded, sealed.
+std::vector<std::uint8_t> sealed_sample(const SensorSample& s, std::int64_t run_id, std::int32_t epoch) {
+  sensor_sample_t m{};
+  to_lcm(s, m);
+  m.run_id = run_id;
+  m.epoch = epoch;
+  std::vector<std::uint8_t> b(static_cast<std::size_t>(m.getEncodedSize()));
+  EXPECT_EQ(m.encode(b.data(), 0, static_cast<int>(b.size())), static_cast<int>(b.size()));
+  seal(b.data(), static_cast<int>(b.size()));
+  return b;
+}
+
+TEST(LcmLinkInput, EachBadSampleIsRefusedAndCountedAsWhatItIs) {
+  const std::vector<SensorSample> samples = paper_samples(5);
+  static LcmBus bus;  // never opened: the handler only decodes and counts
+  LcmLink link(bus, 1000.0, /*peer_timeout_s=*/0.5, RunIdentity{42, 7});
+  auto feed = [&](std::vector<std::uint8_t> b) {
+    LcmLink::on_sample(kChannelSample, b.data(), static_cast<std::uint32_t>(b.size()), &link);
+  };
+  feed(sealed_sample(samples[0], 42, 9));
+  ASSERT_EQ(link.stats().last_tick, 0);
+  ASSERT_EQ(link.stats().rejected_samples, 0);
+  std::vector<std::uint8_t> corrupt = sealed_sample(samples[1], 42, 9);
+  corrupt[40] ^= 0x10;  // a value bit: only the CRC sees it
+  feed(corrupt);
+  EXPECT_EQ(link.stats().crc_failures, 1);
+  feed(sealed_sample(samples[1], 43, 9));  // another run
+  EXPECT_EQ(link.stats().foreign_messages, 1);
+  feed(sealed_sample(samples[1], 42, 10));  // an epoch that announces nothing (tick 1)
+  EXPECT_EQ(link.stats().suspect_messages, 1);
+  SensorSample ahead = samples[1];
+  ahead.tick = 1 + 501;  // beyond 0.5 s of ticks after tick 0
+  ahead.t_s = static_cast<double>(ahead.tick) / 1000.0;
+  feed(sealed_sample(ahead, 42, 9));
+  EXPECT_EQ(link.stats().future_samples, 1);
+  EXPECT_EQ(link.stats().rejected_samples, 4);
+  EXPECT_EQ(link.stats().last_tick, 0) << "nothing refused was taken";
+  feed(sealed_sample(samples[1], 42, 9));
+  EXPECT_EQ(link.stats().last_tick, 1);
+  feed(sealed_sample(samples[0], 42, 11));  // a new epoch with tick 0: a restarted plant
+  EXPECT_EQ(link.stats().peer_restarts, 1);
+  EXPECT_EQ(link.stats().last_tick, 0) << "its ticks start again";
+}
+
+TEST(MessageFaults, ReproducibleAtTheirRatesAndPerStream) {
+  MessageFaultConfig cfg;
+  cfg.drop_rate = cfg.corrupt_rate = cfg.delay_rate = cfg.duplicate_rate = cfg.reorder_rate = 0.02;
+  cfg.seed = 3;
+  MessageFaults a(cfg, 1), b(cfg, 1), other(cfg, 2);
+  int same = 0, same_other = 0;
+  constexpr int kN = 100000;
+  for (int i = 0; i < kN; ++i) {
+    const MessageFate fa = a.next();
+    same += fa == b.next();
+    same_other += fa == other.next();
+  }
+  EXPECT_EQ(same, kN);
+  EXPECT_LT(same_other, kN);
+  for (int f = 1; f < kMessageFates; ++f)
+    EXPECT_NEAR(static_cast<double>(a.counts()[f]) / kN, 0.02, 0.003) << to_string(static_cast<MessageFate>(f));
+  cfg.drop_rate = 0.95;
+  EXPECT_FALSE(check(cfg).empty());
+  EXPECT_TRUE(check(MessageFaultConfig{}).empty());
 }
 
 }  // namespace

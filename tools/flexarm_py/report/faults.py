@@ -5,19 +5,33 @@ mode changes that followed (channel FLEXARM_MODE), in tick order."""
 
 from __future__ import annotations
 
+import importlib
 import tomllib
 from typing import Any
 
 from ..lcmlog import MODE, RunLog
 from .markdown import table
 
-MODES = ("normal", "hold", "safe", "recovering")
-CAUSES = ("none", "good data", "missing data", "stale data", "implausible", "lost node", "bad output", "peer restart", "restarted")
-PLAUSIBILITY = ("", "non-finite", "out of range", "jump", "frozen")
-CHANNELS = ("base_pose[0]", "base_pose[1]", "base_pose[2]", "base_rate[0]", "base_rate[1]", "base_rate[2]",
-            "joint_angle[0]", "joint_angle[1]", "joint_angle[2]", "joint_rate[0]", "joint_rate[1]",
-            "joint_rate[2]", "modal_coord[0]", "modal_coord[1]", "modal_rate[0]", "modal_rate[1]",
-            "grip_force_N", "hook_pos_m", "hook_rate_mps")
+def _names(prefix: str) -> tuple[str, ...]:
+    """mode_event_t's PREFIX_* constants, in value order, as words ("stale data"): one source."""
+    t = importlib.import_module("flexarm").mode_event_t  # the log's reader put it on the path
+    pairs = sorted((getattr(t, k), k[len(prefix):].lower().replace("_", " "))
+                   for k in dir(t) if k.startswith(prefix))
+    return tuple(n for _, n in pairs)
+
+
+def _channels() -> tuple[str, ...]:
+    """The sample channels in sensor_sample_t's field order after t_s (core/sample_channels.hpp)."""
+    m = importlib.import_module("flexarm").sensor_sample_t()
+    out: list[str] = []
+    for f in m.__slots__:
+        v = getattr(m, f)
+        if f in ("t_s", "tick", "run_id", "epoch", "status_flags", "crc"):
+            continue
+        out += [f"{f}[{i}]" for i in range(len(v))] if isinstance(v, list) else [f]
+    return tuple(out)
+
+
 MAX_EVENTS = 60  # timeline rows at most; the counts cover the rest
 
 
@@ -65,15 +79,16 @@ def timeline(log: RunLog, rate_hz: float) -> list[tuple[str, str, str, str]]:
         dur = f" for {float(f['duration_s']):g} s of wall time" if "duration_s" in f else ""
         rows.append((at, "injected", f"{f.get('kind', '?')} {f.get('target', '?')}", f"at {at:.3f} s{dur}"))
     ev = log.channels.get(MODE)
-    if ev is not None:
+    if ev is not None and ev["tick"].size:
+        modes, causes, plaus, channels = _names("MODE_"), _names("CAUSE_"), _names("PLAUS_"), _channels()
         for i in range(ev["tick"].size):
             t = float(ev["tick"][i]) / rate_hz
             src = "firmware" if int(ev["source"][i]) == 0 else "plant actuators"
-            what = f"{_name(MODES, int(ev['from_mode'][i]))} -> {_name(MODES, int(ev['to_mode'][i]))}"
-            detail = _name(CAUSES, int(ev["cause"][i]))
+            what = f"{_name(modes, int(ev['from_mode'][i]))} -> {_name(modes, int(ev['to_mode'][i]))}"
+            detail = _name(causes, int(ev["cause"][i]))
             p = int(ev["plausibility"][i])
             if p > 0:
-                detail += f": {_name(PLAUSIBILITY, p)} {_name(CHANNELS, int(ev['channel'][i]))}"
+                detail += f": {_name(plaus, p)} {_name(channels, int(ev['channel'][i]))}"
             rows.append((t, src, what, detail))
     rows.sort(key=lambda r: r[0])
     return [(f"{t:.3f}", s, w, d) for t, s, w, d in rows]
