@@ -18,7 +18,8 @@ void usage(FILE* out) {
                "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--transport lcm|can]\n"
                "                         [--duration T]\n"
                "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--run-id ID]\n"
-               "                         [--no-disturbances] [--quiet] [--cpu N] [--restarted]\n");
+               "                         [--no-disturbances] [--quiet] [--cpu N] [--restarted]\n"
+               "                         [--check-config]   (validate the configuration and exit)\n");
 }
 
 }  // namespace
@@ -39,10 +40,11 @@ int parse_plant_sil_args(int argc, char** argv, PlantSilArgs& a) {
   cl.toggle("--no-disturbances", &a.no_disturbances);
   cl.toggle("--quiet", &a.quiet);
   cl.toggle("--restarted", &a.restarted);
+  cl.toggle("--check-config", &a.check_config);
   if (const int code = cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(kExitBadConfiguration, msg); });
       code >= 0)
     return code;
-  if (a.log.empty()) return fail(kExitBadConfiguration, "--log FILE is required");
+  if (a.log.empty() && !a.check_config) return fail(kExitBadConfiguration, "--log FILE is required");
   return -1;
 }
 

@@ -10,6 +10,7 @@ struct PlantSilArgs {
   std::string config, clock = "lockstep", transport, lcm_url, log, stats, git_commit = "unknown";
   double duration_s = 20.0, peer_timeout_s = -1.0;
   bool no_disturbances = false, quiet = false;
+  bool check_config = false;  // validate the configuration and the initial state, exit 0 (or 2), start nothing
   bool restarted = false;  // started again by the supervisor after an injected restart ([[faults.process]])
   int cpu = -1;
   long long run_id = 0;  // the run's identity (drivers/lcm/run_identity.hpp); 0: started by hand

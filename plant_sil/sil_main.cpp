@@ -213,6 +213,7 @@ int main(int argc, char** argv) {
   flexarm::PlantState state;
   std::string err;
   if (!flexarm::make_initial_state(setup.cfg, state, err)) return fail(flexarm::kExitBadConfiguration, err);
+  if (args.check_config) return flexarm::kExitOk;
   const flexarm::Plant plant(setup.cfg.params);
   static flexarm::SensorModel sensors(setup.cfg.sensors);
   flexarm::EventLogWriter log(args.log);
@@ -230,7 +231,7 @@ int main(int argc, char** argv) {
       "plant clock=" + args.clock + " transport=" + setup.transport.kind +
           (over_can ? std::string(" profile=") + flexarm::can::to_string(setup.transport.can.profile) : "") +
           (args.no_disturbances ? " disturbances=off" : ""),
-      setup.config_text, "", args.git_commit, flexarm::tool_versions_of("flexarm_plant_sil"));
+      setup.config_text, "", "", args.git_commit, flexarm::tool_versions_of("flexarm_plant_sil"));
   flexarm::stamp(info, id);
   log.write(flexarm::kChannelRunInfo, info, flexarm::wall_time_us());  // the log begins with the run info
   if (!log.flush()) return fail(flexarm::kExitIo, log.error());

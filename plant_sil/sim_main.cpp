@@ -17,6 +17,7 @@
 #include "event_log.hpp"
 #include "truth_message.hpp"
 #include "config/controller_config.hpp"
+#include "config/gain_table.hpp"
 #include "platform/command_line.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/run_info.hpp"
@@ -42,13 +43,15 @@ void usage(FILE* out) {
   std::fprintf(out,
                "usage: flexarm_sim --out DIR [--config FILE] [--controller ntsmc|smc]\n"
                "                   [--switching fuzzy|sat|sgn] [--avsc on|off] [--duration T]\n"
-               "                   [--git-commit SHA] [--tool-versions TEXT] [--quiet]\n");
+               "                   [--gain FILE] [--git-commit SHA] [--tool-versions TEXT] [--quiet]\n"
+               "                   [--check-config]   (validate the configuration and exit)\n");
 }
 
 struct Args {
-  std::string out_dir, config, controller, switching, avsc, git_commit = "unknown", tool_versions;
+  std::string out_dir, config, controller, switching, avsc, gain, git_commit = "unknown", tool_versions;
   double duration_s = 10.0;
   bool quiet = false;
+  bool check_config = false;  // validate, exit 0 (or 2), write nothing
 };
 
 int parse(int argc, char** argv, Args& a) {
@@ -60,8 +63,10 @@ int parse(int argc, char** argv, Args& a) {
   cl.text("--git-commit", &a.git_commit, "a value");
   cl.text("--tool-versions", &a.tool_versions, "a value");
   cl.toggle("--quiet", &a.quiet);
+  cl.text("--gain", &a.gain, "a gain table (tools/flexarm gains --out)");
+  cl.toggle("--check-config", &a.check_config);
   if (const int code = cl.parse_for_main(argc, argv, usage, usage_error); code >= 0) return code;
-  if (a.out_dir.empty()) {
+  if (a.out_dir.empty() && !a.check_config) {
     usage(stderr);
     return usage_error("--out DIR is required");
   }
@@ -69,14 +74,15 @@ int parse(int argc, char** argv, Args& a) {
 }
 
 // The plant's and the controller's configuration with the overrides; "" when valid.
-std::string configure(const Args& a, flexarm::PlantConfig& plant, flexarm::ControllerParams& ctrl, std::string& text) {
+std::string configure(const Args& a, flexarm::PlantConfig& plant, flexarm::ControllerParams& ctrl,
+                      flexarm::ResolvedGain& gain, std::string& text) {
   flexarm::ConfigDocument doc;
   std::string err;
   if (!flexarm::load_config_document(a.config, doc, err)) return err;
   flexarm::ConfigErrors errors;
   flexarm::read_plant_config(doc.root(), plant, errors);
   flexarm::read_controller_config(doc.root(), ctrl, errors);
-  if (errors.ok()) flexarm::check_compiled_gain(ctrl, errors);
+  if (errors.ok()) flexarm::resolve_avsc_gain(ctrl, a.gain, gain, errors);
   if (!errors.ok()) return "invalid configuration " + a.config + ":\n" + errors.joined();
   flexarm::apply_controller_overrides(ctrl, a.controller, a.switching, a.avsc);  // checked by the parser
   text = doc.text();
@@ -133,15 +139,18 @@ int main(int argc, char** argv) {
   if (const int code = parse(argc, argv, a); code >= 0) return code;
   flexarm::PlantConfig plant_cfg;
   flexarm::ControllerParams ctrl;
+  flexarm::ResolvedGain gain;
   std::string config_text;
-  if (const std::string why = configure(a, plant_cfg, ctrl, config_text); !why.empty()) return usage_error(why);
-  flexarm::ClosedLoop loop(plant_cfg, ctrl, flexarm::compiled_avsc_gain());
+  if (const std::string why = configure(a, plant_cfg, ctrl, gain, config_text); !why.empty()) return usage_error(why);
+  flexarm::ClosedLoop loop(plant_cfg, ctrl, gain.gain);
   if (!loop.ok()) return usage_error(loop.error());
+  if (a.check_config) return flexarm::kExitOk;
   flexarm::EventLogWriter log(a.out_dir + "/sim.lcmlog");
   if (!log.ok()) return fail(flexarm::kExitIo, log.error() + " (does the directory exist?)");
   log.write(flexarm::kChannelRunInfo,
             flexarm::make_run_info("sim " + flexarm::controller_role(ctrl), config_text,
-                                   flexarm::hex16(flexarm::compiled_avsc_design_hash()), a.git_commit, a.tool_versions),
+                                   flexarm::hex16(gain.design_hash), flexarm::gain_bits_text(gain.gain), a.git_commit,
+                                   a.tool_versions),
             0);
   const long long n_ticks = std::llround(a.duration_s * plant_cfg.scenario.rate_hz);
   const auto wall0 = std::chrono::steady_clock::now();

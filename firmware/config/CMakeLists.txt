@@ -3,6 +3,7 @@
 add_library(flexarm_config STATIC
   scenario_config.cpp
   controller_config.cpp
+  gain_table.cpp
   transport_config.cpp
   safety_config.cpp
   message_fault_config.cpp

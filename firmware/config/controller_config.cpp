@@ -1,6 +1,5 @@
 #include "config/controller_config.hpp"
 
-#include <cinttypes>
 #include <cstdio>
 #include <toml++/toml.h>
 
@@ -114,25 +113,10 @@ std::string controller_role(const ControllerParams& p) {
          " avsc=" + (p.avsc_enabled ? "on" : "off") + " regularized=" + (p.ntsmc.regularized ? "true" : "false");
 }
 
-void check_compiled_gain(const ControllerParams& p, ConfigErrors& errors) {
-  const std::uint64_t want = avsc_design_hash(p.avsc_design);
-  const std::uint64_t have = compiled_avsc_design_hash();
-  if (want != have) {
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "the AVSC design (W, R, modal model) hashes to %016" PRIx64
-                  " but this firmware was built with the gain of design %016" PRIx64
-                  "; rebuild with -DFLEXARM_GAINS_CONFIG=<this file>",
-                  want, have);
-    errors.add("controller.lqr", buf);
-  }
-}
-
 bool load_controller_config_text(const std::string& text, ControllerParams& out, ConfigErrors& errors) {
   ConfigDocument doc;
   if (!doc.load_string(text, errors)) return false;
   read_controller_config(doc.root(), out, errors);
-  if (errors.ok()) check_compiled_gain(out, errors);
   return errors.ok();
 }
 
@@ -140,7 +124,6 @@ bool load_controller_config(const std::string& path, ControllerParams& out, Conf
   ConfigDocument doc;
   if (path.empty() ? !doc.load_string("", errors) : !doc.load_file(path, errors)) return false;
   read_controller_config(doc.root(), out, errors);
-  if (errors.ok()) check_compiled_gain(out, errors);
   return errors.ok();
 }
 

@@ -1,7 +1,6 @@
 #pragma once
 // [scenario] and [controller] sections: the controller's parameters, read and validated
-// at boot, never in the loop. Also refuses a configuration whose AVSC design does not
-// match the gain compiled into this firmware.
+// at boot, never in the loop. Which AVSC gain the design needs: config/gain_table.hpp.
 
 #include <string>
 
@@ -16,8 +15,8 @@ class CommandLine;
 
 void read_controller_config(const toml::table& root, ControllerParams& out, ConfigErrors& errors);
 
-// Loads a file ("" = built-in defaults: the `paper` scenario) and checks the compiled-in
-// gain. False with errors filled (each line names the key) otherwise.
+// Loads a file ("" = built-in defaults: the `paper` scenario). False with errors filled (each
+// line names the key) otherwise.
 bool load_controller_config(const std::string& path, ControllerParams& out, ConfigErrors& errors);
 bool load_controller_config_text(const std::string& text, ControllerParams& out, ConfigErrors& errors);
 
@@ -36,8 +35,5 @@ void apply_controller_overrides(ControllerParams& p, const std::string& controll
 // "controller=ntsmc switching=fuzzy avsc=on regularized=true": the run-info role text that
 // apply_controller_override (and `tools/flexarm replay`) reads back.
 std::string controller_role(const ControllerParams& p);
-
-// Adds an error when the design hash differs from the compiled-in one.
-void check_compiled_gain(const ControllerParams& p, ConfigErrors& errors);
 
 }  // namespace flexarm

@@ -9,6 +9,7 @@
 #include "config/controller_config.hpp"
 #include "config/message_fault_config.hpp"
 #include "config/flood_fault_config.hpp"
+#include "config/gain_table.hpp"
 #include "config/process_fault_config.hpp"
 #include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
@@ -53,7 +54,8 @@ void usage(FILE* out) {
   std::fprintf(out,
                "usage: flexarm_firmware [--config FILE] [--clock lockstep|realtime] [--transport lcm|can] [--lcm-url URL]\n"
                "                        [--controller ntsmc|smc] [--switching fuzzy|sat|sgn] [--avsc on|off]\n"
-               "                        [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N] [--run-id ID]\n"
+               "                        [--gain FILE] [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N]\n"
+               "                        [--run-id ID] [--check-config]   (validate the configuration and exit)\n"
                "                        [--inject-load US:EVERY]   (test hook: overload every EVERY-th cycle)\n"
                "                        [--restarted]   (started again after an injected restart: not injected again)\n");
 }
@@ -88,6 +90,7 @@ class LoadInjectingLink final : public ControlLink {
 
 struct Boot {
   ControllerParams params;
+  ResolvedGain gain;  // compiled in, or the --gain table (config/gain_table.hpp)
   TransportConfig transport;
   SafetyConfig safety;
   RunIdentity id;
@@ -120,7 +123,7 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
   apply_message_faults_to_can(b.message_faults, b.transport, errors);
   if (b.transport.kind == "can") check_can_rate(b.transport.can, b.params.scenario.rate_hz, errors);
   set_outage_ticks(b.transport.can, b.params.scenario.rate_hz);
-  if (errors.ok()) check_compiled_gain(b.params, errors);
+  if (errors.ok()) resolve_avsc_gain(b.params, a.gain, b.gain, errors);
   if (!errors.ok()) return "refusing to boot: invalid configuration " + a.config + ":\n" + errors.joined();
   // Values were checked while parsing the arguments.
   apply_controller_overrides(b.params, a.controller, a.switching, a.avsc);
@@ -131,7 +134,7 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
   b.info = make_run_info("firmware clock=" + a.clock + " transport=" + b.transport.kind +
                              (over_can ? std::string(" profile=") + can::to_string(b.transport.can.profile) : "") +
                              " " + controller_role(b.params),
-                         doc.text(), hex16(compiled_avsc_design_hash()), a.git_commit,
+                         doc.text(), hex16(b.gain.design_hash), gain_bits_text(b.gain.gain), a.git_commit,
                          tool_versions_of("flexarm_firmware"));
   b.id = RunIdentity{a.run_id, new_boot_epoch()};
   stamp(b.info, b.id);
@@ -194,7 +197,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   static TelemetryLink telemetry(lcm, b.transport.telemetry_batch, b.id);
   // A restarted plant (its nodes' boot-up heartbeats mid-run) ends the run whatever [safety]
   // on_peer_restart says: the executive's default, stop (docs/sil.md, "Restart").
-  static CanFlightComputer fc(b.params, compiled_avsc_gain(), wire, cfg.profile, &telemetry, b.safety);
+  static CanFlightComputer fc(b.params, b.gain.gain, wire, cfg.profile, &telemetry, b.safety);
   fc.set_run_token(can::run_token(b.id.run_id));
   fc.boot();
   unblock_stop_signals();  // the LCM thread exists: signals now interrupt this one
@@ -247,7 +250,7 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   static LoadInjectingLink loaded(link, a.inject_load_us, a.inject_every);
   ControlLink& control = a.inject_every > 0 ? static_cast<ControlLink&>(loaded) : link;
   static TelemetryLink telemetry(lcm, b.transport.telemetry_batch, b.id);
-  static FlightExecutive exec(b.params, compiled_avsc_gain(), control, &telemetry, b.safety);
+  static FlightExecutive exec(b.params, b.gain.gain, control, &telemetry, b.safety);
   exec.set_resync_on_restart(b.safety.on_peer_restart == "resync");
   // Started again mid-run: its first commands ramp in from the safe state (a recovery), as after
   // any safe state, rather than at full torque from a controller with no history.
@@ -306,6 +309,8 @@ int parse_firmware_args(int argc, char** argv, FirmwareArgs& a) {
   add_controller_options(cl, &a.controller, &a.switching, &a.avsc);
   cl.number("--peer-timeout", &a.peer_timeout_s, 0.0, 1e6, "a positive number of seconds");
   cl.text("--stats", &a.stats, "a file");
+  cl.text("--gain", &a.gain, "a gain table (tools/flexarm gains --out)");
+  cl.toggle("--check-config", &a.check_config);
   cl.custom("--inject-load", [&](const std::string& v) { return parse_inject_load(v, a.inject_load_us, a.inject_every); },
             "US:EVERY, e.g. 1500:100 (US at most 1e6)");
   cl.integer("--cpu", &a.cpu, 0, 1023, "a CPU number");
@@ -320,6 +325,7 @@ int run_firmware(const FirmwareArgs& args) {
   static Boot boot;  // run info and parameters: static storage, set up once
   const std::string why = configure(args, boot);
   if (!why.empty()) return fail(kExitBadConfiguration, why);
+  if (args.check_config) return kExitOk;
   g_faults.arm(boot.faults, "firmware", args.restarted);
   apply_realtime_setup(boot.transport.firmware_rt, "flexarm firmware");  // before LCM starts its receive thread
   static LcmBus lcm;  // 64 KiB encode buffer: static storage, not the stack

@@ -1,6 +1,6 @@
 #pragma once
 // The flight computer's process (flexarm_firmware), wired: its command line, its
-// configuration ([scenario], [controller], [transport], the compiled-in AVSC gain checked),
+// configuration ([scenario], [controller], [transport], the AVSC gain: compiled in or --gain),
 // the control transport (LCM, or the arm's CAN bus with LCM as the telemetry downlink), the
 // one executive, and the stats file at stop. SIGINT/SIGTERM stop it at a tick boundary
 // (platform/signals.hpp): the last telemetry batch and the stats file are still written.
@@ -15,6 +15,8 @@ namespace flexarm {
 struct FirmwareArgs {
   std::string config, clock = "lockstep", transport, lcm_url, controller, switching, avsc, stats,
       git_commit = "unknown";
+  std::string gain;  // a gain table for a design other than the compiled-in one (config/gain_table.hpp)
+  bool check_config = false;  // validate the configuration and the gain, exit 0 (or 2), start nothing
   double peer_timeout_s = -1.0;
   int cpu = -1;
   double inject_load_us = 0.0;  // test hook (LCM): busy-wait this long in every inject_every-th cycle

@@ -36,6 +36,7 @@ flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_confi
 flexarm_gtest(test_onboard_model SOURCES test_onboard_model.cpp LIBS flexarm_config flexarm_plant)
 flexarm_gtest(test_closed_loop SOURCES test_closed_loop.cpp LIBS flexarm_closed_loop)
 target_compile_definitions(test_closed_loop PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+flexarm_gtest(test_gain_table SOURCES test_gain_table.cpp LIBS flexarm_config)
 
 # Virtual CAN transport (firmware/drivers/can, docs/can.md).
 flexarm_gtest(test_can_e2e SOURCES test_can_e2e.cpp LIBS flexarm_can)

@@ -119,18 +119,6 @@ TEST(ClosedLoop, BitIdenticalAcrossRuns) {
   EXPECT_NE(a.digest, c.digest);  // the digest sees the trajectory
 }
 
-TEST(ControllerConfig, RefusesAMismatchedGain) {
-  ControllerParams cp;
-  ConfigErrors errors;
-  EXPECT_FALSE(load_controller_config_text("[controller.lqr]\nW_diag = [60.0, 6.0, 6.0, 6.0]\n", cp, errors));
-  EXPECT_NE(errors.joined().find("rebuild with -DFLEXARM_GAINS_CONFIG"), std::string::npos) << errors.joined();
-  ConfigErrors e2;
-  EXPECT_FALSE(load_controller_config_text("[controller.arm]\nlink3_EI_Nm2 = 250.0\n", cp, e2));
-  EXPECT_NE(e2.joined().find("controller.lqr"), std::string::npos);
-  ConfigErrors e3;
-  EXPECT_TRUE(load_controller_config(FLEXARM_SOURCE_DIR "/config/paper.toml", cp, e3)) << e3.joined();
-}
-
 TEST(ControllerConfig, ErrorsNameTheKey) {
   struct Case {
     const char* toml;

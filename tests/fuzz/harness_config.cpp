@@ -14,6 +14,7 @@
 #include <string>
 
 #include "config/controller_config.hpp"
+#include "config/gain_table.hpp"
 #include "config/transport_config.hpp"
 #include "core/control/avsc.hpp"
 #include "core/control/composite_controller.hpp"
@@ -40,7 +41,8 @@ bool firmware_accepts(const ConfigDocument& doc) {
   read_transport_config(doc.root(), transport, errors);
   if (transport.kind == "can") check_can_rate(transport.can, params.scenario.rate_hz, errors);
   set_outage_ticks(transport.can, params.scenario.rate_hz);
-  if (errors.ok()) check_compiled_gain(params, errors);
+  ResolvedGain gain;
+  if (errors.ok()) resolve_avsc_gain(params, "", gain, errors);
   if (!errors.ok()) {
     FUZZ_CHECK(!errors.joined().empty());
     return false;

@@ -7,10 +7,14 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .compare_cases import CASES
-from .run_options import add_config, add_duration, add_law_options, add_out
+from .run_options import add_config, add_duration, add_law_options, add_out, add_overrides
+
+if TYPE_CHECKING:
+    from .run_config import RunConfig
+
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     p = subparsers.add_parser(
@@ -23,25 +27,37 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     add_law_options(p)
     add_duration(p, 10.0)
     add_config(p)
+    add_overrides(p)
     add_out(p, "output directory, new or empty (created)")
     p.add_argument("--compare", action="store_true",
                    help="run the SMC / NTSMC x AVSC on / off matrix into DIR/<case>/ and print a table")
     p.set_defaults(func=run, needs_venv=True)
 
 
-def simulate(build: Path, out: Path, controller: str | None, switching: str | None, avsc: str | None,
-             duration: float, config: Path | None, quiet: bool = False) -> dict[str, Any]:
-    """Runs flexarm_sim into out/ and returns the metrics (also written to out/metrics.json);
-    out/status.json follows the run from start to end."""
-    from .run_dir import RunStatus
+def sim_program(build: Path) -> Path:
+    return build / "plant_sil" / "flexarm_sim"
 
+
+def simulate(build: Path, out: Path, controller: str | None, switching: str | None, avsc: str | None,
+             duration: float, config: Path | None, quiet: bool = False,
+             run_config: "RunConfig | None" = None) -> dict[str, Any]:
+    """Runs flexarm_sim into out/ and returns the metrics (also written to out/metrics.json);
+    out/status.json follows the run from start to end. run_config: the resolved configuration
+    (flexarm_py/run_config.py; default: `config` alone), checked before out is created."""
+    from .run_config import check, materialize, resolve
+    from .run_dir import RunStatus
+    from .run_options import law_argv
+
+    rc = run_config or resolve(build, config)
+    check(rc, [([str(sim_program(build)), *law_argv(controller, switching, avsc)], True)])
     out.mkdir(parents=True, exist_ok=True)
+    materialize(rc, out)
     with RunStatus(out) as status:
-        return _simulate(build, out, status, controller, switching, avsc, duration, config, quiet)
+        return _simulate(build, out, status, controller, switching, avsc, duration, rc, quiet)
 
 
 def _simulate(build: Path, out: Path, status: Any, controller: str | None, switching: str | None,
-              avsc: str | None, duration: float, config: Path | None, quiet: bool) -> dict[str, Any]:
+              avsc: str | None, duration: float, cfg: "RunConfig", quiet: bool) -> dict[str, Any]:
     from . import exit_codes
     from .errors import FlexarmError
     from .lcmlog import read_log
@@ -52,11 +68,9 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
     from .run_options import law_argv
 
     commit = git_commit()
-    argv: list[str] = [str(build / "plant_sil" / "flexarm_sim"), "--out", str(out), "--duration", repr(duration),
+    argv: list[str] = [str(sim_program(build)), "--out", str(out), "--duration", repr(duration),
                        "--git-commit", commit, "--tool-versions", tool_versions()]
-    argv += law_argv(controller, switching, avsc)
-    if config:
-        argv += ["--config", str(config)]
+    argv += law_argv(controller, switching, avsc) + cfg.config_argv() + cfg.gain_argv()
     if quiet:
         argv.append("--quiet")
     rc = run_cmd(argv, check=False)
@@ -68,7 +82,8 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
     metrics = compute_metrics(log)
     info = json.loads((out / "sim_info.json").read_text())
     metrics["realtime_factor"] = info["realtime_factor"]
-    metrics["configuration"] = {"mode": "sim", **law_configuration(log, role_of(log), duration, config, commit)}
+    metrics["configuration"] = {"mode": "sim", **law_configuration(log, role_of(log), duration, cfg.path, commit),
+                                **cfg.info()}
     write_json_atomic(out / "metrics.json", metrics)
     return metrics
 
@@ -88,14 +103,16 @@ HEADER = (f"{'case':<28} {'settle_s':>8} {'pos_rms':>8} {'pos_max':>8} {'att_rms
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
-    from .run_options import check_config, check_duration, check_out
+    from .run_options import check_config, check_duration, check_out, resolve_config
 
     check_duration(args.duration)
     check_out(args.out)
     check_config(args.config)
     build = ensure_built("release")
+    rc = resolve_config(build, args)
     if not args.compare:
-        m = simulate(build, args.out, args.controller, args.switching, args.avsc, args.duration, args.config)
+        m = simulate(build, args.out, args.controller, args.switching, args.avsc, args.duration, args.config,
+                     run_config=rc)
         print(HEADER)
         print(summary_line("this run", m))
         print(f"metrics: {args.out / 'metrics.json'}  log_digest {m['log_digest'][:16]}")
@@ -106,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
             continue
         print(f"flexarm: sim {label} ...", flush=True)
         results[slug] = {"label": label, **simulate(build, args.out / slug, controller, switching, avsc,
-                                                    args.duration, args.config, quiet=True)}
+                                                    args.duration, args.config, quiet=True, run_config=rc)}
     print(HEADER)
     for r in results.values():
         print(summary_line(r["label"], r))

@@ -4,8 +4,8 @@ K_ii = EI (i pi / L)^4 L / 2, C = diag(2 zeta sqrt(K_ii)). P solves the CARE
 A^T P + P A - P B R^-1 B^T P + W = 0; gain G = R^-1 B^T P, u2 = -G x.
 
 The design inputs are hashed (FNV-1a 64 over their IEEE-754 little-endian bytes, in the order
-of AvscDesign in firmware/core/control/avsc.hpp) so the firmware can refuse a configuration that
-does not match the gain compiled into it.
+of AvscDesign in firmware/core/control/avsc.hpp): the firmware runs the gain compiled into it
+for that design and a gain table (this module's JSON, config/gain_table.hpp) for any other.
 """
 
 from __future__ import annotations
@@ -40,13 +40,26 @@ class AvscDesign:
                 self.link3_mass_kg, self.link3_length_m]
 
 
-def design_hash(d: AvscDesign) -> int:
+def _fnv1a64(data: bytes) -> int:
     h = 0xCBF29CE484222325
-    for v in d.values():
-        for byte in struct.pack("<d", float(v)):
-            h ^= byte
-            h = (h * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    for byte in data:
+        h ^= byte
+        h = (h * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
     return h
+
+
+def design_hash(d: AvscDesign) -> int:
+    return _fnv1a64(b"".join(struct.pack("<d", float(v)) for v in d.values()))
+
+
+def gain_bits(gain: np.ndarray) -> str:
+    """The gain as the firmware reads it (config/gain_table.hpp): row-major IEEE-754 bit patterns."""
+    return ",".join(struct.pack(">d", float(v)).hex() for v in gain.reshape(-1))
+
+
+def table_hash(design: int, gain: np.ndarray) -> int:
+    """FNV-1a 64 over the design hash and the gain's doubles, little-endian (config/gain_table.hpp)."""
+    return _fnv1a64(struct.pack("<Q", design) + b"".join(struct.pack("<d", float(v)) for v in gain.reshape(-1)))
 
 
 def _check_number(v: Any, where: str, lo: float, hi: float) -> float:
@@ -103,7 +116,11 @@ def paper_design() -> AvscDesign:
 
 def read_design(config: Optional[Path]) -> AvscDesign:
     """The design of [controller.lqr] and [controller.arm] (the built-in ones when absent)."""
-    root: dict[str, Any] = _read_toml(config) if config is not None else {}
+    return design_of(_read_toml(config) if config is not None else {})
+
+
+def design_of(root: dict[str, Any]) -> AvscDesign:
+    """The design of a configuration document's [controller.lqr] and [controller.arm]."""
     d = paper_design()
     lqr = _table(root, "controller.lqr")
     unknown = set(lqr) - {"W_diag", "R_diag", "modal_damping_ratio"}
@@ -160,6 +177,8 @@ def to_json(r: GainResult, source: str) -> dict[str, Any]:
         "riccati_residual_rel": r.riccati_residual,
         "design": asdict(r.design),
         "design_hash": f"{r.hash:016x}",
+        "gain_bits": gain_bits(r.gain),
+        "table_hash": f"{table_hash(r.hash, r.gain):016x}",
         "source": source,
     }
 

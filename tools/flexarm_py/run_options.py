@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 from .errors import FlexarmError
+
+if TYPE_CHECKING:
+    from .run_config import RunConfig
 
 CONTROLLERS = ("ntsmc", "smc")
 SWITCHINGS = ("fuzzy", "sat", "sgn")
@@ -34,6 +37,28 @@ def add_duration(p: argparse.ArgumentParser, default: float, what: str = "simula
 
 def add_config(p: argparse.ArgumentParser, what: str = "TOML configuration") -> None:
     p.add_argument("--config", type=Path, help=f"{what} (default: the paper scenario)")
+
+
+def add_overrides(p: argparse.ArgumentParser) -> None:
+    """--set KEY=VALUE (repeatable) and --requirements FILE (flexarm_py/run_config.py)."""
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
+                   help="override one configuration key, e.g. --set controller.arm.link3_EI_Nm2=100.0 "
+                        "(repeatable; VALUE is a TOML value or a bare word; checked like the file)")
+    p.add_argument("--requirements", type=Path, metavar="FILE",
+                   help="a TOML file of [requirements] added to the configuration, e.g. "
+                        "config/requirements/paper.toml: every run is then PASS or FAIL (exit 8)")
+
+
+def resolve_config(build: Path, args: argparse.Namespace, faults: Optional[Path] = None) -> "RunConfig":
+    """The run's configuration from --config, --faults, --requirements and --set."""
+    from .run_config import Fragment, resolve
+
+    fragments = []
+    if faults is not None:
+        fragments.append(Fragment("--faults", faults, ("faults", "safety")))
+    if getattr(args, "requirements", None) is not None:
+        fragments.append(Fragment("--requirements", args.requirements, ("requirements",)))
+    return resolve(build, args.config, getattr(args, "sets", []), fragments)
 
 
 def add_out(p: argparse.ArgumentParser, help_text: str, required: bool = True) -> None:

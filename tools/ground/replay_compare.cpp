@@ -65,7 +65,7 @@ class Replayer {
       : scan_(scan),
         rec_(scan.rec),
         over_can_(cfg.over_can),
-        controller_(cfg.params, compiled_avsc_gain()),
+        controller_(cfg.params, cfg.gain),
         can_(cfg.profile, cfg.params.scenario.rate_hz),
         encoded_(scan.rec.size),
         checked_(scan.rec.tick.size(), false),

@@ -1,5 +1,6 @@
 #include "replay_config.hpp"
 
+#include "config/gain_table.hpp"
 #include "config/transport_config.hpp"
 #include "drivers/lcm/run_info.hpp"
 #include "platform/config_reader.hpp"
@@ -15,10 +16,18 @@ std::string read_run_config(const std::string& toml, ControllerParams& params, T
   read_controller_config(doc.root(), params, errors);
   read_transport_config(doc.root(), transport, errors);
   if (!errors.ok()) return "the run info's configuration is invalid:\n" + errors.joined();
-  check_compiled_gain(params, errors);
-  if (!errors.ok())
-    return "the log was made with a different AVSC gain than this build's:\n" + errors.joined() +
-           "\n(rebuild with -DFLEXARM_GAINS_CONFIG=<the run's configuration> to replay it)";
+  return "";
+}
+
+// The gain the run's controller ran with: the run info's, of the design its configuration names.
+std::string read_run_gain(const RunInfo& info, const ControllerParams& params, AvscGain& gain) {
+  const std::string design = hex16(avsc_design_hash(params.avsc_design));
+  if (info.gain_hash != design)
+    return "the run info is inconsistent: its gain_hash \"" + info.gain_hash +
+           "\" is not the hash of its configuration's AVSC design (" + design + ")";
+  if (!parse_gain_bits(info.avsc_gain, gain))
+    return "the run info's avsc_gain \"" + info.avsc_gain +
+           "\" is not 8 comma-separated hex16 IEEE-754 patterns of finite numbers";
   return "";
 }
 
@@ -102,11 +111,7 @@ std::string configure(const RunInfo& info, ReplayConfig& cfg) {
   const Role role = parse_role(info.role);
   TransportConfig transport;
   if (std::string why = read_run_config(info.config_toml, cfg.params, transport); !why.empty()) return why;
-  const std::string compiled_hash = hex16(compiled_avsc_design_hash());
-  if (info.gain_hash != compiled_hash)
-    return "the log was made by a " + role.kind + " with a different AVSC gain (run info gain_hash \"" +
-           info.gain_hash + "\", this build " + compiled_hash +
-           "): rebuild with -DFLEXARM_GAINS_CONFIG=<the run's configuration> to replay it";
+  if (std::string why = read_run_gain(info, cfg.params, cfg.gain); !why.empty()) return why;
   if (std::string why = apply_role(info, role, cfg.params); !why.empty()) return why;
   cfg.profile = transport.can.profile;
   const std::string* transport_kind = role.get("transport");

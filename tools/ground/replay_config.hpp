@@ -27,6 +27,7 @@ const RunInfo* choose_run_info(const std::vector<RunInfo>& infos, const std::str
 
 struct ReplayConfig {
   ControllerParams params;
+  AvscGain gain = AvscGain::Zero();  // the run info's avsc_gain: the gain the run's controller ran with
   bool over_can = false;  // role transport=can: the commands went through the CAN codec
   can::Profile profile = can::Profile::kFd;
 };

@@ -48,7 +48,7 @@ void scan_event(const lcm_eventlog_event_t& ev, LogScan& scan) {
       for (int i = 0; i < m_tm.count && i < batch_capacity(m_tm); ++i) scan.telemetry_ticks.insert(m_tm.records[i].tick);
   } else if (is_channel(ev, kChannelRunInfo)) {
     run_info_t info;
-    if (decode_exact(ev, info)) scan.infos.push_back({info.role, info.config_toml, info.gain_hash, info.git_commit});
+    if (decode_exact(ev, info)) scan.infos.push_back({info.role, info.config_toml, info.gain_hash, info.avsc_gain, info.git_commit});
   }
 }
 

@@ -67,7 +67,7 @@ bool decode_exact(const lcm_eventlog_event_t& ev, Msg& m) {
 }
 
 struct RunInfo {
-  std::string role, config_toml, gain_hash, git_commit;
+  std::string role, config_toml, gain_hash, avsc_gain, git_commit;
 };
 
 // The recorded commands: payloads (all of the same, fixed size) and their ticks.

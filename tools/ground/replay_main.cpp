@@ -6,7 +6,8 @@
 // Configuration: the run info of the firmware (role "firmware ...") or of the sim
 // ("sim ..."): its config_toml read as the firmware reads it, then the role's
 // controller= / switching= / avsc= overrides applied as the firmware and sim apply their
-// command-line options. The compiled-in AVSC gain must be the one the run used.
+// command-line options; the AVSC gain the run info recorded (checked against the design hash of
+// its configuration), so a run of any controller model replays with this one binary.
 //
 // Pairing: the firmware answers every sample it processes with one command of the same
 // tick. Replayed are the samples (in log order, from a fresh ControllerState) whose tick
@@ -25,7 +26,7 @@
 // A log whose tail is unreadable (a killed run: the last event truncated) is replayed up to
 // the last complete event, with a note. Exit codes: 0 identical, 1 a command differs,
 // 2 bad arguments, unreadable or malformed log, no run info, no samples or commands, or a
-// configuration / gain this binary cannot reproduce.
+// configuration this binary cannot reproduce.
 
 #include <cstdio>
 #include <string>

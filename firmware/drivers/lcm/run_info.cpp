@@ -19,10 +19,12 @@ std::string tool_versions_of(const char* program) {
 }
 
 run_info_t make_run_info(const std::string& role, const std::string& config_toml, const std::string& gain_hash,
-                         const std::string& git_commit, const std::string& tool_versions) {
+                         const std::string& avsc_gain, const std::string& git_commit,
+                         const std::string& tool_versions) {
   run_info_t info{};
   info.config_toml = config_toml;
   info.gain_hash = gain_hash;
+  info.avsc_gain = avsc_gain;
   info.git_commit = git_commit;
   info.tool_versions = tool_versions;
   info.role = role;

@@ -15,9 +15,10 @@ std::string hex16(std::uint64_t v);
 // "<program>, lcm <major.minor.micro>": tool_versions of a C++ process.
 std::string tool_versions_of(const char* program);
 
-// gain_hash: hex16 of the compiled AVSC design of the controller this process runs, or ""
-// for a process without a controller (the plant).
+// gain_hash: hex16 of the AVSC design of the controller this process runs and avsc_gain its
+// gain (config/gain_table.hpp gain_bits_text), both "" for a process without a controller (the plant).
 run_info_t make_run_info(const std::string& role, const std::string& config_toml, const std::string& gain_hash,
-                         const std::string& git_commit, const std::string& tool_versions);
+                         const std::string& avsc_gain, const std::string& git_commit,
+                         const std::string& tool_versions);
 
 }  // namespace flexarm
