@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 from .compare_cases import CASES
-from .run_options import add_config, add_duration, add_out
+from .run_options import add_config, add_duration, add_out, add_overrides
 
+if TYPE_CHECKING:
+    from .run_config import RunConfig
 
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
@@ -24,6 +26,10 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                         "CAN bus; inproc: `flexarm sim`")
     add_duration(p, 10.0, what="simulated seconds per case")
     add_config(p, what="base configuration")
+    p.add_argument("--configs", type=Path, nargs="+", metavar="FILE",
+                   help="compare these configurations instead (e.g. a controller model that differs from the "
+                        "plant: config/mismatch/*.toml), each with its own law; one case per file")
+    add_overrides(p)
     add_out(p, "output directory, new or empty: one run directory per case in it")
     p.add_argument("--readme", action="store_true",
                    help="rewrite the README's table of the paper's claims (between the claims markers) from this "
@@ -31,45 +37,64 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.set_defaults(func=run, needs_venv=True)
 
 
-def _case_config(base: Optional[Path], unregularized: bool, case_dir: Path) -> Optional[Path]:
-    """The base configuration, with [controller.ntsmc] regularized = false for the paper's law."""
-    if not unregularized:
-        return base
-    import tomllib
-
-    text = base.read_text() if base else ""
-    doc = tomllib.loads(text)
-    if "regularized" in doc.get("controller", {}).get("ntsmc", {}):
-        from .errors import FlexarmError
-        raise FlexarmError(f"{base}: sets [controller.ntsmc] regularized itself; compare needs to set it")
-    if "ntsmc" in doc.get("controller", {}):  # append the key to the existing table
-        lines = text.splitlines()
-        i = next(n for n, line in enumerate(lines) if line.strip().startswith("[controller.ntsmc]"))
-        lines.insert(i + 1, "regularized = false")
-        text = "\n".join(lines) + "\n"
-    else:
-        text += "\n[controller.ntsmc]\nregularized = false\n"
-    case_dir.mkdir(parents=True, exist_ok=True)
-    path = case_dir / "ntsmc_as_written.toml"  # kept with the run, so it can be rerun
-    path.write_text(text)
-    return path
-
-
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
+    from .errors import FlexarmError
     from .run_dir import RunStatus
     from .run_options import check_config, check_duration, check_out
 
     check_duration(args.duration)
     check_config(args.config)
+    if args.configs and (args.config or args.readme):
+        raise FlexarmError("--configs compares configurations with each other: not with --config or --readme")
+    for c in args.configs or []:
+        check_config(c)
     check_out(args.out)  # never a reused directory: each case's run directory is new
     build = ensure_built("release")
+    cases = _cases(build, args)  # every configuration resolved and checked before anything runs
     args.out.mkdir(parents=True, exist_ok=True)
     with RunStatus(args.out):
-        return _compare(args, build)
+        return _compare(args, build, cases)
 
 
-def _compare(args: argparse.Namespace, build: Path) -> int:
+Case = tuple[str, str, Optional[str], Optional[str], Optional[str], "RunConfig"]
+
+
+def _cases(build: Path, args: argparse.Namespace) -> list[Case]:
+    """(slug, label, controller, switching, avsc, configuration) of each case: the law matrix of
+    the paper on one configuration, or the configuration's own law on each of --configs."""
+    from .errors import FlexarmError
+    from .run_config import check, resolve
+    from .run_options import resolve_config
+
+    cases: list[Case] = []
+    if args.configs:
+        slugs = [c.stem for c in args.configs]
+        if len(set(slugs)) != len(slugs):
+            raise FlexarmError("--configs: two files of one name; each case's directory is named after its file")
+        for c in args.configs:
+            cases.append((c.stem, c.stem, None, None, None, resolve_config(build, argparse.Namespace(**{**vars(args), "config": c}))))
+    else:
+        base = resolve_config(build, args)
+        for slug, label, controller, switching, avsc, unreg in CASES:
+            rc = base
+            if unreg:  # the paper's law as written: [controller.ntsmc] regularized = false
+                if "regularized" in base.doc.get("controller", {}).get("ntsmc", {}):
+                    raise FlexarmError(f"{args.config}: sets [controller.ntsmc] regularized itself; compare needs to set it")
+                rc = resolve(build, args.config, args.sets, [], extra={"controller.ntsmc.regularized": False})
+            cases.append((slug, label, controller, switching, avsc, rc))
+    for slug, label, controller, switching, avsc, rc in cases:
+        if args.transport in ("lcm", "can"):
+            from .cmd_run import check_programs
+            check(rc, check_programs(build, "lockstep", args.transport, controller, switching, avsc))
+        else:
+            from .cmd_sim import sim_program
+            from .run_options import law_argv
+            check(rc, [([str(sim_program(build)), *law_argv(controller, switching, avsc)], True)])
+    return cases
+
+
+def _compare(args: argparse.Namespace, build: Path, cases: list[Case]) -> int:
     from .cmd_run import sil_run
     from .cmd_sim import HEADER, simulate, summary_line
     from .lcmlog import read_log
@@ -78,21 +103,20 @@ def _compare(args: argparse.Namespace, build: Path) -> int:
     from .run_dir import write_json_atomic
 
     results: list[tuple[str, Any, dict[str, Any]]] = []
-    for i, (slug, label, controller, switching, avsc, unreg) in enumerate(CASES):
-        log(f"[{i + 1}/{len(CASES)}] {label}")
+    for i, (slug, label, controller, switching, avsc, rc) in enumerate(cases):
+        log(f"[{i + 1}/{len(cases)}] {label}")
         out = args.out / slug
-        cfg = _case_config(args.config, unreg, out)
         if args.transport in ("lcm", "can"):
             m = sil_run(build, out, controller=controller, switching=switching, avsc=avsc, clock="lockstep",
-                        duration=args.duration, config=cfg, netns=None, peer_timeout=None, quiet=True,
-                        transport=args.transport)
+                        duration=args.duration, config=rc.base, netns=None, peer_timeout=None, quiet=True,
+                        transport=args.transport, run_config=rc)
             logfile = out / "run.lcmlog"
         else:
-            m = simulate(build, out, controller, switching, avsc, args.duration, cfg, quiet=True)
+            m = simulate(build, out, controller, switching, avsc, args.duration, rc.base, quiet=True, run_config=rc)
             logfile = out / "sim.lcmlog"
         results.append((label, read_log(logfile, build), m))
-    report = write_compare_report(args.out, results, title=f"SMC vs NTSMC, AVSC on vs off ({args.transport}, "
-                                                             f"{args.duration:g} s)")
+    what = "configurations" if args.configs else "SMC vs NTSMC, AVSC on vs off"
+    report = write_compare_report(args.out, results, title=f"{what} ({args.transport}, {args.duration:g} s)")
     write_json_atomic(args.out / "compare.json", {label: m for label, _, m in results})
     print(HEADER)
     for label, _, m in results:

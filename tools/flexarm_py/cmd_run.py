@@ -18,9 +18,12 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
-from .run_options import add_config, add_duration, add_law_options, add_out
+from .run_options import add_config, add_duration, add_law_options, add_out, add_overrides
+
+if TYPE_CHECKING:
+    from .run_config import RunConfig
 
 DEFAULT_DURATION_S = 20.0
 
@@ -47,6 +50,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                    help="a TOML file of [faults] (message faults, [[faults.sensor]], [[faults.process]], "
                         "[[faults.flood]]) and/or [safety], added to the configuration for this run "
                         "(docs/sil.md, \"Safety\"); the run directory keeps the whole as config.toml")
+    add_overrides(p)
     add_out(p, "run directory, new or empty (default runs/<UTC time>-<controller>-<clock>-<random>)", required=False)
     p.add_argument("--netns", help="run inside this existing network namespace (see `flexarm netns`)")
     p.add_argument("--peer-timeout", type=float, help="seconds without the peer before giving up (default 2)")
@@ -77,17 +81,22 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
             clock: str, duration: float, config: Optional[Path], netns: Optional[str],
             peer_timeout: Optional[float], quiet: bool = False, pin: bool = True,
             inject_load: Optional[str] = None, transport: str = "lcm",
-            report_title: Optional[str] = None) -> dict[str, Any]:
+            report_title: Optional[str] = None, run_config: Optional["RunConfig"] = None) -> dict[str, Any]:
     """Runs one SIL into out (new or empty) and returns its metrics (also written to
     out/metrics.json; with report_title, where "{controller}" is replaced by the run's law, also
     report.md and plots/). out/status.json follows
-    the run from start to end, whatever ends it."""
+    the run from start to end, whatever ends it. run_config: the resolved configuration
+    (flexarm_py/run_config.py; default: `config` alone), checked before out is created."""
+    from .run_config import check, materialize, resolve
     from .run_dir import RunStatus
 
+    rc = run_config or resolve(build, config)
+    check(rc, check_programs(build, clock, transport, controller, switching, avsc))
     out.mkdir(parents=True, exist_ok=True)
+    materialize(rc, out)
     with RunStatus(out) as status:
         m = _sil_run(build, out, status, controller=controller, switching=switching, avsc=avsc, clock=clock,
-                     duration=duration, config=config, netns=netns, peer_timeout=peer_timeout, quiet=quiet,
+                     duration=duration, cfg=rc, netns=netns, peer_timeout=peer_timeout, quiet=quiet,
                      pin=pin, inject_load=inject_load, transport=transport)
         if report_title is not None:
             from .lcmlog import read_log
@@ -97,8 +106,18 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
         return m
 
 
+def check_programs(build: Path, clock: str, transport: str, controller: Optional[str], switching: Optional[str],
+                   avsc: Optional[str]) -> list[tuple[list[str], bool]]:
+    """The plant's and the firmware's command lines for run_config.check (which adds --check-config)."""
+    from .run_options import law_argv
+
+    common = ["--clock", clock, "--transport", transport]
+    return [([str(build / "plant_sil" / "flexarm_plant_sil"), *common], False),
+            ([str(build / "firmware" / "flexarm_firmware"), *common, *law_argv(controller, switching, avsc)], True)]
+
+
 def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], switching: Optional[str],
-             avsc: Optional[str], clock: str, duration: float, config: Optional[Path], netns: Optional[str],
+             avsc: Optional[str], clock: str, duration: float, cfg: "RunConfig", netns: Optional[str],
              peer_timeout: Optional[float], quiet: bool, pin: bool, inject_load: Optional[str],
              transport: str) -> dict[str, Any]:
     from . import exit_codes
@@ -114,9 +133,9 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     commit = git_commit()
     # The run's identity: messages of any other run (or sender) are counted and ignored.
     run_id = int.from_bytes(os.urandom(8), "big") & 0x7FFF_FFFF_FFFF_FFFF or 1
-    common = ["--clock", clock, "--transport", transport, "--git-commit", commit, "--run-id", str(run_id)]
-    if config:
-        common += ["--config", str(config.resolve())]
+    common = ["--clock", clock, "--transport", transport, "--git-commit", commit, "--run-id", str(run_id),
+              *cfg.config_argv()]
+    config = cfg.path
     if peer_timeout:
         common += ["--peer-timeout", repr(peer_timeout)]
     plant = [str(build / "plant_sil" / "flexarm_plant_sil"), *common, "--duration", repr(duration),
@@ -124,7 +143,7 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     if quiet:
         plant.append("--quiet")
     firmware = [str(build / "firmware" / "flexarm_firmware"), *common, "--stats", str(out / "firmware_stats.json")]
-    firmware += law_argv(controller, switching, avsc)
+    firmware += law_argv(controller, switching, avsc) + cfg.gain_argv()
     if inject_load:
         firmware += ["--inject-load", inject_load]
     if pin and (os.cpu_count() or 1) >= 2:  # plant on CPU 0, firmware on CPU 1
@@ -166,7 +185,7 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     add_flood_records(metrics, out)
     role = role_of(runlog, "firmware")
     metrics["configuration"] = {"mode": "sil", "transport": transport, "clock": clock,
-                                **law_configuration(runlog, role, duration, config, commit),
+                                **law_configuration(runlog, role, duration, config, commit), **cfg.info(),
                                 "netns": netns or "private", "run_id": run_id,
                                 "log": logs[-1] if logs else "run.lcmlog"}
     if transport == "can":
@@ -268,48 +287,11 @@ def default_out(controller: Optional[str], clock: str) -> Path:
     return unique_dir(REPO / "runs", f"{controller or 'paper'}-{clock}")
 
 
-def read_faults_file(path: Path) -> str:
-    """The text of a --faults file: TOML with only [faults] and [safety] (checked now, before
-    anything starts; what the keys say is checked by both processes at boot)."""
-    import tomllib
-
-    from .errors import FlexarmError
-    try:
-        text = path.read_text()
-        doc = tomllib.loads(text)
-    except OSError as e:
-        raise FlexarmError(f"--faults {path}: {e.strerror or e}") from e
-    except tomllib.TOMLDecodeError as e:
-        raise FlexarmError(f"--faults {path}: not valid TOML: {e}") from e
-    other = sorted(set(doc) - {"faults", "safety"})
-    if other:
-        raise FlexarmError(f"--faults {path}: only [faults] and [safety] belong there, not {', '.join(other)}")
-    return text
-
-
-def with_faults(out: Path, config: Optional[Path], faults: Path, faults_text: str) -> Path:
-    """out/config.toml: the configuration (or none: the paper scenario) and the faults file, one
-    document; an error naming both when they set the same table."""
-    import tomllib
-
-    from .errors import FlexarmError
-    base = config.read_text() if config is not None else ""
-    merged = f"{base.rstrip()}\n\n# --faults {faults.name}\n{faults_text}" if base else faults_text
-    try:
-        tomllib.loads(merged)
-    except tomllib.TOMLDecodeError as e:
-        raise FlexarmError(f"--faults {faults} and --config {config}: they set the same table ({e}); "
-                           "put the faults in one of them") from e
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "config.toml"
-    path.write_text(merged)
-    return path
-
-
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
     from .errors import FlexarmError
-    from .run_options import check_config, check_duration, check_out
+    from .run_config import check
+    from .run_options import check_config, check_duration, check_out, resolve_config
 
     check_duration(args.duration)
     check_config(args.config)
@@ -317,15 +299,15 @@ def run(args: argparse.Namespace) -> int:
         raise FlexarmError("--peer-timeout must be positive")
     if args.out is not None:
         check_out(args.out)  # before the build and before any process: never a reused directory
-    faults_text = read_faults_file(args.faults) if args.faults is not None else None
     build = ensure_built("release")
+    # Resolved and checked by both programs before the run directory exists (run_config.py).
+    rc = resolve_config(build, args, args.faults)
+    check(rc, check_programs(build, args.clock, args.transport, args.controller, args.switching, args.avsc))
     out: Path = args.out or default_out(args.controller, args.clock)
-    config: Optional[Path] = args.config
-    if faults_text is not None:
-        config = with_faults(out, args.config, args.faults, faults_text)
     title = None if args.no_report else f"SIL over {args.transport.upper()} ({args.clock}): {{controller}}"
     m = sil_run(build, out, controller=args.controller, switching=args.switching, avsc=args.avsc, clock=args.clock,
-                duration=args.duration, config=config, netns=args.netns, peer_timeout=args.peer_timeout,
-                pin=not args.no_pin, inject_load=args.inject_load, transport=args.transport, report_title=title)
+                duration=args.duration, config=args.config, netns=args.netns, peer_timeout=args.peer_timeout,
+                pin=not args.no_pin, inject_load=args.inject_load, transport=args.transport, report_title=title,
+                run_config=rc)
     print_summary(m, out)
     return 0

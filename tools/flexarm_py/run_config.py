@@ -110,6 +110,7 @@ class RunConfig:
     merged: bool                # fragments or overrides: the document is written out
     overrides: list[str] = field(default_factory=list)
     sources: list[str] = field(default_factory=list)   # "--faults F", "--set" ...: what was merged
+    checked: set[str] = field(default_factory=set)      # the command lines check() accepted it for
     design_hash: str = ""
     gain_table: Optional[dict[str, Any]] = None   # None: the compiled-in gain is the design's
     path: Optional[Path] = None       # what the processes read (after materialize)
@@ -206,6 +207,8 @@ def check(rc: RunConfig, programs: Sequence[tuple[Sequence[str], bool]]) -> None
     with tempfile.TemporaryDirectory(prefix="flexarm-config-") as tmp:
         config, gain = _write(rc, Path(tmp))
         for argv, controller in programs:
+            if " ".join(argv) in rc.checked:
+                continue
             cmd = [*argv, "--check-config"]
             if config is not None:
                 cmd += ["--config", str(config)]
@@ -217,6 +220,7 @@ def check(rc: RunConfig, programs: Sequence[tuple[Sequence[str], bool]]) -> None
                 from .exit_codes import BAD_CONFIGURATION
                 raise FlexarmError(f"the configuration is refused before anything starts:\n{msg}",
                                    r.returncode if r.returncode == BAD_CONFIGURATION else BAD_CONFIGURATION)
+            rc.checked.add(" ".join(argv))
 
 
 def materialize(rc: RunConfig, out: Path) -> RunConfig:
