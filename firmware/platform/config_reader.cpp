@@ -177,12 +177,41 @@ const toml::table* TableReader::subtable(const char* key) {
 
 void TableReader::elsewhere(const char* key) { known_.emplace_back(key); }
 
+static std::size_t edit_distance(const std::string& a, const std::string& b) {  // Levenshtein
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates) {
+  const std::string* best = nullptr;
+  std::size_t best_d = std::max<std::size_t>(2, word.size() / 3) + 1;  // a typo, not another word
+  for (const std::string& c : candidates) {
+    const std::size_t d = edit_distance(word, c);
+    if (d < best_d) {
+      best_d = d;
+      best = &c;
+    }
+  }
+  return best ? "; did you mean '" + *best + "'?" : "";
+}
+
 void TableReader::finish() {
   finished_ = true;
   if (!table_) return;
   for (const auto& kv : *table_) {
     const std::string k(kv.first.str());
-    if (std::find(known_.begin(), known_.end(), k) == known_.end()) errors_.add(key_path(k.c_str()), "unknown key");
+    if (std::find(known_.begin(), known_.end(), k) == known_.end())
+      errors_.add(key_path(k.c_str()), "unknown key" + did_you_mean(k, known_));
   }
 }
 
@@ -193,14 +222,19 @@ struct ConfigDocument::Impl {
 ConfigDocument::ConfigDocument() : impl_(new Impl) {}
 ConfigDocument::~ConfigDocument() { delete impl_; }
 
-bool ConfigDocument::load_string(const std::string& text, ConfigErrors& errors) {
+bool ConfigDocument::load_string(const std::string& text, ConfigErrors& errors, const std::string& where) {
   text_ = text;
   try {
     impl_->table = toml::parse(text_);
   } catch (const toml::parse_error& e) {
     std::ostringstream os;
-    os << "line " << e.source().begin.line << ", column " << e.source().begin.column << ": " << e.description();
-    errors.add("TOML", os.str());
+    if (where.empty()) {
+      os << "line " << e.source().begin.line << ", column " << e.source().begin.column << ": " << e.description();
+      errors.add("TOML", os.str());
+    } else {  // file:line:column, as compilers say it (editors jump there)
+      os << where << ':' << e.source().begin.line << ':' << e.source().begin.column;
+      errors.add(os.str(), std::string("invalid TOML: ") + std::string(e.description()));
+    }
     return false;
   }
   return true;
@@ -235,17 +269,20 @@ bool ConfigDocument::load_file(const std::string& path, ConfigErrors& errors) {
     errors.messages.push_back(err);  // "<path>: why"
     return false;
   }
-  return load_string(text, errors);
+  return load_string(text, errors, path);
 }
 
 const toml::table& ConfigDocument::root() const { return impl_->table; }
 
 void check_sections(const toml::table& root, ConfigErrors& errors) {
-  static const char* kSections[] = {"scenario", "plant", "controller", "transport", "safety", "faults"};
+  // [requirements] is the front door's (tools/flexarm_py/requirements.py): checked there.
+  static const std::vector<std::string> kSections = {"scenario", "plant",  "controller",  "transport",
+                                                     "safety",   "faults", "requirements"};
   for (const auto& kv : root) {
     const std::string k(kv.first.str());
-    if (std::find(std::begin(kSections), std::end(kSections), k) == std::end(kSections))
-      errors.add(k, "unknown section (expected scenario, plant, controller, transport, safety, faults)");
+    if (std::find(kSections.begin(), kSections.end(), k) == kSections.end())
+      errors.add(k, "unknown section (expected scenario, plant, controller, transport, safety, faults, "
+                    "requirements)" + did_you_mean(k, kSections));
     else if (!kv.second.is_table())
       errors.add(k, "expected a table [" + k + "]");
   }
@@ -255,7 +292,7 @@ bool load_config_document(const std::string& path, ConfigDocument& doc, std::str
   std::string text;
   if (!read_text_file(path, text, err)) return false;
   ConfigErrors errors;
-  if (doc.load_string(text, errors)) return true;
+  if (doc.load_string(text, errors, path)) return true;
   err = "invalid configuration:\n" + errors.joined();
   return false;
 }

@@ -77,6 +77,9 @@ class TableReader {
   bool finished_ = false;
 };
 
+// "; did you mean 'x'?" for the candidate within a typo's distance of word, else "".
+std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates);
+
 // Parses a TOML file or string. On failure returns false and fills errors.
 struct ParsedConfig;
 class ConfigDocument {
@@ -87,7 +90,8 @@ class ConfigDocument {
   ConfigDocument& operator=(const ConfigDocument&) = delete;
 
   bool load_file(const std::string& path, ConfigErrors& errors);
-  bool load_string(const std::string& text, ConfigErrors& errors);
+  // where: the file's name, for errors as file:line:column ("": "TOML: line L, column C").
+  bool load_string(const std::string& text, ConfigErrors& errors, const std::string& where = "");
   const toml::table& root() const;
   // The exact text that was loaded (for run-info messages and replay).
   const std::string& text() const { return text_; }

@@ -93,8 +93,10 @@ TEST(Config, ErrorsNameTheKey) {
     const char* toml;
     const char* expect;
   } cases[] = {
-      {"[plant]\nsubstepz = 2\n", "plant.substepz: unknown key"},
-      {"[plantt]\n", "plantt: unknown section"},
+      {"[plant]\nsubstepz = 2\n", "plant.substepz: unknown key; did you mean 'substeps'?"},
+      {"[plant]\nmodal_dampin_ratio = 0.1\n", "did you mean 'modal_damping_ratio'?"},
+      {"[plantt]\n", "plantt: unknown section (expected scenario, plant, controller, transport, safety, faults, "
+                     "requirements); did you mean 'plant'?"},
       {"[plant]\nsubsteps = 0\n", "plant.substeps: value 0 out of range"},
       {"[plant]\nsubsteps = 1.5\n", "plant.substeps: expected an integer"},
       {"[plant.arm]\nlink_mass_kg = [1, 2]\n", "plant.arm.link_mass_kg: expected an array of 3 numbers"},
@@ -110,6 +112,28 @@ TEST(Config, ErrorsNameTheKey) {
     EXPECT_FALSE(load(c.toml, cfg, errors)) << c.toml;
     EXPECT_NE(errors.joined().find(c.expect), std::string::npos) << "got:\n" << errors.joined() << "for:\n" << c.toml;
   }
+}
+
+TEST(Config, NoSuggestionForAKeyThatIsNoTypo) {
+  PlantConfig cfg;
+  ConfigErrors errors;
+  EXPECT_FALSE(load("[plant]\nwobble = 2\n", cfg, errors));
+  EXPECT_NE(errors.joined().find("plant.wobble: unknown key"), std::string::npos) << errors.joined();
+  EXPECT_EQ(errors.joined().find("did you mean"), std::string::npos) << errors.joined();
+}
+
+TEST(Config, ATomlErrorInAFileNamesFileLineAndColumn) {
+  const std::string path = ::testing::TempDir() + "/flexarm_bad_syntax.toml";
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  std::fputs("[plant]\nsubsteps = 2\n[plant.arm\n", f);
+  std::fclose(f);
+  PlantConfig cfg;
+  ConfigErrors errors;
+  EXPECT_FALSE(load_plant_config(path, cfg, errors));
+  EXPECT_NE(errors.joined().find(path + ":3:"), std::string::npos) << errors.joined();
+  EXPECT_NE(errors.joined().find("invalid TOML"), std::string::npos) << errors.joined();
+  std::remove(path.c_str());
 }
 
 TEST(Config, MissingFileIsAnError) {

@@ -123,9 +123,12 @@ def design_of(root: dict[str, Any]) -> AvscDesign:
     """The design of a configuration document's [controller.lqr] and [controller.arm]."""
     d = paper_design()
     lqr = _table(root, "controller.lqr")
-    unknown = set(lqr) - {"W_diag", "R_diag", "modal_damping_ratio"}
+    known = ["W_diag", "R_diag", "modal_damping_ratio"]
+    unknown = sorted(set(lqr) - set(known))
     if unknown:
-        raise FlexarmError(f"controller.lqr.{sorted(unknown)[0]}: unknown key")
+        import difflib
+        near = difflib.get_close_matches(unknown[0], known, n=1)
+        raise FlexarmError(f"controller.lqr.{unknown[0]}: unknown key" + (f"; did you mean '{near[0]}'?" if near else ""))
     d.W_diag = _numbers(lqr, "W_diag", d.W_diag, "controller.lqr", 1e-12, 1e12)
     d.R_diag = _numbers(lqr, "R_diag", d.R_diag, "controller.lqr", 1e-12, 1e12)
     d.modal_damping_ratio = _number(lqr, "modal_damping_ratio", d.modal_damping_ratio, "controller.lqr", 0.0, 1.0)
