@@ -183,6 +183,8 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     metrics["realtime_factor"] = pl_stats["realtime_factor"]
     from .flood import add_flood_records
     add_flood_records(metrics, out)
+    from .requirements import apply as apply_requirements
+    apply_requirements(metrics, cfg.requirements(), runlog)
     role = role_of(runlog, "firmware")
     metrics["configuration"] = {"mode": "sil", "transport": transport, "clock": clock,
                                 **law_configuration(runlog, role, duration, config, commit), **cfg.info(),
@@ -277,6 +279,8 @@ def print_summary(m: dict[str, Any], out: Path) -> None:
         if si and m.get("configuration", {}).get("clock") == "realtime":
             print(f"SYNC interval at the nodes: p0.1 {si['p001']:.0f} us, p50 {si['p50']:.0f} us, "
                   f"p99 {si['p99']:.0f} us, max {si['max']:.0f} us")
+    from .requirements import print_verdict
+    print_verdict(m)
     print(f"run directory: {out}")
 
 
@@ -310,4 +314,5 @@ def run(args: argparse.Namespace) -> int:
                 pin=not args.no_pin, inject_load=args.inject_load, transport=args.transport, report_title=title,
                 run_config=rc)
     print_summary(m, out)
-    return 0
+    from .requirements import exit_code
+    return exit_code(m)

@@ -82,6 +82,8 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
     metrics = compute_metrics(log)
     info = json.loads((out / "sim_info.json").read_text())
     metrics["realtime_factor"] = info["realtime_factor"]
+    from .requirements import apply as apply_requirements
+    apply_requirements(metrics, cfg.requirements(), log)
     metrics["configuration"] = {"mode": "sim", **law_configuration(log, role_of(log), duration, cfg.path, commit),
                                 **cfg.info()}
     write_json_atomic(out / "metrics.json", metrics)
@@ -103,6 +105,7 @@ HEADER = (f"{'case':<28} {'settle_s':>8} {'pos_rms':>8} {'pos_max':>8} {'att_rms
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
+    from .requirements import exit_code, print_verdict
     from .run_options import check_config, check_duration, check_out, resolve_config
 
     check_duration(args.duration)
@@ -116,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
         print(HEADER)
         print(summary_line("this run", m))
         print(f"metrics: {args.out / 'metrics.json'}  log_digest {m['log_digest'][:16]}")
-        return 0
+        print_verdict(m)
+        return exit_code(m)
     results: dict[str, Any] = {}
     for slug, label, controller, switching, avsc, unregularized in CASES:
         if unregularized:  # the NTSMC as written needs its own configuration file: `flexarm compare`

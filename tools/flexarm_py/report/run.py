@@ -11,6 +11,7 @@ import numpy as np
 
 from ..lcmlog import CAN, COMMAND, RunLog
 from ..metrics import WINDOW_START_S
+from ..requirements import report_lines
 from . import faults as rf
 from . import run_plots as rp
 from .markdown import Plot, clear_stale, embed, fmt, make_dirs, table, unit, write_md
@@ -103,6 +104,8 @@ def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title:
     lines += table(("group", "metric", "value", "unit"), _metrics_rows(metrics))
     rate = float(round(1.0 / float(np.median(np.diff(r.tc))))) if r.tc.size > 1 else 1000.0  # the control rate
     lines += rf.section(log, metrics, rate)
+    req = metrics.get("requirements")
+    lines += report_lines(req if isinstance(req, dict) else None)
     lines += ["", "## Plots", ""]
     embed(lines, plots)
     return write_md(run_dir / "report.md", lines)
