@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <flexarm/actuator_cmd_t.hpp>
 #include <flexarm/ctrl_telemetry_batch_t.hpp>
+#include <flexarm/mode_event_t.hpp>
 #include <flexarm/run_info_t.hpp>
 
 #include "drivers/lcm/lcm_messages.hpp"
@@ -46,6 +47,14 @@ void scan_event(const lcm_eventlog_event_t& ev, LogScan& scan) {
   } else if (is_channel(ev, kChannelTelemetry)) {
     if (decode_exact(ev, m_tm))
       for (int i = 0; i < m_tm.count && i < batch_capacity(m_tm); ++i) scan.telemetry_ticks.insert(m_tm.records[i].tick);
+  } else if (is_channel(ev, kChannelMode)) {
+    mode_event_t e{};
+    if (decode_exact(ev, e) && e.source == mode_event_t::SOURCE_FIRMWARE && e.to_mode != mode_event_t::MODE_NORMAL &&
+        scan.firmware_degraded++ == 0) {
+      scan.first_degraded_tick = e.tick;
+      scan.first_degraded_mode = e.to_mode;
+      scan.first_degraded_cause = e.cause;
+    }
   } else if (is_channel(ev, kChannelRunInfo)) {
     run_info_t info;
     if (decode_exact(ev, info)) scan.infos.push_back({info.role, info.config_toml, info.gain_hash, info.avsc_gain, info.git_commit});
@@ -160,6 +169,17 @@ std::string scan_log(const std::string& path, LogScan& scan) {
 std::string check_replayable(const std::string& path, const LogScan& scan) {
   if (scan.samples == 0) return path + ": no sensor samples (FLEXARM_SAMPLE) in the log: nothing to replay";
   if (scan.rec.tick.empty()) return path + ": no decodable commands (FLEXARM_COMMAND) in the log: nothing to compare";
+  if (scan.firmware_degraded > 0) {
+    static const char* const kModes[] = {"normal", "hold", "safe", "recovering"};
+    static const char* const kCauses[] = {"none", "good data", "missing data", "stale data", "implausible data",
+                                          "a lost node", "a bad output", "a peer restart", "its own restart"};
+    const int m = scan.first_degraded_mode, c = scan.first_degraded_cause;
+    return path + ": the firmware left normal mode " + std::to_string(scan.firmware_degraded) +
+           " time(s) (first at tick " + std::to_string(scan.first_degraded_tick) + ": " +
+           (m >= 0 && m < 4 ? kModes[m] : "?") + ", on " + (c >= 0 && c < 9 ? kCauses[c] : "?") +
+           "): its commands from there were computed from held data or were the safe state, which the logged "
+           "samples do not show; refusing to replay (only a run that stayed in normal mode replays bit for bit)";
+  }
   return "";
 }
 
