@@ -77,7 +77,8 @@ def check_out(out: Path) -> str:
     return suffix[1:]
 
 
-def _rate_from_config(config_toml: str) -> Optional[float]:
+def rate_from_config(config_toml: str) -> Optional[float]:
+    """[scenario] rate_hz of a configuration text (None when absent or not valid TOML)."""
     import tomllib
 
     try:
@@ -151,7 +152,7 @@ def read_can_frames(log: Path, build_dir: Path) -> Tuple[List[Frame], Dict[str, 
                 except (ValueError, struct.error, EOFError):
                     continue
                 if info.config_toml:
-                    rate = _rate_from_config(info.config_toml)
+                    rate = rate_from_config(info.config_toml)
     finally:
         eventlog.close()
     if events == 0:

@@ -24,7 +24,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -35,6 +35,7 @@ COMMAND = "FLEXARM_COMMAND"
 TELEMETRY = "FLEXARM_TELEMETRY"
 TRUTH = "FLEXARM_TRUTH"
 RUN_INFO = "FLEXARM_RUN_INFO"
+RUN_CONTROL = "FLEXARM_RUN_CONTROL"
 TIMING = "FLEXARM_TIMING"
 CAN = "FLEXARM_CAN"
 MODE = "FLEXARM_MODE"
@@ -116,20 +117,35 @@ class RunLog:
     undecodable: dict[str, int] = field(default_factory=dict)  # e.g. injected garbage, kept out of the arrays
 
 
-def read_log(path: Path, build_dir: Path) -> RunLog:
+def types_by_fingerprint(types: ModuleType) -> dict[bytes, Any]:
+    """The generated LCM types of the package `types`, by their 8-byte fingerprint (what every
+    encoded message starts with)."""
+    return {cls._get_packed_fingerprint(): cls for cls in vars(types).values()
+            if isinstance(cls, type) and hasattr(cls, "_get_packed_fingerprint")}
+
+
+def events(path: Path) -> Iterator[Any]:
+    """The events of an LCM log in log order (lcm.EventLog's: channel, timestamp [us], data)."""
     import lcm  # the wheel's Python bindings
 
+    try:
+        log = lcm.EventLog(str(path), "r")
+    except (IOError, OSError) as e:
+        raise FlexarmError(f"{path}: cannot open LCM log: {e}") from e
+    try:
+        yield from log
+    finally:
+        log.close()
+
+
+def read_log(path: Path, build_dir: Path) -> RunLog:
     types = lcm_types(build_dir)
     decoders = {ch: getattr(types, t) for ch, t in _TYPE_OF.items()}
     rows: dict[str, dict[str, list[Any]]] = {ch: {k: [] for k in f} for ch, f in _FIELDS.items()}
     out = RunLog()
     sha = hashlib.sha256()
     can_sha = hashlib.sha256()
-    try:
-        log = lcm.EventLog(str(path), "r")
-    except (IOError, OSError) as e:
-        raise FlexarmError(f"{path}: cannot open LCM log: {e}") from e
-    for ev in log:
+    for ev in events(path):
         ch = ev.channel
         out.counts[ch] = out.counts.get(ch, 0) + 1
         if ch in DIGEST_CHANNELS:
@@ -149,7 +165,6 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
             info = types.run_info_t.decode(ev.data)
             out.run_info.append({k: getattr(info, k) for k in
                                  ("config_toml", "gain_hash", "git_commit", "tool_versions", "role")})
-    log.close()
     out.digest = sha.hexdigest()
     if out.counts.get(CAN):
         out.can_digest = can_sha.hexdigest()
