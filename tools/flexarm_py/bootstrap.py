@@ -31,6 +31,7 @@ DEBIAN_PACKAGES: tuple[str, ...] = (
     "zlib1g-dev",  # CRC-32 of the LCM control messages
     "clang",  # the fuzz tree (build/fuzz): libFuzzer harnesses, docs/fuzzing.md
     "libclang-rt-dev",  # libFuzzer and the sanitizer runtimes of Debian's default clang
+    "default-jdk-headless",  # the Java LCM types lcm-spy decodes with (`tools/flexarm lcm spy`)
 )
 # Tools checked by command rather than by package, since they may come from elsewhere
 # than Debian (e.g. a newer cmake in /usr/local); installed from Debian when absent.
