@@ -42,8 +42,6 @@ def _check_outputs(args: argparse.Namespace) -> None:
     from .exit_codes import BAD_CONFIGURATION, IO
     from .run_dir import check_fresh
 
-    if args.mcap is None and args.csv is None:
-        raise FlexarmError("export: give --mcap OUT.mcap, --csv DIR or both", BAD_CONFIGURATION)
     if args.mcap is not None:
         if args.mcap.suffix != ".mcap":
             raise FlexarmError(f"--mcap {args.mcap}: the file name must end in .mcap", BAD_CONFIGURATION)
@@ -69,10 +67,14 @@ def _metadata(run_dir: Path) -> dict[str, str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .errors import FlexarmError
+    from .exit_codes import BAD_CONFIGURATION
     from .exporters import csv_name, write_csv, write_mcap
     from .log_tables import read_tables, run_log
     from .paths import build_dir
 
+    if args.mcap is None and args.csv is None:
+        raise FlexarmError("export: give --mcap OUT.mcap, --csv DIR or both", BAD_CONFIGURATION)
     log = run_log(args.run_dir)
     _check_outputs(args)
     tables = read_tables(log, args.build or build_dir("release"))

@@ -17,6 +17,7 @@ Both are written aside and renamed: a file is whole or absent.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -74,7 +75,8 @@ def _written(path: Path, write: Callable[[Path], None]) -> None:
         write(part)
         os.replace(part, path)
     except OSError as e:
-        part.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            part.unlink()
         raise FlexarmError(f"{path}: cannot write: {e.strerror or e}", IO) from e
 
 
