@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.22)
-project(flexarm VERSION 0.1.0 LANGUAGES C CXX)
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/VERSION" FLEXARM_VERSION LIMIT_COUNT 1)  # the one version (CHANGELOG.md)
+project(flexarm VERSION ${FLEXARM_VERSION} LANGUAGES C CXX)
 
 # flexarm: composite sliding-mode control firmware for a free-floating rigid-flexible
 # manipulator, with a software-in-the-loop plant. See README.md.

@@ -310,8 +310,10 @@ def test_truncated_last_event_is_tolerated(paper_log: Path, tmp_path: Path) -> N
     assert "truncated" in rp.stdout and 1000 < rp.result["commands"] < TICKS_3S
 
 
-def test_gain_mismatch_is_refused(paper_log: Path, tmp_path: Path, lcm_module: ModuleType,
-                                  lcm_types: ModuleType) -> None:
+def test_a_run_info_whose_gain_is_not_of_its_design_is_refused(paper_log: Path, tmp_path: Path,
+                                                                lcm_module: ModuleType, lcm_types: ModuleType) -> None:
+    """The replay takes the gain from the run info (any design replays, tests/py/test_controller_models.py);
+    a gain_hash that is not its configuration's design, or a damaged gain, is refused."""
     def change(channel: str, data: bytes) -> Optional[bytes]:
         if channel != RUN_INFO:
             return data
@@ -322,7 +324,18 @@ def test_gain_mismatch_is_refused(paper_log: Path, tmp_path: Path, lcm_module: M
     assert rewrite_log(lcm_module, paper_log, other, change) == 1
     rp = replay(other, tmp_path)
     assert rp.rc == 2 and rp.result is None, rp.describe()
-    assert "0123456789abcdef" in rp.stderr and "-DFLEXARM_GAINS_CONFIG" in rp.stderr, rp.stderr
+    assert "0123456789abcdef" in rp.stderr and "the run info is inconsistent" in rp.stderr, rp.stderr
+
+    def damage(channel: str, data: bytes) -> Optional[bytes]:
+        if channel != RUN_INFO:
+            return data
+        info = lcm_types.run_info_t.decode(data)
+        info.avsc_gain = info.avsc_gain[:-1]
+        return info.encode()
+    damaged = tmp_path / "damaged_gain.lcmlog"
+    assert rewrite_log(lcm_module, paper_log, damaged, damage) == 1
+    rp = replay(damaged, tmp_path)
+    assert rp.rc == 2 and "avsc_gain" in rp.stderr and "not 8 comma-separated" in rp.stderr, rp.describe()
 
 
 def test_bad_inputs_exit_2_with_a_message(paper_log: Path, tmp_path: Path, lcm_module: ModuleType) -> None:

@@ -266,9 +266,8 @@ BAD = {
     "nonexistent config": Bad(config="MISSING", message=r"missing\.toml: no such configuration file"),
     "unknown controller key": Bad(config="[controller]\nfoo = 1\n", message=r"controller\.foo: unknown key"),
     "unknown law": Bad(config='[controller]\nlaw = "pid"\n', message=r"controller\.law: .*pid"),
-    "W_diag not the compiled gain": Bad(
-        config="[controller.lqr]\nW_diag = [60.0, 6.0, 6.0, 6.0]\n",
-        message=r"(?i)rebuild", message2=r"FLEXARM_GAINS_CONFIG"),
+    "W_diag of the wrong length": Bad(
+        config="[controller.lqr]\nW_diag = [60.0, 6.0, 6.0]\n", message=r"controller\.lqr\.W_diag: expected an array of 4"),
     "negative duration": Bad(args=("--duration", "-1"), message=r"--duration must be in"),
     "duration inside the transient window": Bad(args=("--duration", "1.5"), message=r"windowed metrics are over"),
     "unknown controller": Bad(args=("--controller", "foo"), message=r"--controller: invalid choice: 'foo'"),

@@ -29,6 +29,7 @@ from . import __name__ as _package
 from .bootstrap import reexec_in_venv
 from .errors import FlexarmError
 from .paths import REPO
+from .version import version
 
 _CMD_PREFIX = "cmd_"
 
@@ -38,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="flexarm",
         description=f"flexarm project tool (repository {REPO}).",
         epilog="Run `flexarm COMMAND --help` for the options of a command.")
+    parser.add_argument("--version", action="version", version=f"flexarm {version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     pkg_path = [str(p) for p in sys.modules[_package].__path__]
     for info in sorted(pkgutil.iter_modules(pkg_path), key=lambda m: m.name):

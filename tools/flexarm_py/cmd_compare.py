@@ -64,7 +64,7 @@ def _cases(build: Path, args: argparse.Namespace) -> list[Case]:
     """(slug, label, controller, switching, avsc, configuration) of each case: the law matrix of
     the paper on one configuration, or the configuration's own law on each of --configs."""
     from .errors import FlexarmError
-    from .run_config import check, resolve
+    from .run_config import check
     from .run_options import resolve_config
 
     cases: list[Case] = []
@@ -81,16 +81,16 @@ def _cases(build: Path, args: argparse.Namespace) -> list[Case]:
             if unreg:  # the paper's law as written: [controller.ntsmc] regularized = false
                 if "regularized" in base.doc.get("controller", {}).get("ntsmc", {}):
                     raise FlexarmError(f"{args.config}: sets [controller.ntsmc] regularized itself; compare needs to set it")
-                rc = resolve(build, args.config, args.sets, [], extra={"controller.ntsmc.regularized": False})
+                rc = resolve_config(build, args, extra={"controller.ntsmc.regularized": False})
             cases.append((slug, label, controller, switching, avsc, rc))
-    for slug, label, controller, switching, avsc, rc in cases:
+    for _, _, law, sw, av, case_rc in cases:
         if args.transport in ("lcm", "can"):
             from .cmd_run import check_programs
-            check(rc, check_programs(build, "lockstep", args.transport, controller, switching, avsc))
+            check(case_rc, check_programs(build, "lockstep", args.transport, law, sw, av))
         else:
             from .cmd_sim import sim_program
             from .run_options import law_argv
-            check(rc, [([str(sim_program(build)), *law_argv(controller, switching, avsc)], True)])
+            check(case_rc, [([str(sim_program(build)), *law_argv(law, sw, av)], True)])
     return cases
 
 

@@ -35,10 +35,11 @@ def git_commit() -> str:
 
 
 def tool_versions() -> str:
-    """"python X, numpy Y" (numpy: call it inside the venv only)."""
+    """"flexarm V, python X, numpy Y" (numpy: call it inside the venv only)."""
     import numpy
 
-    return f"python {platform.python_version()}, numpy {numpy.__version__}"
+    from .version import version
+    return f"flexarm {version()}, python {platform.python_version()}, numpy {numpy.__version__}"
 
 
 def role_of(log: RunLog, process: str = "") -> dict[str, str]:

@@ -148,6 +148,8 @@ def evaluate(reqs: list[Requirement], metrics: dict[str, Any], log: Any) -> dict
     series = series_of(log) if any(r.metric in SERIES for r in reqs) else {}
     results: dict[str, Any] = {}
     for r in reqs:
+        lo: Optional[float]
+        hi: Optional[float]
         entry: dict[str, Any] = {"metric": r.metric, "min": r.min, "max": r.max, "what": r.what(),
                                  "bound": r.bound_text()}
         if r.metric in SERIES:
@@ -187,7 +189,7 @@ def evaluate(reqs: list[Requirement], metrics: dict[str, Any], log: Any) -> dict
 def _value_text(e: dict[str, Any]) -> str:
     v = e["value"]
     if v is None:
-        return e.get("why", "no value")
+        return str(e.get("why", "no value"))
     if isinstance(v, list):
         return f"{v[0]:.4g} .. {v[1]:.4g}"
     return f"{v:.4g}"

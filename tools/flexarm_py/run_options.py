@@ -49,8 +49,10 @@ def add_overrides(p: argparse.ArgumentParser) -> None:
                         "config/requirements/paper.toml: every run is then PASS or FAIL (exit 8)")
 
 
-def resolve_config(build: Path, args: argparse.Namespace, faults: Optional[Path] = None) -> "RunConfig":
-    """The run's configuration from --config, --faults, --requirements and --set."""
+def resolve_config(build: Path, args: argparse.Namespace, faults: Optional[Path] = None,
+                   extra: Optional[dict[str, object]] = None) -> "RunConfig":
+    """The run's configuration from --config, --faults, --requirements and --set (and a
+    command's own `extra` keys)."""
     from .run_config import Fragment, resolve
 
     fragments = []
@@ -58,7 +60,7 @@ def resolve_config(build: Path, args: argparse.Namespace, faults: Optional[Path]
         fragments.append(Fragment("--faults", faults, ("faults", "safety")))
     if getattr(args, "requirements", None) is not None:
         fragments.append(Fragment("--requirements", args.requirements, ("requirements",)))
-    return resolve(build, args.config, getattr(args, "sets", []), fragments)
+    return resolve(build, args.config, getattr(args, "sets", []), fragments, extra)
 
 
 def add_out(p: argparse.ArgumentParser, help_text: str, required: bool = True) -> None:

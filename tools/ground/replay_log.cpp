@@ -49,12 +49,8 @@ void scan_event(const lcm_eventlog_event_t& ev, LogScan& scan) {
       for (int i = 0; i < m_tm.count && i < batch_capacity(m_tm); ++i) scan.telemetry_ticks.insert(m_tm.records[i].tick);
   } else if (is_channel(ev, kChannelMode)) {
     mode_event_t e{};
-    if (decode_exact(ev, e) && e.source == mode_event_t::SOURCE_FIRMWARE && e.to_mode != mode_event_t::MODE_NORMAL &&
-        scan.firmware_degraded++ == 0) {
-      scan.first_degraded_tick = e.tick;
-      scan.first_degraded_mode = e.to_mode;
-      scan.first_degraded_cause = e.cause;
-    }
+    if (decode_exact(ev, e) && e.source == mode_event_t::SOURCE_FIRMWARE && e.to_mode != mode_event_t::MODE_NORMAL)
+      scan.firmware_modes.push_back({e.tick, e.to_mode, e.cause});
   } else if (is_channel(ev, kChannelRunInfo)) {
     run_info_t info;
     if (decode_exact(ev, info)) scan.infos.push_back({info.role, info.config_toml, info.gain_hash, info.avsc_gain, info.git_commit});
@@ -166,19 +162,20 @@ std::string scan_log(const std::string& path, LogScan& scan) {
   return "";
 }
 
-std::string check_replayable(const std::string& path, const LogScan& scan) {
+std::string check_replayable(const std::string& path, const LogScan& scan, bool over_can) {
   if (scan.samples == 0) return path + ": no sensor samples (FLEXARM_SAMPLE) in the log: nothing to replay";
   if (scan.rec.tick.empty()) return path + ": no decodable commands (FLEXARM_COMMAND) in the log: nothing to compare";
-  if (scan.firmware_degraded > 0) {
+  for (const LogScan::ModeChange& c : scan.firmware_modes) {
+    // A hold on a missing LCM sample sends no command: every command still answers its own sample.
+    if (c.to_mode == mode_event_t::MODE_HOLD && c.cause == mode_event_t::CAUSE_MISSING_DATA && !over_can) continue;
     static const char* const kModes[] = {"normal", "hold", "safe", "recovering"};
     static const char* const kCauses[] = {"none", "good data", "missing data", "stale data", "implausible data",
                                           "a lost node", "a bad output", "a peer restart", "its own restart"};
-    const int m = scan.first_degraded_mode, c = scan.first_degraded_cause;
-    return path + ": the firmware left normal mode " + std::to_string(scan.firmware_degraded) +
-           " time(s) (first at tick " + std::to_string(scan.first_degraded_tick) + ": " +
-           (m >= 0 && m < 4 ? kModes[m] : "?") + ", on " + (c >= 0 && c < 9 ? kCauses[c] : "?") +
+    return path + ": the firmware went " + (c.to_mode >= 0 && c.to_mode < 4 ? kModes[c.to_mode] : "?") +
+           " at tick " + std::to_string(c.tick) + " (on " + (c.cause >= 0 && c.cause < 9 ? kCauses[c.cause] : "?") +
            "): its commands from there were computed from held data or were the safe state, which the logged "
-           "samples do not show; refusing to replay (only a run that stayed in normal mode replays bit for bit)";
+           "samples do not show; refusing to replay (" + std::to_string(scan.firmware_modes.size()) +
+           " mode change(s) out of normal in the log)";
   }
   return "";
 }

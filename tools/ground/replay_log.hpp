@@ -88,11 +88,12 @@ struct LogScan {
   // executive fills a timing record after the batch holding it may have been published).
   std::unordered_set<std::int64_t> telemetry_ticks;
   std::int64_t samples = 0;
-  // The firmware's changes out of normal mode (FLEXARM_MODE): from the first, its commands were
-  // computed from held data or were the safe state, which the logged samples do not show.
-  std::int64_t firmware_degraded = 0;
-  std::int64_t first_degraded_tick = -1;
-  int first_degraded_mode = 0, first_degraded_cause = 0;
+  // The firmware's mode changes out of normal mode (FLEXARM_MODE), in log order.
+  struct ModeChange {
+    std::int64_t tick;
+    int to_mode, cause;
+  };
+  std::vector<ModeChange> firmware_modes;
   std::int64_t events = 0;       // the complete events: the second pass reads these
   std::int64_t bad_offset = -1;  // >= 0: the truncated last event starts there
   std::string bad_reason;
@@ -101,8 +102,10 @@ struct LogScan {
 // The first pass over the log at path: "" or the error (unreadable, not an LCM log, malformed).
 std::string scan_log(const std::string& path, LogScan& scan);
 
-// "" when the log has samples and commands to compare, computed from them alone (the firmware
-// never left normal mode), else why there is nothing to replay.
-std::string check_replayable(const std::string& path, const LogScan& scan);
+// "" when the log has samples and commands to compare, each computed from its own logged sample,
+// else why there is nothing to replay. Not so once the firmware went safe or recovering (safe
+// or blended commands), held an implausible sample (a command from the last good one), or,
+// over CAN, held at all (the flight computer computes each tick's command from held data).
+std::string check_replayable(const std::string& path, const LogScan& scan, bool over_can);
 
 }  // namespace flexarm::replay

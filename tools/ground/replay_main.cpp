@@ -92,7 +92,7 @@ int main(int argc, char** argv) {
   if (info == nullptr) return fail(err);
   rp::ReplayConfig cfg;
   if (const std::string why = rp::configure(*info, cfg); !why.empty()) return fail(why);
-  if (const std::string why = rp::check_replayable(a.log_path, scan); !why.empty()) return fail(why);
+  if (const std::string why = rp::check_replayable(a.log_path, scan, cfg.over_can); !why.empty()) return fail(why);
   rp::ReplayTally tally;
   if (const std::string why = rp::replay_samples(a.log_path, scan, cfg, tally); !why.empty()) return fail(why);
   const rp::ReplayResult result{a.log_path, *info, scan, tally};

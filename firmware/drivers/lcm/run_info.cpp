@@ -14,7 +14,7 @@ std::string hex16(std::uint64_t v) {
 }
 
 std::string tool_versions_of(const char* program) {
-  return std::string(program) + ", lcm " + std::to_string(LCM_MAJOR_VERSION) + "." + std::to_string(LCM_MINOR_VERSION) +
+  return std::string(program) + " " FLEXARM_VERSION ", lcm " + std::to_string(LCM_MAJOR_VERSION) + "." + std::to_string(LCM_MINOR_VERSION) +
          "." + std::to_string(LCM_MICRO_VERSION);
 }
 

@@ -12,7 +12,7 @@ namespace flexarm {
 // 16 lower-case hex digits: the format of every hash in run info and reports.
 std::string hex16(std::uint64_t v);
 
-// "<program>, lcm <major.minor.micro>": tool_versions of a C++ process.
+// "<program> <flexarm version>, lcm <major.minor.micro>": tool_versions of a C++ process.
 std::string tool_versions_of(const char* program);
 
 // gain_hash: hex16 of the AVSC design of the controller this process runs and avsc_gain its
