@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .errors import FlexarmError
 from .paths import ENTRY_SCRIPT, REQUIREMENTS, VENV, venv_python
-from .proc import capture, log, run
+from .proc import capture, log, run, stdout_to_stderr
 
 # Debian packages the build and the tests need.
 DEBIAN_PACKAGES: tuple[str, ...] = (
@@ -111,9 +111,11 @@ def ensure_venv() -> Path:
 
 @functools.lru_cache(maxsize=None)
 def bootstrap() -> Path:
-    """Debian packages + venv; done once per process. Returns the venv's python."""
-    ensure_debian_packages()
-    return ensure_venv()
+    """Debian packages + venv; done once per process. Returns the venv's python. What apt-get
+    and pip say goes to stderr: stdout carries a command's result only."""
+    with stdout_to_stderr():
+        ensure_debian_packages()
+        return ensure_venv()
 
 
 @functools.lru_cache(maxsize=None)

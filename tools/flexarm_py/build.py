@@ -1,11 +1,19 @@
-"""CMake build trees: configure (only when needed) and build with Ninja."""
+"""CMake build trees: configure (only when needed) and build with Ninja.
+
+Quiet unless verbose (proc.verbose): nothing at all when the tree is up to date, one line
+("flexarm: building build/release ...") when something is configured or built, and the
+captured output of a step that fails. The build's output never goes to stdout, which carries
+a command's result only; in verbose mode it is streamed to stderr with the command lines.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +22,7 @@ from typing import Iterator, Optional
 from .bootstrap import bootstrap, venv_platlib
 from .errors import FlexarmError
 from .paths import BUILD, REPO, build_dir, venv_python
-from .proc import log, run
+from .proc import echo, log, verbose
 
 
 @dataclass(frozen=True)
@@ -94,7 +102,50 @@ def _cached_generator(cache: Path) -> str:
     return ""
 
 
-def configure(tree_name: str) -> Path:
+class _Announce:
+    """Says "building build/<tree> ..." once, when the first step with work to do starts."""
+
+    def __init__(self, tree: str) -> None:
+        self.tree, self.done = tree, False
+
+    def __call__(self) -> None:
+        if not self.done:
+            log(f"building build/{self.tree} ...")
+            self.done = True
+
+
+def _is_work(line: str) -> bool:
+    """A line of a build step that means something is rebuilt: not ninja's "no work to do",
+    nor its "[0/N]" steps (CMake's re-check of globbed directories, on every build)."""
+    s = line.strip()
+    return bool(s) and s != "ninja: no work to do." and not s.startswith("[0/")
+
+
+def _step(argv: list[str], announce: _Announce, *, work: bool) -> None:
+    """Runs one configure or build step (work: it is known to have work), its output on stderr
+    (streamed when verbose, else kept and shown only if it fails); FlexarmError if it fails."""
+    echo(argv)
+    if work:
+        announce()
+    kept: list[str] = []
+    with subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          errors="replace") as p:
+        assert p.stdout is not None
+        for line in p.stdout:
+            if verbose():
+                sys.stderr.write(line)
+                sys.stderr.flush()
+            else:
+                kept.append(line)
+            if _is_work(line):
+                announce()
+    if p.returncode != 0:
+        sys.stderr.write("".join(kept))
+        raise FlexarmError(f"build of build/{announce.tree} failed (exit {p.returncode}): {shlex.join(argv)}",
+                           p.returncode)
+
+
+def configure(tree_name: str, announce: _Announce) -> Path:
     """Configure a tree unless it is already configured with the same arguments."""
     tree = _tree(tree_name)
     bdir = build_dir(tree.name)
@@ -109,15 +160,16 @@ def configure(tree_name: str) -> Path:
         log(f"{bdir} was configured with another generator: removing it")
         shutil.rmtree(bdir)
     stamp.unlink(missing_ok=True)
-    run(args)
+    _step(args, announce, work=True)
     stamp.write_text(wanted)
     return bdir
 
 
 def ensure_built(tree: str = "release") -> Path:
     """Bootstrap (Debian packages, venv), configure if needed, build; return the build dir."""
+    announce = _Announce(tree)
     with build_lock():
         bootstrap()
-        bdir = configure(tree)
-        run(["cmake", "--build", bdir])
+        bdir = configure(tree, announce)
+        _step(["cmake", "--build", str(bdir)], announce, work=False)
     return bdir

@@ -15,6 +15,10 @@ Subcommands register themselves: every module `flexarm_py/cmd_<name>.py` is impo
 Module top levels must import the standard library only: they are all imported to build
 `--help`, with whatever python3 started tools/flexarm. With `needs_venv=True` the command
 is re-executed inside <repo>/.venv (bootstrapped if missing) before `func` runs.
+
+`--verbose` (before or after COMMAND, or FLEXARM_VERBOSE=1) shows the build's output and the
+command lines run (proc.py). An OSError no command caught ends in one line naming the path,
+exit code IO, never a traceback.
 """
 
 from __future__ import annotations
@@ -27,10 +31,12 @@ from typing import Optional, Sequence
 
 from . import __name__ as _package
 from .bootstrap import reexec_in_venv
-from .errors import FlexarmError
+from .errors import FlexarmError, os_error_text
 from .paths import REPO
+from .proc import set_verbose
 
 _CMD_PREFIX = "cmd_"
+_VERBOSE_HELP = "show the build's output and the commands run (also FLEXARM_VERBOSE=1)"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -38,12 +44,15 @@ def build_parser() -> argparse.ArgumentParser:
         prog="flexarm",
         description=f"flexarm project tool (repository {REPO}).",
         epilog="Run `flexarm COMMAND --help` for the options of a command.")
+    parser.add_argument("--verbose", action="store_true", help=_VERBOSE_HELP)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     pkg_path = [str(p) for p in sys.modules[_package].__path__]
     for info in sorted(pkgutil.iter_modules(pkg_path), key=lambda m: m.name):
         if info.name.startswith(_CMD_PREFIX):
             module = importlib.import_module(f"{_package}.{info.name}")
             module.register(subparsers)
+    for sub in subparsers.choices.values():  # also after COMMAND; SUPPRESS: unset keeps the global one
+        sub.add_argument("--verbose", action="store_true", default=argparse.SUPPRESS, help=_VERBOSE_HELP)
     return parser
 
 
@@ -53,6 +62,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    if args.verbose:
+        set_verbose()  # in the environment: the re-exec and our child processes see it
     try:
         if getattr(args, "needs_venv", False):
             reexec_in_venv()  # returns only when already running in the venv
@@ -61,7 +72,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except FlexarmError as e:
         print(f"flexarm: error: {e}", file=sys.stderr)
         return e.exit_code
+    except OSError as e:  # the last resort: every command names its own paths where it can
+        from .exit_codes import IO
+        print(f"flexarm: error: {os_error_text(e)}", file=sys.stderr)
+        return IO
     except KeyboardInterrupt:
         from .exit_codes import INTERRUPTED
         print("flexarm: interrupted", file=sys.stderr)
         return INTERRUPTED
+

@@ -14,7 +14,6 @@ import subprocess
 from pathlib import Path
 
 from .errors import FlexarmError
-from .proc import stdout_to_stderr
 
 _DRIVER = Path("plant_sil") / "flexarm_plant_open"
 
@@ -116,11 +115,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out.exists() and args.out.is_dir():
         raise FlexarmError(f"{args.out}: is a directory (--out needs a file)")
 
-    with stdout_to_stderr():
-        try:
-            bdir = ensure_built("release")
-        except FlexarmError as e:
-            raise FlexarmError(f"build of build/release failed: {e}", e.exit_code or 1)
+    bdir = ensure_built("release")
     driver = bdir / _DRIVER
     if not os.access(driver, os.X_OK):
         raise FlexarmError(f"{driver}: not built (is the plant_sil target gone?)")

@@ -14,7 +14,6 @@ import subprocess
 from pathlib import Path
 
 from .errors import FlexarmError
-from .proc import stdout_to_stderr
 
 _BINARY = Path("firmware") / "flexarm_replay"
 _RUN_LOGS = ("run.lcmlog", "sim.lcmlog")  # what `flexarm run` and `flexarm sim` write into their directory
@@ -89,11 +88,10 @@ def run(args: argparse.Namespace) -> int:
     if args.json is not None and args.json.is_dir():
         raise FlexarmError(f"--json {args.json}: is a directory (needs a file)", 2)
 
-    with stdout_to_stderr():
-        try:
-            bdir = ensure_built("release")
-        except FlexarmError as e:
-            raise FlexarmError(f"build of build/release failed: {e}", 3)  # not 1 (a mismatch) nor 2
+    try:
+        bdir = ensure_built("release")
+    except FlexarmError as e:
+        raise FlexarmError(str(e), 3)  # not 1 (a mismatch) nor 2
     binary = bdir / _BINARY
     if not os.access(binary, os.X_OK):
         raise FlexarmError(f"{binary}: not built (is the flexarm_replay target gone?)", 3)

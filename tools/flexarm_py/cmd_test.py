@@ -17,7 +17,7 @@ from typing import Optional
 from .build import ensure_built, fuzz_unavailable
 from .errors import FlexarmError
 from .paths import build_dir
-from .proc import log, run_tee
+from .proc import log, run_tee, set_verbose
 
 # Trees in test order, with extra ctest arguments. Tests labelled no_asan (malloc
 # counting, Python tests that drive the release binaries) are skipped under ASan.
@@ -111,17 +111,18 @@ def _fuzz_tree(regex: Optional[str]) -> Result:
     try:
         ensure_built(name)
     except FlexarmError as e:
-        raise FlexarmError(f"build of build/{name} failed: {e}", e.exit_code or 1)
+        raise FlexarmError(str(e), e.exit_code or 1)
     return _ctest(name, extra, regex)
 
 
 def run(args: argparse.Namespace) -> int:
+    set_verbose()  # the CI log: every build step and command in full
     trees = _TREES[:1] if args.release_only else _TREES
     for name, _ in trees:
         try:
             ensure_built(name)
         except FlexarmError as e:
-            raise FlexarmError(f"build of build/{name} failed: {e}", e.exit_code or 1)
+            raise FlexarmError(str(e), e.exit_code or 1)
     results = [_ctest(name, extra, args.regex) for name, extra in trees]
     if not args.release_only:
         results.append(_fuzz_tree(args.regex))

@@ -7,3 +7,9 @@ class FlexarmError(Exception):
     def __init__(self, message: str, exit_code: int = 1) -> None:
         super().__init__(message)
         self.exit_code = exit_code
+
+
+def os_error_text(e: OSError) -> str:
+    """'<path>: <strerror>' (the message alone when the error names no path)."""
+    what = e.strerror or str(e)
+    return f"{e.filename}: {what}" if e.filename is not None else what

@@ -1,4 +1,8 @@
-"""Running external commands, echoing them first."""
+"""Running external commands, echoing them first in verbose mode.
+
+Verbose mode (`tools/flexarm --verbose`, `COMMAND --verbose`, or FLEXARM_VERBOSE=1 in the
+environment) is kept in the environment, so that the re-exec into the venv and the processes
+tools/flexarm starts (the SIL supervisor) see it too."""
 
 from __future__ import annotations
 
@@ -20,6 +24,23 @@ def log(message: str) -> None:
     print(f"flexarm: {message}", file=sys.stderr, flush=True)
 
 
+VERBOSE_ENV = "FLEXARM_VERBOSE"
+
+
+def verbose() -> bool:
+    return os.environ.get(VERBOSE_ENV, "") not in ("", "0")
+
+
+def set_verbose() -> None:
+    os.environ[VERBOSE_ENV] = "1"
+
+
+def echo(argv: Sequence[str]) -> None:
+    """`+ command` on stderr, in verbose mode only."""
+    if verbose():
+        print(f"+ {shlex.join(argv)}", file=sys.stderr, flush=True)
+
+
 def _argv(cmd: Sequence[Arg]) -> list[str]:
     return [str(c) for c in cmd]
 
@@ -32,7 +53,7 @@ def run(cmd: Sequence[Arg], *, cwd: Optional[Path] = None,
         env: Optional[Mapping[str, str]] = None, check: bool = True) -> int:
     """Run cmd with inherited stdio; raise FlexarmError on failure when check."""
     argv = _argv(cmd)
-    print(f"+ {shlex.join(argv)}", file=sys.stderr, flush=True)
+    echo(argv)
     rc = subprocess.run(argv, cwd=cwd, env=_env(env)).returncode
     if check and rc != 0:
         raise FlexarmError(f"command failed (exit {rc}): {shlex.join(argv)}", rc)
@@ -43,7 +64,7 @@ def run_tee(cmd: Sequence[Arg], *, cwd: Optional[Path] = None,
             env: Optional[Mapping[str, str]] = None) -> Tuple[int, str]:
     """Run cmd, streaming its stdout+stderr to our stdout, and also return it."""
     argv = _argv(cmd)
-    print(f"+ {shlex.join(argv)}", file=sys.stderr, flush=True)
+    echo(argv)
     lines: list[str] = []
     with subprocess.Popen(argv, cwd=cwd, env=_env(env), stdout=subprocess.PIPE,
                           stderr=subprocess.STDOUT, text=True, errors="replace") as p:

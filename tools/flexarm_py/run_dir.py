@@ -35,7 +35,7 @@ from types import TracebackType
 from typing import Any, Optional, Type
 
 from . import exit_codes
-from .errors import FlexarmError
+from .errors import FlexarmError, os_error_text
 
 STATUS_FILE = "status.json"
 STATUS_RESERVE = 4096  # bytes: status.json is padded with blanks to this size (still JSON)
@@ -166,6 +166,11 @@ class RunStatus:
                 self.finish("interrupted" if interrupted else "failed", str(exc), exc.exit_code)
             except FlexarmError:
                 pass  # the disk that failed the run cannot take the status either: the original error stands
+        elif isinstance(exc, OSError):  # the exit code tools/flexarm gives it (cli.main)
+            try:
+                self.finish("failed", os_error_text(exc), exit_codes.IO)
+            except FlexarmError:
+                pass
         else:
             try:
                 self.finish("failed", f"{type(exc).__name__}: {exc}", exit_codes.TOOL_ERROR)
