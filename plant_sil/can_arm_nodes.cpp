@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 
 #include "core/control/safe_state.hpp"
@@ -246,11 +245,10 @@ void CanArmNodes::apply_and_step(PlantState& state, std::int64_t k) {
 }
 
 int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, const volatile std::sig_atomic_t& stop,
-                     void (*idle)(void*), void* user, bool quiet, std::string& msg) {
+                     void (*idle)(void*), void* user, ProgressReport& progress, std::string& msg) {
   reserve_round_trips(stats_.rtt_us, static_cast<std::size_t>(n_ticks) + 1);
   const std::int64_t timeout_ns = static_cast<std::int64_t>(timeout_s * 1e9);
   std::int64_t last_sync_ns = monotonic_ns();
-  std::int64_t next_report = n_ticks / 10;
   can::CanFrame f;
   for (;;) {
     if (stop) {
@@ -305,6 +303,7 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
         return kExitPlantDiverged;
       }
     }
+    progress.ticks_done(plant_tick_);
     if (plant_tick_ >= n_ticks) {
       send_stop(n_ticks);
       return 0;
@@ -318,11 +317,6 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
       send_stop(plant_tick_);
       msg = log_.error();
       return kExitIo;
-    }
-    if (!quiet && j == next_report && n_ticks >= 10) {
-      std::fprintf(stderr, "plant: %3lld %% (t = %.1f s)\n", static_cast<long long>(100 * j / n_ticks),
-                   static_cast<double>(j) / rate_hz_);
-      next_report += n_ticks / 10;
     }
   }
 }

@@ -30,6 +30,7 @@
 #include <flexarm/plant_truth_t.hpp>
 #include <flexarm/sensor_sample_t.hpp>
 
+#include "platform/progress.hpp"
 #include "platform/timing_histogram.hpp"
 #include "drivers/can/bus_timing.hpp"
 #include "drivers/can/can_messages.hpp"
@@ -110,7 +111,7 @@ class CanArmNodes {
   // Exit code (platform/exit_codes.hpp): 0, kExitPeerLost, kExitInterrupted (stop set),
   // kExitPlantDiverged, kExitTransport, kExitIo (the log).
   int run(PlantState& state, std::int64_t n_ticks, double timeout_s, const volatile std::sig_atomic_t& stop,
-          void (*idle)(void*), void* user, bool quiet, std::string& msg);
+          void (*idle)(void*), void* user, ProgressReport& progress, std::string& msg);
   const CanPlantStats& stats() const { return stats_; }
   // The run's identity on the sample and command messages it logs.
   void set_identity(const RunIdentity& id) {

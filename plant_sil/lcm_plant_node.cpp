@@ -1,7 +1,6 @@
 #include "lcm_plant_node.hpp"
 
 #include <cmath>
-#include <cstdio>
 
 #include <flexarm/run_control_t.hpp>
 
@@ -186,11 +185,10 @@ int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeo
 }
 
 int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
-                      const volatile std::sig_atomic_t& stop, bool quiet, std::string& msg) {
+                      const volatile std::sig_atomic_t& stop, ProgressReport& progress, std::string& msg) {
   reserve_round_trips(stats_.rtt_us, static_cast<std::size_t>(n_ticks));
   std::int64_t t_start = monotonic_ns() + period_ns_;
   last_cmd_ns_ = monotonic_ns();
-  std::int64_t next_report = n_ticks / 10;
   for (std::int64_t k = 0; k < n_ticks; ++k) {
     if (faults_ != nullptr) {
       if (const std::int64_t stopped = faults_->at_tick(k)) {  // a stall: the simulated world stopped with us,
@@ -215,11 +213,7 @@ int LcmPlantNode::run(PlantState& state, std::int64_t n_ticks, double timeout_s,
     if (!state.q.allFinite())
       return (msg = "plant state became non-finite at tick " + std::to_string(k)), kExitPlantDiverged;
     if (k % 100 == 0 && !log_.flush()) return (msg = log_.error()), kExitIo;  // a killed run leaves a readable log
-    if (!quiet && k == next_report) {
-      std::fprintf(stderr, "plant: %3lld %% (t = %.1f s)\n", static_cast<long long>(100 * k / n_ticks),
-                   static_cast<double>(k) / rate_hz_);
-      next_report += n_ticks / 10;
-    }
+    progress.ticks_done(k + 1);
   }
   return 0;
 }

@@ -31,6 +31,7 @@
 #include "drivers/lcm/run_identity.hpp"
 #include "event_log.hpp"
 #include "platform/process_fault.hpp"
+#include "platform/progress.hpp"
 #include "plant.hpp"
 #include "sensors.hpp"
 
@@ -64,7 +65,7 @@ class LcmPlantNode {
   // kExitInterrupted (stop set), kExitPlantDiverged, kExitTransport, kExitIo (the log), with
   // msg saying why.
   int run(PlantState& state, std::int64_t n_ticks, double timeout_s, const volatile std::sig_atomic_t& stop,
-          bool quiet, std::string& msg);
+          ProgressReport& progress, std::string& msg);
   // Tells the firmware to stop (RUN_CONTROL STOP at tick).
   void send_stop(std::int64_t tick);
   const LcmPlantStats& stats() const { return stats_; }

@@ -18,7 +18,7 @@ void usage(FILE* out) {
                "usage: flexarm_plant_sil --log FILE [--config FILE] [--clock lockstep|realtime] [--transport lcm|can]\n"
                "                         [--duration T]\n"
                "                         [--lcm-url URL] [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--run-id ID]\n"
-               "                         [--no-disturbances] [--quiet] [--cpu N] [--restarted]\n");
+               "                         [--no-disturbances] [--quiet] [--progress-fd N] [--cpu N] [--restarted]\n");
 }
 
 }  // namespace
@@ -32,6 +32,7 @@ int parse_plant_sil_args(int argc, char** argv, PlantSilArgs& a) {
   cl.text("--log", &a.log, "a file");
   cl.text("--stats", &a.stats, "a file");
   cl.integer("--cpu", &a.cpu, 0, 1023, "a CPU number");
+  cl.integer("--progress-fd", &a.progress_fd, 0, 1 << 20, "a file descriptor");
   cl.text("--git-commit", &a.git_commit, "a value");
   cl.integer("--run-id", &a.run_id, 0LL, 0x7fffffffffffffffLL, "a non-negative integer");
   cl.number("--duration", &a.duration_s, 0.0, 1e6, "a positive number of seconds");

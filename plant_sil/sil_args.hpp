@@ -12,6 +12,7 @@ struct PlantSilArgs {
   bool no_disturbances = false, quiet = false;
   bool restarted = false;  // started again by the supervisor after an injected restart ([[faults.process]])
   int cpu = -1;
+  int progress_fd = -1;  // tools/flexarm's progress pipe (platform/progress.hpp); -1: lines on stderr
   long long run_id = 0;  // the run's identity (drivers/lcm/run_identity.hpp); 0: started by hand
 };
 

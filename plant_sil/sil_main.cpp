@@ -115,8 +115,8 @@ int finish(const Run& r, int code, const std::string& msg, nlohmann::json stats,
     return fail(flexarm::kExitIo, err);
   }
   if (code) return fail(code, why);
-  if (!r.args.quiet)
-    std::fprintf(stderr, "plant: 100 %% (%lld ticks in %.2f s, %.1fx real time%s)\n",
+  if (!r.args.quiet && r.args.progress_fd < 0)
+    std::fprintf(stderr, "plant: done, %lld ticks in %.2f s, %.1fx real time%s\n",
                  static_cast<long long>(r.n_ticks()), wall_s, r.args.duration_s / wall_s, how);
   return 0;
 }
@@ -145,7 +145,8 @@ int run_over_can(const Run& r) {
   if (!nodes.handshake(timeout_s, flexarm::stop_signal_flag(), err))
     return fail(flexarm::stop_signalled() ? flexarm::kExitInterrupted : flexarm::kExitPeerLost, err);
   const auto w0 = std::chrono::steady_clock::now();
-  const int code = nodes.run(r.state, r.n_ticks(), timeout_s, flexarm::stop_signal_flag(), drain_lcm, &r.bus, r.args.quiet, err);
+  flexarm::ProgressReport progress("plant", r.n_ticks(), rate, r.args.progress_fd, r.args.quiet);
+  const int code = nodes.run(r.state, r.n_ticks(), timeout_s, flexarm::stop_signal_flag(), drain_lcm, &r.bus, progress, err);
   const double wall = seconds_since(w0);
   const flexarm::CanPlantStats& st = nodes.stats();
   std::vector<double> rtt = st.rtt_us;
@@ -180,7 +181,8 @@ int run_over_lcm(const Run& r) {
   if (!r.downlink.wait_for_firmware(r.setup.transport.peer_timeout_s, flexarm::stop_signal_flag(), err))
     return fail(flexarm::stop_signalled() ? flexarm::kExitInterrupted : flexarm::kExitPeerLost, err);
   const auto w0 = std::chrono::steady_clock::now();
-  const int code = node.run(r.state, r.n_ticks(), r.setup.transport.peer_timeout_s, flexarm::stop_signal_flag(), r.args.quiet,
+  flexarm::ProgressReport progress("plant", r.n_ticks(), r.setup.cfg.scenario.rate_hz, r.args.progress_fd, r.args.quiet);
+  const int code = node.run(r.state, r.n_ticks(), r.setup.transport.peer_timeout_s, flexarm::stop_signal_flag(), progress,
                             err);
   const double wall = seconds_since(w0);
   node.send_stop(r.n_ticks());

@@ -22,6 +22,7 @@
 #include "drivers/lcm/run_info.hpp"
 #include "platform/exit_codes.hpp"
 #include "platform/json_file.hpp"
+#include "platform/progress.hpp"
 #include "platform/signals.hpp"
 
 namespace {
@@ -42,13 +43,14 @@ void usage(FILE* out) {
   std::fprintf(out,
                "usage: flexarm_sim --out DIR [--config FILE] [--controller ntsmc|smc]\n"
                "                   [--switching fuzzy|sat|sgn] [--avsc on|off] [--duration T]\n"
-               "                   [--git-commit SHA] [--tool-versions TEXT] [--quiet]\n");
+               "                   [--git-commit SHA] [--tool-versions TEXT] [--quiet] [--progress-fd N]\n");
 }
 
 struct Args {
   std::string out_dir, config, controller, switching, avsc, git_commit = "unknown", tool_versions;
   double duration_s = 10.0;
   bool quiet = false;
+  int progress_fd = -1;  // tools/flexarm's progress pipe (platform/progress.hpp); -1: lines on stderr
 };
 
 int parse(int argc, char** argv, Args& a) {
@@ -60,6 +62,7 @@ int parse(int argc, char** argv, Args& a) {
   cl.text("--git-commit", &a.git_commit, "a value");
   cl.text("--tool-versions", &a.tool_versions, "a value");
   cl.toggle("--quiet", &a.quiet);
+  cl.integer("--progress-fd", &a.progress_fd, 0, 1 << 20, "a file descriptor");
   if (const int code = cl.parse_for_main(argc, argv, usage, usage_error); code >= 0) return code;
   if (a.out_dir.empty()) {
     usage(stderr);
@@ -85,13 +88,12 @@ std::string configure(const Args& a, flexarm::PlantConfig& plant, flexarm::Contr
 
 // Runs n ticks into the log, stamped with simulated time; why it stopped early, if it did.
 Stopped simulate(flexarm::ClosedLoop& loop, const flexarm::ControllerParams& ctrl, const flexarm::ScenarioParams& sc,
-                     long long n_ticks, bool quiet, flexarm::EventLogWriter& log) {
+                     long long n_ticks, flexarm::ProgressReport& progress, flexarm::EventLogWriter& log) {
   flexarm::sensor_sample_t m_sample{};  // identity 0: the in-process harness is no run of the SIL
   flexarm::actuator_cmd_t m_cmd{};
   flexarm::ctrl_telemetry_batch_t m_tm{};  // batched as the firmware does by default (full batches)
   m_tm.count = 0;
   flexarm::plant_truth_t m_truth;
-  long long next_report = n_ticks / 10;
   for (long long k = 0; k < n_ticks; ++k) {
     loop.step();
     const std::int64_t utime = std::llround(sc.tick_time(k) * 1e6);
@@ -115,12 +117,8 @@ Stopped simulate(flexarm::ClosedLoop& loop, const flexarm::ControllerParams& ctr
                                              " after tick " + std::to_string(k) + "; the log holds ticks 0.." +
                                              std::to_string(k)};
     }
-    if (!quiet && k == next_report) {
-      std::fprintf(stderr, "\rsim: %3lld %%", 100 * k / n_ticks);
-      next_report += n_ticks / 10;
-    }
+    progress.ticks_done(k + 1);
   }
-  if (!quiet) std::fprintf(stderr, "\rsim: 100 %%\n");
   return {};
 }
 
@@ -145,7 +143,8 @@ int main(int argc, char** argv) {
             0);
   const long long n_ticks = std::llround(a.duration_s * plant_cfg.scenario.rate_hz);
   const auto wall0 = std::chrono::steady_clock::now();
-  Stopped stopped = simulate(loop, ctrl, plant_cfg.scenario, n_ticks, a.quiet, log);
+  flexarm::ProgressReport progress("sim", n_ticks, plant_cfg.scenario.rate_hz, a.progress_fd, a.quiet);
+  Stopped stopped = simulate(loop, ctrl, plant_cfg.scenario, n_ticks, progress, log);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (!log.close() && stopped.code != flexarm::kExitIo) {
     if (stopped.code != flexarm::kExitOk) fail(stopped.code, stopped.why);

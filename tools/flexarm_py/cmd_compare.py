@@ -84,11 +84,11 @@ def _compare(args: argparse.Namespace, build: Path) -> int:
         cfg = _case_config(args.config, unreg, out)
         if args.transport in ("lcm", "can"):
             m = sil_run(build, out, controller=controller, switching=switching, avsc=avsc, clock="lockstep",
-                        duration=args.duration, config=cfg, netns=None, peer_timeout=None, quiet=True,
+                        duration=args.duration, config=cfg, netns=None, peer_timeout=None,
                         transport=args.transport)
             logfile = out / "run.lcmlog"
         else:
-            m = simulate(build, out, controller, switching, avsc, args.duration, cfg, quiet=True)
+            m = simulate(build, out, controller, switching, avsc, args.duration, cfg)
             logfile = out / "sim.lcmlog"
         results.append((label, read_log(logfile, build), m))
     report = write_compare_report(args.out, results, title=f"SMC vs NTSMC, AVSC on vs off ({args.transport}, "

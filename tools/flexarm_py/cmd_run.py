@@ -135,7 +135,8 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     faults, config_timeout = process_faults_of(config)
     write_json_atomic(spec, {"plant": plant, "firmware": firmware, "wall_limit_s": wall_limit,
                              "process_faults": faults, "peer_timeout_s": peer_timeout or config_timeout,
-                             "floods": floods_of_config(config, out)})
+                             "floods": floods_of_config(config, out),
+                             "progress": None if quiet else {"label": "run", "duration_s": duration}})
     result = out / "supervisor.json"
     from .sil import RESULT_RESERVE
     write_atomic(result, "{}".ljust(RESULT_RESERVE - 1) + "\n")  # reserves the blocks of the outcome

@@ -46,7 +46,7 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
     from .errors import FlexarmError
     from .lcmlog import read_log
     from .metrics import compute_metrics
-    from .proc import run as run_cmd
+    from .progress import run_with_progress
     from .provenance import git_commit, law_configuration, role_of, tool_versions
     from .run_dir import write_json_atomic
     from .run_options import law_argv
@@ -57,9 +57,7 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
     argv += law_argv(controller, switching, avsc)
     if config:
         argv += ["--config", str(config)]
-    if quiet:
-        argv.append("--quiet")
-    rc = run_cmd(argv, check=False)
+    rc = run_with_progress(argv, "sim", duration, quiet)
     status.set_exit_codes({"sim": rc})
     if rc != 0:
         code = rc if rc in exit_codes.CODES.values() else exit_codes.TOOL_ERROR

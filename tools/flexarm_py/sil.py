@@ -20,6 +20,9 @@ new process does not inject it again) and, for the plant, its own log (`run.rest
 beside `run.lcmlog`: the first plant's log is kept as it was at the kill); while the process is
 down its absence ends nothing. The result file lists what it saw (`process_faults`).
 
+Progress (the spec's `progress`): the plant writes its progress on a pipe (--progress-fd) that
+the supervisor draws on its stderr (flexarm_py/progress.py), a restarted plant too.
+
 Floods ([[faults.flood]], docs/sil.md "Floods"): one flooder per entry (flexarm_py/flood.py),
 started beside the processes in the same namespace and stopped after them.
 
@@ -30,6 +33,7 @@ user's namespace with `ip netns exec NAME`. Standard library only.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import signal
 import subprocess
@@ -110,11 +114,13 @@ class ProcessFaults:
     them: stalls continued after their duration, kills observed, restarts started again."""
 
     def __init__(self, faults: list[dict[str, Any]], procs: dict[str, subprocess.Popen[bytes]], t0: float,
-                 argv: Optional[dict[str, list[str]]] = None) -> None:
+                 argv: Optional[dict[str, list[str]]] = None,
+                 pass_fds: Optional[dict[str, tuple[int, ...]]] = None) -> None:
         self.pending = {n: sorted((f for f in faults if f.get("target") == n), key=lambda f: float(f["at_s"]))
                         for n in procs}
         self.procs, self.t0 = procs, t0
         self.argv = argv or {}
+        self.pass_fds = pass_fds or {}  # name -> the descriptors its command line names (progress)
         self.stalled: dict[str, tuple[float, dict[str, Any]]] = {}  # name -> (stopped at, fault)
         self.down: dict[str, tuple[float, dict[str, Any]]] = {}  # name -> (killed at, its restart), until started
         self.restarts: dict[str, int] = {}  # name -> restarts started
@@ -143,7 +149,7 @@ class ProcessFaults:
             if now - since >= float(f["duration_s"]):
                 n = self.restarts[name] = self.restarts.get(name, 0) + 1
                 argv = restart_argv(name, self.argv[name], n)
-                self.procs[name] = subprocess.Popen(argv)
+                self.procs[name] = subprocess.Popen(argv, pass_fds=self.pass_fds.get(name, ()))
                 del self.down[name]
                 entry = next(e for e in reversed(self.seen) if e["target"] == name and e["kind"] == "restart")
                 entry.update({"started_wall_s": round(time.monotonic() - self.t0, 3),
@@ -188,14 +194,15 @@ class ProcessFaults:
 
 def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float,
               result: Optional[Path] = None, process_faults: Optional[list[dict[str, Any]]] = None,
-              peer_timeout_s: float = 2.0) -> int:
+              peer_timeout_s: float = 2.0, plant_fds: tuple[int, ...] = ()) -> int:
     for sig in (signal.SIGTERM, signal.SIGINT):  # a CI timeout, `kill` or Ctrl-C still stops the children
         signal.signal(sig, _on_signal)
-    plant = subprocess.Popen(plant_cmd)
+    plant = subprocess.Popen(plant_cmd, pass_fds=plant_fds)
     firmware = subprocess.Popen(firmware_cmd)
     procs = {"plant": plant, "firmware": firmware}
     t0 = time.monotonic()
-    faults = ProcessFaults(process_faults or [], procs, t0, {"plant": plant_cmd, "firmware": firmware_cmd})
+    faults = ProcessFaults(process_faults or [], procs, t0, {"plant": plant_cmd, "firmware": firmware_cmd},
+                           {"plant": plant_fds})
     killed: Optional[str] = None  # the child an injected kill ended
     kill_deadline = 0.0
     rc = 0
@@ -315,8 +322,15 @@ def main(argv: Optional[list[str]] = None) -> int:
         setup_loopback_multicast()
     flooders = start_flooders(spec.get("floods", []))
     try:
-        return supervise(spec["plant"], spec["firmware"], float(spec["wall_limit_s"]), args.result,
-                         spec.get("process_faults"), float(spec.get("peer_timeout_s", 2.0)))
+        with contextlib.ExitStack() as stack:
+            plant: list[str] = spec["plant"]
+            fds: tuple[int, ...] = ()
+            if spec.get("progress"):
+                from .progress import progress_pipe
+                fd = stack.enter_context(progress_pipe(spec["progress"]["label"], spec["progress"]["duration_s"]))
+                plant, fds = [*plant, "--progress-fd", str(fd)], (fd,)
+            return supervise(plant, spec["firmware"], float(spec["wall_limit_s"]), args.result,
+                             spec.get("process_faults"), float(spec.get("peer_timeout_s", 2.0)), fds)
     finally:
         stop_flooders(flooders)
 
