@@ -234,18 +234,21 @@ def _run_forwarding_signals(cmd: list[str], env: dict[str, str]) -> int:
 
 
 def print_summary(m: dict[str, Any], out: Path) -> None:
+    from .metrics import window_label
+    from .summary import latency_text
+
     tr, vb, gr, ef = m["tracking"], m["vibration"], m["grasp"], m["effort"]
     tm, tp = m.get("timing", {}), m["transport"]
     settle = tr["t_settle_1mm_s"]
     settles = (f"settles to 1 mm at {settle:.3f} s" if isinstance(settle, float) and math.isfinite(settle)
                else "never settles to 1 mm within the run")
     print(f"payload: {settles}, RMS {tr['pos_rms_mm']:.4f} mm, "
-          f"max {tr['pos_max_mm']:.4f} mm, attitude RMS {tr['att_rms_mrad']:.4f} mrad (over [2 s, T])")
+          f"max {tr['pos_max_mm']:.4f} mm, attitude RMS {tr['att_rms_mrad']:.4f} mrad (over {window_label(m)})")
     print(f"vibration: eta1 RMS {vb['eta1_rms_mm']:.4f} mm, max {vb['eta1_max_mm']:.4f} mm; "
           f"grasp {gr['fg_mean_N']:.3f} +- {gr['fg_std_N']:.3f} N; torque TV {ef['tau_tv_Nm_per_s']:.1f} N m/s")
     if tm:
         print(f"timing: exec p50 {tm['exec_us_p50']:.1f} us, p99 {tm['exec_us_p99']:.1f} us, max {tm['exec_us_max']:.1f} us; "
-              f"slips {tm['cycle_slips']}, deadline misses {tm['deadline_misses']}")
+              f"{latency_text(tm)}; slips {tm['cycle_slips']}, deadline misses {tm['deadline_misses']}")
     print(f"transport: sent {tp['sent']}, received {tp['received']}, rejected {tp['rejected']}, lost {tp['lost']}; "
           f"{m['ticks']} ticks at {m['realtime_factor']:.1f}x real time; log_digest {m['log_digest'][:16]}")
     if tp.get("kind") == "can":

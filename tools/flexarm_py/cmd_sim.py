@@ -72,20 +72,22 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
 
 
 def summary_line(label: str, m: dict[str, Any]) -> str:
+    from .summary import settle_text
     tr, vb, gr, ef = m["tracking"], m["vibration"], m["grasp"], m["effort"]
-    return (f"{label:<28} {tr['t_settle_1mm_s']:8.3f} {tr['pos_rms_mm']:8.4f} {tr['pos_max_mm']:8.4f} "
+    return (f"{label:<28} {settle_text(tr['t_settle_1mm_s'], 11)} {tr['pos_rms_mm']:8.4f} {tr['pos_max_mm']:8.4f} "
             f"{tr['att_rms_mrad']:8.4f} {vb['eta1_rms_mm']:9.4f} {vb['eta1_max_mm']:9.4f} "
             f"{gr['fg_mean_N']:7.3f} {gr['fg_std_N']:7.4f} {ef['tau_tv_Nm_per_s']:9.1f} {m['realtime_factor']:6.0f}")
 
 
-HEADER = (f"{'case':<28} {'settle_s':>8} {'pos_rms':>8} {'pos_max':>8} {'att_rms':>8} {'eta1_rms':>9} "
+HEADER = (f"{'case':<28} {'settle_s':>11} {'pos_rms':>8} {'pos_max':>8} {'att_rms':>8} {'eta1_rms':>9} "
           f"{'eta1_max':>9} {'fg_mean':>7} {'fg_std':>7} {'tau_TV/s':>9} {'RTF':>6}\n"
-          f"{'':<28} {'':>8} {'[mm]':>8} {'[mm]':>8} {'[mrad]':>8} {'[mm]':>9} {'[mm]':>9} {'[N]':>7} {'[N]':>7} "
+          f"{'':<28} {'':>11} {'[mm]':>8} {'[mm]':>8} {'[mrad]':>8} {'[mm]':>9} {'[mm]':>9} {'[N]':>7} {'[N]':>7} "
           f"{'[Nm/s]':>9} {'':>6}")
 
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
+    from .metrics import window_label
     from .run_options import check_config, check_duration, check_out
 
     check_duration(args.duration)
@@ -96,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
         m = simulate(build, args.out, args.controller, args.switching, args.avsc, args.duration, args.config)
         print(HEADER)
         print(summary_line("this run", m))
-        print(f"metrics: {args.out / 'metrics.json'}  log_digest {m['log_digest'][:16]}")
+        print(f"metrics: {args.out / 'metrics.json'}  log_digest {m['log_digest'][:16]}; windowed figures over "
+              f"{window_label(m)}")
         return 0
     results: dict[str, Any] = {}
     for slug, label, controller, switching, avsc, unregularized in CASES:
@@ -111,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     ref = results["ntsmc-fuzzy-avsc-on"]
     off = results["ntsmc-fuzzy-avsc-off"]
     smc = results["smc-sat-avsc-on"]
-    print(f"\nAVSC: first-mode RMS over [2, T] s {off['vibration']['eta1_rms_mm'] / ref['vibration']['eta1_rms_mm']:.1f}x "
+    print(f"\nAVSC: first-mode RMS over {window_label(ref)} {off['vibration']['eta1_rms_mm'] / ref['vibration']['eta1_rms_mm']:.1f}x "
           f"smaller with AVSC on (NTSMC); torque TV NTSMC / SMC-sat = "
           f"{ref['effort']['tau_tv_Nm_per_s'] / smc['effort']['tau_tv_Nm_per_s']:.2f}")
     from .run_dir import write_json_atomic

@@ -1,8 +1,9 @@
 """Figures of merit of a closed-loop run, from its log (shared by `sim` and `run`).
 
-Windowed figures are over t in [2 s, T] (after the initial transient); `t_settle_1mm_s` is
-the time after which the payload position error, the Euclidean norm of its x-y components
-(true pose minus desired pose), stays below 1 mm.
+Windowed figures are over t in [2 s, T] (after the initial transient), or [T/2, T] in a run
+shorter than 4 s (`window_s` in metrics.json says which); `t_settle_1mm_s` is the time after
+which the payload position error, the Euclidean norm of its x-y components (true pose minus
+desired pose), stays below 1 mm (None, null in JSON: not settled within the run).
 """
 
 from __future__ import annotations
@@ -16,12 +17,36 @@ from .lcmlog import CAN, COMMAND, MODE, SAMPLE, TELEMETRY, TIMING, TRUTH, RunLog
 from .paths import REPO
 from .provenance import config_toml_of
 
-WINDOW_START_S = 2.0
+WINDOW_START_S = 2.0  # after the initial transient (the paper scenario settles in well under 1 s)
+
+
+def run_length(t: np.ndarray) -> float:
+    """T of a run from its tick times t_k = k / rate, k = 0 .. n-1 (at least 2): n / rate."""
+    dt = float(t[-1] - t[0]) / (t.size - 1)
+    return round(float(t[-1]) + dt, 9)
+
+
+def window_start(duration_s: float) -> float:
+    """Where the windowed figures start: 2 s, or half the run when it is shorter than 4 s, so
+    that a short smoke run still has a window; from 4 s on always 2 s, so that the reference
+    numbers do not move."""
+    return min(WINDOW_START_S, 0.5 * duration_s)
+
+
+def window_label(metrics: dict[str, Any]) -> str:
+    """The metrics' window as the summaries and reports say it: "[2 s, T]", "[0.5 s, T]"."""
+    start = metrics.get("window_s", [WINDOW_START_S])[0]
+    return f"[{start:.4g} s, T]"
 
 
 def rms(x: np.ndarray) -> float:
     """Root mean square (nan for no samples)."""
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else float("nan")
+
+
+def largest(x: np.ndarray) -> float:
+    """max of x (nan when empty: a window the run does not reach, e.g. "after 1 s" of a 1 s run)."""
+    return float(x.max()) if x.size else float("nan")
 
 
 def position_error_mm(err: np.ndarray) -> np.ndarray:
@@ -37,7 +62,7 @@ def total_variation_rate(t: np.ndarray, y: np.ndarray) -> float:
 
 
 def settle_time(t: np.ndarray, err: np.ndarray, bound: float) -> float:
-    """First time after which err < bound for good (t[0] if always, nan if never)."""
+    """First time after which err < bound for good (t[0] if always, nan if not within the run)."""
     above = np.nonzero(err >= bound)[0]
     if above.size == 0:
         return float(t[0])
@@ -77,13 +102,15 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
     err = truth["payload_pose"] - desired_pose(log, t)
     pos_mm = position_error_mm(err)
     att_mrad = 1e3 * np.abs(err[:, 2])
-    w = t >= WINDOW_START_S
+    duration = run_length(t)
+    start = window_start(duration)
+    w = t >= start
     if not w.any():
-        raise FlexarmError(f"run shorter than the {WINDOW_START_S} s transient window")
+        raise FlexarmError(f"run of {duration:g} s has no tick in its window [{start:g} s, T]")
     eta_mm = 1e3 * truth["q"][:, 6:8]
     fc = truth["contact_force_N"]
     mom = truth["momentum"]
-    wc = cmd["t_s"] >= WINDOW_START_S
+    wc = cmd["t_s"] >= start
     tau = cmd["tau_Nm"]
     fm = cmd["fm_N"]
     return {
@@ -93,7 +120,7 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
             "att_rms_mrad": rms(att_mrad[w]),
             "att_max_mrad": float(att_mrad[w].max()),
             "t_settle_1mm_s": settle_time(t, pos_mm, 1.0),
-            "pos_max_after_0p6s_mm": float(pos_mm[t >= 0.6].max()),
+            "pos_max_after_0p6s_mm": largest(pos_mm[t >= 0.6]),
         },
         "vibration": {
             "eta1_rms_mm": rms(eta_mm[w, 0]),
@@ -103,8 +130,8 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
         "grasp": {
             "fg_mean_N": float(fc[w].mean()),
             "fg_std_N": float(fc[w].std()),
-            "fg_min_after_1s_N": float(fc[t >= 1.0].min()),
-            "fg_max_after_1s_N": float(fc[t >= 1.0].max()),
+            "fg_min_after_1s_N": -largest(-fc[t >= 1.0]),
+            "fg_max_after_1s_N": largest(fc[t >= 1.0]),
         },
         "effort": {
             "tau_rms_Nm": [rms(tau[wc, i]) for i in range(3)],
@@ -117,6 +144,7 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
             "angular": float(np.abs(mom[:, 2] - mom[0, 2]).max()),
         },
         "ticks": int(n),
+        "window_s": [start, duration],
         "log_digest": log.digest,
         "log_events": log_events(log),
     }
@@ -136,21 +164,23 @@ def log_events(log: RunLog) -> dict[str, int]:
 
 
 def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dict[str, Any]) -> dict[str, Any]:
-    """`timing` and `transport` of a SIL run (FLEXARM_TIMING channel and the processes' counters)."""
+    """`timing` and `transport` of a SIL run (FLEXARM_TIMING channel and the processes' counters).
+    The wake-up latency is None in lockstep: no timer wakes the firmware there (its cycle is the
+    sample's arrival), so the zeros it records are no measurement."""
     timing = log.channels.get(TIMING)
     out: dict[str, Any] = {}
     if timing is not None and timing["exec_us"].size:
         ex = timing["exec_us"]
-        lat = timing["wake_latency_us"]
+        lat = None if plant_stats.get("clock") == "lockstep" else timing["wake_latency_us"]
         out["timing"] = {
             "exec_us_p50": float(np.percentile(ex, 50)),
             "exec_us_p99": float(np.percentile(ex, 99)),
             "exec_us_p999": float(np.percentile(ex, 99.9)),
             "exec_us_max": float(ex.max()),
-            "wake_latency_us_p50": float(np.percentile(lat, 50)),
-            "wake_latency_us_p99": float(np.percentile(lat, 99)),
-            "wake_latency_us_p999": float(np.percentile(lat, 99.9)),
-            "wake_latency_us_max": float(lat.max()),
+            "wake_latency_us_p50": None if lat is None else float(np.percentile(lat, 50)),
+            "wake_latency_us_p99": None if lat is None else float(np.percentile(lat, 99)),
+            "wake_latency_us_p999": None if lat is None else float(np.percentile(lat, 99.9)),
+            "wake_latency_us_max": None if lat is None else float(lat.max()),
             "cycle_slips": int(firmware_stats.get("cycle_slips", timing["cycle_slips"][-1])),
             "deadline_misses": int(firmware_stats.get("deadline_misses", timing["deadline_misses"][-1])),
         }

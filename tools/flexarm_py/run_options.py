@@ -17,7 +17,10 @@ from .errors import FlexarmError
 CONTROLLERS = ("ntsmc", "smc")
 SWITCHINGS = ("fuzzy", "sat", "sgn")
 AVSC = ("on", "off")
-MIN_DURATION_S = 2.0   # metrics are over [2 s, T]
+# The windowed metrics are over [min(2 s, T/2), T] (metrics.window_start): from 0.2 s on the
+# window [T/2, T] holds 100 controller ticks (10 telemetry batches) at the paper's 1 kHz, enough
+# for its RMS and extremes; a shorter run is no smoke test of anything.
+MIN_DURATION_S = 0.2
 MAX_DURATION_S = 1e5
 
 
@@ -41,9 +44,9 @@ def add_out(p: argparse.ArgumentParser, help_text: str, required: bool = True) -
 
 
 def check_duration(duration: float) -> None:
-    if not MIN_DURATION_S < duration <= MAX_DURATION_S:
-        raise FlexarmError(f"--duration must be in ({MIN_DURATION_S}, {MAX_DURATION_S:g}] s "
-                           "(windowed metrics are over [2 s, T])")
+    if not MIN_DURATION_S <= duration <= MAX_DURATION_S:
+        raise FlexarmError(f"--duration must be in [{MIN_DURATION_S:g}, {MAX_DURATION_S:g}] s "
+                           "(windowed metrics are over [min(2 s, T/2), T])")
 
 
 def check_config(config: Optional[Path]) -> None:

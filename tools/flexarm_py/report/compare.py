@@ -10,12 +10,12 @@ from typing import Any
 
 from ..errors import FlexarmError
 from ..lcmlog import RunLog
-from ..metrics import WINDOW_START_S
+from ..metrics import window_label
 from . import compare_plots as cp
 from .cases import make_case
 from .claims import claims_markdown
 from .conclusions import conclusions
-from .markdown import clear_stale, embed, fmt, get, make_dirs, table, write_md
+from .markdown import clear_stale, embed, fmt, fmt_metric, get, make_dirs, table, write_md
 from .plotting import style
 from .series import TRACK_BOUND_MM
 
@@ -51,11 +51,11 @@ def write_compare_report(out_dir: Path, cases: list[tuple[str, RunLog, dict[str,
     clear_stale(plots_dir, COMPARE_PLOTS, (p.name for p in plots))
 
     lines = [f"# {title}", "",
-             f"{len(cs)} runs. Windowed figures are over [{fmt(WINDOW_START_S)} s, T]; t_settle is the time "
+             f"{len(cs)} runs. Windowed figures are over {window_label(cs[0].metrics)}; t_settle is the time "
              f"after which the payload x-y error stays below {fmt(TRACK_BOUND_MM)} mm.", "",
              "## Metrics", ""]
     lines += table(["case"] + [h for h, _ in _CMP_COLUMNS],
-                   [[c.label] + [get(c.metrics, p) for _, p in _CMP_COLUMNS] for c in cs])
+                   [[c.label] + [fmt_metric(p, get(c.metrics, p)) for _, p in _CMP_COLUMNS] for c in cs])
     lines += ["", "## Configurations", ""]
     lines += table(["case"] + list(_CFG_KEYS),
                    [[c.label] + [(c.metrics.get("configuration") or {}).get(k) for k in _CFG_KEYS] for c in cs])

@@ -25,8 +25,8 @@ def _envelope(y: np.ndarray, size: int) -> np.ndarray:
 
 def _mode_period_s(cases: list[Case]) -> float:
     """First-mode period from zero crossings of the most oscillating case (clamped)."""
-    best = max(cases, key=lambda c: float(np.std(c.run.q[window(c.run.t), 6])))
-    w = window(best.run.t)
+    best = max(cases, key=lambda c: float(np.std(c.run.q[window(c.run.t, c.run.window_start), 6])))
+    w = window(best.run.t, best.run.window_start)
     t, e = best.run.t[w], best.run.q[w, 6]
     e = e - e.mean()
     zc = np.nonzero(np.diff(np.signbit(e)))[0]
@@ -94,7 +94,7 @@ def fig_cmp_tau2(cases: list[Case], path: Path) -> Plot:
 
 
 def fig_cmp_tv(cases: list[Case], path: Path) -> Plot:
-    title = "Joint-torque total variation over [2 s, T] per case (chattering measure)"
+    title = f"Joint-torque total variation over [{fmt(cases[0].run.window_start)} s, T] per case (chattering measure)"
     vals = [get(c.metrics, "effort.tau_tv_Nm_per_s") for c in cases]
     fig, (ax,) = new_figure(1, height_per_row=0.45 * len(cases) + 0.8, sharex=False)
     y = np.arange(len(cases))

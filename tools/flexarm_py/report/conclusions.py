@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import math
 
+from ..metrics import window_label
 from .cases import Case
+from ..summary import NOT_SETTLED
 from .markdown import fmt, get, ratio, times
 from .series import GRASP_BAND_N, GRASP_TARGET_N, TRACK_BOUND_MM
 
@@ -35,7 +37,7 @@ def _avsc(cases: list[Case]) -> list[str]:
             continue
         verb = "reduces" if rms >= 1 else "INCREASES"
         factor = rms if rms >= 1 else 1 / rms
-        out.append(f"{on.family_name}: AVSC on {verb} eta1 RMS over [2 s, T] by {times(factor)} "
+        out.append(f"{on.family_name}: AVSC on {verb} eta1 RMS over {window_label(on.metrics)} by {times(factor)} "
                    f"({fmt(get(off.metrics, 'vibration.eta1_rms_mm'))} mm off -> "
                    f"{fmt(get(on.metrics, 'vibration.eta1_rms_mm'))} mm on) and eta1 max by {times(mx)}; "
                    f"torque TV off / on = {times(tv)}; payload position RMS "
@@ -68,6 +70,11 @@ def _laws(cases: list[Case]) -> list[str]:
     return out
 
 
+def _settle(c: Case) -> str:
+    t = get(c.metrics, "tracking.t_settle_1mm_s")
+    return NOT_SETTLED if t is None or math.isnan(t) else f"{fmt(t)} s"
+
+
 def _as_written(cases: list[Case]) -> list[str]:
     """Regularized vs as-written NTSMC, same switching and AVSC."""
     out: list[str] = []
@@ -77,8 +84,7 @@ def _as_written(cases: list[Case]) -> list[str]:
                         and c.switching == a.switching and c.avsc == a.avsc), None)
             if ref is not None:
                 out.append(
-                    f"{a.label}: settles in {fmt(get(a.metrics, 'tracking.t_settle_1mm_s'))} s vs "
-                    f"{fmt(get(ref.metrics, 'tracking.t_settle_1mm_s'))} s regularized, torque TV "
+                    f"{a.label}: 1 mm settle time {_settle(a)} vs {_settle(ref)} regularized, torque TV "
                     f"{fmt(get(a.metrics, 'effort.tau_tv_Nm_per_s'))} vs "
                     f"{fmt(get(ref.metrics, 'effort.tau_tv_Nm_per_s'))} N m/s, tau max "
                     f"{fmt(a.metrics.get('effort', {}).get('tau_max_Nm'))} vs "

@@ -15,6 +15,7 @@ from typing import Any, Iterable, Optional, Sequence
 import numpy as np
 
 from ..errors import FlexarmError
+from ..summary import NOT_SETTLED
 
 
 @dataclass
@@ -43,6 +44,14 @@ def fmt(v: Any) -> str:
     if v is None:
         return "n/a"
     return str(v)
+
+
+def fmt_metric(key: str, v: Any) -> str:
+    """fmt, but a settle time that is missing or NaN (the payload did not settle within the run)
+    reads "not settled", and a number that does not apply (None) "n/a"."""
+    if key.split(".")[-1].startswith("t_settle") and (v is None or (isinstance(v, float) and math.isnan(v))):
+        return NOT_SETTLED
+    return fmt(v)
 
 
 def _cell(v: Any) -> str:

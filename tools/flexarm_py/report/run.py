@@ -10,10 +10,10 @@ from typing import Any, Callable
 import numpy as np
 
 from ..lcmlog import CAN, COMMAND, RunLog
-from ..metrics import WINDOW_START_S
+from ..metrics import run_length, window_label
 from . import faults as rf
 from . import run_plots as rp
-from .markdown import Plot, clear_stale, embed, fmt, make_dirs, table, unit, write_md
+from .markdown import Plot, clear_stale, embed, fmt, fmt_metric, make_dirs, table, unit, write_md
 from .plotting import style
 from .series import extract
 
@@ -56,7 +56,7 @@ def _metrics_rows(metrics: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             if isinstance(v, dict):  # e.g. transport.e2e: one row per entry
                 rows += [(g, f"{k}.{kk}", fmt(vv), unit(kk)) for kk, vv in v.items()]
             else:
-                rows.append((g, k, fmt(v), unit(k)))
+                rows.append((g, k, fmt_metric(k, v), unit(k)))
     for k, v in metrics.items():
         if isinstance(v, dict):
             continue
@@ -84,7 +84,8 @@ def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title:
     ]
     timing = r.timing
     if timing is not None:
-        makers.append(("timing", lambda p: rp.fig_timing(timing, p)))
+        lockstep = config.get("clock") == "lockstep"
+        makers.append(("timing", lambda p: rp.fig_timing(timing, p, lockstep)))
     frames = log.channels.get(CAN)
     if frames is not None and frames["tick"].size:
         rate = float(round(1.0 / float(np.median(np.diff(r.tc))))) if r.tc.size > 1 else 1000.0  # the control rate
@@ -95,8 +96,8 @@ def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title:
         plots = [make(plots_dir / f"{name}.png") for name, make in makers]
 
     lines = [f"# {title}", "",
-             f"Run of {fmt(r.t_end - float(r.t[0]))} s ({r.t.size} truth samples), controller: {label}. "
-             f"Windowed figures are over [{fmt(WINDOW_START_S)} s, T].", "",
+             f"Run of {fmt(run_length(r.t))} s ({r.t.size} truth samples), controller: {label}. "
+             f"Windowed figures are over {window_label(metrics)}.", "",
              "## Configuration", ""]
     lines += table(("key", "value"), config.items()) if config else ["(no configuration in the metrics)"]
     lines += ["", "## Metrics", ""]

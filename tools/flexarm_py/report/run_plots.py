@@ -46,9 +46,12 @@ def fig_tracking(r: Run, fig_no: str, label: str, path: Path, metrics: dict[str,
     fig.legend(handles=[ax[0].lines[0], ax[0].lines[1]], loc="outside lower center", ncol=2)
     ax[2].set_xlabel("t [s]")
     ts = get(metrics, "tracking.t_settle_1mm_s")
-    ts_txt = fmt(ts) if ts is not None else fmt(settle_time(r.t, r.pos_err_mm, TRACK_BOUND_MM))
+    if ts is None:
+        ts = settle_time(r.t, r.pos_err_mm, TRACK_BOUND_MM)
+    stays = (f"stays below {fmt(TRACK_BOUND_MM)} mm from t = {fmt(ts)} s on" if math.isfinite(ts)
+             else f"is not below {fmt(TRACK_BOUND_MM)} mm for good within the run (not settled)")
     note = (f"Look at how fast the actual pose (coloured) lands on the desired one (dashed): the x-y "
-            f"error stays below {fmt(TRACK_BOUND_MM)} mm from t = {ts_txt} s on.")
+            f"error {stays}.")
     return finish(fig, title, path, note)
 
 
@@ -73,9 +76,11 @@ def fig_error(r: Run, fig_no: str, label: str, path: Path) -> Plot:
     ax[3].set_ylabel("x-y error norm [mm]")
     ax[3].legend(loc="lower left", ncol=3)
     ax[3].set_xlabel("t [s]")
-    w = window(r.t)
-    note = (f"Look at the log panel: the x-y error norm crosses the {fmt(TRACK_BOUND_MM)} mm line "
-            f"for good at t = {fmt(ts)} s; over [2 s, T] it peaks at {fmt(float(r.pos_err_mm[w].max()))} mm.")
+    w = window(r.t, r.window_start)
+    crosses = (f"crosses the {fmt(TRACK_BOUND_MM)} mm line for good at t = {fmt(ts)} s" if math.isfinite(ts)
+               else f"does not settle below the {fmt(TRACK_BOUND_MM)} mm line within the run (not settled)")
+    note = (f"Look at the log panel: the x-y error norm {crosses}; over [{fmt(r.window_start)} s, T] it peaks at "
+            f"{fmt(float(r.pos_err_mm[w].max()))} mm.")
     return finish(fig, title, path, note)
 
 
@@ -91,13 +96,13 @@ def fig_modal_force(r: Run, label: str, path: Path) -> Plot:
     if not np.any(r.fm):
         note = "F_m is identically zero (AVSC off): the flexible mode is left to itself."
     else:
-        w = window(r.tc)
+        w = window(r.tc, r.window_start)
         peak = np.abs(r.fm).max(axis=0)
         level = [rms(r.fm[w, k]) for k in range(2)]
         n = min(r.fm.shape[0], r.fm_unsat.shape[0])
         sat = int(np.count_nonzero(np.any(np.abs(r.fm[:n] - r.fm_unsat[:n]) > 1e-9, axis=1)))
         note = (f"Look at the start-up transient (peaks {fmt(peak[0])} N, {fmt(peak[1])} N) and the small "
-                f"steady level after it (RMS over [2 s, T] {fmt(level[0])} N, {fmt(level[1])} N); "
+                f"steady level after it (RMS over [{fmt(r.window_start)} s, T] {fmt(level[0])} N, {fmt(level[1])} N); "
                 f"saturated in {sat} ticks.")
     return finish(fig, title, path, note)
 
@@ -110,10 +115,10 @@ def fig_modal_coords(r: Run, label: str, path: Path) -> Plot:
     ax[0].set_ylabel(r"$\eta_1$ [mm]")
     ax[1].set_ylabel(r"$\eta_2$ [mm]")
     ax[1].set_xlabel("t [s]")
-    w = window(r.t)
+    w = window(r.t, r.window_start)
     e1 = 1e3 * np.abs(r.q[w, 6]).max()
     e2 = 1e3 * np.abs(r.q[w, 7]).max()
-    note = (f"Look at the amplitude left after the transient: max |eta1| over [2 s, T] is {fmt(e1)} mm, "
+    note = (f"Look at the amplitude left after the transient: max |eta1| over [{fmt(r.window_start)} s, T] is {fmt(e1)} mm, "
             f"max |eta2| {fmt(e2)} mm (the second mode is much stiffer).")
     return finish(fig, title, path, note)
 
@@ -166,8 +171,10 @@ def fig_torques(r: Run, label: str, path: Path) -> Plot:
     return finish(fig, title, path, note)
 
 
-def fig_timing(timing: dict[str, np.ndarray], path: Path) -> Plot:
-    title = "Controller timing (FLEXARM_TIMING): execution time and wake-up latency"
+def fig_timing(timing: dict[str, np.ndarray], path: Path, lockstep: bool) -> Plot:
+    """Execution time (histogram, time series) and, in real time, the wake-up latency; in lockstep
+    no timer wakes the firmware (the sample does), so there is no latency panel."""
+    title = ("Controller timing (FLEXARM_TIMING): execution time" + ("" if lockstep else " and wake-up latency"))
     ex = np.asarray(timing["exec_us"], dtype=float)
     lat = np.asarray(timing["wake_latency_us"], dtype=float)
     per = np.asarray(timing.get("period_us", np.empty(0)), dtype=float)
@@ -177,7 +184,7 @@ def fig_timing(timing: dict[str, np.ndarray], path: Path) -> Plot:
     else:
         tx = np.arange(ex.size, dtype=float)
         xl = "cycle"
-    fig, ax = new_figure(3, sharex=False, height_per_row=1.9)
+    fig, ax = new_figure(2 if lockstep else 3, sharex=False, height_per_row=1.9)
     fin = ex[np.isfinite(ex)]
     ax[0].hist(fin, bins=100, color="C0", log=True)
     for p, ls in ((50, "--"), (99, "-."), (99.9, ":")):
@@ -188,13 +195,16 @@ def fig_timing(timing: dict[str, np.ndarray], path: Path) -> Plot:
     ax[0].legend(loc="upper right")
     plot(ax[1], tx, ex, color="C0", lw=0.7)
     ax[1].set_ylabel("exec [µs]")
+    tail = f"Look at the histogram's tail (max {fmt(float(fin.max()))} µs, p99 {fmt(float(np.percentile(fin, 99)))} µs)"
+    if lockstep:
+        ax[1].set_xlabel(xl)
+        return finish(fig, title, path, f"{tail}. Wake-up latency: n/a in lockstep (the sample starts each cycle, "
+                                        "no timer).")
     plot(ax[2], tx, lat, color="C1", lw=0.7)
     ax[2].set_ylabel("wake latency [µs]")
     ax[2].set_xlabel(xl)
     ax[2].sharex(ax[1])
-    note = (f"Look at the histogram's tail (max {fmt(float(fin.max()))} µs, p99 "
-            f"{fmt(float(np.percentile(fin, 99)))} µs) and at latency spikes in the time series "
-            f"(max {fmt(float(np.nanmax(lat)))} µs).")
+    note = f"{tail} and at latency spikes in the time series (max {fmt(float(np.nanmax(lat)))} µs)."
     return finish(fig, title, path, note)
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import FlexarmError
 from ..lcmlog import COMMAND, TELEMETRY, TIMING, TRUTH, RunLog
-from ..metrics import WINDOW_START_S, desired_pose, position_error_mm
+from ..metrics import desired_pose, position_error_mm, run_length, window_start
 
 GRASP_TARGET_N = 10.0       # F_d of the grasp loop
 GRASP_BAND_N = 0.2          # the paper scenario's grasp-force bound
@@ -81,8 +81,9 @@ class Run:
         return position_error_mm(self.err)
 
     @property
-    def t_end(self) -> float:
-        return float(self.t[-1])
+    def window_start(self) -> float:
+        """Where the metrics' window [start, T] starts (metrics.window_start)."""
+        return window_start(run_length(self.t))
 
 
 def _timing(log: RunLog, what: str) -> Optional[dict[str, np.ndarray]]:
@@ -114,9 +115,9 @@ def extract(log: RunLog, what: str) -> Run:
                timing=_timing(log, what))
 
 
-def window(t: np.ndarray) -> np.ndarray:
-    """Mask of metrics' window [2 s, T] (the whole run if that is empty)."""
-    w = t >= WINDOW_START_S
+def window(t: np.ndarray, start: float) -> np.ndarray:
+    """Mask of the metrics' window [start, T] (the whole run if that is empty)."""
+    w = t >= start
     return w if w.any() else np.ones_like(t, dtype=bool)
 
 
