@@ -74,6 +74,8 @@ def check_out(out: Path) -> str:
                            "write a .blf or .asc file", 2)
     if out.is_dir():
         raise FlexarmError(f"{out}: is a directory", 2)
+    from .out_path import check_writable_file
+    check_writable_file(out)
     return suffix[1:]
 
 

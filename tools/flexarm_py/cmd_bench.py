@@ -148,6 +148,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.repetitions < 1:
         raise FlexarmError("--repetitions must be >= 1")
+    if args.out:
+        from .out_path import check_writable_file
+        check_writable_file(args.out)  # now, not after minutes of benchmarks
     build = ensure_built("release")
     data = google_benchmark(build, args.repetitions)
     result = timing_result(data)
@@ -161,8 +164,9 @@ def run(args: argparse.Namespace) -> int:
     result["benchmark_context"] = data.get("context", {})
     print_table(result)
     if args.out:
+        from .run_dir import write_json_atomic
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(result, indent=2) + "\n")
+        write_json_atomic(args.out, result)
     if args.readme:
         update_readme(result)
     return 0

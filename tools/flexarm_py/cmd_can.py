@@ -274,6 +274,8 @@ def _run_log(args: argparse.Namespace) -> int:
         raise FlexarmError(f"{args.out}: the log must be a .asc or .blf file", 2)
     if args.out.is_dir():
         raise FlexarmError(f"{args.out}: is a directory", 2)
+    from .out_path import check_writable_file
+    check_writable_file(args.out)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     writer: Any = can.ASCWriter(str(args.out)) if suffix == ".asc" else can.BLFWriter(str(args.out))
     count = 0

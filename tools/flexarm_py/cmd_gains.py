@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 
@@ -26,14 +25,18 @@ def run(args: argparse.Namespace) -> int:
     if args.config is not None and not args.config.is_file():
         from .errors import FlexarmError
         raise FlexarmError(f"{args.config}: no such configuration file")
-    for path in (args.out, args.header):
+    from .out_path import check_writable_file
+    for option, path in (("--out", args.out), ("--header", args.header)):
         if path is not None and path.is_dir():
             from .errors import FlexarmError
             raise FlexarmError(f"{path}: is a directory (expected a file name)")
+        if path is not None:
+            check_writable_file(path, option)
     result = design_gain(read_design(args.config))
     source = str(args.config) if args.config else "built-in paper defaults"
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(to_json(result, source), indent=2) + "\n")
+    from .run_dir import write_json_atomic
+    write_json_atomic(args.out, to_json(result, source))
     if args.header:
         args.header.parent.mkdir(parents=True, exist_ok=True)
         text = to_header(result, source)

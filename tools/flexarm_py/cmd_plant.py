@@ -114,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
         _check_input(args.config, "configuration")
     if args.out.exists() and args.out.is_dir():
         raise FlexarmError(f"{args.out}: is a directory (--out needs a file)")
+    from .out_path import check_writable_file
+    check_writable_file(args.out)
 
     bdir = ensure_built("release")
     driver = bdir / _DRIVER

@@ -87,6 +87,9 @@ def run(args: argparse.Namespace) -> int:
     log = _log_of(args.log)
     if args.json is not None and args.json.is_dir():
         raise FlexarmError(f"--json {args.json}: is a directory (needs a file)", 2)
+    if args.json is not None:
+        from .out_path import check_writable_file
+        check_writable_file(args.json, "--json")
 
     try:
         bdir = ensure_built("release")

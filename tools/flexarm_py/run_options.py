@@ -55,9 +55,12 @@ def check_config(config: Optional[Path]) -> None:
 
 
 def check_out(out: Path) -> None:
-    """--out must be new or an empty directory: a run directory is never reused (run_dir.py)."""
+    """--out must be new or an empty directory (a run directory is never reused, run_dir.py) that
+    can be created and written (out_path.py)."""
+    from .out_path import check_writable_dir
     from .run_dir import check_fresh
     check_fresh(out)
+    check_writable_dir(out)
 
 
 def law_argv(controller: Optional[str], switching: Optional[str], avsc: Optional[str]) -> list[str]:
