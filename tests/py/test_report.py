@@ -139,7 +139,9 @@ def test_compare_report(on: Run, off: Run, tmp_path: Path) -> None:
     # The conclusion is measured, not hard-coded.
     ratio = off.metrics["vibration"]["eta1_rms_mm"] / on.metrics["vibration"]["eta1_rms_mm"]
     assert ratio > 1
-    assert f"AVSC on reduces eta1 RMS over [2 s, T] by {_g(ratio)}x" in md
+    window = f"[{_g(on.metrics['window_s'][0])} s, T]"  # [1.5 s, T]: these runs are 3 s long
+    assert f"Windowed figures are over {window}" in md
+    assert f"AVSC on reduces eta1 RMS over {window} by {_g(ratio)}x" in md
     # The paper's claims follow, each with a computed verdict (their logic: test_claims.py).
     claims = md.split("## The paper's claims", 1)[1].split("## Plots", 1)[0]
     assert "| 1 | the tracking error of the NTSMC converges" in claims

@@ -740,7 +740,7 @@ def test_missing_netns_fails_clearly(tmp_path: Path) -> None:
 
 
 def test_too_short_duration_fails_clearly(tmp_path: Path) -> None:
-    r = front_door("run", "--duration", "1", "--out", str(tmp_path / "o"), "--no-report", timeout=120)
+    r = front_door("run", "--duration", "0.1", "--out", str(tmp_path / "o"), "--no-report", timeout=120)
     assert r.rc != 0 and "Traceback" not in r.stderr, r.stderr
     assert "--duration" in r.stderr, r.stderr
     assert not (tmp_path / "o").exists()

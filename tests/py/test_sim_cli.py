@@ -270,7 +270,7 @@ BAD = {
         config="[controller.lqr]\nW_diag = [60.0, 6.0, 6.0, 6.0]\n",
         message=r"(?i)rebuild", message2=r"FLEXARM_GAINS_CONFIG"),
     "negative duration": Bad(args=("--duration", "-1"), message=r"--duration must be in"),
-    "duration inside the transient window": Bad(args=("--duration", "1.5"), message=r"windowed metrics are over"),
+    "duration shorter than a smoke run": Bad(args=("--duration", "0.1"), message=r"windowed metrics are over"),
     "unknown controller": Bad(args=("--controller", "foo"), message=r"--controller: invalid choice: 'foo'"),
 }
 
