@@ -345,12 +345,16 @@ def _run_export(args: argparse.Namespace) -> int:
 def _json_line(msg: Any, d: Any) -> str:
     import json
 
+    from .run_dir import json_safe
+
     def plain(v: Any) -> Any:
         return v if isinstance(v, (int, float)) else str(v)  # named choices as their names
 
-    return json.dumps({"t": msg.timestamp, "id": msg.arbitration_id, "fd": bool(msg.is_fd), "len": len(msg.data),
-                       "name": d.name, "e2e": d.e2e, "error": d.error, "data": bytes(msg.data).hex(),
-                       "signals": {k: plain(v) for k, v in d.signals.items()}})
+    # Strict JSON, one object a line: a signal that decodes to NaN (garbage on the bus) is null.
+    line = {"t": msg.timestamp, "id": msg.arbitration_id, "fd": bool(msg.is_fd), "len": len(msg.data),
+            "name": d.name, "e2e": d.e2e, "error": d.error, "data": bytes(msg.data).hex(),
+            "signals": {k: plain(v) for k, v in d.signals.items()}}
+    return json.dumps(json_safe(line), allow_nan=False)
 
 
 def _write_if_changed(path: Path, text: str) -> None:

@@ -136,7 +136,7 @@ class RunStatus:
         self._write()
 
     def _write(self) -> None:
-        text = json.dumps(self.doc, indent=2) + "\n"
+        text = json.dumps(json_safe(self.doc), indent=2, allow_nan=False) + "\n"
         try:
             # Padded to STATUS_RESERVE bytes: the file holds its blocks for the final status.
             write_atomic(self.path, text.ljust(STATUS_RESERVE - 1) + "\n")
