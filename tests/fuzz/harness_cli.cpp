@@ -54,6 +54,7 @@ int run_plant_parser(int argc, char** argv) {
     FUZZ_CHECK(std::isfinite(a.duration_s) && a.duration_s > 0.0 && a.duration_s <= 1e6);
     FUZZ_CHECK(positive_or_unset(a.peer_timeout_s));
     FUZZ_CHECK(a.cpu >= -1 && a.cpu <= 1023);
+    FUZZ_CHECK(a.progress_fd >= -1 && a.progress_fd <= (1 << 20));  // -1: no pipe, lines on stderr
   }
   return code;
 }
