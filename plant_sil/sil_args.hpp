@@ -13,6 +13,7 @@ struct PlantSilArgs {
   bool check_config = false;  // validate the configuration and the initial state, exit 0 (or 2), start nothing
   bool restarted = false;  // started again by the supervisor after an injected restart ([[faults.process]])
   int cpu = -1;
+  int progress_fd = -1;  // tools/flexarm's progress pipe (platform/progress.hpp); -1: lines on stderr
   long long run_id = 0;  // the run's identity (drivers/lcm/run_identity.hpp); 0: started by hand
 };
 

@@ -108,11 +108,11 @@ def _compare(args: argparse.Namespace, build: Path, cases: list[Case]) -> int:
         out = args.out / slug
         if args.transport in ("lcm", "can"):
             m = sil_run(build, out, controller=controller, switching=switching, avsc=avsc, clock="lockstep",
-                        duration=args.duration, config=rc.base, netns=None, peer_timeout=None, quiet=True,
+                        duration=args.duration, config=rc.base, netns=None, peer_timeout=None,
                         transport=args.transport, run_config=rc)
             logfile = out / "run.lcmlog"
         else:
-            m = simulate(build, out, controller, switching, avsc, args.duration, rc.base, quiet=True, run_config=rc)
+            m = simulate(build, out, controller, switching, avsc, args.duration, rc.base, run_config=rc)
             logfile = out / "sim.lcmlog"
         results.append((label, read_log(logfile, build), m))
     what = "configurations" if args.configs else "SMC vs NTSMC, AVSC on vs off"

@@ -62,7 +62,7 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
     from .errors import FlexarmError
     from .lcmlog import read_log
     from .metrics import compute_metrics
-    from .proc import run as run_cmd
+    from .progress import run_with_progress
     from .provenance import git_commit, law_configuration, role_of, tool_versions
     from .run_dir import write_json_atomic
     from .run_options import law_argv
@@ -71,9 +71,7 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
     argv: list[str] = [str(sim_program(build)), "--out", str(out), "--duration", repr(duration),
                        "--git-commit", commit, "--tool-versions", tool_versions()]
     argv += law_argv(controller, switching, avsc) + cfg.config_argv() + cfg.gain_argv()
-    if quiet:
-        argv.append("--quiet")
-    rc = run_cmd(argv, check=False)
+    rc = run_with_progress(argv, "sim", duration, quiet)
     status.set_exit_codes({"sim": rc})
     if rc != 0:
         code = rc if rc in exit_codes.CODES.values() else exit_codes.TOOL_ERROR
@@ -91,20 +89,22 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
 
 
 def summary_line(label: str, m: dict[str, Any]) -> str:
+    from .summary import settle_text
     tr, vb, gr, ef = m["tracking"], m["vibration"], m["grasp"], m["effort"]
-    return (f"{label:<28} {tr['t_settle_1mm_s']:8.3f} {tr['pos_rms_mm']:8.4f} {tr['pos_max_mm']:8.4f} "
+    return (f"{label:<28} {settle_text(tr['t_settle_1mm_s'], 11)} {tr['pos_rms_mm']:8.4f} {tr['pos_max_mm']:8.4f} "
             f"{tr['att_rms_mrad']:8.4f} {vb['eta1_rms_mm']:9.4f} {vb['eta1_max_mm']:9.4f} "
             f"{gr['fg_mean_N']:7.3f} {gr['fg_std_N']:7.4f} {ef['tau_tv_Nm_per_s']:9.1f} {m['realtime_factor']:6.0f}")
 
 
-HEADER = (f"{'case':<28} {'settle_s':>8} {'pos_rms':>8} {'pos_max':>8} {'att_rms':>8} {'eta1_rms':>9} "
+HEADER = (f"{'case':<28} {'settle_s':>11} {'pos_rms':>8} {'pos_max':>8} {'att_rms':>8} {'eta1_rms':>9} "
           f"{'eta1_max':>9} {'fg_mean':>7} {'fg_std':>7} {'tau_TV/s':>9} {'RTF':>6}\n"
-          f"{'':<28} {'':>8} {'[mm]':>8} {'[mm]':>8} {'[mrad]':>8} {'[mm]':>9} {'[mm]':>9} {'[N]':>7} {'[N]':>7} "
+          f"{'':<28} {'':>11} {'[mm]':>8} {'[mm]':>8} {'[mrad]':>8} {'[mm]':>9} {'[mm]':>9} {'[N]':>7} {'[N]':>7} "
           f"{'[Nm/s]':>9} {'':>6}")
 
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
+    from .metrics import window_label
     from .requirements import exit_code, print_verdict
     from .run_options import check_config, check_duration, check_out, resolve_config
 
@@ -118,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
                      run_config=rc)
         print(HEADER)
         print(summary_line("this run", m))
-        print(f"metrics: {args.out / 'metrics.json'}  log_digest {m['log_digest'][:16]}")
+        print(f"metrics: {args.out / 'metrics.json'}  log_digest {m['log_digest'][:16]}; windowed figures over "
+              f"{window_label(m)}")
         print_verdict(m)
         return exit_code(m)
     results: dict[str, Any] = {}
@@ -134,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     ref = results["ntsmc-fuzzy-avsc-on"]
     off = results["ntsmc-fuzzy-avsc-off"]
     smc = results["smc-sat-avsc-on"]
-    print(f"\nAVSC: first-mode RMS over [2, T] s {off['vibration']['eta1_rms_mm'] / ref['vibration']['eta1_rms_mm']:.1f}x "
+    print(f"\nAVSC: first-mode RMS over {window_label(ref)} {off['vibration']['eta1_rms_mm'] / ref['vibration']['eta1_rms_mm']:.1f}x "
           f"smaller with AVSC on (NTSMC); torque TV NTSMC / SMC-sat = "
           f"{ref['effort']['tau_tv_Nm_per_s'] / smc['effort']['tau_tv_Nm_per_s']:.2f}")
     from .run_dir import write_json_atomic

@@ -20,7 +20,10 @@ if TYPE_CHECKING:
 CONTROLLERS = ("ntsmc", "smc")
 SWITCHINGS = ("fuzzy", "sat", "sgn")
 AVSC = ("on", "off")
-MIN_DURATION_S = 2.0   # metrics are over [2 s, T]
+# The windowed metrics are over [min(2 s, T/2), T] (metrics.window_start): from 0.2 s on the
+# window [T/2, T] holds 100 controller ticks (10 telemetry batches) at the paper's 1 kHz, enough
+# for its RMS and extremes; a shorter run is no smoke test of anything.
+MIN_DURATION_S = 0.2
 MAX_DURATION_S = 1e5
 
 
@@ -68,9 +71,9 @@ def add_out(p: argparse.ArgumentParser, help_text: str, required: bool = True) -
 
 
 def check_duration(duration: float) -> None:
-    if not MIN_DURATION_S < duration <= MAX_DURATION_S:
-        raise FlexarmError(f"--duration must be in ({MIN_DURATION_S}, {MAX_DURATION_S:g}] s "
-                           "(windowed metrics are over [2 s, T])")
+    if not MIN_DURATION_S <= duration <= MAX_DURATION_S:
+        raise FlexarmError(f"--duration must be in [{MIN_DURATION_S:g}, {MAX_DURATION_S:g}] s "
+                           "(windowed metrics are over [min(2 s, T/2), T])")
 
 
 def check_config(config: Optional[Path]) -> None:
@@ -79,9 +82,12 @@ def check_config(config: Optional[Path]) -> None:
 
 
 def check_out(out: Path) -> None:
-    """--out must be new or an empty directory: a run directory is never reused (run_dir.py)."""
+    """--out must be new or an empty directory (a run directory is never reused, run_dir.py) that
+    can be created and written (out_path.py)."""
+    from .out_path import check_writable_dir
     from .run_dir import check_fresh
     check_fresh(out)
+    check_writable_dir(out)
 
 
 def law_argv(controller: Optional[str], switching: Optional[str], avsc: Optional[str]) -> list[str]:
