@@ -313,7 +313,9 @@ def test_run_faults_file_is_added_to_the_configuration(tmp_path: Path) -> None:
     r = subprocess.run([sys.executable, str(FRONT_DOOR), "run", "--out", str(out), "--no-report", "--duration", "3",
                         "--config", str(base), "--faults", str(faults)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "[[faults.sensor]]" in (out / "config.toml").read_text()
+    import tomllib
+    merged = tomllib.loads((out / "config.toml").read_text())
+    assert merged["faults"]["sensor"][0]["kind"] == "freeze" and merged["safety"]["hold_ticks"] == 5
     m = json.loads((out / "metrics.json").read_text())
     assert m["faults"]["injected"]["freeze"] == 500
     fw = [e for e in mode_events(out / "run.lcmlog") if e["source"] == 0]

@@ -269,16 +269,29 @@ def test_atomic_write_leaves_no_partial_file(tmp_path: Path) -> None:
 
 @needs_netns
 def test_a_failed_run_leaves_its_status(tmp_path: Path) -> None:
+    faults = tmp_path / "kill.toml"
+    faults.write_text('[[faults.process]]\ntarget = "firmware"\nkind = "kill"\nat_s = 1.0\n'
+                      '[safety]\nhold_ticks = 10\n')
+    out = tmp_path / "out"
+    r = front_door("run", "--faults", str(faults), "--peer-timeout", "0.5", "--duration", "3", "--no-report",
+                   "--out", str(out), timeout=120)
+    assert r.returncode == exit_codes.PEER_LOST, r.stderr
+    status = json.loads((out / "status.json").read_text())
+    assert status["status"] == "failed" and status["exit_code"] == exit_codes.PEER_LOST, status
+    assert "firmware" in status["reason"], status
+    assert set(status["exit_codes"]) == {"plant", "firmware"}, status
+    assert not (out / "metrics.json").exists()
+
+
+@needs_netns
+def test_a_refused_configuration_leaves_no_run_directory(tmp_path: Path) -> None:
     cfg = tmp_path / "bad.toml"
     cfg.write_text("[scenario]\nbogus_key = 1\n")
     out = tmp_path / "out"
     r = front_door("run", "--config", str(cfg), "--duration", "3", "--no-report", "--out", str(out), timeout=120)
     assert r.returncode == exit_codes.BAD_CONFIGURATION, r.stderr
-    status = json.loads((out / "status.json").read_text())
-    assert status["status"] == "failed" and status["exit_code"] == exit_codes.BAD_CONFIGURATION, status
-    assert "bad configuration" in status["reason"], status
-    assert set(status["exit_codes"]) == {"plant", "firmware"}, status
-    assert not (out / "metrics.json").exists()
+    assert "scenario.bogus_key: unknown key" in r.stderr and "before anything starts" in r.stderr, r.stderr
+    assert not out.exists()
 
 
 # --- metrics.json against the log ----------------------------------------------------------------

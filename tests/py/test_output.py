@@ -313,11 +313,12 @@ def test_every_json_of_an_lcm_run_is_strict(run_1s: tuple[Path, Any]) -> None:
 
 @needs_netns
 def test_every_json_of_a_failing_run_is_strict(tmp_path: Path) -> None:
-    cfg = tmp_path / "bad.toml"
-    cfg.write_text("[safety]\nhold_ticks = -1\n")
+    faults = tmp_path / "kill.toml"
+    faults.write_text('[[faults.process]]\ntarget = "firmware"\nkind = "kill"\nat_s = 0.5\n')
     out = tmp_path / "failed"
-    r = front_door("run", "--duration", "1", "--out", str(out), "--config", str(cfg), env=without_verbose())
-    assert r.returncode == exit_codes.BAD_CONFIGURATION, r.stderr[-3000:]
+    r = front_door("run", "--duration", "1", "--out", str(out), "--faults", str(faults), "--peer-timeout", "0.3",
+                   env=without_verbose())
+    assert r.returncode == exit_codes.PEER_LOST, r.stderr[-3000:]
     files = all_json(out)
     assert files["status.json"]["status"] == "failed", files["status.json"]
     assert {"status.json", "supervisor.json", "sil_spec.json"} <= set(files), sorted(files)

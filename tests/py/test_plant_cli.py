@@ -351,7 +351,7 @@ BAD_INPUTS = {
                           message=r"plant\.substeps: expected an integer"),
     "bad array length": Bad(config="[plant]\neta0_m = [0.01]\n",
                             message=r"plant\.eta0_m: expected an array of 2 numbers"),
-    "TOML syntax error": Bad(config="[plant\nsubsteps = 2\n", message=r"TOML: line 1"),
+    "TOML syntax error": Bad(config="[plant\nsubsteps = 2\n", message=r"config\.toml:1:7: invalid TOML"),
 }
 
 

@@ -56,7 +56,7 @@ def test_a_failing_run_says_fail_names_each_and_exits_8(tmp_path: Path) -> None:
     req = metrics(out)["requirements"]
     assert req["passed"] is False and {"settle_1mm", "pos_after_1s"} <= set(req["failed"])
     assert "requirements: FAIL (" in r.stdout and "FAIL  settle_1mm" in r.stdout
-    assert json.loads((out / "status.json").read_text())["status"] == "completed"  # it ran; it failed its bounds
+    assert json.loads((out / "status.json").read_text())["status"] == "complete"  # it ran; it failed its bounds
 
 
 def test_a_sil_run_checks_every_requirement_and_reports_them(tmp_path: Path) -> None:

@@ -451,6 +451,8 @@ bus = can.Bus(interface="udp_multicast", channel="239.74.163.2")
 raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
 raw.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
 print("ready", flush=True)
+if bus.recv(timeout=60.0) is None:  # the run's first frame: it is up (however long its start took)
+    sys.exit("no frame from the run")
 time.sleep(float(sys.argv[1]))
 n = int(sys.argv[2])
 for i in range(n):

@@ -713,7 +713,7 @@ def test_a_bad_sample_in_lockstep_is_not_fatal(tmp_path: Path) -> None:
 BAD_CONFIGS = {
     "unknown key": ("[scenario]\nbogus_key = 1\n", "bogus_key"),
     "unknown section": ("[bogus]\nx = 1\n", "bogus"),
-    "mismatched gain": ("[controller.lqr]\nW_diag = [60.0, 6.0, 6.0, 6.0]\n", "gain"),
+    "a gain design of the wrong shape": ("[controller.lqr]\nW_diag = [60.0, 6.0, 6.0]\n", "W_diag"),
 }
 
 

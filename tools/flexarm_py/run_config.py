@@ -147,7 +147,19 @@ def compiled_design_hash(build: Path) -> str:
 def resolve(build: Path, config: Optional[Path], sets: Sequence[str] = (), fragments: Sequence[Fragment] = (),
             extra: Optional[dict[str, Any]] = None) -> RunConfig:
     """The document of --config + fragments + --set (+ extra, a command's own overrides) and the
-    gain it needs. Nothing is written."""
+    gain it needs. Nothing is written. Every refusal is a bad configuration (exit 2)."""
+    compiled = compiled_design_hash(build)
+    try:
+        return _resolve(compiled, config, sets, fragments, extra)
+    except FlexarmError as e:
+        from .exit_codes import BAD_CONFIGURATION, TOOL_ERROR
+        if e.exit_code != TOOL_ERROR:
+            raise
+        raise FlexarmError(str(e), BAD_CONFIGURATION) from e
+
+
+def _resolve(compiled: str, config: Optional[Path], sets: Sequence[str], fragments: Sequence[Fragment],
+             extra: Optional[dict[str, Any]]) -> RunConfig:
     from .gains import design_gain, design_of, to_json
 
     doc: dict[str, Any] = read_toml(config, "--config")[1] if config is not None else {}
@@ -177,7 +189,7 @@ def resolve(build: Path, config: Optional[Path], sets: Sequence[str] = (), fragm
         raise FlexarmError(f"{config or 'the configuration'}: {e}") from e
     result = design_gain(design)
     rc.design_hash = f"{result.hash:016x}"
-    if rc.design_hash != compiled_design_hash(build):
+    if rc.design_hash != compiled:
         rc.gain_table = to_json(result, str(config) if config else "built-in paper defaults")
     return rc
 
