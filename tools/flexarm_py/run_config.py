@@ -160,8 +160,6 @@ def resolve(build: Path, config: Optional[Path], sets: Sequence[str] = (), fragm
 
 def _resolve(compiled: str, config: Optional[Path], sets: Sequence[str], fragments: Sequence[Fragment],
              extra: Optional[dict[str, Any]]) -> RunConfig:
-    from .gains import design_gain, design_of, to_json
-
     doc: dict[str, Any] = read_toml(config, "--config")[1] if config is not None else {}
     for frag in fragments:
         fdoc = read_toml(frag.path, frag.flag)[1]
@@ -175,11 +173,28 @@ def _resolve(compiled: str, config: Optional[Path], sets: Sequence[str], fragmen
         key, value = parse_set(item)
         _set_key(doc, key, value, item)
         overrides.append(f"{key}={value!r}" if isinstance(value, str) else item.strip())
+    sources = [f"{f.flag} {f.path}" for f in fragments] + (["--set"] if sets else [])
+    return _finish(compiled, config, doc, extra, overrides, sources, bool(fragments or sets))
+
+
+def resolve_doc(build: Path, base: Optional[Path], doc: dict[str, Any], extra: dict[str, Any]) -> RunConfig:
+    """A run of a campaign: its base document (already read from `base`) with the drawn keys."""
+    import copy
+
+    try:
+        return _finish(compiled_design_hash(build), base, copy.deepcopy(doc), extra, [], ["dispersions"], True)
+    except FlexarmError as e:
+        from .exit_codes import BAD_CONFIGURATION
+        raise FlexarmError(str(e), BAD_CONFIGURATION) from e
+
+
+def _finish(compiled: str, config: Optional[Path], doc: dict[str, Any], extra: Optional[dict[str, Any]],
+            overrides: list[str], sources: list[str], merged: bool) -> RunConfig:
+    from .gains import design_gain, design_of, to_json
+
     for key, value in (extra or {}).items():
         _set_key(doc, key, value, f"{key}={value}")
-    sources = [f"{f.flag} {f.path}" for f in fragments] + (["--set"] if sets else [])
-    rc = RunConfig(base=config, doc=doc, merged=bool(fragments or sets or extra), overrides=overrides,
-                   sources=sources)
+    rc = RunConfig(base=config, doc=doc, merged=merged or bool(extra), overrides=overrides, sources=sources)
     if rc.requirements() is not None:
         from .requirements import parse_requirements
         parse_requirements(rc.requirements())  # refused now, naming the requirement
@@ -194,6 +209,12 @@ def _resolve(compiled: str, config: Optional[Path], sets: Sequence[str], fragmen
     return rc
 
 
+def text_of(rc: RunConfig) -> str:
+    """The document as the processes read it (TOML)."""
+    import tomli_w
+
+    return tomli_w.dumps(rc.doc)
+
 
 def _write(rc: RunConfig, into: Path) -> tuple[Optional[Path], Optional[Path]]:
     import tomli_w
@@ -203,7 +224,7 @@ def _write(rc: RunConfig, into: Path) -> tuple[Optional[Path], Optional[Path]]:
         config = into / "config.toml"
         head = f"# --config {rc.base}\n" if rc.base else "# the paper scenario's defaults\n"
         head += "".join(f"# --set {o}\n" for o in rc.overrides)
-        config.write_text(head + tomli_w.dumps(rc.doc))
+        config.write_text(head + text_of(rc))
     gain = None
     if rc.gain_table is not None:
         gain = into / "avsc_gain.json"

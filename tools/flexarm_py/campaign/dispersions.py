@@ -1,0 +1,295 @@
+"""A campaign's dispersion file and the configuration of each of its runs.
+
+    [campaign]                       # optional
+    duration_s = 10.0                # simulated seconds per run (--duration overrides)
+
+    [set]                            # fixed for every run: "dotted.key" = value
+    "plant.sensors.joint_angle_noise" = 1.0e-5
+
+    [dispersions."plant.arm.payload_mass_kg"]
+    dist = "uniform"                 # uniform (low, high), normal (mean, sigma, optional low/high
+    low = 0.9                        # truncation), choice (values, optional weights)
+    high = 1.1
+    relative = true                  # the draw multiplies the key's nominal value
+
+    [dispersions."plant.eta0_m"]     # a vector key: per component (scalars broadcast), or
+    dist = "normal"                  # one component as "plant.base_pose0[2]"
+    mean = 0.0
+    sigma = [0.002, 0.0005]
+
+    [requirements]                   # as in a configuration (flexarm_py/requirements.py)
+
+Keys are those of the configuration (config/paper.toml states every one). Run i's values come
+from numpy's SeedSequence(seed, spawn_key=(i,)) alone, drawn in file order, so they do not depend
+on the worker count, the completion order or the scheduler; the run's sensor noise seed
+(plant.sensors.seed) is drawn from it too unless the file sets it. Everything is checked before
+any run: names, types, parameters, and the extremes of every distribution by the programs'
+own configuration readers (flexarm_py/run_config.check).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+from ..errors import FlexarmError
+
+DISTS = {"uniform": ("low", "high"), "normal": ("mean", "sigma"), "choice": ("values",)}
+OPTIONAL = {"uniform": ("relative",), "normal": ("low", "high", "relative"), "choice": ("weights",)}
+NORMAL_UNTRUNCATED_SIGMAS = 6.0  # an untruncated normal is checked at mean +- 6 sigma
+SEED_KEY = "plant.sensors.seed"
+_INDEXED = re.compile(r"^(?P<key>[A-Za-z0-9_.\-]+)\[(?P<i>\d+)\]$")
+
+
+@dataclass
+class Dispersion:
+    key: str                 # as written: "plant.eta0_m" or "plant.base_pose0[2]"
+    path: str                # the configuration key
+    index: Optional[int]     # one component of a vector key
+    size: int                # 1 for a scalar or one component, else the vector's length
+    dist: str
+    params: dict[str, Any]
+    relative: bool
+    nominal: Any             # the key's value in the base configuration
+
+    def columns(self) -> list[str]:
+        """The result table's columns of this dispersion's values."""
+        if self.index is not None or not isinstance(self.nominal, list):
+            return [self.key]
+        return [f"{self.key}[{i}]" for i in range(self.size)]
+
+    def extremes(self) -> list[Any]:
+        """The values at the ends of the distribution's support (what the programs must accept)."""
+        p = self.params
+        if self.dist == "choice":
+            return list(p["values"])
+        if self.dist == "uniform":
+            lo, hi = p["low"], p["high"]
+        elif "low" in p:
+            lo, hi = p["low"], p["high"]
+        else:
+            lo = [m - NORMAL_UNTRUNCATED_SIGMAS * s for m, s in zip(p["mean"], p["sigma"])]
+            hi = [m + NORMAL_UNTRUNCATED_SIGMAS * s for m, s in zip(p["mean"], p["sigma"])]
+        return [self._value(lo), self._value(hi)]
+
+    def draw(self, rng: Any) -> Any:
+        import numpy as np
+
+        p = self.params
+        if self.dist == "choice":
+            w = p.get("weights")
+            prob = None if w is None else np.asarray(w, float) / float(sum(w))
+            return p["values"][int(rng.choice(len(p["values"]), p=prob))]
+        if self.dist == "uniform":
+            x = rng.uniform(np.asarray(p["low"]), np.asarray(p["high"]))
+        else:
+            mean, sigma = np.asarray(p["mean"]), np.asarray(p["sigma"])
+            if "low" in p:
+                from scipy.stats import truncnorm
+                a, b = (np.asarray(p["low"]) - mean) / sigma, (np.asarray(p["high"]) - mean) / sigma
+                x = truncnorm.rvs(a, b, loc=mean, scale=sigma, size=self.size, random_state=rng)
+            else:
+                x = rng.normal(mean, sigma)
+        return self._value([float(v) for v in np.atleast_1d(x)])
+
+    def _value(self, draws: list[float]) -> Any:
+        """The configuration value of draws (one per component): relative ones times the nominal."""
+        if self.relative:
+            nominal = self.nominal if isinstance(self.nominal, list) else [self.nominal]
+            draws = [d * float(n) for d, n in zip(draws, nominal)]
+        if self.index is not None or not isinstance(self.nominal, list):
+            return draws[0]
+        return draws
+
+    def apply(self, doc_sets: dict[str, Any], value: Any) -> None:
+        """Into the run's key -> value overrides (a component into a copy of the vector)."""
+        if self.index is None:
+            doc_sets[self.path] = value
+            return
+        vec = list(doc_sets.get(self.path, self.nominal))
+        vec[self.index] = value
+        doc_sets[self.path] = vec
+
+
+@dataclass
+class Dispersions:
+    path: Path
+    duration_s: Optional[float]
+    fixed: dict[str, Any]
+    items: list[Dispersion]
+    requirements: Optional[dict[str, Any]]
+    text: str = ""
+    seeds_noise: bool = True   # plant.sensors.seed drawn per run
+    columns: list[str] = field(default_factory=list)
+
+    def draw(self, seed: int, index: int) -> tuple[int, dict[str, Any], dict[str, Any]]:
+        """Run index's (run seed, configuration overrides by key, values by result column)."""
+        import numpy as np
+
+        ss = np.random.SeedSequence(seed, spawn_key=(index,))
+        run_seed = int(ss.generate_state(1, np.uint32)[0])
+        rng = np.random.default_rng(ss)
+        sets = dict(self.fixed)
+        values: dict[str, Any] = {}
+        for d in self.items:
+            v = d.draw(rng)
+            d.apply(sets, v)
+            for col, x in zip(d.columns(), v if isinstance(v, list) else [v]):
+                values[col] = x
+        if self.seeds_noise:
+            sets[SEED_KEY] = run_seed
+        return run_seed, sets, values
+
+
+def _near(word: str, words: Any) -> str:
+    m = difflib.get_close_matches(word, list(words), n=1)
+    return f"; did you mean '{m[0]}'?" if m else ""
+
+
+def _flatten(doc: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _vector(v: Any, n: int, where: str) -> list[float]:
+    """A parameter as n numbers (a scalar broadcasts)."""
+    if _is_number(v):
+        return [float(v)] * n
+    if isinstance(v, list) and len(v) == n and all(_is_number(x) for x in v):
+        return [float(x) for x in v]
+    raise FlexarmError(f"{where}: expected a finite number or an array of {n} numbers, got {v!r}")
+
+
+def _parse_item(key: str, spec: Any, known: dict[str, Any], fixed: dict[str, Any]) -> Dispersion:
+    where = f"dispersions.\"{key}\""
+    m = _INDEXED.match(key)
+    path, index = (m.group("key"), int(m.group("i"))) if m else (key, None)
+    if path not in known:
+        tables = {k.rsplit(".", 1)[0] for k in known}
+        what = "a table, not a value" if path in tables else "not a key of the configuration"
+        raise FlexarmError(f"{where}: {path} is {what}{_near(path, known)}")
+    if path in fixed:
+        raise FlexarmError(f"{where}: {path} is also in [set]: fixed or dispersed, not both")
+    nominal = known[path]
+    if index is not None and (not isinstance(nominal, list) or index >= len(nominal)):
+        n = len(nominal) if isinstance(nominal, list) else 0
+        raise FlexarmError(f"{where}: {path} " + (f"has {n} components (0..{n - 1})" if n else "is not a vector"))
+    if not isinstance(spec, dict):
+        raise FlexarmError(f"{where}: expected a table with dist = \"uniform\" | \"normal\" | \"choice\"")
+    dist = spec.get("dist")
+    if dist not in DISTS:
+        raise FlexarmError(f"{where}.dist: {dist!r} is not one of {', '.join(DISTS)}{_near(str(dist), DISTS)}")
+    allowed = {"dist", *DISTS[dist], *OPTIONAL[dist]}
+    for k in spec:
+        if k not in allowed:
+            raise FlexarmError(f"{where}.{k}: not a parameter of {dist} ({', '.join(sorted(allowed - {'dist'}))})"
+                               f"{_near(k, allowed)}")
+    for k in DISTS[dist]:
+        if k not in spec:
+            raise FlexarmError(f"{where}: {dist} needs {k}")
+    component = nominal[index] if index is not None else nominal
+    relative = bool(spec.get("relative", False))
+    if "relative" in spec and not isinstance(spec["relative"], bool):
+        raise FlexarmError(f"{where}.relative: expected true or false")
+    if dist == "choice":
+        return _parse_choice(key, path, index, spec, nominal, where)
+    numbers = component if isinstance(component, list) else [component]
+    if not all(isinstance(x, float) for x in numbers):
+        kind = "an integer" if all(isinstance(x, int) and not isinstance(x, bool) for x in numbers) else \
+            type(numbers[0]).__name__
+        raise FlexarmError(f"{where}: {path} is {kind}, not a real number: only dist = \"choice\" disperses it")
+    n = len(numbers) if isinstance(component, list) else 1
+    params: dict[str, Any] = {k: _vector(spec[k], n, f"{where}.{k}") for k in (*DISTS[dist], "low", "high")
+                              if k in spec}
+    if dist == "normal":
+        if ("low" in params) != ("high" in params):
+            raise FlexarmError(f"{where}: a truncated normal needs both low and high")
+        if any(s <= 0 for s in params["sigma"]):
+            raise FlexarmError(f"{where}.sigma: must be > 0")
+    if "low" in params and any(lo >= hi for lo, hi in zip(params["low"], params["high"])):
+        raise FlexarmError(f"{where}: low must be < high")
+    if dist == "normal" and "low" in params and any(
+            not lo <= mu <= hi for lo, mu, hi in zip(params["low"], params["mean"], params["high"])):
+        raise FlexarmError(f"{where}: the mean must lie within [low, high]")
+    return Dispersion(key, path, index, n, dist, params, relative, nominal)
+
+
+def _parse_choice(key: str, path: str, index: Optional[int], spec: dict[str, Any], nominal: Any,
+                  where: str) -> Dispersion:
+    values = spec["values"]
+    if not isinstance(values, list) or not values:
+        raise FlexarmError(f"{where}.values: expected a non-empty array")
+    ref = nominal[index] if index is not None else nominal
+    for v in values:
+        same = type(v) is type(ref) or (isinstance(ref, float) and _is_number(v))
+        if not same or (isinstance(ref, list) and len(v) != len(ref)):
+            raise FlexarmError(f"{where}.values: {v!r} is not of {path}'s type ({type(ref).__name__}"
+                               + (f" of {len(ref)}" if isinstance(ref, list) else "") + ")")
+    w = spec.get("weights")
+    if w is not None and (not isinstance(w, list) or len(w) != len(values) or not all(_is_number(x) and x >= 0 for x in w)
+                          or sum(w) <= 0):
+        raise FlexarmError(f"{where}.weights: expected {len(values)} non-negative numbers, not all 0")
+    if spec.get("relative"):
+        raise FlexarmError(f"{where}.relative: a choice names values, not factors")
+    values = [float(v) if isinstance(ref, float) else v for v in values]
+    return Dispersion(key, path, index, 1, "choice", {"values": values, **({"weights": w} if w else {})},
+                      False, nominal)
+
+
+def parse_dispersions(path: Path, base_doc: dict[str, Any]) -> Dispersions:
+    """The file checked against the configuration's keys (config/paper.toml's, with the base's
+    values as nominal). Every refusal names the entry and the key."""
+    import tomllib
+
+    from ..run_config import read_toml
+    from ..paths import REPO
+
+    text, doc = read_toml(path, "--dispersions")
+    unknown = sorted(set(doc) - {"campaign", "set", "dispersions", "requirements"})
+    if unknown:
+        raise FlexarmError(f"--dispersions {path}: unknown table [{unknown[0]}] (expected [campaign], [set], "
+                           f"[dispersions.\"key\"], [requirements]){_near(unknown[0], ['campaign', 'set', 'dispersions', 'requirements'])}")
+    camp = doc.get("campaign", {})
+    if not isinstance(camp, dict) or set(camp) - {"duration_s"}:
+        raise FlexarmError(f"--dispersions {path}: [campaign] takes duration_s only")
+    duration = camp.get("duration_s")
+    if duration is not None and (not _is_number(duration) or not 0 < duration <= 1e5):
+        raise FlexarmError(f"--dispersions {path}: campaign.duration_s must be a number in (0, 1e5]")
+    known = _flatten(tomllib.loads((REPO / "config" / "paper.toml").read_text()))
+    known.update({k: v for k, v in _flatten(base_doc).items() if k in known})
+    fixed = doc.get("set", {})
+    if not isinstance(fixed, dict):
+        raise FlexarmError(f"--dispersions {path}: [set] is a table of \"dotted.key\" = value")
+    fixed = _flatten(fixed)
+    for k in fixed:
+        if k not in known:
+            raise FlexarmError(f"--dispersions {path}: set.\"{k}\": not a key of the configuration{_near(k, known)}")
+    disp = doc.get("dispersions", {})
+    if not isinstance(disp, dict) or not disp:
+        raise FlexarmError(f"--dispersions {path}: no [dispersions.\"key\"] entries: nothing to disperse")
+    items = [_parse_item(k, v, known, fixed) for k, v in disp.items()]
+    paths = [d.path for d in items]
+    for p in set(paths):
+        if paths.count(p) > 1 and any(d.index is None for d in items if d.path == p):
+            raise FlexarmError(f"--dispersions {path}: {p} is dispersed twice (whole and by component)")
+    req = doc.get("requirements")
+    if req is not None:
+        from ..requirements import parse_requirements
+        parse_requirements(req)
+    d = Dispersions(path, float(duration) if duration is not None else None, fixed, items, req, text,
+                    seeds_noise=SEED_KEY not in fixed and SEED_KEY not in paths)
+    d.columns = [c for it in items for c in it.columns()]
+    return d

@@ -1,0 +1,222 @@
+"""Running a campaign on Dask distributed: a LocalCluster of single-threaded worker processes
+(one per core, or --workers K), or an existing cluster (--scheduler tcp://HOST:PORT) unchanged.
+
+One Dask task is one batch of runs (scheduling costs ~1 ms a task; a 10 s run ~0.1 s). The client
+writes each finished batch as a part of the table at once (results.py), so an interrupted
+campaign (Ctrl-C, a killed client, a lost worker) keeps every finished batch and `resume` runs
+only the missing indices. A worker that dies mid-batch has its batch rerun elsewhere by the
+scheduler (`retries`); a batch that fails on every try becomes rows with the reason, never a lost
+run. Nothing here assumes one host: workers import flexarm from their own checkout and use its
+build tree.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Iterator, Optional
+
+from ..errors import FlexarmError
+from .results import columns_of, done_indices, write_part
+from .runner import CampaignSpec, run_batch, run_one
+
+SPEC_FILE = "campaign.json"
+TASK_RETRIES = 2  # a batch whose worker died is run again elsewhere, twice at most
+
+
+def batches(indices: list[int], size: int) -> Iterator[list[int]]:
+    for i in range(0, len(indices), size):
+        yield indices[i:i + size]
+
+
+class Progress:
+    """done/total, runs per second, ETA and failures: a tqdm bar on a terminal, else a line per 10 %."""
+
+    def __init__(self, total: int, already: int) -> None:
+        self.total, self.done, self.failed = total, already, 0
+        self.t0, self.start_done = time.monotonic(), already
+        self.tty = sys.stderr.isatty()
+        self.decile = already * 10 // max(total, 1)
+        self.bar: Any = None
+        if self.tty:
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, initial=already, desc="flexarm: campaign", unit="run", file=sys.stderr,
+                            dynamic_ncols=True, mininterval=0.2)
+
+    def add(self, n: int, failed: int) -> None:
+        self.done += n
+        self.failed += failed
+        if self.bar is not None:
+            self.bar.set_postfix(failed=self.failed, refresh=False)
+            self.bar.update(n)
+            return
+        if self.done * 10 // self.total > self.decile:
+            self.decile = self.done * 10 // self.total
+            rate = (self.done - self.start_done) / max(time.monotonic() - self.t0, 1e-9)
+            eta = (self.total - self.done) / rate if rate > 0 else math.inf
+            print(f"flexarm: campaign {100 * self.done // self.total:3d} % ({self.done}/{self.total} runs, "
+                  f"{rate:.2f} runs/s, ETA {eta:.0f} s, {self.failed} failed)", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _client(scheduler: Optional[str], workers: Optional[int]) -> tuple[Any, Any]:
+    """A Dask client (and its LocalCluster, or None for a cluster someone else runs)."""
+    import importlib
+    import importlib.util
+
+    from ..paths import REPO
+
+    dask: Any = importlib.import_module("distributed")  # untyped: used through Any
+    Client, LocalCluster = dask.Client, dask.LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except OSError as e:
+            raise FlexarmError(f"--scheduler {scheduler}: no Dask scheduler answers there ({e})") from e
+    # The workers are new processes: they find flexarm where this process does.
+    tools = str(REPO / "tools")
+    if tools not in os.environ.get("PYTHONPATH", "").split(os.pathsep):
+        os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (tools, os.environ.get("PYTHONPATH")) if p)
+    n = workers or os.cpu_count() or 1
+    dashboard = ":0" if importlib.util.find_spec("bokeh") else None  # the dashboard needs bokeh
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard,
+                           silence_logs=40)
+    return Client(cluster), cluster
+
+
+def run_campaign(out: Path, spec: CampaignSpec, *, scheduler: Optional[str], workers: Optional[int],
+                 batch: int, columns: list[tuple[str, str]]) -> tuple[int, int]:
+    """Runs every index of spec not yet in out's table; (runs done now, failures)."""
+    import importlib
+
+    as_completed: Any = importlib.import_module("distributed").as_completed
+    missing = sorted(set(range(spec.runs)) - done_indices(out))
+    if not missing:
+        return 0, 0
+    client, cluster = _client(scheduler, workers)
+    progress = Progress(spec.runs, spec.runs - len(missing))
+    failures = done = 0
+    futures: list[Any] = []
+    try:
+        link = getattr(client, "dashboard_link", None)
+        if link and (cluster is None or cluster.dashboard_address is not None):
+            print(f"flexarm: Dask dashboard: {link}", file=sys.stderr, flush=True)
+        nworkers = len(client.scheduler_info().get("workers", {}))
+        print(f"flexarm: campaign of {spec.runs} runs ({len(missing)} to run) on {nworkers} Dask worker(s), "
+              f"{spec.transport}, {spec.duration_s:g} s each -> {out}", file=sys.stderr, flush=True)
+        remote = client.scatter(spec, broadcast=True)
+        groups = list(batches(missing, batch))
+        keys = [f"flexarm-run-{spec.seed}-{g[0]}-{len(g)}" for g in groups]
+        futures = client.map(run_batch, [remote] * len(groups), groups, key=keys, retries=TASK_RETRIES, pure=False)
+        by_key = dict(zip(keys, groups))
+        for fut in as_completed(futures):
+            try:
+                rows = fut.result()
+            except Exception as e:  # the batch failed on every try (a worker that keeps dying)
+                rows = [{"index": i, "seed": None, "status": f"lost: {type(e).__name__}: {e}"[:500],
+                         "passed": None} for i in by_key[fut.key]]
+            write_part(out, rows, columns)
+            bad = sum(r["status"] != "ok" for r in rows)
+            failures += bad
+            done += len(rows)
+            progress.add(len(rows), bad)
+    finally:
+        progress.close()
+        for f in futures:
+            f.cancel()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return done, failures
+
+
+def nominal_row(spec: CampaignSpec, build: Path) -> dict[str, Any]:
+    """The base configuration's own run (no draw): it fixes the table's columns and is the
+    reference of the report."""
+    from .dispersions import Dispersions
+
+    nominal = Dispersions(spec.dispersions.path, spec.dispersions.duration_s, dict(spec.dispersions.fixed), [],
+                          spec.dispersions.requirements, seeds_noise=False)
+    probe = CampaignSpec(spec.seed, 1, spec.duration_s, spec.transport, spec.base_path, spec.base_doc, nominal)
+    row, metrics = run_one(probe, 0, build)
+    if metrics is None:
+        raise FlexarmError(f"the nominal run of the base configuration fails ({row['status']}): fix it first",
+                           2 if "configuration" in row["status"] else 1)
+    for d in spec.dispersions.items:  # the nominal values of the dispersed keys
+        for c, v in zip(d.columns(), d.nominal if isinstance(d.nominal, list) and d.index is None
+                        else [d.nominal[d.index] if d.index is not None else d.nominal]):
+            row[c] = v
+    return row
+
+
+def write_spec(out: Path, spec: CampaignSpec, columns: list[tuple[str, str]], nominal: dict[str, Any],
+               batch: int) -> None:
+    from ..provenance import git_commit
+    from ..run_dir import write_json_atomic
+    from ..version import version
+
+    write_json_atomic(out / SPEC_FILE, {
+        "seed": spec.seed, "runs": spec.runs, "duration_s": spec.duration_s, "transport": spec.transport,
+        "base_config": spec.base_path, "base_doc": spec.base_doc, "dispersions_file": str(spec.dispersions.path),
+        "dispersions_toml": spec.dispersions.text, "batch": batch, "columns": columns,
+        "value_columns": spec.dispersions.columns, "nominal": nominal, "flexarm_version": version(),
+        "git_commit": git_commit()})
+
+
+def read_spec(out: Path) -> tuple[CampaignSpec, dict[str, Any]]:
+    """The campaign of a directory, rebuilt from its campaign.json alone."""
+    import tempfile
+
+    from .dispersions import parse_dispersions
+
+    path = out / SPEC_FILE
+    try:
+        rec: dict[str, Any] = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise FlexarmError(f"{out}: not a campaign directory (no readable {SPEC_FILE}: {e})", 2) from e
+    with tempfile.TemporaryDirectory() as tmp:  # the dispersions as they were, whatever the file is now
+        copy = Path(tmp) / Path(rec["dispersions_file"]).name
+        copy.write_text(rec["dispersions_toml"])
+        disp = parse_dispersions(copy, rec["base_doc"])
+    disp.path = Path(rec["dispersions_file"])
+    spec = CampaignSpec(rec["seed"], rec["runs"], rec["duration_s"], rec["transport"], rec["base_config"],
+                        rec["base_doc"], disp)
+    return spec, rec
+
+
+def pass_rate(passed: int, n: int, z: float = 1.959963984540054) -> tuple[float, float, float]:
+    """The pass rate and its 95 % Wilson score interval."""
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    p = passed / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return p, max(0.0, centre - half), min(1.0, centre + half)
+
+
+def summary(out: Path) -> list[str]:
+    """The campaign's outcome in a few lines (stdout)."""
+    from .results import read_results
+
+    table = read_results(out)
+    if table is None:
+        return ["no finished run"]
+    rows = table.select(["status", "passed"]).to_pylist()
+    ok = [r for r in rows if r["status"] == "ok"]
+    lines = [f"runs: {len(rows)} finished, {len(ok)} ok, {len(rows) - len(ok)} failed to run"]
+    judged = [r for r in ok if r["passed"] is not None]
+    if judged:
+        npass = sum(bool(r["passed"]) for r in judged)
+        p, lo, hi = pass_rate(npass, len(rows))
+        lines.append(f"requirements: {npass} of {len(rows)} runs pass ({100 * p:.1f} %, 95 % Wilson interval "
+                     f"{100 * lo:.1f} .. {100 * hi:.1f} %; a run that failed to run counts as not passed)")
+    return lines
