@@ -1,0 +1,247 @@
+"""Monte Carlo campaigns (flexarm_py/campaign/, docs/campaigns.md): the dispersion file and its
+refusals, draws from (seed, index) alone, the same table on a LocalCluster and on a real
+`dask scheduler` with two `dask worker` processes, interrupt (SIGINT, SIGKILL) and resume, a
+killed worker, failed runs as rows, and `rerun` bit for bit in process and over LCM."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
+FRONT_DOOR = REPO / "tools" / "flexarm"
+PAPER_MC = REPO / "config" / "dispersions" / "paper-mc.toml"
+VENV_BIN = Path(sys.executable).parent
+sys.path.insert(0, str(REPO / "tools"))
+
+from flexarm_py.campaign.dispersions import parse_dispersions  # noqa: E402
+from flexarm_py.errors import FlexarmError  # noqa: E402
+
+RUNS = 24
+DURATION = "0.5"
+VOLATILE = ("worker", "wall_s")  # where and how long: not what a run computed
+
+
+def front_door(*args: str, timeout: float = 900) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], capture_output=True, text=True, timeout=timeout)
+
+
+def table(d: Path) -> list[dict[str, Any]]:
+    import pyarrow.parquet as pq
+    rows: list[dict[str, Any]] = pq.read_table(d / "results.parquet").sort_by("index").to_pylist()
+    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
+
+
+def campaign(out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
+    r = front_door("campaign", "run", "--runs", str(RUNS), "--dispersions", str(PAPER_MC), "--duration", DURATION,
+                   "--seed", "7", "--out", str(out), *extra)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "Traceback" not in r.stderr
+    return r
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("mc") / "local"
+    campaign(out, "--workers", "2")
+    return out
+
+
+# --- the dispersion file ----------------------------------------------------------------------
+
+def test_the_reference_campaign_has_one_ok_row_per_run_with_every_column(reference: Path) -> None:
+    rows = table(reference)
+    assert [r["index"] for r in rows] == list(range(RUNS))
+    assert all(r["status"] == "ok" and isinstance(r["log_digest"], str) for r in rows)
+    spec = json.loads((reference / "campaign.json").read_text())
+    for col in (*spec["value_columns"], "tracking.pos_rms_mm", "vibration.eta1_rms_mm", "requirements.grasp_band.lo",
+                "requirements.settle_1mm.passed", "config_toml"):
+        assert col in rows[0], col
+    # Every run differs (its draws), and each value lies within its distribution's bounds.
+    assert len({r["log_digest"] for r in rows}) == RUNS
+    for r in rows:
+        assert 0.002 <= r["plant.modal_damping_ratio"] <= 0.01
+        assert 18.0 <= r["plant.arm.payload_mass_kg"] <= 22.0
+        assert -0.03 <= r["plant.base_pose0[2]"] <= 0.03
+        assert f"payload_mass_kg = {r['plant.arm.payload_mass_kg']!r}" in r["config_toml"]
+
+
+def test_a_run_is_drawn_from_seed_and_index_alone() -> None:
+    d = parse_dispersions(PAPER_MC, {})
+    forward = [d.draw(7, i) for i in range(10)]
+    backward = [d.draw(7, i) for i in reversed(range(10))][::-1]
+    assert forward == backward
+    assert d.draw(7, 3) != d.draw(8, 3) and d.draw(7, 3) != d.draw(7, 4)
+    assert forward[3][1]["plant.sensors.seed"] == forward[3][0]  # the noise seed is the run's
+
+
+BAD_FILES = [
+    ('[dispersions."plant.arm.payload_mas_kg"]\ndist = "uniform"\nlow = 1\nhigh = 2\n', "did you mean 'plant.arm.payload_mass_kg'?"),
+    ('[dispersions."plant.arm"]\ndist = "uniform"\nlow = 1\nhigh = 2\n', "plant.arm is a table, not a value"),
+    ('[dispersions."plant.modal_damping_ratio"]\ndist = "gauss"\nmean = 1\nsigma = 1\n', "'gauss' is not one of uniform, normal, choice"),
+    ('[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = 0.001\n', "uniform needs high"),
+    ('[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = 0.01\nhigh = 0.001\n', "low must be < high"),
+    ('[dispersions."plant.modal_damping_ratio"]\ndist = "normal"\nmean = 0.005\nsigma = 0.0\n', "sigma: must be > 0"),
+    ('[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = 0.001\nhigh = 0.01\nlwo = 1\n', "did you mean 'low'?"),
+    ('[dispersions."plant.eta0_m"]\ndist = "uniform"\nlow = [0.0, 0.0, 0.0]\nhigh = 0.01\n', "an array of 2 numbers"),
+    ('[dispersions."plant.substeps"]\ndist = "uniform"\nlow = 1\nhigh = 4\n', "is an integer, not a real number"),
+    ('[dispersions."plant.disturbances.enabled"]\ndist = "choice"\nvalues = [true, 1]\n', "is not of plant.disturbances.enabled's type"),
+    ('[dispersions."plant.base_pose0[3]"]\ndist = "uniform"\nlow = 0\nhigh = 1\n', "has 3 components (0..2)"),
+    ('[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = "a"\nhigh = 1\n', "expected a finite number"),
+    ('[dispersions."plant.modal_damping_ratio"]\ndist = "choice"\nvalues = [0.1, 0.2]\nweights = [1]\n', "weights: expected 2"),
+    ('[set]\n"plant.modal_damping_ratio" = 0.1\n[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = 0.01\nhigh = 0.02\n', "also in [set]"),
+    ('[dispersion."plant.modal_damping_ratio"]\ndist = "uniform"\n', "unknown table [dispersion]"),
+    ('[campaign]\nduration_s = -1\n[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = 0.001\nhigh = 0.01\n', "duration_s must be"),
+    ('[dispersions."plant.modal_damping_ratio"]\ndist = "normal"\nmean = 0.005\nsigma = 0.001\nlow = 0.001\n', "needs both low and high"),
+    ('[requirements]\nx = { metric = "pos_err_mm" }\n[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = 0.001\nhigh = 0.01\n', "requirements.x: give min, max or both"),
+    ("[campaign\n", "not valid TOML"),
+    ("", "nothing to disperse"),
+]
+
+
+@pytest.mark.parametrize("text,why", BAD_FILES)
+def test_a_bad_dispersion_file_is_refused_naming_the_entry(tmp_path: Path, text: str, why: str) -> None:
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(FlexarmError) as e:
+        parse_dispersions(f, {})
+    assert why in str(e.value), str(e.value)
+
+
+@pytest.mark.parametrize("text,why", [
+    ('[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = 0.001\nhigh = 2.0\n',
+     "reaches 2.0, which is refused"),
+    ('[dispersions."plant.arm.payload_mass_kg"]\ndist = "normal"\nmean = 20.0\nsigma = 5.0\n',
+     "an untruncated normal is checked at mean +- 6 sigma"),
+])
+def test_a_distribution_that_reaches_out_of_range_is_refused_before_any_run(tmp_path: Path, text: str,
+                                                                            why: str) -> None:
+    f = tmp_path / "range.toml"
+    f.write_text(text)
+    out = tmp_path / "mc"
+    r = front_door("campaign", "run", "--runs", "2", "--dispersions", str(f), "--out", str(out), timeout=300)
+    assert r.returncode == 2 and why in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not out.exists()
+
+
+# --- the same table on any cluster ------------------------------------------------------------
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+def test_a_real_dask_scheduler_with_two_workers_gives_the_same_table(reference: Path, tmp_path: Path) -> None:
+    port = _free_port()
+    env = {**os.environ, "PYTHONPATH": str(REPO / "tools")}
+    procs = [subprocess.Popen([str(VENV_BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        time.sleep(2.0)
+        for _ in range(2):
+            procs.append(subprocess.Popen([str(VENV_BIN / "dask"), "worker", f"tcp://127.0.0.1:{port}", "--nthreads",
+                                           "1", "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL))
+        time.sleep(3.0)
+        out = tmp_path / "remote"
+        r = campaign(out, "--scheduler", f"tcp://127.0.0.1:{port}")
+        assert "on 2 Dask worker(s)" in r.stderr, r.stderr
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            p.wait(timeout=30)
+    assert table(out) == table(reference)
+
+
+# --- interrupted, resumed, a worker lost ------------------------------------------------------
+
+def _start(out: Path, *extra: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, str(FRONT_DOOR), "campaign", "run", "--runs", str(RUNS), "--dispersions",
+                             str(PAPER_MC), "--duration", DURATION, "--seed", "7", "--out", str(out), "--workers", "2",
+                             "--batch", "2", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+
+
+def _wait_for_parts(out: Path, n: int, timeout: float = 300) -> None:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if len(list((out / "results.parquet").glob("part-*.parquet"))) >= n:
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"no {n} parts in {timeout} s")
+
+
+@pytest.mark.parametrize("how", ["SIGINT", "SIGKILL"])
+def test_an_interrupted_campaign_resumes_to_the_uninterrupted_table(reference: Path, tmp_path: Path, how: str) -> None:
+    out = tmp_path / "mc"
+    p = _start(out)
+    _wait_for_parts(out, 2)
+    if how == "SIGINT":
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 6, err[-2000:]
+    else:
+        os.killpg(p.pid, signal.SIGKILL)  # the client and its LocalCluster's processes
+        p.communicate(timeout=60)
+    done = len(table(out))
+    assert 0 < done < RUNS, done
+    r = front_door("campaign", "resume", str(out), "--workers", "2")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert table(out) == table(reference)
+
+
+def test_a_killed_worker_loses_no_run(reference: Path, tmp_path: Path) -> None:
+    import psutil
+    out = tmp_path / "mc"
+    p = _start(out)
+    _wait_for_parts(out, 1)
+    client = psutil.Process(p.pid)
+    workers = [c for c in client.children(recursive=True) if "dask" in " ".join(c.cmdline()) or
+               "multiprocessing" in " ".join(c.cmdline())]
+    assert workers, [c.cmdline() for c in client.children(recursive=True)]
+    workers[-1].kill()
+    _, err = p.communicate(timeout=600)
+    assert p.returncode == 0, err[-3000:]
+    assert table(out) == table(reference)
+
+
+def test_a_run_that_fails_is_a_row_with_its_reason_not_the_end_of_the_campaign(tmp_path: Path) -> None:
+    f = tmp_path / "stiff.toml"
+    # A contact 1e5 times stiffer than the paper's: RK4 at 0.5 ms cannot follow it and the plant
+    # diverges in some runs; the configuration itself is valid.
+    f.write_text('[dispersions."plant.gripper.contact_stiffness_N_m"]\ndist = "choice"\nvalues = [1.0e4, 1.0e9]\n')
+    out = tmp_path / "mc"
+    r = front_door("campaign", "run", "--runs", "6", "--dispersions", str(f), "--duration", DURATION, "--out",
+                   str(out), "--workers", "2")
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = table(out)
+    assert len(rows) == 6
+    bad = [x for x in rows if x["status"] != "ok"]
+    assert bad and all("diverged" in x["status"] for x in bad), [x["status"] for x in rows]
+    assert all(x["tracking.pos_rms_mm"] is None for x in bad)
+    assert all((out / "runs" / f"{x['index']:06d}").is_dir() for x in bad)  # failing runs keep their logs
+
+
+# --- rerun ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("transport", ["inproc", "lcm"])
+def test_rerun_reproduces_a_run_bit_for_bit(reference: Path, tmp_path: Path, transport: str) -> None:
+    index = 13
+    out = tmp_path / f"rerun-{transport}"
+    r = front_door("campaign", "rerun", str(reference), str(index), "--transport", transport, "--out", str(out))
+    assert r.returncode == 0, r.stdout + r.stderr[-3000:]
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["log_digest"] == table(reference)[index]["log_digest"]
+    assert f"identical to the campaign's run {index}" in r.stdout
