@@ -48,7 +48,7 @@ int run_plant_parser(int argc, char** argv) {
   PlantSilArgs a;
   const int code = parse_plant_sil_args(argc, argv, a);
   if (code == -1) {
-    FUZZ_CHECK(!a.log.empty());
+    FUZZ_CHECK(!a.log.empty() || a.check_config);  // --check-config validates and writes nothing
     FUZZ_CHECK(one_of(a.clock, {"lockstep", "realtime"}));
     FUZZ_CHECK(one_of(a.transport, {"", "lcm", "can"}));
     FUZZ_CHECK(std::isfinite(a.duration_s) && a.duration_s > 0.0 && a.duration_s <= 1e6);
