@@ -165,8 +165,6 @@ def run_rerun(args: argparse.Namespace) -> int:
 
 def run_report(args: argparse.Namespace) -> int:
     from .campaign.report import write_report
-    from .campaign.engine import read_spec
 
-    read_spec(args.dir)
     print(f"report: {write_report(args.dir)}")
     return 0
