@@ -209,6 +209,7 @@ def test_every_metric_has_its_histogram(campaign: tuple[Path, list[dict[str, Any
         assert f"`{m}`" in dist, m
     for m in CONSTANT:   # said to be constant, not plotted
         assert re.search(rf"`{re.escape(m)}` \(constant ", dist), m
+    assert "`ticks` (constant 10000)" in dist
     for c in REQ_COLUMNS:
         if not c.endswith(".passed"):
             assert f"`{c}`" in dist, c
@@ -265,7 +266,8 @@ def test_sensitivity_ranks_the_driver_first(campaign: tuple[Path, list[dict[str,
     rhos = [abs(float(r[2])) for r in top[1:]]
     assert rhos == sorted(rhos, reverse=True)
     assert top[1][1] == f"`{MASS}`" and float(top[1][2]) > 0.9
-    for fig in ("tracking.pos_rms_mm", "requirements.pos_rms.value", "tracking.pos_max_mm"):
+    assert "#### `tracking.pos_rms_mm`" not in s   # a requirement's figure already: ranked once
+    for fig in ("requirements.pos_rms.value", "tracking.pos_max_mm"):
         block = s.split(f"#### `{fig}`", 1)[1].split("####", 1)[0]
         ranked = _table_rows(block)[1:]
         assert ranked[0][0] == f"`{MASS}`", fig
@@ -286,7 +288,7 @@ def test_worst_runs(campaign: tuple[Path, list[dict[str, Any]], str, str]) -> No
         return _table_rows(s.split(f"#### `{fig}`", 1)[1].split("####", 1)[0])[1:]
 
     want = [r["index"] for r in sorted(ok, key=lambda r: -r["tracking.pos_rms_mm"])[:5]]
-    for fig in ("tracking.pos_rms_mm", "requirements.pos_rms.value"):
+    for fig in ("requirements.pos_rms.value",):
         got = listed(fig)
         assert [int(r[0]) for r in got] == want
         for r in got:
@@ -299,7 +301,12 @@ def test_worst_runs(campaign: tuple[Path, list[dict[str, Any]], str, str]) -> No
     assert [r[1] for r in settle[:2]] == ["not settled", "not settled"]
     lo = [r["index"] for r in sorted(ok, key=lambda r: r["requirements.grasp_band.lo"])[:5]]
     assert [int(r[0]) for r in listed("requirements.grasp_band.lo")] == lo
-    assert not any(int(r[0]) in FAILED_TO_RUN for r in listed("tracking.pos_rms_mm"))
+    eta1 = [r["index"] for r in sorted(ok, key=lambda r: -r["vibration.eta1_rms_mm"])[:5]]
+    assert [int(r[0]) for r in listed("vibration.eta1_rms_mm")] == eta1   # a key metric
+    assert all(r[3].startswith("`tools/flexarm campaign rerun ") for r in listed("vibration.eta1_rms_mm"))
+    fg = [r["index"] for r in sorted(ok, key=lambda r: -abs(r["grasp.fg_mean_N"] - 10.0))[:5]]
+    assert [int(r[0]) for r in listed("grasp.fg_mean_N")] == fg            # farthest from the nominal
+    assert not any(int(r[0]) in FAILED_TO_RUN for r in listed("requirements.pos_rms.value"))
 
 
 def test_rerun_of_report_replaces_stale_plots(tmp_path: Path) -> None:

@@ -150,8 +150,13 @@ def _figures(c: Campaign, reqs: list[Any]) -> tuple[list[Figure], list[Figure]]:
                 req_figs.append(Figure(f"{base}.lo", f"{r.name}: min of {r.what()}", "low", r.min, None, r.name, True))
             if f"{base}.hi" in c.cols:
                 req_figs.append(Figure(f"{base}.hi", f"{r.name}: max of {r.what()}", "high", None, r.max, r.name, True))
+    from ..requirements import SERIES
+
+    judged = {r.metric for r in reqs if r.metric not in SERIES}  # already a requirement's figure
     keys: list[Figure] = []
     for name in c.cols:
+        if name in judged:
+            continue
         for k, worst in KEY_METRICS.items():
             if name == k or (k.endswith("[") and name.startswith(k)):
                 keys.append(Figure(name, name, worst, no_value_is_worst=_is_settle(name)))
@@ -174,7 +179,8 @@ def _constant(x: np.ndarray) -> Optional[str]:
     if f.size == 0:
         return "no value in any run"
     if float(f.min()) == float(f.max()):
-        return f"constant {fmt(float(f[0]))}"
+        v = float(f[0])
+        return f"constant {fmt(int(v) if v.is_integer() and abs(v) < 2**53 else v)}"
     return None
 
 
@@ -269,7 +275,8 @@ def _hist(ax: Any, x: np.ndarray, title: str, nominal: Optional[float], lo: Opti
           hi: Optional[float], missing: int) -> None:
     f = x[np.isfinite(x)]
     bins = int(min(60, max(10, math.sqrt(f.size))))
-    ax.hist(f, bins=bins, color="tab:blue", alpha=0.8)
+    counts, edges = np.histogram(f, bins=bins)
+    ax.stairs(counts, edges, fill=True, color="tab:blue", alpha=0.8)  # one patch: fast for many bins
     if nominal is not None and math.isfinite(nominal):
         ax.axvline(nominal, color="black", ls="--", lw=1.2, label="nominal")
     for b in (lo, hi):
@@ -322,6 +329,8 @@ def _scatter_sample(c: Campaign, fail: np.ndarray) -> tuple[np.ndarray, bool]:
 
 
 def _scatter_figure(c: Campaign, fig_: Figure, params: list[str], plots_dir: Path) -> Plot:
+    from matplotlib.ticker import MaxNLocator
+
     req_passed = c.cols.get(f"requirements.{fig_.requirement}.passed")
     fail = (req_passed == 0.0) if req_passed is not None else np.zeros(c.n, bool)
     idx, capped = _scatter_sample(c, fail)
@@ -333,7 +342,7 @@ def _scatter_figure(c: Campaign, fig_: Figure, params: list[str], plots_dir: Pat
         for mask, colour, label in ((~fail[idx], "tab:blue", "pass"), (fail[idx], "tab:red", "FAIL")):
             sel = idx[mask]
             if sel.size:
-                ax.scatter(x[sel], y[sel], s=6, c=colour, alpha=0.6, lw=0, label=label, rasterized=True)
+                ax.plot(x[sel], y[sel], ".", ms=3, color=colour, alpha=0.6, mew=0, label=label)
         for b in (fig_.lo, fig_.hi):
             if b is not None:
                 ax.axhline(b, color="tab:red", lw=1.0, ls="--")
@@ -341,7 +350,10 @@ def _scatter_figure(c: Campaign, fig_: Figure, params: list[str], plots_dir: Pat
         if nom is not None:
             ax.axvline(nom, color="black", lw=0.8, ls=":")
         ax.set_xlabel(p, fontsize=7)
-    axes[0].set_ylabel(fig_.column.split(".", 2)[-1], fontsize=7)
+        ax.xaxis.set_major_locator(MaxNLocator(4))
+    short = fig_.column.removeprefix("requirements.")
+    for ax in axes[::cols]:
+        ax.set_ylabel(short, fontsize=7)
     axes[0].legend(fontsize=7, markerscale=2)
     for ax in axes[len(params):]:
         ax.set_visible(False)
@@ -354,8 +366,7 @@ def _scatter_figure(c: Campaign, fig_: Figure, params: list[str], plots_dir: Pat
     if capped:
         note += (f" {idx.size} of {int(c.ok.sum())} runs shown (at most {MAX_SCATTER_POINTS}: every failing "
                  f"one, then a fixed random sample of the others).")
-    return finish(fig, f"{fig_.requirement}: figure against the dispersed parameters",
-                  plots_dir / f"scatter_{_safe(fig_.column.removeprefix('requirements.'))}.png", note)
+    return finish(fig, f"{short} against the dispersed parameters", plots_dir / f"scatter_{_safe(short)}.png", note)
 
 
 def _sensitivity_figure(pairs: list[Pair], figs: list[str], params: list[str], plots_dir: Path) -> Optional[Plot]:
@@ -414,7 +425,8 @@ def _summary(c: Campaign) -> tuple[list[str], list[str]]:
                                       f"{fmt(float(w.mean()))} s, median {fmt(float(np.median(w)))} s, "
                                       f"max {fmt(float(w.max()))} s"))
         if workers:
-            rows.append(("elapsed at best", f"{fmt(float(w.sum()) / len(workers))} s on {len(workers)} workers"))
+            rows.append(("elapsed, at least", f"{fmt(float(w.sum()) / len(workers))} s (the sum over "
+                                              f"{len(workers)} workers)"))
     rows.append(("workers used", len(workers)))
     lines += table(["", ""], rows)
     if isinstance(planned, int) and c.n < planned:
