@@ -354,3 +354,33 @@ def test_large_campaign_is_fast(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert "| runs finished | 10000 of 10000 |" in text
     assert elapsed < 120, f"report of {n} runs took {elapsed:.0f} s"
     assert "pass rate" in capsys.readouterr().out
+
+
+def test_without_requirements_and_with_every_run_failed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """No [requirements]: no pass rate, key metrics still ranked; no run that ran: a report that says so."""
+    d = tmp_path / "noreq"
+    _campaign_json(d, 40)
+    rec = json.loads((d / "campaign.json").read_text())
+    rec["base_doc"] = {}
+    (d / "campaign.json").write_text(json.dumps(rec))
+    rows = _rows(40)
+    for r in rows:
+        r["passed"] = None
+        for c in REQ_COLUMNS:
+            r.pop(c, None)
+    write_part(d, rows, _columns())
+    text = write_report(d).read_text()
+    assert "no `[requirements]`: no run passes or fails" in text
+    assert "#### `tracking.pos_rms_mm`" in _section(text, "Sensitivity")
+    assert "#### `tracking.pos_rms_mm`" in _section(text, "Worst runs")
+    assert "## Requirement figures against" not in text
+    assert "requirements: none" in capsys.readouterr().out
+
+    d = tmp_path / "dead"
+    _campaign_json(d, 8)
+    write_part(d, [{"index": i, "seed": i, "status": "lost: KilledWorker", "passed": None} for i in range(8)],
+               _columns())
+    text = write_report(d).read_text()
+    assert "| 8 | lost: KilledWorker | 0, 1, 2, 3, 4 |" in text
+    assert "**0 %**" in text and "No pair to rank" in text
+    assert "0 ran, 8 failed to run" in capsys.readouterr().out
