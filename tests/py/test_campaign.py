@@ -27,8 +27,8 @@ from flexarm_py.campaign.dispersions import parse_dispersions  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402
 
 RUNS = 24
-DURATION = "0.5"
-VOLATILE = ("worker", "wall_s")  # where and how long: not what a run computed
+DURATION = "2.5"
+VOLATILE = ("worker", "wall_s", "realtime_factor")  # where and how fast: not what a run computed
 
 
 def front_door(*args: str, timeout: float = 900) -> subprocess.CompletedProcess[str]:
@@ -218,20 +218,23 @@ def test_a_killed_worker_loses_no_run(reference: Path, tmp_path: Path) -> None:
 
 
 def test_a_run_that_fails_is_a_row_with_its_reason_not_the_end_of_the_campaign(tmp_path: Path) -> None:
-    f = tmp_path / "stiff.toml"
-    # A contact 1e5 times stiffer than the paper's: RK4 at 0.5 ms cannot follow it and the plant
-    # diverges in some runs; the configuration itself is valid.
-    f.write_text('[dispersions."plant.gripper.contact_stiffness_N_m"]\ndist = "choice"\nvalues = [1.0e4, 1.0e9]\n')
+    f = tmp_path / "combined.toml"
+    # Each end is valid alone (the check before the campaign passes), but a stiff contact with one
+    # RK4 step per tick is refused by the plant: those runs fail, as rows, and the others run.
+    f.write_text('[dispersions."plant.gripper.contact_stiffness_N_m"]\ndist = "choice"\nvalues = [1.0e4, 2.5e5]\n'
+                 '[dispersions."plant.substeps"]\ndist = "choice"\nvalues = [2, 1]\n')
     out = tmp_path / "mc"
-    r = front_door("campaign", "run", "--runs", "6", "--dispersions", str(f), "--duration", DURATION, "--out",
-                   str(out), "--workers", "2")
+    r = front_door("campaign", "run", "--runs", "8", "--dispersions", str(f), "--duration", DURATION, "--out",
+                   str(out), "--workers", "2", "--seed", "7")
     assert r.returncode == 0, r.stderr[-3000:]
     rows = table(out)
-    assert len(rows) == 6
+    assert len(rows) == 8
     bad = [x for x in rows if x["status"] != "ok"]
-    assert bad and all("diverged" in x["status"] for x in bad), [x["status"] for x in rows]
-    assert all(x["tracking.pos_rms_mm"] is None for x in bad)
-    assert all((out / "runs" / f"{x['index']:06d}").is_dir() for x in bad)  # failing runs keep their logs
+    combined = [x["index"] for x in rows if x["plant.substeps"] == 1 and x["plant.gripper.contact_stiffness_N_m"] > 1e5]
+    assert combined and [x["index"] for x in bad] == combined, rows
+    assert all("RK4 step" in x["status"] and x["tracking.pos_rms_mm"] is None for x in bad), [x["status"] for x in bad]
+    assert all((out / "runs" / f"{x['index']:06d}").is_dir() for x in bad)  # failing runs keep what they left
+    assert "failed to run" in r.stdout
 
 
 # --- rerun ------------------------------------------------------------------------------------

@@ -92,6 +92,11 @@ def _client(scheduler: Optional[str], workers: Optional[int]) -> tuple[Any, Any]
     return Client(cluster), cluster
 
 
+def _has_dashboard(client: Any) -> bool:
+    services = client.scheduler_info().get("services", {})
+    return "dashboard" in services
+
+
 def run_campaign(out: Path, spec: CampaignSpec, *, scheduler: Optional[str], workers: Optional[int],
                  batch: int, columns: list[tuple[str, str]]) -> tuple[int, int]:
     """Runs every index of spec not yet in out's table; (runs done now, failures)."""
@@ -106,8 +111,8 @@ def run_campaign(out: Path, spec: CampaignSpec, *, scheduler: Optional[str], wor
     failures = done = 0
     futures: list[Any] = []
     try:
-        link = getattr(client, "dashboard_link", None)
-        if link and (cluster is None or cluster.dashboard_address is not None):
+        link = getattr(client, "dashboard_link", None) if _has_dashboard(client) else None
+        if link:
             print(f"flexarm: Dask dashboard: {link}", file=sys.stderr, flush=True)
         nworkers = len(client.scheduler_info().get("workers", {}))
         print(f"flexarm: campaign of {spec.runs} runs ({len(missing)} to run) on {nworkers} Dask worker(s), "

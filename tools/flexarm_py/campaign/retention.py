@@ -1,6 +1,7 @@
 """Which runs keep their full logs (DIR/runs/<index>/): every run that failed its requirements or
 failed to run, and the worst `keep` runs by each requirement's figure. Any run can be rerun
-bit for bit, so the others keep only their row; these are rerun here, at the end, since the
+bit for bit, so the others keep only their row (a run that could not run keeps its config.toml
+and failure.txt); these are rerun here, at the end, since the
 workers may be other machines and the worst are known only once all have run."""
 
 from __future__ import annotations
@@ -55,5 +56,10 @@ def keep_logs(directory: Path, spec: CampaignSpec, keep: int) -> int:
         if (dest / "metrics.json").is_file():
             continue
         shutil.rmtree(dest, ignore_errors=True)
-        run_one(spec, i, build, out=dest)
+        row, metrics = run_one(spec, i, build, out=dest)
+        if metrics is None:  # refused or failed: what it ran with and why, to reproduce it by hand
+            dest.mkdir(parents=True, exist_ok=True)
+            if row.get("config_toml"):
+                (dest / "config.toml").write_text(str(row["config_toml"]))
+            (dest / "failure.txt").write_text(f"run {i} (seed {row['seed']}): {row['status']}\n")
     return len(picks)

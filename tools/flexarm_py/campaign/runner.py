@@ -94,7 +94,9 @@ def run_one(spec: CampaignSpec, index: int, build: Path, out: Optional[Path] = N
         row.update(requirement_columns(req))
         row["log_digest"] = metrics.get("log_digest")
     except FlexarmError as e:
-        row["status"] = str(e).splitlines()[0][:500] or f"failed (exit {e.exit_code})"
+        # One line, every part of the message (the last lines name the key).
+        row["status"] = " ".join(x.strip() for x in str(e).splitlines() if x.strip())[:1000] or \
+            f"failed (exit {e.exit_code})"
         metrics = None
     row["worker"] = worker_name()
     row["wall_s"] = time.perf_counter() - t0
