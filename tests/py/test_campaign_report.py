@@ -136,7 +136,7 @@ def _rows(n: int, seed: int = 1) -> list[dict[str, Any]]:
 def _campaign_json(d: Path, n: int) -> None:
     d.mkdir(parents=True, exist_ok=True)
     rec = {"seed": 7, "runs": n, "duration_s": 10.0, "transport": "inproc", "base_config": None,
-           "base_doc": {"requirements": REQUIREMENTS}, "dispersions_file": "config/dispersions/test-mc.toml",
+           "base_doc": {"requirements": REQUIREMENTS}, "dispersions_file": "synthetic-mc.toml",
            "dispersions_toml": DISPERSIONS_TOML, "batch": 4, "columns": _columns(), "value_columns": VALUES,
            "nominal": _nominal(), "flexarm_version": "0.5.0", "git_commit": "0123456789abcdef"}
     (d / "campaign.json").write_text(json.dumps(rec, indent=1))
