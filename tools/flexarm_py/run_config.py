@@ -190,7 +190,7 @@ def resolve_doc(build: Path, base: Optional[Path], doc: dict[str, Any], extra: d
 
 def _finish(compiled: str, config: Optional[Path], doc: dict[str, Any], extra: Optional[dict[str, Any]],
             overrides: list[str], sources: list[str], merged: bool) -> RunConfig:
-    from .gains import design_gain, design_of, to_json
+    from .gains import design_gain, design_hash, design_of, to_json
 
     for key, value in (extra or {}).items():
         _set_key(doc, key, value, f"{key}={value}")
@@ -202,10 +202,9 @@ def _finish(compiled: str, config: Optional[Path], doc: dict[str, Any], extra: O
         design = design_of(doc)
     except FlexarmError as e:
         raise FlexarmError(f"{config or 'the configuration'}: {e}") from e
-    result = design_gain(design)
-    rc.design_hash = f"{result.hash:016x}"
-    if rc.design_hash != compiled:
-        rc.gain_table = to_json(result, str(config) if config else "built-in paper defaults")
+    rc.design_hash = f"{design_hash(design):016x}"
+    if rc.design_hash != compiled:  # only then is the LQR solved (a campaign resolves every run)
+        rc.gain_table = to_json(design_gain(design), str(config) if config else "built-in paper defaults")
     return rc
 
 
