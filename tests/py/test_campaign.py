@@ -248,3 +248,15 @@ def test_rerun_reproduces_a_run_bit_for_bit(reference: Path, tmp_path: Path, tra
     m = json.loads((out / "metrics.json").read_text())
     assert m["log_digest"] == table(reference)[index]["log_digest"]
     assert f"identical to the campaign's run {index}" in r.stdout
+
+
+def test_a_campaign_over_lcm_runs_the_full_sil_per_run_with_the_in_process_digests(reference: Path,
+                                                                                   tmp_path: Path) -> None:
+    out = tmp_path / "lcm"
+    r = front_door("campaign", "run", "--runs", "2", "--dispersions", str(PAPER_MC), "--duration", DURATION,
+                   "--seed", "7", "--out", str(out), "--workers", "2", "--transport", "lcm")
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = table(out)
+    assert [x["status"] for x in rows] == ["ok", "ok"]
+    assert [x["log_digest"] for x in rows] == [x["log_digest"] for x in table(reference)[:2]]
+    assert all(x["timing.deadline_misses"] == 0 for x in rows)  # the SIL's own figures are there too

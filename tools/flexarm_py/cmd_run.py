@@ -236,13 +236,17 @@ def floods_of_config(config: Optional[Path], out: Path) -> list[dict[str, Any]]:
 def _run_forwarding_signals(cmd: list[str], env: dict[str, str]) -> int:
     """Runs the supervisor; SIGTERM or SIGINT to us is passed on, so it stops its children."""
     import signal
+    import threading
 
     proc = subprocess.Popen(cmd, env=env)
 
     def forward(signum: int, frame: object) -> None:
         proc.send_signal(signal.SIGTERM)
 
-    old = {s: signal.signal(s, forward) for s in (signal.SIGTERM, signal.SIGINT)}
+    # Only the main thread may take signals (a campaign's Dask worker runs this in a thread:
+    # its worker process stops the children by itself).
+    main = threading.current_thread() is threading.main_thread()
+    old = {s: signal.signal(s, forward) for s in (signal.SIGTERM, signal.SIGINT)} if main else {}
     try:
         while True:
             try:
