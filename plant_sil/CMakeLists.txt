@@ -15,8 +15,11 @@ add_library(flexarm_closed_loop STATIC closed_loop.cpp)
 target_include_directories(flexarm_closed_loop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(flexarm_closed_loop PUBLIC flexarm_plant flexarm_config)
 
+# The run of flexarm_sim and of its Python module (configuration, gain, loop, messages).
+add_library(flexarm_sim_run STATIC sim_run.cpp)
+target_link_libraries(flexarm_sim_run PUBLIC flexarm_closed_loop flexarm_lcm_bus)
 add_executable(flexarm_sim sim_main.cpp)
-target_link_libraries(flexarm_sim PRIVATE flexarm_closed_loop flexarm_lcm_bus)
+target_link_libraries(flexarm_sim PRIVATE flexarm_sim_run)
 
 # The spacecraft-arm process of the SIL (LCM), which also writes the run's event log.
 # Its parts in a library, so that tests (tests/fuzz) drive them as the process does.

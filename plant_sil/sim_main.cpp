@@ -1,30 +1,19 @@
-// flexarm_sim: the in-process closed-loop harness behind `tools/flexarm sim`. Writes an LCM
-// event log (DIR/sim.lcmlog: run info, then per tick truth, sample, command, telemetry,
-// stamped with simulated time so the file is bit-reproducible) and DIR/sim_info.json.
+// flexarm_sim: the in-process closed-loop harness behind `tools/flexarm sim` (the run itself is
+// sim_run.hpp, shared with the Python module flexarm_native). Writes an LCM event log
+// (DIR/sim.lcmlog: run info, then per tick truth, sample, command, telemetry, stamped with
+// simulated time so the file is bit-reproducible) and DIR/sim_info.json.
 // SIGINT/SIGTERM stop it at a tick boundary; every write of the log is checked. Exit codes
 // (platform/exit_codes.hpp): 0 done, 2 bad configuration or arguments, 5 plant diverged,
 // 6 interrupted, 7 the log or sim_info.json could not be written.
 
 #include <chrono>
-#include <cmath>
 #include <cstdio>
-#include <cstring>
-#include <flexarm/ctrl_telemetry_batch_t.hpp>
-#include <flexarm/run_info_t.hpp>
 #include <string>
 
-#include "closed_loop.hpp"
 #include "event_log.hpp"
-#include "truth_message.hpp"
-#include "config/controller_config.hpp"
-#include "config/gain_table.hpp"
+#include "sim_run.hpp"
 #include "platform/command_line.hpp"
-#include "drivers/lcm/lcm_messages.hpp"
-#include "drivers/lcm/run_info.hpp"
-#include "platform/exit_codes.hpp"
 #include "platform/json_file.hpp"
-#include "platform/progress.hpp"
-#include "platform/signals.hpp"
 
 namespace {
 
@@ -34,11 +23,6 @@ int fail(int code, const std::string& msg) {
 }
 
 int usage_error(const std::string& msg) { return fail(flexarm::kExitBadConfiguration, msg); }
-
-struct Stopped {
-  int code = flexarm::kExitOk;
-  std::string why;
-};
 
 void usage(FILE* out) {
   std::fprintf(out,
@@ -76,58 +60,6 @@ int parse(int argc, char** argv, Args& a) {
   return -1;
 }
 
-// The plant's and the controller's configuration with the overrides; "" when valid.
-std::string configure(const Args& a, flexarm::PlantConfig& plant, flexarm::ControllerParams& ctrl,
-                      flexarm::ResolvedGain& gain, std::string& text) {
-  flexarm::ConfigDocument doc;
-  std::string err;
-  if (!flexarm::load_config_document(a.config, doc, err)) return err;
-  flexarm::ConfigErrors errors;
-  flexarm::read_plant_config(doc.root(), plant, errors);
-  flexarm::read_controller_config(doc.root(), ctrl, errors);
-  if (errors.ok()) flexarm::resolve_avsc_gain(ctrl, a.gain, gain, errors);
-  if (!errors.ok()) return "invalid configuration " + a.config + ":\n" + errors.joined();
-  flexarm::apply_controller_overrides(ctrl, a.controller, a.switching, a.avsc);  // checked by the parser
-  text = doc.text();
-  return "";
-}
-
-// Runs n ticks into the log, stamped with simulated time; why it stopped early, if it did.
-Stopped simulate(flexarm::ClosedLoop& loop, const flexarm::ControllerParams& ctrl, const flexarm::ScenarioParams& sc,
-                     long long n_ticks, flexarm::ProgressReport& progress, flexarm::EventLogWriter& log) {
-  flexarm::sensor_sample_t m_sample{};  // identity 0: the in-process harness is no run of the SIL
-  flexarm::actuator_cmd_t m_cmd{};
-  flexarm::ctrl_telemetry_batch_t m_tm{};  // batched as the firmware does by default (full batches)
-  m_tm.count = 0;
-  flexarm::plant_truth_t m_truth;
-  for (long long k = 0; k < n_ticks; ++k) {
-    loop.step();
-    const std::int64_t utime = std::llround(sc.tick_time(k) * 1e6);
-    flexarm::to_truth_message(loop.plant(), loop.state_at_sample(), k, sc.tick_time(k), m_truth);
-    flexarm::to_lcm(loop.sample(), m_sample);
-    flexarm::to_lcm(loop.command(), m_cmd);
-    flexarm::to_lcm(ctrl, loop.telemetry(), m_tm.records[m_tm.count++]);
-    log.write(flexarm::kChannelTruth, m_truth, utime);
-    log.write(flexarm::kChannelSample, m_sample, utime);
-    log.write(flexarm::kChannelCommand, m_cmd, utime);
-    if (m_tm.count == flexarm::kMaxTelemetryBatch || k + 1 == n_ticks) {
-      log.write(flexarm::kChannelTelemetry, m_tm, utime);
-      m_tm.count = 0;
-    }
-    if (!loop.state().q.allFinite())
-      return {flexarm::kExitPlantDiverged, "plant state became non-finite at tick " + std::to_string(k)};
-    if (k % 1000 == 0 && !log.flush()) return {flexarm::kExitIo, log.error()};
-    if (flexarm::stop_signalled()) {
-      if (m_tm.count > 0) log.write(flexarm::kChannelTelemetry, m_tm, utime);  // the last, partial batch
-      return {flexarm::kExitInterrupted, std::string("interrupted by ") + flexarm::stop_signal_name() +
-                                             " after tick " + std::to_string(k) + "; the log holds ticks 0.." +
-                                             std::to_string(k)};
-    }
-    progress.ticks_done(k + 1);
-  }
-  return {};
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -135,25 +67,26 @@ int main(int argc, char** argv) {
   flexarm::install_stop_signal_handlers();
   flexarm::unblock_stop_signals();  // no other thread: the flag is all there is
   if (const int code = parse(argc, argv, a); code >= 0) return code;
-  flexarm::PlantConfig plant_cfg;
-  flexarm::ControllerParams ctrl;
-  flexarm::ResolvedGain gain;
-  std::string config_text;
-  if (const std::string why = configure(a, plant_cfg, ctrl, gain, config_text); !why.empty()) return usage_error(why);
-  flexarm::ClosedLoop loop(plant_cfg, ctrl, gain.gain);
+  flexarm::SimRequest req;
+  req.config_name = a.config;
+  req.gain_path = a.gain;
+  req.controller = a.controller;
+  req.switching = a.switching;
+  req.avsc = a.avsc;
+  std::string err;
+  if (!flexarm::read_text_file(a.config, req.config_text, err)) return usage_error(err);
+  flexarm::SimSetup setup;
+  if (const std::string why = flexarm::configure_sim(req, setup); !why.empty()) return usage_error(why);
+  flexarm::ClosedLoop loop(setup.plant, setup.ctrl, setup.gain.gain);
   if (!loop.ok()) return usage_error(loop.error());
   if (a.check_config) return flexarm::kExitOk;
   flexarm::EventLogWriter log(a.out_dir + "/sim.lcmlog");
   if (!log.ok()) return fail(flexarm::kExitIo, log.error() + " (does the directory exist?)");
-  log.write(flexarm::kChannelRunInfo,
-            flexarm::make_run_info("sim " + flexarm::controller_role(ctrl), config_text,
-                                   flexarm::hex16(gain.design_hash), flexarm::gain_bits_text(gain.gain), a.git_commit,
-                                   a.tool_versions),
-            0);
-  const long long n_ticks = std::llround(a.duration_s * plant_cfg.scenario.rate_hz);
+  log.write(flexarm::kChannelRunInfo, flexarm::sim_run_info(setup, a.git_commit, a.tool_versions), 0);
+  const long long n_ticks = flexarm::sim_ticks(setup, a.duration_s);
   const auto wall0 = std::chrono::steady_clock::now();
-  flexarm::ProgressReport progress("sim", n_ticks, plant_cfg.scenario.rate_hz, a.progress_fd, a.quiet);
-  Stopped stopped = simulate(loop, ctrl, plant_cfg.scenario, n_ticks, progress, log);
+  flexarm::ProgressReport progress("sim", n_ticks, setup.plant.scenario.rate_hz, a.progress_fd, a.quiet);
+  flexarm::SimStop stopped = flexarm::run_sim_loop(loop, setup.ctrl, setup.plant.scenario, n_ticks, progress, log);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (!log.close() && stopped.code != flexarm::kExitIo) {
     if (stopped.code != flexarm::kExitOk) fail(stopped.code, stopped.why);
@@ -162,7 +95,6 @@ int main(int argc, char** argv) {
   const nlohmann::json info = {{"ticks", n_ticks}, {"duration_s", a.duration_s}, {"wall_s", wall},
                                {"realtime_factor", a.duration_s / wall}, {"exit_code", stopped.code},
                                {"exit_reason", stopped.code ? stopped.why : std::string("completed")}};
-  std::string err;
   if (!flexarm::write_json_file(a.out_dir + "/sim_info.json", info, err)) {
     if (stopped.code != flexarm::kExitOk) fail(stopped.code, stopped.why);
     return fail(flexarm::kExitIo, err);

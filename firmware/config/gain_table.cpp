@@ -144,8 +144,14 @@ bool resolve_avsc_gain(const ControllerParams& p, const std::string& gain_path, 
   }
   std::ostringstream text;
   text << in.rdbuf();
+  return resolve_avsc_gain_text(p, text.str(), "--gain " + gain_path, out, errors);
+}
+
+bool resolve_avsc_gain_text(const ControllerParams& p, const std::string& table_text, const std::string& where,
+                            ResolvedGain& out, ConfigErrors& errors) {
+  const std::uint64_t want = avsc_design_hash(p.avsc_design);
   AvscGain G;
-  if (!parse_gain_table(text.str(), "--gain " + gain_path, want, G, errors)) return false;
+  if (!parse_gain_table(table_text, where, want, G, errors)) return false;
   out = ResolvedGain{G, want, false};
   return true;
 }

@@ -30,6 +30,9 @@ struct ResolvedGain {
 // else the compiled-in gain (it must be of that design). False with errors naming what to do.
 bool resolve_avsc_gain(const ControllerParams& p, const std::string& gain_path, ResolvedGain& out,
                        ConfigErrors& errors);
+// The same for a gain table given as its text (where: its name in messages).
+bool resolve_avsc_gain_text(const ControllerParams& p, const std::string& table_text, const std::string& where,
+                            ResolvedGain& out, ConfigErrors& errors);
 
 // A gain table's text (where: its name in messages), checked against want_design_hash.
 bool parse_gain_table(const std::string& json_text, const std::string& where, std::uint64_t want_design_hash,

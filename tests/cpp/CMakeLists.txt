@@ -22,7 +22,7 @@ target_compile_definitions(test_config PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOU
 
 # Malloc counting interposes malloc: not under ASan, which owns it.
 if(NOT FLEXARM_SANITIZE)
-  flexarm_gtest(test_no_allocation SOURCES test_no_allocation.cpp malloc_counter.cpp LIBS flexarm_closed_loop
+  flexarm_gtest(test_no_allocation SOURCES test_no_allocation.cpp malloc_counter.cpp LIBS flexarm_sim_run
                 LABELS no_asan)
   flexarm_gtest(test_executive_no_allocation SOURCES test_executive_no_allocation.cpp malloc_counter.cpp
                 LIBS flexarm_closed_loop flexarm_fsw LABELS no_asan)

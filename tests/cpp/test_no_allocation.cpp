@@ -6,6 +6,7 @@
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "plant_config.hpp"
+#include "sim_run.hpp"
 
 namespace flexarm {
 namespace {
@@ -63,6 +64,28 @@ TEST(NoAllocation, ControllerStepAndClosedLoopInSteadyState) {
     EXPECT_EQ(counter.frees(), 0u);
     EXPECT_EQ(loop.tick(), 10100);
   }
+}
+
+// The run of flexarm_sim and flexarm_native (sim_run.hpp): the loop with its per-tick messages
+// into the payload buffers, reserved once before it, allocates nothing; the reservation is exact.
+TEST(NoAllocation, SimLoopIntoReservedPayloads) {
+  SimSetup setup;
+  ASSERT_EQ(configure_sim(SimRequest{}, setup), "");
+  ClosedLoop loop(setup.plant, setup.ctrl, setup.gain.gain);
+  ASSERT_TRUE(loop.ok());
+  for (int k = 0; k < 100; ++k) loop.step();  // init and warm-up may allocate
+  const long long n_ticks = 2005;
+  PayloadBuffers out;
+  out.reserve(n_ticks);
+  ProgressReport quiet("sim", n_ticks, setup.plant.scenario.rate_hz, -1, true);
+  MallocCounter counter;
+  const SimStop stop = run_sim_loop(loop, setup.ctrl, setup.plant.scenario, n_ticks, quiet, out);
+  EXPECT_EQ(counter.allocations(), 0u);
+  EXPECT_EQ(counter.frees(), 0u);
+  EXPECT_EQ(stop.code, kExitOk) << stop.why;
+  EXPECT_EQ(out.error(), "");
+  for (std::size_t i = 0; i < PayloadBuffers::kChannels.size(); ++i)
+    EXPECT_EQ(out.payloads(i).size(), out.payloads(i).capacity()) << PayloadBuffers::kChannels[i];
 }
 
 }  // namespace
