@@ -48,6 +48,10 @@ if(FLEXARM_FUZZ)
   target_compile_definitions(flexarm_options INTERFACE FLEXARM_SANITIZE=1 FLEXARM_FUZZ=1)
 endif()
 
+if(NOT FLEXARM_SANITIZE AND NOT FLEXARM_FUZZ)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)  # the static libraries link into the Python module flexarm_native too
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)

@@ -32,6 +32,8 @@ DEBIAN_PACKAGES: tuple[str, ...] = (
     "clang",  # the fuzz tree (build/fuzz): libFuzzer harnesses, docs/fuzzing.md
     "libclang-rt-dev",  # libFuzzer and the sanitizer runtimes of Debian's default clang
     "default-jdk-headless",  # the Java LCM types lcm-spy decodes with (`tools/flexarm lcm spy`)
+    "pybind11-dev",  # the Python module flexarm_native: in-process runs without a process or a log
+    "python3-dev",  # its Python headers
 )
 # Tools checked by command rather than by package, since they may come from elsewhere
 # than Debian (e.g. a newer cmake in /usr/local); installed from Debian when absent.
