@@ -24,7 +24,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
-from typing import Any, Iterator
+from typing import Any, Iterator, Sequence
 
 import numpy as np
 
@@ -63,12 +63,44 @@ def can_canonical(event: bytes) -> bytes:
     return bytes(b)
 
 
-def canonical(payload: bytes) -> bytes:
-    """The payload with its identity and its CRC zeroed (what log_digest and replay compare)."""
-    if len(payload) < IDENTITY_BYTES.stop + CRC_BYTES:
-        return payload
-    return (payload[:IDENTITY_BYTES.start] + bytes(IDENTITY_BYTES.stop - IDENTITY_BYTES.start)
-            + payload[IDENTITY_BYTES.stop:-CRC_BYTES] + bytes(CRC_BYTES))
+def canonicalize(payloads: np.ndarray) -> None:
+    """Zeroes the identity and the CRC of payloads of one size, one per row (uint8), in place:
+    what log_digest hashes of them."""
+    size = payloads.shape[1]
+    if size >= IDENTITY_BYTES.stop + CRC_BYTES:
+        payloads[:, IDENTITY_BYTES] = 0
+        payloads[:, size - CRC_BYTES:] = 0
+
+
+def _records(into: np.ndarray, head: np.ndarray, payloads: np.ndarray) -> None:
+    """log_digest's records of payloads of one channel and size, one per row of `into`."""
+    into[:, :head.size] = head
+    into[:, head.size:] = payloads
+    canonicalize(into[:, head.size:])
+
+
+def log_digest(kinds: Sequence[tuple[str, np.ndarray]], order: np.ndarray) -> str:
+    """log_digest (the module's docstring) of a sequence of (channel, payload) events of
+    DIGEST_CHANNELS, given by kind: kinds[i] = (channel, its payloads of one size as rows of uint8,
+    in log order), order[e] = the kind of the e-th event. When every tick has one event of each
+    kind in kind order (a `sim` log, the in-process runs), the records of a tick are one row."""
+    heads = [np.frombuffer(ch.encode() + b"\0" + struct.pack(">I", rows.shape[1]), np.uint8) for ch, rows in kinds]
+    widths = [h.size + rows.shape[1] for h, (_, rows) in zip(heads, kinds)]
+    m = len(kinds)
+    if m and order.size % m == 0 and bool((order.reshape(-1, m) == np.arange(m)).all()):
+        ticks = np.empty((order.size // m, sum(widths)), np.uint8)
+        at = np.cumsum([0, *widths])
+        for i, (head, (_, rows)) in enumerate(zip(heads, kinds)):
+            _records(ticks[:, at[i]:at[i + 1]], head, rows)
+        return hashlib.sha256(ticks.data).hexdigest()
+    sizes = np.array(widths, dtype=np.int64)[order]
+    starts = np.cumsum(sizes) - sizes
+    stream = np.empty(int(sizes.sum()), np.uint8)
+    for i, (head, (_, rows)) in enumerate(zip(heads, kinds)):
+        rec = np.empty((rows.shape[0], widths[i]), np.uint8)
+        _records(rec, head, rows)
+        stream[starts[order == i][:, None] + np.arange(widths[i])] = rec
+    return hashlib.sha256(stream.data).hexdigest()
 
 
 def lcm_types(build_dir: Path) -> ModuleType:
@@ -82,29 +114,44 @@ def lcm_types(build_dir: Path) -> ModuleType:
         raise FlexarmError(f"generated LCM types not found under {path}: build first ({e})") from e
 
 
-# Fields decoded per channel: name -> width (1 = scalar).
-_FIELDS: dict[str, dict[str, int]] = {
-    SAMPLE: {"tick": 1, "t_s": 1, "base_pose": 3, "base_rate": 3, "joint_angle": 3, "joint_rate": 3,
-             "modal_coord": 2, "modal_rate": 2, "grip_force_N": 1, "hook_pos_m": 1},
-    COMMAND: {"tick": 1, "t_s": 1, "tau_Nm": 3, "fm_N": 2, "uj_N": 1, "mode": 1},
-    TELEMETRY: {"tick": 1, "t_s": 1, "xc": 3, "xc_des": 3, "err": 3, "err_dot": 3, "s": 3, "u1": 3,
-                "f1_hat": 3, "tau_tracking": 3, "tau_avsc": 3, "fm_unsat": 2, "grip_integral": 1,
-                "saturated": 1},
-    TRUTH: {"tick": 1, "t_s": 1, "q": 9, "qd": 9, "payload_pose": 3, "contact_force_N": 1,
-            "energy_J": 1, "work_actuators_J": 1, "work_nonconservative_J": 1, "momentum": 3},
-    CAN: {"tick": 1, "direction": 1, "id": 1, "len": 1, "frame_time_ns": 1},
-    MODE: {"tick": 1, "source": 1, "from_mode": 1, "to_mode": 1, "cause": 1, "plausibility": 1, "channel": 1},
-    TIMING: {"tick": 1, "exec_us": 1, "wake_latency_us": 1, "period_us": 1, "cycle_slips": 1,
-             "deadline_misses": 1, "rejected_samples": 1, "lost_samples": 1, "max_exec_us": 1},
+# Fields decoded per channel (their shapes and types: the LCM type's, lcm_arrays.py).
+_FIELDS: dict[str, tuple[str, ...]] = {
+    SAMPLE: ("tick", "t_s", "base_pose", "base_rate", "joint_angle", "joint_rate", "modal_coord", "modal_rate",
+             "grip_force_N", "hook_pos_m"),
+    COMMAND: ("tick", "t_s", "tau_Nm", "fm_N", "uj_N", "mode"),
+    TELEMETRY: ("tick", "t_s", "xc", "xc_des", "err", "err_dot", "s", "u1", "f1_hat", "tau_tracking", "tau_avsc",
+                "fm_unsat", "grip_integral", "saturated"),
+    TRUTH: ("tick", "t_s", "q", "qd", "payload_pose", "contact_force_N", "energy_J", "work_actuators_J",
+            "work_nonconservative_J", "momentum"),
+    CAN: ("tick", "direction", "id", "len", "frame_time_ns"),
+    MODE: ("tick", "source", "from_mode", "to_mode", "cause", "plausibility", "channel"),
+    TIMING: ("tick", "exec_us", "wake_latency_us", "period_us", "cycle_slips", "deadline_misses", "rejected_samples",
+             "lost_samples", "max_exec_us"),
 }
-_TYPE_OF = {SAMPLE: "sensor_sample_t", COMMAND: "actuator_cmd_t", TELEMETRY: "ctrl_telemetry_batch_t",
-            TRUTH: "plant_truth_t", TIMING: "timing_batch_t", CAN: "can_frame_t",
-            MODE: "mode_event_t"}
+TYPE_OF = {SAMPLE: "sensor_sample_t", COMMAND: "actuator_cmd_t", TELEMETRY: "ctrl_telemetry_batch_t",
+           TRUTH: "plant_truth_t", TIMING: "timing_batch_t", CAN: "can_frame_t", MODE: "mode_event_t"}
 BATCHED = (TELEMETRY, TIMING)  # these carry `count` records of several control cycles
 
 
-_INTEGER_FIELDS = {"tick", "mode", "saturated", "source", "from_mode", "to_mode", "cause", "plausibility", "channel", "cycle_slips", "deadline_misses", "rejected_samples",
-                   "lost_samples", "direction", "id", "len", "frame_time_ns"}
+def _column_type(field: np.dtype) -> type:
+    return np.int64 if field.base.kind in "iub" else np.float64
+
+
+def channel_columns(channel: str, messages: np.ndarray) -> dict[str, np.ndarray]:
+    """A channel's table (read_log's `channels[channel]`) from its decoded messages
+    (lcm_arrays.decode): the fields of _FIELDS, integers as int64, the others float64, arrays
+    (n, width); a batch contributes its first `count` records (as Python slices them)."""
+    if channel not in BATCHED:
+        return {k: messages[k].astype(_column_type(messages.dtype[k])) for k in _FIELDS[channel]}
+    records = messages["records"]  # (batches, slots)
+    slots = records.shape[1]
+    count = messages["count"].astype(np.int64)
+    count = np.clip(np.where(count < 0, count + slots, count), 0, slots)
+    rows: slice | np.ndarray = np.flatnonzero(np.arange(slots) < count[:, None])
+    if bool((count[:-1] == slots).all()):  # full batches but the last: the records are a prefix
+        rows = slice(0, int(count.sum()))
+    return {k: records[k].astype(_column_type(records.dtype[k])).reshape(-1, *records.dtype[k].shape)[rows]
+            for k in _FIELDS[channel]}
 
 
 @dataclass
@@ -138,39 +185,50 @@ def events(path: Path) -> Iterator[Any]:
         log.close()
 
 
+def run_info_of(types: ModuleType, payload: bytes) -> dict[str, str]:
+    """A run info message as RunLog.run_info holds it."""
+    info = types.run_info_t.decode(payload)
+    return {k: getattr(info, k) for k in ("config_toml", "gain_hash", "git_commit", "tool_versions", "role")}
+
+
 def read_log(path: Path, build_dir: Path) -> RunLog:
+    from .lcm_arrays import decode, fixed_dtype
+
     types = lcm_types(build_dir)
-    decoders = {ch: getattr(types, t) for ch, t in _TYPE_OF.items()}
-    rows: dict[str, dict[str, list[Any]]] = {ch: {k: [] for k in f} for ch, f in _FIELDS.items()}
+    classes = {ch: getattr(types, t) for ch, t in TYPE_OF.items()}
+    sizes = {ch: fixed_dtype(cls).itemsize for ch, cls in classes.items()}
+    fingerprints = {ch: cls._get_packed_fingerprint() for ch, cls in classes.items()}
+    payloads: dict[str, list[bytes]] = {ch: [] for ch in TYPE_OF}
+    kind_of: dict[tuple[str, int], int] = {}  # the digest's events by (channel, size): log_digest's kinds
+    kinds: list[list[bytes]] = []
+    order: list[int] = []
     out = RunLog()
-    sha = hashlib.sha256()
     can_sha = hashlib.sha256()
     for ev in events(path):
-        ch = ev.channel
+        ch, data = ev.channel, ev.data
         out.counts[ch] = out.counts.get(ch, 0) + 1
         if ch in DIGEST_CHANNELS:
-            sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + canonical(ev.data))
-        elif ch == CAN and struct.unpack_from(">q", ev.data, 8)[0] >= 0:  # after the 8-byte type hash
-            can_sha.update(ch.encode() + b"\0" + struct.pack(">I", len(ev.data)) + can_canonical(ev.data))
-        if ch in decoders:
-            try:
-                msg = decoders[ch].decode(ev.data)
-            except (ValueError, struct.error, EOFError):
+            kind = kind_of.setdefault((ch, len(data)), len(kind_of))
+            if kind == len(kinds):
+                kinds.append([])
+            kinds[kind].append(data)
+            order.append(kind)
+        elif ch == CAN and struct.unpack_from(">q", data, 8)[0] >= 0:  # after the 8-byte type hash
+            can_sha.update(ch.encode() + b"\0" + struct.pack(">I", len(data)) + can_canonical(data))
+        if ch in payloads:
+            size = sizes[ch]  # a longer payload decodes as its first `size` bytes (as the class decodes it)
+            if len(data) < size or data[:8] != fingerprints[ch]:
                 out.undecodable[ch] = out.undecodable.get(ch, 0) + 1
-                continue
-            for rec in (msg.records[:msg.count] if ch in BATCHED else (msg,)):
-                for k in _FIELDS[ch]:
-                    rows[ch][k].append(getattr(rec, k))
+            else:
+                payloads[ch].append(data[:size])
         elif ch == RUN_INFO:
-            info = types.run_info_t.decode(ev.data)
-            out.run_info.append({k: getattr(info, k) for k in
-                                 ("config_toml", "gain_hash", "git_commit", "tool_versions", "role")})
-    out.digest = sha.hexdigest()
+            out.run_info.append(run_info_of(types, data))
+    out.digest = log_digest([(ch, np.frombuffer(b"".join(kinds[i]), np.uint8).reshape(len(kinds[i]), size))
+                             for (ch, size), i in kind_of.items()], np.array(order, dtype=np.int64))
     if out.counts.get(CAN):
         out.can_digest = can_sha.hexdigest()
-    for ch, cols in rows.items():
-        if ch in (TIMING, CAN, MODE) and not cols["tick"]:
+    for ch, rows in payloads.items():
+        if ch in (TIMING, CAN, MODE) and not rows:
             continue  # no timing channel (in-process run), no CAN frames (not a CAN run), no mode change
-        out.channels[ch] = {k: np.asarray(v, dtype=np.int64 if k in _INTEGER_FIELDS else float)
-                            for k, v in cols.items()}
+        out.channels[ch] = channel_columns(ch, decode(classes[ch], b"".join(rows)))
     return out
