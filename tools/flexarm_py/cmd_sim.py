@@ -13,6 +13,7 @@ from .compare_cases import CASES
 from .run_options import add_config, add_duration, add_law_options, add_out, add_overrides
 
 if TYPE_CHECKING:
+    from .lcmlog import RunLog
     from .run_config import RunConfig
 
 
@@ -61,9 +62,8 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
     from . import exit_codes
     from .errors import FlexarmError
     from .lcmlog import read_log
-    from .metrics import compute_metrics
     from .progress import run_with_progress
-    from .provenance import git_commit, law_configuration, role_of, tool_versions
+    from .provenance import git_commit, tool_versions
     from .run_dir import write_json_atomic
     from .run_options import law_argv
 
@@ -77,14 +77,26 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
         code = rc if rc in exit_codes.CODES.values() else exit_codes.TOOL_ERROR
         raise FlexarmError(f"flexarm_sim failed: {exit_codes.meaning(rc)} (exit {rc}); see its message above", code)
     log = read_log(out / "sim.lcmlog", build)
-    metrics = compute_metrics(log)
     info = json.loads((out / "sim_info.json").read_text())
-    metrics["realtime_factor"] = info["realtime_factor"]
-    from .requirements import apply as apply_requirements
-    apply_requirements(metrics, cfg.requirements(), log)
-    metrics["configuration"] = {"mode": "sim", **law_configuration(log, role_of(log), duration, cfg.path, commit),
-                                **cfg.info()}
+    metrics = sim_metrics(log, cfg, cfg.path, duration, commit, info["realtime_factor"])
     write_json_atomic(out / "metrics.json", metrics)
+    return metrics
+
+
+def sim_metrics(log: "RunLog", cfg: "RunConfig", config: Path | None, duration: float, commit: str,
+                realtime_factor: float) -> dict[str, Any]:
+    """metrics.json of an in-process run (flexarm_sim's log, or flexarm_native's payloads:
+    native_sim.py): the metrics, the requirements' verdicts and the configuration block (config:
+    the file the run read, None for the built-in defaults)."""
+    from .metrics import compute_metrics
+    from .provenance import law_configuration, role_of
+    from .requirements import apply as apply_requirements
+
+    metrics = compute_metrics(log)
+    metrics["realtime_factor"] = realtime_factor
+    apply_requirements(metrics, cfg.requirements(), log)
+    metrics["configuration"] = {"mode": "sim", **law_configuration(log, role_of(log), duration, config, commit),
+                                **cfg.info()}
     return metrics
 
 

@@ -195,15 +195,33 @@ def _resolve(compiled: str, config: Optional[Path], sets: Sequence[str], fragmen
 
 
 
-def _write(rc: RunConfig, into: Path) -> tuple[Optional[Path], Optional[Path]]:
+def merged_text(rc: RunConfig) -> str:
+    """The text of a merged document's config.toml (its sources as comments, then the document)."""
     import tomli_w
 
+    head = f"# --config {rc.base}\n" if rc.base else "# the paper scenario's defaults\n"
+    head += "".join(f"# --set {o}\n" for o in rc.overrides)
+    return head + tomli_w.dumps(rc.doc)
+
+
+def config_text(rc: RunConfig) -> str:
+    """The configuration text the programs read for rc: the merged document, the base file, or
+    "" (the built-in defaults)."""
+    if rc.merged:
+        return merged_text(rc)
+    return rc.base.read_text() if rc.base is not None else ""
+
+
+def label(rc: RunConfig) -> str:
+    """The configuration's name in messages: its base and what was merged into it."""
+    return str(rc.base or "the paper scenario") + "".join(f" + {src}" for src in rc.sources)
+
+
+def _write(rc: RunConfig, into: Path) -> tuple[Optional[Path], Optional[Path]]:
     config = rc.base
     if rc.merged:
         config = into / "config.toml"
-        head = f"# --config {rc.base}\n" if rc.base else "# the paper scenario's defaults\n"
-        head += "".join(f"# --set {o}\n" for o in rc.overrides)
-        config.write_text(head + tomli_w.dumps(rc.doc))
+        config.write_text(merged_text(rc))
     gain = None
     if rc.gain_table is not None:
         gain = into / "avsc_gain.json"
@@ -215,7 +233,7 @@ def check(rc: RunConfig, programs: Sequence[tuple[Sequence[str], bool]]) -> None
     """Runs each program (argv without --config / --gain; True if it runs a controller, which
     takes the gain) with --check-config on a staged copy of the configuration: its boot-time
     readers refuse what it would refuse, naming the key."""
-    label = str(rc.base or "the paper scenario") + "".join(f" + {src}" for src in rc.sources)
+    name = label(rc)
     with tempfile.TemporaryDirectory(prefix="flexarm-config-") as tmp:
         config, gain = _write(rc, Path(tmp))
         for argv, controller in programs:
@@ -228,7 +246,7 @@ def check(rc: RunConfig, programs: Sequence[tuple[Sequence[str], bool]]) -> None
                 cmd += ["--gain", str(gain)]
             r = subprocess.run(cmd, capture_output=True, text=True)
             if r.returncode != 0:
-                msg = r.stderr.strip().replace(str(config), label)
+                msg = r.stderr.strip().replace(str(config), name)
                 from .exit_codes import BAD_CONFIGURATION
                 raise FlexarmError(f"the configuration is refused before anything starts:\n{msg}",
                                    r.returncode if r.returncode == BAD_CONFIGURATION else BAD_CONFIGURATION)
