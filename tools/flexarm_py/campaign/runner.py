@@ -76,7 +76,7 @@ def run_one(spec: CampaignSpec, index: int, build: Path, out: Optional[Path] = N
     """Run index: its row and its metrics (None when it failed). out: keep its full logs there
     (a rerun), else a scratch directory that is removed."""
     from ..errors import FlexarmError
-    from ..run_config import resolve_doc, text_of
+    from ..run_config import config_text, resolve_doc
 
     t0 = time.perf_counter()
     run_seed, sets, values = spec.dispersions.draw(spec.seed, index)
@@ -86,7 +86,7 @@ def run_one(spec: CampaignSpec, index: int, build: Path, out: Optional[Path] = N
     try:
         base = Path(spec.base_path) if spec.base_path else None
         rc = resolve_doc(build, base, spec.base_doc, sets)
-        row["config_toml"] = text_of(rc)
+        row["config_toml"] = config_text(rc)
         metrics = _execute(build, rc, spec.duration_s, transport or spec.transport, out)
         row.update(flatten_metrics(metrics))
         req = metrics.get("requirements")
