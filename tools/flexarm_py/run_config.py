@@ -235,13 +235,7 @@ def _write(rc: RunConfig, into: Path) -> tuple[Optional[Path], Optional[Path]]:
     config = rc.base
     if rc.merged:
         config = into / "config.toml"
-<<<<<<< HEAD
-        head = f"# --config {rc.base}\n" if rc.base else "# the paper scenario's defaults\n"
-        head += "".join(f"# --set {o}\n" for o in rc.overrides)
-        config.write_text(head + text_of(rc))
-=======
         config.write_text(merged_text(rc))
->>>>>>> native
     gain = None
     if rc.gain_table is not None:
         gain = into / "avsc_gain.json"
