@@ -104,6 +104,11 @@ def run_one(spec: CampaignSpec, index: int, build: Path, out: Optional[Path] = N
 
 
 def _execute(build: Path, rc: Any, duration: float, transport: str, out: Optional[Path]) -> dict[str, Any]:
+    if transport == "inproc" and out is None:
+        # In this process (flexarm_native): no process, no log file; the same metrics and digest as
+        # flexarm_sim's (tests/py/test_native.py). The full logs of a rerun come from flexarm_sim.
+        from ..native_sim import simulate_metrics
+        return simulate_metrics(rc, duration, build=build)[0]
     with tempfile.TemporaryDirectory(prefix="flexarm-mc-") as tmp:
         where = out if out is not None else Path(tmp) / "run"
         if transport == "inproc":
