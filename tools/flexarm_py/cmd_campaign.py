@@ -62,6 +62,17 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     e.add_argument("--out", type=Path, required=True, metavar="RUN", help="run directory, new or empty")
     e.set_defaults(func=run_rerun, needs_venv=True)
 
+    b = sub.add_parser("bench", help="measure a campaign run's cost: the per-run split and runs/min on 1 and 2 workers",
+                       description="Runs --runs runs in this process, timing each step (configuration, simulation, "
+                                   "decode and digest, metrics and requirements, row, result write), then a campaign "
+                                   "of --campaign-runs runs on 1 and on 2 LocalCluster workers; prints the numbers.")
+    b.add_argument("--dispersions", type=Path, required=True, metavar="FILE", help="as for run")
+    b.add_argument("--runs", type=int, default=20, help="runs timed step by step (default 20)")
+    b.add_argument("--campaign-runs", type=int, default=100, help="runs of each timed campaign (default 100; 0: none)")
+    b.add_argument("--duration", type=float, help="simulated seconds per run (default: the file's, else 10)")
+    b.add_argument("--seed", type=int, default=0, help="campaign seed")
+    b.set_defaults(func=run_bench, needs_venv=True)
+
     t = sub.add_parser("report", help="DIR/report.md: histograms, scatter, sensitivity, worst runs, pass rates",
                        description="Writes DIR/report.md and DIR/plots/ from the result table.")
     t.add_argument("dir", type=Path, metavar="DIR")
@@ -161,6 +172,25 @@ def run_rerun(args: argparse.Namespace) -> int:
     check_out(args.out)
     spec, _ = read_spec(args.dir)
     return rerun(args.dir, spec, args.index, args.transport or spec.transport, args.out, ensure_built("release"))
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    from .build import ensure_built
+    from .campaign.bench import bench
+    from .campaign.dispersions import parse_dispersions
+    from .campaign.runner import CampaignSpec
+    from .errors import FlexarmError
+
+    if args.runs < 1 or args.campaign_runs < 0:
+        raise FlexarmError("--runs must be >= 1 and --campaign-runs >= 0", 2)
+    disp = parse_dispersions(args.dispersions, {})
+    duration = args.duration if args.duration is not None else (disp.duration_s or 10.0)
+    base_doc = {"requirements": disp.requirements} if disp.requirements is not None else {}
+    spec = CampaignSpec(args.seed, args.runs, duration, "inproc", None, base_doc, disp)
+    spec_args = ["--dispersions", str(args.dispersions), "--duration", repr(duration), "--seed", str(args.seed)]
+    for line in bench(spec, spec_args, ensure_built("release"), args.runs, args.campaign_runs, DEFAULT_BATCH):
+        print(line, flush=True)
+    return 0
 
 
 def run_report(args: argparse.Namespace) -> int:
