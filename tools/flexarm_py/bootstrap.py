@@ -32,6 +32,10 @@ DEBIAN_PACKAGES: tuple[str, ...] = (
     "clang",  # the fuzz tree (build/fuzz): libFuzzer harnesses, docs/fuzzing.md
     "libclang-rt-dev",  # libFuzzer and the sanitizer runtimes of Debian's default clang
     "default-jdk-headless",  # the Java LCM types lcm-spy decodes with (`tools/flexarm lcm spy`)
+    "gcc-arm-none-eabi",  # the Cortex-M7 cross build of the core (build/m7, docs/target.md)
+    "libstdc++-arm-none-eabi-newlib",
+    "libnewlib-arm-none-eabi",
+    "qemu-system-arm",  # runs the Cortex-M7 image (mps2-an500): `tools/flexarm pil replay`
 )
 # Tools checked by command rather than by package, since they may come from elsewhere
 # than Debian (e.g. a newer cmake in /usr/local); installed from Debian when absent.
