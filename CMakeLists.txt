@@ -19,16 +19,8 @@ set(FLEXARM_PYTHON "" CACHE FILEPATH "Python interpreter of the project venv (to
 set(FLEXARM_GAINS_CONFIG "${CMAKE_SOURCE_DIR}/config/paper.toml" CACHE FILEPATH
     "Configuration whose [controller] AVSC weights and modal model are compiled into the firmware")
 
-# Floating point is deliberately strict so that Release and sanitizer builds, and every
-# process, compute bit-identical trajectories: no FMA contraction, no fast-math.
-set(FLEXARM_FP_FLAGS -ffp-contract=off -fno-fast-math)
-set(FLEXARM_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
-    -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wnull-dereference
-    -Werror)
-
-add_library(flexarm_options INTERFACE)
-target_compile_options(flexarm_options INTERFACE ${FLEXARM_FP_FLAGS}
-    $<$<COMPILE_LANGUAGE:CXX>:${FLEXARM_WARNINGS}>)
+# Strict floating point and the warnings, the same for the Cortex-M7 tree (firmware/target).
+include(cmake/FlexarmOptions.cmake)
 if(FLEXARM_SANITIZE)
   target_compile_options(flexarm_options INTERFACE -fsanitize=address,undefined
       -fno-sanitize-recover=all -fno-omit-frame-pointer)

@@ -1,8 +1,12 @@
+# Built by the host tree (the top-level CMakeLists.txt) and by the Cortex-M7 tree
+# (firmware/target/CMakeLists.txt): paths are relative to the repository, not to the project.
+get_filename_component(_repo "${CMAKE_CURRENT_LIST_DIR}/../.." ABSOLUTE)
+
 # The arm model, shared by the plant (truth parameters) and the controller (nominal ones).
 add_library(flexarm_model STATIC
   model/arm_model.cpp
   model/inverse_kinematics.cpp)
-target_include_directories(flexarm_model PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
+target_include_directories(flexarm_model PUBLIC "${_repo}/firmware")
 target_link_libraries(flexarm_model PUBLIC Eigen3::Eigen flexarm_options)
 
 # AVSC gain: designed offline from FLEXARM_GAINS_CONFIG by `tools/flexarm gains` and compiled in.
@@ -11,10 +15,10 @@ set(_gain_header "${FLEXARM_GENERATED_DIR}/avsc_gain_generated.hpp")
 set(_gain_json "${FLEXARM_GENERATED_DIR}/avsc_gain.json")
 add_custom_command(
   OUTPUT "${_gain_header}" "${_gain_json}"
-  COMMAND "${FLEXARM_PYTHON}" "${PROJECT_SOURCE_DIR}/tools/flexarm" gains --config "${FLEXARM_GAINS_CONFIG}"
+  COMMAND "${FLEXARM_PYTHON}" "${_repo}/tools/flexarm" gains --config "${FLEXARM_GAINS_CONFIG}"
           --out "${_gain_json}" --header "${_gain_header}"
-  DEPENDS "${FLEXARM_GAINS_CONFIG}" "${PROJECT_SOURCE_DIR}/config/paper.toml" "${PROJECT_SOURCE_DIR}/tools/flexarm_py/gains.py"
-          "${PROJECT_SOURCE_DIR}/tools/flexarm_py/cmd_gains.py"
+  DEPENDS "${FLEXARM_GAINS_CONFIG}" "${_repo}/config/paper.toml" "${_repo}/tools/flexarm_py/gains.py"
+          "${_repo}/tools/flexarm_py/cmd_gains.py"
   COMMENT "AVSC LQR gain from ${FLEXARM_GAINS_CONFIG}"
   VERBATIM)
 add_custom_target(flexarm_avsc_gain DEPENDS "${_gain_header}")
@@ -29,5 +33,5 @@ add_library(flexarm_control STATIC
   control/avsc.cpp
   control/composite_controller.cpp)
 add_dependencies(flexarm_control flexarm_avsc_gain)
-target_include_directories(flexarm_control PUBLIC "${PROJECT_SOURCE_DIR}/firmware" PRIVATE "${FLEXARM_GENERATED_DIR}")
+target_include_directories(flexarm_control PUBLIC "${_repo}/firmware" PRIVATE "${FLEXARM_GENERATED_DIR}")
 target_link_libraries(flexarm_control PUBLIC flexarm_model)

@@ -1,0 +1,13 @@
+# FlexarmOptions.cmake: the compile options every flexarm target builds with, host or
+# cross (included by the top-level CMakeLists.txt and by firmware/target/CMakeLists.txt).
+#
+# Floating point is deliberately strict so that Release and sanitizer builds, and every
+# process, compute bit-identical trajectories: no FMA contraction, no fast-math.
+set(FLEXARM_FP_FLAGS -ffp-contract=off -fno-fast-math)
+set(FLEXARM_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
+    -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wnull-dereference
+    -Werror)
+
+add_library(flexarm_options INTERFACE)
+target_compile_options(flexarm_options INTERFACE ${FLEXARM_FP_FLAGS}
+    $<$<COMPILE_LANGUAGE:CXX>:${FLEXARM_WARNINGS}>)

@@ -1,0 +1,44 @@
+#pragma once
+// The files of the processor-in-the-loop replay (`tools/flexarm pil replay`; its reader and
+// writer: tools/flexarm_py/pil_format.py). Little-endian 8-byte words throughout: int64,
+// uint64 or IEEE-754 float64.
+//
+//   samples file:  one record per sample: tick (int64), t_s, then the 19 channels of
+//                  core/sample_channels.hpp in their order (float64): 21 words
+//   commands file: a header: kHeaderMagic, the compiled AVSC gain's design hash, the design
+//                  hash of the image's controller parameters (uint64);
+//                  one record per sample: tick (int64), t_s, tau_Nm[3], fm_N[2], uj_N
+//                  (float64), mode (int64): 9 words;
+//                  a trailer: kTrailerMagic, then the Trailer fields (uint64)
+
+#include <cstddef>
+#include <cstdint>
+
+#include "core/sample_channels.hpp"
+
+namespace flexarm::target::pil {
+
+constexpr std::size_t kSampleWords = 2 + kSampleChannels;
+constexpr std::size_t kCommandWords = 9;
+constexpr std::uint64_t kHeaderMagic = 0x314C495058454C46ull;   // "FLEXPIL1"
+constexpr std::uint64_t kTrailerMagic = 0x31444E4558454C46ull;  // "FLEXEND1"
+
+struct Trailer {
+  std::uint64_t magic = kTrailerMagic;
+  std::uint64_t steps = 0;
+  std::uint64_t counts_total = 0;      // SysTick counts (kCoreClockHz) inside the steps
+  std::uint64_t counts_max = 0;        // of one step
+  std::uint64_t counts_min = 0;
+  std::uint64_t overruns = 0;          // steps longer than one 1 kHz frame
+  std::uint64_t core_clock_hz = 0;     // the SysTick clock
+  std::uint64_t stack_size = 0;        // bytes
+  std::uint64_t stack_used = 0;        // high-water mark while stepping, from the top
+  std::uint64_t step_stack = 0;        // of those, below the stepping loop's frame
+};
+
+// Exit codes of the image (semihosting SYS_EXIT_EXTENDED).
+constexpr int kExitOk = 0;
+constexpr int kExitBadInput = 2;  // no command line, a file that cannot be opened, read or written
+constexpr int kExitFault = 3;     // an exception (startup.cpp)
+
+}  // namespace flexarm::target::pil

@@ -1,0 +1,137 @@
+// The processor-in-the-loop image: the paper scenario's controller (ControllerParams'
+// defaults, the AVSC gain compiled in) stepped once per recorded sensor sample read from the
+// host over semihosting; the commands, then the step's SysTick counts and stack, written back
+// (target/pil_format.hpp). The host steps it: each sample is stepped as soon as it is read,
+// SysTick (1 kHz) only times the steps and counts the frames they would overrun.
+//
+// Command line (semihosting): NAME SAMPLES COMMANDS.
+
+#include <cstring>
+
+#include "core/control/composite_controller.hpp"
+#include "core/sample_channels.hpp"
+#include "target/board.hpp"
+#include "target/pil_format.hpp"
+
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the PIL files are little-endian");
+
+namespace {
+
+using namespace flexarm;
+using namespace flexarm::target;
+namespace sh = flexarm::target::semihosting;
+
+constexpr std::size_t kCommandLine = 512;
+
+[[noreturn]] void fail(const char* what, const char* name) {
+  sh::write0("flexarm-m7: ");
+  sh::write0(what);
+  sh::write0(name);
+  sh::write0("\n");
+  sh::exit(pil::kExitBadInput);
+}
+
+// The next space-separated word of `line` from `pos`, NUL-terminated in place.
+char* next_word(char* line, std::size_t& pos) {
+  while (line[pos] == ' ') ++pos;
+  char* word = line + pos;
+  while (line[pos] != ' ' && line[pos] != '\0') ++pos;
+  if (line[pos] == ' ') line[pos++] = '\0';
+  return word;
+}
+
+void decode(const std::uint64_t (&w)[pil::kSampleWords], SensorSample& s) {
+  std::memcpy(&s.tick, &w[0], sizeof s.tick);
+  std::memcpy(&s.t_s, &w[1], sizeof s.t_s);
+  for (int c = 0; c < kSampleChannels; ++c) std::memcpy(&sample_channel(s, c), &w[2 + c], sizeof(double));
+}
+
+void encode(const ActuatorCommand& c, std::uint64_t (&w)[pil::kCommandWords]) {
+  const double values[7] = {c.t_s, c.tau_Nm[0], c.tau_Nm[1], c.tau_Nm[2], c.fm_N[0], c.fm_N[1], c.uj_N};
+  const std::int64_t mode = static_cast<std::int64_t>(c.mode);
+  std::memcpy(&w[0], &c.tick, sizeof c.tick);
+  std::memcpy(&w[1], values, sizeof values);
+  std::memcpy(&w[8], &mode, sizeof mode);
+}
+
+// Decimal digits of v, for the console line (no printf: nothing of stdio in the image).
+const char* decimal(std::uint64_t v, char (&buf)[24]) {
+  char* p = buf + sizeof buf - 1;
+  *p = '\0';
+  do {
+    *--p = static_cast<char>('0' + v % 10u);
+    v /= 10u;
+  } while (v != 0u);
+  return p;
+}
+
+void say(const char* label, std::uint64_t v) {
+  char buf[24];
+  sh::write0(label);
+  sh::write0(decimal(v, buf));
+}
+
+}  // namespace
+
+void target_main() {
+  systick_start();
+  char line[kCommandLine] = {};
+  if (!sh::command_line(line, sizeof line - 1)) fail("no semihosting command line", "");
+  std::size_t pos = 0;
+  next_word(line, pos);  // the program's name
+  const char* in_path = next_word(line, pos);
+  const char* out_path = next_word(line, pos);
+  if (*in_path == '\0' || *out_path == '\0') fail("usage: NAME SAMPLES COMMANDS on the semihosting command line", "");
+  const int in = sh::open(in_path, sh::Mode::kReadBinary);
+  if (in < 0) fail("cannot open the samples file ", in_path);
+  const int out = sh::open(out_path, sh::Mode::kWriteBinary);
+  if (out < 0) fail("cannot create the commands file ", out_path);
+
+  const ControllerParams params;  // the paper scenario
+  const CompositeController controller(params, compiled_avsc_gain());
+  ControllerState state;
+  ControllerTelemetry tm;
+  const std::uint64_t header[3] = {pil::kHeaderMagic, compiled_avsc_design_hash(), avsc_design_hash(params.avsc_design)};
+  if (!sh::write_all(out, header, sizeof header)) fail("cannot write ", out_path);
+
+  pil::Trailer trailer;
+  trailer.counts_min = ~std::uint64_t{0};
+  const std::uintptr_t loop_sp = stack_pointer();
+  stack_paint();  // the construction above is not the step's
+  for (;;) {
+    std::uint64_t raw[pil::kSampleWords];
+    std::size_t got = 0;
+    if (!sh::read_exact(in, raw, sizeof raw, got)) fail("cannot read ", in_path);
+    if (got == 0) break;
+    if (got != sizeof raw) fail("a partial sample record at the end of ", in_path);
+    SensorSample s;
+    decode(raw, s);
+    ActuatorCommand cmd;
+    const std::uint64_t t0 = systick_counts();
+    controller.step(state, s, cmd, tm);
+    const std::uint64_t counts = systick_counts() - t0;
+    std::uint64_t rec[pil::kCommandWords];
+    encode(cmd, rec);
+    if (!sh::write_all(out, rec, sizeof rec)) fail("cannot write ", out_path);
+    ++trailer.steps;
+    trailer.counts_total += counts;
+    trailer.counts_max = counts > trailer.counts_max ? counts : trailer.counts_max;
+    trailer.counts_min = counts < trailer.counts_min ? counts : trailer.counts_min;
+    trailer.overruns += counts > kCountsPerTick ? 1u : 0u;
+  }
+  const std::uintptr_t low = stack_low_water();
+  trailer.core_clock_hz = kCoreClockHz;
+  trailer.stack_size = stack_top() - stack_bottom();
+  trailer.stack_used = stack_top() - low;
+  trailer.step_stack = loop_sp - low;
+  if (trailer.steps == 0) trailer.counts_min = 0;
+  if (!sh::write_all(out, &trailer, sizeof trailer)) fail("cannot write ", out_path);
+  sh::close(out);
+  sh::close(in);
+  say("flexarm-m7: ", trailer.steps);
+  say(" steps, SysTick counts per step max ", trailer.counts_max);
+  say(", stack below the loop ", trailer.step_stack);
+  say(" of ", trailer.stack_size);
+  sh::write0(" bytes\n");
+  sh::exit(pil::kExitOk);
+}
