@@ -12,8 +12,6 @@ struct SysTickRegs {
   std::uint32_t csr, rvr, cvr, calib;
 };
 constexpr std::uintptr_t kSysTick = 0xE000E010u;
-constexpr std::uintptr_t kIcsr = 0xE000ED04u;        // Interrupt Control and State Register
-constexpr std::uint32_t kIcsrPendStSet = 1u << 26;   // SysTick pending
 constexpr std::uint32_t kCsrEnable = 1u, kCsrTickInt = 2u, kCsrProcessorClock = 4u;
 
 volatile SysTickRegs& systick() { return *reinterpret_cast<volatile SysTickRegs*>(kSysTick); }
@@ -51,17 +49,9 @@ void systick_start() {
   systick().csr = kCsrEnable | kCsrTickInt | kCsrProcessorClock;
 }
 
-std::uint64_t systick_counts() {
-  std::uint32_t frames = 0, value = 0, pending = 0;
-  do {
-    frames = g_frames;
-    value = systick().cvr;
-    pending = *reinterpret_cast<volatile std::uint32_t*>(kIcsr) & kIcsrPendStSet;
-  } while (frames != g_frames);
-  // The counter wrapped but its interrupt is not yet taken: that frame has begun.
-  if (pending != 0u && value > kCountsPerTick / 2u) ++frames;
-  return std::uint64_t{frames} * kCountsPerTick + (kCountsPerTick - 1u - value);
-}
+std::uint32_t systick_frames() { return g_frames; }
+
+std::uint32_t systick_value() { return systick().cvr; }
 
 std::uintptr_t stack_top() { return reinterpret_cast<std::uintptr_t>(__stack_top); }
 std::uintptr_t stack_bottom() { return reinterpret_cast<std::uintptr_t>(__stack_bottom); }

@@ -16,8 +16,14 @@ constexpr std::uint32_t kCountsPerTick = kCoreClockHz / kTickHz;
 
 // Starts SysTick at kTickHz with its interrupt (the frame counter).
 void systick_start();
-// SysTick counts since systick_start(): frames * kCountsPerTick + counts into the frame.
-std::uint64_t systick_counts();
+// The frames begun since systick_start() (SysTick interrupts taken).
+std::uint32_t systick_frames();
+// The SysTick down-counter: kCountsPerTick - 1 at the start of a frame, 0 at its end.
+std::uint32_t systick_value();
+// The counts from `from` to `to`, two systick_value()s less than one frame apart.
+constexpr std::uint32_t systick_elapsed(std::uint32_t from, std::uint32_t to) {
+  return from >= to ? from - to : from + kCountsPerTick - to;
+}
 
 // The stack, [stack_bottom, stack_top): painted with kStackPaint at reset.
 constexpr std::uint32_t kStackPaint = 0xC5C5C5C5u;

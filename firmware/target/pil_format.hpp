@@ -29,7 +29,7 @@ struct Trailer {
   std::uint64_t counts_total = 0;      // SysTick counts (kCoreClockHz) inside the steps
   std::uint64_t counts_max = 0;        // of one step
   std::uint64_t counts_min = 0;
-  std::uint64_t overruns = 0;          // steps longer than one 1 kHz frame
+  std::uint64_t overruns = 0;          // steps longer than one 1 kHz frame (counted modulo a frame)
   std::uint64_t core_clock_hz = 0;     // the SysTick clock
   std::uint64_t stack_size = 0;        // bytes
   std::uint64_t stack_used = 0;        // high-water mark while stepping, from the top

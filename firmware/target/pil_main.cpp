@@ -2,7 +2,8 @@
 // defaults, the AVSC gain compiled in) stepped once per recorded sensor sample read from the
 // host over semihosting; the commands, then the step's SysTick counts and stack, written back
 // (target/pil_format.hpp). The host steps it: each sample is stepped as soon as it is read,
-// SysTick (1 kHz) only times the steps and counts the frames they would overrun.
+// SysTick (1 kHz) only times the steps (its counts within the frame) and counts the steps that
+// cross two frame boundaries (longer than a frame: overruns; their counts are then modulo a frame).
 //
 // Command line (semihosting): NAME SAMPLES COMMANDS.
 
@@ -107,9 +108,10 @@ void target_main() {
     SensorSample s;
     decode(raw, s);
     ActuatorCommand cmd;
-    const std::uint64_t t0 = systick_counts();
+    const std::uint32_t f0 = systick_frames(), v0 = systick_value();
     controller.step(state, s, cmd, tm);
-    const std::uint64_t counts = systick_counts() - t0;
+    const std::uint32_t v1 = systick_value(), f1 = systick_frames();
+    const std::uint64_t counts = systick_elapsed(v0, v1);  // a step longer than a frame is an overrun
     std::uint64_t rec[pil::kCommandWords];
     encode(cmd, rec);
     if (!sh::write_all(out, rec, sizeof rec)) fail("cannot write ", out_path);
@@ -117,7 +119,7 @@ void target_main() {
     trailer.counts_total += counts;
     trailer.counts_max = counts > trailer.counts_max ? counts : trailer.counts_max;
     trailer.counts_min = counts < trailer.counts_min ? counts : trailer.counts_min;
-    trailer.overruns += counts > kCountsPerTick ? 1u : 0u;
+    trailer.overruns += f1 - f0 > 1u ? 1u : 0u;  // two frame boundaries crossed: longer than a frame
   }
   const std::uintptr_t low = stack_low_water();
   trailer.core_clock_hz = kCoreClockHz;

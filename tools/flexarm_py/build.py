@@ -31,13 +31,19 @@ class Tree:
     build_type: str
     sanitize: bool
     fuzz: bool = False  # the clang tree of the libFuzzer harnesses (tests/fuzz) only
+    cross: bool = False  # the Cortex-M7 tree: firmware/target with the Arm toolchain (docs/target.md)
 
 
 TREES: dict[str, Tree] = {
     "release": Tree("release", "Release", sanitize=False),
     "asan": Tree("asan", "RelWithDebInfo", sanitize=True),
     "fuzz": Tree("fuzz", "RelWithDebInfo", sanitize=False, fuzz=True),
+    "m7": Tree("m7", "Release", sanitize=False, cross=True),
 }
+
+# The Cortex-M7 tree's project and toolchain file (arm-none-eabi GCC, newlib-nano).
+M7_SOURCE = REPO / "firmware" / "target"
+M7_TOOLCHAIN = REPO / "cmake" / "arm-none-eabi-cortex-m7.cmake"
 
 # The fuzz tree's compilers: libFuzzer comes with clang only (Debian: clang, libclang-rt-dev).
 FUZZ_CC, FUZZ_CXX = "clang", "clang++"
@@ -64,6 +70,10 @@ def _tree(name: str) -> Tree:
 
 
 def _configure_args(tree: Tree) -> list[str]:
+    if tree.cross:
+        return ["cmake", "-G", "Ninja", "-S", str(M7_SOURCE), "-B", str(build_dir(tree.name)),
+                f"-DCMAKE_BUILD_TYPE={tree.build_type}", f"-DCMAKE_TOOLCHAIN_FILE={M7_TOOLCHAIN}",
+                f"-DFLEXARM_PYTHON={venv_python()}"]
     args = [
         "cmake", "-G", "Ninja", "-S", str(REPO), "-B", str(build_dir(tree.name)),
         f"-DCMAKE_BUILD_TYPE={tree.build_type}",

@@ -64,7 +64,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.set_defaults(func=run, needs_venv=False)
 
 
-def _log_of(path: Path) -> Path:
+def log_of(path: Path) -> Path:
     """LOG itself, or the one run log inside a run directory (FlexarmError, exit 2, otherwise)."""
     if not path.exists():
         raise FlexarmError(f"{path}: no such log file or run directory", 2)
@@ -84,7 +84,7 @@ def _log_of(path: Path) -> Path:
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
 
-    log = _log_of(args.log)
+    log = log_of(args.log)
     if args.json is not None and args.json.is_dir():
         raise FlexarmError(f"--json {args.json}: is a directory (needs a file)", 2)
     if args.json is not None:

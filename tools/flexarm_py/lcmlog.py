@@ -85,7 +85,8 @@ def lcm_types(build_dir: Path) -> ModuleType:
 # Fields decoded per channel: name -> width (1 = scalar).
 _FIELDS: dict[str, dict[str, int]] = {
     SAMPLE: {"tick": 1, "t_s": 1, "base_pose": 3, "base_rate": 3, "joint_angle": 3, "joint_rate": 3,
-             "modal_coord": 2, "modal_rate": 2, "grip_force_N": 1, "hook_pos_m": 1},
+             "modal_coord": 2, "modal_rate": 2, "grip_force_N": 1, "hook_pos_m": 1,
+             "hook_rate_mps": 1},
     COMMAND: {"tick": 1, "t_s": 1, "tau_Nm": 3, "fm_N": 2, "uj_N": 1, "mode": 1},
     TELEMETRY: {"tick": 1, "t_s": 1, "xc": 3, "xc_des": 3, "err": 3, "err_dot": 3, "s": 3, "u1": 3,
                 "f1_hat": 3, "tau_tracking": 3, "tau_avsc": 3, "fm_unsat": 2, "grip_integral": 1,

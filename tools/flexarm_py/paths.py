@@ -17,5 +17,5 @@ def venv_python() -> Path:
 
 
 def build_dir(tree: str) -> Path:
-    """Build directory of a CMake build tree ("release", "asan")."""
+    """Build directory of a CMake build tree ("release", "asan", "fuzz", "m7")."""
     return BUILD / tree

@@ -1,0 +1,291 @@
+"""Processor-in-the-loop replay: a recorded run's samples through the controller step on the
+Cortex-M7 image (build/m7, firmware/target) under QEMU's mps2-an500, its commands compared with
+the recorded ones (docs/target.md).
+
+The files the image reads and writes are those of firmware/target/pil_format.hpp: little-endian
+8-byte words. The image flies the paper scenario only (ControllerParams' defaults and the gain
+compiled in), so a run is replayed only if its controller was that one and its firmware never
+left normal mode (as `flexarm replay` refuses those: tools/ground/replay_log.cpp).
+
+Instructions per step: QEMU runs with -icount shift=ICOUNT_SHIFT (each instruction takes 2**shift
+ns of virtual time), so a SysTick count of the core clock (the AN500's 25 MHz) is
+1e9 / 25e6 / 2**shift = 40 instructions. Cycles are instructions x CPI, a stated assumption.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+
+from .errors import FlexarmError
+from .lcmlog import COMMAND, MODE, SAMPLE, TELEMETRY, RunLog
+from .paths import REPO
+
+TARGET = "cortex-m7"
+MACHINE = "mps2-an500"
+QEMU = "qemu-system-arm"
+SIZE = "arm-none-eabi-size"
+IMAGE = "flexarm_m7_pil.elf"
+ICOUNT_SHIFT = 0
+# What a step costs on a flight part: an STM32H7-class Cortex-M7 at 480 MHz, one instruction
+# per cycle (the M7 dual-issues, its double-precision divide and square root take tens of
+# cycles, flash wait states and cache misses add more: 1.0 is a middle, not a bound).
+FLIGHT_CLOCK_HZ = 480e6
+ASSUMED_CPI = 1.0
+FRAME_S = 1e-3  # the 1 kHz control frame
+
+MISMATCH, BAD_INPUT, UNRUNNABLE = 1, 2, 3  # exit codes of `flexarm pil replay` besides 0
+
+# firmware/target/pil_format.hpp
+HEADER_MAGIC = 0x314C495058454C46
+TRAILER_MAGIC = 0x31444E4558454C46
+SAMPLE_FIELDS = (("base_pose", 3), ("base_rate", 3), ("joint_angle", 3), ("joint_rate", 3), ("modal_coord", 2),
+                 ("modal_rate", 2), ("grip_force_N", 1), ("hook_pos_m", 1), ("hook_rate_mps", 1))
+COMMAND_FIELDS = ("t_s", "tau_Nm[0]", "tau_Nm[1]", "tau_Nm[2]", "fm_N[0]", "fm_N[1]", "uj_N")
+TRAILER_FIELDS = ("magic", "steps", "counts_total", "counts_max", "counts_min", "overruns", "core_clock_hz",
+                  "stack_size", "stack_used", "step_stack")
+_HEADER_WORDS, _COMMAND_WORDS = 3, 9
+
+PAPER = REPO / "config" / "paper.toml"
+# The scenario keys the controller reads (config/scenario_config.cpp): the trajectory and rate.
+_SCENARIO_KEYS = ("rate_hz", "traj_center", "traj_amplitude", "traj_omega_rad_s")
+
+
+@dataclass
+class Replayed:
+    ticks: np.ndarray      # int64
+    values: np.ndarray     # float64 (N, 7): COMMAND_FIELDS
+    modes: np.ndarray      # int64
+    hashes: tuple[int, int]  # the compiled gain's design hash, the image's parameters' design hash
+    trailer: dict[str, int]
+    console: str           # what the image wrote to the semihosting console
+    wall_s: float
+
+
+def tools_missing() -> Optional[str]:
+    """Why the image cannot be built or run here (the cross toolchain or QEMU absent), or None."""
+    for tool, package in (("arm-none-eabi-g++", "gcc-arm-none-eabi"), (QEMU, "qemu-system-arm")):
+        if shutil.which(tool) is None:
+            return f"{tool} not found (Debian package {package})"
+    return None
+
+
+def uses_deterministic_math() -> bool:
+    """The core computes its elementary functions itself (firmware/core/math/) and calls no
+    libm: then the host and the target compute the same bits and the replay must be identical."""
+    core = REPO / "firmware" / "core"
+    if not (core / "math").is_dir():
+        return False
+    libm = re.compile(r"std::(sin|cos|pow|exp|log|atan2|tan|sqrt)\s*\(")
+    return not any(libm.search(p.read_text()) for p in core.rglob("*") if p.suffix in (".cpp", ".hpp")
+                   and "math" not in p.relative_to(core).parts[:1])
+
+
+def _paper() -> dict[str, Any]:
+    with open(PAPER, "rb") as f:
+        return tomllib.load(f)
+
+
+def _differing_key(run: Any, default: Any, path: str) -> Optional[str]:
+    """The first key of the run's table whose value is not the default's ("key = run (default d)")."""
+    if isinstance(run, dict):
+        if not isinstance(default, dict):
+            return f"{path}: a table where the default is {default!r}"
+        for k, v in run.items():
+            if k not in default:
+                return f"{path}.{k}: not a key of the default controller"
+            why = _differing_key(v, default[k], f"{path}.{k}")
+            if why:
+                return why
+        return None
+    return None if run == default else f"{path} = {run!r} (the default: {default!r})"
+
+
+def refusal(info: dict[str, str], compiled_hash: str) -> Optional[str]:
+    """Why the image cannot reproduce the run of this run info (its controller is not the
+    paper's default), or None."""
+    words = info["role"].split()
+    role = dict(w.split("=", 1) for w in words[1:] if "=" in w)
+    if role.get("transport") == "can":
+        return ("a CAN run: its flight computer stepped the samples the CAN codec decoded (float32 in the FD "
+                "profile), which the PIL replay does not reproduce; `flexarm replay` does")
+    paper = _paper()
+    ctl = paper["controller"]
+    defaults = {"controller": ctl["law"], "switching": ctl["switching"], "avsc": "on" if ctl["avsc"] else "off",
+                "regularized": "true" if ctl["ntsmc"]["regularized"] else "false"}
+    for key, want in defaults.items():
+        if role.get(key, want) != want:
+            return f"its controller is not the default: its run info says {key}={role[key]} (the image flies {key}={want})"
+    if info["gain_hash"] != compiled_hash:
+        return (f"its AVSC gain (design {info['gain_hash'] or 'none'}) is not the one compiled into the image "
+                f"(design {compiled_hash}, config/paper.toml)")
+    try:
+        config = tomllib.loads(info["config_toml"])
+    except tomllib.TOMLDecodeError as e:
+        return f"its run info's configuration does not parse ({e})"
+    scenario = {k: v for k, v in config.get("scenario", {}).items() if k in _SCENARIO_KEYS}
+    why = (_differing_key(config.get("controller", {}), ctl, "controller")
+           or _differing_key(scenario, paper["scenario"], "scenario"))
+    return f"its controller configuration is not the default: {why}" if why else None
+
+
+def mode_refusal(log: RunLog, types: Any) -> Optional[str]:
+    """Why the commands cannot be reproduced from the logged samples: the firmware left normal
+    mode (held data or the safe state), as tools/ground/replay_log.cpp refuses; or None."""
+    modes = log.channels.get(MODE)
+    if modes is None:
+        return None
+    m = types.mode_event_t
+    names = {m.MODE_NORMAL: "normal", m.MODE_HOLD: "hold", m.MODE_SAFE: "safe", m.MODE_RECOVERING: "recovering"}
+    for tick, source, to, cause in zip(modes["tick"], modes["source"], modes["to_mode"], modes["cause"]):
+        if source != m.SOURCE_FIRMWARE or to == m.MODE_NORMAL:
+            continue
+        if to == m.MODE_HOLD and cause == m.CAUSE_MISSING_DATA:
+            continue  # a hold on a missing LCM sample sends no command: every command answers its own sample
+        return (f"the firmware went {names.get(int(to), '?')} at tick {int(tick)}: its commands from there were "
+                "computed from held data or were the safe state, which the logged samples do not show")
+    return None
+
+
+def stepped_samples(log: RunLog) -> np.ndarray:
+    """Indices of the samples the firmware stepped, in log order: those with a command or a
+    telemetry record of their tick, each tick once and increasing (the firmware rejects a
+    repeated or reordered sample)."""
+    samples = log.channels[SAMPLE]
+    processed = set(log.channels[COMMAND]["tick"].tolist())
+    if TELEMETRY in log.channels:
+        processed |= set(log.channels[TELEMETRY]["tick"].tolist())
+    keep, last = [], None
+    for i, tick in enumerate(samples["tick"].tolist()):
+        if tick in processed and (last is None or tick > last):
+            keep.append(i)
+            last = tick
+    return np.asarray(keep, dtype=np.int64)
+
+
+def write_samples(path: Path, log: RunLog, index: np.ndarray) -> None:
+    s = log.channels[SAMPLE]
+    words = np.empty((len(index), 2 + sum(w for _, w in SAMPLE_FIELDS)), dtype="<f8")
+    words[:, 0] = s["tick"][index].astype("<i8").view("<f8")
+    words[:, 1] = s["t_s"][index]
+    col = 2
+    for name, width in SAMPLE_FIELDS:
+        words[:, col:col + width] = np.asarray(s[name][index], dtype=float).reshape(len(index), width)
+        col += width
+    words.tofile(path)
+
+
+def read_commands(path: Path) -> tuple[tuple[int, int], np.ndarray, dict[str, int]]:
+    """The header's hashes, the records (uint64 words, N x 9) and the trailer of a commands file."""
+    w = np.fromfile(path, dtype="<u8")
+    n_trailer = len(TRAILER_FIELDS)
+    body = len(w) - _HEADER_WORDS - n_trailer
+    if len(w) < _HEADER_WORDS + n_trailer or int(w[0]) != HEADER_MAGIC or body % _COMMAND_WORDS \
+            or int(w[-n_trailer]) != TRAILER_MAGIC:
+        raise FlexarmError(f"{path}: not a complete commands file of the image ({len(w) * 8} bytes)", UNRUNNABLE)
+    trailer = {k: int(v) for k, v in zip(TRAILER_FIELDS, w[-n_trailer:])}
+    return (int(w[1]), int(w[2])), w[_HEADER_WORDS:-n_trailer].reshape(-1, _COMMAND_WORDS), trailer
+
+
+def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float) -> Replayed:
+    """Runs the image on the samples `index` of the log under QEMU; its commands and figures."""
+    with tempfile.TemporaryDirectory(prefix="flexarm-pil-") as tmp:
+        work = Path(tmp)
+        write_samples(work / "samples.bin", log, index)
+        argv = [QEMU, "-M", MACHINE, "-nographic", "-monitor", "none", "-serial", "none",
+                "-icount", f"shift={ICOUNT_SHIFT}",
+                "-semihosting-config", "enable=on,target=native,arg=flexarm_m7_pil,arg=samples.bin,arg=commands.bin",
+                "-kernel", str(image.resolve())]
+        t0 = time.monotonic()
+        try:
+            r = subprocess.run(argv, cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               errors="replace", timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            raise FlexarmError(f"{QEMU} {MACHINE}: the image did not finish within {timeout_s:g} s", UNRUNNABLE)
+        wall = time.monotonic() - t0
+        console = r.stdout.strip()
+        if r.returncode != 0:
+            raise FlexarmError(f"the image under {QEMU} {MACHINE} exited {r.returncode}: "
+                               f"{console.splitlines()[-1] if console else '(no output)'}", UNRUNNABLE)
+        hashes, records, trailer = read_commands(work / "commands.bin")
+    if trailer["steps"] != len(index) or len(records) != len(index):
+        raise FlexarmError(f"the image stepped {trailer['steps']} of {len(index)} samples", UNRUNNABLE)
+    return Replayed(ticks=records[:, 0].view("<i8"), values=records[:, 1:8].view("<f8"),
+                    modes=records[:, 8].view("<i8"), hashes=hashes, trailer=trailer, console=console, wall_s=wall)
+
+
+def compare(log: RunLog, rep: Replayed) -> dict[str, Any]:
+    """The replayed commands against the recorded ones of the same tick, bit for bit."""
+    c = log.channels[COMMAND]
+    recorded = np.column_stack([c["t_s"], c["tau_Nm"], c["fm_N"], c["uj_N"]]).astype("<f8")
+    row = {int(t): i for i, t in reversed(list(enumerate(c["tick"].tolist())))}  # the first of a tick
+    compared, mismatching, first, first_fields = 0, 0, None, {}
+    max_abs = max_rel = 0.0
+    # Relative to each field's largest recorded magnitude: a torque crossing zero has no
+    # meaningful elementwise relative difference.
+    scale = np.abs(recorded).max(axis=0)
+    scale[scale == 0] = 1.0
+    for k, tick in enumerate(rep.ticks.tolist()):
+        j = row.get(tick)
+        if j is None:
+            continue  # stepped (telemetry says so), but its command is not in the log
+        compared += 1
+        a, b = recorded[j], rep.values[k]
+        same = a.view("<u8") == b.view("<u8")
+        diff = np.abs(a - b)
+        max_abs, max_rel = max(max_abs, float(diff.max())), max(max_rel, float((diff / scale).max()))
+        if same.all() and int(c["mode"][j]) == int(rep.modes[k]):
+            continue
+        mismatching += 1
+        if first is None:
+            first = tick
+            first_fields = {name: {"recorded": float(a[f]), "replayed": float(b[f])}
+                            for f, name in enumerate(COMMAND_FIELDS) if not same[f]}
+            if int(c["mode"][j]) != int(rep.modes[k]):
+                first_fields["mode"] = {"recorded": int(c["mode"][j]), "replayed": int(rep.modes[k])}
+    return {"commands": compared, "identical": compared > 0 and mismatching == 0,
+            "mismatching_commands": mismatching, "first_mismatch_tick": first, "fields": first_fields,
+            "max_abs_diff": max_abs, "max_rel_diff": max_rel,
+            "unverified_commands": len(row) - compared, "samples": int(len(log.channels[SAMPLE]["tick"]))}
+
+
+def instruction_figures(trailer: dict[str, int]) -> dict[str, Any]:
+    """Instructions per step from the SysTick counts under -icount, and the frame they take on a
+    flight part at FLIGHT_CLOCK_HZ and ASSUMED_CPI."""
+    per_count = 1e9 / trailer["core_clock_hz"] / 2 ** ICOUNT_SHIFT
+    steps = max(trailer["steps"], 1)
+    mean = trailer["counts_total"] / steps * per_count
+    frame_cycles = FLIGHT_CLOCK_HZ * FRAME_S
+    return {"icount_shift": ICOUNT_SHIFT, "instructions_per_systick_count": per_count,
+            "instructions_per_step_mean": mean, "instructions_per_step_max": trailer["counts_max"] * per_count,
+            "instructions_per_step_min": trailer["counts_min"] * per_count,
+            "flight_clock_hz": FLIGHT_CLOCK_HZ, "assumed_cpi": ASSUMED_CPI,
+            "frame_share_mean": mean * ASSUMED_CPI / frame_cycles,
+            "frame_share_max": trailer["counts_max"] * per_count * ASSUMED_CPI / frame_cycles,
+            "emulated_frame_overruns": trailer["overruns"]}
+
+
+def sizes(build: Path) -> dict[str, dict[str, int]]:
+    """arm-none-eabi-size (Berkeley) of the image and of the core's two libraries (their objects
+    before the link drops unused sections)."""
+    def berkeley(*files: Path) -> dict[str, int]:
+        out = subprocess.run([SIZE, "-B", "-t", *map(str, files)], stdout=subprocess.PIPE, text=True, check=True).stdout
+        text, data, bss = (int(x) for x in out.strip().splitlines()[-1].split()[:3])
+        return {"text": text, "data": data, "bss": bss}
+    return {"image": berkeley(build / IMAGE),
+            "core": berkeley(build / "core" / "libflexarm_control.a", build / "core" / "libflexarm_model.a")}
+
+
+def compiled_design_hash(build: Path) -> str:
+    """The design hash of the gain compiled into the image (build/m7/generated/avsc_gain.json)."""
+    import json
+    return str(json.loads((build / "generated" / "avsc_gain.json").read_text())["design_hash"])
