@@ -9,7 +9,9 @@ Each folder is one layer and arrows point down only:
 - `platform/` knows no law, no bus and no configuration of the layers above it;
 - `plant_sil/` (the truth side of the SIL) never includes flight software (`fsw/`), and the
   flight software never includes the plant;
-- the LCM types (`<flexarm/...>`) and the generated CAN codec start at the drivers.
+- the LCM types (`<flexarm/...>`) and the generated CAN codec start at the drivers;
+- `target/` (the Cortex-M7 board support and image, docs/target.md) includes the core and
+  itself only, and its system headers are the core's freestanding ones.
 
 Standard library only: runs without a build.
 """
@@ -26,7 +28,7 @@ INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]', re.M)
 
 # Rank of each layer: a file may include its own layer and those of lower rank.
 RANK = {"core/model": 0, "core": 1, "core/control": 1, "platform": 2, "drivers": 3, "config": 4,
-        "fsw": 5, "plant_sil": 5, "ground": 6}
+        "fsw": 5, "plant_sil": 5, "ground": 6, "target": 2}
 # Headers of the C++ library a freestanding (bare-metal) build of the core may use.
 CORE_STD = {"cmath", "cstdint", "cstddef", "cstring", "cfloat", "climits", "limits", "type_traits",
             "array", "utility", "algorithm"}
@@ -67,11 +69,15 @@ def layer_of_include(quoted: bool, name: str, includer: str) -> Optional[str]:
 def violation(includer: str, quoted: bool, name: str) -> Optional[str]:
     """Why `includer` may not include `name` (None if it may)."""
     target = layer_of_include(quoted, name, includer)
-    if includer.startswith("core") and not quoted and target is None:
+    if (includer.startswith("core") or includer == "target") and not quoted and target is None:
         if not (name.startswith("Eigen/") or name in CORE_STD):
-            return f"core includes <{name}>: only Eigen and freestanding C++ headers"
+            return f"{includer} includes <{name}>: only Eigen and freestanding C++ headers"
     if target is None:
         return None
+    if target == "target" and includer != "target":
+        return f"{includer} includes target: the board support is the image's alone"
+    if includer == "target" and not (target.startswith("core") or target == "target"):
+        return f"target includes {target}: the image is the core and its board support only"
     if {includer, target} == {"fsw", "plant_sil"}:
         return f"{includer} includes {target}: the plant and the flight software never see each other"
     if RANK[target] > RANK[includer]:
@@ -113,13 +119,18 @@ def test_the_rule_catches_what_it_forbids() -> None:
     assert violation("core/control", False, "Eigen/Core") is None
     assert violation("plant_sil", True, "drivers/can/fault_injector.hpp") is None
     assert violation("ground", True, "config/controller_config.hpp") is None
+    assert violation("target", True, "platform/clock.hpp")
+    assert violation("target", False, "cstdio")
+    assert violation("target", True, "core/control/composite_controller.hpp") is None
+    assert violation("target", True, "target/board.hpp") is None
+    assert violation("fsw", True, "target/board.hpp")
 
 
 def test_every_layer_has_sources() -> None:
     """The scan sees every layer (a moved folder would otherwise pass vacuously)."""
     seen = {layer_of_file(p) for top in SOURCES for p in (REPO / top).rglob("*.cpp")}
     assert {"core/model", "core/control", "platform", "drivers", "config", "fsw", "plant_sil",
-            "ground"} <= seen, seen
+            "ground", "target"} <= seen, seen
 
 
 def test_the_plant_links_no_flight_software() -> None:

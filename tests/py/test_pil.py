@@ -1,0 +1,137 @@
+"""Tests of the Cortex-M7 image and `tools/flexarm pil replay` (docs/target.md): the core
+cross-built for arm-none-eabi (build/m7) runs bare metal under QEMU's mps2-an500 and steps a
+fresh `tools/flexarm sim --duration 3` run's samples.
+
+Bit identity with the host is required once the core computes its elementary functions itself
+(firmware/core/math/ exists and the core calls no std::sin, std::cos, std::pow, ...: checked
+by tools/flexarm_py/pil.py uses_deterministic_math). Until then newlib's libm differs from
+glibc's in the last bits: the replay must say identical false, exit 1, and agree to
+max_rel_diff < 1e-9. The size and stack budgets are test limits here; the measured figures are
+in README.md ("The core on a Cortex-M7"). Skipped, loudly, without the Arm toolchain or QEMU.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
+FRONT_DOOR = REPO / "tools" / "flexarm"
+sys.path.insert(0, str(REPO / "tools"))
+
+from flexarm_py import pil  # noqa: E402  (standard library at import; numpy inside the venv)
+
+TEXT_BUDGET = 64 * 1024       # .text of the image
+RAM_BUDGET = 16 * 1024        # .data + .bss of the image
+STEP_STACK_BUDGET = 8 * 1024  # one step, measured and static
+FRAME_SHARE_BUDGET = 0.10     # of a 1 kHz frame at 480 MHz, CPI 1
+
+pytestmark = pytest.mark.skipif(pil.tools_missing() is not None,
+                                reason=f"the Cortex-M7 image cannot be built or run here: {pil.tools_missing()}")
+
+
+def front_door(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True, timeout=1800)
+
+
+@pytest.fixture(scope="module")
+def sim_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("pil") / "sim3"
+    r = front_door("sim", "--duration", "3", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def result(sim_run: Path) -> tuple[int, dict[str, Any], str]:
+    out = sim_run.parent / "pil.json"
+    r = front_door("pil", "replay", str(sim_run), "--json", str(out))
+    assert "Traceback" not in r.stderr, r.stderr
+    assert out.exists(), f"exit {r.returncode}\n{r.stdout}\n{r.stderr}"
+    return r.returncode, json.loads(out.read_text()), r.stdout + r.stderr
+
+
+def test_the_image_replays_every_command_and_agrees_with_the_host(result: tuple[int, dict[str, Any], str]) -> None:
+    rc, res, text = result
+    assert res["target"] == "cortex-m7" and res["board"] == "mps2-an500"
+    assert res["commands"] == 3000 and res["unverified_commands"] == 0, text
+    assert res["deterministic_math"] == pil.uses_deterministic_math()
+    if res["deterministic_math"]:
+        assert res["identical"] and rc == 0 and res["max_abs_diff"] == 0.0, text
+        assert res["first_mismatch_tick"] is None
+    else:  # newlib's sin/cos/pow against glibc's: the last bits differ, and the replay says so
+        assert not res["identical"] and rc == pil.MISMATCH, text
+        assert res["first_mismatch_tick"] is not None and res["fields"]
+        assert 0.0 < res["max_rel_diff"] < 1e-9, res["max_rel_diff"]
+
+
+def test_size_and_stack_are_within_their_budgets(result: tuple[int, dict[str, Any], str]) -> None:
+    _, res, _ = result
+    image, stack = res["size"]["image"], res["stack"]
+    assert image["text"] < TEXT_BUDGET, image
+    assert image["data"] + image["bss"] < RAM_BUDGET, image
+    assert 0 < res["size"]["core"]["text"] < image["text"]
+    assert 0 < stack["step_measured"] < STEP_STACK_BUDGET, stack
+    assert stack["step_static"]["bytes"] < STEP_STACK_BUDGET, stack["step_static"]
+    assert stack["used"] < stack["size"], stack
+    # The paint confirms the call graph: the measured step is the static worst case plus at most
+    # one SysTick exception frame (26 words with the FP context, and the handler's own frame).
+    assert stack["step_static"]["bytes"] - 64 <= stack["step_measured"] <= stack["step_static"]["bytes"] + 128, stack
+
+
+def test_a_step_takes_a_small_share_of_the_frame(result: tuple[int, dict[str, Any], str]) -> None:
+    _, res, _ = result
+    ins = res["instructions"]
+    assert ins["icount_shift"] == 0 and ins["instructions_per_systick_count"] == 40.0
+    assert 1000 < ins["instructions_per_step_min"] <= ins["instructions_per_step_mean"] <= ins["instructions_per_step_max"]
+    assert ins["frame_share_max"] < FRAME_SHARE_BUDGET, ins
+    assert ins["emulated_frame_overruns"] == 0
+
+
+def test_the_image_links_no_heap_exceptions_or_rtti() -> None:
+    """The post-link check of firmware/target/check_image.cmake, run on the built image: clean
+    here, and a planted reference to the heap fails it."""
+    build = REPO / "build" / "m7"
+    image = build / pil.IMAGE
+    assert image.exists(), "build/m7 not built (the pil replay fixture builds it)"
+    check = REPO / "firmware" / "target" / "check_image.cmake"
+    ok = subprocess.run(["cmake", "-DNM=arm-none-eabi-nm", f"-DIMAGE={image}", "-P", str(check)],
+                        capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    planted = Path(str(image) + ".planted")
+    shutil.copy(image, planted)
+    r = subprocess.run(["arm-none-eabi-objcopy", "--add-symbol", "malloc=0x100,global,function", str(planted)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    bad = subprocess.run(["cmake", "-DNM=arm-none-eabi-nm", f"-DIMAGE={planted}", "-P", str(check)],
+                         capture_output=True, text=True)
+    assert bad.returncode != 0 and "malloc" in bad.stderr, bad.stderr
+    assert not planted.exists()  # removed, so a failed build stays failed
+
+
+def test_a_run_of_another_controller_is_refused_with_the_reason(tmp_path: Path) -> None:
+    out = tmp_path / "smc"
+    r = front_door("sim", "--duration", "0.2", "--controller", "smc", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    p = front_door("pil", "replay", str(out))
+    assert p.returncode == pil.BAD_INPUT, p.stdout + p.stderr
+    assert "controller=smc" in p.stderr and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+def test_a_missing_log_is_bad_input(tmp_path: Path) -> None:
+    p = front_door("pil", "replay", str(tmp_path / "nothing"))
+    assert p.returncode == pil.BAD_INPUT and "no such log file" in p.stderr, p.stderr
+
+
+def test_help_names_the_target() -> None:
+    p = front_door("pil", "replay", "--help")
+    assert p.returncode == 0 and "mps2-an500" in p.stdout and "--json" in p.stdout
