@@ -33,9 +33,10 @@ set(FLEXARM_GAINS_CONFIG "${FLEXARM_REPO}/config/paper.toml")
 find_package(Eigen3 3.4 REQUIRED NO_MODULE NO_CMAKE_FIND_ROOT_PATH)
 
 include("${FLEXARM_REPO}/cmake/FlexarmOptions.cmake")
-# -O2 rather than -Os: the step is arithmetic, the image is far inside its flash either way
-# (docs/target.md: -Os saves a few KiB and costs instructions per step). The stack usage of
-# every function (.su) and the call graph (.ci) next to each object file.
+# -O2 rather than -Os: the step is arithmetic and its instructions are its cost; -Os keeps
+# Eigen's small functions out of line and loses on both counts (docs/target.md: 2.4 times the
+# instructions per step, a larger .text). The stack usage of every function (.su) and the
+# call graph (.ci) next to each object file.
 target_compile_options(flexarm_options INTERFACE -O2 -fstack-usage -fcallgraph-info=su)
 # Eigen without I/O, and never the heap: a temporary Eigen cannot size at compile time goes on
 # the stack (alloca, any size). Eigen's blocked triangular solve (LLT::solve of a matrix) keeps
