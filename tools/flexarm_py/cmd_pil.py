@@ -83,7 +83,10 @@ def run(args: argparse.Namespace) -> int:
     except FlexarmError as e:
         raise FlexarmError(str(e), pil.UNRUNNABLE)
 
-    log = read_log(log_path, release)
+    try:
+        log = read_log(log_path, release)
+    except FlexarmError as e:
+        raise FlexarmError(str(e), pil.BAD_INPUT)
     if SAMPLE not in log.channels or not len(log.channels[SAMPLE]["tick"]):
         raise FlexarmError(f"{log_path}: no sensor samples (FLEXARM_SAMPLE) in the log: nothing to replay", pil.BAD_INPUT)
     if COMMAND not in log.channels or not len(log.channels[COMMAND]["tick"]):
