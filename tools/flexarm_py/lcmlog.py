@@ -117,7 +117,7 @@ def lcm_types(build_dir: Path) -> ModuleType:
 # Fields decoded per channel (their shapes and types: the LCM type's, lcm_arrays.py).
 _FIELDS: dict[str, tuple[str, ...]] = {
     SAMPLE: ("tick", "t_s", "base_pose", "base_rate", "joint_angle", "joint_rate", "modal_coord", "modal_rate",
-             "grip_force_N", "hook_pos_m"),
+             "grip_force_N", "hook_pos_m", "hook_rate_mps"),
     COMMAND: ("tick", "t_s", "tau_Nm", "fm_N", "uj_N", "mode"),
     TELEMETRY: ("tick", "t_s", "xc", "xc_des", "err", "err_dot", "s", "u1", "f1_hat", "tau_tracking", "tau_avsc",
                 "fm_unsat", "grip_integral", "saturated"),
