@@ -55,23 +55,28 @@ def per_run_split(spec: CampaignSpec, build: Path, runs: int, batch: int) -> dic
     return {k: statistics.median(v) for k, v in steps.items()}
 
 
-def throughput(spec_args: list[str], workers: int, runs: int) -> float:
-    """Runs per minute of a campaign of `runs` runs on a LocalCluster of `workers` (wall time of
-    the whole command, cluster start included)."""
+def throughput(spec_args: list[str], workers: int, runs: int) -> tuple[float, float]:
+    """Runs per minute of a campaign of `runs` runs on a LocalCluster of `workers`: over the whole
+    command (cluster start, the checks and the nominal run included), and in steady state (from
+    the first part written to the last)."""
     import subprocess
     import sys
 
     from ..paths import REPO
 
     with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "mc"
         t0 = time.perf_counter()
         subprocess.run([sys.executable, str(REPO / "tools" / "flexarm"), "campaign", "run", "--runs", str(runs),
-                        "--out", str(Path(tmp) / "mc"), "--workers", str(workers), "--keep-worst", "0", *spec_args],
+                        "--out", str(out), "--workers", str(workers), "--keep-worst", "0", *spec_args],
                        check=True, capture_output=True)
-        return 60.0 * runs / (time.perf_counter() - t0)
+        whole = 60.0 * runs / (time.perf_counter() - t0)
+        parts = sorted(p.stat().st_mtime for p in (out / "results.parquet").glob("part-*.parquet"))
+        steady = 60.0 * (runs * (len(parts) - 1) / len(parts)) / max(parts[-1] - parts[0], 1e-9)
+        return whole, steady
 
 
-def report(split: dict[str, float], rates: dict[int, float]) -> list[str]:
+def report(split: dict[str, float], rates: dict[int, tuple[float, float]]) -> list[str]:
     sim = split["simulation"]
     lines = ["per run (median, in process):"]
     lines += [f"  {k:<26} {1e3 * v:8.2f} ms  ({100 * v / sim:5.1f} % of the simulation)" for k, v in split.items()]
@@ -80,17 +85,19 @@ def report(split: dict[str, float], rates: dict[int, float]) -> list[str]:
     lines.append(f"  overhead (configuration, row, result write): {100 * overhead / sim:.1f} % of the simulation; "
                  f"with the analysis of the run (decode, digest, metrics, requirements): "
                  f"{100 * (overhead + analysis) / sim:.1f} %")
-    for w, r in rates.items():
-        lines.append(f"campaign throughput, {w} worker(s): {r:.0f} runs/min")
+    for w, (whole, steady) in rates.items():
+        lines.append(f"campaign throughput, {w} worker(s): {steady:.0f} runs/min in steady state, "
+                     f"{whole:.0f} runs/min over the whole command")
     if 1 in rates and 2 in rates:
-        lines.append(f"2-worker speed-up: {rates[2] / rates[1]:.2f}x")
+        lines.append(f"2-worker speed-up: {rates[2][1] / rates[1][1]:.2f}x in steady state, "
+                     f"{rates[2][0] / rates[1][0]:.2f}x over the whole command")
     return lines
 
 
 def bench(spec: CampaignSpec, spec_args: list[str], build: Path, runs: int, campaign_runs: int,
           batch: int) -> list[str]:
     split = per_run_split(spec, build, runs, batch)
-    rates: dict[int, float] = {}
+    rates: dict[int, tuple[float, float]] = {}
     if campaign_runs > 0:
         rates = {w: throughput(spec_args, w, campaign_runs) for w in (1, 2)}
     return report(split, rates)
