@@ -1,9 +1,15 @@
+# The core's deterministic elementary functions (sin, cos, pow): no libm, the same bits on
+# every IEEE-754 target (docs/determinism.md).
+add_library(flexarm_det_math STATIC math/det_math.cpp)
+target_include_directories(flexarm_det_math PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
+target_link_libraries(flexarm_det_math PUBLIC flexarm_options)
+
 # The arm model, shared by the plant (truth parameters) and the controller (nominal ones).
 add_library(flexarm_model STATIC
   model/arm_model.cpp
   model/inverse_kinematics.cpp)
 target_include_directories(flexarm_model PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
-target_link_libraries(flexarm_model PUBLIC Eigen3::Eigen flexarm_options)
+target_link_libraries(flexarm_model PUBLIC Eigen3::Eigen flexarm_det_math flexarm_options)
 
 # AVSC gain: designed offline from FLEXARM_GAINS_CONFIG by `tools/flexarm gains` and compiled in.
 set(FLEXARM_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated")

@@ -58,3 +58,6 @@ endif()
 # The C++ end of the Python interop tests (tests/py/test_can_*.py).
 add_executable(flexarm_can_probe test_can_probe.cpp)
 target_link_libraries(flexarm_can_probe PRIVATE flexarm_can flexarm_options)
+# The C++ end of tests/py/test_det_math.py: the core's elementary functions, bits in, bits out.
+add_executable(det_math_dump det_math_dump.cpp)
+target_link_libraries(det_math_dump PRIVATE flexarm_det_math flexarm_options)

@@ -2,10 +2,12 @@
 
 Each folder is one layer and arrows point down only:
 
-    core/model < core/control < platform < drivers < config < fsw | plant_sil < tools/ground
+    core/math < core/model < core/control < platform < drivers < config < fsw | plant_sil < tools/ground
 
 - `firmware/core/` includes nothing but Eigen and the C++ library headers a bare-metal target
   has (no I/O, no strings, no containers that allocate), and the model knows no control law;
+- `core/math/` (the core's own elementary functions, docs/determinism.md) includes no libm
+  (`<cmath>`): only integer, memcpy and numeric-limits headers;
 - `platform/` knows no law, no bus and no configuration of the layers above it;
 - `plant_sil/` (the truth side of the SIL) never includes flight software (`fsw/`), and the
   flight software never includes the plant;
@@ -25,11 +27,13 @@ SOURCES = ("firmware", "plant_sil", "tools/ground")
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]', re.M)
 
 # Rank of each layer: a file may include its own layer and those of lower rank.
-RANK = {"core/model": 0, "core": 1, "core/control": 1, "platform": 2, "drivers": 3, "config": 4,
+RANK = {"core/math": -1, "core/model": 0, "core": 1, "core/control": 1, "platform": 2, "drivers": 3, "config": 4,
         "fsw": 5, "plant_sil": 5, "ground": 6}
 # Headers of the C++ library a freestanding (bare-metal) build of the core may use.
 CORE_STD = {"cmath", "cstdint", "cstddef", "cstring", "cfloat", "climits", "limits", "type_traits",
             "array", "utility", "algorithm"}
+# The only C++ library headers of core/math: no libm there.
+MATH_STD = {"cstdint", "cstring", "limits"}
 # Generated headers and where they belong.
 GENERATED = {"avsc_gain_generated.hpp": "core/control", "flexarm_can_dbc.hpp": "drivers",
              "flexarm_can_frames.inc": "drivers", "flexarm.h": "drivers", "flexarm_classic.h": "drivers"}
@@ -67,6 +71,8 @@ def layer_of_include(quoted: bool, name: str, includer: str) -> Optional[str]:
 def violation(includer: str, quoted: bool, name: str) -> Optional[str]:
     """Why `includer` may not include `name` (None if it may)."""
     target = layer_of_include(quoted, name, includer)
+    if includer == "core/math" and not quoted and name not in MATH_STD:
+        return f"core/math includes <{name}>: only {', '.join(sorted(MATH_STD))}, no libm"
     if includer.startswith("core") and not quoted and target is None:
         if not (name.startswith("Eigen/") or name in CORE_STD):
             return f"core includes <{name}>: only Eigen and freestanding C++ headers"
@@ -100,6 +106,8 @@ def test_no_include_points_up_or_across() -> None:
 def test_the_rule_catches_what_it_forbids() -> None:
     assert violation("core/control", True, "config/scenario_config.hpp")
     assert violation("core/model", True, "core/control/avsc.hpp")
+    assert violation("core/math", True, "core/model/arm_model.hpp")
+    assert violation("core/math", False, "cmath")
     assert violation("core/control", False, "string")
     assert violation("core/control", False, "cstdio")
     assert violation("core/control", False, "flexarm/actuator_cmd_t.hpp")
@@ -118,7 +126,7 @@ def test_the_rule_catches_what_it_forbids() -> None:
 def test_every_layer_has_sources() -> None:
     """The scan sees every layer (a moved folder would otherwise pass vacuously)."""
     seen = {layer_of_file(p) for top in SOURCES for p in (REPO / top).rglob("*.cpp")}
-    assert {"core/model", "core/control", "platform", "drivers", "config", "fsw", "plant_sil",
+    assert {"core/math", "core/model", "core/control", "platform", "drivers", "config", "fsw", "plant_sil",
             "ground"} <= seen, seen
 
 
