@@ -19,16 +19,18 @@ set(FLEXARM_PYTHON "" CACHE FILEPATH "Python interpreter of the project venv (to
 set(FLEXARM_GAINS_CONFIG "${CMAKE_SOURCE_DIR}/config/paper.toml" CACHE FILEPATH
     "Configuration whose [controller] AVSC weights and modal model are compiled into the firmware")
 
-# Floating point is deliberately strict so that Release and sanitizer builds, and every
-# process, compute bit-identical trajectories: no FMA contraction, no fast-math.
+# Floating point is deliberately strict so that Release and sanitizer builds, every process
+# and every target (with the core's own sin, cos, pow: docs/determinism.md) compute
+# bit-identical trajectories: no FMA contraction, no fast-math, for every target of the tree
+# (tests/py/test_det_math.py checks the compile commands).
 set(FLEXARM_FP_FLAGS -ffp-contract=off -fno-fast-math)
+add_compile_options(${FLEXARM_FP_FLAGS})
 set(FLEXARM_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
     -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wnull-dereference
     -Werror)
 
 add_library(flexarm_options INTERFACE)
-target_compile_options(flexarm_options INTERFACE ${FLEXARM_FP_FLAGS}
-    $<$<COMPILE_LANGUAGE:CXX>:${FLEXARM_WARNINGS}>)
+target_compile_options(flexarm_options INTERFACE $<$<COMPILE_LANGUAGE:CXX>:${FLEXARM_WARNINGS}>)
 if(FLEXARM_SANITIZE)
   target_compile_options(flexarm_options INTERFACE -fsanitize=address,undefined
       -fno-sanitize-recover=all -fno-omit-frame-pointer)

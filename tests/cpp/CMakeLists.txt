@@ -35,6 +35,7 @@ flexarm_gtest(test_stop_signals SOURCES test_stop_signals.cpp LIBS flexarm_close
 flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_config)
 flexarm_gtest(test_onboard_model SOURCES test_onboard_model.cpp LIBS flexarm_config flexarm_plant)
 flexarm_gtest(test_closed_loop SOURCES test_closed_loop.cpp LIBS flexarm_closed_loop)
+flexarm_gtest(test_det_math SOURCES test_det_math.cpp LIBS flexarm_closed_loop)
 target_compile_definitions(test_closed_loop PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 flexarm_gtest(test_gain_table SOURCES test_gain_table.cpp LIBS flexarm_config)
 

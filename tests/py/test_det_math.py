@@ -8,6 +8,7 @@ tests/cpp/det_math_dump evaluates the functions: lines of hex bit patterns in, o
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import random
@@ -226,3 +227,14 @@ def test_the_split_constants_sum_to_their_value_and_multiply_exactly() -> None:
     assert abs(mpmath.mpf(constant("kE1")) + constant("kE2") - ln2 / 64) < mpmath.ldexp(1, -97)
     assert significant_bits(constant("kE1")) <= 36  # k ln2/64_hi exact for |k| <= 2^17
     assert constant("kTwoOverPi") == float(2 / mpmath.pi) and constant("k64OverLn2") == float(64 / ln2)
+
+
+def test_every_target_compiles_without_contraction_or_fast_math() -> None:
+    """The same arithmetic on every target: -ffp-contract=off -fno-fast-math in every compile
+    command of the build (CMakeLists.txt FLEXARM_FP_FLAGS), no -march, no -ffast-math."""
+    commands = json.loads((BUILD / "compile_commands.json").read_text())
+    assert any(c["file"].endswith("core/math/det_math.cpp") for c in commands)
+    for c in commands:
+        flags = c["command"].split()
+        assert "-ffp-contract=off" in flags and "-fno-fast-math" in flags, c["file"]
+        assert not any(f == "-ffast-math" or f.startswith("-march") for f in flags), c["file"]

@@ -2,9 +2,8 @@
 // Desired payload pose of the scenario (paper section 5):
 // Xc^d = [c0 + a0 cos(w t), c1 + a1 sin(w t), c2 + a2 cos(w t)] and its derivatives.
 
-#include <cmath>
-
 #include "core/control/scenario.hpp"
+#include "core/math/det_math.hpp"
 
 namespace flexarm {
 
@@ -14,7 +13,8 @@ struct DesiredPose {
 
 inline DesiredPose desired_pose(const ScenarioParams& s, double t) {
   const double w = s.traj_omega_rad_s;
-  const double c = std::cos(w * t), sn = std::sin(w * t);
+  const det::SinCos sc = det::sincos(w * t);  // w t <= det::kTrigMax: t up to 8e5 s at w = 2 rad/s
+  const double c = sc.c, sn = sc.s;
   const Eigen::Vector3d& a = s.traj_amplitude;
   DesiredPose d;
   d.x = s.traj_center + Eigen::Vector3d(a(0) * c, a(1) * sn, a(2) * c);

@@ -9,13 +9,15 @@
 //   e_dot (|e_dot| + eps)^(1-p/q): bounded gain at e_dot = 0, so no 500 Hz chatter at 1 kHz.
 
 #include <Eigen/Core>
+#include <cmath>
 
 #include "core/control/switching_law.hpp"
+#include "core/math/det_math.hpp"
 
 namespace flexarm {
 
-// sig(x)^r = sign(x) |x|^r, real for negative x.
-inline double sig_pow(double x, double r) { return std::copysign(std::pow(std::abs(x), r), x); }
+// sig(x)^r = sign(x) |x|^r, real for negative x (the core's own power: the same bits on every target).
+inline double sig_pow(double x, double r) { return std::copysign(det::pow_pos(std::abs(x), r), x); }
 
 struct SmcParams {
   Eigen::Vector3d K1 = Eigen::Vector3d::Constant(10.0 / 6.0);

@@ -3,6 +3,8 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 
+#include "core/math/det_math.hpp"
+
 namespace flexarm {
 namespace {
 
@@ -88,10 +90,9 @@ void ArmModel::kinematics(const Vec8& q, const Vec8& qd, ArmKinematics& k) const
     k.omega[i] = k.omega[i - 1] + qd(kThb + i);
   }
   for (int i = 0; i < 4; ++i) {
-    const double c = std::cos(k.phi[i]);
-    const double s = std::sin(k.phi[i]);
-    k.e[i] = Vec2(c, s);
-    k.n[i] = Vec2(-s, c);
+    const det::SinCos sc = det::sincos(k.phi[i]);  // the core's own: the same bits on every target
+    k.e[i] = Vec2(sc.c, sc.s);
+    k.n[i] = Vec2(-sc.s, sc.c);
   }
   const double* L = p_.link_length_m;
   const double R0 = p_.base_radius_m;
