@@ -7,6 +7,9 @@
 # (tests/py/test_det_math.py checks the compile commands).
 set(FLEXARM_FP_FLAGS -ffp-contract=off -fno-fast-math)
 add_compile_options(${FLEXARM_FP_FLAGS})
+# Eigen's SIMD kernels sum products in another order than its scalar code, the only code a
+# Cortex-M7 (no double SIMD) runs: scalar everywhere, so the host computes the target's bits.
+add_compile_definitions(EIGEN_DONT_VECTORIZE)
 set(FLEXARM_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
     -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wnull-dereference
     -Werror)
