@@ -1,9 +1,11 @@
 """Deterministic cost budget: instructions per controller step and per plant tick, counted
 by callgrind over 2000 steps of the paper scenario (repeatable, unlike seconds). The budgets
 were set from the measurement (g++ 12 -O3) with ~7 % headroom: a change that makes the loop
-materially more expensive fails here. Raised once, for the core's own sin, cos and pow
+materially more expensive fails here. Raised for the core's own sin, cos and pow
 (docs/determinism.md): 11.7 k -> 13.0 k instructions per controller step, 28.2 k -> 31.8 k per
-plant tick (the plant shares the arm model's kinematics)."""
+plant tick (the plant shares the arm model's kinematics); then for scalar Eigen
+(EIGEN_DONT_VECTORIZE, the arithmetic of the Cortex-M7: docs/target.md): 13.0 k -> 14.0 k and
+31.8 k -> 34.9 k."""
 
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ import pytest
 BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", Path(__file__).resolve().parents[2] / "build" / "release"))
 COST = BUILD / "tests" / "bench" / "flexarm_cost"
 STEPS = 2000
-BUDGET = {"controller": 14_000, "plant": 34_000}
+BUDGET = {"controller": 15_000, "plant": 37_500}
 
 
 def instructions_per_step(what: str) -> float:

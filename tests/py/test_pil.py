@@ -2,11 +2,9 @@
 cross-built for arm-none-eabi (build/m7) runs bare metal under QEMU's mps2-an500 and steps a
 fresh `tools/flexarm sim --duration 3` run's samples.
 
-Bit identity with the host is required once the core computes its elementary functions itself
-(firmware/core/math/ exists and the core calls no std::sin, std::cos, std::pow, ...: checked
-by tools/flexarm_py/pil.py uses_deterministic_math). Until then newlib's libm differs from
-glibc's in the last bits: the replay must say identical false, exit 1, and agree to
-max_rel_diff < 1e-9. The size and stack budgets are test limits here; the measured figures are
+Bit identity with the host is required: the core computes its elementary functions itself
+(firmware/core/math/, docs/determinism.md) and Eigen runs scalar on both sides, so the image
+and the host compute the same bits. The size and stack budgets are test limits here; the measured figures are
 in README.md ("The core on a Cortex-M7"). Skipped, loudly, without the Arm toolchain or QEMU.
 """
 
@@ -63,14 +61,8 @@ def test_the_image_replays_every_command_and_agrees_with_the_host(result: tuple[
     rc, res, text = result
     assert res["target"] == "cortex-m7" and res["board"] == "mps2-an500"
     assert res["commands"] == 3000 and res["unverified_commands"] == 0, text
-    assert res["deterministic_math"] == pil.uses_deterministic_math()
-    if res["deterministic_math"]:
-        assert res["identical"] and rc == 0 and res["max_abs_diff"] == 0.0, text
-        assert res["first_mismatch_tick"] is None
-    else:  # newlib's sin/cos/pow against glibc's: the last bits differ, and the replay says so
-        assert not res["identical"] and rc == pil.MISMATCH, text
-        assert res["first_mismatch_tick"] is not None and res["fields"]
-        assert 0.0 < res["max_rel_diff"] < 1e-9, res["max_rel_diff"]
+    assert res["identical"] and rc == 0 and res["max_abs_diff"] == 0.0, text
+    assert res["first_mismatch_tick"] is None and res["max_rel_diff"] == 0.0
 
 
 def test_size_and_stack_are_within_their_budgets(result: tuple[int, dict[str, Any], str]) -> None:

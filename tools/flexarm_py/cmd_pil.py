@@ -35,7 +35,7 @@ _EPILOG = """\
 --json OUT writes {"target": "cortex-m7", "board": "mps2-an500", "commands": N, "identical": bool,
 "max_abs_diff", "max_rel_diff" (each field's difference relative to its largest recorded
 magnitude), "first_mismatch_tick", "fields" (of the first differing
-command), "deterministic_math", "wall_s", "instructions" (per step, from SysTick under QEMU
+command), "wall_s", "instructions" (per step, from SysTick under QEMU
 -icount, and the share of a 1 kHz frame at 480 MHz and the stated CPI), "stack" (measured by
 the painted stack, and the static worst case of the step), "size" (.text/.data/.bss of the
 image and of the core)}.
@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         raise FlexarmError(f"the image's gain design {rep.hashes[0]:016x} and parameters' design {rep.hashes[1]:016x} "
                            f"are not the compiled {compiled}: rebuild build/m7", pil.UNRUNNABLE)
     result = {"target": pil.TARGET, "board": pil.MACHINE, "log": str(log_path), **pil.compare(log, rep),
-              "deterministic_math": pil.uses_deterministic_math(), "wall_s": round(rep.wall_s, 3),
+              "wall_s": round(rep.wall_s, 3),
               "instructions": pil.instruction_figures(rep.trailer),
               "stack": {"size": rep.trailer["stack_size"], "used": rep.trailer["stack_used"],
                         "step_measured": rep.trailer["step_stack"],

@@ -14,7 +14,6 @@ ns of virtual time), so a SysTick count of the core clock (the AN500's 25 MHz) i
 
 from __future__ import annotations
 
-import re
 import shutil
 import subprocess
 import tempfile
@@ -77,17 +76,6 @@ def tools_missing() -> Optional[str]:
         if shutil.which(tool) is None:
             return f"{tool} not found (Debian package {package})"
     return None
-
-
-def uses_deterministic_math() -> bool:
-    """The core computes its elementary functions itself (firmware/core/math/) and calls no
-    libm: then the host and the target compute the same bits and the replay must be identical."""
-    core = REPO / "firmware" / "core"
-    if not (core / "math").is_dir():
-        return False
-    libm = re.compile(r"std::(sin|cos|pow|exp|log|atan2|tan|sqrt)\s*\(")
-    return not any(libm.search(p.read_text()) for p in core.rglob("*") if p.suffix in (".cpp", ".hpp")
-                   and "math" not in p.relative_to(core).parts[:1])
 
 
 def _paper() -> dict[str, Any]:
