@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.22)
 file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/VERSION" FLEXARM_VERSION LIMIT_COUNT 1)  # the one version (CHANGELOG.md)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/VERSION")
 project(flexarm VERSION ${FLEXARM_VERSION} LANGUAGES C CXX)
 
 # flexarm: composite sliding-mode control firmware for a free-floating rigid-flexible
