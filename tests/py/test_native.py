@@ -30,7 +30,7 @@ from flexarm_py.errors import FlexarmError  # noqa: E402
 from flexarm_py.native_sim import native_module, run_log, run_native, simulate_metrics  # noqa: E402
 from flexarm_py.run_config import resolve  # noqa: E402
 
-PAPER_DIGEST_10S = "715ed92b1ae3b47f"  # tools/flexarm sim --duration 10 (tests/py/test_sim_cli.py)
+PAPER_DIGEST_10S = "6123cfcbda870d5d"  # README, docs/verification.md
 WALL_CLOCK_KEYS = ("realtime_factor",)
 # name -> (--set overrides, controller, switching, avsc)
 CASES: dict[str, tuple[list[str], str | None, str | None, str | None]] = {

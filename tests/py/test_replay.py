@@ -194,7 +194,8 @@ def test_altered_command_is_reported_with_its_tick_and_field(paper_log: Path, tm
     rp = replay(altered, tmp_path)
     assert rp.rc == 1, rp.describe()
     assert "tick 1234" in rp.stdout and "tau_Nm[1]" in rp.stdout, rp.stdout
-    assert f"recorded {values['new']!r}" in rp.stdout and f"replayed {values['old']!r}" in rp.stdout, rp.stdout
+    # The report prints 17 significant digits (%.17g): enough to tell any two doubles apart.
+    assert f"recorded {values['new']:.17g}" in rp.stdout and f"replayed {values['old']:.17g}" in rp.stdout, rp.stdout
     res = rp.result
     assert res is not None
     assert res["identical"] is False and res["first_mismatch_tick"] == 1234
