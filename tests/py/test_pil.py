@@ -116,7 +116,9 @@ def test_a_run_of_another_controller_is_refused_with_the_reason(tmp_path: Path) 
     p = front_door("pil", "replay", str(out))
     assert p.returncode == pil.BAD_INPUT, p.stdout + p.stderr
     assert "controller=smc" in p.stderr and "Traceback" not in p.stderr
-    assert len(p.stderr.strip().splitlines()) == 1, p.stderr
+    # One line (besides the build's, when FLEXARM_VERBOSE shows it, as `tools/flexarm test` does).
+    said = [x for x in p.stderr.strip().splitlines() if not x.startswith(("+ ", "ninja: "))]
+    assert len(said) == 1, p.stderr
 
 
 def test_a_missing_log_is_bad_input(tmp_path: Path) -> None:
