@@ -28,7 +28,8 @@ LcmPlantNode::LcmPlantNode(const Plant& plant, SensorModel& sensors, double rate
       peer_(id),
       resync_(resync),
       samples_(bus, kChannelSample, faults, /*stream=*/1),
-      faults_active_(faults.any()) {
+      faults_active_(faults.any()),
+      retransmit_(lockstep && !faults.any()) {
   stamp(m_sample_, id);
 }
 
@@ -51,6 +52,13 @@ void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uin
     return;
   }
   const PeerIdentity::Verdict who = node->peer_.check(node->m_cmd_.run_id, node->m_cmd_.epoch);
+  if (node->retransmit_ && who == PeerIdentity::Verdict::kPeer && node->m_cmd_.tick <= node->latest_tick_) {
+    // The firmware's answer to a retransmitted sample whose first answer came after all: a copy,
+    // neither a second command nor the run's data (the log holds each command once).
+    --node->stats_.commands_received;
+    ++node->stats_.duplicate_commands;
+    return;
+  }
   // Another run's message is kept as evidence, off the run's channels (its metrics, digest).
   const bool foreign = who == PeerIdentity::Verdict::kForeign || who == PeerIdentity::Verdict::kOwn;
   node->log_.write_raw(foreign ? kChannelForeign : ch, data, size, wall_time_us());
@@ -93,6 +101,7 @@ bool LcmPlantNode::publish_sample(const PlantState& state, std::int64_t k, std::
   if (n <= 0) return false;
   seal(bus_.encoded(), n);
   published_tick_ = k;
+  last_send_ns_ = t_pub_ns;
   // What goes on the wire goes to the log (after the message faults: as the firmware sees it).
   const FaultySender::Sent sent = samples_.send(bus_.last_encoded(), n, [&](const std::uint8_t* p, int size) {
     log_.write_raw(kChannelSample, p, static_cast<std::uint32_t>(size), wall_time_us());
@@ -114,6 +123,16 @@ bool LcmPlantNode::resend_sample() {
   });
   if (sent.ok) ++stats_.samples_resent;
   return sent.ok;
+}
+
+bool LcmPlantNode::retransmit_sample() {
+  last_send_ns_ = monotonic_ns();
+  const int n = bus_.encode(m_sample_);  // still the sample of published_tick_
+  if (n <= 0) return false;
+  seal(bus_.encoded(), n);
+  if (!bus_.publish_raw(kChannelSample, bus_.encoded(), n)) return false;
+  ++stats_.samples_retransmitted;
+  return true;
 }
 
 void LcmPlantNode::send_control(std::int32_t command, std::int64_t tick) {
@@ -143,6 +162,7 @@ void LcmPlantNode::on_control(const char*, const std::uint8_t* data, std::uint32
   if (v == PeerIdentity::Verdict::kForeign) ++node->stats_.control_foreign;
   if (v != PeerIdentity::Verdict::kPeer) return;
   if (m.command == run_control_t::CMD_TICK_DONE && m.tick > node->tick_done_) node->tick_done_ = m.tick;
+  if (m.command == run_control_t::CMD_HEARTBEAT && node->retransmit_) node->firmware_quiet_ = true;
 }
 
 int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeout_s,
@@ -158,6 +178,11 @@ int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeo
       if (resend_) {  // a restarted firmware (resync): it starts from this tick's sample, sent again
         resend_ = false;
         if (!resend_sample()) return (msg = "publish failed"), kExitTransport;
+      }
+      if (firmware_quiet_) {  // it waits for a sample while we wait for its command: one was lost
+        firmware_quiet_ = false;
+        if (monotonic_ns() - last_send_ns_ >= kRetransmitAfterNs && !retransmit_sample())
+          return (msg = "publish failed"), kExitTransport;
       }
       if (waited > timeout_ns) {
         msg = "no command for tick " + std::to_string(k) + " within " + std::to_string(timeout_s) + " s: firmware lost";

@@ -40,7 +40,9 @@ namespace flexarm {
 struct LcmPlantStats {
   std::int64_t samples_sent = 0;
   std::int64_t samples_resent = 0;         // lockstep: the sample a restarted firmware waits for, sent again
+  std::int64_t samples_retransmitted = 0;  // lockstep: the sample again, the firmware quiet (a datagram lost)
   std::int64_t commands_received = 0;      // every command message (the bad ones also count as rejected)
+  std::int64_t duplicate_commands = 0;     // lockstep: copies of an answered tick's command (not received)
   std::int64_t commands_rejected = 0;      // malformed, non-finite, duplicate, reordered or foreign
   std::int64_t foreign_messages = 0;       // of them: another run's (ignored)
   std::int64_t peer_restarts = 0;          // the firmware came back with a new boot epoch
@@ -85,6 +87,8 @@ class LcmPlantNode {
  private:
   bool publish_sample(const PlantState& state, std::int64_t k, std::int64_t& t_pub_ns);
   bool resend_sample();  // the last sample again (its tick's), for a restarted firmware
+  // The last sample again, off the log (the link's recovery, not the run's data): retransmission.
+  bool retransmit_sample();
   // The command to apply over [t_k, t_k+1); 0 or an exit code with msg.
   int command_for(std::int64_t k, std::int64_t t_start, double timeout_s, const volatile std::sig_atomic_t& stop,
                   ActuatorCommand& out, std::string& msg);
@@ -111,8 +115,14 @@ class LcmPlantNode {
   bool resend_ = false;     // the firmware restarted (resync): lockstep sends the current sample again
   FaultySender samples_;    // the sample channel, through the [faults] message faults
   bool faults_active_;      // [faults] message faults in the run: both sides mark every tick's end
-  std::int64_t tick_done_ = -1;
-  std::int64_t published_tick_ = -1;  // the last sample sent: no command can answer a later one  // lockstep: the firmware's last TICK_DONE (its command may be lost)
+  bool retransmit_;         // lockstep without message faults: a quiet firmware gets the sample again
+  bool firmware_quiet_ = false;      // its heartbeat came while we waited for a command
+  std::int64_t last_send_ns_ = 0;    // when the current sample last went out
+  // A heartbeat this long after the sample went out means it or its command was lost (the
+  // firmware's come every 20 ms of silence; older ones may still be queued from before it).
+  static constexpr std::int64_t kRetransmitAfterNs = 5000000;
+  std::int64_t tick_done_ = -1;       // lockstep: the firmware's last TICK_DONE (its command may be lost)
+  std::int64_t published_tick_ = -1;  // the last sample sent: no command can answer a later one
   std::int64_t control_seq_ = 0;
   ProcessFaultInjector* faults_ = nullptr;
 };

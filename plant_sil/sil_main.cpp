@@ -189,7 +189,9 @@ int run_over_lcm(const Run& r) {
   const flexarm::LcmPlantStats& st = node.stats();
   std::vector<double> rtt = st.rtt_us;
   std::sort(rtt.begin(), rtt.end());
-  nlohmann::json j = {{"samples_sent", st.samples_sent}, {"samples_resent", st.samples_resent}, {"commands_received", st.commands_received},
+  nlohmann::json j = {{"samples_sent", st.samples_sent}, {"samples_resent", st.samples_resent},
+                      {"samples_retransmitted", st.samples_retransmitted}, {"duplicate_commands", st.duplicate_commands},
+                      {"commands_received", st.commands_received},
                       {"commands_rejected", st.commands_rejected}, {"stale_ticks", st.stale_ticks},
                       {"max_command_age_ticks", st.max_command_age_ticks},
                       {"foreign_messages", st.foreign_messages + r.downlink.foreign_messages()},

@@ -70,6 +70,14 @@ void LcmLink::on_control(const char*, const std::uint8_t* data, std::uint32_t si
 }
 
 void LcmLink::accept(const SensorSample& in) {
+  if (retransmit_ && in.tick == stats_.last_tick) {
+    // The plant sent it again: it heard our quiet heartbeat, so its command (or it) was lost.
+    // A copy is not a second sample; answered already, its command goes again.
+    --stats_.samples_received;
+    ++stats_.duplicate_samples;
+    if (!current_new_ && sent_tick_ == in.tick) resend_pending_ = true;
+    return;
+  }
   if (next_tick_ >= 0 && in.tick < next_tick_ && in.tick > stats_.last_tick) {
     ++stats_.late_samples;  // lockstep: its tick already ran without it (a delayed sample)
     stats_.last_tick = in.tick;
@@ -144,6 +152,7 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
   // Lockstep: a sample that arrived with the STOP is still computed (the plant waits for it).
   // Ticks follow the samples; a TICK marker ends a tick whose sample was lost (message faults).
   for (;;) {
+    if (resend_pending_) resend_command();
     if (current_new_) {
       current_new_ = false;
       next_tick_ = current_.tick + 1;
@@ -178,6 +187,7 @@ void LcmLink::send(const ActuatorCommand& c) {
     ++stats_.commands_sent;
   else
     ++stats_.publish_failures;
+  sent_tick_ = c.tick;
   if (lockstep_faults_) {  // under message faults every tick ends with TICK_DONE, after every copy
     run_control_t done{};
     stamp(done, peer_.self());
@@ -186,6 +196,16 @@ void LcmLink::send(const ActuatorCommand& c) {
     done.tick = c.tick;
     if (!bus_.publish(kChannelRunControl, done)) ++stats_.publish_failures;
   }
+}
+
+void LcmLink::resend_command() {
+  resend_pending_ = false;
+  const int n = bus_.encode(m_cmd_);  // still the command of sent_tick_, stamped and sealed alike
+  if (n > 0) seal(bus_.encoded(), n);
+  if (n > 0 && bus_.publish_raw(kChannelCommand, bus_.encoded(), n))
+    ++stats_.commands_resent;
+  else
+    ++stats_.publish_failures;
 }
 
 }  // namespace flexarm

@@ -7,6 +7,9 @@
 // While no sample comes (a plant stalled, killed or restarting), the link publishes a heartbeat
 // on RUN_CONTROL every 20 ms, as at boot: a restarted plant starts its run when it hears the
 // firmware (docs/sil.md, "Restart"); its first sample, of tick 0 with a new epoch, is the restart.
+// Lockstep without message faults, that heartbeat is also the plant's cue that a datagram was
+// lost (UDP drops under load): the plant sends the sample again, and a sample of the tick last
+// answered makes the link send that command again (docs/sil.md, "Retransmission").
 // After boot() nothing allocates.
 
 #include <flexarm/actuator_cmd_t.hpp>
@@ -38,6 +41,8 @@ struct LcmLinkStats {
   std::int64_t commands_sent = 0;
   std::int64_t publish_failures = 0;
   std::int64_t quiet_heartbeats = 0;    // heartbeats sent while no sample came (after boot)
+  std::int64_t duplicate_samples = 0;   // lockstep: copies of the last sample (a retransmission; not received)
+  std::int64_t commands_resent = 0;     // lockstep: the last command again, for a copy of its sample
   std::int64_t last_tick = -1;          // last accepted sample
 };
 
@@ -54,7 +59,8 @@ class LcmLink final : public ControlLink {
         max_gap_(static_cast<std::int64_t>(peer_timeout_s * rate_hz) + 1),
         peer_(id),
         commands_(bus, kChannelCommand, faults, /*stream=*/2),
-        lockstep_faults_(lockstep && faults.any()) {}
+        lockstep_faults_(lockstep && faults.any()),
+        retransmit_(lockstep && !faults.any()) {}
   const MessageFaults& command_faults() const { return commands_.faults(); }
   bool boot(std::string& err);  // subscribes; may allocate
   // Publishes heartbeats until the first sample arrives (or timeout_s passes).
@@ -81,6 +87,8 @@ class LcmLink final : public ControlLink {
   void accept(const SensorSample& in);
   // A heartbeat when no sample was accepted for kHeartbeatPeriodNs (at most one per period).
   void heartbeat_if_quiet();
+  // The last command's message again, as sent (retransmission: its sample came twice).
+  void resend_command();
   static constexpr std::int64_t kHeartbeatPeriodNs = 20000000;  // 50 Hz, as at boot
 
   LcmBus& bus_;
@@ -97,6 +105,9 @@ class LcmLink final : public ControlLink {
   bool restarted_ = false;  // the peer's new epoch, until a collect reports it
   FaultySender commands_;
   bool lockstep_faults_;
+  bool retransmit_;               // lockstep, no message faults: answer a sample's copy (its command was lost)
+  bool resend_pending_ = false;   // a copy of the answered sample came: send its command again
+  std::int64_t sent_tick_ = -1;   // the tick of the last command sent
   std::int64_t next_tick_ = -1;    // lockstep: the tick to compute next (-1: the first sample's)
   std::int64_t tick_marker_ = -1;  // lockstep: the plant's last TICK marker
   std::int64_t control_seq_ = 0;

@@ -61,8 +61,17 @@ bool plant_accepts(const std::uint8_t* raw, std::uint32_t n) {
   for (double v : m.tau_Nm) finite = finite && std::isfinite(v);
   for (double v : m.fm_N) finite = finite && std::isfinite(v);
   FUZZ_CHECK(finite);
-  LcmPlantNode::on_command(kChannelCommand, data, n, &node);  // a duplicate
-  FUZZ_CHECK(node.stats().commands_received == 2 && node.stats().commands_rejected == 1);
+  // The same message twice. Lockstep: a copy (an answer to a retransmitted sample), counted,
+  // not a second command.
+  LcmPlantNode::on_command(kChannelCommand, data, n, &node);
+  FUZZ_CHECK(node.stats().commands_received == 1 && node.stats().duplicate_commands == 1 &&
+             node.stats().commands_rejected == 0);
+  // Real time: a duplicate, rejected.
+  LcmPlantNode rt(side.plant, side.sensors, side.cfg.scenario.rate_hz, /*lockstep=*/false, 10, side.bus, side.log);
+  rt.assume_published(INT64_MAX / 2);
+  LcmPlantNode::on_command(kChannelCommand, data, n, &rt);
+  LcmPlantNode::on_command(kChannelCommand, data, n, &rt);
+  FUZZ_CHECK(rt.stats().commands_received == 2 && rt.stats().commands_rejected == 1 && rt.stats().duplicate_commands == 0);
   return true;
 }
 

@@ -61,11 +61,17 @@ bool fuzz_one(const std::uint8_t* raw, std::size_t size) {
   FUZZ_CHECK(m.encode(again, 0, static_cast<int>(n)) == static_cast<int>(n));
   FUZZ_CHECK(std::memcmp(again, data, n) == 0);
 
-  // The same message twice: a duplicate, rejected, nothing else changes.
+  // The same message twice. Lockstep: a copy (the plant's retransmission), counted, not a
+  // second sample; nothing is answered (no command was sent) and nothing else changes.
   LcmLink::on_sample(kChannelSample, data, n, &link);
   const LcmLinkStats& second = link.stats();
-  FUZZ_CHECK(second.samples_received == 2 && second.rejected_samples == 1);
-  FUZZ_CHECK(second.last_tick == first.last_tick && second.lost_samples == 0);
+  FUZZ_CHECK(second.samples_received == 1 && second.duplicate_samples == 1 && second.rejected_samples == 0);
+  FUZZ_CHECK(second.last_tick == first.last_tick && second.lost_samples == 0 && second.commands_resent == 0);
+  // Real time: a duplicate, rejected.
+  LcmLink rt(bus, rate_hz, 2.0, RunIdentity{}, MessageFaultConfig{}, /*lockstep=*/false);
+  LcmLink::on_sample(kChannelSample, data, n, &rt);
+  LcmLink::on_sample(kChannelSample, data, n, &rt);
+  FUZZ_CHECK(rt.stats().samples_received == 2 && rt.stats().rejected_samples == 1 && rt.stats().duplicate_samples == 0);
   return true;
 }
 
