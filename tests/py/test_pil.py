@@ -1,6 +1,7 @@
-"""Tests of the Cortex-M7 image and `tools/flexarm pil replay` (docs/target.md): the core
-cross-built for arm-none-eabi (build/m7) runs bare metal under QEMU's mps2-an500 and steps a
-fresh `tools/flexarm sim --duration 3` run's samples.
+"""Tests of the Cortex-M7 image, `tools/flexarm pil replay` and `pil run` (docs/target.md): the
+core cross-built for arm-none-eabi (build/m7) runs bare metal under QEMU's mps2-an500 and steps a
+fresh `tools/flexarm sim --duration 3` run's samples; in `pil run` it is the flight computer of a
+lockstep SIL run over LCM, whose log must be the host firmware's run's.
 
 Bit identity with the host is required: the core computes its elementary functions itself
 (firmware/core/math/, docs/determinism.md) and Eigen runs scalar on both sides, so the image
@@ -129,3 +130,51 @@ def test_a_missing_log_is_bad_input(tmp_path: Path) -> None:
 def test_help_names_the_target() -> None:
     p = front_door("pil", "replay", "--help")
     assert p.returncode == 0 and "mps2-an500" in p.stdout and "--json" in p.stdout
+
+
+def pil_run(tmp_path: Path, *args: str) -> tuple[subprocess.CompletedProcess[str], dict[str, Any]]:
+    out = tmp_path / "loop"
+    r = front_door("pil", "run", "--out", str(out), *args)
+    res = json.loads((out / "pil_run.json").read_text()) if (out / "pil_run.json").exists() else {}
+    return r, res
+
+
+def test_the_image_flies_the_closed_loop_and_its_log_is_the_host_firmwares(tmp_path: Path) -> None:
+    """The image as the flight computer of a lockstep SIL run: the same log_digest as the host
+    firmware's lockstep run over LCM of the same configuration, and as the in-process run."""
+    r, res = pil_run(tmp_path, "--duration", "2")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert res["target"] == "cortex-m7" and res["ticks"] == 2000 and res["commands"] == 2000, res
+    assert res["identical"] is True and res["log_digest"] == res["host_log_digest"], res
+    host = tmp_path / "host"
+    h = front_door("run", "--duration", "2", "--out", str(host), "--no-report")
+    assert h.returncode == 0, h.stderr
+    assert json.loads((host / "metrics.json").read_text())["log_digest"] == res["log_digest"]
+    bridge = json.loads((tmp_path / "loop" / "pil_bridge.json").read_text())
+    assert bridge["steps"] == 2000 and bridge["trailer"]["steps"] == 2000 and bridge["exit_code"] == 0, bridge
+    assert res["instructions"]["frame_share_max"] < FRAME_SHARE_BUDGET, res["instructions"]
+
+
+def test_a_configured_plant_flies_with_the_image(tmp_path: Path) -> None:
+    """The plant's configuration reaches the closed loop (another digest), the commands still the host's."""
+    r, res = pil_run(tmp_path, "--duration", "1", "--set", "plant.arm.payload_mass_kg=6.0")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert res["identical"] is True, res
+    default = pil_run(tmp_path / "default", "--duration", "1", "--no-reference")[1]
+    assert default["identical"] is None and default["log_digest"] != res["log_digest"]
+
+
+@pytest.mark.parametrize("args,why", [
+    (("--set", "controller.arm.link3_EI_Nm2=100.0"), "controller.arm.link3_EI_Nm2"),
+    (("--set", "faults.sample_drop=0.01"), "[faults]"),
+])
+def test_a_closed_loop_the_image_cannot_fly_is_refused_before_it_starts(tmp_path: Path, args: tuple[str, ...],
+                                                                        why: str) -> None:
+    r, _ = pil_run(tmp_path, "--duration", "1", *args)
+    assert r.returncode == pil.BAD_INPUT and why in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not (tmp_path / "loop").exists()
+
+
+def test_pil_run_help() -> None:
+    p = front_door("pil", "run", "--help")
+    assert p.returncode == 0 and "pil_run.json" in p.stdout and "--set" in p.stdout

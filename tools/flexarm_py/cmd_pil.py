@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from .errors import FlexarmError
+from .run_options import add_config, add_duration, add_out
 
 _DESCRIPTION = """\
 Feed the sensor samples (FLEXARM_SAMPLE) of a recorded run through the controller step of the
@@ -22,9 +23,9 @@ replayed (its run info's gain_hash is the compiled gain's design, its [controlle
 controller's [scenario] keys are the defaults, its role's controller=, switching=, avsc= too);
 a run whose firmware left normal mode, or a CAN run, is refused with the reason.
 
-Until the core computes its elementary functions itself (firmware/core/math/), newlib's sin, cos
-and pow on the target differ from glibc's on the host in the last bits: the commands then agree
-to about 1e-13 relative, not bit for bit, and the replay says so (exit status 1).
+The core computes its elementary functions itself (firmware/core/math/, docs/determinism.md),
+so the image's commands are the host's bit for bit; any difference is a defect, and the replay
+says so (exit status 1) with the largest absolute and relative differences.
 
 Exit status: 0 every command bit-identical; 1 a command differs (the first differing tick and
 its fields on stderr); 2 the log is missing, unreadable, or its run cannot be replayed on the
@@ -46,6 +47,35 @@ Examples:
 """
 
 
+_RUN_DESCRIPTION = """\
+Run the SIL with the Cortex-M7 image as its flight computer: the plant (flexarm_plant_sil,
+lockstep, LCM) in a private network namespace, and in place of flexarm_firmware a bridge
+(tools/flexarm_py/pil_bridge.py) that hands each sample to the image under QEMU mps2-an500
+through a named pipe and publishes the command the image computed. The plant's log is the
+run's (run.lcmlog); its log_digest is compared with the host's: the in-process run of the same
+configuration (`flexarm sim`), whose digest is the host firmware's lockstep run's
+(docs/verification.md). Equal digests mean every sample and every command of the closed loop,
+flown by the flight CPU's arithmetic, are the host's bit for bit.
+
+The image flies the paper's controller (its gain compiled in): the plant may be configured
+(--config, --set: masses, stiffness, disturbances, sensors, initial state), the controller not,
+and no [faults] (the host firmware's safety layer, which they exercise, is not on the image).
+
+Exit status: 0 the digests are equal (or --no-reference); 1 they differ; 2 a bad or refused
+configuration; 3 the image, QEMU or the run failed (the reason)."""
+
+_RUN_EPILOG = """\
+The run directory holds run.lcmlog, config.toml, plant_stats.json, pil_bridge.json (the bridge's
+counts and the image's trailer: steps, SysTick counts, stack) and pil_run.json: {"target",
+"board", "ticks", "commands", "log_digest", "host_log_digest", "identical" (null with
+--no-reference), "wall_s", "instructions", "stack"}.
+
+Examples:
+  tools/flexarm pil run --duration 10
+  tools/flexarm pil run --duration 3 --set plant.arm.payload_mass_kg=6.0 --json pil_run.json
+"""
+
+
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     p = subparsers.add_parser("pil", help="processor in the loop: the controller step on the Cortex-M7 image under QEMU",
                               description="Processor-in-the-loop runs of the Cortex-M7 image (docs/target.md).")
@@ -58,6 +88,20 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     r.add_argument("--timeout", type=float, default=300.0, metavar="S",
                    help="give the image under QEMU at most S seconds (default 300)")
     r.set_defaults(func=run, needs_venv=True)
+
+    c = sub.add_parser("run", help="the image as the flight computer of a lockstep SIL run over LCM",
+                       description=_RUN_DESCRIPTION, epilog=_RUN_EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_duration(c, 10.0)
+    add_config(c, "TOML configuration of the plant (the controller must be the default one)")
+    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
+                   help="override one configuration key (repeatable; checked like the file)")
+    add_out(c, "run directory, new or empty (default runs/<UTC time>-pil-m7-<random>)", required=False)
+    c.add_argument("--json", type=Path, metavar="OUT", help="also write the result (pil_run.json) to OUT")
+    c.add_argument("--netns", help="run inside this existing network namespace (see `flexarm netns`)")
+    c.add_argument("--no-reference", action="store_true",
+                   help="skip the in-process host run whose log_digest the closed loop is compared with")
+    c.set_defaults(func=run_closed_loop, needs_venv=True)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -129,4 +173,102 @@ def run(args: argparse.Namespace) -> int:
           f"(first at tick {first}) on the {summary}")
     for name, v in result["fields"].items():
         print(f"  tick {first} {name}: recorded {v['recorded']!r}, replayed {v['replayed']!r}", file=sys.stderr)
+    return pil.MISMATCH
+
+
+def run_closed_loop(args: argparse.Namespace) -> int:
+    import os
+
+    from . import pil
+    from .build import ensure_built
+    from .cmd_run import netns_prefix
+    from .lcmlog import read_log
+    from .paths import REPO
+    from .proc import log
+    from .run_config import check, materialize
+    from .run_dir import RunStatus, unique_dir, write_json_atomic
+    from .run_options import check_config, check_duration, check_out, resolve_config
+
+    check_duration(args.duration)
+    check_config(args.config)
+    if args.out is not None:
+        check_out(args.out)
+    if args.json is not None:
+        from .out_path import check_writable_file
+        check_writable_file(args.json, "--json")
+    missing = pil.tools_missing()
+    if missing:
+        raise FlexarmError(f"cannot build or run the Cortex-M7 image: {missing}", pil.UNRUNNABLE)
+    try:
+        release = ensure_built("release")
+        m7 = ensure_built("m7")
+    except FlexarmError as e:
+        raise FlexarmError(str(e), pil.UNRUNNABLE)
+    rc = resolve_config(release, args)
+    why = pil.controller_refusal(rc.doc) or (
+        "it has [faults]: the host firmware's safety layer, which they exercise, is not on the image"
+        if rc.doc.get("faults") else None)
+    if why is None and rc.gain_table is not None:
+        why = "its AVSC gain is not the one compiled into the image"
+    if why:
+        raise FlexarmError(f"not run on the {pil.TARGET} image: {why}", pil.BAD_INPUT)
+    plant_bin = release / "plant_sil" / "flexarm_plant_sil"
+    check(rc, [([str(plant_bin), "--clock", "lockstep", "--transport", "lcm"], False)])
+    out: Path = args.out or unique_dir(REPO / "runs", "pil-m7")
+    out.mkdir(parents=True, exist_ok=True)
+    materialize(rc, out)
+    run_id = int.from_bytes(os.urandom(8), "big") & 0x7FFF_FFFF_FFFF_FFFF or 1
+    plant = [str(plant_bin), "--clock", "lockstep", "--transport", "lcm", "--run-id", str(run_id),
+             *rc.config_argv(), "--duration", repr(args.duration), "--log", str(out / "run.lcmlog"),
+             "--stats", str(out / "plant_stats.json")]
+    bridge = [sys.executable, "-m", "flexarm_py.pil_bridge", "--lcm-py", str(release / "lcm_gen" / "python"),
+              "--image", str(m7 / pil.IMAGE), "--run-id", str(run_id), "--stats", str(out / "pil_bridge.json")]
+    spec = out / "sil_spec.json"
+    write_json_atomic(spec, {"plant": plant, "firmware": bridge, "wall_limit_s": 60.0 + 5.0 * args.duration,
+                             "process_faults": [], "peer_timeout_s": 2.0, "floods": [],
+                             "progress": {"label": "pil run", "duration_s": args.duration}})
+    cmd = [*netns_prefix(args.netns), sys.executable, "-m", "flexarm_py.sil", "--spec", str(spec),
+           "--result", str(out / "supervisor.json")]
+    if not args.netns:
+        cmd.append("--setup-netns")
+    log(f"PIL closed loop: plant over LCM + the {pil.TARGET} image under QEMU {pil.MACHINE} for "
+        f"{args.duration:g} s -> {out}")
+    import subprocess
+    with RunStatus(out) as status:
+        code = subprocess.run(cmd, env={**os.environ, "PYTHONPATH": str(REPO / "tools")}).returncode
+        outcome = json.loads((out / "supervisor.json").read_text()) if (out / "supervisor.json").is_file() else {}
+        status.set_exit_codes(outcome.get("exit_codes", {}))
+        if code != 0:
+            raise FlexarmError(f"PIL closed loop failed: {outcome.get('reason', f'the supervisor exited {code}')}; "
+                               f"the log so far is in {out / 'run.lcmlog'}", pil.UNRUNNABLE)
+        runlog = read_log(out / "run.lcmlog", release)
+        bridge_stats = json.loads((out / "pil_bridge.json").read_text())
+        host = None
+        if not args.no_reference:
+            from .native_sim import run_log, run_native
+            host = run_log(release, run_native(release, rc, args.duration)).digest
+        trailer = bridge_stats["trailer"]
+        result = {"target": pil.TARGET, "board": pil.MACHINE, "ticks": int(runlog.counts.get("FLEXARM_SAMPLE", 0)),
+                  "commands": int(runlog.counts.get("FLEXARM_COMMAND", 0)), "log_digest": runlog.digest,
+                  "host_log_digest": host, "identical": None if host is None else host == runlog.digest,
+                  "wall_s": bridge_stats["wall_s"], "instructions": pil.instruction_figures(trailer),
+                  "stack": {"size": trailer["stack_size"], "used": trailer["stack_used"],
+                            "step_measured": trailer["step_stack"]},
+                  "retransmissions": {"commands_resent": bridge_stats["commands_resent"],
+                                      "duplicate_samples": bridge_stats["duplicate_samples"]}}
+        write_json_atomic(out / "pil_run.json", result)
+        if args.json is not None:
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            args.json.write_text(json.dumps(result, indent=2) + "\n")
+    ins = result["instructions"]
+    head = (f"pil run: {result['ticks']} ticks in closed loop with the {pil.TARGET} image ({pil.MACHINE}) in "
+            f"{result['wall_s']:.1f} s; {ins['instructions_per_step_mean']:.0f} instructions per step; "
+            f"log_digest {runlog.digest[:16]}")
+    if host is None:
+        print(head)
+        return 0
+    if result["identical"]:
+        print(f"{head}, the host's (bit-identical samples and commands)")
+        return 0
+    print(f"{head}, the host's is {host[:16]}: the closed loop differs from the host's run", file=sys.stderr)
     return pil.MISMATCH

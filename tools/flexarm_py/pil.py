@@ -53,6 +53,7 @@ COMMAND_FIELDS = ("t_s", "tau_Nm[0]", "tau_Nm[1]", "tau_Nm[2]", "fm_N[0]", "fm_N
 TRAILER_FIELDS = ("magic", "steps", "counts_total", "counts_max", "counts_min", "overruns", "core_clock_hz",
                   "stack_size", "stack_used", "step_stack")
 _HEADER_WORDS, _COMMAND_WORDS = 3, 9
+HEADER_BYTES, COMMAND_RECORD_BYTES = 8 * _HEADER_WORDS, 8 * _COMMAND_WORDS
 
 PAPER = REPO / "config" / "paper.toml"
 # The scenario keys the controller reads (config/scenario_config.cpp): the trajectory and rate.
@@ -120,8 +121,15 @@ def refusal(info: dict[str, str], compiled_hash: str) -> Optional[str]:
         config = tomllib.loads(info["config_toml"])
     except tomllib.TOMLDecodeError as e:
         return f"its run info's configuration does not parse ({e})"
+    return controller_refusal(config)
+
+
+def controller_refusal(config: dict[str, Any]) -> Optional[str]:
+    """Why the image does not fly the controller of this configuration document (its
+    [controller] or the controller's [scenario] keys are not the defaults), or None."""
+    paper = _paper()
     scenario = {k: v for k, v in config.get("scenario", {}).items() if k in _SCENARIO_KEYS}
-    why = (_differing_key(config.get("controller", {}), ctl, "controller")
+    why = (_differing_key(config.get("controller", {}), paper["controller"], "controller")
            or _differing_key(scenario, paper["scenario"], "scenario"))
     return f"its controller configuration is not the default: {why}" if why else None
 
@@ -184,15 +192,21 @@ def read_commands(path: Path) -> tuple[tuple[int, int], np.ndarray, dict[str, in
     return (int(w[1]), int(w[2])), w[_HEADER_WORDS:-n_trailer].reshape(-1, _COMMAND_WORDS), trailer
 
 
+def qemu_argv(image: Path, samples: str, commands: str) -> list[str]:
+    """QEMU running the image on the samples file, into the commands file (paths relative to
+    QEMU's working directory: the semihosting command line has no quoting)."""
+    return [QEMU, "-M", MACHINE, "-nographic", "-monitor", "none", "-serial", "none",
+            "-icount", f"shift={ICOUNT_SHIFT}",
+            "-semihosting-config", f"enable=on,target=native,arg=flexarm_m7_pil,arg={samples},arg={commands}",
+            "-kernel", str(image.resolve())]
+
+
 def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float) -> Replayed:
     """Runs the image on the samples `index` of the log under QEMU; its commands and figures."""
     with tempfile.TemporaryDirectory(prefix="flexarm-pil-") as tmp:
         work = Path(tmp)
         write_samples(work / "samples.bin", log, index)
-        argv = [QEMU, "-M", MACHINE, "-nographic", "-monitor", "none", "-serial", "none",
-                "-icount", f"shift={ICOUNT_SHIFT}",
-                "-semihosting-config", "enable=on,target=native,arg=flexarm_m7_pil,arg=samples.bin,arg=commands.bin",
-                "-kernel", str(image.resolve())]
+        argv = qemu_argv(image, "samples.bin", "commands.bin")
         t0 = time.monotonic()
         try:
             r = subprocess.run(argv, cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
