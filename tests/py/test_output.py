@@ -143,6 +143,21 @@ def test_progress_on_a_terminal_is_a_bar_with_its_eta() -> None:
     assert re.search(r"\d\d:\d\d<\d\d:\d\d", text), f"no elapsed<remaining: {text!r}"
 
 
+def test_a_campaigns_progress_is_the_same_display_with_runs_rate_eta_and_failures(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from flexarm_py.campaign.engine import Progress
+
+    screen = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", screen)
+    p = Progress(40, 8)  # resumed: 8 of 40 done before
+    for _ in range(8):
+        p.add(4, 1)
+    p.close()
+    lines = screen.getvalue().splitlines()
+    assert [int(x.split()[2]) for x in lines] == list(range(30, 101, 10)), lines  # from where it resumed
+    assert re.fullmatch(r"flexarm: campaign 100 % \(40/40 runs, [0-9.]+ runs/s, ETA 0 s, 8 failed\)", lines[-1]), lines
+
+
 def test_progress_lines_are_parsed_and_anything_else_ignored() -> None:
     assert progress.parse("progress 5 10\n") == (5, 10)
     for bad in ("progress 11 10", "progress 1 0", "progress -1 10", "progress x 10", "sim:  10 %", "progress 1"):

@@ -13,7 +13,7 @@ import os
 import subprocess
 import sys
 import threading
-from typing import Any, Iterator, Optional, Sequence, TextIO
+from typing import Any, Callable, Iterator, Optional, Sequence, TextIO
 
 from .proc import echo
 
@@ -29,40 +29,68 @@ def parse(line: str) -> Optional[tuple[int, int]]:
     return (done, total) if 0 <= done <= total and total > 0 else None
 
 
-class ProgressView:
-    """What the user sees of one program's progress."""
+class Bar:
+    """Progress of `total` units: a tqdm bar on a terminal (its ETA and rate), else one whole
+    line per 10 % ("flexarm: LABEL  10 % TEXT", TEXT the caller's), never a carriage return.
+    Every progress display of flexarm is one of these."""
 
-    def __init__(self, label: str, duration_s: float, stream: TextIO = sys.stderr) -> None:
-        self.label, self.duration_s, self.stream = label, duration_s, stream
-        self.tty = stream.isatty()
-        self.bar: Any = None  # the tqdm bar (terminal), made at the first line
-        self.decile = 0  # 10 % steps printed (no terminal)
+    def __init__(self, label: str, unit: str, total: int, initial: int = 0, stream: Optional[TextIO] = None) -> None:
+        self.label, self.unit, self.total = label, unit, max(total, 1)
+        self.stream = stream if stream is not None else sys.stderr  # the one of now (tests replace it)
+        self.done = initial
+        self.tty = self.stream.isatty()
+        self.bar: Any = None  # the tqdm bar (terminal), made at the first update
+        self.decile = initial * 10 // self.total  # 10 % steps printed (no terminal)
 
-    def update(self, done: int, total: int) -> None:
+    def update(self, done: int, text: Callable[[], str], total: Optional[int] = None,
+               postfix: Optional[dict[str, Any]] = None) -> None:
+        """Now `done` of `total` (unchanged when None); `text` is called only for a printed line."""
+        if total is not None and total != self.total:  # a restarted plant counts from 0 again
+            self.total = max(total, 1)
+            self.decile = done * 10 // self.total
+            if self.bar is not None:
+                self.bar.reset(total=self.total)
+        self.done = done
         if self.tty:
-            self._draw(done, total)
-            return
-        if done * 10 // total < self.decile + 1:
-            return
-        self.decile = done * 10 // total
-        t = self.duration_s * done / total
-        print(f"flexarm: {self.label} {100 * done // total:3d} % (t = {t:.4g} of {self.duration_s:.4g} s)",
-              file=self.stream, flush=True)
+            self._draw(postfix)
+        elif done * 10 // self.total > self.decile:
+            self.decile = done * 10 // self.total
+            print(f"flexarm: {self.label} {100 * done // self.total:3d} % {text()}", file=self.stream, flush=True)
 
-    def _draw(self, done: int, total: int) -> None:
+    def _draw(self, postfix: Optional[dict[str, Any]]) -> None:
         from tqdm import tqdm
 
         if self.bar is None:
-            self.bar = tqdm(total=total, desc=f"flexarm: {self.label}", unit="tick", unit_scale=True,
-                            file=self.stream, dynamic_ncols=True, mininterval=0.2)
-        if total != self.bar.total:  # a restarted plant counts from 0 again
-            self.bar.reset(total=total)
-        self.bar.update(done - self.bar.n)
+            self.bar = tqdm(total=self.total, initial=self.done, desc=f"flexarm: {self.label}", unit=self.unit,
+                            unit_scale=self.unit == "tick", file=self.stream, dynamic_ncols=True, mininterval=0.2)
+        if postfix is not None:
+            self.bar.set_postfix(postfix, refresh=False)
+        self.bar.update(self.done - self.bar.n)
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
             self.bar = None
+
+
+class ProgressView:
+    """What the user sees of one program's progress (ticks of a simulated duration)."""
+
+    def __init__(self, label: str, duration_s: float, stream: TextIO = sys.stderr) -> None:
+        self.label, self.duration_s, self.stream = label, duration_s, stream
+        self.tty = stream.isatty()
+        self.bar: Optional[Bar] = None  # made at the first line, which gives the total
+
+    def update(self, done: int, total: int) -> None:
+        def text() -> str:
+            return f"(t = {self.duration_s * done / total:.4g} of {self.duration_s:.4g} s)"
+        if self.bar is None:
+            self.bar = Bar(self.label, "tick", total, initial=done, stream=self.stream)
+        self.bar.update(done, text, total)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _follow(fd: int, view: ProgressView) -> None:

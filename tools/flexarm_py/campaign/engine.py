@@ -34,36 +34,28 @@ def batches(indices: list[int], size: int) -> Iterator[list[int]]:
 
 
 class Progress:
-    """done/total, runs per second, ETA and failures: a tqdm bar on a terminal, else a line per 10 %."""
+    """done/total, runs per second, ETA and failures (progress.Bar: a tqdm bar on a terminal,
+    else a line per 10 %)."""
 
     def __init__(self, total: int, already: int) -> None:
+        from ..progress import Bar
+
         self.total, self.done, self.failed = total, already, 0
         self.t0, self.start_done = time.monotonic(), already
-        self.tty = sys.stderr.isatty()
-        self.decile = already * 10 // max(total, 1)
-        self.bar: Any = None
-        if self.tty:
-            from tqdm import tqdm
-            self.bar = tqdm(total=total, initial=already, desc="flexarm: campaign", unit="run", file=sys.stderr,
-                            dynamic_ncols=True, mininterval=0.2)
+        self.bar = Bar("campaign", "run", total, initial=already)
 
     def add(self, n: int, failed: int) -> None:
         self.done += n
         self.failed += failed
-        if self.bar is not None:
-            self.bar.set_postfix(failed=self.failed, refresh=False)
-            self.bar.update(n)
-            return
-        if self.done * 10 // self.total > self.decile:
-            self.decile = self.done * 10 // self.total
-            rate = (self.done - self.start_done) / max(time.monotonic() - self.t0, 1e-9)
-            eta = (self.total - self.done) / rate if rate > 0 else math.inf
-            print(f"flexarm: campaign {100 * self.done // self.total:3d} % ({self.done}/{self.total} runs, "
-                  f"{rate:.2f} runs/s, ETA {eta:.0f} s, {self.failed} failed)", file=sys.stderr, flush=True)
+        self.bar.update(self.done, self._text, postfix={"failed": self.failed})
+
+    def _text(self) -> str:
+        rate = (self.done - self.start_done) / max(time.monotonic() - self.t0, 1e-9)
+        eta = (self.total - self.done) / rate if rate > 0 else math.inf
+        return f"({self.done}/{self.total} runs, {rate:.2f} runs/s, ETA {eta:.0f} s, {self.failed} failed)"
 
     def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
+        self.bar.close()
 
 
 def _client(scheduler: Optional[str], workers: Optional[int]) -> tuple[Any, Any]:
