@@ -7,6 +7,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any, Optional
 
 from .errors import FlexarmError
 from .run_options import add_config, add_duration, add_out
@@ -104,6 +105,12 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     c.set_defaults(func=run_closed_loop, needs_venv=True)
 
 
+def _write_json(path: Optional[Path], result: dict[str, Any]) -> None:
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(result, indent=2) + "\n")
+
+
 def run(args: argparse.Namespace) -> int:
     from . import pil, stack_usage
     from .build import ensure_built
@@ -152,13 +159,9 @@ def run(args: argparse.Namespace) -> int:
     result = {"target": pil.TARGET, "board": pil.MACHINE, "log": str(log_path), **pil.compare(log, rep),
               "wall_s": round(rep.wall_s, 3),
               "instructions": pil.instruction_figures(rep.trailer),
-              "stack": {"size": rep.trailer["stack_size"], "used": rep.trailer["stack_used"],
-                        "step_measured": rep.trailer["step_stack"],
-                        "step_static": stack_usage.step_stack(m7, m7 / pil.IMAGE)},
+              "stack": {**pil.stack_figures(rep.trailer), "step_static": stack_usage.step_stack(m7, m7 / pil.IMAGE)},
               "size": pil.sizes(m7)}
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
+    _write_json(args.json, result)
     ins = result["instructions"]
     summary = (f"{pil.TARGET} ({pil.MACHINE}): {result['commands']} commands, "
                f"max |diff| {result['max_abs_diff']:.3g}, max rel {result['max_rel_diff']:.3g}; "
@@ -252,14 +255,11 @@ def run_closed_loop(args: argparse.Namespace) -> int:
                   "commands": int(runlog.counts.get("FLEXARM_COMMAND", 0)), "log_digest": runlog.digest,
                   "host_log_digest": host, "identical": None if host is None else host == runlog.digest,
                   "wall_s": bridge_stats["wall_s"], "instructions": pil.instruction_figures(trailer),
-                  "stack": {"size": trailer["stack_size"], "used": trailer["stack_used"],
-                            "step_measured": trailer["step_stack"]},
+                  "stack": pil.stack_figures(trailer),
                   "retransmissions": {"commands_resent": bridge_stats["commands_resent"],
                                       "duplicate_samples": bridge_stats["duplicate_samples"]}}
         write_json_atomic(out / "pil_run.json", result)
-        if args.json is not None:
-            args.json.parent.mkdir(parents=True, exist_ok=True)
-            args.json.write_text(json.dumps(result, indent=2) + "\n")
+        _write_json(args.json, result)
     ins = result["instructions"]
     head = (f"pil run: {result['ticks']} ticks in closed loop with the {pil.TARGET} image ({pil.MACHINE}) in "
             f"{result['wall_s']:.1f} s; {ins['instructions_per_step_mean']:.0f} instructions per step; "

@@ -276,6 +276,11 @@ def instruction_figures(trailer: dict[str, int]) -> dict[str, Any]:
             "emulated_frame_overruns": trailer["overruns"]}
 
 
+def stack_figures(trailer: dict[str, int]) -> dict[str, int]:
+    """The painted stack's figures of the image's trailer (bytes)."""
+    return {"size": trailer["stack_size"], "used": trailer["stack_used"], "step_measured": trailer["step_stack"]}
+
+
 def sizes(build: Path) -> dict[str, dict[str, int]]:
     """arm-none-eabi-size (Berkeley) of the image and of the core's two libraries (their objects
     before the link drops unused sections)."""
