@@ -135,6 +135,12 @@ bool LcmPlantNode::retransmit_sample() {
   return true;
 }
 
+void LcmPlantNode::resend_marker(std::int64_t tick) {
+  last_send_ns_ = monotonic_ns();
+  send_control(run_control_t::CMD_TICK, tick);
+  ++stats_.markers_resent;
+}
+
 void LcmPlantNode::send_control(std::int32_t command, std::int64_t tick) {
   run_control_t m{};
   stamp(m, peer_.self());
@@ -162,7 +168,7 @@ void LcmPlantNode::on_control(const char*, const std::uint8_t* data, std::uint32
   if (v == PeerIdentity::Verdict::kForeign) ++node->stats_.control_foreign;
   if (v != PeerIdentity::Verdict::kPeer) return;
   if (m.command == run_control_t::CMD_TICK_DONE && m.tick > node->tick_done_) node->tick_done_ = m.tick;
-  if (m.command == run_control_t::CMD_HEARTBEAT && node->retransmit_) node->firmware_quiet_ = true;
+  if (m.command == run_control_t::CMD_HEARTBEAT && node->lockstep_) node->firmware_quiet_ = true;
 }
 
 int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeout_s,
@@ -181,8 +187,12 @@ int LcmPlantNode::command_for(std::int64_t k, std::int64_t t_start, double timeo
       }
       if (firmware_quiet_) {  // it waits for a sample while we wait for its command: one was lost
         firmware_quiet_ = false;
-        if (monotonic_ns() - last_send_ns_ >= kRetransmitAfterNs && !retransmit_sample())
-          return (msg = "publish failed"), kExitTransport;
+        if (monotonic_ns() - last_send_ns_ >= kRetransmitAfterNs) {
+          if (retransmit_ && !retransmit_sample()) return (msg = "publish failed"), kExitTransport;
+          // Under message faults a sample's fate is the run's: only the tick's end is sent again,
+          // after every copy of the sample like the first marker (wire order: nothing ends early).
+          if (!retransmit_) resend_marker(k);
+        }
       }
       if (waited > timeout_ns) {
         msg = "no command for tick " + std::to_string(k) + " within " + std::to_string(timeout_s) + " s: firmware lost";

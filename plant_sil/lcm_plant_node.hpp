@@ -41,6 +41,7 @@ struct LcmPlantStats {
   std::int64_t samples_sent = 0;
   std::int64_t samples_resent = 0;         // lockstep: the sample a restarted firmware waits for, sent again
   std::int64_t samples_retransmitted = 0;  // lockstep: the sample again, the firmware quiet (a datagram lost)
+  std::int64_t markers_resent = 0;         // lockstep, message faults: the TICK marker again, the same way
   std::int64_t commands_received = 0;      // every command message (the bad ones also count as rejected)
   std::int64_t duplicate_commands = 0;     // lockstep: copies of an answered tick's command (not received)
   std::int64_t commands_rejected = 0;      // malformed, non-finite, duplicate, reordered or foreign
@@ -89,6 +90,7 @@ class LcmPlantNode {
   bool resend_sample();  // the last sample again (its tick's), for a restarted firmware
   // The last sample again, off the log (the link's recovery, not the run's data): retransmission.
   bool retransmit_sample();
+  void resend_marker(std::int64_t tick);  // message faults: the TICK marker of tick again
   // The command to apply over [t_k, t_k+1); 0 or an exit code with msg.
   int command_for(std::int64_t k, std::int64_t t_start, double timeout_s, const volatile std::sig_atomic_t& stop,
                   ActuatorCommand& out, std::string& msg);
@@ -116,6 +118,7 @@ class LcmPlantNode {
   FaultySender samples_;    // the sample channel, through the [faults] message faults
   bool faults_active_;      // [faults] message faults in the run: both sides mark every tick's end
   bool retransmit_;         // lockstep without message faults: a quiet firmware gets the sample again
+                            // (with them: the TICK marker again)
   bool firmware_quiet_ = false;      // its heartbeat came while we waited for a command
   std::int64_t last_send_ns_ = 0;    // when the current sample last went out
   // A heartbeat this long after the sample went out means it or its command was lost (the

@@ -191,6 +191,7 @@ int run_over_lcm(const Run& r) {
   std::sort(rtt.begin(), rtt.end());
   nlohmann::json j = {{"samples_sent", st.samples_sent}, {"samples_resent", st.samples_resent},
                       {"samples_retransmitted", st.samples_retransmitted}, {"duplicate_commands", st.duplicate_commands},
+                      {"markers_resent", st.markers_resent},
                       {"commands_received", st.commands_received},
                       {"commands_rejected", st.commands_rejected}, {"stale_ticks", st.stale_ticks},
                       {"max_command_age_ticks", st.max_command_age_ticks},

@@ -282,6 +282,7 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"future_samples", ls.future_samples}, {"foreign_messages", ls.foreign_messages},
               {"peer_restarts", ls.peer_restarts}, {"quiet_heartbeats", ls.quiet_heartbeats},
               {"duplicate_samples", ls.duplicate_samples}, {"commands_resent", ls.commands_resent},
+              {"tick_done_resent", ls.tick_done_resent},
               {"late_samples", ls.late_samples},
               {"suspect_messages", ls.suspect_messages}, {"crc_failures", ls.crc_failures},
               {"control_rejected", ls.control_rejected},

@@ -67,6 +67,9 @@ void LcmLink::on_control(const char*, const std::uint8_t* data, std::uint32_t si
   if (m.command == run_control_t::CMD_STOP && m.seq >= 0) link->stop_ = true;
   if (m.command == run_control_t::CMD_TICK && m.tick > link->tick_marker_ && m.tick <= link->stats_.last_tick + link->max_gap_)
     link->tick_marker_ = m.tick;
+  else if (m.command == run_control_t::CMD_TICK && link->lockstep_faults_ && m.tick == link->tick_marker_ &&
+           m.tick == link->done_tick_)
+    link->resend_done_ = true;  // the plant sent it again: our TICK_DONE was lost
 }
 
 void LcmLink::accept(const SensorSample& in) {
@@ -153,6 +156,11 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
   // Ticks follow the samples; a TICK marker ends a tick whose sample was lost (message faults).
   for (;;) {
     if (resend_pending_) resend_command();
+    if (resend_done_) {
+      resend_done_ = false;
+      send_tick_done(done_tick_);
+      ++stats_.tick_done_resent;
+    }
     if (current_new_) {
       current_new_ = false;
       next_tick_ = current_.tick + 1;
@@ -189,13 +197,18 @@ void LcmLink::send(const ActuatorCommand& c) {
     ++stats_.publish_failures;
   sent_tick_ = c.tick;
   if (lockstep_faults_) {  // under message faults every tick ends with TICK_DONE, after every copy
-    run_control_t done{};
-    stamp(done, peer_.self());
-    done.seq = ++control_seq_;
-    done.command = run_control_t::CMD_TICK_DONE;
-    done.tick = c.tick;
-    if (!bus_.publish(kChannelRunControl, done)) ++stats_.publish_failures;
+    done_tick_ = c.tick;
+    send_tick_done(c.tick);
   }
+}
+
+void LcmLink::send_tick_done(std::int64_t tick) {
+  run_control_t done{};
+  stamp(done, peer_.self());
+  done.seq = ++control_seq_;
+  done.command = run_control_t::CMD_TICK_DONE;
+  done.tick = tick;
+  if (!bus_.publish(kChannelRunControl, done)) ++stats_.publish_failures;
 }
 
 void LcmLink::resend_command() {

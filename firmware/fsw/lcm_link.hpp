@@ -7,9 +7,11 @@
 // While no sample comes (a plant stalled, killed or restarting), the link publishes a heartbeat
 // on RUN_CONTROL every 20 ms, as at boot: a restarted plant starts its run when it hears the
 // firmware (docs/sil.md, "Restart"); its first sample, of tick 0 with a new epoch, is the restart.
-// Lockstep without message faults, that heartbeat is also the plant's cue that a datagram was
-// lost (UDP drops under load): the plant sends the sample again, and a sample of the tick last
-// answered makes the link send that command again (docs/sil.md, "Retransmission").
+// In lockstep that heartbeat is also the plant's cue that a datagram was lost (UDP drops under
+// load): without message faults the plant sends the sample again, and a sample of the tick last
+// answered makes the link send that command again; under message faults the plant sends the
+// TICK marker again, and a marker of the tick last ended makes the link send TICK_DONE again
+// (docs/sil.md, "Retransmission").
 // After boot() nothing allocates.
 
 #include <flexarm/actuator_cmd_t.hpp>
@@ -43,6 +45,7 @@ struct LcmLinkStats {
   std::int64_t quiet_heartbeats = 0;    // heartbeats sent while no sample came (after boot)
   std::int64_t duplicate_samples = 0;   // lockstep: copies of the last sample (a retransmission; not received)
   std::int64_t commands_resent = 0;     // lockstep: the last command again, for a copy of its sample
+  std::int64_t tick_done_resent = 0;    // lockstep, message faults: TICK_DONE again, for a copy of its marker
   std::int64_t last_tick = -1;          // last accepted sample
 };
 
@@ -89,6 +92,7 @@ class LcmLink final : public ControlLink {
   void heartbeat_if_quiet();
   // The last command's message again, as sent (retransmission: its sample came twice).
   void resend_command();
+  void send_tick_done(std::int64_t tick);
   static constexpr std::int64_t kHeartbeatPeriodNs = 20000000;  // 50 Hz, as at boot
 
   LcmBus& bus_;
@@ -108,6 +112,8 @@ class LcmLink final : public ControlLink {
   bool retransmit_;               // lockstep, no message faults: answer a sample's copy (its command was lost)
   bool resend_pending_ = false;   // a copy of the answered sample came: send its command again
   std::int64_t sent_tick_ = -1;   // the tick of the last command sent
+  std::int64_t done_tick_ = -1;   // message faults: the tick of the last TICK_DONE sent
+  bool resend_done_ = false;      // a copy of that tick's marker came: send TICK_DONE again
   std::int64_t next_tick_ = -1;    // lockstep: the tick to compute next (-1: the first sample's)
   std::int64_t tick_marker_ = -1;  // lockstep: the plant's last TICK marker
   std::int64_t control_seq_ = 0;

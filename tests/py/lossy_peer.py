@@ -14,9 +14,18 @@ real flexarm_plant_sil with the recorded commands and checks its samples. At the
   firmware, sample:K   sample K is ignored as if lost; a heartbeat; it must come again;
   firmware, dup:K      command K is sent twice (a duplicated datagram).
 
+With --markers, the protocol of a run with message faults (each tick ends with the plant's TICK
+and the firmware's TICK_DONE):
+
+  plant,    tick:K     sample K and its marker are not sent; after the heartbeat, the marker only;
+  plant,    done:K     TICK_DONE K is dropped; the heartbeat gets the marker again, and the
+                       firmware must end the tick again;
+  firmware, tick:K     sample K and its marker are ignored; a heartbeat; the marker must come again;
+  firmware, done:K     TICK_DONE K is held back; a heartbeat; the marker must come again.
+
 Writes what it saw as JSON to --out. Usage:
   python lossy_peer.py {plant|firmware} --lcm-py DIR --log CLEAN.lcmlog --run-id ID --lose K1:T1,...
-                       --out OUT.json
+                       [--markers] --out OUT.json
 """
 
 from __future__ import annotations
@@ -175,13 +184,86 @@ def play_firmware(p: Peer, samples: list[bytes], commands: list[bytes], lose: di
     return {"samples": len(samples), "identical": identical, "retransmitted_identical": retransmitted_identical}
 
 
+def play_plant_marked(p: Peer, samples: list[bytes], commands: list[bytes], lose: dict[int, str]) -> dict[str, Any]:
+    """We are the plant of a run with message faults (every tick ends with markers); the real
+    firmware answers."""
+    rc = p.types.run_control_t
+    p.heartbeat_from_them(-1)
+    first_lost = min((k for k, fate in lose.items() if fate == "tick"), default=len(samples))
+    identical, done_again = 0, 0
+    is_command = lambda k: (lambda ch, d: ch == COMMAND and tick_of(d) == k)  # noqa: E731
+
+    def done(k: int) -> None:
+        p.next(lambda ch, d: ch == CONTROL and rc.decode(d).command == rc.CMD_TICK_DONE and rc.decode(d).tick == k,
+               f"TICK_DONE {k}")
+
+    for k, s in enumerate(samples):
+        if lose.get(k) == "tick":  # the sample and its marker lost: it asks, the marker comes again
+            p.heartbeat_from_them(k - 1)
+        else:
+            p.lc.publish(SAMPLE, restamp(s, p.run_id))
+        p.control(rc.CMD_TICK, k)
+        _, cmd = p.next(is_command(k), f"command {k}")
+        done(k)
+        if lose.get(k) == "done":  # dropped: it must end the tick again
+            p.heartbeat_from_them(k)
+            p.control(rc.CMD_TICK, k)
+            done(k)
+            done_again += 1
+        identical += k < first_lost and canonical(cmd) == canonical(commands[k])
+    p.control(rc.CMD_STOP, len(samples))
+    return {"commands": len(samples), "identical_before_loss": identical, "first_lost": first_lost,
+            "tick_done_again": done_again}
+
+
+def play_firmware_marked(p: Peer, samples: list[bytes], commands: list[bytes], lose: dict[int, str]) -> dict[str, Any]:
+    """We are the firmware of a run with message faults; the real plant sends its samples, each
+    followed by its TICK marker."""
+    rc = p.types.run_control_t
+    markers_again = 0
+
+    def marker(k: int) -> None:
+        p.next(lambda ch, d: ch == CONTROL and rc.decode(d).command == rc.CMD_TICK and rc.decode(d).tick == k,
+               f"TICK {k}")
+
+    first: Optional[tuple[str, bytes]] = None
+    end = time.monotonic() + WAIT_S
+    while first is None and time.monotonic() < end:
+        p.control(rc.CMD_HEARTBEAT, -1)
+        first = p.poll(lambda ch, d: ch == SAMPLE and tick_of(d) == 0, 0.02)
+    if first is None:
+        raise SystemExit(f"lossy_peer: no sample 0 within {WAIT_S} s")
+    for k in range(len(samples)):
+        if k > 0:
+            p.next(lambda ch, d, k=k: ch == SAMPLE and tick_of(d) == k, f"sample {k}")
+        marker(k)
+        fate = lose.get(k)
+        if fate == "tick":  # as if the sample and its marker were lost: only the marker comes again
+            time.sleep(HEARTBEAT_AFTER_S)
+            p.control(rc.CMD_HEARTBEAT, k - 1)
+            marker(k)
+            markers_again += 1
+        p.lc.publish(COMMAND, restamp(commands[k], p.run_id))
+        if fate == "done":  # as if our TICK_DONE were lost
+            time.sleep(HEARTBEAT_AFTER_S)
+            p.control(rc.CMD_HEARTBEAT, k)
+            marker(k)
+            markers_again += 1
+        p.control(rc.CMD_TICK_DONE, k)
+    p.next(lambda ch, d: ch == CONTROL and rc.decode(d).command == rc.CMD_STOP, "STOP")
+    return {"samples": len(samples), "markers_again": markers_again}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("role", choices=("plant", "firmware"))
     ap.add_argument("--lcm-py", required=True, help="directory of the generated python package `flexarm`")
     ap.add_argument("--log", required=True, type=Path, help="the clean run's run.lcmlog")
     ap.add_argument("--run-id", required=True, type=int)
-    ap.add_argument("--lose", default="", help="comma-separated KIND:TICK (sample, command, dup)")
+    ap.add_argument("--lose", default="", help="comma-separated KIND:TICK (sample, command, dup; "
+                                               "with --markers: tick, done)")
+    ap.add_argument("--markers", action="store_true",
+                    help="the protocol of a run with message faults: TICK and TICK_DONE end every tick")
     ap.add_argument("--out", required=True, type=Path)
     args = ap.parse_args()
     sys.path.insert(0, args.lcm_py)
@@ -191,7 +273,8 @@ def main() -> int:
     lose = {int(t): kind for kind, t in (x.split(":") for x in args.lose.split(",") if x)}
     samples, commands = recorded(args.log, lcm)
     peer = Peer(lcm, types, args.run_id)
-    play = play_plant if args.role == "plant" else play_firmware
+    play = {("plant", False): play_plant, ("firmware", False): play_firmware,
+            ("plant", True): play_plant_marked, ("firmware", True): play_firmware_marked}[(args.role, args.markers)]
     result = play(peer, samples, commands, lose)
     result["heartbeats_seen"] = peer.seen["heartbeats"]
     args.out.write_text(json.dumps(result))
