@@ -52,7 +52,8 @@ void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uin
     return;
   }
   const PeerIdentity::Verdict who = node->peer_.check(node->m_cmd_.run_id, node->m_cmd_.epoch);
-  if (node->retransmit_ && who == PeerIdentity::Verdict::kPeer && node->m_cmd_.tick <= node->latest_tick_) {
+  if (node->retransmit_ && who == PeerIdentity::Verdict::kPeer && node->m_cmd_.tick >= 0 &&
+      node->m_cmd_.tick <= node->latest_tick_) {
     // The firmware's answer to a retransmitted sample whose first answer came after all: a copy,
     // neither a second command nor the run's data (the log holds each command once).
     --node->stats_.commands_received;

@@ -73,7 +73,7 @@ void LcmLink::on_control(const char*, const std::uint8_t* data, std::uint32_t si
 }
 
 void LcmLink::accept(const SensorSample& in) {
-  if (retransmit_ && in.tick == stats_.last_tick) {
+  if (retransmit_ && stats_.last_tick >= 0 && in.tick == stats_.last_tick) {
     // The plant sent it again: it heard our quiet heartbeat, so its command (or it) was lost.
     // A copy is not a second sample; answered already, its command goes again.
     --stats_.samples_received;
