@@ -28,6 +28,9 @@ from flexarm_py.errors import FlexarmError  # noqa: E402
 
 RUNS = 24
 DURATION = "2.5"
+# The campaigns that are interrupted: 24 runs of 2.5 s take half a second on 2 idle workers,
+# less than a signal takes to land; of 20 s, several seconds.
+LONG_DURATION = "20"
 VOLATILE = ("worker", "wall_s", "realtime_factor")  # where and how fast: not what a run computed
 
 
@@ -41,8 +44,8 @@ def table(d: Path) -> list[dict[str, Any]]:
     return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
 
 
-def campaign(out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
-    r = front_door("campaign", "run", "--runs", str(RUNS), "--dispersions", str(PAPER_MC), "--duration", DURATION,
+def campaign(out: Path, *extra: str, duration: str = DURATION) -> subprocess.CompletedProcess[str]:
+    r = front_door("campaign", "run", "--runs", str(RUNS), "--dispersions", str(PAPER_MC), "--duration", duration,
                    "--seed", "7", "--out", str(out), *extra)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "Traceback" not in r.stderr
@@ -53,6 +56,14 @@ def campaign(out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
 def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("mc") / "local"
     campaign(out, "--workers", "2")
+    return out
+
+
+@pytest.fixture(scope="module")
+def long_reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The uninterrupted campaign of the interrupted ones."""
+    out = tmp_path_factory.mktemp("mc") / "long"
+    campaign(out, "--workers", "2", duration=LONG_DURATION)
     return out
 
 
@@ -169,7 +180,7 @@ def test_a_real_dask_scheduler_with_two_workers_gives_the_same_table(reference: 
 
 def _start(out: Path, *extra: str) -> subprocess.Popen[str]:
     return subprocess.Popen([sys.executable, str(FRONT_DOOR), "campaign", "run", "--runs", str(RUNS), "--dispersions",
-                             str(PAPER_MC), "--duration", DURATION, "--seed", "7", "--out", str(out), "--workers", "2",
+                             str(PAPER_MC), "--duration", LONG_DURATION, "--seed", "7", "--out", str(out), "--workers", "2",
                              "--batch", "2", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
 
@@ -179,12 +190,13 @@ def _wait_for_parts(out: Path, n: int, timeout: float = 300) -> None:
     while time.monotonic() - t0 < timeout:
         if len(list((out / "results.parquet").glob("part-*.parquet"))) >= n:
             return
-        time.sleep(0.1)
+        time.sleep(0.02)
     raise AssertionError(f"no {n} parts in {timeout} s")
 
 
 @pytest.mark.parametrize("how", ["SIGINT", "SIGKILL"])
-def test_an_interrupted_campaign_resumes_to_the_uninterrupted_table(reference: Path, tmp_path: Path, how: str) -> None:
+def test_an_interrupted_campaign_resumes_to_the_uninterrupted_table(long_reference: Path, tmp_path: Path,
+                                                                    how: str) -> None:
     out = tmp_path / "mc"
     p = _start(out)
     _wait_for_parts(out, 2)
@@ -199,10 +211,10 @@ def test_an_interrupted_campaign_resumes_to_the_uninterrupted_table(reference: P
     assert 0 < done < RUNS, done
     r = front_door("campaign", "resume", str(out), "--workers", "2")
     assert r.returncode == 0, r.stderr[-3000:]
-    assert table(out) == table(reference)
+    assert table(out) == table(long_reference)
 
 
-def test_a_killed_worker_loses_no_run(reference: Path, tmp_path: Path) -> None:
+def test_a_killed_worker_loses_no_run(long_reference: Path, tmp_path: Path) -> None:
     import psutil
     out = tmp_path / "mc"
     p = _start(out)
@@ -214,7 +226,7 @@ def test_a_killed_worker_loses_no_run(reference: Path, tmp_path: Path) -> None:
     workers[-1].kill()
     _, err = p.communicate(timeout=600)
     assert p.returncode == 0, err[-3000:]
-    assert table(out) == table(reference)
+    assert table(out) == table(long_reference)
 
 
 def test_a_run_that_fails_is_a_row_with_its_reason_not_the_end_of_the_campaign(tmp_path: Path) -> None:
