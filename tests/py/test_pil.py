@@ -175,6 +175,58 @@ def test_a_closed_loop_the_image_cannot_fly_is_refused_before_it_starts(tmp_path
     assert not (tmp_path / "loop").exists()
 
 
+HOSTILE = r'''
+import os, sys, time, zlib
+sys.path.insert(0, sys.argv[1])
+import lcm
+from flexarm import actuator_cmd_t, sensor_sample_t
+lc = lcm.LCM(sys.argv[2])
+seen = {"tick": -1}
+lc.subscribe("FLEXARM_SAMPLE", lambda ch, d: seen.update(tick=max(seen["tick"], sensor_sample_t.decode(d).tick)
+                                                         if len(d) == len(sensor_sample_t().encode()) else seen))
+end = time.monotonic() + 30
+while seen["tick"] < 100 and time.monotonic() < end:
+    lc.handle_timeout(10)
+def sealed(b):
+    return b[:-4] + zlib.crc32(b[:-4]).to_bytes(4, "big")
+other = sensor_sample_t(); other.run_id = 12345; other.epoch = 7; other.tick = 1; other.t_s = 0.001
+sent = 0
+for i in range(200):
+    for ch, data in (("FLEXARM_SAMPLE", sealed(os.urandom(64 + i % 200))),       # garbage with a valid CRC
+                     ("FLEXARM_SAMPLE", sealed(actuator_cmd_t().encode())),       # another type
+                     ("FLEXARM_SAMPLE", sealed(other.encode())),                  # another run's sample
+                     ("FLEXARM_RUN_CONTROL", os.urandom(40))):                    # undecodable run control
+        lc.publish(ch, data); sent += 1
+    time.sleep(0.001)
+print("SENT", sent)
+'''
+
+
+def test_the_closed_loop_survives_hostile_messages_on_its_channels(tmp_path: Path) -> None:
+    """Another sender in the namespace seals garbage, messages of another type and another run's
+    samples with valid CRCs: the bridge counts and drops them, and the loop computes the host's run."""
+    from test_sil_lcm import LCM_PY
+    from flexarm_py import network
+    name = f"flexarm-pil-{os.getpid()}"
+    up = front_door("netns", "up", name)
+    assert up.returncode == 0, up.stderr
+    try:
+        (tmp_path / "hostile.py").write_text(HOSTILE)
+        hostile = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(tmp_path / "hostile.py"),
+                                    str(LCM_PY), network.LCM_URL], stdout=subprocess.PIPE, text=True)
+        r, res = pil_run(tmp_path, "--duration", "3", "--netns", name)
+        out, _ = hostile.communicate(timeout=60)
+    finally:
+        front_door("netns", "down", name)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "SENT 800" in out, out
+    assert res["identical"] is True, res
+    bridge = json.loads((tmp_path / "loop" / "pil_bridge.json").read_text())
+    # Counted while the run lasted (on 2 shared cores some come after its end).
+    assert bridge["rejected_samples"] >= 20 and bridge["foreign_messages"] >= 10, bridge
+    assert bridge["control_rejected"] >= 10 and bridge["steps"] == 3000, bridge
+
+
 def test_pil_run_help() -> None:
     p = front_door("pil", "run", "--help")
     assert p.returncode == 0 and "pil_run.json" in p.stdout and "--set" in p.stdout

@@ -225,7 +225,8 @@ def run_closed_loop(args: argparse.Namespace) -> int:
              *rc.config_argv(), "--duration", repr(args.duration), "--log", str(out / "run.lcmlog"),
              "--stats", str(out / "plant_stats.json")]
     bridge = [sys.executable, "-m", "flexarm_py.pil_bridge", "--lcm-py", str(release / "lcm_gen" / "python"),
-              "--image", str(m7 / pil.IMAGE), "--run-id", str(run_id), "--stats", str(out / "pil_bridge.json")]
+              "--image", str(m7 / pil.IMAGE), "--run-id", str(run_id), "--stats", str(out / "pil_bridge.json"),
+              "--rate-hz", repr(float(pil.paper_rate_hz()))]
     spec = out / "sil_spec.json"
     write_json_atomic(spec, {"plant": plant, "firmware": bridge, "wall_limit_s": 60.0 + 5.0 * args.duration,
                              "process_faults": [], "peer_timeout_s": 2.0, "floods": [],

@@ -84,6 +84,11 @@ def _paper() -> dict[str, Any]:
         return tomllib.load(f)
 
 
+def paper_rate_hz() -> float:
+    """The control rate the image flies (config/paper.toml [scenario] rate_hz)."""
+    return float(_paper()["scenario"]["rate_hz"])
+
+
 def _differing_key(run: Any, default: Any, path: str) -> Optional[str]:
     """The first key of the run's table whose value is not the default's ("key = run (default d)")."""
     if isinstance(run, dict):

@@ -7,11 +7,12 @@ semihosting file and writes its command records to another (firmware/target/pil_
 Here both are named pipes, so each sample the plant publishes is stepped when it arrives and
 its command goes back on the bus before the plant's next tick: the plant's lockstep is the
 image's. What the bridge does is the LCM link's part of the flight software (fsw/lcm_link.cpp),
-no more: boot heartbeats until the first sample; each sample's E2E CRC, run identity and tick
-checked; the command stamped with the run's identity and sealed; a copy of the sample last
-answered answered with the same bytes again, and a heartbeat after 20 ms of silence (docs/sil.md,
-"Retransmission"); STOP ends the run. It computes nothing: the sample's values go to the image
-as the bits the plant sent, the command's come back as the image computed them.
+no more: boot heartbeats until the first sample; each sample's E2E CRC, type, size, run
+identity, tick and time stamp checked (a bad one counted and dropped); the command stamped with
+the run's identity and sealed; a copy of the sample last answered answered with the same bytes
+again, and a heartbeat after 20 ms of silence (docs/sil.md, "Retransmission"); STOP ends the run.
+It computes nothing: the sample's values go to the image as the bits the plant sent, the
+command's come back as the image computed them.
 
 The safety layer (sample monitor, mode manager, command check) is the host firmware's and does
 not run on this image: a run that would need it (sensor or message faults) is not what the
@@ -148,13 +149,14 @@ def sample_record(s: Any) -> bytes:
 
 
 class Bridge:
-    def __init__(self, types: Any, lcm_mod: Any, run_id: int, peer_timeout_s: float) -> None:
+    def __init__(self, types: Any, lcm_mod: Any, run_id: int, peer_timeout_s: float, rate_hz: float) -> None:
         self.types = types
         self.lc = lcm_mod.LCM(network.LCM_URL)
         self.run_id = run_id
         self.epoch = int.from_bytes(os.urandom(4), "big") & 0x7FFF_FFFF or 1
         self.peer_epoch: Optional[int] = None
         self.peer_timeout_s = peer_timeout_s
+        self.rate_hz = rate_hz
         self.inbox: list[tuple[str, bytes]] = []
         for ch in (SAMPLE, CONTROL):
             self.lc.subscribe(ch, lambda c, d: self.inbox.append((c, bytes(d)))).set_queue_capacity(100000)
@@ -162,7 +164,8 @@ class Bridge:
         self.last_tick = -1
         self.last_command = b""
         self.stats = {"samples_received": 0, "commands_sent": 0, "commands_resent": 0, "duplicate_samples": 0,
-                      "rejected_samples": 0, "crc_failures": 0, "foreign_messages": 0, "quiet_heartbeats": 0}
+                      "rejected_samples": 0, "crc_failures": 0, "foreign_messages": 0, "control_rejected": 0,
+                      "quiet_heartbeats": 0}
 
     def heartbeat(self) -> None:
         m = self.types.run_control_t()
@@ -189,15 +192,30 @@ class Bridge:
         c.crc = 0
         return seal(c.encode())
 
+    def decoded(self, cls: Any, data: bytes) -> Optional[Any]:
+        """data as a message of cls, or None: another type, truncated or too long (any sender
+        may seal garbage with a valid CRC: the CRC says intact, not ours)."""
+        try:
+            m = cls.decode(data)
+        except (ValueError, struct.error, IndexError):
+            return None
+        return m if len(m.encode()) == len(data) else None
+
     def on_sample(self, data: bytes, image: Image) -> None:
         self.stats["samples_received"] += 1
         if not sealed(data):
             self.stats["crc_failures"] += 1
             self.stats["rejected_samples"] += 1
             return
-        s = self.types.sensor_sample_t.decode(data)
+        s = self.decoded(self.types.sensor_sample_t, data)
+        if s is None:
+            self.stats["rejected_samples"] += 1
+            return
         if not self.ours(s.run_id, s.epoch, s.tick == 0):
             self.stats["samples_received"] -= 1
+            return
+        if not abs(s.t_s - s.tick / self.rate_hz) <= 1e-6 / self.rate_hz:  # as fsw/sample_validation.hpp
+            self.stats["rejected_samples"] += 1
             return
         if s.tick == self.last_tick and self.last_command:  # a retransmission: its command was lost
             self.stats["samples_received"] -= 1
@@ -214,7 +232,10 @@ class Bridge:
         self.stats["commands_sent"] += 1
 
     def is_stop(self, data: bytes) -> bool:
-        m = self.types.run_control_t.decode(data)
+        m = self.decoded(self.types.run_control_t, data)
+        if m is None:
+            self.stats["control_rejected"] += 1
+            return False
         return bool(m.command == self.types.run_control_t.CMD_STOP and m.seq >= 0
                     and self.ours(m.run_id, m.epoch, False))
 
@@ -252,6 +273,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--image", required=True, type=Path, help="the PIL image (build/m7/flexarm_m7_pil.elf)")
     ap.add_argument("--run-id", required=True, type=int)
     ap.add_argument("--peer-timeout", type=float, default=2.0, metavar="S")
+    ap.add_argument("--rate-hz", type=float, default=1000.0, help="the control rate (the image's: the paper's)")
     ap.add_argument("--stats", required=True, type=Path, help="write the bridge's counts and the image's figures here")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(args.lcm_py))
@@ -261,7 +283,7 @@ def main(argv: Optional[list[str]] = None) -> int:
 
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
-    bridge = Bridge(types, lcm, args.run_id, args.peer_timeout)
+    bridge = Bridge(types, lcm, args.run_id, args.peer_timeout, args.rate_hz)
     t0 = time.monotonic()
     code, reason, trailer = exit_codes.OK, "", {}
     image: Optional[Image] = None
