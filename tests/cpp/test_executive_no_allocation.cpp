@@ -47,12 +47,21 @@ TEST(ExecutiveNoAllocation, LockstepCycleOverLcm) {
   ASSERT_TRUE(link.boot(err)) << err;
   static LcmBus plant_side;  // a second LCM instance plays the plant
   ASSERT_TRUE(plant_side.open(kDefaultLcmUrl, err)) << err;
+  std::int64_t copies = 0;
   auto tick = [&](size_t k) {
     const int n = plant_side.encode(samples[k]);
     seal(plant_side.encoded(), n);  // the E2E CRC, as the plant sends it
     if (!plant_side.publish_raw(kChannelSample, plant_side.encoded(), n)) return false;
-    for (int tries = 0; tries < 100; ++tries)
-      if (exec.lockstep_tick(static_cast<std::int64_t>(k), 100000)) return link.sample().tick == samples[k].tick;
+    for (int tries = 0; tries < 100; ++tries) {
+      if (!exec.lockstep_tick(static_cast<std::int64_t>(k), 100000)) continue;
+      // Every 100th tick the plant sends the sample again (a retransmission): the next tick
+      // first sends the command again (docs/sil.md, "Retransmission"), in the measured loop too.
+      if (k % 100 == 0 && k + 1 < samples.size()) {
+        ++copies;
+        if (!plant_side.publish_raw(kChannelSample, plant_side.encoded(), n)) return false;
+      }
+      return link.sample().tick == samples[k].tick;
+    }
     return false;
   };
   for (size_t k = 0; k < 1000; ++k) ASSERT_TRUE(tick(k)) << "warm-up tick " << k;
@@ -63,6 +72,9 @@ TEST(ExecutiveNoAllocation, LockstepCycleOverLcm) {
   EXPECT_EQ(counter.frees(), 0u);
   EXPECT_EQ(link.stats().rejected_samples, 0);
   EXPECT_EQ(link.stats().commands_sent, static_cast<std::int64_t>(samples.size()));
+  EXPECT_EQ(copies, 110);  // ticks 0, 100, ..., 10900
+  EXPECT_EQ(link.stats().duplicate_samples, copies);
+  EXPECT_EQ(link.stats().commands_resent, copies);
   EXPECT_EQ(exec.stats().cycles, static_cast<std::int64_t>(samples.size()));
 }
 
