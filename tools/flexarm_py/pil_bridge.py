@@ -164,7 +164,8 @@ class Bridge:
         self.last_tick = -1
         self.last_command = b""
         self.stats = {"samples_received": 0, "commands_sent": 0, "commands_resent": 0, "duplicate_samples": 0,
-                      "rejected_samples": 0, "crc_failures": 0, "foreign_messages": 0, "control_rejected": 0,
+                      "rejected_samples": 0, "crc_failures": 0, "foreign_messages": 0, "suspect_messages": 0,
+                      "control_rejected": 0,
                       "quiet_heartbeats": 0}
 
     def heartbeat(self) -> None:
@@ -182,7 +183,10 @@ class Bridge:
             return False
         if self.peer_epoch is None and announces:
             self.peer_epoch = epoch
-        return epoch == self.peer_epoch
+        if epoch != self.peer_epoch:
+            self.stats["suspect_messages"] += 1  # an epoch that announced nothing: corrupted, or not our plant
+            return False
+        return True
 
     def command_message(self, record: bytes) -> bytes:
         w = struct.unpack("<q7dq", record)
