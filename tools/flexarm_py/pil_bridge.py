@@ -36,6 +36,7 @@ import sys
 import tempfile
 import time
 import zlib
+from collections import deque
 from pathlib import Path
 from typing import Any, Optional
 
@@ -157,7 +158,7 @@ class Bridge:
         self.peer_epoch: Optional[int] = None
         self.peer_timeout_s = peer_timeout_s
         self.rate_hz = rate_hz
-        self.inbox: list[tuple[str, bytes]] = []
+        self.inbox: deque[tuple[str, bytes]] = deque()  # a flood queues here: O(1) at both ends
         for ch in (SAMPLE, CONTROL):
             self.lc.subscribe(ch, lambda c, d: self.inbox.append((c, bytes(d)))).set_queue_capacity(100000)
         self.seq = 0
@@ -248,7 +249,7 @@ class Bridge:
         last_beat = 0.0
         while not _stop["signal"]:
             while self.inbox:
-                ch, data = self.inbox.pop(0)
+                ch, data = self.inbox.popleft()
                 if ch == SAMPLE:
                     before = self.last_tick
                     self.on_sample(data, image)
