@@ -14,6 +14,8 @@ inline constexpr int kExitTransport = 4;         // the LCM or CAN transport fai
 inline constexpr int kExitPlantDiverged = 5;     // the plant state became non-finite
 inline constexpr int kExitInterrupted = 6;       // SIGINT or SIGTERM: stopped at a tick boundary, files written
 inline constexpr int kExitIo = 7;                // a file (log, stats) could not be written completely
-inline constexpr int kExitRequirementsFail = 8;  // reserved: the run completed but failed its requirements
+inline constexpr int kExitRequirementsFail = 8;  // the run completed but failed its requirements (front door)
+inline constexpr int kExitCrashed = 9;           // a process died of a signal nobody injected (front door)
+inline constexpr int kExitRunsLost = 10;         // a campaign: runs failed to run (front door)
 
 }  // namespace flexarm

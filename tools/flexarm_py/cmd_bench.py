@@ -37,7 +37,7 @@ def instructions_per_step(cost_bin: Path, what: str) -> float:
                           str(cost_bin), what, str(COST_STEPS)], capture_output=True, text=True)
     m = re.search(r"Collected : (\d+)", out.stderr)
     if out.returncode != 0 or not m:
-        from .errors import FlexarmError
+        from .errors import ConfigError, FlexarmError
         raise FlexarmError(f"callgrind run of {cost_bin.name} {what} failed:\n{out.stderr[-2000:]}")
     return int(m.group(1)) / COST_STEPS
 
@@ -56,7 +56,7 @@ def machine() -> dict[str, Any]:
 
 def google_benchmark(build: Path, repetitions: int) -> dict[str, Any]:
     """The suite's JSON report, aggregates only."""
-    from .errors import FlexarmError
+    from .errors import ConfigError, FlexarmError
     from .proc import log
 
     bench = build / "tests" / "bench" / "flexarm_bench"
@@ -144,10 +144,10 @@ def print_table(result: dict[str, Any]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
-    from .errors import FlexarmError
+    from .errors import ConfigError, FlexarmError
 
     if args.repetitions < 1:
-        raise FlexarmError("--repetitions must be >= 1")
+        raise ConfigError("--repetitions must be >= 1")
     if args.out:
         from .out_path import check_writable_file
         check_writable_file(args.out)  # now, not after minutes of benchmarks
@@ -218,7 +218,7 @@ def readme_table(r: dict[str, Any]) -> str:
 
 
 def update_readme(r: dict[str, Any]) -> None:
-    from .errors import FlexarmError
+    from .errors import ConfigError, FlexarmError
     from .paths import REPO
 
     path = REPO / "README.md"

@@ -39,14 +39,14 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
-    from .errors import FlexarmError
+    from .errors import ConfigError, FlexarmError
     from .run_dir import RunStatus
     from .run_options import check_config, check_duration, check_out
 
     check_duration(args.duration)
     check_config(args.config)
     if args.configs and (args.config or args.readme):
-        raise FlexarmError("--configs compares configurations with each other: not with --config or --readme")
+        raise ConfigError("--configs compares configurations with each other: not with --config or --readme")
     for c in args.configs or []:
         check_config(c)
     check_out(args.out)  # never a reused directory: each case's run directory is new
@@ -63,7 +63,7 @@ Case = tuple[str, str, Optional[str], Optional[str], Optional[str], "RunConfig"]
 def _cases(build: Path, args: argparse.Namespace) -> list[Case]:
     """(slug, label, controller, switching, avsc, configuration) of each case: the law matrix of
     the paper on one configuration, or the configuration's own law on each of --configs."""
-    from .errors import FlexarmError
+    from .errors import ConfigError, FlexarmError
     from .run_config import check
     from .run_options import resolve_config
 
@@ -71,7 +71,7 @@ def _cases(build: Path, args: argparse.Namespace) -> list[Case]:
     if args.configs:
         slugs = [c.stem for c in args.configs]
         if len(set(slugs)) != len(slugs):
-            raise FlexarmError("--configs: two files of one name; each case's directory is named after its file")
+            raise ConfigError("--configs: two files of one name; each case's directory is named after its file")
         for c in args.configs:
             cases.append((c.stem, c.stem, None, None, None, resolve_config(build, argparse.Namespace(**{**vars(args), "config": c}))))
     else:
@@ -80,7 +80,7 @@ def _cases(build: Path, args: argparse.Namespace) -> list[Case]:
             rc = base
             if unreg:  # the paper's law as written: [controller.ntsmc] regularized = false
                 if "regularized" in base.doc.get("controller", {}).get("ntsmc", {}):
-                    raise FlexarmError(f"{args.config}: sets [controller.ntsmc] regularized itself; compare needs to set it")
+                    raise ConfigError(f"{args.config}: sets [controller.ntsmc] regularized itself; compare needs to set it")
                 rc = resolve_config(build, args, extra={"controller.ntsmc.regularized": False})
             cases.append((slug, label, controller, switching, avsc, rc))
     for _, _, law, sw, av, case_rc in cases:

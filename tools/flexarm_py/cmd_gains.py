@@ -23,13 +23,13 @@ def run(args: argparse.Namespace) -> int:
     from .gains import design_gain, read_design, to_header, to_json
 
     if args.config is not None and not args.config.is_file():
-        from .errors import FlexarmError
-        raise FlexarmError(f"{args.config}: no such configuration file")
+        from .errors import ConfigError, FlexarmError
+        raise ConfigError(f"{args.config}: no such configuration file")
     from .out_path import check_writable_file
     for option, path in (("--out", args.out), ("--header", args.header)):
         if path is not None and path.is_dir():
-            from .errors import FlexarmError
-            raise FlexarmError(f"{path}: is a directory (expected a file name)")
+            from .errors import ConfigError, FlexarmError
+            raise ConfigError(f"{path}: is a directory (expected a file name)")
         if path is not None:
             check_writable_file(path, option)
     result = design_gain(read_design(args.config))

@@ -13,7 +13,7 @@ import os
 import subprocess
 from pathlib import Path
 
-from .errors import FlexarmError
+from .errors import ConfigError, FlexarmError
 
 _DRIVER = Path("plant_sil") / "flexarm_plant_open"
 
@@ -101,9 +101,9 @@ def _duration(text: str) -> float:
 
 def _check_input(path: Path, what: str) -> None:
     if not path.exists():
-        raise FlexarmError(f"{path}: no such {what} file")
+        raise ConfigError(f"{path}: no such {what} file")
     if not path.is_file():
-        raise FlexarmError(f"{path}: {what} is not a regular file")
+        raise ConfigError(f"{path}: {what} is not a regular file")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
     if args.config is not None:
         _check_input(args.config, "configuration")
     if args.out.exists() and args.out.is_dir():
-        raise FlexarmError(f"{args.out}: is a directory (--out needs a file)")
+        raise ConfigError(f"{args.out}: is a directory (--out needs a file)")
     from .out_path import check_writable_file
     check_writable_file(args.out)
 

@@ -64,7 +64,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
 
 def netns_prefix(netns: Optional[str]) -> list[str]:
     """Command prefix that runs inside a private namespace, or the user's named one."""
-    from .errors import FlexarmError
+    from .errors import ConfigError, FlexarmError
 
     if netns:
         names = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout.split()
@@ -121,7 +121,7 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
              peer_timeout: Optional[float], quiet: bool, pin: bool, inject_load: Optional[str],
              transport: str) -> dict[str, Any]:
     from . import exit_codes
-    from .errors import FlexarmError
+    from .errors import ConfigError, FlexarmError
     from .lcmlog import read_log
     from .metrics import compute_metrics, timing_metrics
     from .paths import REPO
@@ -301,14 +301,14 @@ def default_out(controller: Optional[str], clock: str) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     from .build import ensure_built
-    from .errors import FlexarmError
+    from .errors import ConfigError, FlexarmError
     from .run_config import check
     from .run_options import check_config, check_duration, check_out, resolve_config
 
     check_duration(args.duration)
     check_config(args.config)
     if args.peer_timeout is not None and not args.peer_timeout > 0:
-        raise FlexarmError("--peer-timeout must be positive")
+        raise ConfigError("--peer-timeout must be positive")
     if args.out is not None:
         check_out(args.out)  # before the build and before any process: never a reused directory
     build = ensure_built("release")

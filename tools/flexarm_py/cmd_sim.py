@@ -74,7 +74,7 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
     rc = run_with_progress(argv, "sim", duration, quiet)
     status.set_exit_codes({"sim": rc})
     if rc != 0:
-        code = rc if rc in exit_codes.CODES.values() else exit_codes.TOOL_ERROR
+        code = exit_codes.CRASHED if rc < 0 else rc if rc in exit_codes.CODES.values() else exit_codes.TOOL_ERROR
         raise FlexarmError(f"flexarm_sim failed: {exit_codes.meaning(rc)} (exit {rc}); see its message above", code)
     log = read_log(out / "sim.lcmlog", build)
     info = json.loads((out / "sim_info.json").read_text())

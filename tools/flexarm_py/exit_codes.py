@@ -16,13 +16,15 @@ TRANSPORT = 4           # the LCM or CAN transport failed
 PLANT_DIVERGED = 5      # the plant state became non-finite
 INTERRUPTED = 6         # SIGINT or SIGTERM: stopped at a tick boundary, files written
 IO = 7                  # a file (log, stats, metrics, report) could not be written completely
-REQUIREMENTS_FAIL = 8   # reserved: the run completed but failed its requirements
+REQUIREMENTS_FAIL = 8   # the run completed but failed its requirements (a campaign: its pass-rate criterion)
+CRASHED = 9             # a process died of a signal nobody injected (a crash, an outside SIGKILL)
+RUNS_LOST = 10          # a campaign: runs failed to run (rows with their reason), the summary says how many
 
 # name -> code, in the order of the table in docs/sil.md.
 CODES: dict[str, int] = {
     "OK": OK, "TOOL_ERROR": TOOL_ERROR, "BAD_CONFIGURATION": BAD_CONFIGURATION, "PEER_LOST": PEER_LOST,
     "TRANSPORT": TRANSPORT, "PLANT_DIVERGED": PLANT_DIVERGED, "INTERRUPTED": INTERRUPTED, "IO": IO,
-    "REQUIREMENTS_FAIL": REQUIREMENTS_FAIL,
+    "REQUIREMENTS_FAIL": REQUIREMENTS_FAIL, "CRASHED": CRASHED, "RUNS_LOST": RUNS_LOST,
 }
 
 
@@ -32,4 +34,14 @@ def meaning(code: int) -> str:
         OK: "completed", TOOL_ERROR: "tool error", BAD_CONFIGURATION: "bad configuration or arguments",
         PEER_LOST: "peer lost", TRANSPORT: "transport error", PLANT_DIVERGED: "plant diverged",
         INTERRUPTED: "interrupted", IO: "file write error", REQUIREMENTS_FAIL: "requirements failed",
-    }.get(code, f"killed by signal {-code}" if code < 0 else f"unexpected exit code {code}")
+        CRASHED: "crashed or killed by a signal", RUNS_LOST: "runs failed to run",
+    }.get(code, signal_text(-code) if code < 0 else f"unexpected exit code {code}")
+
+
+def signal_text(signum: int) -> str:
+    """"killed by signal 9 (SIGKILL)": a child's negative return code, in words."""
+    import signal
+    try:
+        return f"killed by signal {signum} ({signal.Signals(signum).name})"
+    except ValueError:
+        return f"killed by signal {signum}"

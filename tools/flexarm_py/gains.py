@@ -20,7 +20,7 @@ from typing import Any, Optional
 import numpy as np
 import scipy.linalg
 
-from .errors import FlexarmError
+from .errors import ConfigError, FlexarmError
 from .paths import REPO
 
 PAPER_CONFIG = REPO / "config" / "paper.toml"
@@ -64,7 +64,7 @@ def table_hash(design: int, gain: np.ndarray) -> int:
 
 def _check_number(v: Any, where: str, lo: float, hi: float) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
-        raise FlexarmError(f"{where}: expected a number in [{lo}, {hi}], got {v!r}")
+        raise ConfigError(f"{where}: expected a number in [{lo}, {hi}], got {v!r}")
     return float(v)
 
 
@@ -77,7 +77,7 @@ def _numbers(table: dict[str, Any], key: str, default: list[float], path: str, l
         return default
     v = table[key]
     if not isinstance(v, list) or len(v) != len(default):
-        raise FlexarmError(f"{path}.{key}: expected an array of {len(default)} numbers")
+        raise ConfigError(f"{path}.{key}: expected an array of {len(default)} numbers")
     return [_check_number(x, f"{path}.{key}[{i}]", lo, hi) for i, x in enumerate(v)]
 
 
@@ -86,7 +86,7 @@ def _table(root: dict[str, Any], dotted: str) -> dict[str, Any]:
     for part in dotted.split("."):
         t = t.get(part, {}) if isinstance(t, dict) else {}
         if not isinstance(t, dict):
-            raise FlexarmError(f"{dotted}: expected a table")
+            raise ConfigError(f"{dotted}: expected a table")
     table: dict[str, Any] = t
     return table
 
@@ -96,11 +96,11 @@ def _read_toml(path: Path) -> dict[str, Any]:
         root: dict[str, Any] = tomllib.loads(path.read_text())
         return root
     except OSError as e:
-        raise FlexarmError(f"{path}: cannot read: {e.strerror}") from e
+        raise ConfigError(f"{path}: cannot read: {e.strerror}") from e
     except UnicodeDecodeError as e:
-        raise FlexarmError(f"{path}: not UTF-8 text: {e}") from e
+        raise ConfigError(f"{path}: not UTF-8 text: {e}") from e
     except tomllib.TOMLDecodeError as e:
-        raise FlexarmError(f"{path}: invalid TOML: {e}") from e
+        raise ConfigError(f"{path}: invalid TOML: {e}") from e
 
 
 def paper_design() -> AvscDesign:
@@ -128,7 +128,7 @@ def design_of(root: dict[str, Any]) -> AvscDesign:
     if unknown:
         import difflib
         near = difflib.get_close_matches(unknown[0], known, n=1)
-        raise FlexarmError(f"controller.lqr.{unknown[0]}: unknown key" + (f"; did you mean '{near[0]}'?" if near else ""))
+        raise ConfigError(f"controller.lqr.{unknown[0]}: unknown key" + (f"; did you mean '{near[0]}'?" if near else ""))
     d.W_diag = _numbers(lqr, "W_diag", d.W_diag, "controller.lqr", 1e-12, 1e12)
     d.R_diag = _numbers(lqr, "R_diag", d.R_diag, "controller.lqr", 1e-12, 1e12)
     d.modal_damping_ratio = _number(lqr, "modal_damping_ratio", d.modal_damping_ratio, "controller.lqr", 0.0, 1.0)

@@ -22,7 +22,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Optional
 
-from .errors import FlexarmError
+from .errors import ConfigError, FlexarmError
 
 # The truth series a requirement may bound: (unit, what).
 SERIES = {
@@ -67,46 +67,46 @@ def _near(word: str, words: Any) -> str:
 
 def _number(v: Any, where: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise FlexarmError(f"{where}: expected a finite number, got {v!r}")
+        raise ConfigError(f"{where}: expected a finite number, got {v!r}")
     return float(v)
 
 
 def parse_requirements(table: Any) -> list[Requirement]:
     """[requirements] checked, every error naming the requirement and key."""
     if not isinstance(table, dict):
-        raise FlexarmError("requirements: expected a table [requirements] of name = { metric = ..., max = ... }")
+        raise ConfigError("requirements: expected a table [requirements] of name = { metric = ..., max = ... }")
     out: list[Requirement] = []
     for name, spec in table.items():
         where = f"requirements.{name}"
         if not isinstance(spec, dict):
-            raise FlexarmError(f"{where}: expected an inline table {{ metric = \"...\", max = ... }}")
+            raise ConfigError(f"{where}: expected an inline table {{ metric = \"...\", max = ... }}")
         unknown = sorted(set(spec) - _KEYS)
         if unknown:
-            raise FlexarmError(f"{where}.{unknown[0]}: unknown key{_near(unknown[0], _KEYS)}")
+            raise ConfigError(f"{where}.{unknown[0]}: unknown key{_near(unknown[0], _KEYS)}")
         metric = spec.get("metric")
         if not isinstance(metric, str) or not metric:
-            raise FlexarmError(f"{where}.metric: expected a metric name (a dotted name of metrics.json, or one of "
+            raise ConfigError(f"{where}.metric: expected a metric name (a dotted name of metrics.json, or one of "
                                f"{', '.join(SERIES)})")
         series = metric in SERIES
         if not series and metric.split(".")[0] not in GROUPS:
-            raise FlexarmError(f"{where}.metric: {metric!r} is neither a series ({', '.join(SERIES)}) nor a metric of "
+            raise ConfigError(f"{where}.metric: {metric!r} is neither a series ({', '.join(SERIES)}) nor a metric of "
                                f"metrics.json (tracking.*, vibration.*, grasp.*, modes.*, timing.*, ...)"
                                f"{_near(metric, [*SERIES, *GROUPS])}")
         lo = _number(spec["min"], f"{where}.min") if "min" in spec else None
         hi = _number(spec["max"], f"{where}.max") if "max" in spec else None
         if lo is None and hi is None:
-            raise FlexarmError(f"{where}: give min, max or both")
+            raise ConfigError(f"{where}: give min, max or both")
         if lo is not None and hi is not None and lo > hi:
-            raise FlexarmError(f"{where}: min {lo:g} > max {hi:g}")
+            raise ConfigError(f"{where}: min {lo:g} > max {hi:g}")
         after = _number(spec["after_s"], f"{where}.after_s") if "after_s" in spec else None
         stat = spec.get("stat", "all")
         if not series and (after is not None or "stat" in spec):
-            raise FlexarmError(f"{where}: after_s and stat apply to the series ({', '.join(SERIES)}), not to "
+            raise ConfigError(f"{where}: after_s and stat apply to the series ({', '.join(SERIES)}), not to "
                                f"{metric}, a number of metrics.json")
         if after is not None and after < 0:
-            raise FlexarmError(f"{where}.after_s: must be >= 0")
+            raise ConfigError(f"{where}.after_s: must be >= 0")
         if stat not in STATS:
-            raise FlexarmError(f"{where}.stat: {stat!r} is not one of {', '.join(STATS)}{_near(str(stat), STATS)}")
+            raise ConfigError(f"{where}.stat: {stat!r} is not one of {', '.join(STATS)}{_near(str(stat), STATS)}")
         out.append(Requirement(name, metric, lo, hi, after, stat))
     return out
 

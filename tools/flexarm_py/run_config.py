@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
-from .errors import FlexarmError
+from .errors import ConfigError, FlexarmError
 
 _BARE_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*$")
 _KEY = re.compile(r"[A-Za-z0-9_\-]+(\.[A-Za-z0-9_\-]+)*$")
@@ -38,17 +38,17 @@ def read_toml(path: Path, what: str) -> tuple[str, dict[str, Any]]:
     try:
         text = path.read_text()
     except IsADirectoryError as e:
-        raise FlexarmError(f"{what} {path}: is a directory (expected a TOML file)") from e
+        raise ConfigError(f"{what} {path}: is a directory (expected a TOML file)") from e
     except FileNotFoundError as e:
-        raise FlexarmError(f"{what} {path}: no such file") from e
+        raise ConfigError(f"{what} {path}: no such file") from e
     except OSError as e:
-        raise FlexarmError(f"{what} {path}: cannot read: {e.strerror or e}") from e
+        raise ConfigError(f"{what} {path}: cannot read: {e.strerror or e}") from e
     except UnicodeDecodeError as e:
-        raise FlexarmError(f"{what} {path}: not UTF-8 text ({e.reason} at byte {e.start})") from e
+        raise ConfigError(f"{what} {path}: not UTF-8 text ({e.reason} at byte {e.start})") from e
     try:
         return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:  # its message ends "(at line L, column C)"
-        raise FlexarmError(f"{what} {path}: not valid TOML: {e}") from e
+        raise ConfigError(f"{what} {path}: not valid TOML: {e}") from e
 
 
 def parse_set(item: str) -> tuple[str, Any]:

@@ -120,7 +120,13 @@ class RunStatus:
         self.path = out / STATUS_FILE
         self.doc: dict[str, Any] = {"status": "running", "reason": "running", "exit_codes": {},
                                     "started_utc": utc_now()}
+        self._verdict: tuple[str, int] = ("completed", exit_codes.OK)
         self._write()
+
+    def set_verdict(self, reason: str, exit_code: int) -> None:
+        """How a block that ends normally is finalised: completed, but with this exit code (a run
+        that failed its requirements, a campaign with runs that failed to run)."""
+        self._verdict = (reason, exit_code)
 
     def set_exit_codes(self, codes: dict[str, int]) -> None:
         self.doc["exit_codes"] = dict(codes)
@@ -157,7 +163,7 @@ class RunStatus:
     def __exit__(self, kind: Optional[Type[BaseException]], exc: Optional[BaseException],
                  tb: Optional[TracebackType]) -> None:
         if exc is None:
-            self.finish("complete", "completed", exit_codes.OK)
+            self.finish("complete", *self._verdict)
         elif isinstance(exc, KeyboardInterrupt):
             self.finish("interrupted", "interrupted (SIGINT)", exit_codes.INTERRUPTED)
         elif isinstance(exc, FlexarmError):

@@ -5,8 +5,9 @@ seconds; the log written so far stays readable (the plant flushes it every 100 t
 
 Exit code (flexarm_py/exit_codes.py): 0 when both processes completed; the code of the
 process that failed first (3 peer lost, 5 plant diverged, ...); 6 when the supervisor itself
-was interrupted (SIGINT, SIGTERM: the children get SIGTERM and write their files); 1 on a
-wall-time overrun or a child killed by a signal. With `--result FILE` it also writes both
+was interrupted (SIGINT, SIGTERM: the children get SIGTERM and write their files); 9 (CRASHED)
+for a child killed by a signal nobody injected (a crash, a SIGKILL from outside); 1 on a
+wall-time overrun. With `--result FILE` it also writes both
 processes' exit codes and the reason there (JSON), for the run's status.json.
 
 Process faults ([[faults.process]], docs/sil.md "Process faults"): the processes stop or kill
@@ -89,7 +90,10 @@ def _on_signal(signum: int, frame: object) -> None:
 
 
 def _failure_code(code: int) -> int:
-    """The run's exit code for a child's: its own when it is one of ours, else TOOL_ERROR."""
+    """The run's exit code for a child's: its own when it is one of ours, CRASHED when a signal
+    ended it (the injected kills are judged before this), else TOOL_ERROR."""
+    if code < 0:
+        return exit_codes.CRASHED
     return code if code in exit_codes.CODES.values() and code != exit_codes.OK else exit_codes.TOOL_ERROR
 
 

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
-from ..errors import FlexarmError
+from ..errors import ConfigError, FlexarmError
 
 DISTS = {"uniform": ("low", "high"), "normal": ("mean", "sigma"), "choice": ("values",)}
 OPTIONAL = {"uniform": ("relative",), "normal": ("low", "high", "relative"), "choice": ("weights",)}
@@ -170,7 +170,7 @@ def _vector(v: Any, n: int, where: str) -> list[float]:
         return [float(v)] * n
     if isinstance(v, list) and len(v) == n and all(_is_number(x) for x in v):
         return [float(x) for x in v]
-    raise FlexarmError(f"{where}: expected a finite number or an array of {n} numbers, got {v!r}")
+    raise ConfigError(f"{where}: expected a finite number or an array of {n} numbers, got {v!r}")
 
 
 def _parse_item(key: str, spec: Any, known: dict[str, Any], fixed: dict[str, Any]) -> Dispersion:
@@ -180,50 +180,50 @@ def _parse_item(key: str, spec: Any, known: dict[str, Any], fixed: dict[str, Any
     if path not in known:
         tables = {k.rsplit(".", 1)[0] for k in known}
         what = "a table, not a value" if path in tables else "not a key of the configuration"
-        raise FlexarmError(f"{where}: {path} is {what}{_near(path, known)}")
+        raise ConfigError(f"{where}: {path} is {what}{_near(path, known)}")
     if path in fixed:
-        raise FlexarmError(f"{where}: {path} is also in [set]: fixed or dispersed, not both")
+        raise ConfigError(f"{where}: {path} is also in [set]: fixed or dispersed, not both")
     nominal = known[path]
     if index is not None and (not isinstance(nominal, list) or index >= len(nominal)):
         n = len(nominal) if isinstance(nominal, list) else 0
-        raise FlexarmError(f"{where}: {path} " + (f"has {n} components (0..{n - 1})" if n else "is not a vector"))
+        raise ConfigError(f"{where}: {path} " + (f"has {n} components (0..{n - 1})" if n else "is not a vector"))
     if not isinstance(spec, dict):
-        raise FlexarmError(f"{where}: expected a table with dist = \"uniform\" | \"normal\" | \"choice\"")
+        raise ConfigError(f"{where}: expected a table with dist = \"uniform\" | \"normal\" | \"choice\"")
     dist = spec.get("dist")
     if dist not in DISTS:
-        raise FlexarmError(f"{where}.dist: {dist!r} is not one of {', '.join(DISTS)}{_near(str(dist), DISTS)}")
+        raise ConfigError(f"{where}.dist: {dist!r} is not one of {', '.join(DISTS)}{_near(str(dist), DISTS)}")
     allowed = {"dist", *DISTS[dist], *OPTIONAL[dist]}
     for k in spec:
         if k not in allowed:
-            raise FlexarmError(f"{where}.{k}: not a parameter of {dist} ({', '.join(sorted(allowed - {'dist'}))})"
+            raise ConfigError(f"{where}.{k}: not a parameter of {dist} ({', '.join(sorted(allowed - {'dist'}))})"
                                f"{_near(k, allowed)}")
     for k in DISTS[dist]:
         if k not in spec:
-            raise FlexarmError(f"{where}: {dist} needs {k}")
+            raise ConfigError(f"{where}: {dist} needs {k}")
     component = nominal[index] if index is not None else nominal
     relative = bool(spec.get("relative", False))
     if "relative" in spec and not isinstance(spec["relative"], bool):
-        raise FlexarmError(f"{where}.relative: expected true or false")
+        raise ConfigError(f"{where}.relative: expected true or false")
     if dist == "choice":
         return _parse_choice(key, path, index, spec, nominal, where)
     numbers = component if isinstance(component, list) else [component]
     if not all(isinstance(x, float) for x in numbers):
         kind = "an integer" if all(isinstance(x, int) and not isinstance(x, bool) for x in numbers) else \
             type(numbers[0]).__name__
-        raise FlexarmError(f"{where}: {path} is {kind}, not a real number: only dist = \"choice\" disperses it")
+        raise ConfigError(f"{where}: {path} is {kind}, not a real number: only dist = \"choice\" disperses it")
     n = len(numbers) if isinstance(component, list) else 1
     params: dict[str, Any] = {k: _vector(spec[k], n, f"{where}.{k}") for k in (*DISTS[dist], "low", "high")
                               if k in spec}
     if dist == "normal":
         if ("low" in params) != ("high" in params):
-            raise FlexarmError(f"{where}: a truncated normal needs both low and high")
+            raise ConfigError(f"{where}: a truncated normal needs both low and high")
         if any(s <= 0 for s in params["sigma"]):
-            raise FlexarmError(f"{where}.sigma: must be > 0")
+            raise ConfigError(f"{where}.sigma: must be > 0")
     if "low" in params and any(lo >= hi for lo, hi in zip(params["low"], params["high"])):
-        raise FlexarmError(f"{where}: low must be < high")
+        raise ConfigError(f"{where}: low must be < high")
     if dist == "normal" and "low" in params and any(
             not lo <= mu <= hi for lo, mu, hi in zip(params["low"], params["mean"], params["high"])):
-        raise FlexarmError(f"{where}: the mean must lie within [low, high]")
+        raise ConfigError(f"{where}: the mean must lie within [low, high]")
     return Dispersion(key, path, index, n, dist, params, relative, nominal)
 
 
@@ -231,19 +231,19 @@ def _parse_choice(key: str, path: str, index: Optional[int], spec: dict[str, Any
                   where: str) -> Dispersion:
     values = spec["values"]
     if not isinstance(values, list) or not values:
-        raise FlexarmError(f"{where}.values: expected a non-empty array")
+        raise ConfigError(f"{where}.values: expected a non-empty array")
     ref = nominal[index] if index is not None else nominal
     for v in values:
         same = type(v) is type(ref) or (isinstance(ref, float) and _is_number(v))
         if not same or (isinstance(ref, list) and len(v) != len(ref)):
-            raise FlexarmError(f"{where}.values: {v!r} is not of {path}'s type ({type(ref).__name__}"
+            raise ConfigError(f"{where}.values: {v!r} is not of {path}'s type ({type(ref).__name__}"
                                + (f" of {len(ref)}" if isinstance(ref, list) else "") + ")")
     w = spec.get("weights")
     if w is not None and (not isinstance(w, list) or len(w) != len(values) or not all(_is_number(x) and x >= 0 for x in w)
                           or sum(w) <= 0):
-        raise FlexarmError(f"{where}.weights: expected {len(values)} non-negative numbers, not all 0")
+        raise ConfigError(f"{where}.weights: expected {len(values)} non-negative numbers, not all 0")
     if spec.get("relative"):
-        raise FlexarmError(f"{where}.relative: a choice names values, not factors")
+        raise ConfigError(f"{where}.relative: a choice names values, not factors")
     values = [float(v) if isinstance(ref, float) else v for v in values]
     return Dispersion(key, path, index, 1, "choice", {"values": values, **({"weights": w} if w else {})},
                       False, nominal)
@@ -260,31 +260,31 @@ def parse_dispersions(path: Path, base_doc: dict[str, Any]) -> Dispersions:
     text, doc = read_toml(path, "--dispersions")
     unknown = sorted(set(doc) - {"campaign", "set", "dispersions", "requirements"})
     if unknown:
-        raise FlexarmError(f"--dispersions {path}: unknown table [{unknown[0]}] (expected [campaign], [set], "
+        raise ConfigError(f"--dispersions {path}: unknown table [{unknown[0]}] (expected [campaign], [set], "
                            f"[dispersions.\"key\"], [requirements]){_near(unknown[0], ['campaign', 'set', 'dispersions', 'requirements'])}")
     camp = doc.get("campaign", {})
     if not isinstance(camp, dict) or set(camp) - {"duration_s"}:
-        raise FlexarmError(f"--dispersions {path}: [campaign] takes duration_s only")
+        raise ConfigError(f"--dispersions {path}: [campaign] takes duration_s only")
     duration = camp.get("duration_s")
     if duration is not None and (not _is_number(duration) or not 0 < duration <= 1e5):
-        raise FlexarmError(f"--dispersions {path}: campaign.duration_s must be a number in (0, 1e5]")
+        raise ConfigError(f"--dispersions {path}: campaign.duration_s must be a number in (0, 1e5]")
     known = _flatten(tomllib.loads((REPO / "config" / "paper.toml").read_text()))
     known.update({k: v for k, v in _flatten(base_doc).items() if k in known})
     fixed = doc.get("set", {})
     if not isinstance(fixed, dict):
-        raise FlexarmError(f"--dispersions {path}: [set] is a table of \"dotted.key\" = value")
+        raise ConfigError(f"--dispersions {path}: [set] is a table of \"dotted.key\" = value")
     fixed = _flatten(fixed)
     for k in fixed:
         if k not in known:
-            raise FlexarmError(f"--dispersions {path}: set.\"{k}\": not a key of the configuration{_near(k, known)}")
+            raise ConfigError(f"--dispersions {path}: set.\"{k}\": not a key of the configuration{_near(k, known)}")
     disp = doc.get("dispersions", {})
     if not isinstance(disp, dict) or not disp:
-        raise FlexarmError(f"--dispersions {path}: no [dispersions.\"key\"] entries: nothing to disperse")
+        raise ConfigError(f"--dispersions {path}: no [dispersions.\"key\"] entries: nothing to disperse")
     items = [_parse_item(k, v, known, fixed) for k, v in disp.items()]
     paths = [d.path for d in items]
     for p in set(paths):
         if paths.count(p) > 1 and any(d.index is None for d in items if d.path == p):
-            raise FlexarmError(f"--dispersions {path}: {p} is dispersed twice (whole and by component)")
+            raise ConfigError(f"--dispersions {path}: {p} is dispersed twice (whole and by component)")
     req = doc.get("requirements")
     if req is not None:
         from ..requirements import parse_requirements
