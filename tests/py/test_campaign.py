@@ -44,11 +44,32 @@ def table(d: Path) -> list[dict[str, Any]]:
     return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
 
 
+def own_tracebacks(stderr: str) -> list[str]:
+    """The tracebacks on stderr that flexarm's code raised (a frame in flexarm_py or the front door).
+    A library's own, e.g. Dask's worker logging a failed heartbeat while the cluster shuts down, is
+    not the campaign's: judged by its source, so that such a line cannot fail a good campaign."""
+    found = []
+    for chunk in stderr.split("Traceback (most recent call last):")[1:]:
+        frames = [line for line in chunk.splitlines() if line.strip().startswith('File "')]
+        if any("/flexarm_py/" in f or "tools/flexarm" in f for f in frames):
+            found.append(chunk[:2000])
+    return found
+
+
+def test_own_tracebacks_tells_flexarms_from_a_librarys() -> None:
+    dask = ('Traceback (most recent call last):\n  File "/v/site-packages/distributed/worker.py", line 1, in heartbeat\n'
+            '    await x\nOSError: Timed out\n')
+    ours = ('Traceback (most recent call last):\n  File "/r/tools/flexarm_py/campaign/engine.py", line 9, in run\n'
+            '    f()\nKeyError: 1\n')
+    assert own_tracebacks(dask) == [] and len(own_tracebacks(dask + ours)) == 1
+
+
 def campaign(out: Path, *extra: str, duration: str = DURATION) -> subprocess.CompletedProcess[str]:
     r = front_door("campaign", "run", "--runs", str(RUNS), "--dispersions", str(PAPER_MC), "--duration", duration,
                    "--seed", "7", "--out", str(out), *extra)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "Traceback" not in r.stderr
+    assert not own_tracebacks(r.stderr), r.stderr[-3000:]
+    assert r.stdout.splitlines()[-1].startswith("verdict: OK: every run ran"), r.stdout
     return r
 
 
@@ -115,6 +136,8 @@ BAD_FILES = [
     ('[dispersions."plant.modal_damping_ratio"]\ndist = "normal"\nmean = 0.005\nsigma = 0.001\nlow = 0.001\n', "needs both low and high"),
     ('[requirements]\nx = { metric = "pos_err_mm" }\n[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = 0.001\nhigh = 0.01\n', "requirements.x: give min, max or both"),
     ("[campaign\n", "not valid TOML"),
+    ('[campaign]\nduration = 2\n[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = 0.001\nhigh = 0.01\n', "did you mean 'duration_s'?"),
+    ('[campaign]\npass_rate_min = 90\n[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\nlow = 0.001\nhigh = 0.01\n', "not a percentage"),
     ("", "nothing to disperse"),
 ]
 
@@ -126,6 +149,25 @@ def test_a_bad_dispersion_file_is_refused_naming_the_entry(tmp_path: Path, text:
     with pytest.raises(FlexarmError) as e:
         parse_dispersions(f, {})
     assert why in str(e.value), str(e.value)
+    assert e.value.exit_code == 2  # bad configuration, as the exit-code table says
+
+
+def test_a_bad_dispersion_file_ends_the_front_door_with_exit_2(tmp_path: Path) -> None:
+    f = tmp_path / "bad.toml"
+    f.write_text(next(t for t, why in BAD_FILES if "'duration_s'?" in why))  # an unknown [campaign] key
+    out = tmp_path / "mc"
+    r = front_door("campaign", "run", "--runs", "2", "--dispersions", str(f), "--out", str(out), timeout=300)
+    assert r.returncode == 2 and "did you mean 'duration_s'?" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not out.exists()
+
+
+def test_a_criterion_without_requirements_is_refused(tmp_path: Path) -> None:
+    f = tmp_path / "c.toml"
+    f.write_text('[campaign]\npass_rate_min = 0.9\n[dispersions."plant.modal_damping_ratio"]\ndist = "uniform"\n'
+                 'low = 0.001\nhigh = 0.01\n')
+    r = front_door("campaign", "run", "--runs", "2", "--dispersions", str(f), "--out", str(tmp_path / "mc"),
+                   timeout=300)
+    assert r.returncode == 2 and "give [requirements]" in r.stderr, r.stderr
 
 
 @pytest.mark.parametrize("text,why", [
@@ -144,6 +186,66 @@ def test_a_distribution_that_reaches_out_of_range_is_refused_before_any_run(tmp_
     assert not out.exists()
 
 
+# --- the verdict: exit codes of a campaign ------------------------------------------------------
+
+def _wilson_low(k: int, n: int) -> float:
+    """The lower root of (k/n - p)^2 = z^2 p (1 - p) / n: the Wilson bound, from its definition."""
+    import numpy as np
+    z2, ph = 1.959963984540054 ** 2, k / n
+    roots = np.roots([1 + z2 / n, -(2 * ph + z2 / n), ph * ph])
+    return float(min(roots.real))
+
+
+def _judged_copy(reference: Path, to: Path, campaign_table: str, rows: Any = None) -> Path:
+    """reference copied to `to`, its dispersion file's [campaign] table replaced (and its table's
+    rows, if given): what `resume` judges, with nothing left to run."""
+    import shutil
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    shutil.copytree(reference, to)
+    spec = json.loads((to / "campaign.json").read_text())
+    text = spec["dispersions_toml"]
+    head, sep, rest = text.partition("[campaign]\n")
+    rest = rest[rest.index("\n[") + 1:] if "\n[" in rest else ""
+    spec["dispersions_toml"] = head + campaign_table + rest if sep else campaign_table + text
+    (to / "campaign.json").write_text(json.dumps(spec))
+    if rows is not None:
+        parts = sorted((to / "results.parquet").glob("part-*.parquet"))
+        t = pq.read_table(parts[0])
+        pq.write_table(pa.Table.from_pylist(rows(t.to_pylist()), schema=t.schema), parts[0])
+    return to
+
+
+def test_the_pass_rate_criterion_decides_exit_0_or_8(reference: Path, tmp_path: Path) -> None:
+    rows = table(reference)
+    k = sum(bool(r["passed"]) for r in rows)
+    lo = _wilson_low(k, len(rows))
+    assert 0.05 < lo < 0.95, (k, lo)  # both sides of the bound can be asked for
+    for margin, code, words in ((-0.01, 0, "met"), (0.01, 8, "FAILED")):
+        d = _judged_copy(reference, tmp_path / f"m{code}", f"[campaign]\npass_rate_min = {lo + margin:.6f}\n")
+        r = front_door("campaign", "resume", str(d))
+        assert r.returncode == code, r.stdout + r.stderr[-2000:]
+        last = r.stdout.splitlines()
+        assert f"the lower end of the 95 % Wilson interval is {100 * lo:.1f} %: {words}" in last[-2], last
+        assert last[-1] == ("verdict: OK: every run ran, the criterion is met (exit 0)" if code == 0 else
+                            "verdict: FAIL: the pass-rate criterion failed (exit 8)"), last
+        status = json.loads((d / "status.json").read_text())
+        assert status["exit_code"] == code and status["reason"] == last[-1], status
+
+
+def test_runs_that_failed_to_run_end_the_campaign_with_exit_10(reference: Path, tmp_path: Path) -> None:
+    def lose_two(rs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        for r in rs[:2]:
+            r["status"] = "lost: KilledWorker: a worker died on every try"
+        return rs
+    d = _judged_copy(reference, tmp_path / "lost", "[campaign]\npass_rate_min = 0.01\n", rows=lose_two)
+    r = front_door("campaign", "resume", str(d))
+    assert r.returncode == 10, r.stdout + r.stderr[-2000:]
+    assert r.stdout.splitlines()[-1] == f"verdict: RUNS LOST: 2 of {RUNS} runs failed to run (exit 10)", r.stdout
+    assert json.loads((d / "status.json").read_text())["exit_code"] == 10
+
+
 # --- the same table on any cluster ------------------------------------------------------------
 
 def _free_port() -> int:
@@ -155,7 +257,7 @@ def _free_port() -> int:
 
 def test_a_real_dask_scheduler_with_two_workers_gives_the_same_table(reference: Path, tmp_path: Path) -> None:
     port = _free_port()
-    env = {**os.environ, "PYTHONPATH": str(REPO / "tools")}
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}  # the venv's flexarm.pth is enough
     procs = [subprocess.Popen([str(VENV_BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
@@ -174,6 +276,103 @@ def test_a_real_dask_scheduler_with_two_workers_gives_the_same_table(reference: 
         for p in procs:
             p.wait(timeout=30)
     assert table(out) == table(reference)
+
+
+def documented_cluster_commands() -> list[str]:
+    """The shell lines of docs/campaigns.md's "More than one machine" recipe, as written."""
+    text = (REPO / "docs" / "campaigns.md").read_text()
+    section = text[text.index("## More than one machine"):]
+    block = section[section.index("```sh\n") + 6:]
+    block = block[:block.index("```")]
+    return [line for line in block.splitlines() if line.strip() and not line.lstrip().startswith("#")]
+
+
+def test_the_documented_cluster_procedure_works_as_written(tmp_path: Path) -> None:
+    """The three lines of the docs, run as written in a private network namespace (so 0.0.0.0 and
+    port 8786 are the namespace's loopback alone), SCHEDULER standing for the scheduler's host, from a
+    directory that shows the checkout's entries (so the campaign's mc/ lands in tmp_path)."""
+    scheduler, worker, client = documented_cluster_commands()
+    assert scheduler.startswith(".venv/bin/dask scheduler") and worker.startswith(".venv/bin/dask worker"), \
+        (scheduler, worker)
+    assert client.startswith("tools/flexarm campaign run --scheduler tcp://SCHEDULER:8786"), client
+    for entry in (".venv", "tools", "config", "build", "firmware", "plant_sil", "lcm_types", "CMakeLists.txt",
+                  "VERSION", "requirements.txt"):
+        (tmp_path / entry).symlink_to(REPO / entry)
+    # The placeholder SCHEDULER is the scheduler's host: here, the namespace's loopback.
+    line = {k: c.replace("SCHEDULER", "127.0.0.1") for k, c in (("s", scheduler), ("w", worker), ("c", client))}
+    script = f"""set -u
+ip link set lo up
+{line['s']} > scheduler.log 2>&1 &
+for i in $(seq 100); do (exec 3<>/dev/tcp/127.0.0.1/8786) 2>/dev/null && break; sleep 0.1; done
+{line['w']} > worker.log 2>&1 &
+sleep 4
+{line['c']}
+rc=$?
+kill %1 %2; wait
+exit $rc
+"""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    r = subprocess.run(["unshare", "-n", "bash", "-c", script], cwd=tmp_path, capture_output=True, text=True,
+                       timeout=900, env=env)
+    logs = "".join((tmp_path / f).read_text()[-1500:] for f in ("scheduler.log", "worker.log") if (tmp_path / f).exists())
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:] + logs
+    assert not own_tracebacks(r.stderr), r.stderr[-3000:]
+    assert r.stdout.splitlines()[-1].startswith("verdict: OK: every run ran"), r.stdout
+    runs = int(client.split("--runs")[1].split()[0])
+    rows = table(tmp_path / "mc")
+    assert len(rows) == runs and all(x["status"] == "ok" for x in rows)
+
+
+def _scheduler_without_flexarm(port: int) -> subprocess.Popen[bytes]:
+    """A scheduler whose Python cannot import flexarm (the checkout's tools/ taken off its path):
+    what a scheduler started from another environment is to the campaign."""
+    code = ("import sys; sys.path[:] = [p for p in sys.path if not p.endswith('/tools')]; "
+            f"sys.argv = ['dask-scheduler', '--host', '127.0.0.1', '--port', '{port}', '--no-dashboard']; "
+            "from distributed.cli.dask_scheduler import main; main()")
+    return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _worker(port: int, env: dict[str, str]) -> subprocess.Popen[bytes]:
+    return subprocess.Popen([str(VENV_BIN / "dask"), "worker", f"tcp://127.0.0.1:{port}", "--nthreads", "1",
+                             "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize("broken", ["scheduler", "worker"])
+def test_a_cluster_that_cannot_run_the_campaign_is_refused_before_any_run(tmp_path: Path, broken: str) -> None:
+    """A scheduler that cannot import flexarm (the task graph names its functions: every run would be
+    lost), or a worker of another commit (a checkout one commit behind): exit 2, nothing written."""
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    if broken == "scheduler":
+        procs = [_scheduler_without_flexarm(port)]
+        why = "the scheduler (host"
+        what = "cannot import flexarm (ModuleNotFoundError"
+    else:
+        old = tmp_path / "old-checkout"
+        subprocess.run(["git", "clone", "-q", "--shared", str(REPO), str(old)], check=True)
+        subprocess.run(["git", "-C", str(old), "checkout", "-q", "HEAD~1"], check=True)
+        env = {**env, "PYTHONPATH": str(old / "tools")}  # before the venv's flexarm.pth: the old flexarm
+        procs = [subprocess.Popen([str(VENV_BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+        why = "worker tcp://127.0.0.1:"
+        what = f"in {old}, the client's is"
+    try:
+        time.sleep(2.0)
+        procs.append(_worker(port, env))
+        time.sleep(4.0)
+        out = tmp_path / "mc"
+        r = front_door("campaign", "run", "--runs", "4", "--dispersions", str(PAPER_MC), "--duration", DURATION,
+                       "--out", str(out), "--scheduler", f"tcp://127.0.0.1:{port}")
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            p.wait(timeout=30)
+    assert r.returncode == 2, r.stderr[-3000:]
+    assert "the Dask cluster cannot run this campaign (nothing was run)" in r.stderr, r.stderr
+    assert why in r.stderr and what in r.stderr, r.stderr
+    assert ".venv/bin/dask worker tcp://SCHEDULER:8786" in r.stderr  # how to start them
+    assert not out.exists() and not own_tracebacks(r.stderr)
 
 
 # --- interrupted, resumed, a worker lost ------------------------------------------------------
@@ -238,7 +437,7 @@ def test_a_run_that_fails_is_a_row_with_its_reason_not_the_end_of_the_campaign(t
     out = tmp_path / "mc"
     r = front_door("campaign", "run", "--runs", "8", "--dispersions", str(f), "--duration", DURATION, "--out",
                    str(out), "--workers", "2", "--seed", "7")
-    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.returncode == 10, r.stderr[-3000:]  # RUNS_LOST: the campaign ran, some of its runs did not
     rows = table(out)
     assert len(rows) == 8
     bad = [x for x in rows if x["status"] != "ok"]
@@ -246,7 +445,7 @@ def test_a_run_that_fails_is_a_row_with_its_reason_not_the_end_of_the_campaign(t
     assert combined and [x["index"] for x in bad] == combined, rows
     assert all("RK4 step" in x["status"] and x["tracking.pos_rms_mm"] is None for x in bad), [x["status"] for x in bad]
     assert all((out / "runs" / f"{x['index']:06d}").is_dir() for x in bad)  # failing runs keep what they left
-    assert "failed to run" in r.stdout
+    assert r.stdout.splitlines()[-1] == f"verdict: RUNS LOST: {len(bad)} of 8 runs failed to run (exit 10)", r.stdout
 
 
 # --- rerun ------------------------------------------------------------------------------------

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from .errors import FlexarmError
-from .paths import ENTRY_SCRIPT, REQUIREMENTS, VENV, venv_python
+from .paths import ENTRY_SCRIPT, REPO, REQUIREMENTS, VENV, venv_python
 from .proc import capture, log, run, stdout_to_stderr
 
 # Debian packages the build and the tests need.
@@ -45,6 +45,8 @@ REQUIRED_COMMANDS: dict[str, str] = {"g++": "g++", "cmake": "cmake"}
 
 # Written into .venv after a successful `pip install -r requirements.txt`.
 REQUIREMENTS_STAMP: Path = VENV / ".flexarm-requirements.sha256"
+# In the venv's site-packages: the checkout's tools/ on every venv program's sys.path.
+PATH_FILE = "flexarm.pth"
 # Set on re-exec, to catch a venv whose interpreter is not the venv (would loop).
 _REEXEC_ENV = "FLEXARM_REEXECED"
 
@@ -113,7 +115,18 @@ def ensure_venv() -> Path:
         run([py, "-m", "pip", "install", "--disable-pip-version-check", "--quiet",
              "-r", REQUIREMENTS])
         REQUIREMENTS_STAMP.write_text(want + "\n")
+    _install_path_file()
     return py
+
+
+def _install_path_file() -> None:
+    """<venv site-packages>/flexarm.pth naming this checkout's tools/: every program of the venv
+    imports flexarm_py without PYTHONPATH, `.venv/bin/dask scheduler` and `dask worker` too
+    (docs/campaigns.md, "More than one machine"). Rewritten only when it names another place."""
+    pth = venv_platlib() / PATH_FILE
+    want = f"{REPO / 'tools'}\n"
+    if not pth.is_file() or pth.read_text() != want:
+        pth.write_text(want)
 
 
 @functools.lru_cache(maxsize=None)

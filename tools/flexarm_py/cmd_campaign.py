@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from .campaign.runner import CampaignSpec
@@ -95,13 +95,14 @@ def _check_cluster_args(args: argparse.Namespace) -> None:
 
 def run_new(args: argparse.Namespace) -> int:
     from .build import ensure_built
+    from .campaign.cluster import check_cluster, cluster
     from .campaign.dispersions import parse_dispersions
     from .campaign.engine import nominal_row, write_spec
     from .campaign.results import columns_of
     from .campaign.runner import CampaignSpec
     from .errors import FlexarmError
+    from .errors import ConfigError
     from .run_config import read_toml
-    from .run_dir import RunStatus
     from .run_options import check_out
 
     if not 1 <= args.runs <= 10_000_000:
@@ -120,6 +121,9 @@ def run_new(args: argparse.Namespace) -> int:
         raise FlexarmError("[requirements] is in both the --config and the --dispersions file: put it in one", 2)
     if disp.requirements is not None:
         base_doc = {**base_doc, "requirements": disp.requirements}
+    if disp.pass_rate_min is not None and base_doc.get("requirements") is None:
+        raise ConfigError(f"--dispersions {args.dispersions}: campaign.pass_rate_min judges the runs' requirements: "
+                          "give [requirements] (in the dispersions file or the --config)")
     duration = args.duration if args.duration is not None else (disp.duration_s or 10.0)
     if not 0 < duration <= 1e5:
         raise FlexarmError("--duration must be in (0, 1e5] s", 2)
@@ -130,37 +134,48 @@ def run_new(args: argparse.Namespace) -> int:
     check_extremes(build, spec)  # every distribution's ends, by the programs' own readers
     nominal = nominal_row(spec, build)
     columns = columns_of(nominal, disp.columns)
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_spec(args.out, spec, columns, nominal, args.batch)
-    with RunStatus(args.out):
-        return _run(args.out, spec, columns, args.scheduler, args.workers, args.batch, args.keep_worst)
+    with cluster(args.scheduler, args.workers) as client:
+        check_cluster(client, spec)  # before anything is written
+        args.out.mkdir(parents=True, exist_ok=True)
+        write_spec(args.out, spec, columns, nominal, args.batch)
+        return _run(args.out, spec, columns, client, args.batch, args.keep_worst)
 
 
 def run_resume(args: argparse.Namespace) -> int:
     from .build import ensure_built
+    from .campaign.cluster import check_cluster, cluster
     from .campaign.engine import read_spec
-    from .run_dir import RunStatus
+    from .campaign.results import done_indices
 
     _check_cluster_args(args)
     spec, rec = read_spec(args.dir)
     ensure_built("release")
-    with RunStatus(args.dir):
-        return _run(args.dir, spec, [(str(n), str(t)) for n, t in rec["columns"]], args.scheduler, args.workers,
-                    int(rec["batch"]), args.keep_worst)
+    columns = [(str(n), str(t)) for n, t in rec["columns"]]
+    if not set(range(spec.runs)) - done_indices(args.dir):  # nothing to run: no cluster
+        return _run(args.dir, spec, columns, None, int(rec["batch"]), args.keep_worst)
+    with cluster(args.scheduler, args.workers) as client:
+        check_cluster(client, spec)
+        return _run(args.dir, spec, columns, client, int(rec["batch"]), args.keep_worst)
 
 
-def _run(out: Path, spec: "CampaignSpec", columns: list[tuple[str, str]], scheduler: Optional[str],
-         workers: Optional[int], batch: int, keep_worst: int) -> int:
-    from .campaign.engine import run_campaign, summary
+def _run(out: Path, spec: "CampaignSpec", columns: list[tuple[str, str]], client: Any, batch: int,
+         keep_worst: int) -> int:
+    """The campaign's runs (client None: none are missing), its kept logs and its summary; the exit
+    code of its verdict (engine.outcome), which status.json records too."""
+    from .campaign.engine import outcome, run_campaign
     from .campaign.retention import keep_logs
+    from .run_dir import RunStatus
 
-    done, failures = run_campaign(out, spec, scheduler=scheduler, workers=workers, batch=batch, columns=columns)
-    kept = keep_logs(out, spec, keep_worst)
-    for line in summary(out):
-        print(line)
-    print(f"table: {out / 'results.parquet'}  ({done} runs now, {failures} failed to run); full logs of "
-          f"{kept} runs in {out / 'runs'}")
-    return 0
+    with RunStatus(out) as status:
+        done, failures = run_campaign(out, spec, client, batch=batch, columns=columns) if client else (0, 0)
+        kept = keep_logs(out, spec, keep_worst)
+        code, lines = outcome(out, spec)
+        print(f"table: {out / 'results.parquet'}  ({done} runs now, {failures} failed to run); full logs of "
+              f"{kept} runs in {out / 'runs'}")
+        for line in lines:
+            print(line)
+        status.set_verdict(lines[-1], code)
+    return code
 
 
 def run_rerun(args: argparse.Namespace) -> int:

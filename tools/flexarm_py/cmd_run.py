@@ -103,7 +103,7 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
             from .report import write_run_report
             write_run_report(out, read_log(out / m["configuration"]["log"], build), m,
                              title=report_title.format(controller=m["configuration"]["controller"]))
-        return m
+        return status.judge(m)
 
 
 def check_programs(build: Path, clock: str, transport: str, controller: Optional[str], switching: Optional[str],

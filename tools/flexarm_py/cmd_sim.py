@@ -54,7 +54,7 @@ def simulate(build: Path, out: Path, controller: str | None, switching: str | No
     out.mkdir(parents=True, exist_ok=True)
     materialize(rc, out)
     with RunStatus(out) as status:
-        return _simulate(build, out, status, controller, switching, avsc, duration, rc, quiet)
+        return status.judge(_simulate(build, out, status, controller, switching, avsc, duration, rc, quiet))
 
 
 def _simulate(build: Path, out: Path, status: Any, controller: str | None, switching: str | None,

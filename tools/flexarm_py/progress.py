@@ -67,6 +67,13 @@ class Bar:
             self.bar.set_postfix(postfix, refresh=False)
         self.bar.update(self.done - self.bar.n)
 
+    def note(self, line: str) -> None:
+        """A whole line above the bar (tqdm.write on a terminal, so the bar is redrawn below it)."""
+        if self.bar is not None:
+            self.bar.write(line, file=self.stream)
+        else:
+            print(line, file=self.stream, flush=True)
+
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()

@@ -128,6 +128,14 @@ class RunStatus:
         that failed its requirements, a campaign with runs that failed to run)."""
         self._verdict = (reason, exit_code)
 
+    def judge(self, metrics: dict[str, Any]) -> dict[str, Any]:
+        """The verdict of a run's metrics: exit 8 with the failed requirements named, if any."""
+        from .requirements import exit_code
+        code = exit_code(metrics)
+        if code != exit_codes.OK:
+            self.set_verdict("completed; requirements failed: " + ", ".join(metrics["requirements"]["failed"]), code)
+        return metrics
+
     def set_exit_codes(self, codes: dict[str, int]) -> None:
         self.doc["exit_codes"] = dict(codes)
         self._write()

@@ -2,6 +2,9 @@
 
     [campaign]                       # optional
     duration_s = 10.0                # simulated seconds per run (--duration overrides)
+    pass_rate_min = 0.7              # the campaign's acceptance criterion (needs [requirements]):
+                                     # the lower end of the 95 % Wilson interval of the pass rate
+                                     # must reach it (engine.criterion), else exit 8
 
     [set]                            # fixed for every run: "dotted.key" = value
     "plant.sensors.joint_angle_noise" = 1.0e-5
@@ -125,6 +128,7 @@ class Dispersions:
     text: str = ""
     seeds_noise: bool = True   # plant.sensors.seed drawn per run
     columns: list[str] = field(default_factory=list)
+    pass_rate_min: Optional[float] = None  # [campaign] pass_rate_min: the acceptance criterion
 
     def draw(self, seed: int, index: int) -> tuple[int, dict[str, Any], dict[str, Any]]:
         """Run index's (run seed, configuration overrides by key, values by result column)."""
@@ -263,8 +267,14 @@ def parse_dispersions(path: Path, base_doc: dict[str, Any]) -> Dispersions:
         raise ConfigError(f"--dispersions {path}: unknown table [{unknown[0]}] (expected [campaign], [set], "
                            f"[dispersions.\"key\"], [requirements]){_near(unknown[0], ['campaign', 'set', 'dispersions', 'requirements'])}")
     camp = doc.get("campaign", {})
-    if not isinstance(camp, dict) or set(camp) - {"duration_s"}:
-        raise ConfigError(f"--dispersions {path}: [campaign] takes duration_s only")
+    if not isinstance(camp, dict) or set(camp) - {"duration_s", "pass_rate_min"}:
+        extra = sorted(set(camp) - {"duration_s", "pass_rate_min"}) if isinstance(camp, dict) else ["?"]
+        raise ConfigError(f"--dispersions {path}: campaign.{extra[0]}: [campaign] takes duration_s and pass_rate_min"
+                          f"{_near(extra[0], ['duration_s', 'pass_rate_min'])}")
+    pass_rate_min = camp.get("pass_rate_min")
+    if pass_rate_min is not None and (not _is_number(pass_rate_min) or not 0 < pass_rate_min <= 1):
+        raise ConfigError(f"--dispersions {path}: campaign.pass_rate_min must be a number in (0, 1] (a fraction of "
+                          f"the runs, not a percentage), got {pass_rate_min!r}")
     duration = camp.get("duration_s")
     if duration is not None and (not _is_number(duration) or not 0 < duration <= 1e5):
         raise ConfigError(f"--dispersions {path}: campaign.duration_s must be a number in (0, 1e5]")
@@ -290,6 +300,7 @@ def parse_dispersions(path: Path, base_doc: dict[str, Any]) -> Dispersions:
         from ..requirements import parse_requirements
         parse_requirements(req)
     d = Dispersions(path, float(duration) if duration is not None else None, fixed, items, req, text,
-                    seeds_noise=SEED_KEY not in fixed and SEED_KEY not in paths)
+                    seeds_noise=SEED_KEY not in fixed and SEED_KEY not in paths,
+                    pass_rate_min=float(pass_rate_min) if pass_rate_min is not None else None)
     d.columns = [c for it in items for c in it.columns()]
     return d

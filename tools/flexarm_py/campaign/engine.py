@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -58,47 +57,23 @@ class Progress:
         self.bar.close()
 
 
-def _client(scheduler: Optional[str], workers: Optional[int]) -> tuple[Any, Any]:
-    """A Dask client (and its LocalCluster, or None for a cluster someone else runs)."""
-    import importlib
-    import importlib.util
-
-    from ..paths import REPO
-
-    dask: Any = importlib.import_module("distributed")  # untyped: used through Any
-    Client, LocalCluster = dask.Client, dask.LocalCluster
-
-    if scheduler:
-        try:
-            return Client(scheduler, timeout="10s"), None
-        except OSError as e:
-            raise FlexarmError(f"--scheduler {scheduler}: no Dask scheduler answers there ({e})") from e
-    # The workers are new processes: they find flexarm where this process does.
-    tools = str(REPO / "tools")
-    if tools not in os.environ.get("PYTHONPATH", "").split(os.pathsep):
-        os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (tools, os.environ.get("PYTHONPATH")) if p)
-    n = workers or os.cpu_count() or 1
-    dashboard = ":0" if importlib.util.find_spec("bokeh") else None  # the dashboard needs bokeh
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard,
-                           silence_logs=40)
-    return Client(cluster), cluster
-
-
 def _has_dashboard(client: Any) -> bool:
     services = client.scheduler_info().get("services", {})
     return "dashboard" in services
 
 
-def run_campaign(out: Path, spec: CampaignSpec, *, scheduler: Optional[str], workers: Optional[int],
-                 batch: int, columns: list[tuple[str, str]]) -> tuple[int, int]:
-    """Runs every index of spec not yet in out's table; (runs done now, failures)."""
+def run_campaign(out: Path, spec: CampaignSpec, client: Any, *, batch: int,
+                 columns: list[tuple[str, str]]) -> tuple[int, int]:
+    """Runs every index of spec not yet in out's table on the client's cluster (checked by
+    cluster.check_cluster); (runs done now, failures)."""
     import importlib
+
+    from .cluster import lost_workers
 
     as_completed: Any = importlib.import_module("distributed").as_completed
     missing = sorted(set(range(spec.runs)) - done_indices(out))
     if not missing:
         return 0, 0
-    client, cluster = _client(scheduler, workers)
     progress = Progress(spec.runs, spec.runs - len(missing))
     failures = done = 0
     futures: list[Any] = []
@@ -106,8 +81,8 @@ def run_campaign(out: Path, spec: CampaignSpec, *, scheduler: Optional[str], wor
         link = getattr(client, "dashboard_link", None) if _has_dashboard(client) else None
         if link:
             print(f"flexarm: Dask dashboard: {link}", file=sys.stderr, flush=True)
-        nworkers = len(client.scheduler_info().get("workers", {}))
-        print(f"flexarm: campaign of {spec.runs} runs ({len(missing)} to run) on {nworkers} Dask worker(s), "
+        workers = set(client.scheduler_info().get("workers", {}))
+        print(f"flexarm: campaign of {spec.runs} runs ({len(missing)} to run) on {len(workers)} Dask worker(s), "
               f"{spec.transport}, {spec.duration_s:g} s each -> {out}", file=sys.stderr, flush=True)
         remote = client.scatter(spec, broadcast=True)
         groups = list(batches(missing, batch))
@@ -125,13 +100,13 @@ def run_campaign(out: Path, spec: CampaignSpec, *, scheduler: Optional[str], wor
             failures += bad
             done += len(rows)
             progress.add(len(rows), bad)
+            for w in lost_workers(client, workers):
+                progress.bar.note(f"flexarm: campaign: worker {w} was lost; its batch runs again on another "
+                                  f"(at most {TASK_RETRIES} times)")
     finally:
         progress.close()
         for f in futures:
             f.cancel()
-        client.close()
-        if cluster is not None:
-            cluster.close()
     return done, failures
 
 
@@ -200,20 +175,48 @@ def pass_rate(passed: int, n: int, z: float = 1.959963984540054) -> tuple[float,
     return p, max(0.0, centre - half), min(1.0, centre + half)
 
 
-def summary(out: Path) -> list[str]:
-    """The campaign's outcome in a few lines (stdout)."""
+def criterion(passed: int, n: int, pass_rate_min: float) -> tuple[bool, float]:
+    """The campaign's acceptance rule: met when the lower end of the 95 % Wilson interval of the
+    pass rate (passed of n, a run that failed to run counting as not passed) reaches pass_rate_min.
+    A lower bound, not the observed rate: 7 passes of 7 runs (Wilson 64.6 %) do not show 90 %."""
+    lo = pass_rate(passed, n)[1]
+    return lo >= pass_rate_min, lo
+
+
+def outcome(out: Path, spec: CampaignSpec) -> tuple[int, list[str]]:
+    """The campaign's exit code and its summary lines (stdout), the verdict last: RUNS_LOST when
+    runs failed to run (or have no row), else REQUIREMENTS_FAIL when the pass_rate_min criterion
+    failed, else OK (failing runs without a criterion are statistics, reported)."""
+    from .. import exit_codes
     from .results import read_results
 
     table = read_results(out)
-    if table is None:
-        return ["no finished run"]
-    rows = table.select(["status", "passed"]).to_pylist()
+    rows = table.select(["status", "passed"]).to_pylist() if table is not None else []
     ok = [r for r in rows if r["status"] == "ok"]
-    lines = [f"runs: {len(rows)} finished, {len(ok)} ok, {len(rows) - len(ok)} failed to run"]
+    lost, absent = len(rows) - len(ok), spec.runs - len(rows)
+    lines = [f"runs: {len(rows)} finished, {len(ok)} ok, {lost} failed to run"]
     judged = [r for r in ok if r["passed"] is not None]
+    npass = sum(bool(r["passed"]) for r in judged)
     if judged:
-        npass = sum(bool(r["passed"]) for r in judged)
         p, lo, hi = pass_rate(npass, len(rows))
         lines.append(f"requirements: {npass} of {len(rows)} runs pass ({100 * p:.1f} %, 95 % Wilson interval "
                      f"{100 * lo:.1f} .. {100 * hi:.1f} %; a run that failed to run counts as not passed)")
-    return lines
+    want = spec.dispersions.pass_rate_min
+    met = True
+    if want is not None:
+        met, lo = criterion(npass, spec.runs, want)
+        lines.append(f"criterion: pass_rate_min {100 * want:g} %: the lower end of the 95 % Wilson interval is "
+                     f"{100 * lo:.1f} %: " + ("met" if met else "FAILED"))
+    if absent > 0 or lost > 0:
+        what = [f"{lost} of {spec.runs} runs failed to run"] if lost else []
+        what += [f"{absent} of {spec.runs} runs have no row (`campaign resume`)"] if absent else []
+        return exit_codes.RUNS_LOST, lines + [f"verdict: RUNS LOST: {'; '.join(what)} (exit {exit_codes.RUNS_LOST})"]
+    if not met:
+        return exit_codes.REQUIREMENTS_FAIL, lines + [
+            f"verdict: FAIL: the pass-rate criterion failed (exit {exit_codes.REQUIREMENTS_FAIL})"]
+    note = "every run ran"
+    if want is not None:
+        note += ", the criterion is met"
+    elif npass < len(judged):
+        note += f"; {len(judged) - npass} failed their requirements (statistics: no pass_rate_min was given)"
+    return exit_codes.OK, lines + [f"verdict: OK: {note} (exit 0)"]
