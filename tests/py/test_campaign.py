@@ -400,9 +400,11 @@ def test_an_interrupted_campaign_resumes_to_the_uninterrupted_table(long_referen
     p = _start(out)
     _wait_for_parts(out, 2)
     if how == "SIGINT":
-        p.send_signal(signal.SIGINT)
+        os.killpg(p.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the client and its cluster's processes
         _, err = p.communicate(timeout=120)
         assert p.returncode == 6, err[-2000:]
+        # flexarm's one line, not a KeyboardInterrupt traceback of Dask's workers or nannies
+        assert "flexarm: interrupted" in err and "Traceback" not in err and "KeyboardInterrupt" not in err, err
     else:
         os.killpg(p.pid, signal.SIGKILL)  # the client and its LocalCluster's processes
         p.communicate(timeout=60)

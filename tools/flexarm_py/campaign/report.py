@@ -428,11 +428,14 @@ def _summary(c: Campaign) -> tuple[list[str], list[str]]:
             rows.append(("elapsed, at least", f"{fmt(float(w.sum()) / len(workers))} s (the sum over "
                                               f"{len(workers)} workers)"))
     rows.append(("workers used", len(workers)))
+    verdict = _verdict(c)
+    rows += [("criterion", verdict[0]), ("verdict", verdict[1])]
     lines += table(["", ""], rows)
     if isinstance(planned, int) and c.n < planned:
         lines += ["", f"{planned - c.n} runs have not finished: `tools/flexarm campaign resume {c.directory}` "
                       "runs them."]
-    out = [f"campaign {c.directory}: {c.n} runs finished, {nok} ran, {c.n - nok} failed to run"]
+    out = [f"campaign {c.directory}: {c.n} runs finished, {nok} ran, {c.n - nok} failed to run; "
+           f"verdict: {verdict[1]}"]
     if c.n > nok:
         reasons = Counter(s for s in c.status if s != "ok")
         lines += ["", "### Runs that failed to run", "", "By reason (each run's `status`):", ""]
@@ -452,6 +455,18 @@ def _summary(c: Campaign) -> tuple[list[str], list[str]]:
         if len(workers) > 10:
             lines.append(f"({len(workers) - 10} more workers)")
     return lines, out
+
+
+def _verdict(c: Campaign) -> tuple[str, str]:
+    """The acceptance criterion and the verdict, as the campaign's own summary gives them
+    (engine.outcome: the exit code of `campaign run` and `resume`)."""
+    from .engine import outcome, read_spec
+
+    spec, _ = read_spec(c.directory)
+    _, said = outcome(c.directory, spec)
+    crit = next((line.removeprefix("criterion: ") for line in said if line.startswith("criterion: ")),
+                "none (`[campaign] pass_rate_min` not given)")
+    return crit, said[-1].removeprefix("verdict: ")
 
 
 def _rerun(c: Campaign, i: int) -> str:
