@@ -145,7 +145,8 @@ def update_readme(results: list[tuple[str, dict[str, Any]]], transport: str, dur
     from .report.claims import claims_markdown
 
     path = readme or REPO / "README.md"
-    body = [f"`tools/flexarm compare --transport {transport} --duration {duration:g}` on "
+    body = [f"`tools/flexarm compare --transport {transport} --duration {duration:g} --out runs/claims` (and "
+            "`--readme`, which writes this section) on "
             f"{datetime.date.today().isoformat()}; each verdict is computed from the {len(results)} cases' metrics "
             "(SMC / NTSMC x AVSC on / off, NTSMC as written):", ""] + claims_markdown(results)
     rewrite_section(path, README_BEGIN, README_END, "\n".join(body), heading="## The paper's claims, measured",

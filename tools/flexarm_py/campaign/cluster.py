@@ -33,7 +33,7 @@ CONNECT_TIMEOUT = "10s"
 
 HOW_TO_START = (
     "start the scheduler and every worker from a checkout of the same commit, built (`tools/flexarm test`, or "
-    "`tools/flexarm sim --duration 1 --out /tmp/x`), with that checkout's venv:\n"
+    "`tools/flexarm sim --duration 1 --out runs/build-check`), with that checkout's venv:\n"
     "  .venv/bin/dask scheduler --host 0.0.0.0 --port 8786\n"
     "  .venv/bin/dask worker tcp://SCHEDULER:8786 --nworkers auto --nthreads 1\n"
     "(docs/campaigns.md, \"More than one machine\")")
