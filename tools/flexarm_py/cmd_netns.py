@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     exists = args.name in _ip("netns", "list").stdout.split()
     if args.action == "down":
         if not exists:
-            raise FlexarmError(f"network namespace {args.name!r} does not exist")
+            raise FlexarmError(f"network namespace {args.name!r} does not exist", 2)
         r = _ip("netns", "del", args.name)
         if r.returncode != 0:
             raise FlexarmError(f"ip netns del {args.name}: {r.stderr.strip()}")

@@ -69,7 +69,7 @@ def netns_prefix(netns: Optional[str]) -> list[str]:
     if netns:
         names = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout.split()
         if netns not in names:
-            raise FlexarmError(f"network namespace {netns!r} does not exist (create it: tools/flexarm netns up {netns})")
+            raise ConfigError(f"network namespace {netns!r} does not exist (create it: tools/flexarm netns up {netns})")
         return ["ip", "netns", "exec", netns]
     if shutil.which("unshare") is None:
         raise FlexarmError("`unshare` (util-linux) is needed to create a private network namespace")

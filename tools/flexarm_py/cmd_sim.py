@@ -121,6 +121,11 @@ def run(args: argparse.Namespace) -> int:
     from .run_options import check_config, check_duration, check_out, resolve_config
 
     check_duration(args.duration)
+    if args.compare and (args.controller or args.switching or args.avsc):
+        from .errors import ConfigError
+        given = [f"--{k}" for k in ("controller", "switching", "avsc") if getattr(args, k)]
+        raise ConfigError(f"--compare runs its four cases' own laws: not with {', '.join(given)} "
+                          "(without --compare, one run of the law given)")
     check_out(args.out)
     check_config(args.config)
     build = ensure_built("release")

@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Optional
 
-from .errors import FlexarmError
+from .errors import ConfigError
 
 if TYPE_CHECKING:
     from .run_config import RunConfig
@@ -72,13 +72,13 @@ def add_out(p: argparse.ArgumentParser, help_text: str, required: bool = True) -
 
 def check_duration(duration: float) -> None:
     if not MIN_DURATION_S <= duration <= MAX_DURATION_S:
-        raise FlexarmError(f"--duration must be in [{MIN_DURATION_S:g}, {MAX_DURATION_S:g}] s "
+        raise ConfigError(f"--duration must be in [{MIN_DURATION_S:g}, {MAX_DURATION_S:g}] s "
                            "(windowed metrics are over [min(2 s, T/2), T])")
 
 
 def check_config(config: Optional[Path]) -> None:
     if config is not None and not config.is_file():
-        raise FlexarmError(f"{config}: no such configuration file")
+        raise ConfigError(f"{config}: no such configuration file")
 
 
 def check_out(out: Path) -> None:
