@@ -427,6 +427,8 @@ def test_a_killed_worker_loses_no_run(long_reference: Path, tmp_path: Path) -> N
     workers[-1].kill()
     _, err = p.communicate(timeout=600)
     assert p.returncode == 0, err[-3000:]
+    assert "flexarm: campaign: worker" in err and "was lost" in err, err[-3000:]  # one line, no traceback
+    assert not own_tracebacks(err), err[-3000:]
     assert table(out) == table(long_reference)
 
 
