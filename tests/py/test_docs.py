@@ -223,9 +223,20 @@ def check_campaign_table(stdout: str, cwd: Path) -> None:
         assert all(_same(q, x) for q, x in zip(m.groups(), ours[name])), f"README's {row[0]}: {row[1]}, report {ours[name]}"
 
 
-FIGURE_CHECKS: dict[str, Callable[[str, Path], None]] = {
-    "tools/flexarm compare --out runs/compare": check_paper_scenario_table,
-    "tools/flexarm campaign report mc/": check_campaign_table,
+def check_corpus_unchanged(stdout: str, cwd: Path) -> None:
+    """docs/fuzzing.md: make_corpus.py is deterministic, so run in place it rewrites no committed seed."""
+    r = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--", "tests/fuzz"], capture_output=True,
+                       text=True, check=True)
+    if r.stdout.strip():
+        subprocess.run(["git", "-C", str(REPO), "checkout", "--", "tests/fuzz"], check=True)  # leave the tree as it was
+    assert not r.stdout.strip(), f"make_corpus.py rewrote committed seeds:\n{r.stdout[:2000]}"
+
+
+# (document, command) -> a check of what the command printed or wrote, run after it.
+FIGURE_CHECKS: dict[tuple[str, str], Callable[[str, Path], None]] = {
+    ("README.md", "tools/flexarm compare --out runs/compare"): check_paper_scenario_table,
+    ("README.md", "tools/flexarm campaign report mc/"): check_campaign_table,
+    ("docs/fuzzing.md", ".venv/bin/python tests/fuzz/make_corpus.py"): check_corpus_unchanged,
 }
 
 
@@ -244,8 +255,8 @@ def test_a_shown_block_runs_as_written(block: str, fixture_run: Path, tmp_path: 
                          f"the block at {block}",
                          max((EXPECTED_EXIT.get(s.text, 0) for s in RUNNABLE_BLOCKS[block]), default=0))
     for s in RUNNABLE_BLOCKS[block]:
-        if s.text in FIGURE_CHECKS and block.startswith("README.md"):
-            FIGURE_CHECKS[s.text](stdout, cwd)
+        if (s.doc, s.text) in FIGURE_CHECKS:
+            FIGURE_CHECKS[(s.doc, s.text)](stdout, cwd)
 
 
 INLINE = [s for s in SHOWN if not s.block and runnable(s)]
@@ -263,12 +274,12 @@ def test_a_shown_inline_command_runs_as_written(s: Shown, fixture_run: Path, doc
                                                 tmp_path_factory: pytest.TempPathFactory) -> None:
     cwd = doc_dirs.setdefault(s.doc, _scratch(tmp_path_factory.mktemp("inline")))
     stdout = _run_script([_placeholders(s.text, fixture_run)], cwd, f"{s.doc}:{s.line}", EXPECTED_EXIT.get(s.text, 0))
-    if s.text in FIGURE_CHECKS and s.doc == "README.md":
-        FIGURE_CHECKS[s.text](stdout, cwd)
+    if (s.doc, s.text) in FIGURE_CHECKS:
+        FIGURE_CHECKS[(s.doc, s.text)](stdout, cwd)
 
 
 def test_every_figure_check_is_of_a_shown_command() -> None:
-    assert set(FIGURE_CHECKS) <= {s.text for s in SHOWN if runnable(s)}
+    assert set(FIGURE_CHECKS) <= {(s.doc, s.text) for s in SHOWN if runnable(s)}
 
 
 def test_shlex_reads_every_command() -> None:
