@@ -192,7 +192,7 @@ def check_paper_scenario_table(stdout: str, cwd: Path) -> None:
     """README "What the paper scenario gives": every cell is what `compare --out runs/compare` prints."""
     printed = {}
     for line in stdout.splitlines():
-        m = re.match(r"^(.*?)\s{2,}([\d.]+(?:\s+[\d.]+){10})\s*$", line)
+        m = re.match(r"^(.*?)\s{2,}([\d.]+(?:\s+[\d.]+){9})\s*$", line)
         if m:
             printed[m.group(1).strip()] = [float(x) for x in m.group(2).split()]
     rows = _readme_table("## What the paper scenario gives")
