@@ -5,6 +5,7 @@
 #include <cstring>
 #include <flexarm/sensor_sample_t.hpp>
 
+#include "can_round_trip.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/message_crc.hpp"
 
@@ -33,28 +34,6 @@ bool same_computation(const std::uint8_t* a, const std::uint8_t* b, std::size_t 
   if (n < end + kCrcBytes) return std::memcmp(a, b, n) == 0;
   return std::memcmp(a, b, kIdentityOffset) == 0 && std::memcmp(a + end, b + end, n - end - kCrcBytes) == 0;
 }
-
-// The command as the actuator nodes decode it: pack_command, then the CommandAssembler.
-class CanCodec {
- public:
-  CanCodec(can::Profile p, double rate_hz) : profile_(p), tx_(p), rx_(p, rate_hz) {}
-
-  // False if the assembler does not complete the command.
-  bool round_trip(std::int64_t tick, ActuatorCommand& cmd) {
-    const std::size_t n = can::pack_command(profile_, cmd, tx_, frames_, can::kMaxCommandFrames);
-    rx_.begin_tick(tick);
-    for (std::size_t i = 0; i < n; ++i) rx_.accept(frames_[i]);
-    if (!rx_.complete()) return false;
-    cmd = rx_.command();
-    return true;
-  }
-
- private:
-  can::Profile profile_;
-  can::E2eTx tx_;
-  can::CommandAssembler rx_;
-  can::CanFrame frames_[can::kMaxCommandFrames];
-};
 
 using TickRange = std::pair<std::unordered_multimap<std::int64_t, std::size_t>::const_iterator,
                             std::unordered_multimap<std::int64_t, std::size_t>::const_iterator>;
@@ -147,7 +126,7 @@ class Replayer {
   const RecordedCommands& rec_;
   const bool over_can_;
   const CompositeController controller_;
-  CanCodec can_;
+  CommandRoundTrip can_;
   ControllerState state_;
   SensorSample sample_;
   ActuatorCommand cmd_;
