@@ -4,9 +4,12 @@
 //           RUN_CONTROL START, one heartbeat per node, then per tick k: SYNC k, the node frames of
 //           a sample and the command frames of a command, then RUN_CONTROL STOP. Prints one JSON
 //           line per tick with the exact values sent (%.17g), then {"sent": ...}.
-//   recv    --profile fd|classic [--ticks N] [--timeout-ms T] [--group G] [--port P]
+//   recv    --profile fd|classic [--ticks N] [--timeout-ms T] [--group G] [--port P] [--stdin]
 //           Prints READY once on the bus, then a JSON line per assembled sample and command, and at
-//           the end (STOP, N samples, or T ms without a datagram) {"counters": ...}.
+//           the end (STOP, N samples, or T ms without a datagram) {"counters": ...}. With --stdin
+//           the frames come from stdin instead of a bus, one per line: "ID FD HEX" (the id in
+//           decimal or 0x hex, FD 0 or 1, the data as hex; e.g. a run's FLEXARM_CAN frames), the
+//           end of input ending it; the samples go through the same assemblers.
 //   encode  --id X [--ext] [--fd] [--brs] [--esi] [--data HEX] [--timestamp T] [--channel C]
 //           Prints the python-can datagram of a frame as hex.
 //   decode  Reads hex datagrams, one per line, from stdin; prints one JSON verdict per line.
@@ -239,13 +242,31 @@ E2eCounters sum_receivers(const SampleAssembler& s, const CommandAssembler& c) {
   return t;
 }
 
+bool parse_hex(const std::string& s, std::vector<std::uint8_t>& out);
+
+// One frame of a "ID FD HEX" line (cmd_recv --stdin); false at the end of input.
+bool read_frame_line(CanFrame& f) {
+  std::string id, fd, hex;
+  if (!(std::cin >> id >> fd >> hex)) return false;
+  std::vector<std::uint8_t> data;
+  if (!parse_hex(hex, data) || data.size() > 64 || (fd != "0" && fd != "1")) die("--stdin: bad line: " + id);
+  f = CanFrame{};
+  f.id = static_cast<std::uint32_t>(std::strtoul(id.c_str(), nullptr, 0));
+  f.fd = fd == "1";
+  f.brs = f.fd;
+  f.len = static_cast<std::uint8_t>(data.size());
+  std::memcpy(f.data, data.data(), data.size());
+  return true;
+}
+
 int cmd_recv(const Args& a) {
   const Profile p = profile_of(a);
   const long long want = a.num("--ticks", 0);
   const long long timeout_ms = a.num("--timeout-ms", 3000);
+  const bool from_stdin = a.has("--stdin");
   UdpMulticastCanBus bus;
   std::string err;
-  if (!bus.open(bus_config(a), err)) die(err, 4);
+  if (!from_stdin && !bus.open(bus_config(a), err)) die(err, 4);
   const double rate = static_cast<double>(profile_spec(p).tick_rate_hz);
   SampleAssembler samples(p, rate);
   CommandAssembler commands(p, rate);
@@ -257,7 +278,8 @@ int cmd_recv(const Args& a) {
   std::int64_t tick = -1;
   CanFrame f;
   while (!stop) {
-    const RecvStatus st = bus.recv(f, timeout_ms * 1000);
+    const RecvStatus st = from_stdin ? (read_frame_line(f) ? RecvStatus::kFrame : RecvStatus::kTimeout)
+                                     : bus.recv(f, timeout_ms * 1000);
     if (st == RecvStatus::kTimeout) break;
     if (st == RecvStatus::kError) die(bus.last_error(), 4);
     std::int64_t t;
