@@ -22,7 +22,16 @@ LOG is an LCM event log (DIR/sim.lcmlog of `flexarm sim`, DIR/run.lcmlog of `fle
 the run directory. The image flies the paper scenario: only a run of the default controller is
 replayed (its run info's gain_hash is the compiled gain's design, its [controller] and the
 controller's [scenario] keys are the defaults, its role's controller=, switching=, avsc= too);
-a run whose firmware left normal mode, or a CAN run, is refused with the reason.
+a run whose firmware left normal mode is refused with the reason.
+
+A CAN run (`flexarm run --transport can`, the FD profile) logs the sample as the flight
+computer decoded it from the state frames (float32 widened to double) and the command as the
+actuator nodes decoded it: its samples are stepped as logged, and each command of the image goes
+through the same C++ CAN codec (the flight computer's packing, the nodes' assembler:
+build/release/firmware/flexarm_pil_can_commands) before the comparison, as `flexarm replay` does
+with the host's. Refused: a CAN run with injected bus faults or one that held data (its flight
+computer stepped data the log does not show), and the classical profile (250 Hz: not the
+image's controller).
 
 The core computes its elementary functions itself (firmware/core/math/, docs/determinism.md),
 so the image's commands are the host's bit for bit; any difference is a defect, and the replay
@@ -34,7 +43,8 @@ image (the reason); 3 the image could not be built or run (no cross toolchain, n
 the timeout)."""
 
 _EPILOG = """\
---json OUT writes {"target": "cortex-m7", "board": "mps2-an500", "commands": N, "identical": bool,
+--json OUT writes {"target": "cortex-m7", "board": "mps2-an500", "transport": "lcm" or "can fd",
+"commands": N, "identical": bool,
 "max_abs_diff", "max_rel_diff" (each field's difference relative to its largest recorded
 magnitude), "first_mismatch_tick", "fields" (of the first differing
 command), "wall_s", "instructions" (per step, from SysTick under QEMU
@@ -147,16 +157,24 @@ def run(args: argparse.Namespace) -> int:
         raise FlexarmError(f"{log_path}: no run info of the firmware or the sim (FLEXARM_RUN_INFO): the run's "
                            "controller is unknown", pil.BAD_INPUT)
     compiled = pil.compiled_design_hash(m7)
-    why = pil.refusal(infos[0], compiled) or pil.mode_refusal(log, lcm_types(release))
+    profile = pil.can_profile(infos[0])
+    why = pil.refusal(infos[0], compiled) or pil.mode_refusal(log, lcm_types(release), over_can=profile is not None)
     if why:
         raise FlexarmError(f"{log_path}: not replayed on the {pil.TARGET} image: {why}", pil.BAD_INPUT)
+    codec = None
+    if profile is not None:
+        tool = release / pil.CAN_COMMANDS_TOOL
+        if not tool.is_file():
+            raise FlexarmError(f"{tool}: not built (the CAN codec the image's commands go through)", pil.UNRUNNABLE)
+        codec = pil.CanCodec(tool, profile, pil.paper_rate_hz())
 
     index = pil.stepped_samples(log)
-    rep = pil.run_image(m7 / pil.IMAGE, log, index, args.timeout)
+    rep = pil.run_image(m7 / pil.IMAGE, log, index, args.timeout, codec)
     if f"{rep.hashes[0]:016x}" != compiled or rep.hashes[0] != rep.hashes[1]:
         raise FlexarmError(f"the image's gain design {rep.hashes[0]:016x} and parameters' design {rep.hashes[1]:016x} "
                            f"are not the compiled {compiled}: rebuild build/m7", pil.UNRUNNABLE)
-    result = {"target": pil.TARGET, "board": pil.MACHINE, "log": str(log_path), **pil.compare(log, rep),
+    result = {"target": pil.TARGET, "board": pil.MACHINE, "log": str(log_path),
+              "transport": "lcm" if profile is None else f"can {profile}", **pil.compare(log, rep),
               "wall_s": round(rep.wall_s, 3),
               "instructions": pil.instruction_figures(rep.trailer),
               "stack": {**pil.stack_figures(rep.trailer), "step_static": stack_usage.step_stack(m7, m7 / pil.IMAGE)},

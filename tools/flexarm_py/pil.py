@@ -42,6 +42,9 @@ FLIGHT_CLOCK_HZ = 480e6
 ASSUMED_CPI = 1.0
 FRAME_S = 1e-3  # the 1 kHz control frame
 
+CAN_PROFILES = ("fd", "classic")
+CAN_COMMANDS_TOOL = Path("firmware") / "flexarm_pil_can_commands"  # in build/release (tools/ground)
+
 MISMATCH, BAD_INPUT, UNRUNNABLE = 1, 2, 3  # exit codes of `flexarm pil replay` besides 0
 
 # firmware/target/pil_format.hpp
@@ -110,8 +113,9 @@ def refusal(info: dict[str, str], compiled_hash: str) -> Optional[str]:
     words = info["role"].split()
     role = dict(w.split("=", 1) for w in words[1:] if "=" in w)
     if role.get("transport") == "can":
-        return ("a CAN run: its flight computer stepped the samples the CAN codec decoded (float32 in the FD "
-                "profile), which the PIL replay does not reproduce; `flexarm replay` does")
+        why = _can_refusal(role)
+        if why:
+            return why
     paper = _paper()
     ctl = paper["controller"]
     defaults = {"controller": ctl["law"], "switching": ctl["switching"], "avsc": "on" if ctl["avsc"] else "off",
@@ -126,7 +130,39 @@ def refusal(info: dict[str, str], compiled_hash: str) -> Optional[str]:
         config = tomllib.loads(info["config_toml"])
     except tomllib.TOMLDecodeError as e:
         return f"its run info's configuration does not parse ({e})"
-    return controller_refusal(config)
+    return controller_refusal(config) or (can_faults_refusal(config) if role.get("transport") == "can" else None)
+
+
+def can_profile(info: dict[str, str]) -> Optional[str]:
+    """The CAN profile of a CAN run's run info (its role's profile=), or None for a run over LCM."""
+    role = dict(w.split("=", 1) for w in info["role"].split()[1:] if "=" in w)
+    return role.get("profile", "") if role.get("transport") == "can" else None
+
+
+def _can_refusal(role: dict[str, str]) -> Optional[str]:
+    """Why the image cannot replay this CAN run's role (its profile), or None."""
+    profile = role.get("profile")
+    if profile not in CAN_PROFILES:
+        return f"a CAN run without a valid profile= in its run info's role (profile={profile}; fd or classic)"
+    if profile == "classic":
+        return ("a CAN run of the classical profile: its controller runs at [scenario] rate_hz = 250, and the image "
+                f"flies the paper's controller at {paper_rate_hz():g} Hz (its gain compiled in)")
+    return None
+
+
+def can_faults_refusal(config: dict[str, Any]) -> Optional[str]:
+    """Why a CAN run of this configuration cannot be replayed from its logged samples: it injected
+    bus faults (a rate > 0 or an outage of a node, as FaultConfig::any), so its flight computer held
+    data the log does not show (tools/ground/replay_config.cpp refuses it too); or None."""
+    faults = config.get("transport", {}).get("can", {}).get("faults", {})
+    rates = [k for k in ("drop_rate", "corrupt_rate", "delay_rate", "duplicate_rate") if faults.get(k, 0.0) > 0.0]
+    rate_hz = float(config.get("scenario", {}).get("rate_hz", paper_rate_hz()))
+    outage = faults.get("outage_node", "none") != "none" and round(faults.get("outage_duration_s", 0.0) * rate_hz) > 0
+    if not rates and not outage:
+        return None
+    what = ", ".join([f"{k} = {faults[k]!r}" for k in rates] + ([f"outage_node = {faults['outage_node']!r}"] if outage else []))
+    return (f"the run injected CAN bus faults ([transport.can.faults] {what}): its flight computer held data that "
+            "the log does not show, so its commands cannot be replayed from the logged samples")
 
 
 def controller_refusal(config: dict[str, Any]) -> Optional[str]:
@@ -139,9 +175,10 @@ def controller_refusal(config: dict[str, Any]) -> Optional[str]:
     return f"its controller configuration is not the default: {why}" if why else None
 
 
-def mode_refusal(log: RunLog, types: Any) -> Optional[str]:
+def mode_refusal(log: RunLog, types: Any, over_can: bool = False) -> Optional[str]:
     """Why the commands cannot be reproduced from the logged samples: the firmware left normal
-    mode (held data or the safe state), as tools/ground/replay_log.cpp refuses; or None."""
+    mode (held data or the safe state), as tools/ground/replay_log.cpp refuses (over CAN a hold
+    too: the flight computer computes each tick's command from held data); or None."""
     modes = log.channels.get(MODE)
     if modes is None:
         return None
@@ -150,7 +187,7 @@ def mode_refusal(log: RunLog, types: Any) -> Optional[str]:
     for tick, source, to, cause in zip(modes["tick"], modes["source"], modes["to_mode"], modes["cause"]):
         if source != m.SOURCE_FIRMWARE or to == m.MODE_NORMAL:
             continue
-        if to == m.MODE_HOLD and cause == m.CAUSE_MISSING_DATA:
+        if to == m.MODE_HOLD and cause == m.CAUSE_MISSING_DATA and not over_can:
             continue  # a hold on a missing LCM sample sends no command: every command answers its own sample
         return (f"the firmware went {names.get(int(to), '?')} at tick {int(tick)}: its commands from there were "
                 "computed from held data or were the safe state, which the logged samples do not show")
@@ -206,8 +243,37 @@ def qemu_argv(image: Path, samples: str, commands: str) -> list[str]:
             "-kernel", str(image.resolve())]
 
 
-def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float) -> Replayed:
-    """Runs the image on the samples `index` of the log under QEMU; its commands and figures."""
+@dataclass
+class CanCodec:
+    """The C++ CAN codec the image's commands go through before a CAN run's comparison: the
+    flight computer's packing and the actuator nodes' CommandAssembler
+    (tools/ground/pil_can_commands.cpp, the code `flexarm replay` passes the host's commands
+    through), since a CAN run's log records the command the nodes decoded."""
+    tool: Path      # build/release/firmware/flexarm_pil_can_commands
+    profile: str    # fd or classic
+    rate_hz: float
+
+    def decode(self, records: np.ndarray, work: Path) -> np.ndarray:
+        """The command records (uint64 words, N x 9, as read_commands gives them) as the nodes
+        decode them."""
+        records.astype("<u8").tofile(work / "commands_image.bin")
+        r = subprocess.run([str(self.tool), "--profile", self.profile, "--rate-hz", repr(self.rate_hz),
+                            str(work / "commands_image.bin"), str(work / "commands_can.bin")],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        if r.returncode != 0:
+            raise FlexarmError(f"passing the image's commands through the CAN codec failed: {r.stdout.strip()}",
+                               UNRUNNABLE)
+        decoded = np.fromfile(work / "commands_can.bin", dtype="<u8")
+        if decoded.size != records.size:
+            raise FlexarmError(f"the CAN codec gave {decoded.size // _COMMAND_WORDS} of {len(records)} commands",
+                               UNRUNNABLE)
+        return decoded.reshape(-1, _COMMAND_WORDS)
+
+
+def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float,
+              codec: Optional[CanCodec] = None) -> Replayed:
+    """Runs the image on the samples `index` of the log under QEMU; its commands (through the
+    CAN codec for a CAN run) and figures."""
     with tempfile.TemporaryDirectory(prefix="flexarm-pil-") as tmp:
         work = Path(tmp)
         write_samples(work / "samples.bin", log, index)
@@ -224,6 +290,8 @@ def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float) -> 
             raise FlexarmError(f"the image under {QEMU} {MACHINE} exited {r.returncode}: "
                                f"{console.splitlines()[-1] if console else '(no output)'}", UNRUNNABLE)
         hashes, records, trailer = read_commands(work / "commands.bin")
+        if codec is not None:
+            records = codec.decode(records, work)
     if trailer["steps"] != len(index) or len(records) != len(index):
         raise FlexarmError(f"the image stepped {trailer['steps']} of {len(index)} samples", UNRUNNABLE)
     return Replayed(ticks=records[:, 0].view("<i8"), values=records[:, 1:8].view("<f8"),
