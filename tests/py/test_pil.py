@@ -230,3 +230,113 @@ def test_the_closed_loop_survives_hostile_messages_on_its_channels(tmp_path: Pat
 def test_pil_run_help() -> None:
     p = front_door("pil", "run", "--help")
     assert p.returncode == 0 and "pil_run.json" in p.stdout and "--set" in p.stdout
+
+
+# --- docs/target.md's commands and figures are what runs ------------------------------------
+
+def _by_hand_block() -> list[str]:
+    """The shell lines of docs/target.md's "By hand:" block (continuations joined, comments cut)."""
+    doc = (REPO / "docs" / "target.md").read_text()
+    start = doc.index("```sh\n", doc.index("By hand:")) + len("```sh\n")
+    text = doc[start:doc.index("```", start)].replace("\\\n", " ")
+    return [line.split("#")[0].strip() for line in text.splitlines() if line.split("#")[0].strip()]
+
+
+def test_the_documented_m7_build_is_the_tools_and_runs_as_written() -> None:
+    """docs/target.md's by-hand cmake and ninja lines configure build/m7 with the arguments
+    tools/flexarm_py/build.py uses (the toolchain file as an absolute path), and run as written
+    from the repository root."""
+    import shlex
+    from flexarm_py import build
+    lines = _by_hand_block()
+    assert len(lines) == 2 and lines[1] == "ninja -C build/m7", lines
+    doc_args = [a.replace("$PWD", str(REPO)) for a in shlex.split(lines[0])]
+    for flag in ("-S", "-B"):
+        i = doc_args.index(flag)
+        doc_args[i + 1] = str(REPO / doc_args[i + 1])
+    tools_args = build._configure_args(build._tree("m7"))
+    assert sorted(doc_args) == sorted(tools_args), (doc_args, tools_args)
+    for line in lines:  # build/m7 is the tools' tree: configured the same way, a no-op when built
+        r = subprocess.run(["bash", "-c", line], cwd=REPO, capture_output=True, text=True, timeout=1200)
+        assert r.returncode == 0, f"{line}: exit {r.returncode}\n{r.stdout[-2000:]}{r.stderr[-2000:]}"
+
+
+def test_the_documented_pil_replay_commands_are_valid() -> None:
+    """The sim command docs/target.md shows before a replay gives the --out it requires."""
+    doc = (REPO / "docs" / "target.md").read_text()
+    import re
+    sims = re.findall(r"tools/flexarm sim [^\n`]*", doc)
+    assert sims and all("--out " in c for c in sims), sims
+
+TARGET_MD = REPO / "docs" / "target.md"
+
+
+def _n(x: float) -> str:
+    """An integer as docs/target.md writes it: thousands separated by a space (6 000, 33 600)."""
+    return f"{int(round(x)):,}".replace(",", " ")
+
+
+def _built_column(doc: str, row: str) -> str:
+    """The "-O2 (built)" cell of the Figures table's row whose first cell starts with `row`."""
+    for line in doc.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("|") and cells[0].startswith(row):
+            return cells[1]
+    raise AssertionError(f"docs/target.md: no Figures row {row!r}")
+
+
+def doc_figures_mismatches(doc: str, res: dict[str, Any]) -> list[str]:
+    """Each figure of docs/target.md's "Figures" (the built column, the stack path, the SysTick
+    count) that is not what `pil replay --json` of the 3 s paper run gives: "what: doc / json"."""
+    import re
+    ins, stack, size = res["instructions"], res["stack"], res["size"]
+    steps = res["commands"]
+    want = {
+        "image .text / .data / .bss": f"{_n(size['image']['text'])} / {_n(size['image']['data'])} / "
+                                      f"{_n(size['image']['bss'])} B",
+        "the core's libraries": f"{_n(size['core']['text'])} / {_n(size['core']['data'])} / {_n(size['core']['bss'])} B",
+        "instructions per step, mean (min, max)": f"{_n(ins['instructions_per_step_mean'])} "
+                                                  f"({_n(ins['instructions_per_step_min'])}, "
+                                                  f"{_n(ins['instructions_per_step_max'])})",
+        "at 480 MHz, CPI 1: one step": f"{ins['instructions_per_step_mean'] * ins['assumed_cpi'] / 480.0:.1f} us, "
+                                       f"{100 * ins['frame_share_mean']:.2f} % of a 1 kHz frame",
+        "stack of one step: static worst case": f"{_n(stack['step_static']['bytes'])} B",
+        "stack of one step: measured": f"{_n(stack['step_measured'])} B",
+        "whole stack while stepping": f"{_n(stack['used'])} B",
+        "replay: commands compared, bit-identical, max relative difference":
+            f"{_n(res['commands'])}, {_n(res['commands'] if res['identical'] else 0)}, {res['max_rel_diff']:g}",
+    }
+    bad = [f"{row}: {_built_column(doc, row)!r} / {v!r}" for row, v in want.items() if _built_column(doc, row) != v]
+    if f"of {_n(stack['size'])} |" not in doc:
+        bad.append(f"stack size: not 'of {_n(stack['size'])}'")
+    path = re.search(r"The path is\s+(.*?)\.\s", doc, re.S)
+    frames = [int(x.replace(" ", "")) for x in re.findall(r"\((\d[\d ]*) B\)", path.group(1))] if path else []
+    if frames != list(stack["step_static"]["frames"]) or sum(frames) != stack["step_static"]["bytes"]:
+        bad.append(f"the stack path's frames: {frames} / {stack['step_static']['frames']}")
+    painted = re.search(r"The painted stack measures (\d+) B more", doc)
+    if not painted or int(painted.group(1)) != stack["step_measured"] - stack["step_static"]["bytes"]:
+        bad.append(f"the painted stack's excess: {painted.group(1) if painted else None} / "
+                   f"{stack['step_measured'] - stack['step_static']['bytes']}")
+    counts = re.search(r"([\d ]+) SysTick counts over the (\d[\d ]*) steps", doc)
+    total = ins["instructions_per_step_mean"] * steps / ins["instructions_per_systick_count"]
+    if not counts or counts.group(1).strip() != _n(total) or counts.group(2) != _n(steps):
+        bad.append(f"the SysTick count: {counts.group(0) if counts else None} / {_n(total)} over {_n(steps)} steps")
+    return bad
+
+
+def test_the_figures_of_docs_target_md_are_the_commands(result: tuple[int, dict[str, Any], str]) -> None:
+    """docs/target.md's figures (the built column, the stack path and its sum, the SysTick count)
+    are what `tools/flexarm pil replay --json` prints for the 3 s paper run, so they cannot drift."""
+    _, res, _ = result
+    assert doc_figures_mismatches(TARGET_MD.read_text(), res) == []
+
+
+def test_a_drifted_figure_of_docs_target_md_is_caught(result: tuple[int, dict[str, Any], str]) -> None:
+    _, res, _ = result
+    doc = TARGET_MD.read_text()
+    static = _n(res["stack"]["step_static"]["bytes"])
+    drifted = doc.replace(f"| {static} B |", f"| {_n(res['stack']['step_static']['bytes'] + 928)} B |", 1)
+    assert drifted != doc
+    assert any(m.startswith("stack of one step: static") for m in doc_figures_mismatches(drifted, res))
+    old_path = doc.replace("(864 B)", "(1 792 B)", 1) if "(864 B)" in doc else doc.replace(" B) →", "0 B) →", 1)
+    assert any(m.startswith("the stack path") for m in doc_figures_mismatches(old_path, res))
