@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from .run_config import RunConfig
 
 DEFAULT_DURATION_S = 20.0
+MAX_RUN_ID = 0x7FFF_FFFF_FFFF_FFFF  # an int64 of the LCM messages, > 0
 
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
@@ -59,6 +60,10 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                    help="overload test: the firmware busy-waits US microseconds in every EVERY-th cycle")
     p.add_argument("--no-pin", action="store_true",
                    help="do not pin plant and firmware to separate CPUs (pinned by default on >= 2 CPUs)")
+    p.add_argument("--run-id", type=int, metavar="ID",
+                   help=f"the run's identity (1..{MAX_RUN_ID}; default random): every message carries it, and "
+                        "messages of another run are ignored; a fixed one makes a lockstep run's log "
+                        "byte for byte reproducible (tests/fuzz/make_corpus.py)")
     p.set_defaults(func=run, needs_venv=True)
 
 
@@ -81,12 +86,14 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
             clock: str, duration: float, config: Optional[Path], netns: Optional[str],
             peer_timeout: Optional[float], quiet: bool = False, pin: bool = True,
             inject_load: Optional[str] = None, transport: str = "lcm",
-            report_title: Optional[str] = None, run_config: Optional["RunConfig"] = None) -> dict[str, Any]:
+            report_title: Optional[str] = None, run_config: Optional["RunConfig"] = None,
+            run_id: Optional[int] = None) -> dict[str, Any]:
     """Runs one SIL into out (new or empty) and returns its metrics (also written to
     out/metrics.json; with report_title, where "{controller}" is replaced by the run's law, also
     report.md and plots/). out/status.json follows
     the run from start to end, whatever ends it. run_config: the resolved configuration
-    (flexarm_py/run_config.py; default: `config` alone), checked before out is created."""
+    (flexarm_py/run_config.py; default: `config` alone), checked before out is created. run_id:
+    the run's identity (default: random)."""
     from .run_config import check, materialize, resolve
     from .run_dir import RunStatus
 
@@ -97,7 +104,7 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
     with RunStatus(out) as status:
         m = _sil_run(build, out, status, controller=controller, switching=switching, avsc=avsc, clock=clock,
                      duration=duration, cfg=rc, netns=netns, peer_timeout=peer_timeout, quiet=quiet,
-                     pin=pin, inject_load=inject_load, transport=transport)
+                     pin=pin, inject_load=inject_load, transport=transport, run_id=run_id)
         if report_title is not None:
             from .lcmlog import read_log
             from .report import write_run_report
@@ -119,7 +126,7 @@ def check_programs(build: Path, clock: str, transport: str, controller: Optional
 def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], switching: Optional[str],
              avsc: Optional[str], clock: str, duration: float, cfg: "RunConfig", netns: Optional[str],
              peer_timeout: Optional[float], quiet: bool, pin: bool, inject_load: Optional[str],
-             transport: str) -> dict[str, Any]:
+             transport: str, run_id: Optional[int] = None) -> dict[str, Any]:
     from . import exit_codes
     from .errors import FlexarmError
     from .lcmlog import read_log
@@ -132,7 +139,8 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
 
     commit = git_commit()
     # The run's identity: messages of any other run (or sender) are counted and ignored.
-    run_id = int.from_bytes(os.urandom(8), "big") & 0x7FFF_FFFF_FFFF_FFFF or 1
+    if run_id is None:
+        run_id = int.from_bytes(os.urandom(8), "big") & MAX_RUN_ID or 1
     common = ["--clock", clock, "--transport", transport, "--git-commit", commit, "--run-id", str(run_id),
               *cfg.config_argv()]
     config = cfg.path
@@ -309,6 +317,9 @@ def run(args: argparse.Namespace) -> int:
     check_config(args.config)
     if args.peer_timeout is not None and not args.peer_timeout > 0:
         raise FlexarmError("--peer-timeout must be positive")
+    if args.run_id is not None and not 1 <= args.run_id <= MAX_RUN_ID:
+        from .exit_codes import BAD_CONFIGURATION
+        raise FlexarmError(f"--run-id {args.run_id}: must be in 1..{MAX_RUN_ID}", BAD_CONFIGURATION)
     if args.out is not None:
         check_out(args.out)  # before the build and before any process: never a reused directory
     build = ensure_built("release")
@@ -320,7 +331,7 @@ def run(args: argparse.Namespace) -> int:
     m = sil_run(build, out, controller=args.controller, switching=args.switching, avsc=args.avsc, clock=args.clock,
                 duration=args.duration, config=args.config, netns=args.netns, peer_timeout=args.peer_timeout,
                 pin=not args.no_pin, inject_load=args.inject_load, transport=args.transport, report_title=title,
-                run_config=rc)
+                run_config=rc, run_id=args.run_id)
     print_summary(m, out)
     from .requirements import exit_code
     return exit_code(m)
