@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Regenerate the fuzz harnesses' seed corpora (tests/fuzz/corpus/<harness>/) from real runs.
 
-    .venv/bin/python tests/fuzz/make_corpus.py [--build build/release] [--keep DIR]
+    .venv/bin/python tests/fuzz/make_corpus.py [--build build/release] [--keep DIR] [--out DIR]
 
 Runs, each for 2.5 s and in a temporary directory (kept with --keep): the in-process loop
 (`flexarm sim`), the SIL over LCM (`flexarm run`), over CAN FD and over classical CAN
@@ -20,12 +20,21 @@ Runs, each for 2.5 s and in a temporary directory (kept with --keep): the in-pro
 
 Every seed must be accepted by today's code: the test fuzz_seeds.<harness> checks it, so a
 change of a message format (e.g. a new header field) fails there until this is re-run.
-The output is deterministic for given code and configuration (lockstep runs).
+
+The output is deterministic for given code and configuration: the runs are lockstep, and each
+has a fixed run id (`flexarm run --run-id`, derived from CORPUS_SEED and the run's name), so
+the run ids in the messages and the CAN RunToken (and the E2E CRCs over it) are the same on
+every regeneration; the processes' boot epochs (drawn at random at each boot) in the run
+control seeds are replaced by fixed ones, and the git commit in the command lines is a fixed
+one. Run twice, it writes
+the same bytes (tests/py/test_fuzz_corpus.py checks it). --out writes the corpus elsewhere
+(default: tests/fuzz/corpus, in place).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import shutil
 import subprocess
@@ -46,6 +55,7 @@ RUN_CONTROL = "FLEXARM_RUN_CONTROL"
 # Ticks of the runs whose messages become seeds (spread over the transient and the hold).
 SEED_TICKS = (0, 1, 2, 3, 10, 50, 100, 333, 750, 1000, 1800, 2499)
 CAN_WINDOW_TICKS = 2
+CORPUS_SEED = 19  # the runs' ids derive from it (_run_id)
 RUN_SECONDS = "2.5"  # the shortest run the tools take (their metrics window starts at 2 s)
 CLASSIC_CONFIG = """[scenario]
 rate_hz = 250.0
@@ -77,14 +87,29 @@ def _events(log: Path, channel: str) -> Iterator[bytes]:
             yield bytes(ev.data)
 
 
-def _write(harness: str, files: Dict[str, bytes]) -> None:
-    out = CORPUS / harness
+def _run_id(name: str) -> str:
+    """The fixed run id of the corpus run `name`: 63 bits of SHA-256(CORPUS_SEED, name), never 0."""
+    digest = hashlib.sha256(f"flexarm-corpus {CORPUS_SEED} {name}".encode()).digest()
+    return str(int.from_bytes(digest[:8], "big") & 0x7FFF_FFFF_FFFF_FFFF or 1)
+
+
+_EPOCHS: Dict[int, int] = {}
+
+
+def _epoch(drawn: int) -> int:
+    """A fixed boot epoch for the one a process drew at random (new_boot_epoch): 1, 2, ... in
+    the order the epochs first appear, so the senders stay told apart."""
+    return _EPOCHS.setdefault(drawn, len(_EPOCHS) + 1)
+
+
+def _write(corpus: Path, harness: str, files: Dict[str, bytes]) -> None:
+    out = corpus / harness
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
     for name, data in sorted(files.items()):
         (out / name).write_bytes(data)
-    print(f"{harness}: {len(files)} seeds in {out.relative_to(REPO)}")
+    print(f"{harness}: {len(files)} seeds in {out}")
 
 
 def _by_tick(payloads: Iterator[bytes], decode: Any) -> Dict[int, bytes]:
@@ -157,47 +182,49 @@ def _runs(tmp: Path) -> Tuple[Path, Path, Path, Path]:
     sim, lcm_run, fd_run, classic_run = tmp / "sim", tmp / "lcm", tmp / "can-fd", tmp / "can-classic"
     (tmp / "classic.toml").write_text(CLASSIC_CONFIG)
     _run(["sim", "--duration", RUN_SECONDS, "--out", str(sim)])
-    _run(["run", "--duration", RUN_SECONDS, "--out", str(lcm_run)])
-    _run(["run", "--transport", "can", "--duration", RUN_SECONDS, "--out", str(fd_run)])
+    _run(["run", "--duration", RUN_SECONDS, "--run-id", _run_id("lcm"), "--no-report", "--out", str(lcm_run)])
+    _run(["run", "--transport", "can", "--duration", RUN_SECONDS, "--run-id", _run_id("can-fd"), "--no-report",
+          "--out", str(fd_run)])
     _run(["run", "--transport", "can", "--duration", RUN_SECONDS, "--config", str(tmp / "classic.toml"),
-          "--out", str(classic_run)])
+          "--run-id", _run_id("can-classic"), "--no-report", "--out", str(classic_run)])
     return sim, lcm_run, fd_run, classic_run
 
 
-def make(build: Path, tmp: Path) -> None:
+def make(build: Path, tmp: Path, corpus: Path = CORPUS) -> None:
     types = lcm_types(build)
     sim, lcm_run, fd_run, classic_run = _runs(tmp)
 
     samples = _by_tick(_events(sim / "sim.lcmlog", SAMPLE), types.sensor_sample_t.decode)
-    _write("lcm_sample", {f"sample-tick{t:04d}": d for t, d in samples.items()})
+    _write(corpus, "lcm_sample", {f"sample-tick{t:04d}": d for t, d in samples.items()})
 
     commands = _by_tick(_events(sim / "sim.lcmlog", COMMAND), types.actuator_cmd_t.decode)
     seeds = {f"command-tick{t:04d}": d for t, d in commands.items()}
     for data in _events(lcm_run / "run.lcmlog", RUN_CONTROL):
         m = types.run_control_t.decode(data)
+        # Each process draws its boot epoch at random (a restart is a new one): a fixed one.
+        m.epoch = _epoch(m.epoch)
         if m.command == types.run_control_t.CMD_HEARTBEAT:
             # How many heartbeats went before the log began depends on wall time: seq 0.
             m.seq = 0
-            data = m.encode()
-        seeds.setdefault(f"run-control-cmd{m.command}", data)
-    _write("lcm_command", seeds)
+        seeds.setdefault(f"run-control-cmd{m.command}", bytes(m.encode()))
+    _write(corpus, "lcm_command", seeds)
 
     fd_frames, classic_frames = _frames(fd_run / "run.lcmlog", types), _frames(classic_run / "run.lcmlog", types)
-    _write("udp_datagram", {**_datagrams(fd_frames, "fd"), **_datagrams(classic_frames, "classic")})
+    _write(corpus, "udp_datagram", {**_datagrams(fd_frames, "fd"), **_datagrams(classic_frames, "classic")})
 
     sync_fd = can_dbc.load("fd").get_message_by_name("SYNC").frame_id
     sync_classic = can_dbc.load("classic").get_message_by_name("SYNC").frame_id
-    _write("can_frames", {**_can_windows(fd_frames, "fd", sync_fd, 8),
+    _write(corpus, "can_frames", {**_can_windows(fd_frames, "fd", sync_fd, 8),
                           **_can_windows(classic_frames, "classic", sync_classic, 4)})
 
     configs = {name: text.encode() for name, text in CONFIG_VARIANTS.items()}
     configs["paper.toml"] = (REPO / "config" / "paper.toml").read_bytes()
-    _write("config", configs)
+    _write(corpus, "config", configs)
 
     cli: Dict[str, bytes] = {}
     for run_dir, tag in ((lcm_run, "lcm"), (fd_run, "can-fd"), (classic_run, "can-classic")):
         cli.update(_command_lines(run_dir / "sil_spec.json", tag))
-    _write("cli", cli)
+    _write(corpus, "cli", cli)
 
 
 def main() -> int:
@@ -205,13 +232,15 @@ def main() -> int:
     p.add_argument("--build", type=Path, default=REPO / "build" / "release",
                    help="build tree whose generated LCM types decode the logs (default build/release)")
     p.add_argument("--keep", type=Path, help="run directory to keep (default: a temporary one)")
+    p.add_argument("--out", type=Path, default=CORPUS,
+                   help="where the corpora go, one folder per harness (default tests/fuzz/corpus)")
     args = p.parse_args()
     if args.keep is not None:
         args.keep.mkdir(parents=True, exist_ok=True)
-        make(args.build.resolve(), args.keep.resolve())
+        make(args.build.resolve(), args.keep.resolve(), args.out.resolve())
     else:
         with tempfile.TemporaryDirectory() as tmp:
-            make(args.build.resolve(), Path(tmp))
+            make(args.build.resolve(), Path(tmp), args.out.resolve())
     return 0
 
 

@@ -147,3 +147,49 @@ def test_firmware_refuses_a_bad_inject_load(value: str) -> None:
     r = subprocess.run([str(fw), "--inject-load", value], capture_output=True, text=True, timeout=30)
     assert r.returncode == 2, (value, r.stderr)
     assert "--inject-load needs US:EVERY" in r.stderr, r.stderr
+
+
+def _netns_problem() -> str:
+    """Why `flexarm run` could not make its private network namespace here ("": it can)."""
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return "`unshare` or `ip` not installed"
+    cmd = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]  # as cmd_run.netns_prefix
+    r = subprocess.run([*cmd, "true"], capture_output=True, text=True, timeout=20)
+    return "" if r.returncode == 0 else f"`{' '.join(cmd)}` failed: {r.stderr.strip()}"
+
+
+def _tree(root: Path) -> Dict[str, bytes]:
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def _differing(a: Dict[str, bytes], b: Dict[str, bytes]) -> list[str]:
+    return sorted(k for k in a.keys() | b.keys() if a.get(k) != b.get(k))
+
+
+def test_make_corpus_is_deterministic_and_reproduces_the_committed_corpus(tmp_path: Path) -> None:
+    """docs/fuzzing.md: make_corpus.py writes the same bytes on every run (fixed run ids, so the
+    same run ids, RunTokens and CRCs), so run in place it leaves the committed seeds as they are."""
+    problem = _netns_problem()
+    if problem:
+        pytest.skip(f"no private network namespace here: {problem}")
+    outs = []
+    for i in range(2):
+        out = tmp_path / f"corpus{i}"
+        r = subprocess.run([sys.executable, str(FUZZ / "make_corpus.py"), "--build", str(BUILD), "--out", str(out)],
+                           cwd=REPO, capture_output=True, text=True, timeout=900)
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-4000:]
+        outs.append(_tree(out))
+    assert outs[0], "make_corpus.py wrote nothing"
+    assert sorted({k.split("/")[0] for k in outs[0]}) == HARNESSES
+    assert _differing(outs[0], outs[1]) == [], "two runs of make_corpus.py differ"
+    assert _differing(outs[0], _tree(CORPUS)) == [], \
+        "make_corpus.py does not reproduce tests/fuzz/corpus: regenerate it (docs/fuzzing.md) and commit"
+
+
+@pytest.mark.parametrize("value", ["0", "-5", str(2 ** 63)])
+def test_run_refuses_a_run_id_out_of_range(value: str) -> None:
+    """`flexarm run --run-id` (what make_corpus.py fixes the runs' identity with): 1..2^63-1, else
+    a bad argument (exit 2), before anything runs."""
+    r = subprocess.run([sys.executable, str(REPO / "tools" / "flexarm"), "run", "--run-id", value, "--duration", "1"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and f"--run-id {value}: must be in 1..{2 ** 63 - 1}" in r.stderr, r.stderr
