@@ -5,7 +5,9 @@
 // SysTick (1 kHz) only times the steps (its counts within the frame) and counts the steps that
 // cross two frame boundaries (longer than a frame: overruns; their counts are then modulo a frame).
 //
-// Command line (semihosting): NAME SAMPLES COMMANDS.
+// Command line (semihosting): NAME SAMPLES COMMANDS [RATE_HZ]. RATE_HZ, a whole number of
+// hertz, is the run's control rate ([scenario] rate_hz: 250 for the classical CAN profile); by
+// default ControllerParams' (the paper's 1000). The AVSC design does not depend on it.
 
 #include <cstring>
 
@@ -55,6 +57,16 @@ void encode(const ActuatorCommand& c, std::uint64_t (&w)[pil::kCommandWords]) {
   std::memcpy(&w[8], &mode, sizeof mode);
 }
 
+// A whole number of hertz in [10, 10000] (the range [scenario] rate_hz takes), or 0.
+std::uint32_t parse_rate_hz(const char* word) {
+  std::uint32_t v = 0;
+  for (const char* p = word; *p != '\0'; ++p) {
+    if (*p < '0' || *p > '9' || v > 10000u) return 0;
+    v = v * 10u + static_cast<std::uint32_t>(*p - '0');
+  }
+  return v >= 10u && v <= 10000u ? v : 0;
+}
+
 // Decimal digits of v, for the console line (no printf: nothing of stdio in the image).
 const char* decimal(std::uint64_t v, char (&buf)[24]) {
   char* p = buf + sizeof buf - 1;
@@ -82,13 +94,20 @@ void target_main() {
   next_word(line, pos);  // the program's name
   const char* in_path = next_word(line, pos);
   const char* out_path = next_word(line, pos);
-  if (*in_path == '\0' || *out_path == '\0') fail("usage: NAME SAMPLES COMMANDS on the semihosting command line", "");
+  const char* rate_word = next_word(line, pos);
+  if (*in_path == '\0' || *out_path == '\0')
+    fail("usage: NAME SAMPLES COMMANDS [RATE_HZ] on the semihosting command line", "");
+  ControllerParams params;  // the paper scenario
+  if (*rate_word != '\0') {
+    const std::uint32_t rate_hz = parse_rate_hz(rate_word);
+    if (rate_hz == 0) fail("RATE_HZ is not a whole number of hertz in [10, 10000]: ", rate_word);
+    params.scenario.rate_hz = static_cast<double>(rate_hz);
+  }
   const int in = sh::open(in_path, sh::Mode::kReadBinary);
   if (in < 0) fail("cannot open the samples file ", in_path);
   const int out = sh::open(out_path, sh::Mode::kWriteBinary);
   if (out < 0) fail("cannot create the commands file ", out_path);
 
-  const ControllerParams params;  // the paper scenario
   const CompositeController controller(params, compiled_avsc_gain());
   ControllerState state;
   ControllerTelemetry tm;

@@ -1,13 +1,14 @@
 """`tools/flexarm pil replay` of runs over the arm's CAN bus (docs/target.md, "CAN runs"): a
-lockstep CAN FD run's logged samples stepped by the Cortex-M7 image under QEMU, its commands
-through the C++ CAN codec (build/release/firmware/flexarm_pil_can_commands), bit for bit against
-the recorded ones, and the same count as the host's `tools/flexarm replay` of the run.
+lockstep CAN run's logged samples (FD at 1 kHz, classical at 250 Hz) stepped by the Cortex-M7
+image under QEMU, its commands through the C++ CAN codec
+(build/release/firmware/flexarm_pil_can_commands), bit for bit against the recorded ones, and the
+same count as the host's `tools/flexarm replay` of the run.
 
 What the replay feeds the image: the plant logs FLEXARM_SAMPLE as its SampleAssembler (the
 flight computer's) decodes the state frames it sends. Proven here from the raw traffic: the
 run's FLEXARM_CAN frames, assembled by the C++ codec (`flexarm_can_probe recv --stdin`, the
-probe of the CAN interop tests), give the logged samples bit for bit, and those are float32
-values widened to double, not the sensors' doubles.
+probe of the CAN interop tests), give the logged samples bit for bit, and in the FD profile
+those are float32 values widened to double, not the sensors' doubles.
 
 An altered log (a sample the flight computer did not step, a command it did not send) is caught,
 its first differing tick named; the runs the image cannot reproduce are refused with the reason.
@@ -43,6 +44,33 @@ flexarm_types = pytest.importorskip("flexarm")
 
 DURATION_S = "2.5"
 TICKS = 2500
+CLASSIC_TICKS = 625  # 2.5 s at 250 Hz
+# The classical profile runs at 250 Hz (docs/can.md). The sample monitor's jump limits are per
+# tick, so at four times the paper's tick they are four times the defaults
+# (firmware/config/safety_config.hpp): with the defaults the fault-free run's first sample
+# after the start "jumps" and the firmware holds it, which no replay reproduces.
+CLASSIC_CONFIG = """[scenario]
+rate_hz = 250.0
+
+[transport]
+kind = "can"
+
+[transport.can]
+profile = "classic"
+
+[safety.limits]
+base_position_m = [100.0, 0.04]
+base_attitude_rad = [3.2, 0.04]
+base_speed_mps = [1.0, 0.04]
+base_rate_radps = [2.0, 0.2]
+joint_angle_rad = [6.3, 0.08]
+joint_rate_radps = [5.0, 0.8]
+modal_coord_m = [0.05, 0.008]
+modal_rate_mps = [1.0, 0.2]
+grip_force_N = [200.0, 80.0]
+hook_pos_m = [5.0, 0.04]
+hook_rate_mps = [1.0, 0.2]
+"""
 ALTERED_TICK = 1234
 SAMPLE_FIELDS = [name for name, _ in pil.SAMPLE_FIELDS]
 
@@ -79,6 +107,13 @@ def can_run_of(tmp: Path, name: str, *args: str) -> Path:
 @pytest.fixture(scope="module")
 def fd_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return can_run_of(tmp_path_factory.mktemp("pil_can"), "fd")
+
+
+@pytest.fixture(scope="module")
+def classic_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    tmp = tmp_path_factory.mktemp("pil_can_classic")
+    (tmp / "classic.toml").write_text(CLASSIC_CONFIG)
+    return can_run_of(tmp, "classic", "--config", str(tmp / "classic.toml"))
 
 
 def replays(run: Path, json_out: Path) -> tuple[subprocess.CompletedProcess[str], dict[str, Any],
@@ -142,14 +177,21 @@ def _bits(values: list[float]) -> bytes:
     return np.asarray(values, dtype="<f8").tobytes()
 
 
-def test_the_logged_samples_are_the_can_frames_decoded_by_the_cpp_codec(fd_run: Path) -> None:
+@pytest.mark.parametrize("profile", ["fd", "classic"])
+def test_the_logged_samples_are_the_can_frames_decoded_by_the_cpp_codec(request: pytest.FixtureRequest,
+                                                                         profile: str) -> None:
     """What the image steps is what the flight computer stepped: the logged FLEXARM_SAMPLE of
     every tick is, bit for bit, the sample the C++ SampleAssembler makes of the run's raw state
-    frames (FLEXARM_CAN), and each of its values is a float32 (the FD profile's wire format)."""
-    frames, samples = _frames_and_samples(fd_run)
-    state_ids = {m.frame_id for m in can_dbc.load("fd").messages if m.name.endswith("_STATE") or m.name == "SYNC"}
+    frames (FLEXARM_CAN), and in the FD profile each of its values is a float32 (its wire format)."""
+    run = request.getfixturevalue("fd_run" if profile == "fd" else "classic_run")
+    ticks = TICKS if profile == "fd" else CLASSIC_TICKS
+    frames, samples = _frames_and_samples(run)
+    db = can_dbc.load(profile)
+    state_ids = {m.frame_id for m in db.messages if m.senders and m.senders[0] != "FC"} | \
+        {db.get_message_by_name("SYNC").frame_id}
+    state_ids -= {m.frame_id for m in db.messages if m.name.startswith(("HB_", "RUN_CONTROL"))}
     lines = "".join(f"{f.id} {int(bool(f.fd))} {bytes(f.data[:f.len]).hex()}\n" for f in frames if f.id in state_ids)
-    r = subprocess.run([str(PROBE), "recv", "--profile", "fd", "--stdin"], input=lines, capture_output=True,
+    r = subprocess.run([str(PROBE), "recv", "--profile", profile, "--stdin"], input=lines, capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     decoded = {}
@@ -158,11 +200,12 @@ def test_the_logged_samples_are_the_can_frames_decoded_by_the_cpp_codec(fd_run: 
             s = json.loads(line)["sample"]
             decoded[int(s["tick"])] = [float(s["t_s"])] + [float(x) for name in SAMPLE_FIELDS
                                                           for x in (s[name] if isinstance(s[name], list) else [s[name]])]
-    assert sorted(decoded) == sorted(samples) == list(range(TICKS)), (len(decoded), len(samples))
-    differing = [k for k in range(TICKS) if _bits(decoded[k]) != _bits(_values(samples[k]))]
+    assert sorted(decoded) == sorted(samples) == list(range(ticks)), (len(decoded), len(samples))
+    differing = [k for k in range(ticks) if _bits(decoded[k]) != _bits(_values(samples[k]))]
     assert differing == [], f"{len(differing)} logged samples are not the decoded frames, first tick {differing[:1]}"
-    channels = np.asarray([_values(samples[k])[1:] for k in range(TICKS)])
-    assert np.array_equal(channels.astype(np.float32).astype(np.float64), channels)  # float32 on the wire
+    channels = np.asarray([_values(samples[k])[1:] for k in range(ticks)])
+    as_float32 = np.array_equal(channels.astype(np.float32).astype(np.float64), channels)
+    assert as_float32 == (profile == "fd")  # float32 on the FD wire; scaled integers are not float32 values
 
 
 def _reseal(b: bytes) -> bytes:
@@ -219,13 +262,35 @@ def test_an_altered_can_log_is_caught_at_its_first_differing_tick(fd_run: Path, 
     assert h.returncode == 1 and hj["first_mismatch_tick"] == ALTERED_TICK, h.stdout + h.stderr  # the host agrees
 
 
-def test_a_classical_can_run_is_refused_with_the_reason(tmp_path: Path) -> None:
-    (tmp_path / "classic.toml").write_text('[scenario]\nrate_hz = 250.0\n\n[transport]\nkind = "can"\n\n'
-                                           '[transport.can]\nprofile = "classic"\n')
-    run = can_run_of(tmp_path, "classic", "--config", str(tmp_path / "classic.toml"))
-    p = front_door("pil", "replay", str(run))
-    assert p.returncode == pil.BAD_INPUT, p.stdout + p.stderr
-    assert "classical profile" in p.stderr and "rate_hz = 250" in p.stderr and "Traceback" not in p.stderr, p.stderr
+def test_a_classical_can_run_replays_on_the_image_at_its_rate_as_on_the_host(classic_run: Path) -> None:
+    p, pj, h, hj = replays(classic_run, classic_run.parent / "classic")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert h.returncode == 0, h.stdout + h.stderr
+    assert pj["transport"] == "can classic" and pj["rate_hz"] == 250 and pj["identical"] is True, pj
+    assert pj["commands"] == CLASSIC_TICKS and pj["unverified_commands"] == 0, pj
+    assert hj["identical"] is True and hj["commands"] == pj["commands"], hj
+
+
+def test_the_image_is_given_the_runs_rate(classic_run: Path) -> None:
+    """The control rate reaches the image (RATE_HZ): at the paper's 1 kHz its commands of the
+    250 Hz run are not the recorded ones."""
+    from flexarm_py.build import ensure_built
+    from flexarm_py.lcmlog import read_log
+    log = read_log(classic_run / "run.lcmlog", BUILD_DIR)
+    index = pil.stepped_samples(log)
+    codec = pil.CanCodec(BUILD_DIR / pil.CAN_COMMANDS_TOOL, "classic", 250.0)
+    image = ensure_built("m7") / pil.IMAGE
+    assert pil.compare(log, pil.run_image(image, log, index, 300.0, codec, 250))["identical"]
+    assert not pil.compare(log, pil.run_image(image, log, index, 300.0, codec, None))["identical"]
+
+
+def test_the_image_refuses_a_bad_rate(classic_run: Path) -> None:
+    from flexarm_py.build import ensure_built
+    from flexarm_py.errors import FlexarmError
+    from flexarm_py.lcmlog import read_log
+    log = read_log(classic_run / "run.lcmlog", BUILD_DIR)
+    with pytest.raises(FlexarmError, match="RATE_HZ is not a whole number of hertz"):
+        pil.run_image(ensure_built("m7") / pil.IMAGE, log, pil.stepped_samples(log)[:5], 60.0, None, 5)
 
 
 def test_a_can_run_with_bus_faults_is_refused_with_the_reason(tmp_path: Path) -> None:

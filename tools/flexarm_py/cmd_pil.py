@@ -24,14 +24,15 @@ replayed (its run info's gain_hash is the compiled gain's design, its [controlle
 controller's [scenario] keys are the defaults, its role's controller=, switching=, avsc= too);
 a run whose firmware left normal mode is refused with the reason.
 
-A CAN run (`flexarm run --transport can`, the FD profile) logs the sample as the flight
-computer decoded it from the state frames (float32 widened to double) and the command as the
-actuator nodes decoded it: its samples are stepped as logged, and each command of the image goes
-through the same C++ CAN codec (the flight computer's packing, the nodes' assembler:
-build/release/firmware/flexarm_pil_can_commands) before the comparison, as `flexarm replay` does
-with the host's. Refused: a CAN run with injected bus faults or one that held data (its flight
-computer stepped data the log does not show), and the classical profile (250 Hz: not the
-image's controller).
+A CAN run (`flexarm run --transport can`, either profile) logs the sample as the flight
+computer decoded it from the state frames (float32 widened to double in the FD profile, scaled
+integers in the classical one) and the command as the actuator nodes decoded it: its samples
+are stepped as logged, and each command of the image goes through the same C++ CAN codec (the
+flight computer's packing, the nodes' assembler: build/release/firmware/flexarm_pil_can_commands)
+before the comparison, as `flexarm replay` does with the host's. Refused: a CAN run with
+injected bus faults or one that held data (its flight computer stepped data the log does not
+show). The image is given the run's control rate ([scenario] rate_hz, a whole number of hertz:
+250 in the classical profile) on its command line.
 
 The core computes its elementary functions itself (firmware/core/math/, docs/determinism.md),
 so the image's commands are the host's bit for bit; any difference is a defect, and the replay
@@ -43,8 +44,8 @@ image (the reason); 3 the image could not be built or run (no cross toolchain, n
 the timeout)."""
 
 _EPILOG = """\
---json OUT writes {"target": "cortex-m7", "board": "mps2-an500", "transport": "lcm" or "can fd",
-"commands": N, "identical": bool,
+--json OUT writes {"target": "cortex-m7", "board": "mps2-an500", "transport": "lcm", "can fd" or
+"can classic", "rate_hz", "commands": N, "identical": bool,
 "max_abs_diff", "max_rel_diff" (each field's difference relative to its largest recorded
 magnitude), "first_mismatch_tick", "fields" (of the first differing
 command), "wall_s", "instructions" (per step, from SysTick under QEMU
@@ -161,20 +162,22 @@ def run(args: argparse.Namespace) -> int:
     why = pil.refusal(infos[0], compiled) or pil.mode_refusal(log, lcm_types(release), over_can=profile is not None)
     if why:
         raise FlexarmError(f"{log_path}: not replayed on the {pil.TARGET} image: {why}", pil.BAD_INPUT)
+    rate_hz = pil.run_rate_hz(infos[0])  # given to the image (RATE_HZ) and to the codec
     codec = None
     if profile is not None:
         tool = release / pil.CAN_COMMANDS_TOOL
         if not tool.is_file():
             raise FlexarmError(f"{tool}: not built (the CAN codec the image's commands go through)", pil.UNRUNNABLE)
-        codec = pil.CanCodec(tool, profile, pil.paper_rate_hz())
+        codec = pil.CanCodec(tool, profile, float(rate_hz))
 
     index = pil.stepped_samples(log)
-    rep = pil.run_image(m7 / pil.IMAGE, log, index, args.timeout, codec)
+    rep = pil.run_image(m7 / pil.IMAGE, log, index, args.timeout, codec, rate_hz)
     if f"{rep.hashes[0]:016x}" != compiled or rep.hashes[0] != rep.hashes[1]:
         raise FlexarmError(f"the image's gain design {rep.hashes[0]:016x} and parameters' design {rep.hashes[1]:016x} "
                            f"are not the compiled {compiled}: rebuild build/m7", pil.UNRUNNABLE)
     result = {"target": pil.TARGET, "board": pil.MACHINE, "log": str(log_path),
-              "transport": "lcm" if profile is None else f"can {profile}", **pil.compare(log, rep),
+              "transport": "lcm" if profile is None else f"can {profile}", "rate_hz": rate_hz,
+              **pil.compare(log, rep),
               "wall_s": round(rep.wall_s, 3),
               "instructions": pil.instruction_figures(rep.trailer),
               "stack": {**pil.stack_figures(rep.trailer), "step_static": stack_usage.step_stack(m7, m7 / pil.IMAGE)},

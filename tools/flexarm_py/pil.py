@@ -43,6 +43,7 @@ ASSUMED_CPI = 1.0
 FRAME_S = 1e-3  # the 1 kHz control frame
 
 CAN_PROFILES = ("fd", "classic")
+RATE_MIN_HZ, RATE_MAX_HZ = 10, 10000  # the image's RATE_HZ (firmware/target/pil_main.cpp), [scenario] rate_hz's range
 CAN_COMMANDS_TOOL = Path("firmware") / "flexarm_pil_can_commands"  # in build/release (tools/ground)
 
 MISMATCH, BAD_INPUT, UNRUNNABLE = 1, 2, 3  # exit codes of `flexarm pil replay` besides 0
@@ -130,7 +131,17 @@ def refusal(info: dict[str, str], compiled_hash: str) -> Optional[str]:
         config = tomllib.loads(info["config_toml"])
     except tomllib.TOMLDecodeError as e:
         return f"its run info's configuration does not parse ({e})"
-    return controller_refusal(config) or (can_faults_refusal(config) if role.get("transport") == "can" else None)
+    rate = config.get("scenario", {}).get("rate_hz", paper_rate_hz())
+    if not (isinstance(rate, (int, float)) and float(rate).is_integer() and RATE_MIN_HZ <= rate <= RATE_MAX_HZ):
+        return f"its control rate [scenario] rate_hz = {rate!r} is not a whole number of hertz in [10, 10000]"
+    return (controller_refusal(config, any_rate=True)
+            or (can_faults_refusal(config) if role.get("transport") == "can" else None))
+
+
+def run_rate_hz(info: dict[str, str]) -> int:
+    """The control rate of the run of this run info ([scenario] rate_hz of its configuration,
+    by default the paper's), as the image takes it: a whole number of hertz (refusal() checks it)."""
+    return int(tomllib.loads(info["config_toml"]).get("scenario", {}).get("rate_hz", paper_rate_hz()))
 
 
 def can_profile(info: dict[str, str]) -> Optional[str]:
@@ -144,9 +155,6 @@ def _can_refusal(role: dict[str, str]) -> Optional[str]:
     profile = role.get("profile")
     if profile not in CAN_PROFILES:
         return f"a CAN run without a valid profile= in its run info's role (profile={profile}; fd or classic)"
-    if profile == "classic":
-        return ("a CAN run of the classical profile: its controller runs at [scenario] rate_hz = 250, and the image "
-                f"flies the paper's controller at {paper_rate_hz():g} Hz (its gain compiled in)")
     return None
 
 
@@ -165,11 +173,14 @@ def can_faults_refusal(config: dict[str, Any]) -> Optional[str]:
             "the log does not show, so its commands cannot be replayed from the logged samples")
 
 
-def controller_refusal(config: dict[str, Any]) -> Optional[str]:
+def controller_refusal(config: dict[str, Any], any_rate: bool = False) -> Optional[str]:
     """Why the image does not fly the controller of this configuration document (its
-    [controller] or the controller's [scenario] keys are not the defaults), or None."""
+    [controller] or the controller's [scenario] keys are not the defaults), or None. any_rate:
+    the image is given the run's control rate (the replay: RATE_HZ on its command line), so
+    [scenario] rate_hz may be any whole number of hertz it takes (run_rate_hz)."""
     paper = _paper()
-    scenario = {k: v for k, v in config.get("scenario", {}).items() if k in _SCENARIO_KEYS}
+    scenario = {k: v for k, v in config.get("scenario", {}).items()
+                if k in _SCENARIO_KEYS and not (any_rate and k == "rate_hz")}
     why = (_differing_key(config.get("controller", {}), paper["controller"], "controller")
            or _differing_key(scenario, paper["scenario"], "scenario"))
     return f"its controller configuration is not the default: {why}" if why else None
@@ -234,12 +245,14 @@ def read_commands(path: Path) -> tuple[tuple[int, int], np.ndarray, dict[str, in
     return (int(w[1]), int(w[2])), w[_HEADER_WORDS:-n_trailer].reshape(-1, _COMMAND_WORDS), trailer
 
 
-def qemu_argv(image: Path, samples: str, commands: str) -> list[str]:
+def qemu_argv(image: Path, samples: str, commands: str, rate_hz: Optional[int] = None) -> list[str]:
     """QEMU running the image on the samples file, into the commands file (paths relative to
-    QEMU's working directory: the semihosting command line has no quoting)."""
+    QEMU's working directory: the semihosting command line has no quoting), at the control rate
+    rate_hz (default: the image's, the paper's)."""
+    rate = "" if rate_hz is None else f",arg={rate_hz}"
     return [QEMU, "-M", MACHINE, "-nographic", "-monitor", "none", "-serial", "none",
             "-icount", f"shift={ICOUNT_SHIFT}",
-            "-semihosting-config", f"enable=on,target=native,arg=flexarm_m7_pil,arg={samples},arg={commands}",
+            "-semihosting-config", f"enable=on,target=native,arg=flexarm_m7_pil,arg={samples},arg={commands}{rate}",
             "-kernel", str(image.resolve())]
 
 
@@ -271,13 +284,13 @@ class CanCodec:
 
 
 def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float,
-              codec: Optional[CanCodec] = None) -> Replayed:
-    """Runs the image on the samples `index` of the log under QEMU; its commands (through the
-    CAN codec for a CAN run) and figures."""
+              codec: Optional[CanCodec] = None, rate_hz: Optional[int] = None) -> Replayed:
+    """Runs the image on the samples `index` of the log under QEMU at the control rate rate_hz
+    (default: the paper's); its commands (through the CAN codec for a CAN run) and figures."""
     with tempfile.TemporaryDirectory(prefix="flexarm-pil-") as tmp:
         work = Path(tmp)
         write_samples(work / "samples.bin", log, index)
-        argv = qemu_argv(image, "samples.bin", "commands.bin")
+        argv = qemu_argv(image, "samples.bin", "commands.bin", rate_hz)
         t0 = time.monotonic()
         try:
             r = subprocess.run(argv, cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
