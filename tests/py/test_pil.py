@@ -122,6 +122,19 @@ def test_a_run_of_another_controller_is_refused_with_the_reason(tmp_path: Path) 
     assert len(said) == 1, p.stderr
 
 
+def test_a_run_at_another_whole_rate_replays_and_a_fractional_one_is_refused(tmp_path: Path) -> None:
+    """The image is given the run's control rate (RATE_HZ): a 500 Hz run replays bit for bit; a
+    rate that is not a whole number of hertz is refused with the reason."""
+    for rate in ("500.0", "333.5"):
+        r = front_door("sim", "--duration", "0.5", "--set", f"scenario.rate_hz={rate}", "--out", str(tmp_path / rate))
+        assert r.returncode == 0, r.stderr
+    p = front_door("pil", "replay", str(tmp_path / "500.0"), "--json", str(tmp_path / "500.json"))
+    res = json.loads((tmp_path / "500.json").read_text())
+    assert p.returncode == 0 and res["identical"] and res["rate_hz"] == 500 and res["commands"] == 250, p.stderr
+    p = front_door("pil", "replay", str(tmp_path / "333.5"))
+    assert p.returncode == pil.BAD_INPUT and "rate_hz = 333.5 is not a whole number of hertz" in p.stderr, p.stderr
+
+
 def test_a_missing_log_is_bad_input(tmp_path: Path) -> None:
     p = front_door("pil", "replay", str(tmp_path / "nothing"))
     assert p.returncode == pil.BAD_INPUT and "no such log file" in p.stderr, p.stderr

@@ -4,8 +4,11 @@ the recorded ones (docs/target.md).
 
 The files the image reads and writes are those of firmware/target/pil_format.hpp: little-endian
 8-byte words. The image flies the paper scenario only (ControllerParams' defaults and the gain
-compiled in), so a run is replayed only if its controller was that one and its firmware never
-left normal mode (as `flexarm replay` refuses those: tools/ground/replay_log.cpp).
+compiled in; the control rate is given on its command line), so a run is replayed only if its
+controller was that one and its firmware never left normal mode (as `flexarm replay` refuses
+those: tools/ground/replay_log.cpp). A CAN run's logged samples are the flight computer's
+decoding of the frames; the image's commands go through the C++ CAN codec (CanCodec) before
+they are compared with the ones the actuator nodes decoded.
 
 Instructions per step: QEMU runs with -icount shift=ICOUNT_SHIFT (each instruction takes 2**shift
 ns of virtual time), so a SysTick count of the core clock (the AN500's 25 MHz) is
