@@ -21,7 +21,8 @@ with the recorded ones (FLEXARM_COMMAND) bit for bit.
 LOG is an LCM event log (DIR/sim.lcmlog of `flexarm sim`, DIR/run.lcmlog of `flexarm run`) or
 the run directory. The image flies the paper scenario: only a run of the default controller is
 replayed (its run info's gain_hash is the compiled gain's design, its [controller] and the
-controller's [scenario] keys are the defaults, its role's controller=, switching=, avsc= too);
+controller's [scenario] keys are the defaults but for rate_hz, its role's controller=,
+switching=, avsc= too);
 a run whose firmware left normal mode is refused with the reason.
 
 A CAN run (`flexarm run --transport can`, either profile) logs the sample as the flight
