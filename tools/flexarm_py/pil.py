@@ -4,8 +4,11 @@ the recorded ones (docs/target.md).
 
 The files the image reads and writes are those of firmware/target/pil_format.hpp: little-endian
 8-byte words. The image flies the paper scenario only (ControllerParams' defaults and the gain
-compiled in), so a run is replayed only if its controller was that one and its firmware never
-left normal mode (as `flexarm replay` refuses those: tools/ground/replay_log.cpp).
+compiled in; the control rate is given on its command line), so a run is replayed only if its
+controller was that one and its firmware never left normal mode (as `flexarm replay` refuses
+those: tools/ground/replay_log.cpp). A CAN run's logged samples are the flight computer's
+decoding of the frames; the image's commands go through the C++ CAN codec (CanCodec) before
+they are compared with the ones the actuator nodes decoded.
 
 Instructions per step: QEMU runs with -icount shift=ICOUNT_SHIFT (each instruction takes 2**shift
 ns of virtual time), so a SysTick count of the core clock (the AN500's 25 MHz) is
@@ -41,6 +44,10 @@ ICOUNT_SHIFT = 0
 FLIGHT_CLOCK_HZ = 480e6
 ASSUMED_CPI = 1.0
 FRAME_S = 1e-3  # the 1 kHz control frame
+
+CAN_PROFILES = ("fd", "classic")
+RATE_MIN_HZ, RATE_MAX_HZ = 10, 10000  # the image's RATE_HZ (firmware/target/pil_main.cpp), [scenario] rate_hz's range
+CAN_COMMANDS_TOOL = Path("firmware") / "flexarm_pil_can_commands"  # in build/release (tools/ground)
 
 MISMATCH, BAD_INPUT, UNRUNNABLE = 1, 2, 3  # exit codes of `flexarm pil replay` besides 0
 
@@ -110,8 +117,9 @@ def refusal(info: dict[str, str], compiled_hash: str) -> Optional[str]:
     words = info["role"].split()
     role = dict(w.split("=", 1) for w in words[1:] if "=" in w)
     if role.get("transport") == "can":
-        return ("a CAN run: its flight computer stepped the samples the CAN codec decoded (float32 in the FD "
-                "profile), which the PIL replay does not reproduce; `flexarm replay` does")
+        why = _can_refusal(role)
+        if why:
+            return why
     paper = _paper()
     ctl = paper["controller"]
     defaults = {"controller": ctl["law"], "switching": ctl["switching"], "avsc": "on" if ctl["avsc"] else "off",
@@ -126,22 +134,65 @@ def refusal(info: dict[str, str], compiled_hash: str) -> Optional[str]:
         config = tomllib.loads(info["config_toml"])
     except tomllib.TOMLDecodeError as e:
         return f"its run info's configuration does not parse ({e})"
-    return controller_refusal(config)
+    rate = config.get("scenario", {}).get("rate_hz", paper_rate_hz())
+    if not (isinstance(rate, (int, float)) and float(rate).is_integer() and RATE_MIN_HZ <= rate <= RATE_MAX_HZ):
+        return f"its control rate [scenario] rate_hz = {rate!r} is not a whole number of hertz in [10, 10000]"
+    return (controller_refusal(config, any_rate=True)
+            or (can_faults_refusal(config) if role.get("transport") == "can" else None))
 
 
-def controller_refusal(config: dict[str, Any]) -> Optional[str]:
+def run_rate_hz(info: dict[str, str]) -> int:
+    """The control rate of the run of this run info ([scenario] rate_hz of its configuration,
+    by default the paper's), as the image takes it: a whole number of hertz (refusal() checks it)."""
+    return int(tomllib.loads(info["config_toml"]).get("scenario", {}).get("rate_hz", paper_rate_hz()))
+
+
+def can_profile(info: dict[str, str]) -> Optional[str]:
+    """The CAN profile of a CAN run's run info (its role's profile=), or None for a run over LCM."""
+    role = dict(w.split("=", 1) for w in info["role"].split()[1:] if "=" in w)
+    return role.get("profile", "") if role.get("transport") == "can" else None
+
+
+def _can_refusal(role: dict[str, str]) -> Optional[str]:
+    """Why the image cannot replay this CAN run's role (its profile), or None."""
+    profile = role.get("profile")
+    if profile not in CAN_PROFILES:
+        return f"a CAN run without a valid profile= in its run info's role (profile={profile}; fd or classic)"
+    return None
+
+
+def can_faults_refusal(config: dict[str, Any]) -> Optional[str]:
+    """Why a CAN run of this configuration cannot be replayed from its logged samples: it injected
+    bus faults (a rate > 0 or an outage of a node, as FaultConfig::any), so its flight computer held
+    data the log does not show (tools/ground/replay_config.cpp refuses it too); or None."""
+    faults = config.get("transport", {}).get("can", {}).get("faults", {})
+    rates = [k for k in ("drop_rate", "corrupt_rate", "delay_rate", "duplicate_rate") if faults.get(k, 0.0) > 0.0]
+    rate_hz = float(config.get("scenario", {}).get("rate_hz", paper_rate_hz()))
+    outage = faults.get("outage_node", "none") != "none" and round(faults.get("outage_duration_s", 0.0) * rate_hz) > 0
+    if not rates and not outage:
+        return None
+    what = ", ".join([f"{k} = {faults[k]!r}" for k in rates] + ([f"outage_node = {faults['outage_node']!r}"] if outage else []))
+    return (f"the run injected CAN bus faults ([transport.can.faults] {what}): its flight computer held data that "
+            "the log does not show, so its commands cannot be replayed from the logged samples")
+
+
+def controller_refusal(config: dict[str, Any], any_rate: bool = False) -> Optional[str]:
     """Why the image does not fly the controller of this configuration document (its
-    [controller] or the controller's [scenario] keys are not the defaults), or None."""
+    [controller] or the controller's [scenario] keys are not the defaults), or None. any_rate:
+    the image is given the run's control rate (the replay: RATE_HZ on its command line), so
+    [scenario] rate_hz may be any whole number of hertz it takes (run_rate_hz)."""
     paper = _paper()
-    scenario = {k: v for k, v in config.get("scenario", {}).items() if k in _SCENARIO_KEYS}
+    scenario = {k: v for k, v in config.get("scenario", {}).items()
+                if k in _SCENARIO_KEYS and not (any_rate and k == "rate_hz")}
     why = (_differing_key(config.get("controller", {}), paper["controller"], "controller")
            or _differing_key(scenario, paper["scenario"], "scenario"))
     return f"its controller configuration is not the default: {why}" if why else None
 
 
-def mode_refusal(log: RunLog, types: Any) -> Optional[str]:
+def mode_refusal(log: RunLog, types: Any, over_can: bool = False) -> Optional[str]:
     """Why the commands cannot be reproduced from the logged samples: the firmware left normal
-    mode (held data or the safe state), as tools/ground/replay_log.cpp refuses; or None."""
+    mode (held data or the safe state), as tools/ground/replay_log.cpp refuses (over CAN a hold
+    too: the flight computer computes each tick's command from held data); or None."""
     modes = log.channels.get(MODE)
     if modes is None:
         return None
@@ -150,7 +201,7 @@ def mode_refusal(log: RunLog, types: Any) -> Optional[str]:
     for tick, source, to, cause in zip(modes["tick"], modes["source"], modes["to_mode"], modes["cause"]):
         if source != m.SOURCE_FIRMWARE or to == m.MODE_NORMAL:
             continue
-        if to == m.MODE_HOLD and cause == m.CAUSE_MISSING_DATA:
+        if to == m.MODE_HOLD and cause == m.CAUSE_MISSING_DATA and not over_can:
             continue  # a hold on a missing LCM sample sends no command: every command answers its own sample
         return (f"the firmware went {names.get(int(to), '?')} at tick {int(tick)}: its commands from there were "
                 "computed from held data or were the safe state, which the logged samples do not show")
@@ -197,21 +248,52 @@ def read_commands(path: Path) -> tuple[tuple[int, int], np.ndarray, dict[str, in
     return (int(w[1]), int(w[2])), w[_HEADER_WORDS:-n_trailer].reshape(-1, _COMMAND_WORDS), trailer
 
 
-def qemu_argv(image: Path, samples: str, commands: str) -> list[str]:
+def qemu_argv(image: Path, samples: str, commands: str, rate_hz: Optional[int] = None) -> list[str]:
     """QEMU running the image on the samples file, into the commands file (paths relative to
-    QEMU's working directory: the semihosting command line has no quoting)."""
+    QEMU's working directory: the semihosting command line has no quoting), at the control rate
+    rate_hz (default: the image's, the paper's)."""
+    rate = "" if rate_hz is None else f",arg={rate_hz}"
     return [QEMU, "-M", MACHINE, "-nographic", "-monitor", "none", "-serial", "none",
             "-icount", f"shift={ICOUNT_SHIFT}",
-            "-semihosting-config", f"enable=on,target=native,arg=flexarm_m7_pil,arg={samples},arg={commands}",
+            "-semihosting-config", f"enable=on,target=native,arg=flexarm_m7_pil,arg={samples},arg={commands}{rate}",
             "-kernel", str(image.resolve())]
 
 
-def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float) -> Replayed:
-    """Runs the image on the samples `index` of the log under QEMU; its commands and figures."""
+@dataclass
+class CanCodec:
+    """The C++ CAN codec the image's commands go through before a CAN run's comparison: the
+    flight computer's packing and the actuator nodes' CommandAssembler
+    (tools/ground/pil_can_commands.cpp, the code `flexarm replay` passes the host's commands
+    through), since a CAN run's log records the command the nodes decoded."""
+    tool: Path      # build/release/firmware/flexarm_pil_can_commands
+    profile: str    # fd or classic
+    rate_hz: float
+
+    def decode(self, records: np.ndarray, work: Path) -> np.ndarray:
+        """The command records (uint64 words, N x 9, as read_commands gives them) as the nodes
+        decode them."""
+        records.astype("<u8").tofile(work / "commands_image.bin")
+        r = subprocess.run([str(self.tool), "--profile", self.profile, "--rate-hz", repr(self.rate_hz),
+                            str(work / "commands_image.bin"), str(work / "commands_can.bin")],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        if r.returncode != 0:
+            raise FlexarmError(f"passing the image's commands through the CAN codec failed: {r.stdout.strip()}",
+                               UNRUNNABLE)
+        decoded = np.fromfile(work / "commands_can.bin", dtype="<u8")
+        if decoded.size != records.size:
+            raise FlexarmError(f"the CAN codec gave {decoded.size // _COMMAND_WORDS} of {len(records)} commands",
+                               UNRUNNABLE)
+        return decoded.reshape(-1, _COMMAND_WORDS)
+
+
+def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float,
+              codec: Optional[CanCodec] = None, rate_hz: Optional[int] = None) -> Replayed:
+    """Runs the image on the samples `index` of the log under QEMU at the control rate rate_hz
+    (default: the paper's); its commands (through the CAN codec for a CAN run) and figures."""
     with tempfile.TemporaryDirectory(prefix="flexarm-pil-") as tmp:
         work = Path(tmp)
         write_samples(work / "samples.bin", log, index)
-        argv = qemu_argv(image, "samples.bin", "commands.bin")
+        argv = qemu_argv(image, "samples.bin", "commands.bin", rate_hz)
         t0 = time.monotonic()
         try:
             r = subprocess.run(argv, cwd=work, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -224,6 +306,8 @@ def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float) -> 
             raise FlexarmError(f"the image under {QEMU} {MACHINE} exited {r.returncode}: "
                                f"{console.splitlines()[-1] if console else '(no output)'}", UNRUNNABLE)
         hashes, records, trailer = read_commands(work / "commands.bin")
+        if codec is not None:
+            records = codec.decode(records, work)
     if trailer["steps"] != len(index) or len(records) != len(index):
         raise FlexarmError(f"the image stepped {trailer['steps']} of {len(index)} samples", UNRUNNABLE)
     return Replayed(ticks=records[:, 0].view("<i8"), values=records[:, 1:8].view("<f8"),
