@@ -344,6 +344,32 @@ def test_the_figures_of_docs_target_md_are_the_commands(result: tuple[int, dict[
     assert doc_figures_mismatches(TARGET_MD.read_text(), res) == []
 
 
+def readme_figures_mismatches(readme: str, res: dict[str, Any]) -> list[str]:
+    """The README's table "Measured on the 3 s paper run": each cell that is not what `pil replay
+    --json` of the 3 s paper run gives."""
+    ins, stack, size = res["instructions"], res["stack"], res["size"]
+    want = [
+        f"| image .text / .data / .bss | {_n(size['image']['text'])} / {_n(size['image']['data'])} / "
+        f"{_n(size['image']['bss'])} B |",
+        f"| {_n(size['core']['text'])} / {_n(size['core']['data'])} / {_n(size['core']['bss'])} B |",
+        f"| {_n(stack['step_static']['bytes'])} / {_n(stack['step_measured'])} B (",
+        f"| mean {_n(ins['instructions_per_step_mean'])}, max {_n(ins['instructions_per_step_max'])} |",
+        f"| {ins['instructions_per_step_mean'] * ins['assumed_cpi'] / 480.0:.1f} us: "
+        f"{100 * ins['frame_share_mean']:.2f} % of a 1 kHz frame |",
+        f"| {res['commands']} compared, all bit-identical" if res["identical"] else "| (not identical)",
+    ]
+    return [w for w in want if w not in readme]
+
+
+def test_the_figures_of_the_readme_are_the_commands(result: tuple[int, dict[str, Any], str]) -> None:
+    readme = (REPO / "README.md").read_text()
+    _, res, _ = result
+    assert readme_figures_mismatches(readme, res) == []
+    mean = res["instructions"]["instructions_per_step_mean"]
+    drifted = readme.replace(f"mean {_n(mean)},", f"mean {_n(mean + 1)},", 1)
+    assert drifted != readme and readme_figures_mismatches(drifted, res)  # a drift is caught
+
+
 def test_a_drifted_figure_of_docs_target_md_is_caught(result: tuple[int, dict[str, Any], str]) -> None:
     _, res, _ = result
     doc = TARGET_MD.read_text()
