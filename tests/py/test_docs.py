@@ -4,7 +4,8 @@ command, a synopsis and a reference, and the placeholder convention).
 
 How a command runs: from a scratch directory that shows the checkout's entries by symlink
 (.venv, tools, config, build, tests, ... but not runs/), so that a relative output (`--out mc/`,
-`runs/sim3`) lands in the scratch directory while the programs and the build are the checkout's.
+`runs/sim3`) lands in the scratch directory while the programs and the build are the checkout's;
+a block that configures a build tree (cmake) runs from the checkout itself (_in_checkout).
 The commands of one fenced block run as one bash script (`set -e`, in order, background jobs
 waited for at the end), as a reader pasting the block; the inline commands of one document run
 in document order in one directory of their own. Placeholders: RUN, RUN_DIR and runs/<dir> are a
@@ -248,9 +249,16 @@ RUNNABLE_BLOCKS = {k: [s for s in v if runnable(s)] for k, v in BLOCKS.items()}
 RUNNABLE_BLOCKS = {k: v for k, v in RUNNABLE_BLOCKS.items() if v}
 
 
+def _in_checkout(lines: list[Shown]) -> bool:
+    """A block that configures a build tree (cmake) runs from the checkout itself, as the docs say
+    ("from the repository root"): CMake records its source and binary paths, and a scratch
+    directory's would leave the checkout's tree pointing at a directory that is gone."""
+    return any(s.text.startswith("cmake ") for s in lines)
+
+
 @pytest.mark.parametrize("block", list(RUNNABLE_BLOCKS), ids=str)
 def test_a_shown_block_runs_as_written(block: str, fixture_run: Path, tmp_path: Path) -> None:
-    cwd = _scratch(tmp_path / "scratch")
+    cwd = REPO if _in_checkout(RUNNABLE_BLOCKS[block]) else _scratch(tmp_path / "scratch")
     stdout = _run_script([_placeholders(s.text, fixture_run) for s in RUNNABLE_BLOCKS[block]], cwd,
                          f"the block at {block}",
                          max((EXPECTED_EXIT.get(s.text, 0) for s in RUNNABLE_BLOCKS[block]), default=0))
