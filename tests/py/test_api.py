@@ -136,7 +136,9 @@ def test_an_editable_install_imports_the_checkout(tmp_path: Path) -> None:
     _pip("install", "--no-deps", "--no-build-isolation", "--prefix", str(prefix), "-e", str(src))
     (site,) = prefix.glob("lib/python3*/site-packages")
     got = python(f"""
-import json, site
+import json, site, sys
+# The project venv's own flexarm.pth names its checkout (bootstrap.py); a venv without it is the case here.
+sys.path[:] = [p for p in sys.path if p != {str(REPO / "tools")!r}]
 site.addsitedir({str(site)!r})  # as the venv's site-packages would, .pth files included
 import flexarm_py, flexarm_py.paths
 print(json.dumps({{"file": flexarm_py.__file__, "repo": str(flexarm_py.paths.REPO), "api": callable(flexarm_py.load_run)}}))
