@@ -46,6 +46,7 @@ flexarm_gtest(test_can_messages SOURCES test_can_messages.cpp LIBS flexarm_can)
 flexarm_gtest(test_can_udp_bus SOURCES test_can_udp_bus.cpp LIBS flexarm_can)
 flexarm_gtest(test_can_socketcan SOURCES test_can_socketcan.cpp LIBS flexarm_can)
 flexarm_gtest(test_can_faults SOURCES test_can_faults.cpp LIBS flexarm_can)
+flexarm_gtest(test_can_bus_off SOURCES test_can_bus_off.cpp LIBS flexarm_can)
 if(NOT FLEXARM_SANITIZE)
   flexarm_gtest(test_can_no_allocation SOURCES test_can_no_allocation.cpp malloc_counter.cpp LIBS flexarm_can
                 LABELS no_asan)

@@ -45,6 +45,9 @@ TEST(CanNoAllocation, FaultInjectorInSteadyState) {
   cfg.outage_node = 6;
   cfg.outage_start_tick = 100;
   cfg.outage_ticks = 50;
+  cfg.error_node = 5;  // BASE: transmit errors, bus-off and recovery, again and again
+  cfg.error_start_tick = 1000;
+  cfg.error_ticks = 500;
   FaultInjectingBus bus(inner, cfg, 1);
   bus.exempt_id(0x080);
   E2eTx tx(Profile::kFd);
@@ -62,6 +65,7 @@ TEST(CanNoAllocation, FaultInjectorInSteadyState) {
   EXPECT_EQ(counter.frees(), 0u);
   const FaultCounters& c = bus.faults();
   EXPECT_GT(c.dropped * c.corrupted * c.delayed * c.duplicated * c.outage, 0u);  // every path ran
+  EXPECT_GT(c.tx_errors * c.bus_off_frames * bus.error_confinement().counters().recoveries, 0u);
 }
 
 // One tick of both directions through the datagram format; returns frames handled.

@@ -48,6 +48,7 @@ add_library(flexarm_can STATIC
   udp_multicast_bus.cpp
   socketcan_bus.cpp
   fault_injector.cpp
+  error_confinement.cpp
   can_link_json.cpp
   "${_can_meta_header}"
   "${_can_frames_inc}")

@@ -18,6 +18,15 @@ bool is_node_function_code(std::uint32_t code) {
   return false;
 }
 
+// A heartbeat, state or command frame of node id `node`.
+bool is_frame_of(const CanFrame& frame, std::uint32_t node) {
+  return !frame.extended && (frame.id & dbc::kNodeIdMask) == node && is_node_function_code(frame.id & ~dbc::kNodeIdMask);
+}
+
+bool in_window(std::int64_t tick, std::int64_t start, std::int64_t length) {
+  return tick >= start && tick - start < length;
+}
+
 // A frame's draw depends on its index alone (platform/counter_rng.hpp).
 double unit(std::uint64_t bits) { return unit_interval(bits); }
 
@@ -37,12 +46,20 @@ bool check_rate(const char* key, double v, std::string& error) {
 
 bool FaultConfig::any() const {
   return drop_rate > 0.0 || corrupt_rate > 0.0 || delay_rate > 0.0 || duplicate_rate > 0.0 ||
-         (outage_node != 0 && outage_ticks > 0);
+         (outage_node != 0 && outage_ticks > 0) || (error_node != 0 && error_ticks > 0);
 }
 
 bool validate(const FaultConfig& cfg, std::string& error) {
   if (cfg.outage_node > 8 || cfg.outage_start_tick < 0 || cfg.outage_ticks < 0) {
     error = "outage: node id 0..8, start and length >= 0";
+    return false;
+  }
+  if (cfg.error_node == 1 || cfg.error_node > 8 || cfg.error_start_tick < 0 || cfg.error_ticks < 0) {
+    error = "error window: node id 2..8 (the flight computer's bus-off is not modelled), start and length >= 0";
+    return false;
+  }
+  if (cfg.bus_off_recovery_ticks < 1) {
+    error = "bus_off_recovery_ticks must be >= 1 (the profile's bit rate and the tick rate must be positive)";
     return false;
   }
   if (!check_rate("drop_rate", cfg.drop_rate, error) || !check_rate("corrupt_rate", cfg.corrupt_rate, error) ||
@@ -70,6 +87,8 @@ const char* to_string(Fault f) {
     case Fault::kDuplicate: return "duplicate";
     case Fault::kExempt: return "exempt";
     case Fault::kDelayOverflow: return "delay_overflow";
+    case Fault::kTxError: return "tx_error";
+    case Fault::kBusOff: return "bus_off";
   }
   return "?";
 }
@@ -82,7 +101,8 @@ FaultInjectingBus::FaultInjectingBus(CanBus& inner, const FaultConfig& cfg, std:
       t_drop_(cfg.drop_rate),
       t_corrupt_(t_drop_ + cfg.corrupt_rate),
       t_delay_(t_corrupt_ + cfg.delay_rate),
-      t_duplicate_(t_delay_ + cfg.duplicate_rate) {}
+      t_duplicate_(t_delay_ + cfg.duplicate_rate),
+      confinement_(cfg.bus_off_recovery_ticks) {}
 
 void FaultInjectingBus::follow_sync(Profile profile) {
   follow_sync_ = true;
@@ -97,6 +117,7 @@ bool FaultInjectingBus::send(const CanFrame& frame) {
   // The id first: only SYNC is decoded, every other frame goes straight to the injection.
   if (!follow_sync_ || frame.id != dbc::kSyncId || !unpack_sync(profile_, frame, sync_tick)) return inject(frame);
   tick_ = sync_tick;
+  confinement_.advance(sync_tick);
   armed_ = true;
   const bool ok = inject(frame);
   release_delayed();  // held back by an injected delay: they arrive after SYNC k, late
@@ -113,6 +134,7 @@ bool FaultInjectingBus::inject(const CanFrame& frame) {
       return true;  // the node is silent
     }
   }
+  if (cfg_.error_node != 0 && is_frame_of(frame, cfg_.error_node) && confine()) return true;
   if (!frame.extended && exempt_.contains(frame.id)) {
     last_ = Fault::kExempt;
     ++counters_.exempt;
@@ -164,6 +186,25 @@ bool FaultInjectingBus::inject(const CanFrame& frame) {
   last_ = Fault::kPass;
   ++counters_.passed;
   return inner_.send(frame);
+}
+
+bool FaultInjectingBus::confine() {
+  confinement_.advance(tick_);
+  if (!confinement_.may_send()) {  // bus-off: the node's controller sends nothing
+    last_ = Fault::kBusOff;
+    ++counters_.bus_off_frames;
+    return true;
+  }
+  if (in_window(tick_, cfg_.error_start_tick, cfg_.error_ticks)) {
+    confinement_.on_tx_error();  // the frame does not go out (one-shot: no retransmission)
+    last_ = Fault::kTxError;
+    ++counters_.tx_errors;
+    return true;
+  }
+  // It goes on the wire (whatever the seeded faults then do to it: a drop or a flipped bit is
+  // the wire's, the sender's controller saw its frame acknowledged): one successful transmission.
+  confinement_.on_tx_success();
+  return false;
 }
 
 std::size_t FaultInjectingBus::release_delayed() {

@@ -22,6 +22,7 @@
 #include "drivers/can/can_bus.hpp"
 #include "drivers/can/can_frame.hpp"
 #include "drivers/can/can_messages.hpp"
+#include "drivers/can/error_confinement.hpp"
 
 namespace flexarm::can {
 
@@ -39,7 +40,18 @@ struct FaultConfig {
   std::uint32_t outage_node = 0;
   std::int64_t outage_start_tick = 0;
   std::int64_t outage_ticks = 0;
-  bool any() const;             // some rate > 0 or an outage
+  // Transmit errors and bus-off (docs/can.md, "Bus-off"): in the ticks [error_start_tick,
+  // error_start_tick + error_ticks) of the sender's set_tick(), every frame node error_node
+  // (CANopen id 2..8, the frames as for outage_node; 0: none) tries to send is a transmit error
+  // (a broken transceiver, a shorted bus segment near it) and does not go out. The node's
+  // ErrorConfinement counts them: its TEC climbs to bus-off, it is silent for
+  // bus_off_recovery_ticks (bus_off_recovery_ticks() of the profile's nominal bit rate and the
+  // tick rate: 2 for the FD profile at 1 kHz), tries again, and so on until the window ends.
+  std::uint32_t error_node = 0;
+  std::int64_t error_start_tick = 0;
+  std::int64_t error_ticks = 0;
+  std::int64_t bus_off_recovery_ticks = 2;
+  bool any() const;             // some rate > 0, an outage or an error window
 };
 
 // Returns false and a message naming the offending key (e.g. "drop_rate must be in [0, 1]",
@@ -48,7 +60,9 @@ bool validate(const FaultConfig& cfg, std::string& error);
 
 // What happened to a frame passed to send(). Every send() is counted in exactly one of
 // FaultCounters' fields, so their sum is the number of send() calls.
-enum class Fault : std::uint8_t { kPass, kDrop, kCorrupt, kDelay, kDuplicate, kExempt, kDelayOverflow };
+enum class Fault : std::uint8_t {
+  kPass, kDrop, kCorrupt, kDelay, kDuplicate, kExempt, kDelayOverflow, kTxError, kBusOff
+};
 const char* to_string(Fault f);
 
 struct FaultCounters {
@@ -60,6 +74,8 @@ struct FaultCounters {
   std::uint64_t exempt = 0;          // exempt ids: forwarded, not faulted, do not advance n
   std::uint64_t delay_overflow = 0;  // drawn "delay" with the queue full: forwarded at once
   std::uint64_t outage = 0;          // dropped by the configured node outage (do not advance n)
+  std::uint64_t tx_errors = 0;       // error_node's frames in its error window: a transmit error, not sent (do not advance n)
+  std::uint64_t bus_off_frames = 0;  // error_node's frames while it is bus-off: not sent (do not advance n)
 };
 
 class FaultInjectingBus final : public CanBus {
@@ -77,8 +93,11 @@ class FaultInjectingBus final : public CanBus {
   // nothing and n does not advance: the SIL disarms it for the handshake before the run, whose
   // length depends on wall time, so that the faults of the run stay a function of the seed.
   void set_armed(bool armed) { armed_ = armed; }
-  // The sender's current tick, for the outage window.
-  void set_tick(std::int64_t tick) { tick_ = tick; }
+  // The sender's current tick, for the outage and error windows and the bus-off recovery.
+  void set_tick(std::int64_t tick) {
+    tick_ = tick;
+    confinement_.advance(tick);
+  }
   bool armed() const { return armed_; }
   // The flight computer's side of the SIL: the injector follows the SYNC frames its sender
   // sends, so the flight software sees only a CanBus. Disarmed until the first SYNC (the
@@ -97,6 +116,8 @@ class FaultInjectingBus final : public CanBus {
   std::size_t release_delayed();
 
   const FaultCounters& faults() const { return counters_; }
+  // error_node's fault confinement (TEC, state, bus-off counters); all zero without an error node.
+  const ErrorConfinement& error_confinement() const { return confinement_; }
   Fault last_fault() const { return last_; }                // fate of the last send()
   std::size_t delayed_pending() const { return queued_; }   // frames waiting for release_delayed()
   const FaultConfig& config() const { return cfg_; }
@@ -110,6 +131,9 @@ class FaultInjectingBus final : public CanBus {
 
  private:
   bool inject(const CanFrame& frame);
+  // error_node's frame: through its fault confinement. True if it was consumed (a transmit
+  // error, or the node is bus-off); false if it goes on to the seeded faults.
+  bool confine();
 
   CanBus& inner_;
   FaultConfig cfg_;
@@ -123,6 +147,7 @@ class FaultInjectingBus final : public CanBus {
   std::int64_t tick_ = -1;
   StandardIdSet exempt_;
   FaultCounters counters_{};
+  ErrorConfinement confinement_;
   Fault last_ = Fault::kPass;
   CanFrame queue_[kDelayCapacity];  // ring buffer of the delayed frames
   std::size_t head_ = 0;            // oldest
