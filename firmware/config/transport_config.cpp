@@ -33,6 +33,20 @@ void read_can_config(TableReader& transport, CanTransportConfig& c, ConfigErrors
     if (node == kNodes[i]) c.faults.outage_node = i;
   c.outage_start_s = f.number("outage_start_s", c.outage_start_s, 0.0, 1e6);
   c.outage_duration_s = f.number("outage_duration_s", c.outage_duration_s, 0.0, 1e6);
+  const std::string enode = f.choice("error_node", "none", {"none", "fc", "jd1", "jd2", "jd3", "base", "sgu", "piezo", "grip"});
+  for (std::uint32_t i = 0; i < 9; ++i)
+    if (enode == kNodes[i]) c.faults.error_node = i;
+  if (c.faults.error_node == 1) {
+    // Over CAN the flight computer's SYNC is also the lockstep clock: a bus-off producer of it
+    // stops every tick, so the case is refused rather than half modelled (docs/can.md, "Bus-off").
+    errors.add("transport.can.faults.error_node",
+               "\"fc\" is not supported: the flight computer's bus-off would silence SYNC, the clock of the "
+               "run (use outage_node = \"fc\" for a silent flight computer); choose jd1, jd2, jd3, base, sgu, "
+               "piezo or grip");
+    c.faults.error_node = 0;
+  }
+  c.error_start_s = f.number("error_start_s", c.error_start_s, 0.0, 1e6);
+  c.error_duration_s = f.number("error_duration_s", c.error_duration_s, 0.0, 1e6);
   std::string why;
   if (!can::validate(c.faults, why)) errors.add("transport.can.faults", why);
   f.finish();
@@ -67,6 +81,9 @@ void read_transport_config(const toml::table& root, TransportConfig& t, ConfigEr
 void set_outage_ticks(CanTransportConfig& c, double rate_hz) {
   c.faults.outage_start_tick = std::llround(c.outage_start_s * rate_hz);
   c.faults.outage_ticks = std::llround(c.outage_duration_s * rate_hz);
+  c.faults.error_start_tick = std::llround(c.error_start_s * rate_hz);
+  c.faults.error_ticks = std::llround(c.error_duration_s * rate_hz);
+  c.faults.bus_off_recovery_ticks = can::bus_off_recovery_ticks(can::profile_spec(c.profile).nominal_bps, rate_hz);
 }
 
 void check_can_rate(const CanTransportConfig& c, double rate_hz, ConfigErrors& errors) {

@@ -27,6 +27,8 @@ struct CanTransportConfig {
   can::FaultConfig faults;                // seeded bus faults, applied by every sender
   double outage_start_s = 0.0;            // [transport.can.faults] outage window of outage_node
   double outage_duration_s = 0.0;
+  double error_start_s = 0.0;             // [transport.can.faults] transmit-error window of error_node (bus-off)
+  double error_duration_s = 0.0;
 };
 
 struct TransportConfig {
@@ -42,7 +44,8 @@ struct TransportConfig {
 
 void read_transport_config(const toml::table& root, TransportConfig& out, ConfigErrors& errors);
 
-// Converts the outage window to ticks of the control rate.
+// Converts the outage and error windows to ticks of the control rate, and the bus-off recovery
+// time (128 x 11 recessive bits at the profile's nominal bit rate) to whole ticks, rounded up.
 void set_outage_ticks(CanTransportConfig& c, double rate_hz);
 
 // The CAN profile runs at the tick rate its DBC was designed for: adds an error otherwise.

@@ -222,7 +222,9 @@ def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[
             injected[f"restart_{name}"] = int(side["process_faults"]["restarts"])
     for side in (fw, pl):  # the CAN senders' frame faults
         for k, v in side.get("injected", {}).items():
-            if k not in ("pass", "exempt"):
+            if k == "tec_max":  # the largest transmit error counter a sender reached (bus-off: 256)
+                injected["frame_tec_max"] = max(injected.get("frame_tec_max", 0), int(v))
+            elif k not in ("pass", "exempt"):
                 injected[f"frame_{k}"] = injected.get(f"frame_{k}", 0) + int(v)
     detected = {k: int(v) for k, v in safety.get("monitor", {}).items() if k != "checked"}
     detected["rejected_samples"] = int(fw.get("rejected_samples", 0))
@@ -255,7 +257,8 @@ def can_transport_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -
         "lost": int(fw["cycles"]) - int(fw["complete_samples"]),
         "e2e": {k: int(fw["e2e"][k]) + int(pl["e2e"][k]) for k in fw["e2e"]},
         "wrong_tick": int(fw["frames"]["wrong_tick"]) + int(pl["frames"]["wrong_tick"]),
-        "injected": {k: int(fw["injected"][k]) + int(pl["injected"][k]) for k in fw["injected"]},
+        "injected": {k: (max if k == "tec_max" else sum)((int(fw["injected"][k]), int(pl["injected"][k])))
+                     for k in fw["injected"]},
         "firmware": {k: int(fw[k]) for k in ("complete_samples", "held_ticks", "safe_ticks", "safe_entries",
                                              "stale_data_ticks", "invalid_samples", "node_losses")},
         "actuators": {k: int(pl[k]) for k in ("commands_complete", "held_ticks", "safe_ticks", "safe_entries",

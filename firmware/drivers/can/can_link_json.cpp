@@ -17,7 +17,12 @@ void add_can_link_json(nlohmann::json& out, const can::FrameAssembler<T, N>& ass
   const can::FaultCounters& fl = bus.faults();
   out["injected"] = {{"passed", fl.passed},       {"dropped", fl.dropped}, {"corrupted", fl.corrupted},
                      {"delayed", fl.delayed},     {"duplicated", fl.duplicated}, {"exempt", fl.exempt},
-                     {"outage", fl.outage}};
+                     {"outage", fl.outage}, {"tx_errors", fl.tx_errors}, {"bus_off_frames", fl.bus_off_frames}};
+  const can::ErrorConfinementCounters& ec = bus.error_confinement().counters();  // the error window's node
+  out["injected"]["bus_off_events"] = ec.bus_off_events;
+  out["injected"]["bus_off_ticks"] = ec.bus_off_ticks;
+  out["injected"]["bus_off_recoveries"] = ec.recoveries;
+  out["injected"]["tec_max"] = ec.tec_max;
   const can::CanBusStats& bs = bus.stats();
   out["bus"] = {{"frames_sent", bs.frames_sent}, {"frames_received", bs.frames_received}, {"rejected", bs.rejected},
                 {"filtered", bs.filtered},       {"send_errors", bs.send_errors}};

@@ -3,7 +3,8 @@
 // their --stats files (keys read by tools/flexarm_py/metrics.py):
 //   "frames": {accepted, e2e_rejected, wrong_tick, other_e2e_rejected, unknown},
 //   "e2e": {ok, wrong_crc, repeated, skipped, wrong_length, stale},
-//   "injected": {passed, dropped, corrupted, delayed, duplicated, exempt, outage},
+//   "injected": {passed, dropped, corrupted, delayed, duplicated, exempt, outage, tx_errors,
+//                bus_off_frames, bus_off_events, bus_off_ticks, bus_off_recoveries, tec_max},
 //   "bus": {frames_sent, frames_received, rejected, filtered, send_errors}
 // Stop time only.
 
