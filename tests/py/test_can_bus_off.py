@@ -219,16 +219,16 @@ def test_a_bus_off_within_a_longer_hold_is_only_a_hold(tmp_path: Path) -> None:
 E = "transport.can.faults."
 
 
-@pytest.mark.parametrize("changes, key", [
-    ({E + "error_node": '"fc"'}, E + "error_node"),
-    ({E + "error_node": '"arm"'}, E + "error_node"),
-    ({E + "error_node": '"sgu"', E + "error_duration_s": "-0.1"}, E + "error_duration_s"),
-    ({E + "error_node": '"sgu"', E + "error_start_s": '"soon"'}, E + "error_start_s"),
+@pytest.mark.parametrize("changes, message", [
+    ({E + "error_node": '"fc"'}, E + "error_node: \"fc\" is not supported: the flight computer's bus-off would "
+                                 "silence SYNC"),
+    ({E + "error_node": '"arm"'}, E + "error_node: 'arm' is not one of: none, fc, jd1"),
+    ({E + "error_node": '"sgu"', E + "error_duration_s": "-0.1"}, E + "error_duration_s: value -0.1 out of range"),
+    ({E + "error_node": '"sgu"', E + "error_start_s": '"soon"'}, E + "error_start_s: expected a number"),
 ])
-def test_a_bad_error_window_is_refused_with_exit_2(tmp_path: Path, changes: dict[str, str], key: str) -> None:
+def test_a_bad_error_window_is_refused_with_exit_2(tmp_path: Path, changes: dict[str, str], message: str) -> None:
     cfg = config_with(tmp_path / "bad.toml", changes)
     r = front_door("run", "--transport", "can", "--duration", "1", "--no-report", "--out", str(tmp_path / "r"),
                    "--config", str(cfg), timeout=120)
-    assert r.rc == 2 and key in r.stderr and "Traceback" not in r.stderr, (r.rc, r.stderr[-2000:])
-    if changes.get(E + "error_node") == '"fc"':
-        assert "SYNC" in r.stderr, r.stderr[-2000:]  # why the flight computer's bus-off is refused
+    assert r.rc == 2 and message in r.stderr and "Traceback" not in r.stderr, (r.rc, r.stderr[-2000:])
+    assert "unknown key" not in r.stderr, r.stderr[-2000:]
