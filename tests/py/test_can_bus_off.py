@@ -186,6 +186,7 @@ def test_a_window_that_takes_two_heartbeats_makes_the_node_lost_after_its_data_i
 
 def test_the_same_configuration_gives_the_same_digests(long_window: tuple[Run, Run]) -> None:
     a, b = (x.metrics for x in long_window)
+    assert a["faults"]["injected"]["frame_bus_off_events"] == 4, a["faults"]["injected"]  # with its bus-offs
     assert a["faults"] == b["faults"] and a["transport"]["injected"] == b["transport"]["injected"]
     assert a["log_digest"] == b["log_digest"]
     assert a["transport"]["can_digest"] == b["transport"]["can_digest"]
