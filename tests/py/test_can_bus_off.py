@@ -20,8 +20,10 @@ until the window ends.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +38,7 @@ sys.path.insert(0, str(REPO / "tools"))
 from flexarm_py import can_dbc  # noqa: E402
 from flexarm_py.lcmlog import read_log  # noqa: E402
 from flexarm_py.metrics import desired_pose, position_error_mm  # noqa: E402
+from flexarm_py.report.faults import timeline  # noqa: E402
 
 pytestmark = pytest.mark.skipif(_NETNS_PROBLEM is not None, reason=f"no private network namespace: {_NETNS_PROBLEM}")
 
@@ -84,29 +87,33 @@ def model(start: int, length: int, n_ticks: int) -> tuple[dict[str, int], list[i
     return c, out
 
 
-def bus_off_run(out: Path, duration_s: float, hold_ticks: int = HOLD) -> Run:
+@dataclass
+class BusOffRun(Run):
+    stdout: str = ""  # tools/flexarm run's summary
+
+
+def bus_off_run(out: Path, duration_s: float, hold_ticks: int = HOLD) -> BusOffRun:
     """config/paper.toml with an error window on the SGU from t = 1 s, lockstep over CAN FD."""
     cfg = config_with(out.parent / f"{out.name}.toml", {
         "transport.can.faults.error_node": '"sgu"', "transport.can.faults.error_start_s": str(START / RATE),
         "transport.can.faults.error_duration_s": str(duration_s),
         "transport.can.hold_ticks": str(hold_ticks), "safety.hold_ticks": str(hold_ticks)})
     r = flexarm_run(out, "--transport", "can", "--duration", str(DURATION_S), "--config", str(cfg))
-    return Run(out, r.metrics, mode_events(out / "run.lcmlog"))
+    return BusOffRun(out, r.metrics, mode_events(out / "run.lcmlog"), r.proc.stdout)
 
 
 @pytest.fixture(scope="module")
-def long_window(tmp_path_factory: pytest.TempPathFactory) -> tuple[Run, Run]:
+def long_window(tmp_path_factory: pytest.TempPathFactory) -> tuple[BusOffRun, BusOffRun]:
     """150 ms of transmit errors on the SGU from t = 1 s, twice."""
     d = tmp_path_factory.mktemp("bus_off")
     return bus_off_run(d / "a", 0.15), bus_off_run(d / "b", 0.15)
 
 
 def plant_injected(r: Run) -> dict[str, Any]:
-    import json
     return json.loads((r.dir / "plant_stats.json").read_text())["injected"]
 
 
-def test_the_counters_are_the_model_s_and_the_node_is_silent_where_it_says(long_window: tuple[Run, Run]) -> None:
+def test_the_counters_are_the_model_s_and_the_node_is_silent_where_it_says(long_window: tuple[BusOffRun, BusOffRun]) -> None:
     r = long_window[0]
     assert recovery_ticks() == 2, "1.408 ms at 1 Mbit/s, rounded up to whole 1 ms ticks"
     want, out_ticks = model(START, 150, int(DURATION_S * RATE))
@@ -126,9 +133,12 @@ def test_the_counters_are_the_model_s_and_the_node_is_silent_where_it_says(long_
     sgu = (can["tick"] >= 0) & np.isin(can["id"], SGU_IDS)
     assert can["tick"][sgu].tolist() == out_ticks
     assert out_ticks[out_ticks.index(START - 1) + 1] == START + 150, "silent from the window's start to its end"
+    # What the user sees: the run's summary and the report's timeline.
+    assert "CAN bus-off: 147 transmit errors, 4 bus-off (8 ticks), 4 recoveries, largest TEC 256" in r.stdout, r.stdout
+    assert ("1.000", "injected", "CAN transmit errors (bus-off) sgu", "from 1.000 s until 1.150 s") in timeline(log, RATE)
 
 
-def test_the_flight_computer_holds_goes_safe_and_recovers(long_window: tuple[Run, Run]) -> None:
+def test_the_flight_computer_holds_goes_safe_and_recovers(long_window: tuple[BusOffRun, BusOffRun]) -> None:
     r = long_window[0]
     fw = r.firmware_events()
     assert [(e["from_mode"], e["to_mode"]) for e in fw] == [
@@ -149,7 +159,7 @@ def test_the_flight_computer_holds_goes_safe_and_recovers(long_window: tuple[Run
     assert r.metrics["grasp"]["fg_min_after_1s_N"] > 5.0, r.metrics["grasp"]
 
 
-def test_tracking_is_back_within_requirements_after_the_recovery(long_window: tuple[Run, Run]) -> None:
+def test_tracking_is_back_within_requirements_after_the_recovery(long_window: tuple[BusOffRun, BusOffRun]) -> None:
     r = long_window[0]
     log = read_log(r.dir / "run.lcmlog", BUILD_DIR)
     truth = log.channels["FLEXARM_TRUTH"]
@@ -184,7 +194,7 @@ def test_a_window_that_takes_two_heartbeats_makes_the_node_lost_after_its_data_i
     assert r.metrics["modes"]["firmware"]["lost_node_ticks"] == 1462 - 1313, r.metrics["modes"]
 
 
-def test_the_same_configuration_gives_the_same_digests(long_window: tuple[Run, Run]) -> None:
+def test_the_same_configuration_gives_the_same_digests(long_window: tuple[BusOffRun, BusOffRun]) -> None:
     a, b = (x.metrics for x in long_window)
     assert a["faults"]["injected"]["frame_bus_off_events"] == 4, a["faults"]["injected"]  # with its bus-offs
     assert a["faults"] == b["faults"] and a["transport"]["injected"] == b["transport"]["injected"]

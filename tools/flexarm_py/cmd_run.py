@@ -283,6 +283,9 @@ def print_summary(m: dict[str, Any], out: Path) -> None:
               f"E2E rejected {sum(v for k, v in tp['e2e'].items() if k not in ('ok', 'stale'))}, wrong tick {tp['wrong_tick']}; "
               f"firmware held {fw['held_ticks']} safe {fw['safe_ticks']}, actuators held {act['held_ticks']} "
               f"safe {act['safe_ticks']}; can_digest {tp['can_digest'][:16]}")
+        if inj.get("bus_off_events", 0) or inj.get("tx_errors", 0):
+            print(f"CAN bus-off: {inj['tx_errors']} transmit errors, {inj['bus_off_events']} bus-off "
+                  f"({inj['bus_off_ticks']} ticks), {inj['bus_off_recoveries']} recoveries, largest TEC {inj['tec_max']}")
         si = tp.get("sync_interval_us")
         if si and m.get("configuration", {}).get("clock") == "realtime":
             print(f"SYNC interval at the nodes: p0.1 {si['p001']:.0f} us, p50 {si['p50']:.0f} us, "

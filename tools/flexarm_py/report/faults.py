@@ -1,7 +1,7 @@
 """The report's "Modes and faults" section: what the mode managers did (hold, safe, recovery
 on the flight software's side and the plant's actuators'), what was injected and what detected
-it, and the fault timeline: each injected sensor fault's window and process fault beside the
-mode changes that followed (channel FLEXARM_MODE), in tick order."""
+it, and the fault timeline: each injected sensor fault's window, process fault and CAN node
+window (outage, bus-off) beside the mode changes that followed (channel FLEXARM_MODE), in tick order."""
 
 from __future__ import annotations
 
@@ -65,6 +65,26 @@ def process_faults(log: RunLog) -> list[dict[str, Any]]:
     return []
 
 
+def can_windows(log: RunLog) -> list[tuple[float, str, str]]:
+    """The node windows of [transport.can.faults] (outage, transmit errors: bus-off) of the run's
+    configuration (from its run info), as (start_s, what, detail); none without a node."""
+    for info in log.run_info:
+        try:
+            doc = tomllib.loads(info.get("config_toml", ""))
+        except tomllib.TOMLDecodeError:
+            continue
+        f = doc.get("transport", {}).get("can", {}).get("faults", {})
+        out = []
+        for key, what in (("outage", "CAN outage"), ("error", "CAN transmit errors (bus-off)")):
+            node, dur = f.get(f"{key}_node", "none"), float(f.get(f"{key}_duration_s", 0.0))
+            if node != "none" and dur > 0:
+                start = float(f.get(f"{key}_start_s", 0.0))
+                out.append((start, f"{what} {node}", f"from {start:.3f} s until {start + dur:.3f} s"))
+        if f:
+            return out
+    return []
+
+
 def timeline(log: RunLog, rate_hz: float) -> list[tuple[str, str, str, str]]:
     """Rows (t, source, what, detail) of injected faults and mode changes, in time order."""
     rows: list[tuple[float, str, str, str]] = []
@@ -78,6 +98,8 @@ def timeline(log: RunLog, rate_hz: float) -> list[tuple[str, str, str, str]]:
         at = float(f.get("at_s", 0.0))
         dur = f" for {float(f['duration_s']):g} s of wall time" if "duration_s" in f else ""
         rows.append((at, "injected", f"{f.get('kind', '?')} {f.get('target', '?')}", f"at {at:.3f} s{dur}"))
+    for start, what, detail in can_windows(log):
+        rows.append((start, "injected", what, detail))
     ev = log.channels.get(MODE)
     if ev is not None and ev["tick"].size:
         modes, causes, plaus, channels = _names("MODE_"), _names("CAUSE_"), _names("PLAUS_"), _channels()
