@@ -202,6 +202,12 @@ def test_the_same_configuration_gives_the_same_digests(long_window: tuple[BusOff
     assert a["transport"]["can_digest"] == b["transport"]["can_digest"]
 
 
+def test_a_bus_off_run_is_not_replayed(long_window: tuple[BusOffRun, BusOffRun]) -> None:
+    """Its flight computer held data the log does not show, as with every injected bus fault."""
+    r = front_door("replay", str(long_window[0].dir / "run.lcmlog"), timeout=120)
+    assert r.rc == 2 and "injected CAN bus faults" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
 def test_a_window_shorter_than_the_hold_gives_transmit_errors_and_only_a_hold(tmp_path: Path) -> None:
     r = bus_off_run(tmp_path / "short", 0.005)
     inj = plant_injected(r)
