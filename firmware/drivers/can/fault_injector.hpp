@@ -3,11 +3,14 @@
 // corrupts (one data bit flipped, so the receiver's E2E CRC fails), delays (held back to the
 // sender's next tick) or duplicates the frames it sends, with configured per-frame
 // probabilities. It exists to exercise the receivers' E2E detection and the firmware's
-// hold / safe-state logic under faults that a run can reproduce exactly.
+// hold / safe-state logic under faults that a run can reproduce exactly. Two windows act on one
+// node's frames by tick: an outage (silent) and transmit errors, through the node's CAN fault
+// confinement (error_confinement.hpp: its error counter climbs to bus-off, it recovers, again).
 //
 // The fate of a frame is a pure function of (seed, stream, n), n = 0, 1, 2, ... counting the
 // non-exempt frames passed to send() (exempt frames do not advance n, so exempting an id or
-// sending an extra event frame such as RUN_CONTROL does not shift the faults of the others).
+// sending an extra event frame such as RUN_CONTROL does not shift the faults of the others; the
+// frames an outage or a transmit error or bus-off takes do not advance n either).
 // No generator state is carried from frame to frame besides n: the same run reproduces the
 // same faults whatever else happens in the process.
 //
