@@ -13,8 +13,9 @@ add_test(NAME pytest
   COMMAND "${FLEXARM_PYTHON}" -m pytest -q -p no:cacheprovider "${CMAKE_SOURCE_DIR}/tests/py"
   WORKING_DIRECTORY "${CMAKE_BINARY_DIR}")
 # Its own timeout: the whole Python suite (SIL runs, campaigns on Dask, the Cortex-M7 image
-# under QEMU) takes ~15 min here, past ctest's default for one test (cmd_test.py).
+# under QEMU, every command the docs show) takes ~30 min here, past ctest's default for one test
+# (cmd_test.py).
 set_tests_properties(pytest PROPERTIES
-  TIMEOUT 2700
+  TIMEOUT 3600
   LABELS "python;no_asan"
   ENVIRONMENT "FLEXARM_BUILD_DIR=${CMAKE_BINARY_DIR};FLEXARM_LCM_PY=${FLEXARM_LCM_PY_DIR};FLEXARM_REPO=${CMAKE_SOURCE_DIR}")
