@@ -150,6 +150,26 @@ TEST_F(Receiver, ResetAcceptsARestartedSender) {
   EXPECT_EQ(check(frame(7), 1), E2eVerdict::kOk);  // would be "repeated" without the reset
 }
 
+// peek gives check's verdict and changes nothing: a frame refused for its content (a forged
+// SYNC with the next counter) leaves the genuine next frame, with that counter, acceptable.
+TEST_F(Receiver, PeekIsTheVerdictOfCheckWithoutCountingOrTakingTheCounter) {
+  EXPECT_EQ(rx.peek(frame(3).data(), 8), E2eVerdict::kOk);  // first frame: any counter
+  EXPECT_EQ(check(frame(3), 0), E2eVerdict::kOk);
+  auto bad = frame(4);
+  bad[6] ^= 0x10;
+  EXPECT_EQ(rx.peek(bad.data(), bad.size()), E2eVerdict::kWrongCrc);
+  EXPECT_EQ(rx.peek(frame(4).data(), 7), E2eVerdict::kWrongLength);
+  EXPECT_EQ(rx.peek(frame(3).data(), 8), E2eVerdict::kRepeated);
+  EXPECT_EQ(rx.peek(frame(6).data(), 8), E2eVerdict::kSkipped);
+  const auto forged = frame(4, 0x77);  // the next counter, other content
+  EXPECT_EQ(rx.peek(forged.data(), forged.size()), E2eVerdict::kOk);
+  EXPECT_EQ(rx.peek(forged.data(), forged.size()), E2eVerdict::kOk);  // still: nothing was taken
+  EXPECT_EQ(rx.counters().ok(), 1u);
+  EXPECT_EQ(rx.counters().rejected(), 0u);
+  EXPECT_EQ(check(frame(4), 1), E2eVerdict::kOk);  // the genuine frame with that counter
+  EXPECT_EQ(rx.last_ok_tick(), 1);
+}
+
 TEST(CanE2e, VerdictNames) {
   EXPECT_STREQ(to_string(E2eVerdict::kOk), "ok");
   EXPECT_STREQ(to_string(E2eVerdict::kWrongCrc), "wrong_crc");

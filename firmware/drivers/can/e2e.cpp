@@ -96,6 +96,15 @@ E2eVerdict E2eReceiver::check(const std::uint8_t* frame, std::size_t len, std::i
   return count(E2eVerdict::kOk);
 }
 
+E2eVerdict E2eReceiver::peek(const std::uint8_t* frame, std::size_t len) const {
+  if (len != cfg_.length || len < 2) return E2eVerdict::kWrongLength;
+  if (e2e_crc(cfg_.data_id, frame, len) != frame[0]) return E2eVerdict::kWrongCrc;
+  if (!has_counter_) return E2eVerdict::kOk;
+  const unsigned delta = (static_cast<unsigned>(e2e_counter_of(frame)) - last_counter_) & 0x0Fu;
+  if (delta == 0) return E2eVerdict::kRepeated;
+  return delta > cfg_.max_delta_counter ? E2eVerdict::kSkipped : E2eVerdict::kOk;
+}
+
 E2eVerdict E2eReceiver::check_fresh(std::int64_t tick) {
   if (!has_ok_ || tick - last_ok_tick_ > cfg_.max_age_ticks) return count(E2eVerdict::kStale);
   return E2eVerdict::kOk;

@@ -72,6 +72,12 @@ class E2eReceiver {
   void configure(const E2eConfig& cfg);
   // Checks a frame received during tick `tick`; kOk means the data may be used. Counted.
   E2eVerdict check(const std::uint8_t* frame, std::size_t len, std::int64_t tick);
+  // The verdict check() would give now, without counting it or changing any state. The layer
+  // above reads a frame whose CRC is good (peek is neither kWrongLength nor kWrongCrc), judges
+  // its content (e.g. the tick of a SYNC) and calls check() only for a plausible one: a frame
+  // refused for its content never moves the counter, so a forged frame with the next counter
+  // cannot make the sender's genuine next frame look repeated (docs/can.md, "Plausibility").
+  E2eVerdict peek(const std::uint8_t* frame, std::size_t len) const;
   // kOk if a frame was accepted within max_age_ticks of `tick`, else kStale (counted).
   E2eVerdict check_fresh(std::int64_t tick);
   // Forgets the counter and the age (a restarted sender is accepted again).
