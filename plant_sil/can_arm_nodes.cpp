@@ -31,7 +31,10 @@ RecordingCanBus::RecordingCanBus(can::CanBus& inner, EventLogWriter& log, can::P
 void RecordingCanBus::record(const can::CanFrame& f, std::int8_t direction) {
   // A SYNC opens the next period of the bus-load meter.
   std::int64_t sync_tick;
-  if (can::unpack_sync(profile_, f, sync_tick)) {
+  // A SYNC of the tick already open (a retransmitted copy) opens nothing.
+  opened_by_last_ = can::unpack_sync(profile_, f, sync_tick) && sync_tick != tick_;
+  if (opened_by_last_) {
+    before_ = Meter{tick_, in_period_, period_busy_ns_, periods_, load_sum_, max_load_};
     tick_ = sync_tick;
     if (in_period_) {
       const double load = static_cast<double>(period_busy_ns_) * 1e-9 / period_s_;
@@ -56,6 +59,19 @@ void RecordingCanBus::record(const can::CanFrame& f, std::int8_t direction) {
   std::memcpy(m_frame_.data, f.data, f.len);
   m_frame_.frame_time_ns = static_cast<std::int32_t>(busy);
   log_.write("FLEXARM_CAN", m_frame_, wall_time_us());
+}
+
+void RecordingCanBus::refuse_last_sync() {
+  if (!opened_by_last_) return;  // the last frame opened nothing
+  opened_by_last_ = false;
+  // The meter as before that SYNC, its bus time added to the period it did not end.
+  const std::int64_t busy = period_busy_ns_;
+  tick_ = before_.tick;
+  in_period_ = before_.in_period;
+  period_busy_ns_ = before_.period_busy_ns + busy;
+  periods_ = before_.periods;
+  load_sum_ = before_.load_sum;
+  max_load_ = before_.max_load;
 }
 
 bool RecordingCanBus::send(const can::CanFrame& f) {
@@ -87,7 +103,8 @@ CanArmNodes::CanArmNodes(const Plant& plant, SensorModel& sensors, double rate_h
       tx_(profile),
       rx_other_(profile),
       cmd_asm_(profile, rate_hz),
-      view_(profile, rate_hz) {
+      view_(profile, rate_hz),
+      period_ns_(std::max<std::int64_t>(1, std::llround(1e9 / rate_hz))) {
   const can::ProfileSpec& spec = can::profile_spec(profile);
   for (can::Node n : kArmNodes) {
     const can::FrameSpec* hb = can::find_frame(spec, can::heartbeat_id(n));
@@ -140,6 +157,7 @@ bool CanArmNodes::handshake(double timeout_s, const volatile std::sig_atomic_t& 
   }
   for (can::Node n : kArmNodes)
     if (can::pack_heartbeat(profile_, n, can::NmtState::kBootUp, 0, tx_, f)) send(f);
+  start_ns_ = monotonic_ns();  // before START: a genuine SYNC j comes (j + 1) periods after it at the earliest
   if (can::pack_run_control(profile_, can::RunCommand::kStart, 0, tx_, f, run_token_)) send(f);
   return true;
 }
@@ -151,6 +169,11 @@ void CanArmNodes::handle(const can::CanFrame& f, bool& got_sync, std::int64_t& s
       keep_round_trip(stats_.rtt_us, static_cast<double>(monotonic_ns() - t_answer_ns_) * 1e-3);
       rtt_pending_ = false;
     }
+    return;
+  }
+  if (!f.extended && f.id == kSyncId) {
+    handle_sync(f, got_sync, sync_tick);
+    if (!got_sync && recorder_ != nullptr) recorder_->refuse_last_sync();
     return;
   }
   bool known = false;
@@ -167,15 +190,57 @@ void CanArmNodes::handle(const can::CanFrame& f, bool& got_sync, std::int64_t& s
   can::Node node;
   can::NmtState st;
   std::uint8_t status;
-  std::int64_t tick;
-  if (can::unpack_sync(profile_, f, tick)) {
-    got_sync = true;
-    sync_tick = tick;
-  } else if (can::unpack_heartbeat(profile_, f, node, st, status) && node == can::Node::kFc) {
+  if (can::unpack_heartbeat(profile_, f, node, st, status) && node == can::Node::kFc) {
     ++stats_.fc_heartbeats;
     fc_heard_tick_ = answered_ < 0 ? 0 : answered_;
     note_restart(f);
   }
+}
+
+// A SYNC is judged by its tick before its E2E counter is taken (E2eReceiver::peek): one that
+// is refused for its tick leaves the receiver as it was, so the genuine next SYNC, which has
+// the counter a forger copied, is still accepted.
+void CanArmNodes::handle_sync(const can::CanFrame& f, bool& got_sync, std::int64_t& sync_tick) {
+  can::E2eReceiver& rx = *rx_other_.receiver(kSyncId);
+  const std::int64_t at = answered_ < 0 ? 0 : answered_;
+  const can::E2eVerdict intact = rx.peek(f.data, f.len);
+  std::int64_t j = 0;
+  if (intact == can::E2eVerdict::kWrongLength || intact == can::E2eVerdict::kWrongCrc ||
+      !can::unpack_sync(profile_, f, j)) {
+    rx.check(f.data, f.len, at);  // counted with its verdict
+    ++stats_.e2e_rejected_other;
+    return;
+  }
+  if (answered_ >= 0 && j == answered_) {
+    ++stats_.duplicate_syncs;
+    // Lockstep: the flight computer, quiet since SYNC j, sent it again: our TICK_DONE j (or its
+    // SYNC) was lost. TICK_DONE j again, the same bytes, while command j is still awaited.
+    if (lockstep_ && tick_done_sent_ && !cmd_asm_.complete() && monotonic_ns() - t_answer_ns_ >= kCopyAfterNs) {
+      send(tick_done_);
+      ++stats_.tick_done_resent;
+    }
+    return;
+  }
+  if (j < answered_) {
+    ++stats_.stale_syncs;
+    return;
+  }
+  if (!sync_plausible(j)) {
+    ++stats_.implausible_syncs;  // in the log (the recorder has it), never a step
+    return;
+  }
+  if (rx.check(f.data, f.len, at) != can::E2eVerdict::kOk) {
+    ++stats_.e2e_rejected_other;
+    return;
+  }
+  got_sync = true;
+  sync_tick = j;
+}
+
+bool CanArmNodes::sync_plausible(std::int64_t j) const {
+  if (lockstep_) return j == answered_ + 1;
+  const std::int64_t elapsed_ticks = (monotonic_ns() - start_ns_) / period_ns_;
+  return j > answered_ && j <= elapsed_ticks + kRealtimeSyncLeadTicks;
 }
 
 void CanArmNodes::note_restart(const can::CanFrame& f) {
@@ -208,7 +273,10 @@ void CanArmNodes::answer(const PlantState& state, std::int64_t j) {
     view_.accept(frames_[i]);
     send(frames_[i]);
   }
-  if (lockstep_ && can::pack_run_control(profile_, can::RunCommand::kTickDone, j, tx_, f, run_token_)) send(f);
+  if (lockstep_ && can::pack_run_control(profile_, can::RunCommand::kTickDone, j, tx_, tick_done_, run_token_)) {
+    send(tick_done_);
+    tick_done_sent_ = true;
+  }
   t_answer_ns_ = monotonic_ns();
   rtt_pending_ = lockstep_;
   to_lcm(view_.sample(), m_sample_);
@@ -278,11 +346,7 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
             "): stopping (over CAN a restarted peer always ends the run)";
       return kExitPeerLost;
     }
-    if (!got_sync) continue;
-    if (j <= answered_) {
-      ++stats_.stale_syncs;
-      continue;
-    }
+    if (!got_sync) continue;  // handle_sync took only the next tick's SYNC
     const std::int64_t now = monotonic_ns();
     if (answered_ >= 0) stats_.sync_interval_us.add(static_cast<double>(now - last_sync_ns) * 1e-3);
     last_sync_ns = now;

@@ -63,6 +63,9 @@ class RecordingCanBus final : public can::CanBus {
   double max_period_load() const { return max_load_; }
   double mean_period_load() const { return periods_ ? load_sum_ / static_cast<double>(periods_) : 0.0; }
   std::int64_t frames_recorded() const { return frames_; }
+  // The nodes refused the SYNC recorded last (an implausible tick): it stays in the log, but
+  // the frames after it keep the tick before it, and it opens no period of the load meter.
+  void refuse_last_sync();
 
  private:
   void record(const can::CanFrame& f, std::int8_t direction);
@@ -77,13 +80,25 @@ class RecordingCanBus final : public can::CanBus {
   bool in_period_ = false;
   std::int64_t periods_ = 0;
   double load_sum_ = 0.0, max_load_ = 0.0;
+  struct Meter {  // the stamp and the meter before the last SYNC (refuse_last_sync)
+    std::int64_t tick = -1;
+    bool in_period = false;
+    std::int64_t period_busy_ns = 0, periods = 0;
+    double load_sum = 0.0, max_load = 0.0;
+  } before_;
+  bool opened_by_last_ = false;  // the last frame recorded was a SYNC that opened a tick
   can_frame_t m_frame_;
 };
 
 struct CanPlantStats {
   std::int64_t ticks = 0;              // plant steps taken
   std::int64_t syncs = 0;              // valid SYNCs answered
-  std::int64_t stale_syncs = 0;        // SYNC of a tick already answered (ignored)
+  std::int64_t stale_syncs = 0;        // SYNC of a tick before the one answered last (ignored)
+  std::int64_t duplicate_syncs = 0;    // SYNC of the tick answered last (a retransmitted copy, or another
+                                       // frame of that tick): ignored, never a step
+  std::int64_t implausible_syncs = 0;  // SYNC of a tick that cannot be the next: lockstep not answered + 1,
+                                       // real time beyond the window (docs/can.md, "Plausibility"): refused
+  std::int64_t tick_done_resent = 0;   // lockstep: TICK_DONE k again, for a copy of SYNC k while command k is awaited
   std::int64_t skipped_sync_ticks = 0; // ticks without a SYNC (real time: lost or late), stepped through
   std::int64_t commands_complete = 0;  // ticks whose command frames all arrived valid
   std::int64_t fc_safe_ticks = 0;      // the flight computer commanded SAFE
@@ -127,9 +142,22 @@ class CanArmNodes {
   void send_stop(std::int64_t tick);
   // [[faults.process]] of the plant, checked before each SYNC's answer (init time; nullptr: none).
   void set_process_faults(ProcessFaultInjector* faults) { faults_ = faults; }
+  // The recorder of the bus (init time; nullptr: none), told of every SYNC the nodes refuse.
+  void set_recorder(RecordingCanBus* recorder) { recorder_ = recorder; }
+
+  // Real time: how far a SYNC may be ahead of the tick the plant's clock says the flight
+  // computer can have reached (ticks since START; docs/can.md, "Plausibility").
+  static constexpr std::int64_t kRealtimeSyncLeadTicks = 2;
+  // Lockstep: a copy of SYNC k asks for TICK_DONE k again only this long after the answer (a
+  // copy that was queued before the answer went out asks for nothing).
+  static constexpr std::int64_t kCopyAfterNs = 5000000;
 
  private:
   void handle(const can::CanFrame& f, bool& got_sync, std::int64_t& sync_tick);
+  void handle_sync(const can::CanFrame& f, bool& got_sync, std::int64_t& sync_tick);
+  // Lockstep: exactly the tick after the one answered; real time: after it, and at most
+  // kRealtimeSyncLeadTicks beyond the ticks elapsed since START.
+  bool sync_plausible(std::int64_t j) const;
   // The flight computer's pre-operational heartbeat (it boots and asks for START) mid-run.
   void note_restart(const can::CanFrame& f);
   bool fc_restarted_ = false;
@@ -157,6 +185,11 @@ class CanArmNodes {
   std::int64_t answered_ = -1;        // last tick answered
   std::int64_t plant_tick_ = 0;       // the state is at t_plant_tick
   std::int64_t t_answer_ns_ = 0;
+  std::int64_t start_ns_ = 0;         // when START went out (real time: the SYNC window's origin)
+  std::int64_t period_ns_;
+  can::CanFrame tick_done_{};         // lockstep: the last TICK_DONE as sent (resent as is)
+  bool tick_done_sent_ = false;
+  RecordingCanBus* recorder_ = nullptr;
   bool rtt_pending_ = false;
   std::int64_t send_failures_ = 0;
   std::uint8_t run_token_ = 0;

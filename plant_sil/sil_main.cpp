@@ -141,6 +141,7 @@ int run_over_can(const Run& r) {
                                     r.log);
   nodes.set_identity(r.id);
   nodes.set_process_faults(&g_faults);
+  nodes.set_recorder(&recorder);
   const double timeout_s = r.setup.transport.peer_timeout_s;
   if (!nodes.handshake(timeout_s, flexarm::stop_signal_flag(), err))
     return fail(flexarm::stop_signalled() ? flexarm::kExitInterrupted : flexarm::kExitPeerLost, err);
@@ -153,6 +154,8 @@ int run_over_can(const Run& r) {
   std::sort(rtt.begin(), rtt.end());
   nlohmann::json j = {{"transport", "can"}, {"profile", flexarm::can::to_string(can.profile)},
                       {"steps", st.ticks}, {"syncs", st.syncs}, {"stale_syncs", st.stale_syncs},
+                      {"duplicate_syncs", st.duplicate_syncs}, {"implausible_syncs", st.implausible_syncs},
+                      {"tick_done_resent", st.tick_done_resent},
                       {"skipped_sync_ticks", st.skipped_sync_ticks}, {"commands_complete", st.commands_complete},
                       {"held_ticks", nodes.hold().held_ticks}, {"safe_ticks", nodes.hold().safe_ticks},
                       {"safe_entries", nodes.hold().safe_entries}, {"recoveries", nodes.hold().recoveries},

@@ -1,5 +1,7 @@
 #include "fsw/can_link.hpp"
 
+#include <cstring>
+
 #include "platform/clock.hpp"
 #include "platform/signals.hpp"
 
@@ -20,12 +22,29 @@ CanLink::CanLink(can::CanBus& bus, can::Profile p, double rate_hz)
 }
 
 void CanLink::boot() {
-  bus_.ignore_id(can::dbc::kSyncId);
   bus_.ignore_id(can::heartbeat_id(can::Node::kFc));
   for (std::size_t i = 0; i < can::command_frame_count(profile_); ++i) bus_.ignore_id(can::command_frame_id(profile_, i));
 }
 
+bool CanLink::own_sync(const can::CanFrame& f) const {
+  std::int64_t tick = 0;
+  if (!can::unpack_sync(profile_, f, tick) || tick < 0) return false;
+  const SentSync& s = sync_sent_[tick % kSyncEchoTicks];
+  return s.tick == tick && f.len == s.frame.len && f.fd == s.frame.fd && f.brs == s.frame.brs &&
+         f.extended == s.frame.extended && std::memcmp(f.data, s.frame.data, f.len) == 0;
+}
+
 void CanLink::handle(const can::CanFrame& f, std::int64_t k) {
+  if (!f.extended && f.id == can::dbc::kSyncId) {
+    // The FC is the bus's only SYNC producer: a SYNC that is not its own echo is someone
+    // else's (a forger, a second master, a replay of an older tick), counted and never acted on.
+    if (!own_sync(f)) ++stats_.foreign_syncs;
+    return;
+  }
+  if (!f.extended && f.id == can::dbc::kRunControlId) {
+    handle_run_control(f, k);
+    return;
+  }
   if (asm_.accept(f) != can::RxResult::kNotMine) return;
   bool known = false;
   const can::E2eVerdict v = rx_other_.check(f, k < 0 ? 0 : k, &known);
@@ -42,8 +61,6 @@ void CanLink::handle(const can::CanFrame& f, std::int64_t k) {
   can::Node node;
   can::NmtState st;
   std::uint8_t status;
-  can::RunCommand rc;
-  std::int64_t tick;
   if (can::unpack_heartbeat(profile_, f, node, st, status)) {
     const int i = node_index(node);
     if (i >= 0 && i < kArmNodes) {
@@ -56,15 +73,53 @@ void CanLink::handle(const can::CanFrame& f, std::int64_t k) {
       if (node_not_operational_[i]) ++stats_.nmt_not_operational;
     }
     note_restart(f, k);
-  } else if (std::uint8_t token = 0; can::unpack_run_control(profile_, f, rc, tick, &token)) {
-    if (token != run_token_) {
-      ++stats_.foreign_run_control;  // another run's START, STOP or TICK_DONE: never obeyed
-      return;
-    }
-    if (rc == can::RunCommand::kStop) stop_ = true;
-    if (rc == can::RunCommand::kStart && start_tick_ < 0) start_tick_ = tick;
-    if (rc == can::RunCommand::kTickDone) tick_done_ = tick;
   }
+}
+
+bool CanLink::run_control_plausible(can::RunCommand rc, std::int64_t tick, std::int64_t k) {
+  switch (rc) {
+    case can::RunCommand::kStart: return k < 0 && tick == 0;  // EGSE starts the run at tick 0, once
+    // Lockstep: TICK_DONE k ends tick k; TICK_DONE k - 1 may come after tick k - 1 ended on its
+    // complete sample. Anything else is no tick of this run.
+    case can::RunCommand::kTickDone: return k >= 0 && (tick == k || tick == k - 1);
+    // The nodes stop after the tick they answered last, which is never beyond the FC's; before
+    // the run the FC has no tick to compare with (a running plant stops a restarted FC).
+    case can::RunCommand::kStop: return tick >= 0 && (k < 0 || tick <= k + 1);
+  }
+  return false;
+}
+
+// Like a SYNC at the nodes, RUN_CONTROL is judged by its content before its E2E counter is
+// taken (E2eReceiver::peek): a frame of another run or an implausible tick leaves the receiver
+// as it was, so EGSE's genuine next frame, with the counter a forger copied, is accepted.
+void CanLink::handle_run_control(const can::CanFrame& f, std::int64_t k) {
+  can::E2eReceiver& rx = *rx_other_.receiver(can::dbc::kRunControlId);
+  const std::int64_t at = k < 0 ? 0 : k;
+  const can::E2eVerdict intact = rx.peek(f.data, f.len);
+  can::RunCommand rc;
+  std::int64_t tick = 0;
+  std::uint8_t token = 0;
+  if (intact == can::E2eVerdict::kWrongLength || intact == can::E2eVerdict::kWrongCrc ||
+      !can::unpack_run_control(profile_, f, rc, tick, &token)) {
+    rx.check(f.data, f.len, at);  // counted with its verdict
+    ++stats_.e2e_rejected_other;
+    return;
+  }
+  if (token != run_token_) {
+    ++stats_.foreign_run_control;  // another run's START, STOP or TICK_DONE: never obeyed
+    return;
+  }
+  if (!run_control_plausible(rc, tick, k)) {
+    ++stats_.implausible_run_control;
+    return;
+  }
+  if (rx.check(f.data, f.len, at) != can::E2eVerdict::kOk) {
+    ++stats_.e2e_rejected_other;  // a copy (repeated) or after a gap (skipped)
+    return;
+  }
+  if (rc == can::RunCommand::kStop) stop_ = true;
+  if (rc == can::RunCommand::kStart && start_tick_ < 0) start_tick_ = tick;
+  if (rc == can::RunCommand::kTickDone && tick > tick_done_) tick_done_ = tick;
 }
 
 void CanLink::note_restart(const can::CanFrame& f, std::int64_t k) {
@@ -106,7 +161,10 @@ bool CanLink::wait_for_start(double timeout_s) {
 
 void CanLink::begin_tick(std::int64_t k, bool safe) {
   can::CanFrame f;
-  if (!can::pack_sync(profile_, k, tx_, f) || !bus_.send(f)) ++stats_.send_failures;
+  SentSync& sent = sync_sent_[k % kSyncEchoTicks];
+  sent.tick = can::pack_sync(profile_, k, tx_, sent.frame) ? k : -1;
+  if (sent.tick < 0 || !bus_.send(sent.frame)) ++stats_.send_failures;
+  sync_sent_ns_ = monotonic_ns();
   if (k % hb_period_ == hb_slot_) {
     const std::uint8_t status = safe ? 1 : 0;  // error bit 0: the FC is in the safe state
     if (!can::pack_heartbeat(profile_, can::Node::kFc, can::NmtState::kOperational, status, tx_, f) || !bus_.send(f))
@@ -119,9 +177,23 @@ void CanLink::begin_tick(std::int64_t k, bool safe) {
 ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, bool lockstep) {
   const std::uint64_t accepted_before = asm_.counters().accepted;
   can::CanFrame f;
+  const SentSync& sent = sync_sent_[k % kSyncEchoTicks];
+  const bool retransmit = lockstep && sent.tick == k;
+  std::int64_t resend_ns = sync_sent_ns_ + kSyncResendNs;
   while (!asm_.complete() && !(lockstep && tick_done_ >= k) && !stop_) {
     if (stop_signalled()) return Collected{Status::kNoData, 0, false};  // the executive sees the signal
-    const std::int64_t left_ns = until_ns - monotonic_ns();
+    std::int64_t now = monotonic_ns();
+    if (retransmit && now >= resend_ns && !restarted_) {
+      // Quiet since SYNC k: it or EGSE's TICK_DONE k was lost. SYNC k again, the same bytes: a
+      // node that has it takes the copy for a duplicate (and EGSE sends TICK_DONE k again).
+      if (bus_.send(sent.frame))
+        ++stats_.syncs_resent;
+      else
+        ++stats_.send_failures;
+      now = monotonic_ns();
+      resend_ns = now + kSyncResendNs;
+    }
+    const std::int64_t left_ns = until_ns - now;
     if (left_ns <= 0 || restarted_) {
       // Lockstep: the peer never ended the tick. Real time: the window closed; go with what is
       // held. A restarted plant: now (the executive stops on it, whatever the window).
@@ -131,7 +203,8 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
       restarted_ = false;
       return c;
     }
-    const can::RecvStatus r = bus_.recv(f, left_ns / 1000 + 1);
+    const std::int64_t wait_ns = retransmit && resend_ns - now < left_ns ? resend_ns - now : left_ns;
+    const can::RecvStatus r = bus_.recv(f, wait_ns / 1000 + 1);
     if (r == can::RecvStatus::kError) return Collected{Status::kError, 0, false};
     if (r == can::RecvStatus::kFrame) handle(f, k);
   }

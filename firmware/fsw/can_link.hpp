@@ -35,6 +35,11 @@ struct CanLinkStats {
   std::int64_t nmt_not_operational = 0; // of them, during the run, with an NMT state other than operational
                                         // (stopped, pre-operational, boot-up): the node is lost until an
                                         // operational heartbeat comes
+  std::int64_t foreign_syncs = 0;       // a SYNC the FC did not send (it is the only SYNC producer): never acted on
+  std::int64_t implausible_run_control = 0;  // RUN_CONTROL of the run with a command or tick that cannot be now
+                                        // (START in the run, TICK_DONE not of this tick or the one before,
+                                        // STOP of a later tick): ignored (docs/can.md, "Plausibility")
+  std::int64_t syncs_resent = 0;        // lockstep: SYNC k again after kSyncResendNs without the tick's end
   std::int64_t e2e_rejected_other = 0;  // SYNC-less frames (heartbeats, run control) failing E2E
   std::int64_t unknown_frames = 0;      // ids that are not the profile's
 };
@@ -42,8 +47,16 @@ struct CanLinkStats {
 class CanLink final : public ControlLink {
  public:
   CanLink(can::CanBus& bus, can::Profile p, double rate_hz);
-  // Filters the FC's own ids (the udp_multicast bus returns a member's own frames).
+  // Filters the FC's own ids (the udp_multicast bus returns a member's own frames) but SYNC:
+  // a SYNC that is not the echo of one it sent is foreign (foreign_syncs).
   void boot();
+  // Lockstep: SYNC k goes out again (the same bytes) after this long without the tick's end
+  // (the sample complete or TICK_DONE k), as the LCM link heartbeats when quiet (docs/sil.md,
+  // "Retransmission").
+  static constexpr std::int64_t kSyncResendNs = 20000000;
+  // What EGSE's RUN_CONTROL may say while the FC is at tick k (-1: before the run): START of
+  // tick 0 before the run; TICK_DONE of k or k - 1; STOP of a tick up to k + 1 (any before the run).
+  static bool run_control_plausible(can::RunCommand rc, std::int64_t tick, std::int64_t k);
   // The run's token (can::run_token of the run id): RUN_CONTROL with another is ignored.
   void set_run_token(std::uint8_t token) { run_token_ = token; }
   // Heartbeat PRE_OPERATIONAL every 20 ms until EGSE's START (with every node's heartbeat
@@ -68,6 +81,11 @@ class CanLink final : public ControlLink {
 
  private:
   void handle(const can::CanFrame& f, std::int64_t k);
+  void handle_run_control(const can::CanFrame& f, std::int64_t k);
+  // The echo of one of the last kSyncEchoTicks SYNCs sent (the udp_multicast bus returns a
+  // member's frames; in real time an echo can be read ticks later, after late cycles).
+  bool own_sync(const can::CanFrame& f) const;
+  static constexpr int kSyncEchoTicks = 64;
 
   can::CanBus& bus_;
   can::Profile profile_;
@@ -89,6 +107,12 @@ class CanLink final : public ControlLink {
   // A node's boot-up heartbeat (CANopen: a node that (re)started) after the run began.
   void note_restart(const can::CanFrame& f, std::int64_t k);
   can::CanFrame frames_[can::kMaxCommandFrames];
+  struct SentSync {
+    std::int64_t tick = -1;  // -1: none
+    can::CanFrame frame{};
+  };
+  SentSync sync_sent_[kSyncEchoTicks] = {};  // the SYNCs as sent, by tick modulo kSyncEchoTicks
+  std::int64_t sync_sent_ns_ = 0;            // when SYNC of the current tick went out (last copy)
 };
 
 }  // namespace flexarm

@@ -230,7 +230,8 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"commands_sent", st.commands_sent}, {"send_failures", st.send_failures},
               {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received},
               {"peer_restarts", st.peer_restarts}, {"nmt_not_operational", st.nmt_not_operational},
-              {"foreign_run_control", st.foreign_run_control}});
+              {"foreign_run_control", st.foreign_run_control}, {"foreign_syncs", st.foreign_syncs},
+              {"implausible_run_control", st.implausible_run_control}, {"syncs_resent", st.syncs_resent}});
     j["safety"] = safety_json(st, st.monitor);
     j["process_faults"] = process_faults_json();
     add_can_link_json(j, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);

@@ -40,17 +40,21 @@ constexpr can::Node kNodes[kArmNodes] = {can::Node::kJd1,  can::Node::kJd2, can:
 constexpr int kSguNode = 4;
 constexpr std::size_t kBaseFrame = 3, kSguFrame = 4;
 constexpr std::int64_t kWarmup = 1000, kTicks = 10000;
-constexpr std::size_t kMaxAnswer = kArmNodes + can::kMaxSampleFrames + 2;
+constexpr std::size_t kMaxAnswer = kArmNodes + can::kMaxSampleFrames + 4;
 
 std::uint32_t bit(std::size_t i) { return std::uint32_t{1} << i; }
 
 // The faults of tick k: a lost frame every 250 ticks (hold), a corrupted one every 333 (hold),
 // SGU_STATE lost for 40 ticks (hold, then stale: SAFE), a NaN (invalid: SAFE), SGU's heartbeat
-// lost for 400 ticks (lost node: SAFE). All of them after the warm-up too.
+// lost for 400 ticks (lost node: SAFE). Every 2000 ticks a lost SYNC (sent again after the
+// FC's quiet time) and a forger's SYNC and TICK_DONE 5000 ticks ahead with the next E2E
+// counters (foreign, implausible). All of them after the warm-up too.
 struct Plan {
   std::uint32_t drop = 0, corrupt = 0, mute_heartbeat = 0;
   bool nan = false;
+  bool lose_sync = false, forge = false;
 };
+constexpr std::int64_t kLostSyncs = 5, kForgeries = 6;  // in [0, kWarmup + kTicks)
 Plan plan_of(std::int64_t k) {
   Plan p;
   if (k % 250 == 100) p.drop |= bit(static_cast<std::size_t>((k / 250) % 6));
@@ -58,6 +62,8 @@ Plan plan_of(std::int64_t k) {
   if (k >= 5000 && k < 5040) p.drop |= bit(kSguFrame);
   if (k == 8000) p.nan = true;
   if (k >= 9000 && k < 9400) p.mute_heartbeat |= bit(kSguNode);
+  p.lose_sync = k % 2000 == 1500;
+  p.forge = k % 2000 == 700;
   return p;
 }
 
@@ -82,9 +88,31 @@ class NodeEmulator {
     return m;
   }
 
-  std::size_t answer(std::int64_t k, can::CanFrame* out) {
+  // The answer to SYNC k (sync: the frame). A SYNC that is not the next tick's is no tick (the
+  // forger's, looped back); the first copy of a lost SYNC is answered, a copy after that not.
+  std::size_t answer(const can::CanFrame& sync, std::int64_t k, can::CanFrame* out) {
     const Plan plan = plan_of(k);
+    if (k == last_k_) {
+      if (answered_) return 0;
+    } else {
+      if (k != last_k_ + 1) return 0;
+      last_k_ = k;
+      answered_ = false;
+      if (plan.lose_sync) return 0;  // lost on the wire: the FC sends it again
+    }
+    answered_ = true;
     std::size_t m = 0;
+    if (plan.forge) {
+      if (can::pack_sync(kFd, k + 5000, tx_, out[m])) {  // the FC's next SYNC counter, valid CRC
+        const can::FrameSpec* spec = can::find_frame(can::profile_spec(kFd), out[m].id);
+        if (spec != nullptr)
+          can::e2e_protect(spec->data_id, static_cast<std::uint8_t>((can::e2e_counter_of(sync.data) + 1u) & 0x0Fu),
+                           out[m].data, out[m].len);
+        ++m;
+      }
+      can::E2eTx forger = tx_;  // EGSE's next RUN_CONTROL counter
+      if (can::pack_run_control(kFd, can::RunCommand::kTickDone, k + 5000, forger, out[m])) ++m;
+    }
     for (int n = 0; n < kArmNodes; ++n)
       if (k % hb_period_[n] == hb_slot_[n] &&
           can::pack_heartbeat(kFd, kNodes[n], can::NmtState::kOperational, 0, tx_, out[m]) &&
@@ -125,6 +153,8 @@ class NodeEmulator {
   can::CommandAssembler cmd_asm_;
   std::int64_t hb_period_[kArmNodes] = {};
   std::int64_t hb_slot_[kArmNodes] = {};
+  std::int64_t last_k_ = -1;
+  bool answered_ = false;
   // Read by the test's thread while the nodes' thread runs.
   std::atomic<std::int64_t> commands_{0}, safe_commands_{0}, bad_commands_{0};
 };
@@ -145,7 +175,7 @@ class ScriptedArmBus final : public can::CanBus {
     can::CanFrame out[kMaxAnswer];
     std::size_t n = 0;
     if (can::unpack_sync(kFd, f, tick))
-      n = nodes_.answer(tick, out);
+      n = nodes_.answer(f, tick, out);
     else if (can::unpack_heartbeat(kFd, f, node, st, status)) {
       if (!started_) n = nodes_.handshake(out);
       started_ = true;
@@ -220,6 +250,9 @@ class CanFcNoAllocation : public ::testing::Test {
     EXPECT_EQ(s.recoveries, 2);
     EXPECT_EQ(s.recovering_ticks, 2 * (SafetyConfig{}.recover_ticks - 1));
     EXPECT_EQ(s.bad_outputs, 0);
+    EXPECT_EQ(s.syncs_resent, kLostSyncs);
+    EXPECT_EQ(s.foreign_syncs, kForgeries);
+    EXPECT_EQ(s.implausible_run_control, kForgeries);
   }
 
   static PlantConfig plant_cfg_;
@@ -278,7 +311,7 @@ void serve(can::UdpMulticastCanBus& bus, NodeEmulator& nodes, const std::atomic<
     std::uint8_t status;
     std::size_t n = 0;
     if (can::unpack_sync(kFd, f, tick)) {
-      n = nodes.answer(tick, out);
+      n = nodes.answer(f, tick, out);
     } else if (can::unpack_heartbeat(kFd, f, node, st, status)) {
       if (!started && node == can::Node::kFc) n = nodes.handshake(out);
       started = true;

@@ -58,6 +58,13 @@ struct TickPlan {
   std::uint32_t mute_heartbeat = 0;  // bit n: the heartbeat of kNodes[n] lost on the wire
   std::uint32_t stopped_heartbeat = 0;  // bit n: the heartbeat of kNodes[n] says NMT stopped
   bool nan = false;                  // joint_rate[2] of the sample is NaN
+  bool lose_sync = false;            // SYNC k lost on the wire: the nodes answer only its copy (retransmission)
+  bool lose_tick_done = false;       // TICK_DONE k lost on the wire: sent again (the same bytes) on SYNC k's copy
+  // A forger's RUN_CONTROL before the node frames, with EGSE's next E2E counter and the run's
+  // token: its command and tick (forge_tick < 0: none).
+  can::RunCommand forge_command = can::RunCommand::kTickDone;
+  std::int64_t forge_tick = -1;
+  std::int64_t forge_sync_tick = -1; // a forger's SYNC of this tick, with the FC's next SYNC counter (-1: none)
 };
 using Script = std::function<void(std::int64_t k, TickPlan& plan)>;
 
@@ -79,6 +86,8 @@ class ScriptedArmBus final : public can::CanBus {
   // The handshake: which boot heartbeats are sent in answer to the FC's first heartbeat, and START.
   std::uint32_t boot_mute = 0;  // bit n: kNodes[n] sends no boot heartbeat
   bool boot_start = true;
+  // As the udp_multicast bus does: every SYNC the FC sends comes back to it (its own echo).
+  bool echo_syncs = false;
 
   bool is_open() const override { return true; }
   bool send(const can::CanFrame& f) override {
@@ -88,12 +97,28 @@ class ScriptedArmBus final : public can::CanBus {
     can::NmtState st;
     std::uint8_t status;
     if (can::unpack_sync(kFd, f, tick)) {
+      if (echo_syncs) push(f);
+      if (syncs_ > 0 && tick == last_sync_) {  // a copy: the FC retransmits SYNC k
+        ++sync_copies_;
+        if (!answered_last_) {
+          answered_last_ = true;
+          answer(tick);  // its SYNC was lost: this copy is the first the nodes see
+        } else if (tick_done_held_) {
+          tick_done_held_ = false;
+          push(held_tick_done_);  // TICK_DONE k again, the same bytes
+        }
+        return true;
+      }
       if (syncs_ == 0) rx_fc_ = can::E2eRx(kFd);  // the FC's counters restart with the run
       if (rx_fc_.check(f, tick) != can::E2eVerdict::kOk) ++fc_e2e_errors_;
       ++syncs_;
       last_sync_ = tick;
+      fc_sync_counter_ = can::e2e_counter_of(f.data);
       cmd_asm_.begin_tick(tick);
-      answer(tick);
+      TickPlan peek;
+      if (script_) script_(tick, peek);
+      answered_last_ = !peek.lose_sync;
+      if (answered_last_) answer(tick);
     } else if (can::unpack_heartbeat(kFd, f, node, st, status) && node == can::Node::kFc) {
       if (syncs_ > 0 && rx_fc_.check(f, last_sync_) != can::E2eVerdict::kOk) ++fc_e2e_errors_;
       if (syncs_ > 0) fc_heartbeats_.push_back({last_sync_, status});
@@ -142,6 +167,7 @@ class ScriptedArmBus final : public can::CanBus {
   std::int64_t bad_commands() const { return bad_commands_; }
   std::int64_t other_frames() const { return other_frames_; }
   std::int64_t overflows() const { return queue_.overflows(); }
+  std::int64_t sync_copies() const { return sync_copies_; }
 
  private:
   void push(const can::CanFrame& f) { queue_.push(f); }
@@ -160,6 +186,17 @@ class ScriptedArmBus final : public can::CanBus {
     TickPlan plan;
     if (script_) script_(k, plan);
     can::CanFrame f;
+    if (plan.forge_tick >= 0) {  // with the counter EGSE's next RUN_CONTROL will have
+      can::E2eTx forger = tx_;
+      if (can::pack_run_control(kFd, plan.forge_command, plan.forge_tick, forger, f)) push(f);
+    }
+    if (plan.forge_sync_tick >= 0) {  // valid CRC, the FC's next SYNC counter, a far tick
+      if (can::pack_sync(kFd, plan.forge_sync_tick, tx_, f)) {
+        if (const can::FrameSpec* spec = can::find_frame(can::profile_spec(kFd), f.id))
+          can::e2e_protect(spec->data_id, static_cast<std::uint8_t>((fc_sync_counter_ + 1u) & 0x0Fu), f.data, f.len);
+        push(f);
+      }
+    }
     if (plan.answer) {
       for (int n = 0; n < kArmNodes; ++n)
         if (k % hb_period_[n] == hb_slot_[n] &&
@@ -189,7 +226,14 @@ class ScriptedArmBus final : public can::CanBus {
         if ((plan.drop & bit(i)) == 0) push(g);
         if ((plan.duplicate & bit(i)) != 0) push(g);
       }
-      if (plan.tick_done && can::pack_run_control(kFd, can::RunCommand::kTickDone, k, tx_, f)) push(f);
+      if (plan.tick_done && can::pack_run_control(kFd, can::RunCommand::kTickDone, k, tx_, f)) {
+        if (plan.lose_tick_done) {
+          held_tick_done_ = f;
+          tick_done_held_ = true;
+        } else {
+          push(f);
+        }
+      }
     }
     if (plan.stop && can::pack_run_control(kFd, can::RunCommand::kStop, k, tx_, f, plan.stop_token)) push(f);
   }
@@ -206,6 +250,11 @@ class ScriptedArmBus final : public can::CanBus {
   bool handshake_done_ = false;
   std::int64_t syncs_ = 0, last_sync_ = -1;
   std::int64_t fc_e2e_errors_ = 0, bad_commands_ = 0, other_frames_ = 0;
+  std::int64_t sync_copies_ = 0;
+  bool answered_last_ = true;      // the nodes answered the last SYNC (false: it was lost)
+  bool tick_done_held_ = false;    // TICK_DONE of the last tick was lost: sent on the SYNC copy
+  can::CanFrame held_tick_done_{};
+  unsigned fc_sync_counter_ = 0;   // E2E counter of the FC's last SYNC
   std::vector<ActuatorCommand> commands_;
   std::vector<can::CanFrame> command_frames_;
   std::vector<FcHeartbeat> fc_heartbeats_;
@@ -747,6 +796,129 @@ TEST_F(CanFlightComputerTest, SilenceEndsALockstepTickWithinTheTimeout) {
   EXPECT_FALSE(q->fc.stop_requested());
   EXPECT_EQ(q->fc.stats().cycles, 10);
   EXPECT_EQ(q->fc.stats().last_tick, 9);
+}
+
+// --- plausibility: SYNC and RUN_CONTROL the FC did not send or cannot be now ----------------
+
+TEST_F(CanFlightComputerTest, ItsOwnSyncEchoIsNotForeignAndAForgedSyncIsCountedAndNeverActedOn) {
+  auto clean = started();
+  clean->bus.echo_syncs = true;  // as on the udp_multicast bus: its own SYNCs come back
+  CanFcOptions opts;
+  ASSERT_EQ(run_ticks(*clean, 0, 300, opts).size(), 300u);
+  EXPECT_EQ(clean->fc.stats().foreign_syncs, 0);
+  // A forger's SYNC, valid CRC, the FC's next counter, 5000 ticks ahead, at ticks 100 and 200.
+  auto r = started([](std::int64_t k, TickPlan& p) {
+    if (k == 100 || k == 200) p.forge_sync_tick = k + 5000;
+  });
+  r->bus.echo_syncs = true;
+  const std::vector<TickLog> log = run_ticks(*r, 0, 300, opts);
+  ASSERT_EQ(log.size(), 300u);
+  EXPECT_EQ(r->fc.stats().foreign_syncs, 2);
+  EXPECT_EQ(r->fc.stats().syncs_sent, 300);
+  EXPECT_EQ(r->fc.stats().complete_samples, 300);
+  ASSERT_EQ(r->bus.command_frames().size(), clean->bus.command_frames().size());
+  for (std::size_t i = 0; i < r->bus.command_frames().size(); ++i)
+    EXPECT_TRUE(same_frame(r->bus.command_frames()[i], clean->bus.command_frames()[i])) << "command " << i;
+}
+
+TEST_F(CanFlightComputerTest, ImplausibleRunControlIsCountedIgnoredAndLeavesTheE2eCountersInStep) {
+  // Ticks 100, 150, 200: a forged TICK_DONE 5000 ticks ahead, a STOP 5000 ticks ahead, a START,
+  // each with EGSE's next counter; in those ticks JD2_STATE is lost, so only the genuine
+  // TICK_DONE (which has the counter the forger used) can end the tick at once.
+  auto r = started([](std::int64_t k, TickPlan& p) {
+    if (k == 100 || k == 150 || k == 200) {
+      p.drop = bit(kJd2Frame);
+      p.forge_tick = k == 200 ? 0 : k + 5000;
+      p.forge_command = k == 100 ? can::RunCommand::kTickDone
+                                 : k == 150 ? can::RunCommand::kStop : can::RunCommand::kStart;
+    }
+  });
+  CanFcOptions opts;
+  const std::vector<TickLog> log = run_ticks(*r, 0, 300, opts, /*timeout_us=*/2000000);
+  ASSERT_EQ(log.size(), 300u);
+  for (const TickLog& t : log) ASSERT_TRUE(t.ok) << "tick " << t.k;
+  const CanFcStats& s = r->fc.stats();
+  EXPECT_FALSE(r->fc.stop_requested());
+  EXPECT_EQ(s.implausible_run_control, 3);
+  EXPECT_EQ(s.e2e_rejected_other, 0);  // the genuine TICK_DONEs were accepted
+  EXPECT_EQ(s.syncs_resent, 0);
+  EXPECT_EQ(s.complete_samples, 300 - 6);  // the lost frames, and the frames after them (counter gap)
+  EXPECT_EQ(s.cycles, 300);
+}
+
+TEST(CanRunControlPlausibility, WhatEachCommandMaySayAtTickK) {
+  using can::RunCommand;
+  struct Case {
+    RunCommand rc;
+    std::int64_t tick, k;
+    bool plausible;
+  };
+  const Case cases[] = {
+      {RunCommand::kStart, 0, -1, true},        {RunCommand::kStart, 1, -1, false},
+      {RunCommand::kStart, 0, 0, false},        {RunCommand::kStart, 0, 500, false},
+      {RunCommand::kTickDone, 7, 7, true},      {RunCommand::kTickDone, 6, 7, true},
+      {RunCommand::kTickDone, 8, 7, false},     {RunCommand::kTickDone, 5, 7, false},
+      {RunCommand::kTickDone, 0, -1, false},    {RunCommand::kTickDone, 5007, 7, false},
+      {RunCommand::kStop, 7, 7, true},          {RunCommand::kStop, 8, 7, true},
+      {RunCommand::kStop, 3, 7, true},          {RunCommand::kStop, 9, 7, false},
+      {RunCommand::kStop, 5000, -1, true},      {RunCommand::kStop, -1, 7, false},
+      {static_cast<RunCommand>(3), 7, 7, false},
+  };
+  for (const Case& c : cases)
+    EXPECT_EQ(CanLink::run_control_plausible(c.rc, c.tick, c.k), c.plausible)
+        << "command " << static_cast<int>(c.rc) << " tick " << c.tick << " at " << c.k;
+}
+
+// --- lockstep retransmission: a lost SYNC, a lost TICK_DONE ------------------------------------
+
+TEST_F(CanFlightComputerTest, ALostSyncIsSentAgainAndTheRunIsTheCleanRunBitForBit) {
+  CanFcOptions opts;
+  auto clean = started();
+  ASSERT_EQ(run_ticks(*clean, 0, 300, opts).size(), 300u);
+  auto r = started([](std::int64_t k, TickPlan& p) { p.lose_sync = k == 120 || k == 240; });
+  const std::vector<TickLog> log = run_ticks(*r, 0, 300, opts, /*timeout_us=*/2000000);
+  ASSERT_EQ(log.size(), 300u);
+  for (const std::int64_t k : {120, 240}) {
+    EXPECT_TRUE(log[k].ok);
+    EXPECT_GE(log[k].wall_s, CanLink::kSyncResendNs * 1e-9) << "tick " << k;
+    EXPECT_LT(log[k].wall_s, 0.2) << "tick " << k;
+  }
+  EXPECT_EQ(r->fc.stats().syncs_resent, 2);
+  EXPECT_EQ(r->bus.sync_copies(), 2);
+  EXPECT_EQ(r->fc.stats().syncs_sent, 300);  // a copy is no tick
+  EXPECT_EQ(r->fc.stats().complete_samples, 300);
+  EXPECT_EQ(r->bus.fc_e2e_errors(), 0);  // the copy is the same frame; the next SYNC in sequence
+  ASSERT_EQ(r->bus.command_frames().size(), clean->bus.command_frames().size());
+  for (std::size_t i = 0; i < r->bus.command_frames().size(); ++i)
+    ASSERT_TRUE(same_frame(r->bus.command_frames()[i], clean->bus.command_frames()[i])) << "command " << i;
+}
+
+TEST_F(CanFlightComputerTest, ALostTickDoneIsRecoveredBySyncAgainAndTheRunIsTheSameBitForBit) {
+  // Tick 150: JD2_STATE lost, so the tick ends on TICK_DONE; reference: TICK_DONE arrives.
+  CanFcOptions opts;
+  auto ref = started([](std::int64_t k, TickPlan& p) {
+    if (k == 150) p.drop = bit(kJd2Frame);
+  });
+  ASSERT_EQ(run_ticks(*ref, 0, 300, opts).size(), 300u);
+  // The same, and TICK_DONE 150 lost too: the FC sends SYNC 150 again, EGSE TICK_DONE 150 again.
+  auto r = started([](std::int64_t k, TickPlan& p) {
+    if (k == 150) {
+      p.drop = bit(kJd2Frame);
+      p.lose_tick_done = true;
+    }
+  });
+  const std::vector<TickLog> log = run_ticks(*r, 0, 300, opts, /*timeout_us=*/2000000);
+  ASSERT_EQ(log.size(), 300u);
+  EXPECT_TRUE(log[150].ok && log[150].held);
+  EXPECT_GE(log[150].wall_s, CanLink::kSyncResendNs * 1e-9);
+  EXPECT_LT(log[150].wall_s, 0.2);
+  EXPECT_EQ(r->fc.stats().syncs_resent, 1);
+  EXPECT_EQ(r->fc.stats().held_ticks, ref->fc.stats().held_ticks);
+  EXPECT_EQ(r->fc.stats().complete_samples, ref->fc.stats().complete_samples);
+  EXPECT_EQ(r->fc.stats().e2e_rejected_other, 0);
+  ASSERT_EQ(r->bus.command_frames().size(), ref->bus.command_frames().size());
+  for (std::size_t i = 0; i < r->bus.command_frames().size(); ++i)
+    ASSERT_TRUE(same_frame(r->bus.command_frames()[i], ref->bus.command_frames()[i])) << "command " << i;
 }
 
 }  // namespace

@@ -12,7 +12,10 @@ configuration, and a lockstep SIL run and the in-process run of it, have the sam
 can_digest (CAN runs): the same construction over the FLEXARM_CAN events from the first SYNC
 on (tick >= 0; the handshake before it depends on wall time): every frame the plant sent and
 received, in order (tick, direction, id, flags, data; no time stamps), RUN_CONTROL's run token
-and the E2E CRC over it zeroed (the run's identity, not what it computed).
+and the E2E CRC over it zeroed (the run's identity, not what it computed). An event equal to the
+previous one of its id and direction is left out: a copy of a frame (a lockstep retransmission of
+SYNC or TICK_DONE, or an injected duplicate), which every receiver's E2E check discards as
+repeated, so a run that retransmitted keeps the clean run's digest (docs/sil.md, "Retransmission").
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ CRC_BYTES = 4  # the E2E CRC-32 closing sensor_sample_t and actuator_cmd_t (it c
 # then the frame's data; RUN_CONTROL (standard id 0) carries the E2E CRC in data byte 0 and the
 # run token (docs/can.md) in byte 3.
 _CAN_ID_OFFSET, _CAN_DATA_OFFSET, _RUN_CONTROL_ID = 17, 25, 0
+_CAN_KEY = slice(16, 21)  # direction and id: a copy is equal to the previous event of its key
 
 
 def can_canonical(event: bytes) -> bytes:
@@ -204,6 +208,7 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
     order: list[int] = []
     out = RunLog()
     can_sha = hashlib.sha256()
+    can_last: dict[bytes, bytes] = {}  # the last event hashed per direction and id
     for ev in events(path):
         ch, data = ev.channel, ev.data
         out.counts[ch] = out.counts.get(ch, 0) + 1
@@ -214,7 +219,10 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
             kinds[kind].append(data)
             order.append(kind)
         elif ch == CAN and struct.unpack_from(">q", data, 8)[0] >= 0:  # after the 8-byte type hash
-            can_sha.update(ch.encode() + b"\0" + struct.pack(">I", len(data)) + can_canonical(data))
+            event = can_canonical(data)
+            if can_last.get(data[_CAN_KEY]) != event:  # else a copy: left out
+                can_last[data[_CAN_KEY]] = event
+                can_sha.update(ch.encode() + b"\0" + struct.pack(">I", len(data)) + event)
         if ch in payloads:
             size = sizes[ch]  # a longer payload decodes as its first `size` bytes (as the class decodes it)
             if len(data) < size or data[:8] != fingerprints[ch]:

@@ -231,7 +231,11 @@ def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[
     detected["rejected_commands"] = int(pl.get("commands_rejected", 0)) + int(pl.get("non_finite_commands", 0))
     detected["rejected_control"] = int(fw.get("control_rejected", 0)) + int(pl.get("control_rejected", 0))
     detected["foreign_messages"] = int(fw.get("foreign_messages", 0)) + int(pl.get("foreign_messages", 0))
-    if "e2e" in fw:
+    if "e2e" in fw:  # CAN: the E2E verdicts, and the SYNC and run control frames refused for their content
+        for k in ("foreign_syncs", "implausible_run_control"):
+            detected[k] = int(fw.get(k, 0))
+        for k in ("implausible_syncs", "duplicate_syncs"):
+            detected[k] = int(pl.get(k, 0))
         for side in (fw, pl):
             for k, v in side["e2e"].items():
                 if k != "ok":
@@ -257,9 +261,12 @@ def can_transport_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -
         "wrong_tick": int(fw["frames"]["wrong_tick"]) + int(pl["frames"]["wrong_tick"]),
         "injected": {k: int(fw["injected"][k]) + int(pl["injected"][k]) for k in fw["injected"]},
         "firmware": {k: int(fw[k]) for k in ("complete_samples", "held_ticks", "safe_ticks", "safe_entries",
-                                             "stale_data_ticks", "invalid_samples", "node_losses")},
+                                             "stale_data_ticks", "invalid_samples", "node_losses", "foreign_syncs",
+                                             "implausible_run_control", "foreign_run_control", "syncs_resent")},
         "actuators": {k: int(pl[k]) for k in ("commands_complete", "held_ticks", "safe_ticks", "safe_entries",
-                                              "fc_safe_ticks", "fc_heartbeat_losses", "skipped_sync_ticks")},
+                                              "fc_safe_ticks", "fc_heartbeat_losses", "skipped_sync_ticks",
+                                              "implausible_syncs", "duplicate_syncs", "stale_syncs",
+                                              "tick_done_resent")},
         "bus_load_max_pct": float(pl["bus_load_max_pct"]),
         "bus_load_mean_pct": float(pl["bus_load_mean_pct"]),
         "can_digest": log.can_digest,

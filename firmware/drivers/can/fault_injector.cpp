@@ -96,6 +96,9 @@ bool FaultInjectingBus::send(const CanFrame& frame) {
   std::int64_t sync_tick = 0;
   // The id first: only SYNC is decoded, every other frame goes straight to the injection.
   if (!follow_sync_ || frame.id != dbc::kSyncId || !unpack_sync(profile_, frame, sync_tick)) return inject(frame);
+  // SYNC k again (lockstep retransmission, docs/sil.md): the tick has begun already, so what an
+  // injected delay held back waits for SYNC k + 1 as it would without the copy.
+  if (armed_ && sync_tick == tick_) return inject(frame);
   tick_ = sync_tick;
   armed_ = true;
   const bool ok = inject(frame);

@@ -84,7 +84,8 @@ class FaultInjectingBus final : public CanBus {
   // sends, so the flight software sees only a CanBus. Disarmed until the first SYNC (the
   // handshake before it is the simulation's, its length wall time); each SYNC sets the tick
   // of the outage window, and the frames an injected delay held back go out right after it
-  // (late); SYNC and RUN_CONTROL, the simulation's lockstep handshake, are never faulted.
+  // (late); SYNC and RUN_CONTROL, the simulation's lockstep handshake, are never faulted. A
+  // SYNC of the tick it follows already (a retransmitted copy) sets nothing and releases nothing.
   void follow_sync(Profile profile);
 
   // Decides the frame's fate and forwards it to the inner bus. A dropped or delayed frame
