@@ -77,10 +77,13 @@ def counted(m: dict[str, Any], channel: str, kind: str) -> int:
             return min(int(fw["foreign_messages"]), int(pl["control_foreign"]))
         return min(int(fw["control_rejected"]), int(pl["control_rejected"]))
     # CAN: every member counts what it discards: malformed datagrams (garbage), frames failing
-    # their E2E check or filtered as its own ids (replayed frames)
+    # their E2E check or filtered as its own ids (replayed frames), and SYNC and run control
+    # refused for their content before E2E (docs/can.md, "Plausibility")
     def discarded(side: dict[str, Any]) -> int:
         e2e = sum(int(v) for k, v in side.get("e2e", {}).items() if k != "ok")
-        return int(side["bus"]["rejected"]) + int(side["bus"]["filtered"]) + e2e
+        content = sum(int(side.get(k, 0)) for k in ("foreign_syncs", "implausible_run_control", "foreign_run_control",
+                                                     "implausible_syncs", "duplicate_syncs", "stale_syncs"))
+        return int(side["bus"]["rejected"]) + int(side["bus"]["filtered"]) + e2e + content
     return min(discarded(fw), discarded(pl))
 
 
