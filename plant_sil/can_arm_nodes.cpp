@@ -211,7 +211,8 @@ void CanArmNodes::handle_sync(const can::CanFrame& f, bool& got_sync, std::int64
     ++stats_.e2e_rejected_other;
     return;
   }
-  if (answered_ >= 0 && j == answered_) {
+  const SyncVerdict verdict = judge(j);
+  if (verdict == SyncVerdict::kDuplicate) {
     ++stats_.duplicate_syncs;
     // Lockstep: the flight computer, quiet since SYNC j, sent it again: our TICK_DONE j (or its
     // SYNC) was lost. TICK_DONE j again, the same bytes, while command j is still awaited.
@@ -221,11 +222,11 @@ void CanArmNodes::handle_sync(const can::CanFrame& f, bool& got_sync, std::int64
     }
     return;
   }
-  if (j < answered_) {
+  if (verdict == SyncVerdict::kStale) {
     ++stats_.stale_syncs;
     return;
   }
-  if (!sync_plausible(j)) {
+  if (verdict == SyncVerdict::kImplausible) {
     ++stats_.implausible_syncs;  // in the log (the recorder has it), never a step
     return;
   }
@@ -237,10 +238,17 @@ void CanArmNodes::handle_sync(const can::CanFrame& f, bool& got_sync, std::int64
   sync_tick = j;
 }
 
-bool CanArmNodes::sync_plausible(std::int64_t j) const {
-  if (lockstep_) return j == answered_ + 1;
-  const std::int64_t elapsed_ticks = (monotonic_ns() - start_ns_) / period_ns_;
-  return j > answered_ && j <= elapsed_ticks + kRealtimeSyncLeadTicks;
+CanArmNodes::SyncVerdict CanArmNodes::judge_sync(std::int64_t j, std::int64_t answered, bool lockstep,
+                                                 std::int64_t elapsed_ticks) {
+  if (answered >= 0 && j == answered) return SyncVerdict::kDuplicate;
+  if (j < answered || j < 0) return SyncVerdict::kStale;
+  if (lockstep) return j == answered + 1 ? SyncVerdict::kNext : SyncVerdict::kImplausible;
+  return j <= elapsed_ticks + kRealtimeSyncLeadTicks ? SyncVerdict::kNext : SyncVerdict::kImplausible;
+}
+
+CanArmNodes::SyncVerdict CanArmNodes::judge(std::int64_t j) const {
+  const std::int64_t elapsed_ticks = lockstep_ ? 0 : (monotonic_ns() - start_ns_) / period_ns_;
+  return judge_sync(j, answered_, lockstep_, elapsed_ticks);
 }
 
 void CanArmNodes::note_restart(const can::CanFrame& f) {

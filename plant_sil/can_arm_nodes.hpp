@@ -152,12 +152,18 @@ class CanArmNodes {
   // copy that was queued before the answer went out asks for nothing).
   static constexpr std::int64_t kCopyAfterNs = 5000000;
 
+  // What SYNC j is to nodes that answered `answered` last (-1: none yet): the next tick (taken),
+  // a duplicate of the tick answered, stale (earlier), or implausible (lockstep: not answered + 1;
+  // real time: beyond elapsed_ticks + kRealtimeSyncLeadTicks, elapsed_ticks being the whole
+  // periods since START). docs/can.md, "Plausibility".
+  enum class SyncVerdict : std::uint8_t { kNext, kDuplicate, kStale, kImplausible };
+  static SyncVerdict judge_sync(std::int64_t j, std::int64_t answered, bool lockstep, std::int64_t elapsed_ticks);
+
  private:
   void handle(const can::CanFrame& f, bool& got_sync, std::int64_t& sync_tick);
   void handle_sync(const can::CanFrame& f, bool& got_sync, std::int64_t& sync_tick);
-  // Lockstep: exactly the tick after the one answered; real time: after it, and at most
-  // kRealtimeSyncLeadTicks beyond the ticks elapsed since START.
-  bool sync_plausible(std::int64_t j) const;
+  // judge_sync with the nodes' state and clock.
+  SyncVerdict judge(std::int64_t j) const;
   // The flight computer's pre-operational heartbeat (it boots and asks for START) mid-run.
   void note_restart(const can::CanFrame& f);
   bool fc_restarted_ = false;

@@ -52,6 +52,7 @@ if(NOT FLEXARM_SANITIZE)
 endif()
 # The flight computer on the arm's CAN bus (firmware/fsw/can_flight_computer.*) over a scripted bus.
 flexarm_gtest(test_can_flight_computer SOURCES test_can_flight_computer.cpp LIBS flexarm_closed_loop flexarm_fsw)
+flexarm_gtest(test_can_sync_plausibility SOURCES test_can_sync_plausibility.cpp LIBS flexarm_plant_sil_lib)
 if(NOT FLEXARM_SANITIZE)
   flexarm_gtest(test_can_fc_no_allocation SOURCES test_can_fc_no_allocation.cpp malloc_counter.cpp
                 LIBS flexarm_closed_loop flexarm_fsw LABELS no_asan)
