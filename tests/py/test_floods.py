@@ -132,10 +132,19 @@ def test_a_lockstep_flood_changes_no_bit(tmp_path: Path, clean: dict[str, dict[s
                                          kind: str) -> None:
     transport = "can" if channel == "can" else "lcm"
     if (channel, kind) == ("can", "foreign"):
-        # Replayed frames defeat the 4-bit E2E counters (one in a few is in sequence): genuine
-        # frames are then refused and the lockstep tick never ends; the flight computer stops,
-        # exit 3, peer lost (docs/can.md, "Floods").
-        run(tmp_path / "run", flood_toml(channel, kind, 0.0, 60.0), "--transport", transport, "--duration", "3", rc=3)
+        # Replayed frames defeat the 4-bit E2E counters of the node and command frames (one in a
+        # few is in sequence): genuine frames are then refused and held, so the run is not the
+        # clean one. But replayed SYNC and RUN_CONTROL are refused by their tick before their
+        # counter is taken, and a tick whose end was lost is recovered (docs/can.md,
+        # "Plausibility"; docs/sil.md, "Retransmission"): the lockstep run completes, every tick.
+        m = run(tmp_path / "run", flood_toml(channel, kind, 0.0, 60.0), "--transport", transport, "--duration", "3")
+        fw, pl = m["fw"], m["pl"]
+        print(f"can foreign lockstep: sent {sent_of(m, channel)}, counted {counted(m, channel, kind)}; FC foreign "
+              f"SYNCs {fw['foreign_syncs']}, implausible run control {fw['implausible_run_control']}, SYNCs resent "
+              f"{fw['syncs_resent']}; nodes stale {pl['stale_syncs']} implausible {pl['implausible_syncs']} "
+              f"duplicate {pl['duplicate_syncs']} SYNCs; safe ticks {m['modes']['firmware']['safe_ticks']}")
+        assert m["ticks"] == 3000 and pl["steps"] == 3000 and pl["syncs"] == 3000, (m["ticks"], pl)
+        assert fw["foreign_syncs"] > 0 and pl["stale_syncs"] + pl["implausible_syncs"] + pl["duplicate_syncs"] > 0
         return
     m = run(tmp_path / "run", flood_toml(channel, kind, 0.0, 60.0), "--transport", transport, "--duration", "3")
     sent = sent_of(m, channel)
