@@ -158,7 +158,7 @@ def test_readme_section_is_created_then_rewritten(tmp_path: Path) -> None:
     # After the whole "What the paper scenario gives" section (its subsections included).
     assert text.index("more") < text.index("## The paper's claims, measured") < text.index(README_BEGIN)
     assert text.index(README_END) < text.index("## Performance")
-    assert "| refuted |" in text and "`tools/flexarm compare --transport inproc --duration 10`" in text
+    assert "| refuted |" in text and "`tools/flexarm compare --transport inproc --duration 10 --out runs/claims`" in text
     # Rewritten in place from other numbers: the verdict changes, nothing else moves.
     cases = compare_cases()
     metrics_of(cases, "NTSMC fuzzy + AVSC (paper)")["tracking"]["t_settle_1mm_s"] = 1.0

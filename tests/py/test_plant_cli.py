@@ -417,7 +417,7 @@ def test_front_door_missing_input_fails_before_building(tmp_path: Path) -> None:
         if missing == "config":
             argv += ["--config", str(tmp_path / "nope.toml")]
         r = front_door(*argv)
-        assert r.returncode == 1, r.stderr
+        assert r.returncode == 2, r.stderr  # bad usage: the exit-code table's 2
         assert f"no such {'configuration' if missing == 'config' else 'commands'} file" in r.stderr
         assert "cmake" not in r.stderr and "Traceback" not in r.stderr
         assert not (tmp_path / "state.csv").exists()
