@@ -452,6 +452,20 @@ def test_a_run_that_fails_is_a_row_with_its_reason_not_the_end_of_the_campaign(t
     assert r.stdout.splitlines()[-1] == f"verdict: RUNS LOST: {len(bad)} of 8 runs failed to run (exit 10)", r.stdout
 
 
+def test_a_campaign_whose_every_run_fails_is_not_a_cluster_fault(tmp_path: Path) -> None:
+    """The cluster check runs the base configuration undispersed: a draw that fails is the
+    campaign's result (exit 10, rows with their reasons), never "the cluster cannot run it" (2)."""
+    f = tmp_path / "all-fail.toml"
+    f.write_text('[dispersions."plant.gripper.contact_stiffness_N_m"]\ndist = "choice"\nvalues = [2.5e5]\n'
+                 '[dispersions."plant.substeps"]\ndist = "choice"\nvalues = [1]\n')
+    out = tmp_path / "mc"
+    r = front_door("campaign", "run", "--runs", "2", "--dispersions", str(f), "--duration", DURATION, "--out",
+                   str(out), "--workers", "1")
+    assert r.returncode == 10, r.stderr[-3000:]
+    assert r.stdout.splitlines()[-1] == "verdict: RUNS LOST: 2 of 2 runs failed to run (exit 10)", r.stdout
+    assert all("RK4 step" in x["status"] for x in table(out))
+
+
 # --- rerun ------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("transport", ["inproc", "lcm"])

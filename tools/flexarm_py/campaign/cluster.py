@@ -26,6 +26,7 @@ from dataclasses import replace
 from typing import Any, Callable, Iterator, Optional
 
 from ..errors import ConfigError
+from .dispersions import Dispersions
 from .runner import CampaignSpec
 
 PROBE_DURATION_S = 0.2  # the trivial run of each worker: 200 ticks, in process
@@ -118,7 +119,11 @@ def check_cluster(client: Any, spec: CampaignSpec) -> int:
     except Exception as e:
         sched = {"error": f"the probe could not run there ({type(e).__name__}: {e})"}
     problems += _mismatch("the scheduler", sched, want)
-    trivial = replace(spec, runs=1, duration_s=PROBE_DURATION_S, transport="inproc")
+    # The base configuration undispersed (the nominal run, which the client has run already): a
+    # run that fails by its draw is the campaign's result, not the cluster's fault.
+    d = spec.dispersions
+    nominal = Dispersions(d.path, d.duration_s, dict(d.fixed), [], d.requirements, seeds_noise=False)
+    trivial = replace(spec, runs=1, duration_s=PROBE_DURATION_S, transport="inproc", dispersions=nominal)
     answers: dict[str, Any] = client.run(probe, pickle.dumps(trivial), on_error="return")
     if not answers:
         problems.append("the scheduler has no workers")
