@@ -18,24 +18,34 @@ REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
 FRONT_DOOR = REPO / "tools" / "flexarm"
 
 
-def _find(name: str, timeout: float = 120) -> int:
-    """The pid of the newest process whose command line starts with a program named `name`."""
+def _descends_from(pid: int, root: int) -> bool:
+    while pid > 1:
+        if pid == root:
+            return True
+        try:
+            pid = int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])  # the parent
+        except (OSError, ValueError, IndexError):
+            return False
+    return False
+
+
+def _find(name: str, root: int, timeout: float = 120) -> int:
+    """The pid of the run's process `name` under `root`: not the short-lived `--check-config`
+    invocation of the same program that checks the configuration before the run."""
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
-        found = []
         for pid in os.listdir("/proc"):
             if not pid.isdigit():
                 continue
             try:
-                argv0 = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")[0].decode()
+                argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
             except OSError:
                 continue
-            if Path(argv0).name == name:
-                found.append(int(pid))
-        if found:
-            return max(found)
+            if Path(argv[0].decode()).name == name and b"--check-config" not in argv and \
+                    _descends_from(int(pid), root):
+                return int(pid)
         time.sleep(0.05)
-    raise AssertionError(f"no {name} process within {timeout} s")
+    raise AssertionError(f"no {name} process of the run within {timeout} s")
 
 
 @pytest.mark.parametrize("victim,program", [("plant", "flexarm_plant_sil"), ("firmware", "flexarm_firmware")])
@@ -44,7 +54,7 @@ def test_a_process_killed_from_outside_ends_the_run_with_exit_9(tmp_path: Path, 
     p = subprocess.Popen([sys.executable, str(FRONT_DOOR), "run", "--clock", "realtime", "--duration", "20", "--out",
                           str(out), "--no-report"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        pid = _find(program)
+        pid = _find(program, p.pid)
         time.sleep(1.0)  # the run under way
         os.kill(pid, signal.SIGKILL)
         _, err = p.communicate(timeout=60)
