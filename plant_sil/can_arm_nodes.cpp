@@ -151,8 +151,12 @@ bool CanArmNodes::handshake(double timeout_s, const volatile std::sig_atomic_t& 
     can::Node node;
     can::NmtState st;
     std::uint8_t status;
+    // The flight computer's heartbeat, or its SYNC: a flight computer in lockstep that lost its
+    // plant (this one restarted) sends SYNC again while it waits, and no heartbeat.
+    std::int64_t tick = 0;
     if (r == can::RecvStatus::kFrame && rx_other_.check(f, 0) == can::E2eVerdict::kOk &&
-        can::unpack_heartbeat(profile_, f, node, st, status) && node == can::Node::kFc)
+        ((can::unpack_heartbeat(profile_, f, node, st, status) && node == can::Node::kFc) ||
+         (!f.extended && can::unpack_sync(profile_, f, tick))))
       break;
   }
   for (can::Node n : kArmNodes)
@@ -177,7 +181,13 @@ void CanArmNodes::handle(const can::CanFrame& f, bool& got_sync, std::int64_t& s
     return;
   }
   bool known = false;
-  const can::E2eVerdict v = rx_other_.check(f, answered_ < 0 ? 0 : answered_, &known);
+  const std::int64_t at = answered_ < 0 ? 0 : answered_;
+  can::E2eVerdict v = rx_other_.check(f, at, &known);
+  if ((v == can::E2eVerdict::kSkipped || v == can::E2eVerdict::kRepeated) && resync_ && fc_booting(f)) {
+    // A restarted flight computer counts from zero again: with resync, its first frame is taken.
+    rx_other_.receiver(can::heartbeat_id(can::Node::kFc))->reset();
+    v = rx_other_.check(f, at);
+  }
   if (v != can::E2eVerdict::kOk) {
     if (known)
       ++stats_.e2e_rejected_other;
@@ -251,15 +261,47 @@ CanArmNodes::SyncVerdict CanArmNodes::judge(std::int64_t j) const {
   return judge_sync(j, answered_, lockstep_, elapsed_ticks);
 }
 
-void CanArmNodes::note_restart(const can::CanFrame& f) {
+bool CanArmNodes::fc_booting(const can::CanFrame& f) const {
   can::Node node;
   can::NmtState st;
   std::uint8_t status;
-  if (answered_ < 0 || !can::unpack_heartbeat(profile_, f, node, st, status) || node != can::Node::kFc ||
-      st != can::NmtState::kPreOperational)
+  return answered_ >= 0 && can::unpack_heartbeat(profile_, f, node, st, status) && node == can::Node::kFc &&
+         st == can::NmtState::kPreOperational;
+}
+
+void CanArmNodes::note_restart(const can::CanFrame& f) {
+  if (!fc_booting(f)) return;
+  if (!resync_) {
+    if (!fc_restarted_) ++stats_.peer_restarts;
+    fc_restarted_ = true;
     return;
-  if (!fc_restarted_) ++stats_.peer_restarts;
-  fc_restarted_ = true;
+  }
+  if (!fc_rejoining_) {
+    ++stats_.peer_restarts;
+    fc_rejoining_ = true;
+    rx_other_.receiver(kSyncId)->reset();  // its SYNCs count from zero
+  }
+  answer_rejoin();  // every heartbeat it sends until it has START (one may be lost)
+}
+
+void CanArmNodes::answer_rejoin() {
+  std::int64_t next = answered_ + 1;
+  if (!lockstep_) next = std::max(next, (monotonic_ns() - start_ns_) / period_ns_ + 1);
+  can::CanFrame f;
+  for (can::Node n : kArmNodes)
+    if (can::pack_heartbeat(profile_, n, can::NmtState::kOperational, 0, tx_, f)) send(f);
+  if (can::pack_run_control(profile_, can::RunCommand::kStart, next, tx_, f, run_token_)) send(f);
+  ++stats_.rejoin_starts;
+}
+
+void CanArmNodes::complete_rejoin(std::int64_t j) {
+  fc_rejoining_ = false;
+  stats_.rejoined_at_tick = j;
+  // The restarted flight computer's counters began again at START: its heartbeats and commands
+  // are taken from here, and it was heard now.
+  rx_other_.receiver(can::heartbeat_id(can::Node::kFc))->reset();
+  cmd_asm_.forget_sender();
+  fc_heard_tick_ = j;
 }
 
 void CanArmNodes::answer(const PlantState& state, std::int64_t j) {
@@ -348,10 +390,10 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
     bool got_sync = false;
     std::int64_t j = 0;
     handle(f, got_sync, j);
-    if (fc_restarted_) {  // over CAN a restarted flight computer ends the run (docs/sil.md, "Restart")
+    if (fc_restarted_) {  // [safety] on_peer_restart = "stop" (docs/sil.md, "Restart")
       send_stop(answered_);
       msg = "the flight computer restarted (its pre-operational heartbeat after tick " + std::to_string(answered_) +
-            "): stopping (over CAN a restarted peer always ends the run)";
+            "): stopping ([safety] on_peer_restart = \"stop\")";
       return kExitPeerLost;
     }
     if (!got_sync) continue;  // handle_sync took only the next tick's SYNC
@@ -380,6 +422,7 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
       send_stop(n_ticks);
       return 0;
     }
+    if (fc_rejoining_) complete_rejoin(j);  // after the steps: the old flight computer's last command applied
     // A stall before the answer of SYNC j: the flight computer waits (lockstep) or holds;
     // the wait for the next SYNC starts when we are back.
     if (faults_ != nullptr && faults_->at_tick(j) > 0) last_sync_ns = monotonic_ns();

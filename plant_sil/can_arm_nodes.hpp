@@ -105,6 +105,8 @@ struct CanPlantStats {
   std::int64_t non_finite_commands = 0; // complete and valid on the bus, but not finite: refused
   std::int64_t fc_heartbeats = 0;
   std::int64_t peer_restarts = 0;       // the flight computer's pre-operational heartbeat mid-run: it restarted
+  std::int64_t rejoin_starts = 0;       // resync: START sent to a restarted flight computer (one per heartbeat it sent)
+  std::int64_t rejoined_at_tick = -1;   // resync: the tick a restarted flight computer went on from (its first SYNC)
   std::int64_t fc_heartbeat_losses = 0; // the flight computer's heartbeat went missing (once per loss)
   std::int64_t e2e_rejected_other = 0; // SYNC / heartbeat frames failing E2E
   std::int64_t unknown_frames = 0;
@@ -144,6 +146,10 @@ class CanArmNodes {
   void set_process_faults(ProcessFaultInjector* faults) { faults_ = faults; }
   // The recorder of the bus (init time; nullptr: none), told of every SYNC the nodes refuse.
   void set_recorder(RecordingCanBus* recorder) { recorder_ = recorder; }
+  // [safety] on_peer_restart = "resync": a restarted flight computer (its pre-operational
+  // heartbeat mid-run) gets the nodes' heartbeats and START of the next tick, as at boot, and
+  // the run goes on from its first SYNC; else (stop) the run ends. Init time.
+  void set_resync_on_restart(bool resync) { resync_ = resync; }
 
   // Real time: how far a SYNC may be ahead of the tick the plant's clock says the flight
   // computer can have reached (ticks since START; docs/can.md, "Plausibility").
@@ -165,8 +171,17 @@ class CanArmNodes {
   // judge_sync with the nodes' state and clock.
   SyncVerdict judge(std::int64_t j) const;
   // The flight computer's pre-operational heartbeat (it boots and asks for START) mid-run.
+  bool fc_booting(const can::CanFrame& f) const;
+  // Such a heartbeat, E2E-valid: stop (fc_restarted_), or resync (answer it with START).
   void note_restart(const can::CanFrame& f);
+  // Resync: the nodes' operational heartbeats and START of the tick the restarted flight
+  // computer goes on from (lockstep: the next; real time: the next by the clock).
+  void answer_rejoin();
+  // Resync, at its first SYNC: the restarted flight computer's counters begin here.
+  void complete_rejoin(std::int64_t j);
   bool fc_restarted_ = false;
+  bool resync_ = false;
+  bool fc_rejoining_ = false;  // resync: a restarted flight computer asked for START, its first SYNC is awaited
   void answer(const PlantState& state, std::int64_t j);
   void apply_and_step(PlantState& state, std::int64_t k);
   void send(const can::CanFrame& f);

@@ -142,6 +142,7 @@ int run_over_can(const Run& r) {
   nodes.set_identity(r.id);
   nodes.set_process_faults(&g_faults);
   nodes.set_recorder(&recorder);
+  nodes.set_resync_on_restart(r.setup.safety.on_peer_restart == "resync");
   const double timeout_s = r.setup.transport.peer_timeout_s;
   if (!nodes.handshake(timeout_s, flexarm::stop_signal_flag(), err))
     return fail(flexarm::stop_signalled() ? flexarm::kExitInterrupted : flexarm::kExitPeerLost, err);
@@ -160,6 +161,7 @@ int run_over_can(const Run& r) {
                       {"held_ticks", nodes.hold().held_ticks}, {"safe_ticks", nodes.hold().safe_ticks},
                       {"safe_entries", nodes.hold().safe_entries}, {"recoveries", nodes.hold().recoveries},
                       {"fc_safe_ticks", st.fc_safe_ticks}, {"fc_heartbeats", st.fc_heartbeats}, {"peer_restarts", st.peer_restarts},
+                      {"rejoin_starts", st.rejoin_starts}, {"rejoined_at_tick", st.rejoined_at_tick},
                       {"fc_heartbeat_losses", st.fc_heartbeat_losses}, {"lost_fc_ticks", nodes.hold().lost_fc_ticks},
                       {"non_finite_commands", st.non_finite_commands},
                       {"send_failures", nodes.send_failures()}, {"frames_recorded", recorder.frames_recorded()},

@@ -34,6 +34,18 @@ class CanFlightComputer {
       : link_(bus, p, params.scenario.rate_hz), exec_(params, gain, link_, telemetry, safety) {}
 
   void boot() { link_.boot(); }
+  // [safety] on_peer_restart (docs/sil.md, "Restart"): resynchronize with a restarted plant
+  // (true) or stop (false, the default). Init time.
+  void set_resync_on_restart(bool resync) {
+    link_.set_resync_on_restart(resync);
+    exec_.set_resync_on_restart(resync);
+  }
+  // Started again mid-run (--restarted): it joins the running nodes at the tick their START
+  // names, in the safe state, and its first good samples recover. Init time.
+  void start_again() {
+    link_.set_started_again(true);
+    exec_.start_in_safe_state();
+  }
   void set_run_token(std::uint8_t token) { link_.set_run_token(token); }
   bool wait_for_start(double timeout_s) { return link_.wait_for_start(timeout_s); }
   ExecutiveExit run(const CanFcOptions& opts);

@@ -47,15 +47,18 @@ void CanLink::handle(const can::CanFrame& f, std::int64_t k) {
   }
   if (asm_.accept(f) != can::RxResult::kNotMine) return;
   bool known = false;
-  const can::E2eVerdict v = rx_other_.check(f, k < 0 ? 0 : k, &known);
+  const std::int64_t at = k < 0 ? 0 : k;
+  can::E2eVerdict v = rx_other_.check(f, at, &known);
   if (!known) {
     ++stats_.unknown_frames;
     return;
   }
+  // The CRC is good, the counter not: a restarted sender counts from the start again. With
+  // resync its receive state was just forgotten, and this first frame of its new run is taken.
+  if ((v == can::E2eVerdict::kSkipped || v == can::E2eVerdict::kRepeated) && note_restart(f, k) && resync_)
+    v = rx_other_.check(f, at);
   if (v != can::E2eVerdict::kOk) {
     ++stats_.e2e_rejected_other;
-    // The CRC is good, the counter not: a restarted sender counts from the start again.
-    if (v == can::E2eVerdict::kSkipped || v == can::E2eVerdict::kRepeated) note_restart(f, k);
     return;
   }
   can::Node node;
@@ -76,9 +79,10 @@ void CanLink::handle(const can::CanFrame& f, std::int64_t k) {
   }
 }
 
-bool CanLink::run_control_plausible(can::RunCommand rc, std::int64_t tick, std::int64_t k) {
+bool CanLink::run_control_plausible(can::RunCommand rc, std::int64_t tick, std::int64_t k, StartRule start) {
   switch (rc) {
-    case can::RunCommand::kStart: return k < 0 && tick == 0;  // EGSE starts the run at tick 0, once
+    case can::RunCommand::kStart:  // EGSE starts the run at tick 0, once (and again, restarted)
+      return start == StartRule::kAnyTick ? tick >= 0 : start == StartRule::kTickZero && tick == 0;
     // Lockstep: TICK_DONE k ends tick k; TICK_DONE k - 1 may come after tick k - 1 ended on its
     // complete sample. Anything else is no tick of this run.
     case can::RunCommand::kTickDone: return k >= 0 && (tick == k || tick == k - 1);
@@ -109,7 +113,7 @@ void CanLink::handle_run_control(const can::CanFrame& f, std::int64_t k) {
     ++stats_.foreign_run_control;  // another run's START, STOP or TICK_DONE: never obeyed
     return;
   }
-  if (!run_control_plausible(rc, tick, k)) {
+  if (!run_control_plausible(rc, tick, k, start_rule(k))) {
     ++stats_.implausible_run_control;
     return;
   }
@@ -118,19 +122,50 @@ void CanLink::handle_run_control(const can::CanFrame& f, std::int64_t k) {
     return;
   }
   if (rc == can::RunCommand::kStop) stop_ = true;
-  if (rc == can::RunCommand::kStart && start_tick_ < 0) start_tick_ = tick;
+  if (rc == can::RunCommand::kStart && k >= 0) rejoin(tick);  // plausible in the run: a restarted plant's
+  if (rc == can::RunCommand::kStart && k < 0 && start_tick_ < 0) start_tick_ = tick;
   if (rc == can::RunCommand::kTickDone && tick > tick_done_) tick_done_ = tick;
 }
 
-void CanLink::note_restart(const can::CanFrame& f, std::int64_t k) {
+CanLink::StartRule CanLink::start_rule(std::int64_t k) const {
+  if (k < 0) return started_again_ ? StartRule::kAnyTick : StartRule::kTickZero;
+  return rejoin_pending_ ? StartRule::kTickZero : StartRule::kNone;
+}
+
+bool CanLink::note_restart(const can::CanFrame& f, std::int64_t k) {
   can::Node node;
   can::NmtState st;
   std::uint8_t status;
-  if (k < 0 || !can::unpack_heartbeat(profile_, f, node, st, status) || st != can::NmtState::kBootUp) return;
+  if (k < 0 || !can::unpack_heartbeat(profile_, f, node, st, status) || st != can::NmtState::kBootUp) return false;
   const int i = node_index(node);
-  if (i < 0 || i >= kArmNodes) return;
-  if (!restarted_) ++stats_.peer_restarts;
+  if (i < 0 || i >= kArmNodes) return false;
+  if (restarted_ || rejoin_pending_) return true;  // this restart is known (another node's boot-up)
+  ++stats_.peer_restarts;
+  if (!resync_) {
+    restarted_ = true;  // stop: reported now
+    return true;
+  }
+  // Resync: the restarted plant's frames count from here (its E2E counters began again), and
+  // nothing the old one sent is held. Its START of tick 0 is awaited.
+  rejoin_pending_ = true;
+  asm_.forget_sender();
+  for (int n = 0; n < kArmNodes; ++n)
+    rx_other_.receiver(can::heartbeat_id(static_cast<can::Node>(n + static_cast<int>(can::Node::kJd1))))->reset();
+  rx_other_.receiver(can::dbc::kRunControlId)->reset();
+  return true;
+}
+
+void CanLink::rejoin(std::int64_t tick) {
+  rejoin_pending_ = false;
   restarted_ = true;
+  restart_tick_ = tick;
+  tick_done_ = -1;
+  // EGSE starts the restarted nodes operational at tick: each is heard from there.
+  for (int i = 0; i < kArmNodes; ++i) {
+    node_heard_tick_[i] = tick;
+    node_not_operational_[i] = false;
+    node_lost_[i] = false;
+  }
 }
 
 bool CanLink::wait_for_start(double timeout_s) {
@@ -149,6 +184,7 @@ bool CanLink::wait_for_start(double timeout_s) {
       bool all = true;
       for (bool h : node_heard_) all = all && h;
       if (start_tick_ >= 0 && all) {
+        for (std::int64_t& t : node_heard_tick_) t = start_tick_;  // heard before the run's first tick
         // The run's frames count from here: how many announcements went out depends on wall
         // time, and the run must not (the emulator re-synchronizes at SYNC 0).
         tx_ = can::E2eTx(profile_);
@@ -183,7 +219,7 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
   while (!asm_.complete() && !(lockstep && tick_done_ >= k) && !stop_) {
     if (stop_signalled()) return Collected{Status::kNoData, 0, false};  // the executive sees the signal
     std::int64_t now = monotonic_ns();
-    if (retransmit && now >= resend_ns && !restarted_) {
+    if (retransmit && now >= resend_ns && !restarted_ && !rejoin_pending_) {
       // Quiet since SYNC k: it or EGSE's TICK_DONE k was lost. SYNC k again, the same bytes: a
       // node that has it takes the copy for a duplicate (and EGSE sends TICK_DONE k again).
       if (bus_.send(sent.frame))
@@ -200,7 +236,9 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
       const bool heard = asm_.counters().accepted != accepted_before;
       Collected c{lockstep && !restarted_ ? Status::kNoData : Status::kData, until_ns, heard, k};
       c.peer_restarted = restarted_;
+      c.restart_tick = restart_tick_;
       restarted_ = false;
+      restart_tick_ = -1;
       return c;
     }
     const std::int64_t wait_ns = retransmit && resend_ns - now < left_ns ? resend_ns - now : left_ns;
@@ -212,7 +250,9 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
   if (stop_) return Collected{Status::kStop, 0, heard};
   Collected c{Status::kData, monotonic_ns(), heard, k};
   c.peer_restarted = restarted_;
+  c.restart_tick = restart_tick_;
   restarted_ = false;
+  restart_tick_ = -1;
   return c;
 }
 

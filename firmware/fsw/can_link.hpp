@@ -54,9 +54,24 @@ class CanLink final : public ControlLink {
   // (the sample complete or TICK_DONE k), as the LCM link heartbeats when quiet (docs/sil.md,
   // "Retransmission").
   static constexpr std::int64_t kSyncResendNs = 20000000;
-  // What EGSE's RUN_CONTROL may say while the FC is at tick k (-1: before the run): START of
-  // tick 0 before the run; TICK_DONE of k or k - 1; STOP of a tick up to k + 1 (any before the run).
-  static bool run_control_plausible(can::RunCommand rc, std::int64_t tick, std::int64_t k);
+  // Which START the FC may take: none (in the run), of tick 0 (before the run, and in the run
+  // from a restarted plant that announced itself, with resync), of any tick (a flight computer
+  // started again mid-run joins the running nodes at their next tick).
+  enum class StartRule : std::uint8_t { kNone, kTickZero, kAnyTick };
+  // What EGSE's RUN_CONTROL may say while the FC is at tick k (-1: before the run): START as
+  // `start` says; TICK_DONE of k or k - 1; STOP of a tick up to k + 1 (any before the run).
+  static bool run_control_plausible(can::RunCommand rc, std::int64_t tick, std::int64_t k, StartRule start);
+  // The rule of a flight computer started once, not resynchronizing: START of tick 0 before the run.
+  static bool run_control_plausible(can::RunCommand rc, std::int64_t tick, std::int64_t k) {
+    return run_control_plausible(rc, tick, k, k < 0 ? StartRule::kTickZero : StartRule::kNone);
+  }
+  // [safety] on_peer_restart = "resync": a restarted plant (its nodes' boot-up heartbeats in the
+  // run) is awaited, and its START of tick 0 begins the ticks again from 0; else (stop) the
+  // restart is reported at once. Init time.
+  void set_resync_on_restart(bool resync) { resync_ = resync; }
+  // This flight computer was started again mid-run (--restarted): the running nodes' START
+  // names the tick to go on from. Init time.
+  void set_started_again(bool again) { started_again_ = again; }
   // The run's token (can::run_token of the run id): RUN_CONTROL with another is ignored.
   void set_run_token(std::uint8_t token) { run_token_ = token; }
   // Heartbeat PRE_OPERATIONAL every 20 ms until EGSE's START (with every node's heartbeat
@@ -103,9 +118,17 @@ class CanLink final : public ControlLink {
   std::int64_t start_tick_ = -1;  // from START
   bool stop_ = false;
   std::uint8_t run_token_ = 0;
-  bool restarted_ = false;  // a node's boot-up heartbeat mid-run, until a collect reports it
-  // A node's boot-up heartbeat (CANopen: a node that (re)started) after the run began.
-  void note_restart(const can::CanFrame& f, std::int64_t k);
+  bool restarted_ = false;  // a restart to report (stop: the boot-up; resync: its START), until a collect does
+  bool resync_ = false;
+  bool started_again_ = false;
+  bool rejoin_pending_ = false;     // resync: a restarted plant announced itself, its START is awaited
+  std::int64_t restart_tick_ = -1;  // resync: the tick of the restarted plant's START, until a collect reports it
+  // True for an arm node's boot-up heartbeat (CANopen: a node that (re)started) after the run
+  // began: counted once per restart; resync: the nodes' receive state is forgotten.
+  bool note_restart(const can::CanFrame& f, std::int64_t k);
+  // The restarted plant's START of tick: the ticks count again from it.
+  void rejoin(std::int64_t tick);
+  StartRule start_rule(std::int64_t k) const;
   can::CanFrame frames_[can::kMaxCommandFrames];
   struct SentSync {
     std::int64_t tick = -1;  // -1: none

@@ -41,6 +41,11 @@ class ControlLink {
     std::int64_t tick = -1;     // kData: the tick to compute (-1: the sample's)
     bool new_sample = true;     // kData: sample() is new (false: the tick came without its sample)
     bool peer_restarted = false;  // kData: the peer restarted (new boot epoch); sample() is its first
+    // With peer_restarted, over a link whose ticks are its own (CAN: the flight computer sends
+    // SYNC): the restarted peer starts its run again at this tick, so the tick counts again from
+    // here and there is no sample yet (no cycle runs). -1: the ticks go on (LCM: they are the
+    // samples').
+    std::int64_t restart_tick = -1;
   };
 
   ControlLink() = default;

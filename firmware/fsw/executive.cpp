@@ -93,6 +93,12 @@ bool FlightExecutive::lockstep_tick(std::int64_t k, std::int64_t timeout_us) {
   const ControlLink::Collected c = link_.collect(k, monotonic_ns() + timeout_us * 1000, /*lockstep=*/true);
   last_status_ = c.status;
   if (c.status != ControlLink::Status::kData) return false;
+  if (c.peer_restarted && c.restart_tick >= 0) {
+    // The restarted peer's run starts again at restart_tick: no data yet, the next tick is that.
+    if (!on_peer_restart(c.restart_tick)) return false;
+    renumber_ = c.restart_tick;
+    return true;
+  }
   if (c.peer_restarted && !on_peer_restart(c.tick >= 0 ? c.tick : link_.sample().tick)) return false;
   cycle(c.tick >= 0 ? c.tick : link_.sample().tick, c.new_sample, c.ready_ns, 0.0,
         last_ready_ns_ != 0 ? static_cast<double>(c.ready_ns - last_ready_ns_) * 1e-3 : 0.0);
@@ -109,7 +115,11 @@ ExecutiveExit FlightExecutive::run_lockstep(const ExecutiveOptions& opts) {
   for (std::int64_t k = opts.first_tick;; ++k) {
     if (opts.faults != nullptr) opts.faults->at_tick(k);  // a stall: the peer waits for this tick
     if (stop_signalled()) return ExecutiveExit::kInterrupted;
-    if (lockstep_tick(k, timeout_us)) continue;
+    if (lockstep_tick(k, timeout_us)) {
+      if (renumber_ >= 0) k = renumber_ - 1;  // the loop's ++k makes it the restart's tick
+      renumber_ = -1;
+      continue;
+    }
     if (stop_signalled()) return ExecutiveExit::kInterrupted;
     if (peer_restarted_) return ExecutiveExit::kPeerRestarted;
     switch (last_status_) {
@@ -143,6 +153,14 @@ ExecutiveExit FlightExecutive::run_realtime(const ExecutiveOptions& opts) {
     if (monotonic_ns() - last_heard > timeout_ns) return ExecutiveExit::kPeerTimeout;
     if (c.status == ControlLink::Status::kData) {
       no_data_ticks_ = 0;
+      if (c.peer_restarted && c.restart_tick >= 0) {
+        // The restarted peer's run starts again at restart_tick: no data yet, and the next
+        // deadline is that tick's.
+        if (!on_peer_restart(c.restart_tick)) return ExecutiveExit::kPeerRestarted;
+        rate_group.renumber_next(c.restart_tick);
+        rate_group.finish(monotonic_ns());
+        continue;
+      }
       if (c.peer_restarted && !on_peer_restart(c.tick >= 0 ? c.tick : link_.sample().tick))
         return ExecutiveExit::kPeerRestarted;
       cycle(c.tick >= 0 ? c.tick : link_.sample().tick, c.new_sample, c.ready_ns, rate_group.latency_us(),

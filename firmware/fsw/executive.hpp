@@ -66,7 +66,12 @@ class FlightExecutive {
   // A restarted peer: resynchronize (true) or stop (false, the default) ([safety] on_peer_restart).
   void set_resync_on_restart(bool resync) { resync_on_restart_ = resync; }
   // Boot in the safe state (a process started again mid-run): the first good samples recover.
-  void start_in_safe_state() { modes_.force_safe(-1, ModeCause::kRestarted); }
+  // Its squeeze, with no command before it, is the grasp loop's own with nothing integrated:
+  // the desired grasp force (zero would let the payload go).
+  void start_in_safe_state() {
+    modes_.force_safe(-1, ModeCause::kRestarted);
+    cmd_.uj_N = controller_.params().grasp.force_desired_N;
+  }
   bool in_safe_state() const { return modes_.mode() == Mode::kSafe; }
   const ActuatorCommand& last_command() const { return cmd_; }
   // The controller's own command of the last cycle that ran it (before the blend of recovering).
@@ -94,6 +99,7 @@ class FlightExecutive {
   SafetyConfig safety_;
   bool resync_on_restart_ = false;
   bool peer_restarted_ = false;
+  std::int64_t renumber_ = -1;  // lockstep: the next tick is this one (a restarted peer's first), -1: k + 1
   ExecutiveStats stats_;
   SensorSample last_good_;              // the newest plausible sample: what hold runs on
   std::int64_t last_good_oldest_ = -1;  // tick of its oldest part (-1: none yet)

@@ -195,10 +195,12 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   static can::FaultInjectingBus wire(*backend, cfg.faults, static_cast<std::uint64_t>(can::Node::kFc));
   wire.follow_sync(cfg.profile);
   static TelemetryLink telemetry(lcm, b.transport.telemetry_batch, b.id);
-  // A restarted plant (its nodes' boot-up heartbeats mid-run) ends the run whatever [safety]
-  // on_peer_restart says: the executive's default, stop (docs/sil.md, "Restart").
   static CanFlightComputer fc(b.params, b.gain.gain, wire, cfg.profile, &telemetry, b.safety);
   fc.set_run_token(can::run_token(b.id.run_id));
+  // A restarted plant (its nodes' boot-up heartbeats mid-run): stop, or resync from its START
+  // (docs/sil.md, "Restart").
+  fc.set_resync_on_restart(b.safety.on_peer_restart == "resync");
+  if (a.restarted) fc.start_again();
   fc.boot();
   unblock_stop_signals();  // the LCM thread exists: signals now interrupt this one
   if (!fc.wait_for_start(b.transport.peer_timeout_s)) {
@@ -242,7 +244,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
                        std::to_string(st.last_tick) + "): bus or plant lost",
                    std::string("CAN transport error: ") + wire.last_error(), st.last_tick,
                    "the arm's nodes restarted (a boot-up heartbeat) after tick " + std::to_string(st.last_tick) +
-                       ": stopping (over CAN a restarted peer always ends the run)");
+                       ": stopping ([safety] on_peer_restart = \"stop\")");
 }
 
 int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {

@@ -45,6 +45,13 @@ class RateGroup {
   double period_us() const { return static_cast<double>(wake_ - last_wake_) * 1e-3; }  // since the last wake-up
   // Ends the current cycle at end_ns: a deadline miss skips the overrun deadlines; advances.
   void finish(std::int64_t end_ns);
+  // The cycle after this one is numbered k (a restarted peer began its run again at k): the
+  // deadlines keep their grid.
+  void renumber_next(std::int64_t k) {
+    t0_ = deadline_ns();
+    k0_ = k - 1;
+    k_ = k - 1;
+  }
 
  private:
   RateGroupStats& stats_;

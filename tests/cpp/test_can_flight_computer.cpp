@@ -869,6 +869,24 @@ TEST(CanRunControlPlausibility, WhatEachCommandMaySayAtTickK) {
         << "command " << static_cast<int>(c.rc) << " tick " << c.tick << " at " << c.k;
 }
 
+// START by the rule of the moment (docs/sil.md, "Restart"): a flight computer started again
+// joins at any tick the nodes name; in the run, only a restarted plant's START of tick 0, once
+// it announced itself (resync); otherwise none.
+TEST(CanRunControlPlausibility, StartFollowsTheRestartRule) {
+  using can::RunCommand;
+  using Rule = CanLink::StartRule;
+  EXPECT_TRUE(CanLink::run_control_plausible(RunCommand::kStart, 1337, -1, Rule::kAnyTick));
+  EXPECT_TRUE(CanLink::run_control_plausible(RunCommand::kStart, 0, -1, Rule::kAnyTick));
+  EXPECT_FALSE(CanLink::run_control_plausible(RunCommand::kStart, -1, -1, Rule::kAnyTick));
+  EXPECT_TRUE(CanLink::run_control_plausible(RunCommand::kStart, 0, 1200, Rule::kTickZero));
+  EXPECT_FALSE(CanLink::run_control_plausible(RunCommand::kStart, 1201, 1200, Rule::kTickZero));
+  EXPECT_FALSE(CanLink::run_control_plausible(RunCommand::kStart, 0, 1200, Rule::kNone));
+  EXPECT_FALSE(CanLink::run_control_plausible(RunCommand::kStart, 0, -1, Rule::kNone));
+  // The other commands do not depend on the rule.
+  EXPECT_TRUE(CanLink::run_control_plausible(RunCommand::kTickDone, 7, 7, Rule::kNone));
+  EXPECT_FALSE(CanLink::run_control_plausible(RunCommand::kTickDone, 8, 7, Rule::kAnyTick));
+}
+
 // --- lockstep retransmission: a lost SYNC, a lost TICK_DONE ------------------------------------
 
 TEST_F(CanFlightComputerTest, ALostSyncIsSentAgainAndTheRunIsTheCleanRunBitForBit) {

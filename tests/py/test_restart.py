@@ -10,8 +10,12 @@ duration_s (with --restarted; the plant into its own log, run.restart1.lcmlog), 
   stays grasped;
 - over LCM, "stop": the survivor stops with exit 3 and a message naming the restart;
   status.json is failed with that reason;
-- over CAN (real time): the survivor detects the restarted peer (the nodes' boot-up heartbeat,
-  the flight computer's pre-operational one) and stops with exit 3 naming it, whatever the policy.
+- over CAN, real time and lockstep: "resync" works as over LCM: a restarted flight computer gets
+  the running nodes' heartbeats and START of the tick to go on from (lockstep: the next one, no tick
+  without a command); a restarted plant finds the flight computer, STARTs tick 0, and the flight
+  computer's ticks count again from 0 (safe with cause peer_restart, then recovered); "stop": the
+  survivor detects the restarted peer (the nodes' boot-up heartbeat, the flight computer's
+  pre-operational one) and stops with exit 3 naming it.
 
 Counts and ticks are asserted, wall-clock numbers only loosely (2 shared cores).
 """
@@ -22,8 +26,8 @@ from pathlib import Path
 
 import pytest
 
-from test_process_faults import (AT_TICK, GRASP_MIN_N, MODE_NORMAL, MODE_SAFE, SOURCE_FIRMWARE, SOURCE_PLANT, Run,
-                                 completed, run)
+from test_process_faults import (AT_TICK, GRASP_MIN_N, MODE_NORMAL, MODE_RECOVERING, MODE_SAFE, SOURCE_FIRMWARE,
+                                 SOURCE_PLANT, Run, completed, run)
 from test_sil_lcm import BUILD_DIR, needs_netns
 from flexarm_py import exit_codes
 from flexarm_py.lcmlog import read_log
@@ -130,18 +134,87 @@ def test_with_stop_the_survivor_ends_the_run_naming_the_restart(tmp_path: Path, 
 
 
 @needs_netns
+@pytest.mark.parametrize("clock", ["realtime", "lockstep"])
+def test_a_restarted_flight_computer_rejoins_the_running_nodes_over_can(tmp_path: Path, clock: str) -> None:
+    """The nodes answer the restarted flight computer's pre-operational heartbeat with their
+    heartbeats and START of the next tick; it goes on from there, booted safe."""
+    r = run(tmp_path / "run", "--transport", "can", "--clock", clock, "--duration", "3",
+            config=restart_config(tmp_path / "f.toml", "firmware", "resync"))
+    m = completed(r)
+    restart_seen(r, "firmware")
+    pl, fw = r.json("plant_stats.json"), r.json("firmware_stats.json")
+    assert pl["peer_restarts"] == 1 and pl["rejoin_starts"] >= 1, pl
+    assert fw["process_faults"]["restarts"] == 1 and fw["last_tick"] == 2999, fw  # the new one ran to the end
+    assert m["faults"]["injected"]["restart_firmware"] == 1, m["faults"]
+    assert m["grasp"]["fg_min_after_1s_N"] > GRASP_MIN_N, m["grasp"]  # its safe state kept the squeeze
+    log = read_log(r.dir / "run.lcmlog", BUILD_DIR)
+    fw_ev = events(log, SOURCE_FIRMWARE)
+    if clock == "lockstep":
+        # The nodes waited: the new flight computer's first SYNC is the next tick, and no tick ran
+        # without a command.
+        assert pl["rejoined_at_tick"] == AT_TICK, pl
+        assert pl["held_ticks"] == 0 and pl["safe_ticks"] == 0 and pl["skipped_sync_ticks"] == 0, pl
+    else:
+        # The world went on while it was down: the actuators held, went safe, and the new
+        # flight computer joined at the tick the clock had reached.
+        assert pl["rejoined_at_tick"] >= AT_TICK + DOWN_S * 1000 * 0.9, pl
+        pl_ev = events(log, SOURCE_PLANT)
+        safe = [t for t, _, to, _ in pl_ev if to == MODE_SAFE and t >= AT_TICK]
+        assert safe and safe[0] <= AT_TICK + 10 + 25, pl_ev
+        back = [t for t, f, to, _ in pl_ev if f == MODE_SAFE and to == MODE_NORMAL and t > safe[0]]
+        assert back and back[0] >= pl["rejoined_at_tick"], pl_ev
+    # The new flight computer booted safe (cause restarted) and recovered from its first samples.
+    first = [e for e in fw_ev if e[0] >= pl["rejoined_at_tick"]]
+    assert first and first[0][1] == MODE_SAFE and first[0][2] == MODE_RECOVERING, fw_ev
+    assert first[0][0] <= pl["rejoined_at_tick"] + 5, (first, pl["rejoined_at_tick"])
+    assert any(to == MODE_NORMAL for _, _, to, _ in first), fw_ev
+    print(f"{clock}: rejoined at tick {pl['rejoined_at_tick']}, plant held {pl['held_ticks']} safe {pl['safe_ticks']}; "
+          f"firmware events after it {first[:3]}; min grasp {m['grasp']['fg_min_after_1s_N']:.2f} N")
+
+
+@needs_netns
+@pytest.mark.parametrize("clock", ["realtime", "lockstep"])
+def test_a_restarted_plant_is_resynchronized_over_can(tmp_path: Path, clock: str) -> None:
+    """The restarted nodes find the flight computer (its heartbeat, or in lockstep the SYNC it
+    sends again while it waits), announce themselves and START tick 0; the flight computer's
+    ticks count again from 0, as over LCM."""
+    r = run(tmp_path / "run", "--transport", "can", "--clock", clock, "--duration", "2.5",
+            config=restart_config(tmp_path / "f.toml", "plant", "resync"))
+    m = completed(r)
+    assert restart_seen(r, "plant")["log"] == "run.restart1.lcmlog"
+    fw, pl = r.json("firmware_stats.json"), r.json("plant_stats.json")
+    assert fw["peer_restarts"] == 1 and fw["last_tick"] == 2499, fw
+    assert pl["process_faults"]["restarts"] == 1 and pl["steps"] == 2500, pl
+    assert m["faults"]["injected"]["restart_plant"] == 1, m["faults"]
+    assert m["configuration"]["log"] == "run.restart1.lcmlog"
+    if clock == "lockstep":
+        assert fw["syncs_resent"] >= 1, fw  # it waited for the lost tick, sending its SYNC again
+    first = read_log(r.dir / "run.lcmlog", BUILD_DIR)
+    assert 900 <= int(first.channels["FLEXARM_SAMPLE"]["tick"].max()) < AT_TICK
+    again = read_log(r.dir / "run.restart1.lcmlog", BUILD_DIR)
+    ev = events(again, SOURCE_FIRMWARE)
+    restart = [(t, f, to) for t, f, to, c in ev if c == CAUSE_PEER_RESTART]
+    assert restart and restart[0][0] == 0 and restart[0][2] == MODE_SAFE, ev  # safe from the new tick 0
+    assert any(to == MODE_NORMAL for t, _, to, _ in ev if t >= 0), ev  # then recovered
+    assert fw["safety"]["recoveries"] >= 1, fw["safety"]
+    assert m["grasp"]["fg_min_after_1s_N"] > GRASP_MIN_N, m["grasp"]
+    print(f"{clock}: firmware events {ev[:4]}; min grasp {m['grasp']['fg_min_after_1s_N']:.2f} N")
+
+
+@needs_netns
+@pytest.mark.parametrize("clock", ["realtime", "lockstep"])
 @pytest.mark.parametrize("target, survivor, named", [
     ("firmware", "plant", "the flight computer restarted (its pre-operational heartbeat"),
     ("plant", "firmware", "the arm's nodes restarted (a boot-up heartbeat)")])
-def test_over_can_a_restarted_peer_is_detected_and_ends_the_run(tmp_path: Path, target: str, survivor: str,
-                                                                named: str) -> None:
-    r = run(tmp_path / "run", "--transport", "can", "--clock", "realtime", "--duration", "3",
-            config=restart_config(tmp_path / "f.toml", target, "resync"))  # over CAN: stop whatever the policy
+def test_over_can_with_stop_the_survivor_ends_the_run_naming_the_restart(tmp_path: Path, clock: str, target: str,
+                                                                         survivor: str, named: str) -> None:
+    r = run(tmp_path / "run", "--transport", "can", "--clock", clock, "--duration", "3",
+            config=restart_config(tmp_path / "f.toml", target, "stop"))
     assert r.proc.rc == exit_codes.PEER_LOST, r.proc.stderr[-3000:]
     assert f"flexarm {survivor}: error: {named}" in r.proc.stderr, r.proc.stderr[-3000:]
+    assert 'stopping ([safety] on_peer_restart = "stop")' in r.proc.stderr, r.proc.stderr[-3000:]
     restart_seen(r, target)
     st = r.json("status.json")
     assert st["status"] == "failed" and f"after the injected restart of the {target}" in st["reason"], st
     assert st["exit_codes"][survivor] == exit_codes.PEER_LOST, st
-    if survivor == "firmware":
-        assert r.json("firmware_stats.json")["peer_restarts"] == 1
+    assert r.json(f"{survivor}_stats.json")["peer_restarts"] == 1

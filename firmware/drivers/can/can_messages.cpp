@@ -440,6 +440,15 @@ std::size_t FrameAssembler<T, MaxFrames>::check_fresh(std::int64_t tick) {
   return stale;
 }
 
+template <typename T, std::size_t MaxFrames>
+void FrameAssembler<T, MaxFrames>::forget_sender() {
+  for (std::size_t i = 0; i < n_; ++i) rx_[i].reset();
+  for (std::int64_t& t : data_tick_) t = -1;
+  tick_ = -1;
+  have_ = 0;
+  value_ = T{};
+}
+
 template class FrameAssembler<SensorSample, kMaxSampleFrames>;
 template class FrameAssembler<ActuatorCommand, kMaxCommandFrames>;
 

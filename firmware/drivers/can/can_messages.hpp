@@ -157,6 +157,10 @@ class FrameAssembler {
   std::size_t frame_count() const { return n_; }
   // E2E staleness of every frame at tick (counted by the receivers): frames that are stale.
   std::size_t check_fresh(std::int64_t tick);
+  // The sender restarted (its run begins again, its E2E counters from zero): nothing it sent
+  // before is held (no value, no age) and its next frame of each id is taken as a first one.
+  // The counters stay.
+  void forget_sender();
 
  protected:
   // rate_hz: control rate for t_s = tick / rate_hz; max_age_ticks: E2E staleness bound.
