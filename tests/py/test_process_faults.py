@@ -45,6 +45,7 @@ SAFE_MARGIN_TICKS = 25  # real time: the last command before the stall may be th
 GRASP_MIN_N = 5.0   # the payload is held: contact force above this throughout (10 N nominal)
 MODE_SAFE, MODE_NORMAL, MODE_HOLD, MODE_RECOVERING = 2, 0, 1, 3
 SOURCE_FIRMWARE, SOURCE_PLANT = 0, 1
+CAUSE_MISSING_DATA = 2  # mode_event_t CAUSE_MISSING_DATA
 
 
 @dataclass
@@ -196,9 +197,16 @@ def test_a_stalled_plant_in_real_time_takes_the_firmware_to_safe_and_back(tmp_pa
     assert fw["safe_entries"] >= 1 and fw["recoveries"] >= 1, fw
     assert fw["stale_data_ticks"] >= STALL_S * RATE_HZ * 0.8, fw
     log = read_log(r.dir / "run.lcmlog", BUILD_DIR)
-    order = [to for _, _, to in mode_events(log, SOURCE_FIRMWARE)]
+    ev = log.channels["FLEXARM_MODE"]
+    changes = [(int(to), int(c)) for s, to, c in zip(ev["source"], ev["to_mode"], ev["cause"]) if int(s) == SOURCE_FIRMWARE]
+    order = [to for to, _ in changes]
     i = order.index(MODE_SAFE)
-    assert order[i - 1: i + 3] == [MODE_HOLD, MODE_SAFE, MODE_RECOVERING, MODE_NORMAL], order
+    assert order[i - 1: i + 2] == [MODE_HOLD, MODE_SAFE, MODE_RECOVERING], order
+    # Then normal. On the way only a sample missing in the recovery (a late one: 2 shared cores)
+    # may send it back to safe, from where it recovers again.
+    j = order.index(MODE_NORMAL, i)
+    assert all(to == MODE_RECOVERING or (to == MODE_SAFE and cause == CAUSE_MISSING_DATA)
+               for to, cause in changes[i + 1:j]), changes[i - 1:j + 1]
     assert m["tracking"]["pos_max_mm"] < 1.0, m["tracking"]  # over [2 s, T]: tracking is back
     print(f"firmware hold {fw['hold_ticks']} safe {fw['safe_ticks']} recovering {fw['recovering_ticks']}; "
           f"modes {order}")

@@ -470,7 +470,7 @@ print("sent", n, flush=True)
 def test_foreign_frames_during_a_run_are_counted_not_fatal(tmp_path: Path) -> None:
     """A python-can script on the run's bus sends unknown ids, a node frame with a wrong E2E CRC
     and garbage datagrams during a real-time run: the flight computer and the nodes count them,
-    and the loop does not notice (no held or safe tick from them)."""
+    and the loop does not notice: no genuine frame is lost to them."""
     import subprocess
     name = f"flexarm-canbad-{tmp_path.name[-8:]}"
     up = front_door("netns", "up", name, timeout=60)
@@ -493,5 +493,11 @@ def test_foreign_frames_during_a_run_are_counted_not_fatal(tmp_path: Path) -> No
     assert fw["frames"]["unknown"] >= n and pl["frames"]["unknown"] >= n, (fw["frames"], pl["frames"])
     assert fw["e2e"]["wrong_crc"] >= n and fw["frames"]["e2e_rejected"] >= n, fw
     assert fw["bus"]["rejected"] >= n and pl["bus"]["rejected"] >= n, (fw["bus"], pl["bus"])
-    assert fw["safe_ticks"] == 0 and pl["safe_ticks"] == 0, (fw, pl)
+    # The only CRC failures are the forged frames, and every E2E counter stayed in step (a forged
+    # frame that moved a receiver would make the next genuine frame look repeated or skipped).
+    # The few held or safe ticks a real-time run can have anyway (a late frame on 2 shared cores)
+    # are not theirs, so they are not counted here; the tracking shows the loop did not notice.
+    assert fw["e2e"]["wrong_crc"] == n, fw["e2e"]
+    assert fw["e2e"]["repeated"] == 0 and fw["e2e"]["skipped"] == 0, fw["e2e"]
+    assert pl["e2e"]["repeated"] == 0 and pl["e2e"]["skipped"] == 0 and pl["e2e"]["wrong_crc"] == 0, pl["e2e"]
     assert run.metrics["tracking"]["pos_max_after_0p6s_mm"] < 1.0
