@@ -205,6 +205,25 @@ def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dic
 _MODE_KEYS = ("hold_ticks", "safe_ticks", "safe_entries", "recoveries")
 
 
+# What a CAN sender's fault injector writes (firmware/drivers/can/can_link_json.cpp, "injected"):
+# the faults it injected, summed over the senders, and the frames it let through untouched.
+_CAN_FRAME_FAULTS = ("dropped", "corrupted", "delayed", "duplicated", "outage", "tx_errors", "bus_off_frames",
+                     "bus_off_events", "bus_off_ticks", "bus_off_recoveries")
+_CAN_FRAME_UNTOUCHED = ("passed", "exempt")
+
+
+def _add_can_frame_faults(counts: dict[str, Any], injected: dict[str, int]) -> None:
+    """Adds one CAN sender's injected frame faults to `injected` (frame_<kind>). Every key is
+    known: a renamed or new counter is an error here, never a fault report of frames that passed."""
+    unknown = set(counts) - set(_CAN_FRAME_FAULTS) - set(_CAN_FRAME_UNTOUCHED) - {"tec_max"}
+    if unknown:
+        raise ValueError(f"CAN stats: unknown fault injector counters {sorted(unknown)}")
+    for k in _CAN_FRAME_FAULTS:
+        injected[f"frame_{k}"] = injected.get(f"frame_{k}", 0) + int(counts[k])
+    # The largest transmit error counter a sender reached (bus-off: 256).
+    injected["frame_tec_max"] = max(injected.get("frame_tec_max", 0), int(counts["tec_max"]))
+
+
 def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[str, Any]:
     """`modes` (the flight software's mode manager and the plant's actuators: hold, safe, entries,
     recoveries) and `faults` (what was injected and what detected it, counts per kind) of a SIL run
@@ -221,11 +240,8 @@ def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[
         if int(side.get("process_faults", {}).get("restarts", 0)) > 0:  # the stats of the restarted process
             injected[f"restart_{name}"] = int(side["process_faults"]["restarts"])
     for side in (fw, pl):  # the CAN senders' frame faults
-        for k, v in side.get("injected", {}).items():
-            if k == "tec_max":  # the largest transmit error counter a sender reached (bus-off: 256)
-                injected["frame_tec_max"] = max(injected.get("frame_tec_max", 0), int(v))
-            elif k not in ("pass", "exempt"):
-                injected[f"frame_{k}"] = injected.get(f"frame_{k}", 0) + int(v)
+        if "injected" in side:
+            _add_can_frame_faults(side["injected"], injected)
     detected = {k: int(v) for k, v in safety.get("monitor", {}).items() if k != "checked"}
     detected["rejected_samples"] = int(fw.get("rejected_samples", 0))
     detected["late_samples"] = int(fw.get("late_samples", 0))
