@@ -36,9 +36,11 @@ struct Trailer {
   std::uint64_t step_stack = 0;        // of those, below the stepping loop's frame
 };
 
-// Exit codes of the image (semihosting SYS_EXIT_EXTENDED).
+// Exit codes of the image (semihosting SYS_EXIT_EXTENDED), with the meanings of every
+// program's table (platform/exit_codes.hpp, which the board support may not include;
+// tests/py/test_exit_codes.py holds the values equal).
 constexpr int kExitOk = 0;
-constexpr int kExitBadInput = 2;  // no command line, a file that cannot be opened, read or written
-constexpr int kExitFault = 3;     // an exception (startup.cpp)
+constexpr int kExitBadInput = 2;  // kExitBadConfiguration: no command line, a file that cannot be opened, read or written
+constexpr int kExitFault = 9;     // kExitCrashed: an exception the image does not handle (startup.cpp)
 
 }  // namespace flexarm::target::pil

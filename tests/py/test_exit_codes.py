@@ -61,3 +61,11 @@ def test_the_processes_use_the_names() -> None:
     for rel in MAINS:
         for n, line in enumerate((REPO / rel).read_text().splitlines(), 1):
             assert not bare.search(line), f"{rel}:{n}: a bare exit code: {line.strip()}"
+
+
+def test_the_cortex_m7_image_exits_with_the_tables_meanings() -> None:
+    """The image's own constants (firmware/target/pil_format.hpp: the board support cannot include
+    the platform layer) mean what the table says: 3 there was once an exception."""
+    text = (REPO / "firmware" / "target" / "pil_format.hpp").read_text()
+    image = {name: int(v) for name, v in re.findall(r"constexpr int kExit(\w+) = (\d+);", text)}
+    assert image == {"Ok": exit_codes.OK, "BadInput": exit_codes.BAD_CONFIGURATION, "Fault": exit_codes.CRASHED}, image

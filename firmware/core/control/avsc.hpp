@@ -1,8 +1,9 @@
 #pragma once
 // Active vibration suppression (paper eq. 34-41, corrected per docs/model.md §6).
 // Modal model x = [eta, eta_dot], x_dot = A x + B u2 with A = [[0, I], [-K, -C]], B = [0; I];
-// u2 = -G x with the LQR gain G = R^-1 B^T P computed offline (tools/flexarm gains) and
-// compiled in. The modal actuators apply
+// u2 = -G x with the LQR gain G = R^-1 B^T P computed offline (tools/flexarm gains): compiled
+// in for one design, or loaded at boot from a gain table for any other (config/gain_table.hpp);
+// the step takes the matrix either way. The modal actuators apply
 //   F_m = u2 + N2^-1 (N1 Xc_dd_est + v_eta)      (cancels the modal excitation f2)
 // and the joints add H2 N2^-1 F_m to cancel its reaction on the payload (eq. 43).
 
@@ -15,7 +16,8 @@ namespace flexarm {
 
 using AvscGain = Eigen::Matrix<double, 2, 4>;
 
-// What the compiled-in gain was designed from. Its hash identifies the design.
+// What an AVSC gain was designed from. Its hash identifies the design (the compiled-in gain's,
+// or a gain table's).
 struct AvscDesign {
   double W_diag[4] = {6.0, 6.0, 6.0, 6.0};
   double R_diag[2] = {1.5, 1.5};

@@ -28,7 +28,7 @@ struct ControllerParams {
   SwitchingParams switching;
   GraspParams grasp;
   bool avsc_enabled = true;
-  AvscDesign avsc_design;        // must match the compiled-in gain
+  AvscDesign avsc_design;        // the design of the gain it runs with (checked at boot: config/gain_table.hpp)
   Vec3 tau_max_Nm = Vec3::Constant(500.0);
   Vec2 fm_max_N = Vec2::Constant(50.0);
 };
