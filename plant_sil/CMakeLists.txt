@@ -10,10 +10,10 @@ target_link_libraries(flexarm_plant PUBLIC flexarm_model flexarm_config)
 add_executable(flexarm_plant_open open_loop_main.cpp)
 target_link_libraries(flexarm_plant_open PRIVATE flexarm_plant)
 
-# In-process closed loop (controller + plant, no transport): the reference for the SIL.
+# In-process closed loop (the flight cycle + plant, no transport): the reference for the SIL.
 add_library(flexarm_closed_loop STATIC closed_loop.cpp)
 target_include_directories(flexarm_closed_loop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(flexarm_closed_loop PUBLIC flexarm_plant flexarm_config)
+target_link_libraries(flexarm_closed_loop PUBLIC flexarm_plant flexarm_cycle flexarm_config)
 
 # The run of flexarm_sim and of its Python module (configuration, gain, loop, messages).
 add_library(flexarm_sim_run STATIC sim_run.cpp)

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "drivers/cycle_stats_json.hpp"
 #include "sim_run.hpp"
 
 namespace py = pybind11;
@@ -30,6 +31,7 @@ struct NativeRun {
   double wall_s = 0.0;
   std::vector<std::uint8_t> run_info;
   flexarm::PayloadBuffers payloads;
+  std::string safety_json;  // the flight cycle's counters (drivers/cycle_stats_json.hpp)
 };
 
 // The run, without the GIL (no Python object is touched).
@@ -40,7 +42,7 @@ void run(const flexarm::SimRequest& req, double duration_s, const std::string& g
                              std::to_string(duration_s));
   flexarm::SimSetup setup;
   if (const std::string why = flexarm::configure_sim(req, setup); !why.empty()) throw ConfigurationError(why);
-  flexarm::ClosedLoop loop(setup.plant, setup.ctrl, setup.gain.gain);
+  flexarm::ClosedLoop loop(setup.plant, setup.ctrl, setup.gain.gain, setup.safety);
   if (!loop.ok()) throw ConfigurationError(loop.error());
   const flexarm::run_info_t info = flexarm::sim_run_info(setup, git_commit, tool_versions);
   out.run_info.resize(static_cast<std::size_t>(info.getEncodedSize()));
@@ -52,6 +54,7 @@ void run(const flexarm::SimRequest& req, double duration_s, const std::string& g
   out.stop = flexarm::run_sim_loop(loop, setup.ctrl, setup.plant.scenario, n_ticks, quiet, out.payloads);
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   out.ticks = loop.tick();
+  out.safety_json = flexarm::safety_json(loop.cycle()).dump();
 }
 
 py::bytes bytes_of(const std::vector<std::uint8_t>& v) {
@@ -84,6 +87,7 @@ py::dict simulate(const std::string& config_toml, const std::optional<std::strin
   result["wall_s"] = r.wall_s;
   result["run_info"] = bytes_of(r.run_info);
   result["channels"] = channels;
+  result["safety"] = r.safety_json;
   return result;
 }
 
@@ -100,6 +104,7 @@ PYBIND11_MODULE(flexarm_native, m) {
         "defaults); gain_table: a gain table's JSON text (tools/flexarm gains) or None for the "
         "compiled-in gain. Returns exit_code (flexarm_sim's: 0, or 5 when the plant diverged), "
         "status (\"completed\" or why it stopped), ticks, wall_s, run_info (the encoded run info) "
-        "and channels (per channel the concatenated encoded messages). A bad configuration raises "
+        "channels (per channel the concatenated encoded messages) and safety (the flight cycle's counters, "
+        "as JSON text: flexarm_sim's sim_info.json \"safety\"). A bad configuration raises "
         "ConfigurationError (a ValueError) with flexarm_sim's message.");
 }

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "event_log.hpp"
+#include "drivers/cycle_stats_json.hpp"
 #include "sim_run.hpp"
 #include "platform/command_line.hpp"
 #include "platform/json_file.hpp"
@@ -77,7 +78,7 @@ int main(int argc, char** argv) {
   if (!flexarm::read_text_file(a.config, req.config_text, err)) return usage_error(err);
   flexarm::SimSetup setup;
   if (const std::string why = flexarm::configure_sim(req, setup); !why.empty()) return usage_error(why);
-  flexarm::ClosedLoop loop(setup.plant, setup.ctrl, setup.gain.gain);
+  flexarm::ClosedLoop loop(setup.plant, setup.ctrl, setup.gain.gain, setup.safety);
   if (!loop.ok()) return usage_error(loop.error());
   if (a.check_config) return flexarm::kExitOk;
   flexarm::EventLogWriter log(a.out_dir + "/sim.lcmlog");
@@ -93,6 +94,7 @@ int main(int argc, char** argv) {
     stopped = {flexarm::kExitIo, log.error()};
   }
   const nlohmann::json info = {{"ticks", n_ticks}, {"duration_s", a.duration_s}, {"wall_s", wall},
+                               {"safety", flexarm::safety_json(loop.cycle())},
                                {"realtime_factor", a.duration_s / wall}, {"exit_code", stopped.code},
                                {"exit_reason", stopped.code ? stopped.why : std::string("completed")}};
   if (!flexarm::write_json_file(a.out_dir + "/sim_info.json", info, err)) {

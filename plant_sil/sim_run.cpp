@@ -10,6 +10,7 @@ std::string configure_sim(const SimRequest& r, SimSetup& s) {
   if (!doc.load_string(r.config_text, errors, r.config_name)) return "invalid configuration:\n" + errors.joined();
   read_plant_config(doc.root(), s.plant, errors);
   read_controller_config(doc.root(), s.ctrl, errors);
+  read_safety_config(doc.root(), s.safety, errors);
   if (errors.ok()) {
     if (r.gain_table) resolve_avsc_gain_text(s.ctrl, *r.gain_table, "the gain table", s.gain, errors);
     else resolve_avsc_gain(s.ctrl, r.gain_path, s.gain, errors);
@@ -41,6 +42,7 @@ void PayloadBuffers::reserve(long long n_ticks) {
   for (std::size_t i = 0; i < 3; ++i) buf_[i].reserve(n * per_tick[i]);
   buf_[3].reserve(static_cast<std::size_t>(sim_telemetry_batches(n_ticks)) *
                   static_cast<std::size_t>(ctrl_telemetry_batch_t{}.getEncodedSize()));
+  buf_[4].reserve(2 * n * static_cast<std::size_t>(mode_event_t{}.getEncodedSize()));  // at most two a tick
 }
 
 }  // namespace flexarm

@@ -5,6 +5,7 @@
 // stamped with simulated time. Only the sink differs: EventLogWriter or PayloadBuffers.
 
 #include <flexarm/ctrl_telemetry_batch_t.hpp>
+#include <flexarm/mode_event_t.hpp>
 #include <flexarm/run_info_t.hpp>
 
 #include <array>
@@ -19,6 +20,7 @@
 #include "truth_message.hpp"
 #include "config/controller_config.hpp"
 #include "config/gain_table.hpp"
+#include "config/safety_config.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "platform/exit_codes.hpp"
 #include "platform/progress.hpp"
@@ -37,12 +39,13 @@ struct SimRequest {
 struct SimSetup {
   PlantConfig plant;
   ControllerParams ctrl;
+  SafetyConfig safety;  // [safety]: the flight cycle's policy and limits, as in the firmware
   ResolvedGain gain;
   std::string config_text;  // the exact text loaded, for the run info
 };
 
-// The plant's and the controller's configuration with the overrides; "" when valid, else the
-// message (flexarm_sim prints it and exits kExitBadConfiguration).
+// The plant's, the controller's and the safety configuration with the overrides; "" when valid,
+// else the message (flexarm_sim prints it and exits kExitBadConfiguration).
 std::string configure_sim(const SimRequest& r, SimSetup& s);
 
 // The run info message of a run of s (logged first, at time 0).
@@ -72,17 +75,24 @@ SimStop run_sim_loop(ClosedLoop& loop, const ControllerParams& ctrl, const Scena
   ctrl_telemetry_batch_t m_tm{};  // batched as the firmware does by default (full batches)
   m_tm.count = 0;
   plant_truth_t m_truth;
+  mode_event_t m_mode{};
   for (long long k = 0; k < n_ticks; ++k) {
     loop.step();
+    const CycleOutput& out = loop.output();
     const std::int64_t utime = std::llround(sc.tick_time(k) * 1e6);
     to_truth_message(loop.plant(), loop.state_at_sample(), k, sc.tick_time(k), m_truth);
     to_lcm(loop.sample(), m_sample);
     to_lcm(loop.command(), m_cmd);
-    to_lcm(ctrl, loop.telemetry(), m_tm.records[m_tm.count++]);
+    // Controller records exist for the ticks that ran it (as the firmware downlinks them).
+    if (out.controller_ran) to_lcm(ctrl, loop.telemetry(), m_tm.records[m_tm.count++]);
     sink.write(kChannelTruth, m_truth, utime);
     sink.write(kChannelSample, m_sample, utime);
     sink.write(kChannelCommand, m_cmd, utime);
-    if (m_tm.count == kMaxTelemetryBatch || k + 1 == n_ticks) {
+    for (int i = 0; i < out.event_count; ++i) {
+      to_lcm(out.events[i], m_mode);
+      sink.write(kChannelMode, m_mode, utime);
+    }
+    if (m_tm.count == kMaxTelemetryBatch || (k + 1 == n_ticks && m_tm.count > 0)) {
       sink.write(kChannelTelemetry, m_tm, utime);
       m_tm.count = 0;
     }
@@ -104,8 +114,8 @@ SimStop run_sim_loop(ClosedLoop& loop, const ControllerParams& ctrl, const Scena
 // beyond the reservation fails (error()) rather than allocate in the loop.
 class PayloadBuffers {
  public:
-  static constexpr std::array<const char*, 4> kChannels = {kChannelTruth, kChannelSample, kChannelCommand,
-                                                           kChannelTelemetry};
+  static constexpr std::array<const char*, 5> kChannels = {kChannelTruth, kChannelSample, kChannelCommand,
+                                                           kChannelTelemetry, kChannelMode};
 
   void reserve(long long n_ticks);
   const std::vector<std::uint8_t>& payloads(std::size_t channel) const { return buf_[channel]; }

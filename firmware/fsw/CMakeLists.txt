@@ -1,8 +1,6 @@
-# The flight software: one executive that runs the controller step over either transport,
+# The flight software: one executive that runs the flight cycle over either transport,
 # the telemetry downlink; and the flight computer's process.
 add_library(flexarm_fsw STATIC
-  mode_manager.cpp
-  sample_monitor.cpp
   executive.cpp
   lcm_link.cpp
   can_link.cpp
@@ -10,7 +8,7 @@ add_library(flexarm_fsw STATIC
   telemetry_link.cpp
   firmware_app.cpp)
 target_include_directories(flexarm_fsw PUBLIC "${PROJECT_SOURCE_DIR}/firmware")
-target_link_libraries(flexarm_fsw PUBLIC flexarm_config flexarm_lcm_bus flexarm_can)
+target_link_libraries(flexarm_fsw PUBLIC flexarm_cycle flexarm_config flexarm_lcm_bus flexarm_can)
 
 add_executable(flexarm_firmware firmware_main.cpp)
 target_link_libraries(flexarm_firmware PRIVATE flexarm_fsw)

@@ -14,8 +14,8 @@ struct CanFcOptions {
   bool realtime = false;
   double peer_timeout_s = 2.0;                 // no node frame for this long: stop with an error
   double collect_phase = 0.6;                  // real time: compute at the latest this fraction of a period after SYNC
-  std::int64_t hold_ticks = SafetyConfig{}.hold_ticks;        // [safety] (mode_manager.hpp)
-  std::int64_t recover_ticks = SafetyConfig{}.recover_ticks;
+  std::int64_t hold_ticks = SafetyPolicy{}.hold_ticks;        // [safety] (mode_manager.hpp)
+  std::int64_t recover_ticks = SafetyPolicy{}.recover_ticks;
   std::int64_t heartbeat_timeout_ticks = 350;
   ProcessFaultInjector* faults = nullptr;      // [[faults.process]] of the firmware, or nullptr
 };
@@ -30,7 +30,7 @@ class CanFlightComputer {
   // bus: the FC's view of the arm's bus. telemetry: the downlink, or nullptr.
   // safety: the plausibility limits; its hold and recovery times come with the options.
   CanFlightComputer(const ControllerParams& params, const AvscGain& gain, can::CanBus& bus, can::Profile p,
-                    TelemetryLink* telemetry, const SafetyConfig& safety = SafetyConfig{})
+                    TelemetryLink* telemetry, const SafetyPolicy& safety = SafetyPolicy{})
       : link_(bus, p, params.scenario.rate_hz), exec_(params, gain, link_, telemetry, safety) {}
 
   void boot() { link_.boot(); }

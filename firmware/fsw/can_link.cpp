@@ -234,12 +234,8 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
       // Lockstep: the peer never ended the tick. Real time: the window closed; go with what is
       // held. A restarted plant: now (the executive stops on it, whatever the window).
       const bool heard = asm_.counters().accepted != accepted_before;
-      Collected c{lockstep && !restarted_ ? Status::kNoData : Status::kData, until_ns, heard, k};
-      c.peer_restarted = restarted_;
-      c.restart_tick = restart_tick_;
-      restarted_ = false;
-      restart_tick_ = -1;
-      return c;
+      if (lockstep && !restarted_) return Collected{Status::kNoData, until_ns, heard};
+      return data_of(k, until_ns, heard);
     }
     const std::int64_t wait_ns = retransmit && resend_ns - now < left_ns ? resend_ns - now : left_ns;
     const can::RecvStatus r = bus_.recv(f, wait_ns / 1000 + 1);
@@ -248,8 +244,13 @@ ControlLink::Collected CanLink::collect(std::int64_t k, std::int64_t until_ns, b
   }
   const bool heard = asm_.counters().accepted != accepted_before;
   if (stop_) return Collected{Status::kStop, 0, heard};
-  Collected c{Status::kData, monotonic_ns(), heard, k};
-  c.peer_restarted = restarted_;
+  return data_of(k, monotonic_ns(), heard);
+}
+
+ControlLink::Collected CanLink::data_of(std::int64_t k, std::int64_t ready_ns, bool heard) {
+  Collected c{Status::kData, ready_ns, heard};
+  if (restart_tick_ < 0) c = data(ready_ns, heard, k, true, asm_.sample(), data_age(k));  // the frames held where missing
+  c.input.peer_restarted = restarted_;
   c.restart_tick = restart_tick_;
   restarted_ = false;
   restart_tick_ = -1;

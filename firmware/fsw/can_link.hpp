@@ -83,8 +83,10 @@ class CanLink final : public ControlLink {
   // Reads frames until the sample of tick k is complete, (lockstep) TICK_DONE k arrives, or
   // until_ns passes (lockstep: no data; real time: the held data is used).
   Collected collect(std::int64_t k, std::int64_t until_ns, bool lockstep) override;
-  const SensorSample& sample() const override { return asm_.sample(); }
-  DataAge data_age(std::int64_t k) override;
+  const SensorSample& sample() const { return asm_.sample(); }
+  // The age of the sample's frames at tick k, and whether a node is lost (counted once per tick:
+  // collect calls it for the tick's input).
+  DataAge data_age(std::int64_t k);
   void send(const ActuatorCommand& c) override;
   LinkCounts counts(std::int64_t cycles) const override;
 
@@ -96,6 +98,8 @@ class CanLink final : public ControlLink {
 
  private:
   void handle(const can::CanFrame& f, std::int64_t k);
+  // The kData result of tick k, with the restart to report if there is one.
+  Collected data_of(std::int64_t k, std::int64_t ready_ns, bool heard);
   void handle_run_control(const can::CanFrame& f, std::int64_t k);
   // The echo of one of the last kSyncEchoTicks SYNCs sent (the udp_multicast bus returns a
   // member's frames; in real time an echo can be read ticks later, after late cycles).

@@ -1,22 +1,16 @@
 #pragma once
 // The executive's view of a control transport: one adapter each, LcmLink (lcm_link.hpp) and
-// CanLink (can_link.hpp), so that one executive runs the controller over either. Per tick k
-// the executive calls begin_tick(k), then collect(), then, if it runs the cycle, send().
+// CanLink (can_link.hpp), so that one executive runs the flight cycle over either. Per tick k
+// the executive calls begin_tick(k), then collect() (the tick's input, one value), then, if a
+// command goes out, send().
 // After boot nothing here allocates, locks or throws.
 
 #include <cstdint>
 
+#include "core/cycle/flight_cycle.hpp"
 #include "core/interfaces.hpp"
 
 namespace flexarm {
-
-// How old the parts of the tick's sample are (a transport that assembles a sample from
-// several frames may hold a part from an earlier tick).
-struct DataAge {
-  bool complete = true;             // every part is of this tick
-  std::int64_t oldest_tick = 0;     // tick of the oldest part; -1 if a part never arrived
-  bool peer_lost = false;           // a node the sample depends on stopped its heartbeat
-};
 
 // The link's counters as the cycle's timing record carries them.
 struct LinkCounts {
@@ -29,22 +23,25 @@ struct LinkCounts {
 class ControlLink {
  public:
   enum class Status {
-    kData,    // run the cycle on sample()
+    kData,    // run the cycle on input
     kNoData,  // nothing to run: no new data by the deadline
     kStop,    // the peer ended the run
     kError,   // the transport failed
   };
   struct Collected {
+    Collected() = default;
+    Collected(Status s, std::int64_t ready, bool was_heard) : status(s), ready_ns(ready), heard(was_heard) {}
     Status status = Status::kNoData;
     std::int64_t ready_ns = 0;  // when the data was ready: the execution time counts from here
     bool heard = false;         // the peer was heard since the last collect (liveness)
-    std::int64_t tick = -1;     // kData: the tick to compute (-1: the sample's)
-    bool new_sample = true;     // kData: sample() is new (false: the tick came without its sample)
-    bool peer_restarted = false;  // kData: the peer restarted (new boot epoch); sample() is its first
-    // With peer_restarted, over a link whose ticks are its own (CAN: the flight computer sends
-    // SYNC): the restarted peer starts its run again at this tick, so the tick counts again from
-    // here and there is no sample yet (no cycle runs). -1: the ticks go on (LCM: they are the
-    // samples').
+    // kData: the tick's input of the flight cycle (core/cycle/flight_cycle.hpp), as one value:
+    // the tick, the sample (new, or held: the tick came without it), the age of its parts, and
+    // whether the peer restarted (new boot epoch; the sample is then the restarted peer's first).
+    CycleInput input;
+    // With input.peer_restarted, over a link whose ticks are its own (CAN: the flight computer
+    // sends SYNC): the restarted peer starts its run again at this tick, so the tick counts again
+    // from here and there is no sample yet (no cycle runs). -1: the ticks go on (LCM: they are
+    // the samples').
     std::int64_t restart_tick = -1;
   };
 
@@ -57,12 +54,21 @@ class ControlLink {
   virtual void begin_tick(std::int64_t k, bool safe) = 0;
   // Waits for the data of tick k until until_ns; lockstep: the peer may end the tick early.
   virtual Collected collect(std::int64_t k, std::int64_t until_ns, bool lockstep) = 0;
-  // The newest sample, and the age of its parts at tick k.
-  virtual const SensorSample& sample() const = 0;
-  virtual DataAge data_age(std::int64_t k) = 0;
   virtual void send(const ActuatorCommand& c) = 0;
   // cycles: the cycles the executive has run so far.
   virtual LinkCounts counts(std::int64_t cycles) const = 0;
+
+ protected:
+  // A kData result: tick's input from sample s (new, or held) whose parts are as old as age.
+  static Collected data(std::int64_t ready_ns, bool heard, std::int64_t tick, bool new_sample, const SensorSample& s,
+                        const DataAge& age) {
+    Collected c{Status::kData, ready_ns, heard};
+    c.input.tick = tick;
+    c.input.data = new_sample ? CycleInput::Data::kSample : CycleInput::Data::kHeld;
+    c.input.sample = s;
+    c.input.age = age;
+    return c;
+  }
 };
 
 }  // namespace flexarm

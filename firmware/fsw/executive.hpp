@@ -1,21 +1,20 @@
 #pragma once
-// The flight software's executive: one rate group at the control rate that, every tick,
-// collects the tick's sample from the control transport (a ControlLink: LCM or the arm's CAN
-// bus), lets the mode manager judge it, runs the composite controller's step (or commands the
-// safe state), sends the command, and downlinks the controller and timing records
-// (F Prime rate-group style: cycle slips, deadline misses, worst execution time). Two clocks:
+// The flight software's executive: the scheduler and the link's I/O around the flight cycle
+// (core/cycle/flight_cycle.hpp). One rate group at the control rate that, every tick, collects
+// the tick's input from the control transport (a ControlLink: LCM or the arm's CAN bus), hands
+// it to the cycle, sends the command it gives, and downlinks the mode events and the controller
+// and timing records (F Prime rate-group style: cycle slips, deadline misses, worst execution
+// time). Two clocks:
 //  - lockstep: the ticks follow the data (deterministic): a tick ends when the transport has
-//    its sample (or, over CAN, when EGSE ends it);
+//    its sample, or when the peer ends it without one (EGSE's TICK_DONE over CAN, the plant's
+//    TICK marker over LCM under message faults);
 //  - real time: absolute deadlines (platform/rate_group.hpp), overrun policy "skip".
 // After construction nothing allocates, locks or throws.
 
 #include <cstdint>
 
-#include "config/safety_config.hpp"
-#include "core/control/composite_controller.hpp"
+#include "core/cycle/flight_cycle.hpp"
 #include "fsw/control_link.hpp"
-#include "fsw/mode_manager.hpp"
-#include "fsw/sample_monitor.hpp"
 #include "fsw/telemetry_link.hpp"
 #include "platform/process_fault.hpp"
 #include "platform/rate_group.hpp"
@@ -48,9 +47,9 @@ enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError, kInterrupted, kPee
 class FlightExecutive {
  public:
   // telemetry: the downlink of controller, timing and mode records, or nullptr. safety: the
-  // hold / recovery policy and the plausibility limits (mode_manager.hpp, sample_monitor.hpp).
+  // hold / recovery policy and the plausibility limits (core/cycle/flight_cycle.hpp).
   FlightExecutive(const ControllerParams& params, const AvscGain& gain, ControlLink& link, TelemetryLink* telemetry,
-                  const SafetyConfig& safety);
+                  const SafetyPolicy& safety);
 
   ExecutiveExit run(const ExecutiveOptions& opts);
   // One lockstep tick: begin, collect up to timeout_us, run the cycle. False if no cycle ran
@@ -59,56 +58,44 @@ class FlightExecutive {
   ControlLink::Status last_status() const { return last_status_; }
 
   const ExecutiveStats& stats() const { return stats_; }
-  const ModeStats& mode_stats() const { return modes_.stats(); }
-  const MonitorStats& monitor_stats() const { return monitor_.stats(); }
-  Mode mode() const { return modes_.mode(); }
-  void set_policy(std::int64_t hold_ticks, std::int64_t recover_ticks) { modes_.set_policy(hold_ticks, recover_ticks); }
+  const ModeStats& mode_stats() const { return cycle_.mode_stats(); }
+  const MonitorStats& monitor_stats() const { return cycle_.monitor_stats(); }
+  Mode mode() const { return cycle_.mode(); }
+  void set_policy(std::int64_t hold_ticks, std::int64_t recover_ticks) { cycle_.set_policy(hold_ticks, recover_ticks); }
   // A restarted peer: resynchronize (true) or stop (false, the default) ([safety] on_peer_restart).
   void set_resync_on_restart(bool resync) { resync_on_restart_ = resync; }
-  // Boot in the safe state (a process started again mid-run): the first good samples recover.
-  // Its squeeze, with no command before it, is the grasp loop's own with nothing integrated:
-  // the desired grasp force (zero would let the payload go).
-  void start_in_safe_state() {
-    modes_.force_safe(-1, ModeCause::kRestarted);
-    cmd_.uj_N = controller_.params().grasp.force_desired_N;
-  }
-  bool in_safe_state() const { return modes_.mode() == Mode::kSafe; }
-  const ActuatorCommand& last_command() const { return cmd_; }
+  // Boot in the safe state (a process started again mid-run): FlightCycle::boot_safe.
+  void start_in_safe_state() { cycle_.boot_safe(); }
+  bool in_safe_state() const { return cycle_.mode() == Mode::kSafe; }
+  const ActuatorCommand& last_command() const { return cycle_.last_command(); }
   // The controller's own command of the last cycle that ran it (before the blend of recovering).
-  const ActuatorCommand& controller_command() const { return ctrl_cmd_; }
-  const ControllerParams& params() const { return controller_.params(); }
+  const ActuatorCommand& controller_command() const { return cycle_.controller_command(); }
+  const ControllerParams& params() const { return cycle_.params(); }
 
  private:
-  // The cycle of tick k: plausibility, mode, step (on the new or the held sample) or safe
-  // state, output check, command, records.
-  void cycle(std::int64_t k, bool new_sample, std::int64_t ready_ns, double latency_us, double period_us);
+  // The cycle of a tick with data: the flight cycle's step, the command out, the records.
+  void run_cycle(const CycleInput& in, std::int64_t ready_ns, double latency_us, double period_us);
   // Real time, a deadline without new data and no command (LCM: the plant's actuators hold):
   // the mode still follows the age of the data.
   void no_data_cycle();
-  // The peer restarted before tick k: false to stop, else the state is reset and safe.
-  bool on_peer_restart(std::int64_t k);
+  // What a collected tick's restart means: none; stop (the policy); resync with its sample (the
+  // cycle forgets the old peer first); resync at the restarted run's tick, no cycle now.
+  enum class Restart { kNone, kStop, kWithSample, kRenumbered };
+  Restart on_collected_restart(const ControlLink::Collected& c);
+  void downlink_events(const CycleOutput& out);
   ExecutiveExit run_lockstep(const ExecutiveOptions& opts);
   ExecutiveExit run_realtime(const ExecutiveOptions& opts);
 
-  CompositeController controller_;
-  ControllerState state_;
+  FlightCycle cycle_;
   ControlLink& link_;
   TelemetryLink* telemetry_;
-  ModeManager modes_;
-  SampleMonitor monitor_;
-  SafetyConfig safety_;
   bool resync_on_restart_ = false;
   bool peer_restarted_ = false;
   std::int64_t renumber_ = -1;  // lockstep: the next tick is this one (a restarted peer's first), -1: k + 1
   ExecutiveStats stats_;
-  SensorSample last_good_;              // the newest plausible sample: what hold runs on
-  std::int64_t last_good_oldest_ = -1;  // tick of its oldest part (-1: none yet)
   std::int64_t no_data_ticks_ = 0;      // real time: deadlines without data since the last cycle
   std::int64_t last_ready_ns_ = 0;     // lockstep: for the period between cycles
   ControlLink::Status last_status_ = ControlLink::Status::kNoData;
-  ActuatorCommand cmd_;
-  ActuatorCommand ctrl_cmd_;  // the controller's, before the output check and the blend
-  ControllerTelemetry tm_;
 };
 
 }  // namespace flexarm

@@ -14,6 +14,7 @@
 #include "config/safety_config.hpp"
 #include "config/transport_config.hpp"
 #include "drivers/can/can_link_json.hpp"
+#include "drivers/cycle_stats_json.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/message_faults_json.hpp"
 #include "drivers/lcm/run_info.hpp"
@@ -69,8 +70,6 @@ class LoadInjectingLink final : public ControlLink {
   Collected collect(std::int64_t k, std::int64_t until_ns, bool lockstep) override {
     return inner_.collect(k, until_ns, lockstep);
   }
-  const SensorSample& sample() const override { return inner_.sample(); }
-  DataAge data_age(std::int64_t k) override { return inner_.data_age(k); }
   void send(const ActuatorCommand& c) override {
     if (every_ > 0 && sends_++ % every_ == every_ - 1) {
       const std::int64_t until = monotonic_ns() + static_cast<std::int64_t>(us_ * 1e3);
@@ -142,25 +141,6 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
 }
 
 // The mode manager's and the sample monitor's counters (metrics.json "modes" / "faults").
-nlohmann::json safety_json(const ModeStats& m, const MonitorStats& mon) {
-  return {{"hold_ticks", m.held_ticks},
-          {"safe_ticks", m.safe_ticks},
-          {"safe_entries", m.safe_entries},
-          {"recoveries", m.recoveries},
-          {"recovering_ticks", m.recovering_ticks},
-          {"stale_data_ticks", m.stale_data_ticks},
-          {"invalid_samples", m.invalid_samples},
-          {"lost_node_ticks", m.lost_node_ticks},
-          {"bad_outputs", m.bad_outputs},
-          {"mode_changes", m.mode_changes},
-          {"monitor",
-           {{"checked", mon.checked},
-            {"non_finite", mon.non_finite},
-            {"out_of_range", mon.out_of_range},
-            {"jump", mon.jumps},
-            {"frozen", mon.frozen}}}};
-}
-
 nlohmann::json executive_json(const ExecutiveStats& st) {
   return {{"cycles", st.cycles},
           {"cycle_slips", st.cycle_slips},

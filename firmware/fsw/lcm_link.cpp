@@ -147,8 +147,8 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
       return Collected{Status::kNoData, entry, false};
     }
     current_new_ = false;
-    Collected c{Status::kData, entry, true};
-    c.peer_restarted = restarted_;
+    Collected c = data(entry, true, current_.tick, true, current_, age_at(current_.tick));
+    c.input.peer_restarted = restarted_;
     restarted_ = false;
     return c;
   }
@@ -164,16 +164,15 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
     if (current_new_) {
       current_new_ = false;
       next_tick_ = current_.tick + 1;
-      Collected c{Status::kData, monotonic_ns(), true, current_.tick};
-      c.peer_restarted = restarted_;
+      Collected c = data(monotonic_ns(), true, current_.tick, true, current_, age_at(current_.tick));
+      c.input.peer_restarted = restarted_;
       restarted_ = false;
       return c;
     }
     if (next_tick_ >= 0 && tick_marker_ >= next_tick_) {
       ++stats_.ticks_without_sample;
-      Collected c{Status::kData, monotonic_ns(), true, next_tick_++};
-      c.new_sample = false;  // the executive holds the last good one
-      return c;
+      const std::int64_t k = next_tick_++;
+      return data(monotonic_ns(), true, k, false, current_, age_at(k));  // the cycle holds the last good one
     }
     if (stop_) return Collected{Status::kStop, 0, false};
     if (stop_signalled()) return Collected{Status::kNoData, 0, false};  // the executive sees the signal

@@ -74,8 +74,7 @@ class LcmLink final : public ControlLink {
   void begin_tick(std::int64_t, bool) override {}
   // Lockstep: waits for a new sample until until_ns. Real time: takes what has arrived.
   Collected collect(std::int64_t k, std::int64_t until_ns, bool lockstep) override;
-  const SensorSample& sample() const override { return current_; }
-  DataAge data_age(std::int64_t k) override { return DataAge{current_.tick == k, current_.tick, false}; }
+  const SensorSample& sample() const { return current_; }
   void send(const ActuatorCommand& c) override;
   LinkCounts counts(std::int64_t) const override {
     return LinkCounts{stats_.rejected_samples, stats_.lost_samples, stats_.samples_received, stats_.commands_sent};
@@ -87,6 +86,8 @@ class LcmLink final : public ControlLink {
   static void on_control(const char*, const std::uint8_t* data, std::uint32_t size, void* self);
 
  private:
+  // The age of the held sample at tick k: one message, so all of it is its tick's.
+  DataAge age_at(std::int64_t k) const { return DataAge{current_.tick == k, current_.tick, false}; }
   void accept(const SensorSample& in);
   // A heartbeat when no sample was accepted for kHeartbeatPeriodNs (at most one per period).
   void heartbeat_if_quiet();

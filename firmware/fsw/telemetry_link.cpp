@@ -4,20 +4,6 @@
 
 namespace flexarm {
 
-static_assert(static_cast<int>(Mode::kNormal) == mode_event_t::MODE_NORMAL &&
-                  static_cast<int>(Mode::kHold) == mode_event_t::MODE_HOLD &&
-                  static_cast<int>(Mode::kSafe) == mode_event_t::MODE_SAFE &&
-                  static_cast<int>(Mode::kRecovering) == mode_event_t::MODE_RECOVERING,
-              "Mode is numbered as mode_event_t's MODE_*");
-static_assert(static_cast<int>(ModeCause::kBadOutput) == mode_event_t::CAUSE_BAD_OUTPUT &&
-                  static_cast<int>(ModeCause::kImplausible) == mode_event_t::CAUSE_IMPLAUSIBLE &&
-                  static_cast<int>(ModeCause::kGoodData) == mode_event_t::CAUSE_GOOD_DATA &&
-                  static_cast<int>(ModeCause::kRestarted) == mode_event_t::CAUSE_RESTARTED,
-              "ModeCause is numbered as mode_event_t's CAUSE_*");
-static_assert(static_cast<int>(Plausibility::kFrozen) == mode_event_t::PLAUS_FROZEN &&
-                  static_cast<int>(Plausibility::kNonFinite) == mode_event_t::PLAUS_NON_FINITE,
-              "Plausibility is numbered as mode_event_t's PLAUS_*");
-
 TelemetryLink::TelemetryLink(LcmBus& bus, int batch, const RunIdentity& id)
     : bus_(bus), batch_(batch < 1 ? 1 : (batch > kMaxTelemetryBatch ? kMaxTelemetryBatch : batch)), id_(id) {
   m_tm_batch_.count = 0;
@@ -47,14 +33,8 @@ void TelemetryLink::add(const ControllerParams& params, const ControllerTelemetr
   if (n + 1 == batch_) flush();
 }
 
-void TelemetryLink::mode_event(const ModeChange& change, const MonitorVerdict& verdict) {
-  m_mode_.tick = change.tick;
-  m_mode_.source = mode_event_t::SOURCE_FIRMWARE;
-  m_mode_.from_mode = static_cast<int8_t>(change.from);  // Mode's order is MODE_*'s
-  m_mode_.to_mode = static_cast<int8_t>(change.to);
-  m_mode_.cause = static_cast<int8_t>(change.cause);     // ModeCause's order is CAUSE_*'s
-  m_mode_.plausibility = static_cast<int8_t>(verdict.what);
-  m_mode_.channel = static_cast<int8_t>(verdict.channel);
+void TelemetryLink::mode_event(const ModeEvent& event) {
+  to_lcm(event, m_mode_);
   if (!bus_.publish(kChannelMode, m_mode_)) ++publish_failures_;
 }
 

@@ -12,9 +12,8 @@
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/run_identity.hpp"
+#include "core/cycle/flight_cycle.hpp"
 #include "fsw/control_link.hpp"
-#include "fsw/mode_manager.hpp"
-#include "fsw/sample_monitor.hpp"
 #include "platform/rate_group.hpp"
 
 namespace flexarm {
@@ -35,7 +34,7 @@ class TelemetryLink {
   void add(const ControllerParams& params, const ControllerTelemetry& tm, const CycleTimes& times,
            const RateGroupStats& rate, const LinkCounts& link);
   // Publishes a mode change at once (rare: not batched), with the monitor's verdict of the tick.
-  void mode_event(const ModeChange& change, const MonitorVerdict& verdict);
+  void mode_event(const ModeEvent& event);
   // Publishes the records not yet sent (at stop).
   void flush();
   std::int64_t publish_failures() const { return publish_failures_; }

@@ -5,9 +5,9 @@
 
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
-#include "fsw/command_check.hpp"
-#include "fsw/mode_manager.hpp"
-#include "fsw/sample_monitor.hpp"
+#include "core/cycle/command_check.hpp"
+#include "core/cycle/mode_manager.hpp"
+#include "core/cycle/sample_monitor.hpp"
 
 namespace {
 
@@ -63,7 +63,7 @@ void BM_SafetyChecks(benchmark::State& state) {
     samples.push_back(loop.sample());
     commands.push_back(loop.command());
   }
-  const flexarm::SafetyConfig safety;
+  const flexarm::SafetyPolicy safety;
   flexarm::SampleMonitor monitor(safety, s.cp.scenario.rate_hz);
   flexarm::ModeManager modes(safety.hold_ticks, safety.recover_ticks);
   std::int64_t k = 0;

@@ -14,9 +14,9 @@
 
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
-#include "fsw/command_check.hpp"
-#include "fsw/mode_manager.hpp"
-#include "fsw/sample_monitor.hpp"
+#include "core/cycle/command_check.hpp"
+#include "core/cycle/mode_manager.hpp"
+#include "core/cycle/sample_monitor.hpp"
 
 int main(int argc, char** argv) {
   if (argc != 3 || (std::string(argv[1]) != "controller" && std::string(argv[1]) != "plant" &&
@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
     }
     CALLGRIND_STOP_INSTRUMENTATION;
   } else if (what == "checks") {
-    const flexarm::SafetyConfig safety;
+    const flexarm::SafetyPolicy safety;
     flexarm::SampleMonitor monitor(safety, cp.scenario.rate_hz);
     flexarm::ModeManager modes(safety.hold_ticks, safety.recover_ticks);
     CALLGRIND_START_INSTRUMENTATION;

@@ -30,6 +30,7 @@ endif()
 
 flexarm_gtest(test_json_file SOURCES test_json_file.cpp LIBS flexarm_platform)
 flexarm_gtest(test_safety SOURCES test_safety.cpp LIBS flexarm_closed_loop flexarm_fsw)
+flexarm_gtest(test_flight_cycle SOURCES test_flight_cycle.cpp LIBS flexarm_closed_loop)
 # SIGINT/SIGTERM end the executive at a tick boundary; the run log's writes are checked.
 flexarm_gtest(test_stop_signals SOURCES test_stop_signals.cpp LIBS flexarm_closed_loop flexarm_fsw)
 flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_config)

@@ -248,7 +248,7 @@ class CanFcNoAllocation : public ::testing::Test {
     EXPECT_EQ(s.safe_entries, 2);
     EXPECT_EQ(s.safe_ticks, s.stale_data_ticks + s.lost_node_ticks);
     EXPECT_EQ(s.recoveries, 2);
-    EXPECT_EQ(s.recovering_ticks, 2 * (SafetyConfig{}.recover_ticks - 1));
+    EXPECT_EQ(s.recovering_ticks, 2 * (SafetyPolicy{}.recover_ticks - 1));
     EXPECT_EQ(s.bad_outputs, 0);
     EXPECT_EQ(s.syncs_resent, kLostSyncs);
     EXPECT_EQ(s.foreign_syncs, kForgeries);

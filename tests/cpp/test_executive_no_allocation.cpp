@@ -43,7 +43,7 @@ TEST(ExecutiveNoAllocation, LockstepCycleOverLcm) {
   ASSERT_TRUE(bus.open(kDefaultLcmUrl, err)) << err;
   static LcmLink link(bus, cp.scenario.rate_hz);
   static TelemetryLink telemetry(bus, 10);
-  static FlightExecutive exec(cp, compiled_avsc_gain(), link, &telemetry, SafetyConfig{});
+  static FlightExecutive exec(cp, compiled_avsc_gain(), link, &telemetry, SafetyPolicy{});
   ASSERT_TRUE(link.boot(err)) << err;
   static LcmBus plant_side;  // a second LCM instance plays the plant
   ASSERT_TRUE(plant_side.open(kDefaultLcmUrl, err)) << err;
@@ -87,10 +87,9 @@ class ReadyLink final : public ControlLink {
   void begin_tick(std::int64_t k, bool) override { k_ = k; }
   Collected collect(std::int64_t k, std::int64_t, bool) override {
     if (k >= stop_tick || static_cast<std::size_t>(k) >= samples_.size()) return Collected{Status::kStop, 0, false};
-    return Collected{Status::kData, monotonic_ns(), true};
+    const SensorSample& s = samples_[static_cast<std::size_t>(k_)];
+    return data(monotonic_ns(), true, s.tick, true, s, DataAge{true, s.tick, false});
   }
-  const SensorSample& sample() const override { return samples_[static_cast<std::size_t>(k_)]; }
-  DataAge data_age(std::int64_t k) override { return DataAge{true, k, false}; }
   void send(const ActuatorCommand&) override { ++sent; }
   LinkCounts counts(std::int64_t) const override { return LinkCounts{}; }
 
@@ -120,7 +119,7 @@ TEST(ExecutiveNoAllocation, RealTimeLoop) {
   ASSERT_TRUE(bus.open(kDefaultLcmUrl, err)) << err;
   static TelemetryLink telemetry(bus, 10);
   ReadyLink link(samples);
-  FlightExecutive exec(cp, compiled_avsc_gain(), link, &telemetry, SafetyConfig{});
+  FlightExecutive exec(cp, compiled_avsc_gain(), link, &telemetry, SafetyPolicy{});
   ExecutiveOptions opts;
   opts.realtime = true;
   opts.first_deadline_periods = 0.25;

@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <string>
+#include <vector>
+
 #include "malloc_counter.hpp"
 #include "closed_loop.hpp"
+#include "core/cycle/flight_cycle.hpp"
 #include "config/controller_config.hpp"
 #include "plant_config.hpp"
 #include "sim_run.hpp"
@@ -66,12 +70,51 @@ TEST(NoAllocation, ControllerStepAndClosedLoopInSteadyState) {
   }
 }
 
+// The flight cycle through every mode: implausible samples (hold, safe, a recovery), ticks
+// without data, a restarted peer (forgotten: the monitor rebuilt in place).
+TEST(NoAllocation, FlightCycleThroughEveryMode) {
+  PlantConfig pc;
+  ControllerParams cp;
+  ConfigErrors errors;
+  ASSERT_TRUE(load_plant_config("", pc, errors)) << errors.joined();
+  ASSERT_TRUE(load_controller_config("", cp, errors)) << errors.joined();
+  ClosedLoop loop(pc, cp, compiled_avsc_gain());
+  std::vector<SensorSample> samples;
+  for (int k = 0; k < 3000; ++k) {
+    loop.step();
+    samples.push_back(loop.sample());
+  }
+  FlightCycle cycle(cp, compiled_avsc_gain(), SafetyPolicy{});
+  CycleInput in;
+  for (int k = 0; k < 100; ++k) {  // warm-up
+    in.tick = k;
+    in.sample = samples[static_cast<std::size_t>(k)];
+    in.age = DataAge{true, k, false};
+    cycle.step(in);
+  }
+  MallocCounter counter;
+  for (int k = 100; k < 3000; ++k) {
+    in.tick = k;
+    in.sample = samples[static_cast<std::size_t>(k)];
+    in.age = DataAge{true, k, false};
+    in.data = k % 500 < 40 ? CycleInput::Data::kNoData : CycleInput::Data::kSample;
+    if (k % 700 < 30) in.sample.joint_rate[0] = 1e9;  // out of range
+    in.peer_restarted = k == 2500;
+    cycle.step(in);
+  }
+  cycle.restart(3000);
+  EXPECT_EQ(counter.allocations(), 0u);
+  EXPECT_EQ(counter.frees(), 0u);
+  EXPECT_GT(cycle.mode_stats().safe_entries, 3);
+  EXPECT_GT(cycle.mode_stats().recoveries, 3);
+}
+
 // The run of flexarm_sim and flexarm_native (sim_run.hpp): the loop with its per-tick messages
 // into the payload buffers, reserved once before it, allocates nothing; the reservation is exact.
 TEST(NoAllocation, SimLoopIntoReservedPayloads) {
   SimSetup setup;
   ASSERT_EQ(configure_sim(SimRequest{}, setup), "");
-  ClosedLoop loop(setup.plant, setup.ctrl, setup.gain.gain);
+  ClosedLoop loop(setup.plant, setup.ctrl, setup.gain.gain, setup.safety);
   ASSERT_TRUE(loop.ok());
   for (int k = 0; k < 100; ++k) loop.step();  // init and warm-up may allocate
   const long long n_ticks = 2005;
@@ -84,8 +127,14 @@ TEST(NoAllocation, SimLoopIntoReservedPayloads) {
   EXPECT_EQ(counter.frees(), 0u);
   EXPECT_EQ(stop.code, kExitOk) << stop.why;
   EXPECT_EQ(out.error(), "");
-  for (std::size_t i = 0; i < PayloadBuffers::kChannels.size(); ++i)
-    EXPECT_EQ(out.payloads(i).size(), out.payloads(i).capacity()) << PayloadBuffers::kChannels[i];
+  // Every channel fills its reservation exactly, but the mode events', which is their bound (two a
+  // tick) and empty in a nominal run.
+  for (std::size_t i = 0; i < PayloadBuffers::kChannels.size(); ++i) {
+    if (std::string(PayloadBuffers::kChannels[i]) == kChannelMode)
+      EXPECT_EQ(out.payloads(i).size(), 0u) << "a nominal run changed mode";
+    else
+      EXPECT_EQ(out.payloads(i).size(), out.payloads(i).capacity()) << PayloadBuffers::kChannels[i];
+  }
 }
 
 }  // namespace

@@ -14,11 +14,11 @@
 #include "drivers/lcm/message_crc.hpp"
 #include "drivers/lcm/message_faults.hpp"
 #include "drivers/lcm/run_identity.hpp"
-#include "fsw/command_check.hpp"
+#include "core/cycle/command_check.hpp"
 #include "fsw/executive.hpp"
 #include "fsw/lcm_link.hpp"
-#include "fsw/mode_manager.hpp"
-#include "fsw/sample_monitor.hpp"
+#include "core/cycle/mode_manager.hpp"
+#include "core/cycle/sample_monitor.hpp"
 #include "platform/clock.hpp"
 
 namespace flexarm {
@@ -100,7 +100,7 @@ class SampleMonitorTest : public ::testing::Test {
   // The verdicts over the samples, the fault applied to channel c from tick k0 on by f.
   template <typename F>
   std::vector<MonitorVerdict> run(int c, int k0, F f) {
-    SampleMonitor mon(SafetyConfig{}, 1000.0);
+    SampleMonitor mon(SafetyPolicy{}, 1000.0);
     std::vector<MonitorVerdict> v;
     for (std::size_t k = 0; k < samples_->size(); ++k) {
       SensorSample s = (*samples_)[k];
@@ -114,7 +114,7 @@ class SampleMonitorTest : public ::testing::Test {
 std::vector<SensorSample>* SampleMonitorTest::samples_ = nullptr;
 
 TEST_F(SampleMonitorTest, TheNominalScenarioIsPlausibleThroughout) {
-  SampleMonitor mon(SafetyConfig{}, 1000.0);
+  SampleMonitor mon(SafetyPolicy{}, 1000.0);
   for (const SensorSample& s : *samples_) ASSERT_TRUE(mon.check(s).good()) << "tick " << s.tick;
   EXPECT_EQ(mon.stats().checked, 6000);
 }
@@ -139,7 +139,7 @@ TEST_F(SampleMonitorTest, EachBadValueIsRefusedAsWhatItIs) {
 }
 
 TEST_F(SampleMonitorTest, AFrozenChannelIsRefusedAfterFreezeTicks) {
-  const SafetyConfig cfg;
+  const SafetyPolicy cfg;
   for (int c : {7, 10, 12}) {  // joint_angle[1], joint_rate[1], modal_coord[0]
     double held = 0.0;
     auto v = run(c, 2000, [&](double& x, int k) {
@@ -164,10 +164,8 @@ class GapLink final : public ControlLink {
     if (static_cast<std::size_t>(k) >= s_.size()) return Collected{Status::kStop, 0, false};
     const bool gap = k >= from_ && k < to_;
     if (!gap) cur_ = static_cast<std::size_t>(k);
-    return Collected{Status::kData, monotonic_ns(), true, k, !gap};
+    return data(monotonic_ns(), true, k, !gap, s_[cur_], DataAge{s_[cur_].tick == k, s_[cur_].tick, false});
   }
-  const SensorSample& sample() const override { return s_[cur_]; }
-  DataAge data_age(std::int64_t k) override { return DataAge{s_[cur_].tick == k, s_[cur_].tick, false}; }
   void send(const ActuatorCommand& c) override { sent.push_back(c); }
   LinkCounts counts(std::int64_t) const override { return LinkCounts{}; }
 
@@ -182,7 +180,7 @@ TEST(Executive, SampleGapHoldsThenSafeThenABumplessRecovery) {
   ControllerParams cp;
   ConfigErrors errors;
   ASSERT_TRUE(load_controller_config("", cp, errors));
-  const SafetyConfig safety;  // hold 10, recover 10
+  const SafetyPolicy safety;  // hold 10, recover 10
   GapLink link(samples, 600, 640);
   FlightExecutive exec(cp, compiled_avsc_gain(), link, nullptr, safety);
   std::vector<ActuatorCommand> ctrl;

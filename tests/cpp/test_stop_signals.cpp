@@ -29,10 +29,9 @@ class SignallingLink final : public ControlLink {
   void begin_tick(std::int64_t k, bool) override { k_ = k; }
   Collected collect(std::int64_t k, std::int64_t, bool) override {
     if (static_cast<std::size_t>(k) >= samples_.size()) return Collected{Status::kStop, 0, false};
-    return Collected{Status::kData, monotonic_ns(), true};
+    const SensorSample& s = samples_[static_cast<std::size_t>(k_)];
+    return data(monotonic_ns(), true, s.tick, true, s, DataAge{true, s.tick, false});
   }
-  const SensorSample& sample() const override { return samples_[static_cast<std::size_t>(k_)]; }
-  DataAge data_age(std::int64_t k) override { return DataAge{true, k, false}; }
   void send(const ActuatorCommand& c) override {
     ++sent;
     last_sent_tick = c.tick;
@@ -77,7 +76,7 @@ TEST_P(StopSignals, EndTheRunAtTheNextTickBoundary) {
   const std::vector<SensorSample> samples = paper_samples(500, cp);
   SignallingLink link(samples);
   link.signal_tick = 123;
-  FlightExecutive exec(cp, compiled_avsc_gain(), link, nullptr, SafetyConfig{});
+  FlightExecutive exec(cp, compiled_avsc_gain(), link, nullptr, SafetyPolicy{});
   ExecutiveOptions opts;
   opts.realtime = GetParam();
   opts.first_deadline_periods = 0.25;

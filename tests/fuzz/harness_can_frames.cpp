@@ -9,8 +9,8 @@
 //
 // A SYNC frame (its id and a decodable SYNC) delimits the ticks: the flight computer runs
 // begin_tick(k) (its own SYNC goes to the bus, discarded), collect() over the frames up to the
-// next SYNC (its scripted bus ends the tick with a bus error there), data_age(k) and send() of a
-// command, with k counted from the first SYNC's tick as the flight computer counts. Every frame
+// next SYNC (its scripted bus ends the tick with a bus error there; the tick's input is the
+// link's sample and age), and send() of a command, with k counted from the first SYNC's tick as the flight computer counts. Every frame
 // also reaches the actuator nodes' CommandAssembler, which begins a tick on each SYNC that
 // passes E2E, as CanArmNodes does.
 //
@@ -21,6 +21,7 @@
 // at the nodes.
 
 #include <cmath>
+#include <cstring>
 
 #include "drivers/can/can_bus.hpp"
 #include "drivers/can/can_messages.hpp"
@@ -165,8 +166,10 @@ bool fuzz_one(const std::uint8_t* data, std::size_t size) {
     while (end < script.n && !script.is_sync(end, t)) ++end;
     bus.end = end > script.n ? script.n : end;
     link.begin_tick(k, /*safe=*/false);
-    link.collect(k, monotonic_ns() + 1000000000, /*lockstep=*/true);
-    const DataAge age = link.data_age(k);
+    const ControlLink::Collected c = link.collect(k, monotonic_ns() + 1000000000, /*lockstep=*/true);
+    const bool has_data = c.status == ControlLink::Status::kData;
+    const DataAge age = has_data ? c.input.age : link.data_age(k);
+    if (has_data) FUZZ_CHECK(c.input.tick == k && std::memcmp(&c.input.sample, &link.sample(), sizeof(SensorSample)) == 0);
     if (age.complete) {
       const SensorSample& s = link.sample();
       FUZZ_CHECK(s.tick == k);
@@ -178,10 +181,10 @@ bool fuzz_one(const std::uint8_t* data, std::size_t size) {
       }
     }
     FUZZ_CHECK(age.oldest_tick <= k);
-    ActuatorCommand c;
-    c.tick = k;
-    c.t_s = static_cast<double>(k) / rate_hz;
-    link.send(c);
+    ActuatorCommand cmd;
+    cmd.tick = k;
+    cmd.t_s = static_cast<double>(k) / rate_hz;
+    link.send(cmd);
     FUZZ_CHECK(link.assembler().counters().accepted <= bus.delivered);
     next = end;
     ++k;

@@ -14,7 +14,7 @@
 #include "core/control/scenario.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/message_crc.hpp"
-#include "fsw/sample_monitor.hpp"
+#include "core/cycle/sample_monitor.hpp"
 #include "fsw/lcm_link.hpp"
 #include "fsw/sample_validation.hpp"
 #include "fuzz_target.hpp"
@@ -50,7 +50,7 @@ bool fuzz_one(const std::uint8_t* raw, std::size_t size) {
   const SensorSample& s = link.sample();
   FUZZ_CHECK(s.tick == m.tick && s.tick == first.last_tick);
   FUZZ_CHECK(check_sequence(s, -1, rate_hz) == SampleVerdict::kAccept);
-  const SafetyConfig safety;
+  const SafetyPolicy safety;
   SampleMonitor monitor(safety, rate_hz);
   if (monitor.check(s).good()) {
     FUZZ_CHECK(all_finite(s));

@@ -2,8 +2,10 @@
 
 Each folder is one layer and arrows point down only:
 
-    core/math < core/model < core/control < platform < drivers < config < fsw | plant_sil < tools/ground
+    core/math < core/model < core/control < core/cycle < platform < drivers < config < fsw | plant_sil < tools/ground
 
+- `core/cycle/` (the flight software's cycle, every host's) sits on the laws and knows no
+  platform, transport or configuration parser;
 - `firmware/core/` includes nothing but Eigen and the C++ library headers a bare-metal target
   has (no I/O, no strings, no containers that allocate), and the model knows no control law;
 - `core/math/` (the core's own elementary functions, docs/determinism.md) includes no libm
@@ -29,8 +31,8 @@ SOURCES = ("firmware", "plant_sil", "tools/ground")
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]', re.M)
 
 # Rank of each layer: a file may include its own layer and those of lower rank.
-RANK = {"core/math": -1, "core/model": 0, "core": 1, "core/control": 1, "platform": 2, "drivers": 3, "config": 4,
-        "fsw": 5, "plant_sil": 5, "ground": 6, "target": 2}
+RANK = {"core/math": -1, "core/model": 0, "core": 1, "core/control": 1, "core/cycle": 1.5, "platform": 2,
+        "drivers": 3, "config": 4, "fsw": 5, "plant_sil": 5, "ground": 6, "target": 2}
 # Headers of the C++ library a freestanding (bare-metal) build of the core may use.
 CORE_STD = {"cmath", "cstdint", "cstddef", "cstring", "cfloat", "climits", "limits", "type_traits",
             "array", "utility", "algorithm"}
@@ -132,12 +134,19 @@ def test_the_rule_catches_what_it_forbids() -> None:
     assert violation("target", True, "core/control/composite_controller.hpp") is None
     assert violation("target", True, "target/board.hpp") is None
     assert violation("fsw", True, "target/board.hpp")
+    assert violation("core/control", True, "core/cycle/flight_cycle.hpp")  # the law knows no cycle
+    assert violation("core/cycle", True, "config/safety_config.hpp")
+    assert violation("core/cycle", True, "platform/clock.hpp")
+    assert violation("core/cycle", False, "string")
+    assert violation("core/cycle", True, "core/control/composite_controller.hpp") is None
+    assert violation("plant_sil", True, "core/cycle/flight_cycle.hpp") is None  # the in-process host
+    assert violation("target", True, "core/cycle/flight_cycle.hpp") is None
 
 
 def test_every_layer_has_sources() -> None:
     """The scan sees every layer (a moved folder would otherwise pass vacuously)."""
     seen = {layer_of_file(p) for top in SOURCES for p in (REPO / top).rglob("*.cpp")}
-    assert {"core/math", "core/model", "core/control", "platform", "drivers", "config", "fsw", "plant_sil",
+    assert {"core/math", "core/model", "core/control", "core/cycle", "platform", "drivers", "config", "fsw", "plant_sil",
             "ground", "target"} <= seen, seen
 
 

@@ -78,21 +78,23 @@ def _simulate(build: Path, out: Path, status: Any, controller: str | None, switc
         raise FlexarmError(f"flexarm_sim failed: {exit_codes.meaning(rc)} (exit {rc}); see its message above", code)
     log = read_log(out / "sim.lcmlog", build)
     info = json.loads((out / "sim_info.json").read_text())
-    metrics = sim_metrics(log, cfg, cfg.path, duration, commit, info["realtime_factor"])
+    metrics = sim_metrics(log, cfg, cfg.path, duration, commit, info["realtime_factor"], info["safety"])
     write_json_atomic(out / "metrics.json", metrics)
     return metrics
 
 
 def sim_metrics(log: "RunLog", cfg: "RunConfig", config: Path | None, duration: float, commit: str,
-                realtime_factor: float) -> dict[str, Any]:
+                realtime_factor: float, safety: dict[str, Any]) -> dict[str, Any]:
     """metrics.json of an in-process run (flexarm_sim's log, or flexarm_native's payloads:
-    native_sim.py): the metrics, the requirements' verdicts and the configuration block (config:
-    the file the run read, None for the built-in defaults)."""
-    from .metrics import compute_metrics
+    native_sim.py): the metrics, the flight cycle's `modes` (safety: its counters, sim_info.json's
+    "safety"), the requirements' verdicts and the configuration block (config: the file the run
+    read, None for the built-in defaults)."""
+    from .metrics import compute_metrics, sim_modes
     from .provenance import law_configuration, role_of
     from .requirements import apply as apply_requirements
 
     metrics = compute_metrics(log)
+    metrics["modes"] = sim_modes(log, safety)
     metrics["realtime_factor"] = realtime_factor
     apply_requirements(metrics, cfg.requirements(), log)
     metrics["configuration"] = {"mode": "sim", **law_configuration(log, role_of(log), duration, config, commit),

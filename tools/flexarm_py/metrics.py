@@ -203,6 +203,22 @@ def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dic
 
 
 _MODE_KEYS = ("hold_ticks", "safe_ticks", "safe_entries", "recoveries")
+# The flight cycle's mode counters, as every host's stats write them ("safety",
+# firmware/drivers/cycle_stats_json.hpp).
+_CYCLE_MODE_KEYS = (*_MODE_KEYS, "recovering_ticks", "stale_data_ticks", "invalid_samples", "lost_node_ticks",
+                    "bad_outputs", "mode_changes")
+
+
+def cycle_modes(safety: dict[str, Any]) -> dict[str, int]:
+    """The flight cycle's mode counters of a stats file's "safety" (a missing key is an error)."""
+    return {k: int(safety[k]) for k in _CYCLE_MODE_KEYS}
+
+
+def sim_modes(log: RunLog, safety: dict[str, Any]) -> dict[str, Any]:
+    """`modes` of an in-process run: the flight cycle's counters and its mode events (the plant
+    applies every command as it comes: no actuator hold in process)."""
+    events = log.channels.get(MODE)
+    return {"firmware": cycle_modes(safety), "events": int(events["tick"].size) if events is not None else 0}
 
 
 # What a CAN sender's fault injector writes (firmware/drivers/can/can_link_json.cpp, "injected"):
@@ -228,10 +244,8 @@ def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[
     """`modes` (the flight software's mode manager and the plant's actuators: hold, safe, entries,
     recoveries) and `faults` (what was injected and what detected it, counts per kind) of a SIL run
     (docs/sil.md, "Safety")."""
-    safety = fw.get("safety", {})
-    firmware = {k: int(safety.get(k, 0)) for k in _MODE_KEYS}
-    firmware.update({k: int(safety.get(k, 0)) for k in ("recovering_ticks", "stale_data_ticks", "invalid_samples",
-                                                       "lost_node_ticks", "bad_outputs", "mode_changes")})
+    safety = fw.get("safety", {})  # none: the firmware left no stats (killed)
+    firmware = cycle_modes(safety) if safety else {k: 0 for k in _CYCLE_MODE_KEYS}
     plant = {k: int(pl.get("held_ticks" if k == "hold_ticks" else k, 0)) for k in _MODE_KEYS}
     injected = {k: int(v) for side in (pl, fw) for k, v in side.get("faults_injected", {}).items()}
     for side, name in ((fw, "firmware"), (pl, "plant")):  # [[faults.process]]: the stalls each process took

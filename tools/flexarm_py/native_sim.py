@@ -12,6 +12,7 @@ The run computes without the GIL: threads run in parallel.
 
 from __future__ import annotations
 
+import json
 import functools
 import importlib
 import sys
@@ -72,17 +73,18 @@ def run_log(build: Path, result: dict[str, Any]) -> "RunLog":
     import numpy as np
 
     from .lcm_arrays import decode, fixed_dtype
-    from .lcmlog import (COMMAND, RUN_INFO, SAMPLE, TELEMETRY, TRUTH, TYPE_OF, RunLog, channel_columns,
+    from .lcmlog import (COMMAND, MODE, RUN_INFO, SAMPLE, TELEMETRY, TRUTH, TYPE_OF, RunLog, channel_columns,
                          lcm_types, log_digest, run_info_of)
 
     types = lcm_types(build)
-    messages = {ch: decode(getattr(types, TYPE_OF[ch]), result["channels"][ch])
-                for ch in (SAMPLE, COMMAND, TELEMETRY, TRUTH)}  # read_log's order
+    # read_log's order; the mode events only when there are some (read_log has no empty channel)
+    logged = (SAMPLE, COMMAND, TELEMETRY, TRUTH) + ((MODE,) if result["channels"][MODE] else ())
+    messages = {ch: decode(getattr(types, TYPE_OF[ch]), result["channels"][ch]) for ch in logged}
     rows = {ch: np.frombuffer(result["channels"][ch], np.uint8).reshape(
         len(messages[ch]), fixed_dtype(getattr(types, TYPE_OF[ch])).itemsize) for ch in (SAMPLE, COMMAND)}
     out = RunLog(channels={ch: channel_columns(ch, m) for ch, m in messages.items()},
                  run_info=[run_info_of(types, result["run_info"])],
-                 counts={RUN_INFO: 1, **{ch: len(messages[ch]) for ch in (TRUTH, SAMPLE, COMMAND, TELEMETRY)}})
+                 counts={RUN_INFO: 1, **{ch: len(messages[ch]) for ch in logged}})
     order = np.tile(np.arange(2, dtype=np.int64), len(messages[SAMPLE]))  # per tick: sample, then command
     out.digest = log_digest([(SAMPLE, rows[SAMPLE]), (COMMAND, rows[COMMAND])], order)
     return out
@@ -104,5 +106,5 @@ def simulate_metrics(run_config: "RunConfig", duration: float, controller: Optio
                            result["exit_code"])
     log = run_log(build, result)
     metrics = sim_metrics(log, run_config, run_config.path or run_config.base, duration, _provenance()[0],
-                          duration / result["wall_s"])
+                          duration / result["wall_s"], json.loads(result["safety"]))
     return metrics, log

@@ -5,10 +5,12 @@
 #include <flexarm/actuator_cmd_t.hpp>
 #include <flexarm/ctrl_telemetry_batch_t.hpp>
 #include <flexarm/ctrl_telemetry_t.hpp>
+#include <flexarm/mode_event_t.hpp>
 #include <flexarm/sensor_sample_t.hpp>
 #include <flexarm/timing_batch_t.hpp>
 
 #include "core/control/composite_controller.hpp"
+#include "core/cycle/flight_cycle.hpp"
 #include "core/interfaces.hpp"
 
 namespace flexarm {
@@ -127,6 +129,32 @@ inline void to_lcm(const ControllerParams& p, const ControllerTelemetry& t, ctrl
     case SwitchingKind::kFuzzy: m.switching = ctrl_telemetry_t::SW_FUZZY; break;
   }
   m.saturated = t.saturated;
+}
+
+static_assert(static_cast<int>(Mode::kNormal) == mode_event_t::MODE_NORMAL &&
+                  static_cast<int>(Mode::kHold) == mode_event_t::MODE_HOLD &&
+                  static_cast<int>(Mode::kSafe) == mode_event_t::MODE_SAFE &&
+                  static_cast<int>(Mode::kRecovering) == mode_event_t::MODE_RECOVERING,
+              "Mode is numbered as mode_event_t's MODE_*");
+static_assert(static_cast<int>(ModeCause::kBadOutput) == mode_event_t::CAUSE_BAD_OUTPUT &&
+                  static_cast<int>(ModeCause::kImplausible) == mode_event_t::CAUSE_IMPLAUSIBLE &&
+                  static_cast<int>(ModeCause::kGoodData) == mode_event_t::CAUSE_GOOD_DATA &&
+                  static_cast<int>(ModeCause::kPeerRestart) == mode_event_t::CAUSE_PEER_RESTART &&
+                  static_cast<int>(ModeCause::kRestarted) == mode_event_t::CAUSE_RESTARTED,
+              "ModeCause is numbered as mode_event_t's CAUSE_*");
+static_assert(static_cast<int>(Plausibility::kFrozen) == mode_event_t::PLAUS_FROZEN &&
+                  static_cast<int>(Plausibility::kNonFinite) == mode_event_t::PLAUS_NON_FINITE,
+              "Plausibility is numbered as mode_event_t's PLAUS_*");
+
+// The flight cycle's mode event (source: the flight software), identity left as it is.
+inline void to_lcm(const ModeEvent& e, mode_event_t& m) {
+  m.tick = e.change.tick;
+  m.source = mode_event_t::SOURCE_FIRMWARE;
+  m.from_mode = static_cast<int8_t>(e.change.from);
+  m.to_mode = static_cast<int8_t>(e.change.to);
+  m.cause = static_cast<int8_t>(e.change.cause);
+  m.plausibility = static_cast<int8_t>(e.verdict.what);
+  m.channel = static_cast<int8_t>(e.verdict.channel);
 }
 
 }  // namespace flexarm

@@ -6,6 +6,7 @@ machine is noisy: compare ratios)."""
 
 from __future__ import annotations
 
+import json
 import statistics
 import tempfile
 import time
@@ -36,7 +37,8 @@ def per_run_split(spec: CampaignSpec, build: Path, runs: int, batch: int) -> dic
             t2 = time.perf_counter()
             log = run_log(build, result)
             t3 = time.perf_counter()
-            m = sim_metrics(log, rc, base, spec.duration_s, "bench", spec.duration_s / result["wall_s"])
+            m = sim_metrics(log, rc, base, spec.duration_s, "bench", spec.duration_s / result["wall_s"],
+                            json.loads(result["safety"]))
             t4 = time.perf_counter()
             row = {"index": i, "seed": run_seed, "status": "ok", "passed": None, "log_digest": m["log_digest"],
                    **values, **flatten_metrics(m), **requirement_columns(m.get("requirements")),

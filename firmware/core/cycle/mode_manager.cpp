@@ -1,4 +1,4 @@
-#include "fsw/mode_manager.hpp"
+#include "core/cycle/mode_manager.hpp"
 
 namespace flexarm {
 

@@ -13,7 +13,7 @@
 
 #include <cstdint>
 
-#include "fsw/control_link.hpp"
+#include "core/cycle/data_age.hpp"
 
 namespace flexarm {
 

@@ -1,4 +1,4 @@
-#include "fsw/sample_monitor.hpp"
+#include "core/cycle/sample_monitor.hpp"
 
 #include <cmath>
 
@@ -37,7 +37,7 @@ const char* to_string(Plausibility p) {
   return "?";
 }
 
-SampleMonitor::SampleMonitor(const SafetyConfig& cfg, double rate_hz)
+SampleMonitor::SampleMonitor(const SafetyPolicy& cfg, double rate_hz)
     : freeze_ticks_(cfg.freeze_ticks), dt_(1.0 / rate_hz) {
   for (int c = 0; c < kSampleChannels; ++c) limit_[c] = cfg.limits[static_cast<int>(kChannels[c].group)];
 }

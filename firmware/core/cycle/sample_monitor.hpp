@@ -7,7 +7,7 @@
 
 #include <cstdint>
 
-#include "config/safety_config.hpp"
+#include "core/cycle/safety_policy.hpp"
 #include "core/interfaces.hpp"
 #include "core/sample_channels.hpp"
 
@@ -34,7 +34,7 @@ struct MonitorStats {
 
 class SampleMonitor {
  public:
-  SampleMonitor(const SafetyConfig& cfg, double rate_hz);
+  SampleMonitor(const SafetyPolicy& cfg, double rate_hz);
   // Each new sample once, in tick order.
   MonitorVerdict check(const SensorSample& s);
   const MonitorStats& stats() const { return stats_; }
