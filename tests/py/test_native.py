@@ -104,9 +104,41 @@ def test_the_payloads_are_the_bytes_flexarm_sim_logs(native: ModuleType, tmp_pat
         logged.setdefault(ev.channel, []).append(ev.data)
     assert result["exit_code"] == 0 and result["status"] == "completed" and result["ticks"] == 1000
     assert result["run_info"] == logged.pop(lcmlog.RUN_INFO)[0]
-    assert set(result["channels"]) == set(logged)
+    assert result["channels"][lcmlog.MODE] == b"" and lcmlog.MODE not in logged  # a nominal run: no mode change
+    assert {ch for ch, b in result["channels"].items() if b} == set(logged)
     for ch, payloads in logged.items():
         assert result["channels"][ch] == b"".join(payloads), ch
+
+
+SENSOR_FAULT = """[[faults.sensor]]
+channel = "joint_rate[1]"
+kind = "nan"
+start_s = 0.5
+duration_s = 0.1
+"""
+
+
+def test_in_process_a_sensor_fault_goes_through_the_flight_cycle_as_in_the_firmware(
+        native: ModuleType, tmp_path: Path) -> None:
+    """The in-process hosts run the whole flight cycle: a NaN joint rate for 0.1 s is held for
+    hold_ticks, then safe, then a ramped recovery, with the mode events in the log; flexarm_sim and
+    flexarm_native agree byte for byte, and their metrics.json `modes` are equal."""
+    config = tmp_path / "fault.toml"
+    config.write_text(SENSOR_FAULT)
+    m = front_door_sim(tmp_path / "sim", "--duration", "1.5", "--config", str(config))
+    fw = m["modes"]["firmware"]
+    assert fw["hold_ticks"] == 10 and fw["safe_ticks"] == 90 and fw["safe_entries"] == 1, fw  # [safety] defaults
+    assert fw["recoveries"] == 1 and fw["recovering_ticks"] == 9 and fw["invalid_samples"] == 100, fw
+    assert m["modes"]["events"] == 4, m["modes"]  # hold, safe, recovering, normal
+    logged: dict[str, list[bytes]] = {}
+    for ev in lcmlog.events(tmp_path / "sim" / "sim.lcmlog"):
+        logged.setdefault(ev.channel, []).append(ev.data)
+    result = run_native(BUILD_DIR, resolve(BUILD_DIR, config), 1.5)
+    for ch in (lcmlog.MODE, lcmlog.COMMAND, lcmlog.TELEMETRY):
+        assert result["channels"][ch] == b"".join(logged[ch]), ch
+    native_metrics, _ = simulate_metrics(resolve(BUILD_DIR, config), 1.5, build=BUILD_DIR)
+    assert native_metrics["modes"] == m["modes"]
+    assert native_metrics["log_digest"] == m["log_digest"]
 
 
 def test_the_paper_run_has_the_paper_digest(native: ModuleType) -> None:
@@ -161,7 +193,7 @@ def test_overhead_of_a_10s_run(native: ModuleType, tmp_path: Path) -> None:
         t1 = time.perf_counter()
         log = run_log(BUILD_DIR, result)
         t2 = time.perf_counter()
-        sim_metrics(log, rc, None, 10.0, "unknown", 10.0 / result["wall_s"])
+        sim_metrics(log, rc, None, 10.0, "unknown", 10.0 / result["wall_s"], json.loads(result["safety"]))
         t3 = time.perf_counter()
         native_runs.append((t3 - t0, result["wall_s"], t1 - t0 - result["wall_s"], t2 - t1, t3 - t2))
     total, loop, call, decode, metrics = min(native_runs)
