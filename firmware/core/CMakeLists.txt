@@ -42,7 +42,7 @@ add_dependencies(flexarm_control flexarm_avsc_gain)
 target_include_directories(flexarm_control PUBLIC "${_repo}/firmware" PRIVATE "${FLEXARM_GENERATED_DIR}")
 target_link_libraries(flexarm_control PUBLIC flexarm_model)
 
-# The flight software's cycle (docs/architecture.md, "The cycle"): sample monitor, mode manager,
+# The flight software's cycle (docs/sil.md, "Safety"): sample monitor, mode manager,
 # controller step, output check and blend, one tick in and one tick out. Freestanding like the
 # laws: every host runs it (the firmware over LCM and CAN, the in-process sim, the Cortex-M7 image).
 add_library(flexarm_cycle STATIC

@@ -46,7 +46,7 @@ RATE = 1000
 START = 1000         # error_start_s = 1.0
 DURATION_S = 4.0
 SGU_IDS = (0x186, 0x706)  # SGU_STATE, HB_SGU
-CAUSE = {"good_data": 1, "missing_data": 2, "stale_data": 3, "lost_node": 5}  # ModeCause (firmware/fsw/mode_manager.hpp)
+CAUSE = {"good_data": 1, "missing_data": 2, "stale_data": 3, "lost_node": 5}  # ModeCause (firmware/core/cycle/mode_manager.hpp)
 
 
 def fd_profile() -> Any:

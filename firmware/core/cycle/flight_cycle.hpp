@@ -1,7 +1,7 @@
 #pragma once
 // The flight software's cycle, one component for every host (the firmware over LCM and over CAN,
 // the in-process sim and flexarm_native, the Cortex-M7 image, an FMU): one tick's input in, that
-// tick's output out, nothing about sockets, clocks or files (docs/architecture.md, "The cycle").
+// tick's output out, nothing about sockets, clocks or files (docs/sil.md, "Safety").
 //
 //   input:  the tick, its sample (new, or the tick came without one, or no data at all by the
 //           deadline), the age of the sample's parts, and link events (the peer restarted);
