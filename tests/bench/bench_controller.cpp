@@ -5,9 +5,7 @@
 
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
-#include "core/cycle/command_check.hpp"
-#include "core/cycle/mode_manager.hpp"
-#include "core/cycle/sample_monitor.hpp"
+#include "core/cycle/flight_cycle.hpp"
 
 namespace {
 
@@ -47,9 +45,9 @@ void BM_ControllerStep(benchmark::State& state) {
 }
 BENCHMARK(BM_ControllerStep)->Unit(benchmark::kMicrosecond);
 
-// The flight software's checks of one cycle around the step (docs/sil.md "Safety"): the
-// sample monitor, the mode manager and the output check, on the same samples.
-void BM_SafetyChecks(benchmark::State& state) {
+// The flight cycle (core/cycle/flight_cycle.hpp: the sample monitor, the mode manager, the
+// controller step, the output check) on the same samples: the step plus the safety layer.
+void BM_FlightCycle(benchmark::State& state) {
   Setup s;
   if (!s.ok) {
     state.SkipWithError("config");
@@ -57,28 +55,23 @@ void BM_SafetyChecks(benchmark::State& state) {
   }
   flexarm::ClosedLoop loop(s.pc, s.cp, flexarm::compiled_avsc_gain());
   std::vector<flexarm::SensorSample> samples;
-  std::vector<flexarm::ActuatorCommand> commands;
   for (int k = 0; k < 2000; ++k) {
     loop.step();
     samples.push_back(loop.sample());
-    commands.push_back(loop.command());
   }
-  const flexarm::SafetyPolicy safety;
-  flexarm::SampleMonitor monitor(safety, s.cp.scenario.rate_hz);
-  flexarm::ModeManager modes(safety.hold_ticks, safety.recover_ticks);
-  std::int64_t k = 0;
+  flexarm::FlightCycle cycle(s.cp, flexarm::compiled_avsc_gain(), flexarm::SafetyPolicy{});
+  flexarm::CycleInput in;
+  std::size_t i = 0;
   for (auto _ : state) {
-    const std::size_t i = static_cast<std::size_t>(k % 2000);
-    if (i == 0) monitor = flexarm::SampleMonitor(safety, s.cp.scenario.rate_hz);  // a new pass: no jump
-    flexarm::SensorSample in = samples[i];
-    in.tick = k;
-    const flexarm::MonitorVerdict v = monitor.check(in);
-    benchmark::DoNotOptimize(modes.update(k, flexarm::DataAge{true, k, false}, v.good(), !v.good()));
-    benchmark::DoNotOptimize(flexarm::command_in_limits(commands[i], s.cp));
-    ++k;
+    if (i == 0) cycle = flexarm::FlightCycle(s.cp, flexarm::compiled_avsc_gain(), flexarm::SafetyPolicy{});  // a new pass
+    in.tick = static_cast<std::int64_t>(i);
+    in.sample = samples[i];
+    in.age = flexarm::DataAge{true, in.tick, false};
+    benchmark::DoNotOptimize(cycle.step(in).command.tau_Nm[0]);
+    i = (i + 1) % samples.size();
   }
 }
-BENCHMARK(BM_SafetyChecks)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FlightCycle)->Unit(benchmark::kMicrosecond);
 
 void BM_InProcessTick(benchmark::State& state) {
   Setup s;

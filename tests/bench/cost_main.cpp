@@ -2,8 +2,8 @@
 // controller or N plant ticks between CALLGRIND_START/STOP_INSTRUMENTATION, so
 //   valgrind --tool=callgrind --instr-atstart=no flexarm_cost WHAT N
 // counts only the loop. Instruction counts are repeatable, unlike seconds.
-//   WHAT: controller | plant | checks (the flight software's checks of one cycle around the
-//   step: the sample monitor, the mode manager, the output check; docs/sil.md "Safety")
+//   WHAT: controller | plant | cycle (the flight cycle's step, core/cycle/flight_cycle.hpp: the
+//   sample monitor, the mode manager, the controller step, the output check; docs/sil.md "Safety")
 
 #include <valgrind/callgrind.h>
 
@@ -14,14 +14,12 @@
 
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
-#include "core/cycle/command_check.hpp"
-#include "core/cycle/mode_manager.hpp"
-#include "core/cycle/sample_monitor.hpp"
+#include "core/cycle/flight_cycle.hpp"
 
 int main(int argc, char** argv) {
   if (argc != 3 || (std::string(argv[1]) != "controller" && std::string(argv[1]) != "plant" &&
-                    std::string(argv[1]) != "checks")) {
-    std::fprintf(stderr, "usage: flexarm_cost controller|plant|checks N\n");
+                    std::string(argv[1]) != "cycle")) {
+    std::fprintf(stderr, "usage: flexarm_cost controller|plant|cycle N\n");
     return 2;
   }
   const std::string what = argv[1];
@@ -41,7 +39,6 @@ int main(int argc, char** argv) {
   std::vector<flexarm::SensorSample> samples;
   std::vector<flexarm::PlantInput> inputs;
   std::vector<flexarm::PlantState> states;
-  std::vector<flexarm::ActuatorCommand> commands;
   for (long k = 0; k < n; ++k) {  // record the trajectory first (not counted)
     loop.step();
     samples.push_back(loop.sample());
@@ -52,7 +49,6 @@ int main(int argc, char** argv) {
     in.fm_N = flexarm::Vec2(c.fm_N[0], c.fm_N[1]);
     in.uj_N = c.uj_N;
     inputs.push_back(in);
-    commands.push_back(c);
   }
   const flexarm::CompositeController ctrl(cp, flexarm::compiled_avsc_gain());
   flexarm::ControllerState cs;
@@ -66,15 +62,15 @@ int main(int argc, char** argv) {
       sink += cmd.tau_Nm[0];
     }
     CALLGRIND_STOP_INSTRUMENTATION;
-  } else if (what == "checks") {
-    const flexarm::SafetyPolicy safety;
-    flexarm::SampleMonitor monitor(safety, cp.scenario.rate_hz);
-    flexarm::ModeManager modes(safety.hold_ticks, safety.recover_ticks);
+  } else if (what == "cycle") {
+    flexarm::FlightCycle cycle(cp, flexarm::compiled_avsc_gain(), flexarm::SafetyPolicy{});
+    flexarm::CycleInput in;
     CALLGRIND_START_INSTRUMENTATION;
     for (long k = 0; k < n; ++k) {
-      const flexarm::MonitorVerdict v = monitor.check(samples[static_cast<size_t>(k)]);
-      const flexarm::Mode m = modes.update(k, flexarm::DataAge{true, k, false}, v.good(), !v.good());
-      sink += flexarm::command_in_limits(commands[static_cast<size_t>(k)], cp) ? static_cast<double>(m) : 1.0;
+      in.tick = k;
+      in.sample = samples[static_cast<size_t>(k)];
+      in.age = flexarm::DataAge{true, k, false};
+      sink += cycle.step(in).command.tau_Nm[0];
     }
     CALLGRIND_STOP_INSTRUMENTATION;
   } else {

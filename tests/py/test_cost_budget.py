@@ -5,7 +5,8 @@ materially more expensive fails here. Raised for the core's own sin, cos and pow
 (docs/determinism.md): 11.7 k -> 13.0 k instructions per controller step, 28.2 k -> 31.8 k per
 plant tick (the plant shares the arm model's kinematics); then for scalar Eigen
 (EIGEN_DONT_VECTORIZE, the arithmetic of the Cortex-M7: docs/target.md): 13.0 k -> 14.0 k and
-31.8 k -> 34.9 k."""
+31.8 k -> 34.9 k. The flight cycle (the step with the safety layer around it, as every host runs
+it): 15.1 k measured, 16.3 k."""
 
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ import pytest
 BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", Path(__file__).resolve().parents[2] / "build" / "release"))
 COST = BUILD / "tests" / "bench" / "flexarm_cost"
 STEPS = 2000
-BUDGET = {"controller": 15_000, "plant": 37_500}
+BUDGET = {"controller": 15_000, "cycle": 16_300, "plant": 37_500}
 
 
 def instructions_per_step(what: str) -> float:
@@ -46,9 +47,10 @@ def test_counts_are_repeatable() -> None:
 
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
-def test_the_safety_checks_cost_under_a_tenth_of_the_step() -> None:
-    """Issue 11's bound: the checks the flight software adds around each step (sample monitor,
-    mode manager, output check) cost less than 10 % of the controller step's instructions."""
-    checks, step = instructions_per_step("checks"), instructions_per_step("controller")
-    print(f"checks {checks:.0f} instructions per cycle = {100 * checks / step:.1f} % of the step's {step:.0f}")
-    assert 50 < checks < 0.10 * step, (checks, step)
+def test_the_flight_cycle_costs_the_step_and_under_a_tenth_more() -> None:
+    """Issue 11's bound, on the component every host runs: the flight cycle (sample monitor, mode
+    manager, the controller step, output check, core/cycle/flight_cycle.hpp) costs the step plus
+    less than 10 % of it."""
+    cycle, step = instructions_per_step("cycle"), instructions_per_step("controller")
+    print(f"cycle {cycle:.0f} instructions = the step's {step:.0f} + {100 * (cycle - step) / step:.1f} %")
+    assert step + 50 < cycle < 1.10 * step, (cycle, step)

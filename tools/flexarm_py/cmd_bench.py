@@ -25,7 +25,8 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.add_argument("--repetitions", type=int, default=5, help="benchmark repetitions (default 5)")
     p.add_argument("--no-callgrind", action="store_true", help="skip the instruction counts")
     p.add_argument("--no-sil", action="store_true",
-                   help="skip the lockstep SIL runs (LCM and CAN: round trip, real-time factor, bus load)")
+                   help="skip the lockstep SIL runs (LCM and CAN: round trip, real-time factor, bus load) and "
+                        "the LCM ping-pong they are compared with")
     p.add_argument("--sil-runs", type=int, default=3, help="10 s lockstep SIL runs per transport to take the median of (3)")
     p.add_argument("--readme", action="store_true",
                    help="rewrite the README's performance table (between the bench markers) from this run")
@@ -93,6 +94,30 @@ def add_instruction_counts(build: Path, result: dict[str, Any]) -> None:
     result["plant_tick_instructions"] = instructions_per_step(cost, "plant")
 
 
+PINGPONG_ROUND_TRIPS = 10000
+
+
+def lcm_pingpong(build: Path, round_trips: int = PINGPONG_ROUND_TRIPS) -> dict[str, Any]:
+    """The ceiling of a lockstep pair over LCM: tests/bench/lcm_pingpong.cpp's two processes, pinned
+    as `flexarm run` pins plant (CPU 0) and firmware (CPU 1) on 2 or more CPUs, with the SIL's
+    liblcm, URL and message sizes, in a private network namespace. Its JSON line."""
+    from .cmd_run import netns_prefix
+    from .errors import FlexarmError
+    from .network import LCM_URL
+
+    exe = build / "tests" / "bench" / "flexarm_lcm_pingpong"
+    pin = (os.cpu_count() or 1) >= 2
+    pong = f"{exe} pong --url '{LCM_URL}'" + (" --cpu 0" if pin else "")
+    ping = f"{exe} ping --url '{LCM_URL}' --count {round_trips}" + (" --cpu 1" if pin else "")
+    script = ("ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && "
+              f"({pong} & {ping}; s=$?; wait; exit $s)")
+    r = subprocess.run([*netns_prefix(None), "sh", "-c", script], capture_output=True, text=True, timeout=300)
+    if r.returncode != 0 or not r.stdout.strip():
+        raise FlexarmError(f"the LCM ping-pong failed (exit {r.returncode}):\n{r.stderr[-2000:]}")
+    result: dict[str, Any] = json.loads(r.stdout.strip().splitlines()[-1])
+    return result
+
+
 def add_sil_medians(build: Path, transport: str, runs: int, result: dict[str, Any]) -> None:
     """Medians over `runs` 10 s lockstep SIL runs over one transport (CAN: the bus load too)."""
     import statistics
@@ -101,15 +126,19 @@ def add_sil_medians(build: Path, transport: str, runs: int, result: dict[str, An
     from .cmd_run import sil_run
     from .proc import log
 
-    rtf, p50, p99, load_max, load_mean = [], [], [], [], []
+    rtf, p50, p99, load_max, load_mean, ceiling, ratio = [], [], [], [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(runs):
-            log(f"lockstep SIL over {transport.upper()}, 10 s, run {i + 1}/{runs}")
+            if transport == "lcm":  # the ceiling in the same minute as the run it is compared with
+                log(f"LCM ping-pong between two pinned processes (the lockstep ceiling), run {i + 1}/{runs}")
+                ceiling.append(float(lcm_pingpong(build)["rate_hz"]))
             m = sil_run(build, Path(tmp) / f"r{i}", controller=None, switching=None, avsc=None,
                         clock="lockstep", duration=10.0, config=None, netns=None, peer_timeout=None,
                         quiet=True, transport=transport)
             tp = m["transport"]
             rtf.append(m["realtime_factor"])
+            if ceiling:  # lockstep ticks per second (a 1 kHz run) over round trips per second
+                ratio.append(m["realtime_factor"] * 1000.0 / ceiling[-1])
             p50.append(tp["rtt_us_p50"])
             p99.append(tp["rtt_us_p99"])
             if transport == "can":
@@ -118,6 +147,9 @@ def add_sil_medians(build: Path, transport: str, runs: int, result: dict[str, An
     result[f"{transport}_lockstep_rtf"] = statistics.median(rtf)
     result[f"{transport}_rtt_us_p50"] = statistics.median(p50)
     result[f"{transport}_rtt_us_p99"] = statistics.median(p99)
+    if ceiling:
+        result["lcm_pingpong_rate_hz"] = statistics.median(ceiling)
+        result["lcm_lockstep_ceiling_ratio"] = statistics.median(ratio)
     if load_max:
         result["can_bus_load_max_pct"] = max(load_max)
         result["can_bus_load_mean_pct"] = statistics.median(load_mean)
@@ -135,6 +167,8 @@ def print_table(result: dict[str, Any]) -> None:
     if "lcm_lockstep_rtf" in result:
         print(f"lockstep SIL over LCM: {result['lcm_lockstep_rtf']:.1f}x real time (target >= 15x); sample->command "
               f"round trip p50 {result['lcm_rtt_us_p50']:.1f} us, p99 {result['lcm_rtt_us_p99']:.1f} us")
+        print(f"  of its ceiling (a bare LCM ping-pong, {result['lcm_pingpong_rate_hz']:.0f} round trips/s, the same "
+              f"minute): {result['lcm_lockstep_ceiling_ratio']:.2f} (aim 0.85)")
     if "can_lockstep_rtf" in result:
         print(f"lockstep SIL over CAN FD: {result['can_lockstep_rtf']:.1f}x real time (target >= 5x); SYNC answer->command "
               f"p50 {result['can_rtt_us_p50']:.1f} us, p99 {result['can_rtt_us_p99']:.1f} us; measured bus load "
@@ -201,6 +235,10 @@ def readme_table(r: dict[str, Any]) -> str:
         lines += [f"| lockstep SIL over LCM, logging included | {r['lcm_lockstep_rtf']:.1f}x real time | | >= 15x |",
                   f"| LCM sample -> command round trip (plant's view) | p50 {r['lcm_rtt_us_p50']:.1f} us, "
                   f"p99 {r['lcm_rtt_us_p99']:.1f} us | | |"]
+    if "lcm_lockstep_ceiling_ratio" in r:
+        lines += [f"| lockstep LCM / its ceiling (a bare LCM ping-pong of two pinned processes, "
+                  f"{r['lcm_pingpong_rate_hz']:.0f} round trips/s, the same minute) | "
+                  f"{r['lcm_lockstep_ceiling_ratio']:.2f} | | 0.85 (aim) |"]
     if "can_lockstep_rtf" in r:
         lines += [f"| lockstep SIL over CAN FD (udp_multicast), logging included | {r['can_lockstep_rtf']:.1f}x real time | | "
                   ">= 5x |",
