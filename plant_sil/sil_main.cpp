@@ -65,7 +65,7 @@ std::string configure(const flexarm::PlantSilArgs& a, Setup& s) {
   flexarm::read_flood_faults(doc.root(), s.transport.kind, errors);  // sent by the supervisor's flooder
   flexarm::apply_message_faults_to_can(s.message_faults, s.transport, errors);
   if (s.transport.kind == "can") flexarm::check_can_rate(s.transport.can, s.cfg.scenario.rate_hz, errors);
-  flexarm::set_outage_ticks(s.transport.can, s.cfg.scenario.rate_hz);
+  flexarm::set_can_ticks(s.transport.can, s.cfg.scenario.rate_hz);
   if (!errors.ok()) return "invalid configuration " + a.config + ":\n" + errors.joined();
   if (!a.lcm_url.empty()) s.transport.lcm_url = a.lcm_url;
   if (a.peer_timeout_s > 0.0) s.transport.peer_timeout_s = a.peer_timeout_s;
@@ -137,7 +137,7 @@ int run_over_can(const Run& r) {
   // Stream 2..8 would be the nodes'; the emulator sends for all of them as one sender.
   static flexarm::can::FaultInjectingBus wire(recorder, can.faults, 0x100);
   static flexarm::CanArmNodes nodes(r.plant, r.sensors, rate, can.profile, r.setup.safety.hold_ticks,
-                                    std::llround(can.heartbeat_timeout_s * rate), r.args.clock != "realtime", wire,
+                                    can.heartbeat_timeout_ticks, r.args.clock != "realtime", wire,
                                     r.log);
   nodes.set_identity(r.id);
   nodes.set_process_faults(&g_faults);

@@ -78,7 +78,8 @@ void read_transport_config(const toml::table& root, TransportConfig& t, ConfigEr
   r.finish();
 }
 
-void set_outage_ticks(CanTransportConfig& c, double rate_hz) {
+void set_can_ticks(CanTransportConfig& c, double rate_hz) {
+  c.heartbeat_timeout_ticks = std::llround(c.heartbeat_timeout_s * rate_hz);
   c.faults.outage_start_tick = std::llround(c.outage_start_s * rate_hz);
   c.faults.outage_ticks = std::llround(c.outage_duration_s * rate_hz);
   c.faults.error_start_tick = std::llround(c.error_start_s * rate_hz);

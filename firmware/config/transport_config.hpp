@@ -23,6 +23,7 @@ struct CanTransportConfig {
   std::string interface = "vcan0";        // socketcan interface
   bool pace = false;                      // pace frames to the bit rate (worst-case stuffing)
   double heartbeat_timeout_s = 0.35;      // a node silent this long is lost (3.5 heartbeat periods)
+  std::int64_t heartbeat_timeout_ticks = 0;  // heartbeat_timeout_s at the run's rate (set_can_ticks)
   double collect_phase = 0.6;             // real time: the flight computer computes this fraction of a period after SYNC
   can::FaultConfig faults;                // seeded bus faults, applied by every sender
   double outage_start_s = 0.0;            // [transport.can.faults] outage window of outage_node
@@ -31,10 +32,14 @@ struct CanTransportConfig {
   double error_duration_s = 0.0;
 };
 
+// A peer silent this long is lost: [transport] peer_timeout_s's default, and that of every
+// component that takes one.
+inline constexpr double kDefaultPeerTimeoutS = 2.0;
+
 struct TransportConfig {
   std::string kind = "lcm";
   std::string lcm_url = kDefaultLcmUrl;
-  double peer_timeout_s = 2.0;
+  double peer_timeout_s = kDefaultPeerTimeoutS;
   int telemetry_batch = kMaxTelemetryBatch;  // control cycles per telemetry / timing message
   RealtimeSetup firmware_rt;     // [transport.realtime] firmware_cpu, fifo_priority, ...
   RealtimeSetup plant_rt;        // plant_cpu, fifo_priority, ...
@@ -44,9 +49,10 @@ struct TransportConfig {
 
 void read_transport_config(const toml::table& root, TransportConfig& out, ConfigErrors& errors);
 
-// Converts the outage and error windows to ticks of the control rate, and the bus-off recovery
-// time (128 x 11 recessive bits at the profile's nominal bit rate) to whole ticks, rounded up.
-void set_outage_ticks(CanTransportConfig& c, double rate_hz);
+// Converts every time of [transport.can] to ticks of the control rate, once, for both processes:
+// the heartbeat timeout and the outage and error windows (rounded to the nearest tick), and the
+// bus-off recovery time (128 x 11 recessive bits at the profile's nominal bit rate, rounded up).
+void set_can_ticks(CanTransportConfig& c, double rate_hz);
 
 // The CAN profile runs at the tick rate its DBC was designed for: adds an error otherwise.
 void check_can_rate(const CanTransportConfig& c, double rate_hz, ConfigErrors& errors);

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 
+#include "config/transport_config.hpp"
 #include "fsw/can_link.hpp"
 #include "fsw/executive.hpp"
 
@@ -12,11 +13,11 @@ namespace flexarm {
 
 struct CanFcOptions {
   bool realtime = false;
-  double peer_timeout_s = 2.0;                 // no node frame for this long: stop with an error
+  double peer_timeout_s = kDefaultPeerTimeoutS;  // no node frame for this long: stop with an error
   double collect_phase = 0.6;                  // real time: compute at the latest this fraction of a period after SYNC
   std::int64_t hold_ticks = SafetyPolicy{}.hold_ticks;        // [safety] (mode_manager.hpp)
   std::int64_t recover_ticks = SafetyPolicy{}.recover_ticks;
-  std::int64_t heartbeat_timeout_ticks = 350;
+  std::int64_t heartbeat_timeout_ticks = CanLink::kDefaultHeartbeatTimeoutTicks;  // [transport.can] at the rate
   ProcessFaultInjector* faults = nullptr;      // [[faults.process]] of the firmware, or nullptr
 };
 

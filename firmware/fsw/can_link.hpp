@@ -77,7 +77,11 @@ class CanLink final : public ControlLink {
   // Heartbeat PRE_OPERATIONAL every 20 ms until EGSE's START (with every node's heartbeat
   // heard) or the timeout; false on timeout, STOP or a bus error.
   bool wait_for_start(double timeout_s);
+  // A node whose heartbeat is older than this is lost ([transport.can] heartbeat_timeout_s in
+  // ticks of the run's rate, config/transport_config.hpp set_can_ticks). Init time.
   void set_heartbeat_timeout(std::int64_t ticks) { heartbeat_timeout_ticks_ = ticks; }
+  // The default of [transport.can] heartbeat_timeout_s (0.35 s) at the profiles' 1 kHz.
+  static constexpr std::int64_t kDefaultHeartbeatTimeoutTicks = 350;
 
   void begin_tick(std::int64_t k, bool safe) override;
   // Reads frames until the sample of tick k is complete, (lockstep) TICK_DONE k arrives, or
@@ -113,7 +117,7 @@ class CanLink final : public ControlLink {
   can::SampleAssembler asm_;
   CanLinkStats stats_;
   std::int64_t hb_period_ = 100, hb_slot_ = 0;
-  std::int64_t heartbeat_timeout_ticks_ = 350;
+  std::int64_t heartbeat_timeout_ticks_ = kDefaultHeartbeatTimeoutTicks;
   std::int64_t node_heard_tick_[kArmNodes] = {};  // tick of the node's last valid heartbeat
   bool node_heard_[kArmNodes] = {};
   bool node_not_operational_[kArmNodes] = {};  // its last heartbeat of the run said stopped or pre-operational

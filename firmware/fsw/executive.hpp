@@ -14,6 +14,7 @@
 #include <cstdint>
 
 #include "core/cycle/flight_cycle.hpp"
+#include "config/transport_config.hpp"
 #include "fsw/control_link.hpp"
 #include "fsw/telemetry_link.hpp"
 #include "platform/process_fault.hpp"
@@ -23,7 +24,7 @@ namespace flexarm {
 
 struct ExecutiveOptions {
   bool realtime = false;
-  double peer_timeout_s = 2.0;          // no data for this long: stop with an error
+  double peer_timeout_s = kDefaultPeerTimeoutS;          // no data for this long: stop with an error
   std::int64_t first_tick = 0;          // tick of the first cycle
   // Real time: the first deadline, in periods after run() starts, and the end of each tick's
   // collection window, in periods after its deadline.

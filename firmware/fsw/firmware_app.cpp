@@ -121,7 +121,7 @@ std::string configure(const FirmwareArgs& a, Boot& b) {
   read_flood_faults(doc.root(), b.transport.kind, errors);  // sent by the supervisor's flooder
   apply_message_faults_to_can(b.message_faults, b.transport, errors);
   if (b.transport.kind == "can") check_can_rate(b.transport.can, b.params.scenario.rate_hz, errors);
-  set_outage_ticks(b.transport.can, b.params.scenario.rate_hz);
+  set_can_ticks(b.transport.can, b.params.scenario.rate_hz);
   if (errors.ok()) resolve_avsc_gain(b.params, a.gain, b.gain, errors);
   if (!errors.ok()) return "refusing to boot: invalid configuration " + a.config + ":\n" + errors.joined();
   // Values were checked while parsing the arguments.
@@ -198,7 +198,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   opts.collect_phase = cfg.collect_phase;
   opts.hold_ticks = b.safety.hold_ticks;
   opts.recover_ticks = b.safety.recover_ticks;
-  opts.heartbeat_timeout_ticks = static_cast<std::int64_t>(cfg.heartbeat_timeout_s * b.params.scenario.rate_hz);
+  opts.heartbeat_timeout_ticks = cfg.heartbeat_timeout_ticks;
   opts.faults = &g_faults;
   const ExecutiveExit why = fc.run(opts);
   telemetry.flush();

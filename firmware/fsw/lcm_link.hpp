@@ -23,6 +23,7 @@
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/run_identity.hpp"
+#include "config/transport_config.hpp"
 #include "fsw/control_link.hpp"
 
 namespace flexarm {
@@ -55,7 +56,7 @@ class LcmLink final : public ControlLink {
   // id: this process's identity (run_identity.hpp).
   // faults: the message faults of the commands ([faults]; lockstep: a faulted command is
   // followed by TICK_DONE, so the plant's tick ends without it).
-  LcmLink(LcmBus& bus, double rate_hz, double peer_timeout_s = 2.0, const RunIdentity& id = RunIdentity{},
+  LcmLink(LcmBus& bus, double rate_hz, double peer_timeout_s = kDefaultPeerTimeoutS, const RunIdentity& id = RunIdentity{},
           const MessageFaultConfig& faults = MessageFaultConfig{}, bool lockstep = true)
       : bus_(bus),
         rate_hz_(rate_hz),

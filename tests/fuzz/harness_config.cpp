@@ -40,7 +40,7 @@ bool firmware_accepts(const ConfigDocument& doc) {
   read_controller_config(doc.root(), params, errors);
   read_transport_config(doc.root(), transport, errors);
   if (transport.kind == "can") check_can_rate(transport.can, params.scenario.rate_hz, errors);
-  set_outage_ticks(transport.can, params.scenario.rate_hz);
+  set_can_ticks(transport.can, params.scenario.rate_hz);
   ResolvedGain gain;
   if (errors.ok()) resolve_avsc_gain(params, "", gain, errors);
   if (!errors.ok()) {
@@ -59,7 +59,7 @@ bool plant_accepts(const ConfigDocument& doc, PlantConfig& cfg, PlantState& stat
   read_plant_config(doc.root(), cfg, errors);
   read_transport_config(doc.root(), transport, errors);
   if (transport.kind == "can") check_can_rate(transport.can, cfg.scenario.rate_hz, errors);
-  set_outage_ticks(transport.can, cfg.scenario.rate_hz);
+  set_can_ticks(transport.can, cfg.scenario.rate_hz);
   if (!errors.ok()) return false;
   FUZZ_CHECK(transport_in_range(transport));
   std::string err;

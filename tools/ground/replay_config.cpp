@@ -52,7 +52,7 @@ std::string configure_can(const RunInfo& info, const Role& role, TransportConfig
   const std::string* p = role.get("profile");
   if (p == nullptr || !can::parse_profile(p->c_str(), cfg.profile))
     return "run info role \"" + info.role + "\": a CAN run without a valid profile=";
-  set_outage_ticks(transport.can, cfg.params.scenario.rate_hz);
+  set_can_ticks(transport.can, cfg.params.scenario.rate_hz);
   if (transport.can.faults.any())
     return "the run injected CAN bus faults ([transport.can.faults]): its flight computer held data that "
            "the log does not show, so its commands cannot be replayed from the logged samples";
