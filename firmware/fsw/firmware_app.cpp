@@ -87,7 +87,9 @@ class LoadInjectingLink final : public ControlLink {
   std::int64_t sends_ = 0;
 };
 
-struct Boot {
+// The process's resolved configuration: every section it reads, the command line's overrides
+// applied, and the run info it announces. Read once at boot.
+struct FirmwareSetup {
   ControllerParams params;
   ResolvedGain gain;  // compiled in, or the --gain table (config/gain_table.hpp)
   TransportConfig transport;
@@ -98,16 +100,56 @@ struct Boot {
   run_info_t info;
 };
 
-ProcessFaultInjector g_faults;  // armed at boot; checked by the executive at every tick boundary
-
 // The process faults this firmware injected (metrics.json faults.injected; a kill leaves none).
-nlohmann::json process_faults_json() {
-  return {{"stalls", g_faults.stalls()}, {"stalled_s", g_faults.stalled_s()},
-          {"last_stall_tick", g_faults.last_stall_tick()}, {"restarts", g_faults.restarts()}};
+nlohmann::json process_faults_json(const ProcessFaultInjector& f) {
+  return {{"stalls", f.stalls()}, {"stalled_s", f.stalled_s()}, {"last_stall_tick", f.last_stall_tick()},
+          {"restarts", f.restarts()}};
 }
 
+// What every transport's flight software shares: the setup, the process faults (armed at boot,
+// checked by the executive at every tick boundary), and the LCM bus (the control transport over
+// LCM, the telemetry downlink over either).
+struct Process {
+  explicit Process(const FirmwareArgs& a) : args(a) {}
+  const FirmwareArgs& args;
+  FirmwareSetup setup;
+  ProcessFaultInjector faults;
+  LcmBus lcm;
+};
+
+// The flight software over LCM, wired: the link (behind the overload test hook when it is on),
+// the downlink and the executive. Built once at boot.
+struct LcmTopology {
+  explicit LcmTopology(Process& p)
+      : link(p.lcm, p.setup.params.scenario.rate_hz, p.setup.transport.peer_timeout_s, p.setup.id,
+             p.setup.message_faults, p.args.clock != "realtime"),
+        loaded(link, p.args.inject_load_us, p.args.inject_every),
+        telemetry(p.lcm, p.setup.transport.telemetry_batch, p.setup.id),
+        exec(p.setup.params, p.setup.gain.gain,
+             p.args.inject_every > 0 ? static_cast<ControlLink&>(loaded) : static_cast<ControlLink&>(link), &telemetry,
+             p.setup.safety) {}
+  LcmLink link;
+  LoadInjectingLink loaded;
+  TelemetryLink telemetry;
+  FlightExecutive exec;
+};
+
+// The flight software over the arm's CAN bus, wired: the bus (its backend behind the SIL's fault
+// injector: rates 0 are a pass-through), the LCM downlink and the flight computer.
+struct CanTopology {
+  CanTopology(Process& p, std::unique_ptr<can::CanBus> bus)
+      : backend(std::move(bus)),
+        wire(*backend, p.setup.transport.can.faults, static_cast<std::uint64_t>(can::Node::kFc)),
+        telemetry(p.lcm, p.setup.transport.telemetry_batch, p.setup.id),
+        fc(p.setup.params, p.setup.gain.gain, wire, p.setup.transport.can.profile, &telemetry, p.setup.safety) {}
+  std::unique_ptr<can::CanBus> backend;
+  can::FaultInjectingBus wire;
+  TelemetryLink telemetry;
+  CanFlightComputer fc;
+};
+
 // The configuration and the command line's overrides; "" when valid, else why not.
-std::string configure(const FirmwareArgs& a, Boot& b) {
+std::string read_setup(const FirmwareArgs& a, FirmwareSetup& b) {
   ConfigDocument doc;
   std::string err;
   if (!load_config_document(a.config, doc, err)) return err;
@@ -165,17 +207,20 @@ int exit_code(ExecutiveExit why, const std::string& lost, const std::string& bus
   return kExitTransport;
 }
 
-int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
+int run_over_can(Process& p) {
+  const FirmwareArgs& a = p.args;
+  const FirmwareSetup& b = p.setup;
   if (a.inject_every > 0) return fail(kExitBadConfiguration, "--inject-load is a test hook of the LCM executive, not of the CAN flight computer");
   const CanTransportConfig& cfg = b.transport.can;
   std::string err;
   std::unique_ptr<can::CanBus> backend = open_can_backend(cfg, err);
   if (!backend) return fail(kExitTransport, err);
-  // The SIL's bus: faults injected into the flight computer's frames (rates 0: a pass-through).
-  static can::FaultInjectingBus wire(*backend, cfg.faults, static_cast<std::uint64_t>(can::Node::kFc));
+  const auto t = std::make_unique<CanTopology>(p, std::move(backend));
+  can::FaultInjectingBus& wire = t->wire;
+  TelemetryLink& telemetry = t->telemetry;
+  CanFlightComputer& fc = t->fc;
+  LcmBus& lcm = p.lcm;
   wire.follow_sync(cfg.profile);
-  static TelemetryLink telemetry(lcm, b.transport.telemetry_batch, b.id);
-  static CanFlightComputer fc(b.params, b.gain.gain, wire, cfg.profile, &telemetry, b.safety);
   fc.set_run_token(can::run_token(b.id.run_id));
   // A restarted plant (its nodes' boot-up heartbeats mid-run): stop, or resync from its START
   // (docs/sil.md, "Restart").
@@ -199,7 +244,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   opts.hold_ticks = b.safety.hold_ticks;
   opts.recover_ticks = b.safety.recover_ticks;
   opts.heartbeat_timeout_ticks = cfg.heartbeat_timeout_ticks;
-  opts.faults = &g_faults;
+  opts.faults = &p.faults;
   const ExecutiveExit why = fc.run(opts);
   telemetry.flush();
   const CanFcStats st = fc.stats();
@@ -215,7 +260,7 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"foreign_run_control", st.foreign_run_control}, {"foreign_syncs", st.foreign_syncs},
               {"implausible_run_control", st.implausible_run_control}, {"syncs_resent", st.syncs_resent}});
     j["safety"] = safety_json(st, st.monitor);
-    j["process_faults"] = process_faults_json();
+    j["process_faults"] = process_faults_json(p.faults);
     add_can_link_json(j, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
     if (!write_json_file(a.stats, j, err)) return fail(kExitIo, err);
   }
@@ -227,13 +272,14 @@ int run_over_can(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
                        ": stopping ([safety] on_peer_restart = \"stop\")");
 }
 
-int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
-  static LcmLink link(lcm, b.params.scenario.rate_hz, b.transport.peer_timeout_s, b.id, b.message_faults,
-                      a.clock != "realtime");
-  static LoadInjectingLink loaded(link, a.inject_load_us, a.inject_every);
-  ControlLink& control = a.inject_every > 0 ? static_cast<ControlLink&>(loaded) : link;
-  static TelemetryLink telemetry(lcm, b.transport.telemetry_batch, b.id);
-  static FlightExecutive exec(b.params, b.gain.gain, control, &telemetry, b.safety);
+int run_over_lcm(Process& p) {
+  const FirmwareArgs& a = p.args;
+  const FirmwareSetup& b = p.setup;
+  const auto t = std::make_unique<LcmTopology>(p);
+  LcmLink& link = t->link;
+  TelemetryLink& telemetry = t->telemetry;
+  FlightExecutive& exec = t->exec;
+  LcmBus& lcm = p.lcm;
   exec.set_resync_on_restart(b.safety.on_peer_restart == "resync");
   // Started again mid-run: its first commands ramp in from the safe state (a recovery), as after
   // any safe state, rather than at full torque from a controller with no history.
@@ -251,7 +297,7 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
   opts.realtime = a.clock == "realtime";
   opts.peer_timeout_s = b.transport.peer_timeout_s;
   opts.first_deadline_periods = b.transport.firmware_phase;
-  opts.faults = &g_faults;
+  opts.faults = &p.faults;
   const ExecutiveExit why = exec.run(opts);
   telemetry.flush();
   const LcmLinkStats& ls = link.stats();
@@ -272,7 +318,7 @@ int run_over_lcm(const FirmwareArgs& a, const Boot& b, LcmBus& lcm) {
               {"ticks_without_sample", ls.ticks_without_sample},
               {"faults_injected", fates_json("command_", link.command_faults())},
               {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())},
-              {"process_faults", process_faults_json()}});
+              {"process_faults", process_faults_json(p.faults)}});
     if (!write_json_file(a.stats, j, err)) return fail(kExitIo, err);
   }
   return exit_code(why,
@@ -307,17 +353,18 @@ int parse_firmware_args(int argc, char** argv, FirmwareArgs& a) {
 
 int run_firmware(const FirmwareArgs& args) {
   install_stop_signal_handlers();  // before any thread starts (blocked until the loop's waits)
-  static Boot boot;  // run info and parameters: static storage, set up once
-  const std::string why = configure(args, boot);
+  // Everything the process holds, allocated once here (the LCM bus's 64 KiB encode buffer
+  // among it: not on the stack); nothing allocates after boot.
+  const auto p = std::make_unique<Process>(args);
+  const std::string why = read_setup(args, p->setup);
   if (!why.empty()) return fail(kExitBadConfiguration, why);
   if (args.check_config) return kExitOk;
-  g_faults.arm(boot.faults, "firmware", args.restarted);
-  apply_realtime_setup(boot.transport.firmware_rt, "flexarm firmware");  // before LCM starts its receive thread
-  static LcmBus lcm;  // 64 KiB encode buffer: static storage, not the stack
+  p->faults.arm(p->setup.faults, "firmware", args.restarted);
+  apply_realtime_setup(p->setup.transport.firmware_rt, "flexarm firmware");  // before LCM starts its receive thread
   std::string err;
-  if (!lcm.open(boot.transport.lcm_url, err)) return fail(kExitTransport, err);
-  lcm.publish(kChannelRunInfo, boot.info);
-  return boot.transport.kind == "can" ? run_over_can(args, boot, lcm) : run_over_lcm(args, boot, lcm);
+  if (!p->lcm.open(p->setup.transport.lcm_url, err)) return fail(kExitTransport, err);
+  p->lcm.publish(kChannelRunInfo, p->setup.info);
+  return p->setup.transport.kind == "can" ? run_over_can(*p) : run_over_lcm(*p);
 }
 
 }  // namespace flexarm
