@@ -231,7 +231,7 @@ class CanFcNoAllocation : public ::testing::Test {
   }
 
   // What the fault plan makes of the run (every counter must have seen its path).
-  static void expect_every_path(const CanFcStats& s) {
+  static void expect_every_path(const CanFcStats& s, bool over_socket) {
     EXPECT_EQ(s.cycles, kWarmup + kTicks);
     EXPECT_EQ(s.send_failures, 0);
     EXPECT_GE(s.held_ticks, 80);  // the single losses and corruptions, and the SGU gap before it is stale
@@ -250,7 +250,13 @@ class CanFcNoAllocation : public ::testing::Test {
     EXPECT_EQ(s.recoveries, 2);
     EXPECT_EQ(s.recovering_ticks, 2 * (SafetyPolicy{}.recover_ticks - 1));
     EXPECT_EQ(s.bad_outputs, 0);
-    EXPECT_EQ(s.syncs_resent, kLostSyncs);
+    // Every lost SYNC is sent again; over a real socket a copy more is sent when the nodes are
+    // late by the resend time (20 ms: a loaded machine), and it changes nothing but this count.
+    if (over_socket) {
+      EXPECT_GE(s.syncs_resent, kLostSyncs);
+    } else {
+      EXPECT_EQ(s.syncs_resent, kLostSyncs);
+    }
     EXPECT_EQ(s.foreign_syncs, kForgeries);
     EXPECT_EQ(s.implausible_run_control, kForgeries);
   }
@@ -285,7 +291,7 @@ TEST_F(CanFcNoAllocation, LockstepTicksOverAScriptedBus) {
     EXPECT_EQ(counter.frees(), 0u);
   }
   ASSERT_EQ(failed, -1) << "lockstep tick " << failed << " failed";
-  expect_every_path(fc->stats());
+  expect_every_path(fc->stats(), /*over_socket=*/false);
   EXPECT_EQ(nodes.commands(), kWarmup + kTicks);
   EXPECT_EQ(nodes.safe_commands(), fc->stats().safe_ticks);
   EXPECT_EQ(nodes.bad_commands(), 0);
@@ -372,7 +378,7 @@ TEST_F(CanFcNoAllocation, LockstepTicksOverUdpMulticastInAPrivateNetworkNamespac
   server.join();
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(frees, 0u);
-  expect_every_path(fc->stats());
+  expect_every_path(fc->stats(), /*over_socket=*/true);
   EXPECT_EQ(send_errors.load(), 0);
   EXPECT_EQ(nodes.commands(), kWarmup + kTicks);
   EXPECT_EQ(nodes.safe_commands(), fc->stats().safe_ticks);

@@ -26,8 +26,8 @@ from pathlib import Path
 
 import pytest
 
-from test_process_faults import (AT_TICK, GRASP_MIN_N, MODE_NORMAL, MODE_RECOVERING, MODE_SAFE, SOURCE_FIRMWARE,
-                                 SOURCE_PLANT, Run, completed, run)
+from test_process_faults import (AT_TICK, GRASP_MIN_N, MODE_NORMAL, MODE_RECOVERING, MODE_SAFE, SAFE_MARGIN_TICKS,
+                                 SOURCE_FIRMWARE, SOURCE_PLANT, Run, completed, run)
 from test_sil_lcm import BUILD_DIR, needs_netns
 from flexarm_py import exit_codes
 from flexarm_py.lcmlog import read_log
@@ -166,7 +166,9 @@ def test_a_restarted_flight_computer_rejoins_the_running_nodes_over_can(tmp_path
     # The new flight computer booted safe (cause restarted) and recovered from its first samples.
     first = [e for e in fw_ev if e[0] >= pl["rejoined_at_tick"]]
     assert first and first[0][1] == MODE_SAFE and first[0][2] == MODE_RECOVERING, fw_ev
-    assert first[0][0] <= pl["rejoined_at_tick"] + 5, (first, pl["rejoined_at_tick"])
+    # From its first samples: at once in lockstep; in real time a late sample may hold it a little.
+    assert first[0][0] <= pl["rejoined_at_tick"] + (0 if clock == "lockstep" else SAFE_MARGIN_TICKS), (
+        first, pl["rejoined_at_tick"])
     assert any(to == MODE_NORMAL for _, _, to, _ in first), fw_ev
     print(f"{clock}: rejoined at tick {pl['rejoined_at_tick']}, plant held {pl['held_ticks']} safe {pl['safe_ticks']}; "
           f"firmware events after it {first[:3]}; min grasp {m['grasp']['fg_min_after_1s_N']:.2f} N")
