@@ -21,7 +21,7 @@ target_link_libraries(flexarm_sim_run PUBLIC flexarm_closed_loop flexarm_lcm_bus
 add_executable(flexarm_sim sim_main.cpp)
 target_link_libraries(flexarm_sim PRIVATE flexarm_sim_run)
 
-# The same run as the Python module flexarm_native (tools/flexarm_py/native_sim.py), in the
+# The same run as the Python module flexarm_native (tools/flexarm_py/runs/native_sim.py), in the
 # release tree only: <build>/python/flexarm_native.*.so, for the venv's interpreter.
 if(NOT FLEXARM_SANITIZE AND NOT FLEXARM_FUZZ)
   if(FLEXARM_PYTHON)

@@ -1,7 +1,7 @@
 // flexarm_native: the in-process run of flexarm_sim (sim_run.hpp, the same code) as a Python
 // extension, for campaigns of many runs: no process, no log file. Each channel's messages come
 // back as their LCM encodings concatenated, the bytes flexarm_sim logs
-// (tools/flexarm_py/native_sim.py decodes them). The GIL is released while the run computes.
+// (tools/flexarm_py/runs/native_sim.py decodes them). The GIL is released while the run computes.
 
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>

@@ -14,7 +14,7 @@ add_test(NAME pytest
   WORKING_DIRECTORY "${CMAKE_BINARY_DIR}")
 # Its own timeout: the whole Python suite (SIL runs, campaigns on Dask, the Cortex-M7 image
 # under QEMU, every command the docs show) takes ~30 min here, past ctest's default for one test
-# (cmd_test.py).
+# (tools/flexarm_py/commands/test.py).
 set_tests_properties(pytest PROPERTIES
   TIMEOUT 3600
   LABELS "python;no_asan"

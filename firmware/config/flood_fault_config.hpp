@@ -1,6 +1,6 @@
 #pragma once
 // [[faults.flood]]: a flood of one channel during a run (docs/sil.md, "Floods"). The flood is
-// sent by a flooder the supervisor starts beside the processes (tools/flexarm_py/flood.py);
+// sent by a flooder the supervisor starts beside the processes (tools/flexarm_py/supervisor/flood.py);
 // neither process takes part, but both validate the entries, so that a mistake is refused at
 // boot, naming the key, like every other fault:
 //   channel    = an LCM control channel ("FLEXARM_SAMPLE", "FLEXARM_COMMAND",

@@ -23,8 +23,8 @@ add_custom_command(
   OUTPUT "${_gain_header}" "${_gain_json}"
   COMMAND "${FLEXARM_PYTHON}" "${_repo}/tools/flexarm" gains --config "${FLEXARM_GAINS_CONFIG}"
           --out "${_gain_json}" --header "${_gain_header}"
-  DEPENDS "${FLEXARM_GAINS_CONFIG}" "${_repo}/config/paper.toml" "${_repo}/tools/flexarm_py/gains.py"
-          "${_repo}/tools/flexarm_py/cmd_gains.py"
+  DEPENDS "${FLEXARM_GAINS_CONFIG}" "${_repo}/config/paper.toml" "${_repo}/tools/flexarm_py/analysis/gains.py"
+          "${_repo}/tools/flexarm_py/commands/gains.py"
   COMMENT "AVSC LQR gain from ${FLEXARM_GAINS_CONFIG}"
   VERBATIM)
 add_custom_target(flexarm_avsc_gain DEPENDS "${_gain_header}")

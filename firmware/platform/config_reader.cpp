@@ -275,7 +275,7 @@ bool ConfigDocument::load_file(const std::string& path, ConfigErrors& errors) {
 const toml::table& ConfigDocument::root() const { return impl_->table; }
 
 void check_sections(const toml::table& root, ConfigErrors& errors) {
-  // [requirements] is the front door's (tools/flexarm_py/requirements.py): checked there.
+  // [requirements] is the front door's (tools/flexarm_py/analysis/requirements.py): checked there.
   static const std::vector<std::string> kSections = {"scenario", "plant",  "controller",  "transport",
                                                      "safety",   "faults", "requirements"};
   for (const auto& kv : root) {

@@ -3,7 +3,7 @@
 // or dies at the tick boundary of a given scenario time, so that in lockstep the fault point
 // is a function of the configuration alone.
 //  - stall: raise(SIGSTOP) stops the whole process (every thread) until a SIGCONT; the SIL's
-//    supervisor (tools/flexarm_py/sil.py) sends it after the stall's duration of wall time.
+//    supervisor (tools/flexarm_py/supervisor/supervise.py) sends it after the stall's duration of wall time.
 //    at_tick() then returns how long the process was stopped, so that a real-time caller can
 //    carry on (the firmware's rate group skips the missed deadlines; the plant re-bases its
 //    pacing: its simulated world was stopped with it).

@@ -1,6 +1,6 @@
 #pragma once
 // The files of the processor-in-the-loop replay (`tools/flexarm pil replay`; its reader and
-// writer: tools/flexarm_py/pil.py). Little-endian 8-byte words throughout: int64,
+// writer: tools/flexarm_py/target/replay.py). Little-endian 8-byte words throughout: int64,
 // uint64 or IEEE-754 float64.
 //
 //   samples file:  one record per sample: tick (int64), t_s, then the 19 channels of

@@ -38,8 +38,8 @@ from typing import Any, Optional
 import can
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
-from flexarm_py import can_dbc  # noqa: E402
-from flexarm_py.lcmlog import CAN, events, lcm_types  # noqa: E402
+from flexarm_py.can import dbc as can_dbc  # noqa: E402
+from flexarm_py.logs.lcmlog import CAN, events, lcm_types  # noqa: E402
 
 LOST_FOR_S = 0.025  # a quiet firmware sends SYNC again after 20 ms
 WAIT_S = 5.0

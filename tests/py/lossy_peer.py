@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
-from flexarm_py import network  # noqa: E402
+from flexarm_py.supervisor import network  # noqa: E402
 
 SAMPLE, COMMAND, CONTROL = "FLEXARM_SAMPLE", "FLEXARM_COMMAND", "FLEXARM_RUN_CONTROL"
 IDENTITY = slice(8, 20)  # run_id (int64) and epoch (int32) after the 8-byte type hash

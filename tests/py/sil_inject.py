@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
-from flexarm_py import network  # noqa: E402
+from flexarm_py.supervisor import network  # noqa: E402
 
 URL = network.LCM_URL
 SAMPLE = "FLEXARM_SAMPLE"

@@ -124,7 +124,7 @@ def test_pyproject_builds_a_wheel_of_the_package(tmp_path: Path) -> None:
     _pip("wheel", "--no-deps", "--no-build-isolation", "--wheel-dir", str(tmp_path / "dist"), str(_package_copy(tmp_path)))
     (wheel,) = (tmp_path / "dist").glob("flexarm_py-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
-    for module in ("__init__.py", "api.py", "log_tables.py", "cli.py", "report/__init__.py"):
+    for module in ("__init__.py", "api.py", "logs/tables.py", "cli.py", "report/__init__.py"):
         assert f"flexarm_py/{module}" in names, module
     metadata = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("METADATA"))).decode()
     assert re.search(r"^Name: flexarm[-_]py$", metadata, re.M) and "Requires-Dist: numpy==" in metadata
@@ -137,7 +137,7 @@ def test_an_editable_install_imports_the_checkout(tmp_path: Path) -> None:
     (site,) = prefix.glob("lib/python3*/site-packages")
     got = python(f"""
 import json, site, sys
-# The project venv's own flexarm.pth names its checkout (bootstrap.py); a venv without it is the case here.
+# The project venv's own flexarm.pth names its checkout (flexarm_py/dev/bootstrap.py); a venv without it is the case here.
 sys.path[:] = [p for p in sys.path if p != {str(REPO / "tools")!r}]
 site.addsitedir({str(site)!r})  # as the venv's site-packages would, .pth files included
 import flexarm_py, flexarm_py.paths

@@ -35,9 +35,9 @@ from test_sil_can import config_with
 from test_sil_lcm import BUILD_DIR, REPO, _NETNS_PROBLEM, flexarm_run, front_door
 
 sys.path.insert(0, str(REPO / "tools"))
-from flexarm_py import can_dbc  # noqa: E402
-from flexarm_py.lcmlog import read_log  # noqa: E402
-from flexarm_py.metrics import desired_pose, position_error_mm  # noqa: E402
+from flexarm_py.can import dbc as can_dbc  # noqa: E402
+from flexarm_py.logs.lcmlog import read_log  # noqa: E402
+from flexarm_py.analysis.metrics import desired_pose, position_error_mm  # noqa: E402
 from flexarm_py.report.faults import timeline  # noqa: E402
 
 pytestmark = pytest.mark.skipif(_NETNS_PROBLEM is not None, reason=f"no private network namespace: {_NETNS_PROBLEM}")

@@ -19,7 +19,7 @@ REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
 FRONT_DOOR = REPO / "tools" / "flexarm"
 sys.path.insert(0, str(REPO / "tools"))
 
-from flexarm_py import can_dbc  # noqa: E402
+from flexarm_py.can import dbc as can_dbc  # noqa: E402
 
 can = pytest.importorskip("can")
 

@@ -23,7 +23,7 @@ PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
 GENERATED = BUILD_DIR / "generated" / "can"
 sys.path.insert(0, str(REPO / "tools"))
 
-from flexarm_py import can_dbc  # noqa: E402
+from flexarm_py.can import dbc as can_dbc  # noqa: E402
 
 cantools = pytest.importorskip("cantools")
 

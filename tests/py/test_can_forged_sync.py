@@ -6,7 +6,7 @@ lockstep, the run meets its requirements (payload within 1 mm after 0.6 s, full 
 and the forged frame is counted where it arrived: as implausible by the nodes, as foreign by the
 flight computer, and in metrics.json's `faults.detected`.
 
-The forger is python-can (udp_multicast) with the E2E CRC of tools/flexarm_py/can_dbc.py; the
+The forger is python-can (udp_multicast) with the E2E CRC of tools/flexarm_py/can/dbc.py; the
 SYNC's id and data id come from the DBC.
 """
 
@@ -25,7 +25,7 @@ FORGER = r"""
 import json, sys, time
 import can
 sys.path.insert(0, sys.argv[1])
-from flexarm_py import can_dbc
+from flexarm_py.can import dbc as can_dbc
 db = can_dbc.load("fd")
 sync = db.get_message_by_name("SYNC")
 data_id = can_dbc.data_id(sync)

@@ -46,7 +46,8 @@ FRONT_DOOR = REPO / "tools" / "flexarm"
 from netns_probe import NETNS_SETUP, netns_problem  # noqa: E402
 sys.path.insert(0, str(REPO / "tools"))
 
-from flexarm_py import can_dbc, network  # noqa: E402
+from flexarm_py.can import dbc as can_dbc  # noqa: E402
+from flexarm_py.supervisor import network  # noqa: E402
 
 GROUP, PORT = network.CAN_GROUP, network.CAN_PORT
 

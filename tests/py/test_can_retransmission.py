@@ -22,7 +22,7 @@ from typing import Any
 from test_sil_lcm import BUILD_DIR, FRONT_DOOR, needs_netns
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
-from flexarm_py.lcmlog import read_log  # noqa: E402
+from flexarm_py.logs.lcmlog import read_log  # noqa: E402
 
 PEER = Path(__file__).resolve().parent / "lossy_can_peer.py"
 DURATION_S = 1.0

@@ -29,8 +29,8 @@ FRONT_DOOR = REPO / "tools" / "flexarm"
 sys.path.insert(0, str(REPO / "tools"))
 sys.path.insert(0, str(LCM_PY))
 
-from flexarm_py import can_dbc  # noqa: E402
-from flexarm_py.can_export import export_can_log  # noqa: E402
+from flexarm_py.can import dbc as can_dbc  # noqa: E402
+from flexarm_py.can.export import export_can_log  # noqa: E402
 
 can = pytest.importorskip("can")
 lcm = pytest.importorskip("lcm")

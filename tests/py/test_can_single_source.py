@@ -24,7 +24,7 @@ BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release")
 PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
 sys.path.insert(0, str(REPO / "tools"))
 
-from flexarm_py import can_dbc  # noqa: E402
+from flexarm_py.can import dbc as can_dbc  # noqa: E402
 
 cantools = pytest.importorskip("cantools")
 

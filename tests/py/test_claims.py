@@ -17,7 +17,7 @@ import pytest
 REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
 sys.path.insert(0, str(REPO / "tools"))
 
-from flexarm_py.cmd_compare import README_BEGIN, README_END, update_readme  # noqa: E402
+from flexarm_py.commands.compare import README_BEGIN, README_END, update_readme  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402
 from flexarm_py.report.claims import (CORRECTED, NOT_TESTABLE, REFUTED, REPRODUCED,  # noqa: E402
                                       evaluate)

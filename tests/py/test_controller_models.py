@@ -1,4 +1,4 @@
-"""Any controller model from the front door (flexarm_py/run_config.py, config/gain_table.hpp):
+"""Any controller model from the front door (flexarm_py/runs/config.py, config/gain_table.hpp):
 a configuration whose [controller.arm] or [controller.lqr] differs from the compiled-in design
 runs in `sim`, over LCM with `run`, and replays, with no manual step; the gain table is
 designed by the front door, checked by the programs, and the default run is unaffected.

@@ -22,7 +22,7 @@ ROOTS = ("firmware", "plant_sil", "tools", "tests", "docs", "config", "lcm_types
 EXTENSIONS = ("hpp", "cpp", "h", "c", "inc", "py", "md", "dbc", "toml", "lcm", "txt", "cmake",
               "json", "csv", "sh", "java", "yml", "yaml")
 # A root-relative path: not part of a longer path (build/release/tests/...), a variable
-# ($DIR/docs/...) or a URL, with no wildcard or placeholder (tests/py/test_*.py, cmd_<name>.py).
+# ($DIR/docs/...) or a URL, with no wildcard or placeholder (tests/py/test_*.py, commands/<name>.py).
 PATH_TOKEN = re.compile(
     r"(?<![\w./$@:~<>{}*-])"
     r"((?:%s)(?:/[\w.+-]+)+\.(?:%s))"
@@ -89,7 +89,7 @@ def test_extraction_finds_paths_and_skips_non_paths() -> None:
     text = ("see firmware/core/model/arm_model.cpp and `docs/model.md` (section 2), "
             "docs/can.md#tests, tests/py/test_layers.py::test_x.\n"
             "not: build/release/tests/cpp/probe.json, $DIR/docs/report.md, tests/py/test_*.py, "
-            "tools/flexarm_py/cmd_<name>.py, firmware/drivers/can/posix_can_bus.*, tools/flexarm, "
+            "tools/flexarm_py/commands/<name>.py, firmware/drivers/can/posix_can_bus.*, tools/flexarm, "
             "https://example.org/docs/x.md, core/control/avsc.hpp")
     assert path_tokens(text) == ["firmware/core/model/arm_model.cpp", "docs/model.md", "docs/can.md",
                                  "tests/py/test_layers.py"]

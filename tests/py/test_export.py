@@ -1,4 +1,4 @@
-"""`tools/flexarm export RUN --mcap OUT.mcap --csv DIR` (tools/flexarm_py/cmd_export.py): of a
+"""`tools/flexarm export RUN --mcap OUT.mcap --csv DIR` (tools/flexarm_py/commands/export.py): of a
 `sim` run, an LCM `run` and a CAN `run` (3 s each), the MCAP file read back with the mcap reader and
 the CSV files, against the run's log decoded here on its own (lcm.EventLog and the generated types):
 every channel's message count, the first and last sample bit for bit, the schemas, the decoded CAN
@@ -24,7 +24,8 @@ BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release")
 FRONT_DOOR = REPO / "tools" / "flexarm"
 sys.path.insert(0, str(REPO / "tools"))
 
-from flexarm_py import can_dbc, exit_codes  # noqa: E402
+from flexarm_py import exit_codes  # noqa: E402
+from flexarm_py.can import dbc as can_dbc  # noqa: E402
 
 lcm = pytest.importorskip("lcm")
 mcap_reader = pytest.importorskip("mcap.reader")

@@ -29,7 +29,7 @@ FIRMWARE = BUILD_DIR / "firmware" / "flexarm_firmware"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(REPO / "tools"))
 from netns_probe import netns_problem  # noqa: E402
-from flexarm_py import network  # noqa: E402
+from flexarm_py.supervisor import network  # noqa: E402
 
 _NETNS_PROBLEM = netns_problem()
 pytestmark = pytest.mark.skipif(_NETNS_PROBLEM is not None, reason=f"no private network namespace: {_NETNS_PROBLEM}")

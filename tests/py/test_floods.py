@@ -1,5 +1,5 @@
 """Floods ([[faults.flood]], docs/sil.md "Floods", docs/can.md "Floods"): real `tools/flexarm run`s in
-private network namespaces with the supervisor's flooder (tools/flexarm_py/flood.py) sending
+private network namespaces with the supervisor's flooder (tools/flexarm_py/supervisor/flood.py) sending
 garbage or another run's well-formed messages on each control channel, LCM and CAN.
 
 - real time: the run completes, what was sent is recorded (metrics.json faults.injected

@@ -123,7 +123,7 @@ def test_fuzz_command_has_help_naming_every_harness() -> None:
 
 def test_fuzz_tree_without_clang_is_reported_skipped(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     sys.path.insert(0, str(REPO / "tools"))
-    from flexarm_py import cmd_test
+    from flexarm_py.commands import test as cmd_test
 
     def no_clang() -> str:
         return "clang++ not found (Debian packages clang and libclang-rt-dev)"

@@ -2,7 +2,7 @@
 gain compiled into the firmware (build/<tree>/generated/avsc_gain_generated.hpp, written by
 the same command from FLEXARM_GAINS_CONFIG, see firmware/CMakeLists.txt).
 
-The CARE is checked independently of tools/flexarm_py/gains.py: the modal model, the
+The CARE is checked independently of tools/flexarm_py/analysis/gains.py: the modal model, the
 Riccati residual and a Hamiltonian (stable invariant subspace) CARE solver are written
 here with numpy only. Reference numbers: docs/model.md §6.
 """
@@ -104,7 +104,7 @@ def sorted_poles(z: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="module")
 def flexarm_py() -> ModuleType:
     sys.path.insert(0, str(REPO / "tools"))
-    from flexarm_py import gains
+    from flexarm_py.analysis import gains
     return gains
 
 

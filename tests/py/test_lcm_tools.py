@@ -1,4 +1,4 @@
-"""`tools/flexarm lcm logger|spy` (tools/flexarm_py/cmd_lcm.py): the logger records, in a named
+"""`tools/flexarm lcm logger|spy` (tools/flexarm_py/commands/lcm.py): the logger records, in a named
 namespace made by `tools/flexarm netns up`, what is published on its URL and nothing of another
 URL, and stops on SIGINT with its log whole; lcm-spy, with no display, finds every project type
 on its class path (its own "Found N LCM types") and then fails only for the display

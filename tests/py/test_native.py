@@ -1,5 +1,5 @@
 """The in-process runs of the Python module flexarm_native (plant_sil/native_module.cpp,
-tools/flexarm_py/native_sim.py) against `tools/flexarm sim` (the program flexarm_sim and its log):
+tools/flexarm_py/runs/native_sim.py) against `tools/flexarm sim` (the program flexarm_sim and its log):
 the same metrics.json but for the wall-clock figure, the same log_digest, the same encoded
 messages byte for byte, the same channels decoded bit for bit; refusals with flexarm_sim's
 message; the GIL released while a run computes; the overhead of a run, printed (README,
@@ -25,10 +25,10 @@ REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
 BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
 sys.path.insert(0, str(REPO / "tools"))
 
-from flexarm_py import lcmlog  # noqa: E402
+from flexarm_py.logs import lcmlog  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402
-from flexarm_py.native_sim import native_module, run_log, run_native, simulate_metrics  # noqa: E402
-from flexarm_py.run_config import resolve  # noqa: E402
+from flexarm_py.runs.native_sim import native_module, run_log, run_native, simulate_metrics  # noqa: E402
+from flexarm_py.runs.config import resolve  # noqa: E402
 
 PAPER_DIGEST_10S = "6123cfcbda870d5d"  # README, docs/verification.md
 WALL_CLOCK_KEYS = ("realtime_factor",)
@@ -138,7 +138,7 @@ def test_a_bad_configuration_is_refused_with_flexarm_sim_s_message(native: Modul
 
 
 def test_a_missing_module_says_how_to_build_it(tmp_path: Path) -> None:
-    code = ("import sys; from pathlib import Path; from flexarm_py.native_sim import native_module\n"
+    code = ("import sys; from pathlib import Path; from flexarm_py.runs.native_sim import native_module\n"
             "try:\n    native_module(Path(sys.argv[1]))\nexcept ImportError as e:\n    print(e)")
     r = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=60,
                        cwd=REPO / "tools")
@@ -150,7 +150,7 @@ def test_overhead_of_a_10s_run(native: ModuleType, tmp_path: Path) -> None:
     paper run. Compute: the loop's wall time (flexarm_sim's sim_info.json wall_s, the module's
     wall_s); overhead: the rest, in process (configuration, the bytes to Python, decode, digest,
     metrics) or through flexarm_sim (check, process, log file, read_log, metrics). Best of 5."""
-    from flexarm_py.cmd_sim import sim_metrics, simulate
+    from flexarm_py.commands.sim import sim_metrics, simulate
 
     rc = resolve(BUILD_DIR, None)
     run_native(BUILD_DIR, rc, 10.0)  # warm: imports, the module, the provenance
@@ -183,7 +183,7 @@ def test_runs_in_two_threads_overlap(native: ModuleType) -> None:
     """The GIL is released while a run computes: the main thread keeps computing beside a run in
     another thread, and two runs in two threads take clearly less than two runs one after the
     other (best of 5 each, alternated; asserted when 2 cores are idle enough: the machine is shared)."""
-    from flexarm_py.run_config import config_text
+    from flexarm_py.runs.config import config_text
 
     text = config_text(resolve(BUILD_DIR, None))
     codes: list[int] = []

@@ -1,4 +1,4 @@
-"""One value per network default: the Python side (tools/flexarm_py/network.py), the C++ side
+"""One value per network default: the Python side (tools/flexarm_py/supervisor/network.py), the C++ side
 and config/paper.toml agree. The C++ built-in defaults equal paper.toml in every key
 (tests/cpp/test_config.cpp, Config.ShippedPaperFileStatesEveryDefault); this closes the
 triangle, and no Python source outside network.py spells an address."""
@@ -12,7 +12,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
-from flexarm_py import network  # noqa: E402
+from flexarm_py.supervisor import network  # noqa: E402
 
 
 def test_paper_toml_states_the_python_defaults() -> None:

@@ -1,4 +1,4 @@
-"""Nothing lost (docs/sil.md, "Start, stop, failure"; tools/flexarm_py/run_dir.py):
+"""Nothing lost (docs/sil.md, "Start, stop, failure"; tools/flexarm_py/runs/directory.py):
 
 - SIGTERM to either SIL process, over LCM and over CAN: it stops at a tick boundary with
   exit code INTERRUPTED, its stats file is whole JSON, the log has no torn event and holds the
@@ -251,7 +251,7 @@ def test_a_used_out_is_refused_before_anything_runs(tmp_path: Path, command: lis
 
 
 def test_default_run_directories_are_unique(tmp_path: Path) -> None:
-    from flexarm_py.run_dir import unique_dir
+    from flexarm_py.runs.directory import unique_dir
     dirs = [unique_dir(tmp_path, "paper-lockstep") for _ in range(200)]
     assert len(set(dirs)) == 200 and all(d.is_dir() for d in dirs)
     assert all(d.name.split("-", 1)[1].startswith("paper-lockstep-") for d in dirs), dirs[0].name
@@ -259,7 +259,7 @@ def test_default_run_directories_are_unique(tmp_path: Path) -> None:
 
 def test_atomic_write_leaves_no_partial_file(tmp_path: Path) -> None:
     from flexarm_py.errors import FlexarmError
-    from flexarm_py.run_dir import write_atomic
+    from flexarm_py.runs.directory import write_atomic
     with pytest.raises(FlexarmError) as e:
         write_atomic(Path("/dev/full/x") if Path("/dev/full").exists() else tmp_path / "no" / "x", "text")
     assert e.value.exit_code == exit_codes.IO and "write failed" in str(e.value)

@@ -28,7 +28,9 @@ SIM = BUILD_DIR / "plant_sil" / "flexarm_sim"
 
 sys.path.insert(0, str(REPO / "tools"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from flexarm_py import build, cli, cmd_gains, exit_codes, progress  # noqa: E402
+from flexarm_py import cli, exit_codes, progress  # noqa: E402
+from flexarm_py.dev import build  # noqa: E402
+from flexarm_py.commands import gains as cmd_gains  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402
 from netns_probe import netns_problem  # noqa: E402
 
@@ -266,7 +268,7 @@ def test_a_one_second_sim_has_its_window_and_strict_json(sim_1s: tuple[Path, Any
 
 
 def test_the_window_of_a_four_second_run_and_longer_is_unchanged() -> None:
-    from flexarm_py.metrics import window_start
+    from flexarm_py.analysis.metrics import window_start
     assert [window_start(t) for t in (0.2, 1.0, 3.0, 4.0, 10.0, 20.0)] == [0.1, 0.5, 1.5, 2.0, 2.0, 2.0]
 
 
@@ -340,7 +342,7 @@ def test_every_json_of_a_failing_run_is_strict(tmp_path: Path) -> None:
 
 
 def test_a_payload_that_never_settles_is_null_in_strict_json(tmp_path: Path) -> None:
-    from flexarm_py.run_dir import write_json_atomic
+    from flexarm_py.runs.directory import write_json_atomic
     path = write_json_atomic(tmp_path / "m.json", {"tracking": {"t_settle_1mm_s": float("nan")},
                                                    "x": [float("inf"), 1.0]})
     assert strict_json(path) == {"tracking": {"t_settle_1mm_s": None}, "x": [None, 1.0]}

@@ -25,15 +25,15 @@ REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
 FRONT_DOOR = REPO / "tools" / "flexarm"
 sys.path.insert(0, str(REPO / "tools"))
 
-from flexarm_py import pil  # noqa: E402  (standard library at import; numpy inside the venv)
+from flexarm_py.target import replay as pil_replay  # noqa: E402  (standard library at import; numpy inside the venv)
 
 TEXT_BUDGET = 64 * 1024       # .text of the image
 RAM_BUDGET = 16 * 1024        # .data + .bss of the image
 STEP_STACK_BUDGET = 8 * 1024  # one step, measured and static
 FRAME_SHARE_BUDGET = 0.10     # of a 1 kHz frame at 480 MHz, CPI 1
 
-pytestmark = pytest.mark.skipif(pil.tools_missing() is not None,
-                                reason=f"the Cortex-M7 image cannot be built or run here: {pil.tools_missing()}")
+pytestmark = pytest.mark.skipif(pil_replay.tools_missing() is not None,
+                                reason=f"the Cortex-M7 image cannot be built or run here: {pil_replay.tools_missing()}")
 
 
 def front_door(*args: str) -> subprocess.CompletedProcess[str]:
@@ -93,7 +93,7 @@ def test_the_image_links_no_heap_exceptions_or_rtti() -> None:
     """The post-link check of firmware/target/check_image.cmake, run on the built image: clean
     here, and a planted reference to the heap fails it."""
     build = REPO / "build" / "m7"
-    image = build / pil.IMAGE
+    image = build / pil_replay.IMAGE
     assert image.exists(), "build/m7 not built (the pil replay fixture builds it)"
     check = REPO / "firmware" / "target" / "check_image.cmake"
     ok = subprocess.run(["cmake", "-DNM=arm-none-eabi-nm", f"-DIMAGE={image}", "-P", str(check)],
@@ -115,7 +115,7 @@ def test_a_run_of_another_controller_is_refused_with_the_reason(tmp_path: Path) 
     r = front_door("sim", "--duration", "0.2", "--controller", "smc", "--out", str(out))
     assert r.returncode == 0, r.stderr
     p = front_door("pil", "replay", str(out))
-    assert p.returncode == pil.BAD_INPUT, p.stdout + p.stderr
+    assert p.returncode == pil_replay.BAD_INPUT, p.stdout + p.stderr
     assert "controller=smc" in p.stderr and "Traceback" not in p.stderr
     # One line (besides the build's, when FLEXARM_VERBOSE shows it, as `tools/flexarm test` does).
     said = [x for x in p.stderr.strip().splitlines() if not x.startswith(("+ ", "ninja: "))]
@@ -132,12 +132,12 @@ def test_a_run_at_another_whole_rate_replays_and_a_fractional_one_is_refused(tmp
     res = json.loads((tmp_path / "500.json").read_text())
     assert p.returncode == 0 and res["identical"] and res["rate_hz"] == 500 and res["commands"] == 250, p.stderr
     p = front_door("pil", "replay", str(tmp_path / "333.5"))
-    assert p.returncode == pil.BAD_INPUT and "rate_hz = 333.5 is not a whole number of hertz" in p.stderr, p.stderr
+    assert p.returncode == pil_replay.BAD_INPUT and "rate_hz = 333.5 is not a whole number of hertz" in p.stderr, p.stderr
 
 
 def test_a_missing_log_is_bad_input(tmp_path: Path) -> None:
     p = front_door("pil", "replay", str(tmp_path / "nothing"))
-    assert p.returncode == pil.BAD_INPUT and "no such log file" in p.stderr, p.stderr
+    assert p.returncode == pil_replay.BAD_INPUT and "no such log file" in p.stderr, p.stderr
 
 
 def test_help_names_the_target() -> None:
@@ -184,7 +184,7 @@ def test_a_configured_plant_flies_with_the_image(tmp_path: Path) -> None:
 def test_a_closed_loop_the_image_cannot_fly_is_refused_before_it_starts(tmp_path: Path, args: tuple[str, ...],
                                                                         why: str) -> None:
     r, _ = pil_run(tmp_path, "--duration", "1", *args)
-    assert r.returncode == pil.BAD_INPUT and why in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert r.returncode == pil_replay.BAD_INPUT and why in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not (tmp_path / "loop").exists()
 
 
@@ -219,7 +219,7 @@ def test_the_closed_loop_survives_hostile_messages_on_its_channels(tmp_path: Pat
     """Another sender in the namespace seals garbage, messages of another type and another run's
     samples with valid CRCs: the bridge counts and drops them, and the loop computes the host's run."""
     from test_sil_lcm import LCM_PY
-    from flexarm_py import network
+    from flexarm_py.supervisor import network
     name = f"flexarm-pil-{os.getpid()}"
     up = front_door("netns", "up", name)
     assert up.returncode == 0, up.stderr
@@ -257,10 +257,10 @@ def _by_hand_block() -> list[str]:
 
 def test_the_documented_m7_build_is_the_tools_and_runs_as_written() -> None:
     """docs/target.md's by-hand cmake and ninja lines configure build/m7 with the arguments
-    tools/flexarm_py/build.py uses (the toolchain file as an absolute path), and run as written
+    tools/flexarm_py/dev/build.py uses (the toolchain file as an absolute path), and run as written
     from the repository root."""
     import shlex
-    from flexarm_py import build
+    from flexarm_py.dev import build
     lines = _by_hand_block()
     assert len(lines) == 2 and lines[1] == "ninja -C build/m7", lines
     doc_args = [a.replace("$PWD", str(REPO)) for a in shlex.split(lines[0])]

@@ -1,4 +1,4 @@
-"""The PIL bridge's link checks (tools/flexarm_py/pil_bridge.py), each bad input injected and its
+"""The PIL bridge's link checks (tools/flexarm_py/target/flight_computer.py), each bad input injected and its
 count asserted, without QEMU or a network: a fake LCM records what the bridge publishes and a
 fake image answers each record it is given. The closed loop itself is tests/py/test_pil.py's."""
 
@@ -18,7 +18,7 @@ LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD / "lcm_gen" / "python"))
 sys.path.insert(0, str(REPO / "tools"))
 sys.path.insert(0, str(LCM_PY))
 
-from flexarm_py import pil_bridge  # noqa: E402
+from flexarm_py.target import flight_computer  # noqa: E402
 
 types = pytest.importorskip("flexarm", reason="generated LCM types not built")
 RUN_ID, PLANT_EPOCH = 99, 1234
@@ -58,16 +58,16 @@ def sample(tick: int, t_s: float | None = None, run_id: int = RUN_ID) -> bytes:
     s = types.sensor_sample_t()
     s.run_id, s.epoch, s.tick = run_id, PLANT_EPOCH, tick
     s.t_s = tick / 1000.0 if t_s is None else t_s
-    return pil_bridge.seal(s.encode())
+    return flight_computer.seal(s.encode())
 
 
 @pytest.fixture
-def bridge() -> tuple[pil_bridge.Bridge, FakeImage]:
-    return pil_bridge.Bridge(types, FakeLcmModule, RUN_ID, 2.0, 1000.0), FakeImage()
+def bridge() -> tuple[flight_computer.Bridge, FakeImage]:
+    return flight_computer.Bridge(types, FakeLcmModule, RUN_ID, 2.0, 1000.0), FakeImage()
 
 
-def commands(b: pil_bridge.Bridge) -> list[bytes]:
-    return [d for ch, d in b.lc.published if ch == pil_bridge.COMMAND]
+def commands(b: flight_computer.Bridge) -> list[bytes]:
+    return [d for ch, d in b.lc.published if ch == flight_computer.COMMAND]
 
 
 def test_each_sample_is_stepped_once_and_its_command_is_sealed_with_our_identity(bridge: Any) -> None:
@@ -76,7 +76,7 @@ def test_each_sample_is_stepped_once_and_its_command_is_sealed_with_our_identity
         b.on_sample(sample(k), image)
     assert len(image.records) == 3 and b.stats["commands_sent"] == 3 and b.stats["samples_received"] == 3
     for k, data in enumerate(commands(b)):
-        assert pil_bridge.sealed(data)
+        assert flight_computer.sealed(data)
         c = types.actuator_cmd_t.decode(data)
         assert (c.run_id, c.epoch, c.tick, c.t_s, list(c.tau_Nm)) == (RUN_ID, b.epoch, k, k / 1000.0, [1.0, 2.0, 3.0])
 
@@ -92,8 +92,8 @@ def test_a_copy_of_the_last_sample_gets_the_same_command_again_unstepped(bridge:
 
 @pytest.mark.parametrize("bad,counter", [
     (lambda: sample(0)[:-1] + bytes([sample(0)[-1] ^ 1]), "crc_failures"),           # corrupted
-    (lambda: pil_bridge.seal(types.actuator_cmd_t().encode()), "rejected_samples"),  # another type, valid CRC
-    (lambda: pil_bridge.seal(sample(0)[:-4] + b"\0" * 8), "rejected_samples"),       # too long, valid CRC
+    (lambda: flight_computer.seal(types.actuator_cmd_t().encode()), "rejected_samples"),  # another type, valid CRC
+    (lambda: flight_computer.seal(sample(0)[:-4] + b"\0" * 8), "rejected_samples"),       # too long, valid CRC
     (lambda: sample(0, t_s=0.5), "rejected_samples"),                                # a bad time stamp
     (lambda: sample(2), "suspect_messages"),                    # an epoch that announced nothing (not tick 0)
     (lambda: sample(0, run_id=7), "foreign_messages"),                               # another run's

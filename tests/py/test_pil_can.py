@@ -36,7 +36,8 @@ PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
 sys.path.insert(0, str(REPO / "tools"))
 sys.path.insert(0, str(LCM_PY))
 
-from flexarm_py import can_dbc, pil  # noqa: E402
+from flexarm_py.can import dbc as can_dbc  # noqa: E402
+from flexarm_py.target import replay as pil_replay  # noqa: E402
 
 lcm = pytest.importorskip("lcm")
 np = pytest.importorskip("numpy")
@@ -72,7 +73,7 @@ hook_pos_m = [5.0, 0.04]
 hook_rate_mps = [1.0, 0.2]
 """
 ALTERED_TICK = 1234
-SAMPLE_FIELDS = [name for name, _ in pil.SAMPLE_FIELDS]
+SAMPLE_FIELDS = [name for name, _ in pil_replay.SAMPLE_FIELDS]
 
 
 def _netns_problem() -> str:
@@ -84,8 +85,8 @@ def _netns_problem() -> str:
 
 
 pytestmark = [
-    pytest.mark.skipif(pil.tools_missing() is not None,
-                       reason=f"the Cortex-M7 image cannot be built or run here: {pil.tools_missing()}"),
+    pytest.mark.skipif(pil_replay.tools_missing() is not None,
+                       reason=f"the Cortex-M7 image cannot be built or run here: {pil_replay.tools_missing()}"),
 ]
 
 
@@ -142,12 +143,12 @@ def test_a_can_fd_run_replays_on_the_image_bit_for_bit_as_on_the_host(fd_run: Pa
 def test_without_the_codec_the_images_commands_are_not_the_recorded_ones(fd_run: Path) -> None:
     """The codec is what makes them equal: the image's float64 commands differ from the ones the
     actuator nodes decoded (float32), so a replay that skipped the codec would fail."""
-    from flexarm_py.build import ensure_built
-    from flexarm_py.lcmlog import read_log
+    from flexarm_py.dev.build import ensure_built
+    from flexarm_py.logs.lcmlog import read_log
     log = read_log(fd_run / "run.lcmlog", BUILD_DIR)
-    index = pil.stepped_samples(log)
-    rep = pil.run_image(ensure_built("m7") / pil.IMAGE, log, index, 300.0)
-    res = pil.compare(log, rep)
+    index = pil_replay.stepped_samples(log)
+    rep = pil_replay.run_image(ensure_built("m7") / pil_replay.IMAGE, log, index, 300.0)
+    res = pil_replay.compare(log, rep)
     assert res["commands"] == TICKS and res["mismatching_commands"] > TICKS // 2, res
     assert 0 < res["max_rel_diff"] < 1e-6, res  # float32 rounding, nothing else
 
@@ -256,7 +257,7 @@ def test_an_altered_can_log_is_caught_at_its_first_differing_tick(fd_run: Path, 
     altered = tmp_path / "altered"
     _rewrite(fd_run, altered, channel, alter)
     p, pj, h, hj = replays(altered, tmp_path / "altered")
-    assert p.returncode == pil.MISMATCH, p.stdout + p.stderr
+    assert p.returncode == pil_replay.MISMATCH, p.stdout + p.stderr
     assert pj["identical"] is False and pj["first_mismatch_tick"] == ALTERED_TICK, pj
     assert f"(first at tick {ALTERED_TICK})" in p.stdout and f"tick {ALTERED_TICK} {field}" in p.stderr, p.stderr
     assert h.returncode == 1 and hj["first_mismatch_tick"] == ALTERED_TICK, h.stdout + h.stderr  # the host agrees
@@ -274,30 +275,30 @@ def test_a_classical_can_run_replays_on_the_image_at_its_rate_as_on_the_host(cla
 def test_the_image_is_given_the_runs_rate(classic_run: Path) -> None:
     """The control rate reaches the image (RATE_HZ): at the paper's 1 kHz its commands of the
     250 Hz run are not the recorded ones."""
-    from flexarm_py.build import ensure_built
-    from flexarm_py.lcmlog import read_log
+    from flexarm_py.dev.build import ensure_built
+    from flexarm_py.logs.lcmlog import read_log
     log = read_log(classic_run / "run.lcmlog", BUILD_DIR)
-    index = pil.stepped_samples(log)
-    codec = pil.CanCodec(BUILD_DIR / pil.CAN_COMMANDS_TOOL, "classic", 250.0)
-    image = ensure_built("m7") / pil.IMAGE
-    assert pil.compare(log, pil.run_image(image, log, index, 300.0, codec, 250))["identical"]
-    assert not pil.compare(log, pil.run_image(image, log, index, 300.0, codec, None))["identical"]
+    index = pil_replay.stepped_samples(log)
+    codec = pil_replay.CanCodec(BUILD_DIR / pil_replay.CAN_COMMANDS_TOOL, "classic", 250.0)
+    image = ensure_built("m7") / pil_replay.IMAGE
+    assert pil_replay.compare(log, pil_replay.run_image(image, log, index, 300.0, codec, 250))["identical"]
+    assert not pil_replay.compare(log, pil_replay.run_image(image, log, index, 300.0, codec, None))["identical"]
 
 
 def test_the_image_refuses_a_bad_rate(classic_run: Path) -> None:
-    from flexarm_py.build import ensure_built
+    from flexarm_py.dev.build import ensure_built
     from flexarm_py.errors import FlexarmError
-    from flexarm_py.lcmlog import read_log
+    from flexarm_py.logs.lcmlog import read_log
     log = read_log(classic_run / "run.lcmlog", BUILD_DIR)
     with pytest.raises(FlexarmError, match="RATE_HZ is not a whole number of hertz"):
-        pil.run_image(ensure_built("m7") / pil.IMAGE, log, pil.stepped_samples(log)[:5], 60.0, None, 5)
+        pil_replay.run_image(ensure_built("m7") / pil_replay.IMAGE, log, pil_replay.stepped_samples(log)[:5], 60.0, None, 5)
 
 
 def test_a_can_run_with_bus_faults_is_refused_with_the_reason(tmp_path: Path) -> None:
     (tmp_path / "faults.toml").write_text("[transport.can.faults]\ndrop_rate = 0.001\nseed = 3\n")
     run = can_run_of(tmp_path, "faults", "--config", str(tmp_path / "faults.toml"))
     p = front_door("pil", "replay", str(run))
-    assert p.returncode == pil.BAD_INPUT, p.stdout + p.stderr
+    assert p.returncode == pil_replay.BAD_INPUT, p.stdout + p.stderr
     assert "injected CAN bus faults" in p.stderr and "drop_rate = 0.001" in p.stderr, p.stderr
     h = front_door("replay", str(run))
     assert h.returncode == 2 and "injected CAN bus faults" in h.stderr, h.stderr  # the host refuses it too

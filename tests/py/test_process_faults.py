@@ -33,7 +33,7 @@ from test_sil_lcm import REPO, BUILD_DIR, Proc, _NETNS_PROBLEM, front_door, need
 
 sys.path.insert(0, str(REPO / "tools"))
 from flexarm_py import exit_codes  # noqa: E402
-from flexarm_py.lcmlog import read_log  # noqa: E402
+from flexarm_py.logs.lcmlog import read_log  # noqa: E402
 
 RATE_HZ = 1000
 HOLD_TICKS = 10     # [safety] hold_ticks of the paper configuration

@@ -26,7 +26,7 @@ FRONT_DOOR = REPO / "tools" / "flexarm"
 sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py.errors import FlexarmError  # noqa: E402
-from flexarm_py.lcmlog import RunLog, read_log  # noqa: E402
+from flexarm_py.logs.lcmlog import RunLog, read_log  # noqa: E402
 from flexarm_py.report import write_compare_report, write_run_report  # noqa: E402
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -1,5 +1,5 @@
-"""Pass/fail runs (flexarm_py/requirements.py) and the configuration a run resolves before it
-starts (flexarm_py/run_config.py): --requirements, [requirements], --set, exit code 8 on FAIL,
+"""Pass/fail runs (flexarm_py/analysis/requirements.py) and the configuration a run resolves before it
+starts (flexarm_py/runs/config.py): --requirements, [requirements], --set, exit code 8 on FAIL,
 and every refusal before any process or run directory exists."""
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py import exit_codes  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402
-from flexarm_py.requirements import parse_requirements  # noqa: E402
+from flexarm_py.analysis.requirements import parse_requirements  # noqa: E402
 
 
 def front_door(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:

@@ -30,7 +30,7 @@ from test_process_faults import (AT_TICK, GRASP_MIN_N, MODE_NORMAL, MODE_RECOVER
                                  SOURCE_PLANT, Run, completed, run)
 from test_sil_lcm import BUILD_DIR, needs_netns
 from flexarm_py import exit_codes
-from flexarm_py.lcmlog import read_log
+from flexarm_py.logs.lcmlog import read_log
 
 DOWN_S = 0.3
 CAUSE_PEER_RESTART = 7  # mode_event_t CAUSE_PEER_RESTART

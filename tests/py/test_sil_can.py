@@ -30,7 +30,7 @@ from test_sil_lcm import (REPO, BUILD_DIR, SilRun, _NETNS_PROBLEM, check_paper_b
                           flexarm_run, front_door, in_netns, needs_netns, script_values)
 
 sys.path.insert(0, str(REPO / "tools"))
-from flexarm_py.lcmlog import read_log  # noqa: E402
+from flexarm_py.logs.lcmlog import read_log  # noqa: E402
 
 PAPER = REPO / "config" / "paper.toml"
 HOLD_TICKS = 10  # [transport.can] hold_ticks of the paper configuration

@@ -1,4 +1,4 @@
-"""Tests of the SIL over LCM: `tools/flexarm run` (supervisor tools/flexarm_py/sil.py) and the
+"""Tests of the SIL over LCM: `tools/flexarm run` (supervisor tools/flexarm_py/supervisor/supervise.py) and the
 two processes it starts, build/release/plant_sil/flexarm_plant_sil and
 build/release/firmware/flexarm_firmware.
 
@@ -48,7 +48,7 @@ GAIN_HEADER = BUILD_DIR / "generated" / "avsc_gain_generated.hpp"
 LOGPLAYER = Path(sysconfig.get_paths()["platlib"]) / "bin" / "lcm-logplayer"
 
 sys.path.insert(0, str(REPO / "tools"))
-from flexarm_py import network  # noqa: E402
+from flexarm_py.supervisor import network  # noqa: E402
 
 URL = network.LCM_URL
 SAMPLE, COMMAND, TRUTH, RUN_INFO = "FLEXARM_SAMPLE", "FLEXARM_COMMAND", "FLEXARM_TRUTH", "FLEXARM_RUN_INFO"
@@ -287,7 +287,7 @@ def without_identity(data: bytes) -> bytes:
 
 
 def digest_of(events: list[tuple[str, bytes]]) -> str:
-    """log_digest as defined in the docstring of tools/flexarm_py/lcmlog.py, written anew."""
+    """log_digest as defined in the docstring of tools/flexarm_py/logs/lcmlog.py, written anew."""
     sha = hashlib.sha256()
     for ch, data in events:
         if ch in (SAMPLE, COMMAND):
@@ -545,7 +545,7 @@ def test_supervisor_stops_the_run_when_a_child_dies(tmp_path: Path, case: str) -
     fmt = [[a.replace("{pid}", str(pid_file)) for a in argv] for argv in (plant, firmware)]
     spec = tmp_path / "spec.json"
     spec.write_text(json.dumps({"plant": fmt[0], "firmware": fmt[1], "wall_limit_s": 120}))
-    r = _run([sys.executable, "-m", "flexarm_py.sil", "--spec", str(spec)], timeout=60,
+    r = _run([sys.executable, "-m", "flexarm_py.supervisor.supervise", "--spec", str(spec)], timeout=60,
              env={"PYTHONPATH": str(REPO / "tools")})
     assert r.rc != 0, r.stderr
     assert r.elapsed_s < limit, f"the supervisor took {r.elapsed_s:.1f} s"
@@ -573,7 +573,7 @@ def test_supervisor_stops_its_children_when_terminated(tmp_path: Path) -> None:
     spec.write_text(json.dumps({"plant": ["sh", "-c", f"echo $$ > {pid_files[0]}; exec sleep 60"],
                                 "firmware": ["sh", "-c", f"echo $$ > {pid_files[1]}; exec sleep 60"],
                                 "wall_limit_s": 120}))
-    p = subprocess.Popen([sys.executable, "-m", "flexarm_py.sil", "--spec", str(spec)], stderr=subprocess.PIPE,
+    p = subprocess.Popen([sys.executable, "-m", "flexarm_py.supervisor.supervise", "--spec", str(spec)], stderr=subprocess.PIPE,
                          text=True, env={**os.environ, "PYTHONPATH": str(REPO / "tools")}, start_new_session=True)
     pids: list[int] = []
     try:
@@ -688,8 +688,8 @@ def test_metrics_of_a_log_with_bad_commands_end_without_a_traceback(injected_rea
     if tools not in sys.path:
         sys.path.insert(0, tools)
     from flexarm_py.errors import FlexarmError
-    from flexarm_py.lcmlog import read_log
-    from flexarm_py.metrics import compute_metrics
+    from flexarm_py.logs.lcmlog import read_log
+    from flexarm_py.analysis.metrics import compute_metrics
     try:
         compute_metrics(read_log(x.dir / "run.lcmlog", BUILD_DIR))
     except FlexarmError:

@@ -4,7 +4,7 @@ comparisons, the LCM log and its log_digest, and bad inputs.
 
 Every run goes through the front door (it builds build/release first, a no-op when up to
 date). Each 10 s run takes about 1 s. Reference: docs/model.md §5, §6 and §8; the
-log_digest definition is the docstring of tools/flexarm_py/lcmlog.py.
+log_digest definition is the docstring of tools/flexarm_py/logs/lcmlog.py.
 """
 
 from __future__ import annotations
@@ -235,7 +235,7 @@ def test_log_is_readable_and_its_digest_recomputes(paper: SimRun, lcm_module: Mo
     assert truth_stamps == [1000 * k for k in range(TICKS_10S)]
     assert all(t.t_s == k / 1000.0 for k, t in enumerate(truth))
 
-    # Recompute a few figures from the log (not through tools/flexarm_py/metrics.py).
+    # Recompute a few figures from the log (not through tools/flexarm_py/analysis/metrics.py).
     t = np.array([x.t_s for x in truth])
     eta1_mm = 1e3 * np.array([x.q[6] for x in truth])
     pose = np.array([x.payload_pose for x in truth])

@@ -21,7 +21,7 @@ def test_the_front_door_says_its_version() -> None:
 
 def test_every_run_records_the_version_and_the_changelog_has_it(tmp_path: Path) -> None:
     sys.path.insert(0, str(REPO / "tools"))
-    from flexarm_py.lcmlog import read_log
+    from flexarm_py.logs.lcmlog import read_log
 
     out = tmp_path / "sim"
     r = subprocess.run([sys.executable, str(REPO / "tools" / "flexarm"), "sim", "--duration", "0.5", "--out",

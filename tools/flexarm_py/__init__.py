@@ -1,9 +1,23 @@
 """Implementation of tools/flexarm. Importable with the standard library only.
 
+The packages, by domain (each one's __init__.py says more):
+  commands/    one module per subcommand of tools/flexarm (commands/run.py is `flexarm run`)
+  supervisor/  the SIL process supervisor: plant and firmware processes, flooders, network defaults
+  runs/        what every run-like command shares: configuration, options, run directory, provenance
+  logs/        LCM event logs as numpy arrays and tables, and their MCAP / CSV exports
+  analysis/    figures of merit, requirements, the comparison cases, the AVSC gain design
+  can/         the arm's CAN bus on the Python side: the DBC files, a run's frames as BLF / ASC
+  target/      the Cortex-M7 image: PIL replay, the image as flight computer, its stack
+  campaign/    Monte Carlo campaigns on Dask
+  report/      the run and comparison reports and their plots
+  dev/         the development machinery: bootstrap, build trees, README's generated sections
+The modules at the top are the front door's own: cli, api, errors, exit_codes, out_path,
+paths, proc, progress, version.
+
 Public helpers for subcommands:
-  flexarm_py.paths.REPO, venv_python()          where things are
-  flexarm_py.build.ensure_built(tree) -> Path   bootstrap + configure + build a tree
-  flexarm_py.bootstrap.ensure_venv()            create/update .venv
+  flexarm_py.paths.REPO, venv_python()              where things are
+  flexarm_py.dev.build.ensure_built(tree) -> Path   bootstrap + configure + build a tree
+  flexarm_py.dev.bootstrap.ensure_venv()            create/update .venv
 
 The notebook API (flexarm_py/api.py; numpy, imported on first use):
   flexarm_py.load_run(dir) -> Run               a run directory's channels, metrics, status, run info

@@ -10,7 +10,7 @@
 `channels` maps each channel of the run's log (FLEXARM_SAMPLE, FLEXARM_COMMAND, FLEXARM_TRUTH,
 FLEXARM_TELEMETRY, ...; CAN runs also FLEXARM_CAN and FLEXARM_CAN/<FRAME>) to a dict of numpy
 arrays, one per field of its LCM type and one row per message (per control cycle for the telemetry
-and timing batches), plus log_time_us and tick_time_s: the tables of flexarm_py/log_tables.py,
+and timing batches), plus log_time_us and tick_time_s: the tables of flexarm_py/logs/tables.py,
 which `tools/flexarm export --csv` writes too. Runs need the build tree's generated LCM types
 (`build/release`, or `build=`); `simulate` builds it when needed.
 """
@@ -46,7 +46,7 @@ class Run:
         except ImportError as e:
             raise ImportError("Run.dataframe needs pandas (pip install pandas, or use Run.channels: "
                               "numpy arrays, no pandas needed)") from e
-        from .log_tables import flat_columns
+        from .logs.tables import flat_columns
 
         if channel not in self.channels:
             raise KeyError(f"no channel {channel!r} in {self.log} (channels: {', '.join(self.channels)})")
@@ -64,8 +64,8 @@ def _json(path: Path) -> dict[str, Any]:
 def load_run(dir: Union[str, Path], build: Optional[Union[str, Path]] = None) -> Run:
     """The run directory `dir` (written by `tools/flexarm run`, `sim` or simulate()); `build`: the
     build tree whose generated LCM types decode the log (default build/release)."""
-    from .lcmlog import RUN_INFO
-    from .log_tables import read_tables, run_log
+    from .logs.lcmlog import RUN_INFO
+    from .logs.tables import read_tables, run_log
     from .paths import build_dir
 
     d = Path(dir)
@@ -86,9 +86,9 @@ def simulate(config: Union[str, Path, dict[str, Any], None] = None, duration: fl
     controller "ntsmc" | "smc", switching "fuzzy" | "sat" | "sgn", avsc "on" | "off" (None: the
     configuration's); out: the run directory, new or empty (None: a new temporary directory, kept);
     build: the build tree (None: build/release, built first when needed)."""
-    from .build import ensure_built
-    from .cmd_sim import simulate as run_sim
-    from .run_options import check_config, check_duration, check_out
+    from .dev.build import ensure_built
+    from .commands.sim import simulate as run_sim
+    from .runs.options import check_config, check_duration, check_out
 
     check_duration(duration)
     d = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="flexarm-sim-"))

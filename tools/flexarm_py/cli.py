@@ -1,6 +1,6 @@
 """Argument parsing and dispatch of tools/flexarm.
 
-Subcommands register themselves: every module `flexarm_py/cmd_<name>.py` is imported
+Subcommands register themselves: every module `flexarm_py/commands/<name>.py` is imported
 (sorted by name) and its `register(subparsers)` is called. A module therefore looks like
 
     def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
@@ -29,14 +29,13 @@ import pkgutil
 import sys
 from typing import Optional, Sequence
 
-from . import __name__ as _package
-from .bootstrap import reexec_in_venv
+from . import commands
+from .dev.bootstrap import reexec_in_venv
 from .errors import FlexarmError, os_error_text
 from .paths import REPO
 from .version import version
 from .proc import set_verbose
 
-_CMD_PREFIX = "cmd_"
 _VERBOSE_HELP = "show the build's output and the commands run (also FLEXARM_VERBOSE=1)"
 
 
@@ -48,11 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"flexarm {version()}")
     parser.add_argument("--verbose", action="store_true", help=_VERBOSE_HELP)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    pkg_path = [str(p) for p in sys.modules[_package].__path__]
-    for info in sorted(pkgutil.iter_modules(pkg_path), key=lambda m: m.name):
-        if info.name.startswith(_CMD_PREFIX):
-            module = importlib.import_module(f"{_package}.{info.name}")
-            module.register(subparsers)
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{commands.__name__}.{info.name}")
+        module.register(subparsers)
     for sub in subparsers.choices.values():  # also after COMMAND; SUPPRESS: unset keeps the global one
         sub.add_argument("--verbose", action="store_true", default=argparse.SUPPRESS, help=_VERBOSE_HELP)
     return parser

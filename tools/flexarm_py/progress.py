@@ -3,7 +3,7 @@ SIL plant write on the pipe given to them with --progress-fd (firmware/platform/
 a live bar with its ETA when stderr is a terminal (tqdm), else one whole line per 10 %
 ("flexarm: run  10 % (t = 2 of 20 s)"), so that a log file or CI gets no carriage returns.
 
-Top level standard library only: the SIL supervisor (sil.py) imports it too.
+Top level standard library only: the SIL supervisor (supervisor/supervise.py) imports it too.
 """
 
 from __future__ import annotations

@@ -3,13 +3,13 @@
 // `tools/flexarm pil replay` of a CAN run, whose log records the command the nodes applied
 // (FLEXARM_COMMAND): each command of the image goes through the flight computer's packing and the
 // nodes' CommandAssembler (can_round_trip.hpp, the code flexarm_replay passes the host's replayed
-// commands through), in the file's order, before pil.py compares it with the recorded one.
+// commands through), in the file's order, before flexarm_py/target/replay.py compares it with the recorded one.
 //
 //   flexarm_pil_can_commands --profile fd|classic --rate-hz HZ IN OUT
 //
 // IN and OUT are command records, 9 little-endian 8-byte words each: tick (int64), t_s,
 // tau_Nm[3], fm_N[2], uj_N (float64), mode (int64: 0 normal, 1 safe); the records of the image's
-// commands file (pil.py reads them off it). OUT is IN with every record's t_s, tau_Nm, fm_N, uj_N
+// commands file (flexarm_py/target/replay.py reads them off it). OUT is IN with every record's t_s, tau_Nm, fm_N, uj_N
 // and mode replaced by the decoded command's. Exit 0, or 2 with the reason (bad arguments, a file
 // that is not whole records, a command the assembler refuses).
 

@@ -26,7 +26,7 @@ struct AvscDesign {
 };
 
 // FNV-1a 64 over the IEEE-754 bit patterns of the design inputs, in the order of the
-// struct (tools/flexarm_py/gains.py computes the same).
+// struct (tools/flexarm_py/analysis/gains.py computes the same).
 std::uint64_t avsc_design_hash(const AvscDesign& d);
 
 // The gain compiled into this firmware and the hash of the design it came from.

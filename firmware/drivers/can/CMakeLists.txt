@@ -27,7 +27,7 @@ add_custom_command(
   COMMAND "${FLEXARM_PYTHON}" "${PROJECT_SOURCE_DIR}/tools/flexarm" can codegen --header "${_can_meta_header}"
           --frames "${_can_frames_inc}"
   DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/flexarm.dbc" "${CMAKE_CURRENT_SOURCE_DIR}/flexarm_classic.dbc"
-          "${PROJECT_SOURCE_DIR}/tools/flexarm_py/can_dbc.py" "${PROJECT_SOURCE_DIR}/tools/flexarm_py/cmd_can.py"
+          "${PROJECT_SOURCE_DIR}/tools/flexarm_py/can/dbc.py" "${PROJECT_SOURCE_DIR}/tools/flexarm_py/commands/can.py"
           "${PROJECT_SOURCE_DIR}/firmware/core/interfaces.hpp"
   COMMENT "CAN metadata header and frame conversions from the DBC files"
   VERBATIM)

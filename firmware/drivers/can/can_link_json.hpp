@@ -1,6 +1,6 @@
 #pragma once
 // The CAN link's counters as JSON members, written the same way by both SIL processes into
-// their --stats files (keys read by tools/flexarm_py/metrics.py):
+// their --stats files (keys read by tools/flexarm_py/analysis/metrics.py):
 //   "frames": {accepted, e2e_rejected, wrong_tick, other_e2e_rejected, unknown},
 //   "e2e": {ok, wrong_crc, repeated, skipped, wrong_length, stale},
 //   "injected": {passed, dropped, corrupted, delayed, duplicated, exempt, outage, tx_errors,

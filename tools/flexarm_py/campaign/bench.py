@@ -15,9 +15,9 @@ from .runner import CampaignSpec
 
 def per_run_split(spec: CampaignSpec, build: Path, runs: int, batch: int) -> dict[str, float]:
     """Median seconds per run of each step, over `runs` runs in this process."""
-    from ..cmd_sim import sim_metrics
-    from ..native_sim import run_log, run_native
-    from ..run_config import config_text, resolve_doc
+    from ..commands.sim import sim_metrics
+    from ..runs.native_sim import run_log, run_native
+    from ..runs.config import config_text, resolve_doc
     from .results import columns_of, write_part
     from .runner import flatten_metrics, requirement_columns
 

@@ -11,9 +11,9 @@ from .runner import CampaignSpec
 
 
 def check_extremes(build: Path, spec: CampaignSpec) -> None:
-    from ..cmd_run import check_programs
-    from ..cmd_sim import sim_program
-    from ..run_config import check, resolve_doc
+    from ..commands.run import check_programs
+    from ..commands.sim import sim_program
+    from ..runs.config import check, resolve_doc
 
     programs = ([([str(sim_program(build))], True)] if spec.transport == "inproc" else
                 check_programs(build, "lockstep", spec.transport, None, None, None))

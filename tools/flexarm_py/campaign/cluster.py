@@ -86,7 +86,7 @@ def _probe() -> Callable[[bytes], dict[str, Any]]:
         where = {"host": socket.gethostname(), "python": sys.executable}
         try:
             version = il.import_module("flexarm_py.version").version()
-            commit = il.import_module("flexarm_py.provenance").git_commit()
+            commit = il.import_module("flexarm_py.runs.provenance").git_commit()
             paths = il.import_module("flexarm_py.paths")
             il.import_module("flexarm_py.campaign.runner")  # what the task graph names
         except Exception as e:  # any import failure is the answer, not an error of the probe
@@ -108,7 +108,7 @@ def _probe() -> Callable[[bytes], dict[str, Any]]:
 
 def check_cluster(client: Any, spec: CampaignSpec) -> int:
     """Refuses (exit 2) a cluster that cannot run this campaign; the number of workers."""
-    from ..provenance import git_commit
+    from ..runs.provenance import git_commit
     from ..version import version
 
     want = (version(), git_commit())

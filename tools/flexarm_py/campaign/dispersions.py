@@ -20,7 +20,7 @@
     mean = 0.0
     sigma = [0.002, 0.0005]
 
-    [requirements]                   # as in a configuration (flexarm_py/requirements.py)
+    [requirements]                   # as in a configuration (flexarm_py/analysis/requirements.py)
 
 Keys are those of the configuration (config/paper.toml states every one). Run i's values come
 from numpy's SeedSequence(seed, spawn_key=(i,)) alone, drawn in file order, so they do not depend
@@ -258,7 +258,7 @@ def parse_dispersions(path: Path, base_doc: dict[str, Any]) -> Dispersions:
     values as nominal). Every refusal names the entry and the key."""
     import tomllib
 
-    from ..run_config import read_toml
+    from ..runs.config import read_toml
     from ..paths import REPO
 
     text, doc = read_toml(path, "--dispersions")
@@ -297,7 +297,7 @@ def parse_dispersions(path: Path, base_doc: dict[str, Any]) -> Dispersions:
             raise ConfigError(f"--dispersions {path}: {p} is dispersed twice (whole and by component)")
     req = doc.get("requirements")
     if req is not None:
-        from ..requirements import parse_requirements
+        from ..analysis.requirements import parse_requirements
         parse_requirements(req)
     d = Dispersions(path, float(duration) if duration is not None else None, fixed, items, req, text,
                     seeds_noise=SEED_KEY not in fixed and SEED_KEY not in paths,

@@ -126,7 +126,7 @@ def _load(directory: Path) -> Campaign:
 
 
 def _requirements(rec: dict[str, Any]) -> list[Any]:
-    from ..requirements import parse_requirements
+    from ..analysis.requirements import parse_requirements
 
     doc = (rec.get("base_doc") or {}).get("requirements")
     if doc is None:
@@ -150,7 +150,7 @@ def _figures(c: Campaign, reqs: list[Any]) -> tuple[list[Figure], list[Figure]]:
                 req_figs.append(Figure(f"{base}.lo", f"{r.name}: min of {r.what()}", "low", r.min, None, r.name, True))
             if f"{base}.hi" in c.cols:
                 req_figs.append(Figure(f"{base}.hi", f"{r.name}: max of {r.what()}", "high", None, r.max, r.name, True))
-    from ..requirements import SERIES
+    from ..analysis.requirements import SERIES
 
     judged = {r.metric for r in reqs if r.metric not in SERIES}  # already a requirement's figure
     keys: list[Figure] = []
@@ -311,7 +311,7 @@ def _hist_figure(c: Campaign, name: str, title: str, panels: list[tuple[str, str
 
 def _bounds_by_metric(reqs: list[Any]) -> dict[str, tuple[Optional[float], Optional[float]]]:
     """A requirement on a number of metrics.json: its bounds, marked on that metric's histogram."""
-    from ..requirements import SERIES
+    from ..analysis.requirements import SERIES
 
     return {r.metric: (r.min, r.max) for r in reqs if r.metric not in SERIES}
 

@@ -24,7 +24,7 @@ def _worst(rows: list[dict[str, Any]], column: str, keep: int, high_is_bad: bool
 
 
 def chosen(directory: Path, spec: CampaignSpec, keep: int) -> list[int]:
-    from ..requirements import parse_requirements
+    from ..analysis.requirements import parse_requirements
     from .results import read_results
 
     table = read_results(directory)

@@ -76,7 +76,7 @@ def run_one(spec: CampaignSpec, index: int, build: Path, out: Optional[Path] = N
     """Run index: its row and its metrics (None when it failed). out: keep its full logs there
     (a rerun), else a scratch directory that is removed."""
     from ..errors import FlexarmError
-    from ..run_config import config_text, resolve_doc
+    from ..runs.config import config_text, resolve_doc
 
     t0 = time.perf_counter()
     run_seed, sets, values = spec.dispersions.draw(spec.seed, index)
@@ -107,14 +107,14 @@ def _execute(build: Path, rc: Any, duration: float, transport: str, out: Optiona
     if transport == "inproc" and out is None:
         # In this process (flexarm_native): no process, no log file; the same metrics and digest as
         # flexarm_sim's (tests/py/test_native.py). The full logs of a rerun come from flexarm_sim.
-        from ..native_sim import simulate_metrics
+        from ..runs.native_sim import simulate_metrics
         return simulate_metrics(rc, duration, build=build)[0]
     with tempfile.TemporaryDirectory(prefix="flexarm-mc-") as tmp:
         where = out if out is not None else Path(tmp) / "run"
         if transport == "inproc":
-            from ..cmd_sim import simulate
+            from ..commands.sim import simulate
             return simulate(build, where, None, None, None, duration, rc.base, quiet=True, run_config=rc)
-        from ..cmd_run import sil_run
+        from ..commands.run import sil_run
         return sil_run(build, where, controller=None, switching=None, avsc=None, clock="lockstep",
                        duration=duration, config=rc.base, netns=None, peer_timeout=None, quiet=True,
                        transport=transport, run_config=rc)

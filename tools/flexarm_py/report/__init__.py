@@ -5,11 +5,11 @@ run's controller (figs. 5-7 for SMC, 8-10 for NTSMC, 11-13 for both) plus joint 
 for a SIL run whose log holds FLEXARM_TIMING, a timing panel (over CAN also the bus load).
 `write_compare_report` (compare.py) overlays a set of runs (SMC / NTSMC x AVSC on / off, ...)
 and states the conclusions measured from their metrics. Both take a decoded log
-(lcmlog.RunLog) and its metrics dict (metrics.py, plus `configuration` and
+(lcmlog.RunLog) and its metrics dict (analysis/metrics.py, plus `configuration` and
 `realtime_factor` from the commands). A missing channel or field raises FlexarmError.
 
 Library package with third-party imports (numpy, matplotlib through its Agg canvas, no
-pyplot); import it only inside a subcommand's run(). Figures of merit are metrics.py's (one
+pyplot); import it only inside a subcommand's run(). Figures of merit are analysis/metrics.py's (one
 implementation per metric); this package only draws and words them.
 """
 

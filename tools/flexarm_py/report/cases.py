@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import FlexarmError
-from ..lcmlog import RunLog
+from ..logs.lcmlog import RunLog
 from .series import Run, extract
 
 

@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import FlexarmError
-from ..lcmlog import RunLog
-from ..metrics import window_label
+from ..logs.lcmlog import RunLog
+from ..analysis.metrics import window_label
 from . import compare_plots as cp
 from .cases import make_case
 from .claims import claims_markdown

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..metrics import settle_time, total_variation_rate
+from ..analysis.metrics import settle_time, total_variation_rate
 from .cases import Case
 from .markdown import Plot, fmt, get
 from .plotting import finish, log_limits, new_figure, plot, positive

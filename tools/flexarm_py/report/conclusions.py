@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import math
 
-from ..metrics import window_label
+from ..analysis.metrics import window_label
 from .cases import Case
-from ..summary import NOT_SETTLED
+from ..analysis.summary import NOT_SETTLED
 from .markdown import fmt, get, ratio, times
 from .series import GRASP_BAND_N, GRASP_TARGET_N, TRACK_BOUND_MM
 

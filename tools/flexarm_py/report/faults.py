@@ -9,7 +9,7 @@ import importlib
 import tomllib
 from typing import Any
 
-from ..lcmlog import MODE, RunLog
+from ..logs.lcmlog import MODE, RunLog
 from .markdown import table
 
 def _names(prefix: str) -> tuple[str, ...]:

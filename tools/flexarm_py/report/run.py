@@ -9,9 +9,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..lcmlog import CAN, COMMAND, RunLog
-from ..metrics import run_length, window_label
-from ..requirements import report_lines
+from ..logs.lcmlog import CAN, COMMAND, RunLog
+from ..analysis.metrics import run_length, window_label
+from ..analysis.requirements import report_lines
 from . import faults as rf
 from . import run_plots as rp
 from .markdown import Plot, clear_stale, embed, fmt, fmt_metric, make_dirs, table, unit, write_md

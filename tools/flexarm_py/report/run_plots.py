@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..metrics import rms, settle_time
+from ..analysis.metrics import rms, settle_time
 from .markdown import Plot, fmt, get
 from .plotting import finish, log_limits, new_figure, plot, positive
 from .series import GRASP_BAND_N, GRASP_TARGET_N, TRACK_BOUND_MM, Run, window, zoom_window

@@ -1,7 +1,7 @@
 """The series a report reads from a decoded run log, checked: a missing channel or field, or
 too short a channel, raises FlexarmError naming it.
 
-The tracking error is the one metrics.py measures (true payload pose minus the scenario's
+The tracking error is the one analysis/metrics.py measures (true payload pose minus the scenario's
 desired pose, at every truth tick), so a plot and the metrics table never disagree.
 """
 
@@ -14,8 +14,8 @@ from typing import Optional, Sequence
 import numpy as np
 
 from ..errors import FlexarmError
-from ..lcmlog import COMMAND, TELEMETRY, TIMING, TRUTH, RunLog
-from ..metrics import desired_pose, position_error_mm, run_length, window_start
+from ..logs.lcmlog import COMMAND, TELEMETRY, TIMING, TRUTH, RunLog
+from ..analysis.metrics import desired_pose, position_error_mm, run_length, window_start
 
 GRASP_TARGET_N = 10.0       # F_d of the grasp loop
 GRASP_BAND_N = 0.2          # the paper scenario's grasp-force bound

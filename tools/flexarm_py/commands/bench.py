@@ -1,0 +1,231 @@
+"""`flexarm bench`: the Google Benchmark suite and callgrind instruction counts."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import re
+import subprocess
+from pathlib import Path
+from typing import Any
+
+COST_STEPS = 2000  # steps counted under callgrind (counts are per step)
+
+
+def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    p = subparsers.add_parser(
+        "bench", help="run the benchmarks (timing and callgrind instruction counts)",
+        description="Runs the Google Benchmark suite (controller step, plant tick, in-process closed-loop "
+                    "tick) with repetitions and counts instructions per controller step and per plant tick "
+                    "with callgrind (repeatable, unlike seconds). Prints a table; --out writes JSON.")
+    p.add_argument("--out", type=Path, help="JSON file to write (keys controller_step_us_median, ...)")
+    p.add_argument("--repetitions", type=int, default=5, help="benchmark repetitions (default 5)")
+    p.add_argument("--no-callgrind", action="store_true", help="skip the instruction counts")
+    p.add_argument("--no-sil", action="store_true",
+                   help="skip the lockstep SIL runs (LCM and CAN: round trip, real-time factor, bus load)")
+    p.add_argument("--sil-runs", type=int, default=3, help="10 s lockstep SIL runs per transport to take the median of (3)")
+    p.add_argument("--readme", action="store_true",
+                   help="rewrite the README's performance table (between the bench markers) from this run")
+    p.set_defaults(func=run, needs_venv=True)
+
+
+def instructions_per_step(cost_bin: Path, what: str) -> float:
+    out = subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no", "--callgrind-out-file=/dev/null",
+                          str(cost_bin), what, str(COST_STEPS)], capture_output=True, text=True)
+    m = re.search(r"Collected : (\d+)", out.stderr)
+    if out.returncode != 0 or not m:
+        from ..errors import ConfigError, FlexarmError
+        raise FlexarmError(f"callgrind run of {cost_bin.name} {what} failed:\n{out.stderr[-2000:]}")
+    return int(m.group(1)) / COST_STEPS
+
+
+def machine() -> dict[str, Any]:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "kernel": platform.release(), "python": platform.python_version()}
+
+
+def google_benchmark(build: Path, repetitions: int) -> dict[str, Any]:
+    """The suite's JSON report, aggregates only."""
+    from ..errors import ConfigError, FlexarmError
+    from ..proc import log
+
+    bench = build / "tests" / "bench" / "flexarm_bench"
+    log(f"running {bench.name} ({repetitions} repetitions)")
+    proc = subprocess.run([str(bench), "--benchmark_format=json", f"--benchmark_repetitions={repetitions}",
+                           "--benchmark_report_aggregates_only=true"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise FlexarmError(f"{bench.name} failed:\n{proc.stderr[-2000:]}")
+    data: dict[str, Any] = json.loads(proc.stdout)
+    return data
+
+
+def timing_result(data: dict[str, Any]) -> dict[str, Any]:
+    """The median CPU times in us (None where a benchmark is missing)."""
+    medians: dict[str, float] = {}
+    for b in data["benchmarks"]:
+        if b.get("aggregate_name") == "median":
+            scale = {"ns": 1e-3, "us": 1.0, "ms": 1e3}[b["time_unit"]]
+            medians[b["run_name"]] = b["cpu_time"] * scale
+    return {
+        "controller_step_us_median": medians.get("BM_ControllerStep"),
+        "plant_tick_us_median": medians.get("BM_PlantTick"),
+        "inproc_tick_us_median": medians.get("BM_InProcessTick"),
+        "inproc_rtf": 1000.0 / medians["BM_InProcessTick"] if "BM_InProcessTick" in medians else None,
+    }
+
+
+def add_instruction_counts(build: Path, result: dict[str, Any]) -> None:
+    from ..proc import log
+
+    cost = build / "tests" / "bench" / "flexarm_cost"
+    log("counting instructions with callgrind")
+    result["controller_step_instructions"] = instructions_per_step(cost, "controller")
+    result["plant_tick_instructions"] = instructions_per_step(cost, "plant")
+
+
+def add_sil_medians(build: Path, transport: str, runs: int, result: dict[str, Any]) -> None:
+    """Medians over `runs` 10 s lockstep SIL runs over one transport (CAN: the bus load too)."""
+    import statistics
+    import tempfile
+
+    from .run import sil_run
+    from ..proc import log
+
+    rtf, p50, p99, load_max, load_mean = [], [], [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(runs):
+            log(f"lockstep SIL over {transport.upper()}, 10 s, run {i + 1}/{runs}")
+            m = sil_run(build, Path(tmp) / f"r{i}", controller=None, switching=None, avsc=None,
+                        clock="lockstep", duration=10.0, config=None, netns=None, peer_timeout=None,
+                        quiet=True, transport=transport)
+            tp = m["transport"]
+            rtf.append(m["realtime_factor"])
+            p50.append(tp["rtt_us_p50"])
+            p99.append(tp["rtt_us_p99"])
+            if transport == "can":
+                load_max.append(tp["bus_load_max_pct"])
+                load_mean.append(tp["bus_load_mean_pct"])
+    result[f"{transport}_lockstep_rtf"] = statistics.median(rtf)
+    result[f"{transport}_rtt_us_p50"] = statistics.median(p50)
+    result[f"{transport}_rtt_us_p99"] = statistics.median(p99)
+    if load_max:
+        result["can_bus_load_max_pct"] = max(load_max)
+        result["can_bus_load_mean_pct"] = statistics.median(load_mean)
+
+
+def print_table(result: dict[str, Any]) -> None:
+    rows = [("controller step", "controller_step_us_median", "controller_step_instructions", "<= 3 us"),
+            ("plant tick (2 RK4 substeps)", "plant_tick_us_median", "plant_tick_instructions", "<= 6 us"),
+            ("in-process closed-loop tick", "inproc_tick_us_median", None, "<= 10 us")]
+    print(f"{'benchmark':<30} {'median [us]':>12} {'instructions':>13}  target")
+    for label, key, ikey, target in rows:
+        instr = f"{result[ikey]:13.0f}" if ikey and ikey in result else f"{'':>13}"
+        print(f"{label:<30} {result[key]:12.2f} {instr}  {target}")
+    print(f"in-process real-time factor: {result['inproc_rtf']:.0f}x (target >= 100x)")
+    if "lcm_lockstep_rtf" in result:
+        print(f"lockstep SIL over LCM: {result['lcm_lockstep_rtf']:.1f}x real time (target >= 15x); sample->command "
+              f"round trip p50 {result['lcm_rtt_us_p50']:.1f} us, p99 {result['lcm_rtt_us_p99']:.1f} us")
+    if "can_lockstep_rtf" in result:
+        print(f"lockstep SIL over CAN FD: {result['can_lockstep_rtf']:.1f}x real time (target >= 5x); SYNC answer->command "
+              f"p50 {result['can_rtt_us_p50']:.1f} us, p99 {result['can_rtt_us_p99']:.1f} us; measured bus load "
+              f"max {result['can_bus_load_max_pct']:.1f} %, mean {result['can_bus_load_mean_pct']:.1f} % (limit 60 %)")
+    print(f"machine: {result['machine']['cpu']}, {result['machine']['cores']} cores")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..dev.build import ensure_built
+    from ..errors import ConfigError, FlexarmError
+
+    if args.repetitions < 1:
+        raise ConfigError("--repetitions must be >= 1")
+    if args.out:
+        from ..out_path import check_writable_file
+        check_writable_file(args.out)  # now, not after minutes of benchmarks
+    build = ensure_built("release")
+    data = google_benchmark(build, args.repetitions)
+    result = timing_result(data)
+    if not args.no_callgrind:
+        add_instruction_counts(build, result)
+    if not args.no_sil:
+        for transport in ("lcm", "can"):
+            add_sil_medians(build, transport, args.sil_runs, result)
+    result["machine"] = machine()
+    result["repetitions"] = args.repetitions
+    result["benchmark_context"] = data.get("context", {})
+    print_table(result)
+    if args.out:
+        from ..runs.directory import write_json_atomic
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(args.out, result)
+    if args.readme:
+        update_readme(result)
+    return 0
+
+
+BEGIN, END = "<!-- bench:begin (generated by tools/flexarm bench --readme) -->", "<!-- bench:end -->"
+
+
+def readme_table(r: dict[str, Any]) -> str:
+    def us(key: str) -> str:
+        return f"{r[key]:.2f} us" if r.get(key) is not None else "n/a"
+
+    def instr(key: str) -> str:
+        return f"{r[key] / 1000:.1f} k" if r.get(key) is not None else ""
+
+    m = r["machine"]
+    lines = [
+        BEGIN,
+        f"`tools/flexarm bench` on {datetime.date.today().isoformat()}: {m['cpu']}, {m['cores']} cores, "
+        f"Linux {m['kernel']} (medians of {r.get('repetitions', 5)} repetitions; instruction counts from callgrind)",
+        "",
+        "| benchmark | median | instructions | target |",
+        "|---|---|---|---|",
+        f"| controller step (model + laws + AVSC + grasp) | {us('controller_step_us_median')} | "
+        f"{instr('controller_step_instructions')} | <= 3 us |",
+        f"| plant tick (2 RK4 substeps, 9 coordinates) | {us('plant_tick_us_median')} | "
+        f"{instr('plant_tick_instructions')} | <= 6 us |",
+        f"| in-process closed-loop tick | {us('inproc_tick_us_median')} ({r['inproc_rtf']:.0f}x real time) | | "
+        "<= 10 us (>= 100x) |",
+    ]
+    if "lcm_lockstep_rtf" in r:
+        lines += [f"| lockstep SIL over LCM, logging included | {r['lcm_lockstep_rtf']:.1f}x real time | | >= 15x |",
+                  f"| LCM sample -> command round trip (plant's view) | p50 {r['lcm_rtt_us_p50']:.1f} us, "
+                  f"p99 {r['lcm_rtt_us_p99']:.1f} us | | |"]
+    if "can_lockstep_rtf" in r:
+        lines += [f"| lockstep SIL over CAN FD (udp_multicast), logging included | {r['can_lockstep_rtf']:.1f}x real time | | "
+                  ">= 5x |",
+                  f"| CAN: node frames sent -> command frame complete (plant's view) | p50 {r['can_rtt_us_p50']:.1f} us, "
+                  f"p99 {r['can_rtt_us_p99']:.1f} us | | |",
+                  f"| CAN FD bus load measured per SYNC period (worst-case stuffing) | max {r['can_bus_load_max_pct']:.1f} %, "
+                  f"mean {r['can_bus_load_mean_pct']:.1f} % | | < 60 % |"]
+    ratios = []
+    if "lcm_lockstep_rtf" in r:
+        ratios.append(f"in-process / lockstep LCM: {r['inproc_rtf'] / r['lcm_lockstep_rtf']:.1f}x")
+    if "can_lockstep_rtf" in r and "lcm_lockstep_rtf" in r:
+        ratios.append(f"lockstep LCM / lockstep CAN: {r['lcm_lockstep_rtf'] / r['can_lockstep_rtf']:.2f}x")
+    lines += ["", f"Ratios {'; '.join(ratios)}." if ratios else "", END]
+    return "\n".join(lines)
+
+
+def update_readme(r: dict[str, Any]) -> None:
+    from ..errors import ConfigError, FlexarmError
+    from ..paths import REPO
+
+    path = REPO / "README.md"
+    text = path.read_text()
+    if BEGIN not in text or END not in text:
+        raise FlexarmError(f"{path}: bench markers not found")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    path.write_text(head + readme_table(r) + tail)
+    print(f"updated {path}")
