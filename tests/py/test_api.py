@@ -18,9 +18,7 @@ from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import BUILD_DIR, FRONT_DOOR, REPO
 
 
 def python(code: str, *, path: str = str(REPO / "tools"), timeout: float = 600) -> Any:

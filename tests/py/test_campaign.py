@@ -17,11 +17,9 @@ from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import FRONT_DOOR, REPO
 PAPER_MC = REPO / "config" / "dispersions" / "paper-mc.toml"
 VENV_BIN = Path(sys.executable).parent
-sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py.campaign.dispersions import parse_dispersions  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402

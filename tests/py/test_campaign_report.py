@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import subprocess
 import sys
@@ -23,10 +22,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import FRONT_DOOR
 
-sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py.campaign.results import write_part  # noqa: E402
 from flexarm_py.campaign.report import MAX_SCATTER_POINTS, write_report  # noqa: E402

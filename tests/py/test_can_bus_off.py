@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,17 +29,16 @@ from typing import Any
 import numpy as np
 import pytest
 
-from test_faults import HOLD, MODE, RECOVER, Run, mode_events  # the mode events as test_faults reads them
-from test_sil_can import config_with
-from test_sil_lcm import BUILD_DIR, REPO, _NETNS_PROBLEM, flexarm_run, front_door
+from support.faults import HOLD, MODE, RECOVER, Run, mode_events
+from support.paths import BUILD_DIR
+from support.sil import NETNS_PROBLEM, config_with, flexarm_run, front_door
 
-sys.path.insert(0, str(REPO / "tools"))
 from flexarm_py.can import dbc as can_dbc  # noqa: E402
 from flexarm_py.logs.lcmlog import read_log  # noqa: E402
 from flexarm_py.analysis.metrics import desired_pose, position_error_mm  # noqa: E402
 from flexarm_py.report.faults import timeline  # noqa: E402
 
-pytestmark = pytest.mark.skipif(_NETNS_PROBLEM is not None, reason=f"no private network namespace: {_NETNS_PROBLEM}")
+pytestmark = pytest.mark.skipif(NETNS_PROBLEM is not None, reason=f"no private network namespace: {NETNS_PROBLEM}")
 
 RATE = 1000
 START = 1000         # error_start_s = 1.0

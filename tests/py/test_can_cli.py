@@ -7,7 +7,6 @@ log) run against a real bus in tests/py/test_can_interop.py.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -15,9 +14,7 @@ from typing import Any, List
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-FRONT_DOOR = REPO / "tools" / "flexarm"
-sys.path.insert(0, str(REPO / "tools"))
+from support.paths import FRONT_DOOR, REPO
 
 from flexarm_py.can import dbc as can_dbc  # noqa: E402
 

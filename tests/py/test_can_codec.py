@@ -9,16 +9,13 @@ The C++ side is build/release/tests/cpp/flexarm_can_probe (encode / decode subco
 from __future__ import annotations
 
 import json
-import os
 import random
 import subprocess
-from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
+from support.paths import BUILD_DIR
 PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
 
 can = pytest.importorskip("can")

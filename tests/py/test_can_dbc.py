@@ -7,21 +7,17 @@ docs/can.md shows is the one the C++ computes from them.
 from __future__ import annotations
 
 import math
-import os
 import re
 import struct
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any, Dict
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
+from support.paths import BUILD_DIR, REPO
 PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
 GENERATED = BUILD_DIR / "generated" / "can"
-sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py.can import dbc as can_dbc  # noqa: E402
 

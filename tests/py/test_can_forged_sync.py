@@ -19,7 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from test_sil_lcm import REPO, check_paper_bounds, flexarm_run, front_door, needs_netns
+from support.paths import REPO
+from support.sil import check_paper_bounds, flexarm_run, front_door, needs_netns
 
 FORGER = r"""
 import json, sys, time

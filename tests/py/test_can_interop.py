@@ -38,12 +38,10 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
+from support.netns import NETNS_SETUP, netns_problem  # noqa: E402
+from support.paths import BUILD_DIR, FRONT_DOOR, REPO
 PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
 GTEST_DIR = BUILD_DIR / "tests" / "cpp"
-FRONT_DOOR = REPO / "tools" / "flexarm"
-from netns_probe import NETNS_SETUP, netns_problem  # noqa: E402
 sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py.can import dbc as can_dbc  # noqa: E402

@@ -6,7 +6,7 @@ TICK_DONE k again (the same bytes). Nothing of it enters the run: the commands a
 run's bit for bit, and the plant's log keeps the clean run's log_digest and can_digest (a copy
 is left out of can_digest).
 
-Each side is tested against a scripted peer (tests/py/lossy_can_peer.py) that replays a clean
+Each side is tested against a scripted peer (tests/py/support/lossy_can_peer.py) that replays a clean
 run and loses the frames at chosen ticks, so the losses are where the test says.
 """
 
@@ -19,12 +19,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from test_sil_lcm import BUILD_DIR, FRONT_DOOR, needs_netns
+from support.paths import BUILD_DIR, FRONT_DOOR
+from support.sil import needs_netns
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 from flexarm_py.logs.lcmlog import read_log  # noqa: E402
 
-PEER = Path(__file__).resolve().parent / "lossy_can_peer.py"
+PEER = Path(__file__).resolve().parent / "support" / "lossy_can_peer.py"
 DURATION_S = 1.0
 TICKS = 1000
 

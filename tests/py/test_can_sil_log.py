@@ -22,11 +22,7 @@ from typing import Any, Dict, Iterator, List, Optional, Tuple
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
-sys.path.insert(0, str(REPO / "tools"))
+from support.paths import BUILD_DIR, FRONT_DOOR, LCM_PY
 sys.path.insert(0, str(LCM_PY))
 
 from flexarm_py.can import dbc as can_dbc  # noqa: E402

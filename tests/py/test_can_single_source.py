@@ -9,20 +9,16 @@ the Python one (SIGNAL_FIELDS, COMMAND_FRAMES).
 from __future__ import annotations
 
 import json
-import os
 import re
 import struct
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any, Dict, Iterator, List, Set, Tuple
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
+from support.paths import BUILD_DIR, REPO
 PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
-sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py.can import dbc as can_dbc  # noqa: E402
 

@@ -7,15 +7,11 @@ claim's verdict flips when the numbers it is decided by flip. No build is needed
 from __future__ import annotations
 
 import copy
-import os
-import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py.commands.compare import README_BEGIN, README_END, update_readme  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402

@@ -7,7 +7,6 @@ designed by the front door, checked by the programs, and the default run is unaf
 from __future__ import annotations
 
 import json
-import os
 import struct
 import subprocess
 import sys
@@ -17,9 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import BUILD_DIR, FRONT_DOOR, REPO
 COMPILED = json.loads((BUILD_DIR / "generated" / "avsc_gain.json").read_text())
 
 # EI x 0.5 and payload mass x 2 in the controller's model, and other LQR weights.

@@ -9,16 +9,14 @@ plant tick (the plant shares the arm model's kinematics); then for scalar Eigen
 
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess
-from pathlib import Path
 
 import pytest
 
-BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", Path(__file__).resolve().parents[2] / "build" / "release"))
-COST = BUILD / "tests" / "bench" / "flexarm_cost"
+from support.paths import BUILD_DIR
+COST = BUILD_DIR / "tests" / "bench" / "flexarm_cost"
 STEPS = 2000
 BUDGET = {"controller": 15_000, "plant": 37_500}
 

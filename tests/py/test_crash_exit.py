@@ -14,8 +14,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import FRONT_DOOR
 
 
 def _descends_from(pid: int, root: int) -> bool:

@@ -10,20 +10,17 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import random
 import re
 import struct
 import subprocess
 from fractions import Fraction
-from pathlib import Path
 
 import mpmath
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-DUMP = BUILD / "tests" / "cpp" / "det_math_dump"
+from support.paths import BUILD_DIR, REPO
+DUMP = BUILD_DIR / "tests" / "cpp" / "det_math_dump"
 SOURCE = REPO / "firmware" / "core" / "math" / "det_math.cpp"
 
 mpmath.mp.prec = 200
@@ -232,7 +229,7 @@ def test_the_split_constants_sum_to_their_value_and_multiply_exactly() -> None:
 def test_every_target_compiles_without_contraction_or_fast_math() -> None:
     """The same arithmetic on every target: -ffp-contract=off -fno-fast-math in every compile
     command of the build (CMakeLists.txt FLEXARM_FP_FLAGS), no -march, no -ffast-math."""
-    commands = json.loads((BUILD / "compile_commands.json").read_text())
+    commands = json.loads((BUILD_DIR / "compile_commands.json").read_text())
     assert any(c["file"].endswith("core/math/det_math.cpp") for c in commands)
     for c in commands:
         flags = c["command"].split()

@@ -12,10 +12,9 @@ from __future__ import annotations
 import os
 import re
 import subprocess
-from pathlib import Path
 from typing import Iterator, List, Set, Tuple
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
+from support.paths import REPO
 
 # Top-level folders whose paths are checked, and the extensions that make a token a file path.
 ROOTS = ("firmware", "plant_sil", "tools", "tests", "docs", "config", "lcm_types", "cmake")

@@ -1,5 +1,5 @@
 """Docs that are tests: every command README.md and docs/*.md show is run as written, or, when it
-shows syntax, checked against the program's --help (tests/py/doc_commands.py says what counts as a
+shows syntax, checked against the program's --help (tests/py/support/doc_commands.py says what counts as a
 command, a synopsis and a reference, and the placeholder convention).
 
 How a command runs: from a scratch directory that shows the checkout's entries by symlink
@@ -30,14 +30,11 @@ from typing import Callable, Iterator
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(REPO / "tools"))
+from support import doc_commands  # noqa: E402
+from support.doc_commands import Shown, shown  # noqa: E402
+from support.paths import FRONT_DOOR, REPO
 
-import doc_commands  # noqa: E402
-from doc_commands import Shown, shown  # noqa: E402
 
-FRONT_DOOR = REPO / "tools" / "flexarm"
 # Entries of the checkout a scratch directory shows (runs/ is left out: outputs stay in scratch).
 MIRRORED = (".venv", ".git", "build", "cmake", "config", "docs", "firmware", "lcm_types", "plant_sil", "tests", "tools",
             "CMakeLists.txt", "VERSION", "requirements.txt", "pyproject.toml", "README.md", "LICENSE", "CHANGELOG.md")

@@ -8,13 +8,9 @@ Standard library only: runs without a build.
 
 from __future__ import annotations
 
-import os
 import re
-import sys
-from pathlib import Path
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-sys.path.insert(0, str(REPO / "tools"))
+from support.paths import REPO
 
 from flexarm_py import exit_codes  # noqa: E402
 

@@ -19,10 +19,7 @@ from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
-sys.path.insert(0, str(REPO / "tools"))
+from support.paths import BUILD_DIR, FRONT_DOOR
 
 from flexarm_py import exit_codes  # noqa: E402
 from flexarm_py.can import dbc as can_dbc  # noqa: E402

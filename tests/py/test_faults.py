@@ -13,55 +13,22 @@ import os
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
-PLANT = BUILD_DIR / "plant_sil" / "flexarm_plant_sil"
-FIRMWARE = BUILD_DIR / "firmware" / "flexarm_firmware"
+from support.faults import FREEZE, HOLD, MODE, RECOVER, Run, mode_events
+from support.netns import netns_problem  # noqa: E402
+from support.paths import FIRMWARE, FRONT_DOOR, LCM_PY, PLANT
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(REPO / "tools"))
-from netns_probe import netns_problem  # noqa: E402
 from flexarm_py.supervisor import network  # noqa: E402
 
-_NETNS_PROBLEM = netns_problem()
-pytestmark = pytest.mark.skipif(_NETNS_PROBLEM is not None, reason=f"no private network namespace: {_NETNS_PROBLEM}")
+NETNS_PROBLEM = netns_problem()
+pytestmark = pytest.mark.skipif(NETNS_PROBLEM is not None, reason=f"no private network namespace: {NETNS_PROBLEM}")
 
-HOLD, RECOVER, FREEZE = 10, 10, 50  # [safety] of config/paper.toml
 RATE = 1000.0
 FAULT_AT_S = 1.0
 
-
-@dataclass
-class Run:
-    dir: Path
-    metrics: dict[str, Any]
-    events: list[dict[str, int]]  # FLEXARM_MODE, in log order
-
-    def firmware_events(self) -> list[dict[str, int]]:
-        return [e for e in self.events if e["source"] == 0]
-
-
-def mode_events(log: Path) -> list[dict[str, int]]:
-    sys.path.insert(0, str(LCM_PY))
-    import lcm
-    from flexarm import mode_event_t
-    out = []
-    ev_log = lcm.EventLog(str(log), "r")
-    for ev in ev_log:
-        if ev.channel == "FLEXARM_MODE":
-            m = mode_event_t.decode(ev.data)
-            out.append({k: int(getattr(m, k)) for k in ("tick", "source", "from_mode", "to_mode", "cause",
-                                                         "plausibility", "channel")})
-    ev_log.close()
-    return out
 
 
 def run(out: Path, faults: str, *args: str) -> Run:
@@ -78,7 +45,6 @@ def sensor_fault(channel: str, kind: str, duration_s: float, value: float = 0.0)
             f"duration_s = {duration_s}\nvalue = {value}\n")
 
 
-MODE = {"normal": 0, "hold": 1, "safe": 2, "recovering": 3}
 JOINT2 = 7  # joint_angle[1] in the sample's channel order
 
 

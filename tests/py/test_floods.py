@@ -12,7 +12,6 @@ garbage or another run's well-formed messages on each control channel, LCM and C
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -20,10 +19,8 @@ from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-FRONT_DOOR = REPO / "tools" / "flexarm"
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from netns_probe import netns_problem  # noqa: E402
+from support.netns import netns_problem  # noqa: E402
+from support.paths import FRONT_DOOR
 
 _NETNS_PROBLEM = netns_problem()
 pytestmark = pytest.mark.skipif(_NETNS_PROBLEM is not None, reason=f"no private network namespace: {_NETNS_PROBLEM}")

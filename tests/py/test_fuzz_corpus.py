@@ -17,8 +17,7 @@ from typing import Callable, Dict
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
+from support.paths import BUILD_DIR, REPO
 FUZZ = REPO / "tests" / "fuzz"
 CORPUS = FUZZ / "corpus"
 HARNESSES = sorted(p.stem[len("harness_"):] for p in FUZZ.glob("harness_*.cpp"))
@@ -60,7 +59,7 @@ BREAK: Dict[str, Callable[[bytes], bytes]] = {
 
 
 def _checker(harness: str) -> Path:
-    exe = BUILD / "fuzz" / f"fuzz_seeds_{harness}"
+    exe = BUILD_DIR / "fuzz" / f"fuzz_seeds_{harness}"
     if not exe.exists():
         pytest.fail(f"{exe} not built (tests/fuzz/CMakeLists.txt builds it in every tree)")
     return exe
@@ -108,7 +107,7 @@ def test_checker_refuses_an_empty_directory(tmp_path: Path) -> None:
 
 def test_make_corpus_passes_mypy_strict() -> None:
     r = subprocess.run([sys.executable, "-m", "mypy", "--strict", "--ignore-missing-imports", "--no-error-summary",
-                        "--cache-dir", str(BUILD / "mypy_cache"), str(FUZZ / "make_corpus.py")],
+                        "--cache-dir", str(BUILD_DIR / "mypy_cache"), str(FUZZ / "make_corpus.py")],
                        cwd=REPO / "tools", capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-2000:]
 
@@ -143,7 +142,7 @@ def test_fuzz_tree_without_clang_is_reported_skipped(monkeypatch: pytest.MonkeyP
 def test_firmware_refuses_a_bad_inject_load(value: str) -> None:
     # Found while fuzzing the command line: sscanf took "inf:1" (undefined once turned into
     # nanoseconds) and ignored trailing characters. tests/fuzz/regressions/cli holds the inputs.
-    fw = BUILD / "firmware" / "flexarm_firmware"
+    fw = BUILD_DIR / "firmware" / "flexarm_firmware"
     r = subprocess.run([str(fw), "--inject-load", value], capture_output=True, text=True, timeout=30)
     assert r.returncode == 2, (value, r.stderr)
     assert "--inject-load needs US:EVERY" in r.stderr, r.stderr
@@ -175,7 +174,7 @@ def test_make_corpus_is_deterministic_and_reproduces_the_committed_corpus(tmp_pa
     outs = []
     for i in range(2):
         out = tmp_path / f"corpus{i}"
-        r = subprocess.run([sys.executable, str(FUZZ / "make_corpus.py"), "--build", str(BUILD), "--out", str(out)],
+        r = subprocess.run([sys.executable, str(FUZZ / "make_corpus.py"), "--build", str(BUILD_DIR), "--out", str(out)],
                            cwd=REPO, capture_output=True, text=True, timeout=900)
         assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-4000:]
         outs.append(_tree(out))

@@ -23,9 +23,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import BUILD_DIR, FRONT_DOOR, REPO
 PAPER_TOML = REPO / "config" / "paper.toml"
 GAIN_HEADER = BUILD_DIR / "generated" / "avsc_gain_generated.hpp"
 

@@ -4,7 +4,6 @@ fingerprints, same fields. Skipped where no JDK is installed (the build then has
 from __future__ import annotations
 
 import importlib
-import os
 import shutil
 import subprocess
 import sys
@@ -12,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", Path(__file__).resolve().parents[2] / "build" / "release"))
-JAR = BUILD / "flexarm_lcmtypes.jar"
+from support.paths import BUILD_DIR
+JAR = BUILD_DIR / "flexarm_lcmtypes.jar"
 
 CHECK = """
 import java.io.*;
@@ -29,7 +28,7 @@ public class Check {
 
 @pytest.mark.skipif(not JAR.exists() or shutil.which("java") is None, reason="no JDK: Java LCM types not built")
 def test_java_types_decode_python_encoded_sample(tmp_path: Path) -> None:
-    sys.path.insert(0, str(BUILD / "lcm_gen" / "python"))
+    sys.path.insert(0, str(BUILD_DIR / "lcm_gen" / "python"))
     flexarm = importlib.import_module("flexarm")
     m = flexarm.sensor_sample_t()
     m.tick = 123456789012

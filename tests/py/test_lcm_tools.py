@@ -18,10 +18,7 @@ from typing import Iterator
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import FRONT_DOOR, LCM_PY, REPO
 OTHER_URL = "udpm://239.255.76.99:7699?ttl=0"
 
 lcm = pytest.importorskip("lcm")

@@ -21,9 +21,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-sys.path.insert(0, str(REPO / "tools"))
+from support.paths import BUILD_DIR, REPO
 
 from flexarm_py.logs import lcmlog  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402

@@ -6,12 +6,10 @@ triangle, and no Python source outside network.py spells an address."""
 from __future__ import annotations
 
 import re
-import sys
 import tomllib
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "tools"))
 from flexarm_py.supervisor import network  # noqa: E402
 
 

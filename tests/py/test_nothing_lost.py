@@ -29,18 +29,14 @@ from typing import Any, Optional
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD / "lcm_gen" / "python"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
-PLANT = BUILD / "plant_sil" / "flexarm_plant_sil"
-FIRMWARE = BUILD / "firmware" / "flexarm_firmware"
-SIM = BUILD / "plant_sil" / "flexarm_sim"
-sys.path.insert(0, str(REPO / "tools"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from support.netns import netns_problem  # noqa: E402
+from support.paths import BUILD_DIR, FRONT_DOOR
+LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
+PLANT = BUILD_DIR / "plant_sil" / "flexarm_plant_sil"
+FIRMWARE = BUILD_DIR / "firmware" / "flexarm_firmware"
+SIM = BUILD_DIR / "plant_sil" / "flexarm_sim"
 
 from flexarm_py import exit_codes  # noqa: E402
-from netns_probe import netns_problem  # noqa: E402
 
 NETNS_SETUP = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo || exit 99\n"
 _NETNS = netns_problem()

@@ -21,18 +21,14 @@ from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.netns import netns_problem  # noqa: E402
+from support.paths import BUILD_DIR, FRONT_DOOR, REPO
 SIM = BUILD_DIR / "plant_sil" / "flexarm_sim"
 
-sys.path.insert(0, str(REPO / "tools"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from flexarm_py import cli, exit_codes, progress  # noqa: E402
 from flexarm_py.dev import build  # noqa: E402
 from flexarm_py.commands import gains as cmd_gains  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402
-from netns_probe import netns_problem  # noqa: E402
 
 _NETNS_PROBLEM = netns_problem()
 needs_netns = pytest.mark.skipif(_NETNS_PROBLEM is not None,

@@ -21,9 +21,7 @@ from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-FRONT_DOOR = REPO / "tools" / "flexarm"
-sys.path.insert(0, str(REPO / "tools"))
+from support.paths import FRONT_DOOR, REPO
 
 from flexarm_py.target import replay as pil_replay  # noqa: E402  (standard library at import; numpy inside the venv)
 
@@ -218,7 +216,7 @@ print("SENT", sent)
 def test_the_closed_loop_survives_hostile_messages_on_its_channels(tmp_path: Path) -> None:
     """Another sender in the namespace seals garbage, messages of another type and another run's
     samples with valid CRCs: the bridge counts and drops them, and the loop computes the host's run."""
-    from test_sil_lcm import LCM_PY
+    from support.paths import LCM_PY
     from flexarm_py.supervisor import network
     name = f"flexarm-pil-{os.getpid()}"
     up = front_door("netns", "up", name)

@@ -12,10 +12,8 @@ from typing import Any, Callable
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD / "lcm_gen" / "python"))
-sys.path.insert(0, str(REPO / "tools"))
+from support.paths import BUILD_DIR
+LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
 sys.path.insert(0, str(LCM_PY))
 
 from flexarm_py.target import flight_computer  # noqa: E402

@@ -28,12 +28,8 @@ from typing import Any, Callable
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import BUILD_DIR, FRONT_DOOR, LCM_PY
 PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
-sys.path.insert(0, str(REPO / "tools"))
 sys.path.insert(0, str(LCM_PY))
 
 from flexarm_py.can import dbc as can_dbc  # noqa: E402

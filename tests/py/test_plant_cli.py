@@ -21,10 +21,8 @@ from typing import Optional, Sequence
 import numpy as np
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
+from support.paths import BUILD_DIR, FRONT_DOOR
 DRIVER = BUILD_DIR / "plant_sil" / "flexarm_plant_open"
-FRONT_DOOR = REPO / "tools" / "flexarm"
 
 RATE_HZ = 1000.0
 CMD_HEADER = "t,tau1,tau2,tau3,fm1,fm2,uj"

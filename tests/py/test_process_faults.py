@@ -19,42 +19,27 @@ and every outcome is bounded in ticks, not in tight wall-clock numbers (2 shared
 
 from __future__ import annotations
 
-import json
 import struct
-import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from test_sil_lcm import REPO, BUILD_DIR, Proc, _NETNS_PROBLEM, front_door, needs_netns
+from support.paths import BUILD_DIR
+from support.process_faults import (AT_S, AT_TICK, GRASP_MIN_N, MODE_HOLD, MODE_NORMAL, MODE_RECOVERING, MODE_SAFE,
+                                    RATE_HZ, SOURCE_FIRMWARE, SOURCE_PLANT, Run, completed, run)
+from support.sil import needs_netns
 
-sys.path.insert(0, str(REPO / "tools"))
 from flexarm_py import exit_codes  # noqa: E402
 from flexarm_py.logs.lcmlog import read_log  # noqa: E402
 
-RATE_HZ = 1000
 HOLD_TICKS = 10     # [safety] hold_ticks of the paper configuration
-AT_S = 1.0          # every fault at t = 1 s: tick 1000
-AT_TICK = int(AT_S * RATE_HZ)
 STALL_S = 0.3       # shorter than the default peer timeout (2 s)
 PEER_TIMEOUT_S = 0.5  # the runs that end on a lost peer
 SAFE_MARGIN_TICKS = 25  # real time: the last command before the stall may be that much older
-GRASP_MIN_N = 5.0   # the payload is held: contact force above this throughout (10 N nominal)
-MODE_SAFE, MODE_NORMAL, MODE_HOLD, MODE_RECOVERING = 2, 0, 1, 3
-SOURCE_FIRMWARE, SOURCE_PLANT = 0, 1
 CAUSE_MISSING_DATA = 2  # mode_event_t CAUSE_MISSING_DATA
 
-
-@dataclass
-class Run:
-    dir: Path
-    proc: Proc
-
-    def json(self, name: str) -> dict[str, Any]:
-        return dict(json.loads((self.dir / name).read_text()))
 
 
 def fault_config(path: Path, target: str, kind: str, duration_s: float = STALL_S) -> Path:
@@ -64,20 +49,6 @@ def fault_config(path: Path, target: str, kind: str, duration_s: float = STALL_S
     path.write_text(text)
     return path
 
-
-def run(out: Path, *args: str, config: Path | None = None) -> Run:
-    if _NETNS_PROBLEM:
-        pytest.skip(_NETNS_PROBLEM)
-    argv = ["run", "--out", str(out), "--no-report", *args] + (["--config", str(config)] if config else [])
-    r = front_door(*argv, timeout=180)
-    assert "Traceback" not in r.stderr, r.stderr
-    print(f"flexarm {' '.join(argv)}: exit {r.rc}, {r.elapsed_s:.1f} s wall")
-    return Run(out, r)
-
-
-def completed(r: Run) -> dict[str, Any]:
-    assert r.proc.rc == 0, f"exit {r.proc.rc}:\n{r.proc.stderr[-3000:]}"
-    return r.json("metrics.json")
 
 
 def mode_events(log: Any, source: int) -> list[tuple[int, int, int]]:

@@ -5,15 +5,13 @@ naming what is wrong, never a traceback."""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import FRONT_DOOR, REPO
 PAPER_MC = "config/dispersions/paper-mc.toml"
 
 # (argv, exit code, a fragment of the message). {tmp}: a scratch directory; {bad}: a file that is

@@ -22,9 +22,7 @@ from typing import Any, Callable, Optional
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import BUILD_DIR, FRONT_DOOR
 
 SAMPLE = "FLEXARM_SAMPLE"
 COMMAND = "FLEXARM_COMMAND"

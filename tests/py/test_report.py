@@ -8,7 +8,6 @@ field must fail with FlexarmError (a message, not a traceback).
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
@@ -19,11 +18,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import BUILD_DIR, FRONT_DOOR
 
-sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py.errors import FlexarmError  # noqa: E402
 from flexarm_py.logs.lcmlog import RunLog, read_log  # noqa: E402

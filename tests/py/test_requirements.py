@@ -5,7 +5,6 @@ and every refusal before any process or run directory exists."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,10 +12,8 @@ from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import FRONT_DOOR, REPO
 PAPER_REQ = REPO / "config" / "requirements" / "paper.toml"
-sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py import exit_codes  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402

@@ -26,9 +26,10 @@ from pathlib import Path
 
 import pytest
 
-from test_process_faults import (AT_TICK, GRASP_MIN_N, MODE_NORMAL, MODE_RECOVERING, MODE_SAFE, SOURCE_FIRMWARE,
-                                 SOURCE_PLANT, Run, completed, run)
-from test_sil_lcm import BUILD_DIR, needs_netns
+from support.paths import BUILD_DIR
+from support.process_faults import (AT_TICK, GRASP_MIN_N, MODE_NORMAL, MODE_RECOVERING, MODE_SAFE, SOURCE_FIRMWARE,
+                                    SOURCE_PLANT, Run, completed, run)
+from support.sil import needs_netns
 from flexarm_py import exit_codes
 from flexarm_py.logs.lcmlog import read_log
 

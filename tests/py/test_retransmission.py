@@ -5,7 +5,7 @@ quiet for 20 ms, heartbeats; the plant sends the sample again; the firmware answ
 the sample it answered with the same command's bytes again. Nothing of it enters the run: the
 log holds each message once and the digest is the clean run's.
 
-Each side is tested against a scripted peer (tests/py/lossy_peer.py) that replays a clean run
+Each side is tested against a scripted peer (tests/py/support/lossy_peer.py) that replays a clean run
 and loses the datagrams at chosen ticks, so the losses are where the test says, not where the
 scheduler puts them.
 """
@@ -19,12 +19,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from test_sil_lcm import BUILD_DIR, FRONT_DOOR, LCM_PY, needs_netns
+from support.paths import BUILD_DIR, FRONT_DOOR, LCM_PY
+from support.sil import needs_netns
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 from flexarm_py.logs.lcmlog import read_log  # noqa: E402
 
-PEER = Path(__file__).resolve().parent / "lossy_peer.py"
+PEER = Path(__file__).resolve().parent / "support" / "lossy_peer.py"
 RUN_ID = 4711
 DURATION_S = 1.0
 TICKS = 1000

@@ -26,37 +26,19 @@ from typing import Any
 import numpy as np
 import pytest
 
-from test_sil_lcm import (REPO, BUILD_DIR, SilRun, _NETNS_PROBLEM, check_paper_bounds, check_required_keys,
-                          flexarm_run, front_door, in_netns, needs_netns, script_values)
+from support.paths import BUILD_DIR, REPO
+from support.sil import (NETNS_PROBLEM, SilRun, check_paper_bounds, check_required_keys, config_with, flexarm_run,
+                         front_door, in_netns, needs_netns, script_values)
 
-sys.path.insert(0, str(REPO / "tools"))
 from flexarm_py.logs.lcmlog import read_log  # noqa: E402
 
-PAPER = REPO / "config" / "paper.toml"
 HOLD_TICKS = 10  # [transport.can] hold_ticks of the paper configuration
 
 
-def config_with(path: Path, changes: dict[str, str]) -> Path:
-    """The paper configuration with `section.key` values replaced (each must exist)."""
-    section, seen, lines = "", set(), []
-    for line in PAPER.read_text().splitlines():
-        m = re.match(r"\[([^\]]+)\]", line)
-        if m:
-            section = m.group(1)
-        k = re.match(r"(\w+)\s*=", line)
-        full = f"{section}.{k.group(1)}" if k else ""
-        if full in changes:
-            line = f"{k.group(1)} = {changes[full]}" if k else line
-            seen.add(full)
-        lines.append(line)
-    assert seen == set(changes), f"not in {PAPER}: {set(changes) - seen}"
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
 
 def can_run(out: Path, *args: str) -> SilRun:
-    if _NETNS_PROBLEM:
-        pytest.skip(_NETNS_PROBLEM)
+    if NETNS_PROBLEM:
+        pytest.skip(NETNS_PROBLEM)
     return flexarm_run(out, "--transport", "can", *args)
 
 

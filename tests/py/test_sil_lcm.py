@@ -8,7 +8,7 @@ build/release/firmware/flexarm_firmware.
 - the run log: python lcm.EventLog, run info of both processes, lcm-logplayer;
 - real time 3 s;
 - faults: a missing peer, a peer killed mid-run, the supervisor when a child dies or when it
-  is terminated, bad messages on the bus (published by tests/py/sil_inject.py inside the
+  is terminated, bad messages on the bus (published by tests/py/support/sil_inject.py inside the
   test's namespace), bad configuration and arguments.
 
 Every run happens inside a private network namespace that the test (or `flexarm run`)
@@ -33,100 +33,24 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any, Optional
+from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
-PLANT = BUILD_DIR / "plant_sil" / "flexarm_plant_sil"
-FIRMWARE = BUILD_DIR / "firmware" / "flexarm_firmware"
-INJECT = Path(__file__).resolve().parent / "sil_inject.py"
+from flexarm_py.supervisor import network
+from support.paths import BUILD_DIR, LCM_PY, REPO
+from support.sil import (NETNS_PROBLEM, Proc, SilRun, check_paper_bounds, check_required_keys, flexarm_run, front_door,
+                         in_netns, needs_netns, run_argv, script_values)
+
 GAIN_HEADER = BUILD_DIR / "generated" / "avsc_gain_generated.hpp"
 LOGPLAYER = Path(sysconfig.get_paths()["platlib"]) / "bin" / "lcm-logplayer"
-
-sys.path.insert(0, str(REPO / "tools"))
-from flexarm_py.supervisor import network  # noqa: E402
 
 URL = network.LCM_URL
 SAMPLE, COMMAND, TRUTH, RUN_INFO = "FLEXARM_SAMPLE", "FLEXARM_COMMAND", "FLEXARM_TRUTH", "FLEXARM_RUN_INFO"
 TICKS_10S = 10_000
 PEER_TIMEOUT_S = 0.5
-from netns_probe import NETNS_SETUP, netns_problem  # noqa: E402
-PIN = (os.cpu_count() or 1) >= 2  # as `flexarm run`: plant on CPU 0, firmware on CPU 1
-
-
-_NETNS_PROBLEM = netns_problem()
-needs_netns = pytest.mark.skipif(_NETNS_PROBLEM is not None,
-                                 reason=f"no private network namespace here: {_NETNS_PROBLEM}")
-
 
 # --- helpers --------------------------------------------------------------------------------
-
-@dataclass
-class Proc:
-    rc: int
-    stdout: str
-    stderr: str
-    elapsed_s: float
-
-
-def _run(argv: list[str], timeout: float, env: Optional[dict[str, str]] = None) -> Proc:
-    """Runs argv in its own session; on timeout kills that process group (ours only)."""
-    t0 = time.monotonic()
-    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env={**os.environ, **(env or {})}, start_new_session=True)
-    try:
-        out, err = p.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(p.pid, signal.SIGKILL)
-        out, err = p.communicate()
-        pytest.fail(f"{argv[:3]}... did not finish within {timeout} s\nstdout:\n{out}\nstderr:\n{err}")
-    return Proc(p.returncode, out, err, time.monotonic() - t0)
-
-
-def front_door(*args: str, timeout: float = 300) -> Proc:
-    return _run([sys.executable, str(FRONT_DOOR), *args], timeout)
-
-
-def in_netns(script: str, timeout: float = 60, **env: str) -> Proc:
-    """Runs a sh script inside a fresh private network namespace with lo multicast set up.
-    Environment: PLANT, FIRMWARE, PY (this python), INJECT, LCM_PY, PCPU/FCPU (--cpu flags)."""
-    base = {"PLANT": str(PLANT), "FIRMWARE": str(FIRMWARE), "PY": sys.executable, "INJECT": str(INJECT),
-            "LCM_PY": str(LCM_PY), "PCPU": "--cpu 0" if PIN else "", "FCPU": "--cpu 1" if PIN else ""}
-    return _run(["unshare", "-n", "sh", "-c", NETNS_SETUP + script], timeout, {**base, **env})
-
-
-def script_values(out: str) -> dict[str, list[str]]:
-    """`KEY v1 v2` lines printed by a netns script."""
-    vals: dict[str, list[str]] = {}
-    for line in out.splitlines():
-        parts = line.split()
-        if parts and parts[0].isupper():
-            vals[parts[0]] = parts[1:]
-    return vals
-
-
-@dataclass
-class SilRun:
-    dir: Path
-    metrics: dict[str, Any]
-    proc: Proc
-
-    @property
-    def log(self) -> Path:
-        return self.dir / "run.lcmlog"
-
-
-def flexarm_run(out: Path, *args: str) -> SilRun:
-    r = front_door("run", "--out", str(out), "--no-report", *args)
-    assert r.rc == 0, (
-        f"flexarm run {' '.join(args)} failed (exit {r.rc}) after {r.elapsed_s:.1f} s:\n{r.stderr[-4000:]}")
-    assert "Traceback" not in r.stderr, r.stderr
-    print(f"flexarm run {' '.join(args)}: {r.elapsed_s:.1f} s wall")
-    return SilRun(out, json.loads((out / "metrics.json").read_text()), r)
 
 
 def read_events(path: Path, lcm: ModuleType) -> list[tuple[str, bytes]]:
@@ -179,15 +103,15 @@ def lcm_types() -> ModuleType:
 @pytest.fixture(scope="module")
 def sil(tmp_path_factory: pytest.TempPathFactory) -> SilRun:
     """`tools/flexarm run --duration 10 --out D --no-report`: the paper scenario, lockstep."""
-    if _NETNS_PROBLEM:
-        pytest.skip(_NETNS_PROBLEM)
+    if NETNS_PROBLEM:
+        pytest.skip(NETNS_PROBLEM)
     return flexarm_run(tmp_path_factory.mktemp("sil") / "a", "--duration", "10")
 
 
 @pytest.fixture(scope="module")
 def sil_again(tmp_path_factory: pytest.TempPathFactory) -> SilRun:
-    if _NETNS_PROBLEM:
-        pytest.skip(_NETNS_PROBLEM)
+    if NETNS_PROBLEM:
+        pytest.skip(NETNS_PROBLEM)
     return flexarm_run(tmp_path_factory.mktemp("sil") / "b", "--duration", "10")
 
 
@@ -201,36 +125,6 @@ def sim(tmp_path_factory: pytest.TempPathFactory) -> SilRun:
 
 
 # --- 1. lockstep metrics --------------------------------------------------------------------
-
-REQUIRED: dict[str, dict[str, int]] = {  # key -> 1 (a number) or the length of a list
-    "tracking": {"pos_rms_mm": 1, "pos_max_mm": 1, "att_rms_mrad": 1, "att_max_mrad": 1, "t_settle_1mm_s": 1},
-    "vibration": {"eta1_rms_mm": 1, "eta1_max_mm": 1, "eta2_rms_mm": 1},
-    "grasp": {"fg_mean_N": 1, "fg_std_N": 1},
-    "effort": {"tau_rms_Nm": 3, "tau_tv_Nm_per_s": 1, "fm_rms_N": 2},
-    "momentum_drift": {"linear": 1, "angular": 1},
-    "timing": {"exec_us_p50": 1, "exec_us_p99": 1, "exec_us_max": 1, "cycle_slips": 1, "deadline_misses": 1},
-    "transport": {"sent": 1, "received": 1, "rejected": 1, "lost": 1},
-}
-
-
-def check_required_keys(m: dict[str, Any]) -> None:
-    for group, keys in REQUIRED.items():
-        assert isinstance(m.get(group), dict), f"metrics.json has no {group!r}"
-        for k, width in keys.items():
-            v = m[group].get(k)
-            if width == 1:
-                assert isinstance(v, (int, float)) and not isinstance(v, bool) and v == v, f"{group}.{k} = {v!r}"
-            else:
-                assert isinstance(v, list) and len(v) == width and all(isinstance(x, (int, float)) for x in v), \
-                    f"{group}.{k} = {v!r}"
-    for k in ("cycle_slips", "deadline_misses"):
-        assert isinstance(m["timing"][k], int), m["timing"]
-    for k in REQUIRED["transport"]:
-        assert isinstance(m["transport"][k], int), m["transport"]
-    assert isinstance(m.get("realtime_factor"), (int, float)) and m["realtime_factor"] > 0
-    assert isinstance(m.get("ticks"), int)
-    assert re.fullmatch(r"[0-9a-f]{64}", m.get("log_digest", "")), m.get("log_digest")
-    assert isinstance(m.get("configuration"), dict)
 
 
 @needs_netns
@@ -251,18 +145,6 @@ def test_lockstep_metrics_have_the_required_keys(sil: SilRun) -> None:
 def test_lockstep_meets_the_in_process_bounds(sil: SilRun) -> None:
     check_paper_bounds(sil.metrics)
 
-
-def check_paper_bounds(m: dict[str, Any]) -> None:
-    """The paper scenario's bounds of the in-process harness (also used over CAN)."""
-    tr, vb, gr, md = m["tracking"], m["vibration"], m["grasp"], m["momentum_drift"]
-    assert tr["pos_max_after_0p6s_mm"] < 1.0, tr
-    assert 0.0 < tr["t_settle_1mm_s"] < 0.6, tr
-    assert 0 < tr["pos_rms_mm"] <= tr["pos_max_mm"] < 1.0, tr
-    assert gr["fg_min_after_1s_N"] > 9.8 and gr["fg_max_after_1s_N"] < 10.2, gr
-    assert abs(gr["fg_mean_N"] - 10.0) < 0.05 and 0 < gr["fg_std_N"] < 0.1, gr
-    # AVSC on: first mode RMS ~0.018 mm (AVSC off gives ~0.8 mm, README).
-    assert 0 < vb["eta1_rms_mm"] < 0.1 and vb["eta1_max_mm"] < 0.2, vb
-    assert 0 <= md["linear"] < 1e-8 and 0 <= md["angular"] < 1e-8, md
 
 
 @needs_netns
@@ -545,7 +427,7 @@ def test_supervisor_stops_the_run_when_a_child_dies(tmp_path: Path, case: str) -
     fmt = [[a.replace("{pid}", str(pid_file)) for a in argv] for argv in (plant, firmware)]
     spec = tmp_path / "spec.json"
     spec.write_text(json.dumps({"plant": fmt[0], "firmware": fmt[1], "wall_limit_s": 120}))
-    r = _run([sys.executable, "-m", "flexarm_py.supervisor.supervise", "--spec", str(spec)], timeout=60,
+    r = run_argv([sys.executable, "-m", "flexarm_py.supervisor.supervise", "--spec", str(spec)], timeout=60,
              env={"PYTHONPATH": str(REPO / "tools")})
     assert r.rc != 0, r.stderr
     assert r.elapsed_s < limit, f"the supervisor took {r.elapsed_s:.1f} s"
@@ -567,7 +449,7 @@ def _alive(pid: int) -> bool:
 
 def test_supervisor_stops_its_children_when_terminated(tmp_path: Path) -> None:
     """SIGTERM to the supervisor (a CI timeout, `kill`) must not leave the plant and the
-    firmware running on their own (sil.py: "stops everything cleanly")."""
+    firmware running on their own (flexarm_py/supervisor/supervise.py: "stops everything cleanly")."""
     pid_files = [tmp_path / "plant.pid", tmp_path / "firmware.pid"]
     spec = tmp_path / "spec.json"
     spec.write_text(json.dumps({"plant": ["sh", "-c", f"echo $$ > {pid_files[0]}; exec sleep 60"],
@@ -597,7 +479,7 @@ def test_supervisor_stops_its_children_when_terminated(tmp_path: Path) -> None:
         p.wait()
     assert p.returncode != 0
     assert not survivors, (f"supervisor exit {p.returncode}; children still running 3 s after it was terminated "
-                           f"(pids {survivors}): sil.py handles KeyboardInterrupt only, not SIGTERM")
+                           f"(pids {survivors}): the supervisor handles KeyboardInterrupt only, not SIGTERM")
 
 
 # --- 6. bad messages on the bus -------------------------------------------------------------
@@ -640,8 +522,8 @@ def describe(x: Injected) -> str:
 
 @pytest.fixture(scope="module")
 def injected_realtime(tmp_path_factory: pytest.TempPathFactory) -> Injected:
-    if _NETNS_PROBLEM:
-        pytest.skip(_NETNS_PROBLEM)
+    if NETNS_PROBLEM:
+        pytest.skip(NETNS_PROBLEM)
     # 1 s of injection (~200 bad messages, every ~5 ms at random phase) during a 3 s real-time run.
     return injected_run(tmp_path_factory.mktemp("inject_rt"), "realtime", 3.0,
                         "--commands --duration 1 --interval-ms 5")

@@ -6,14 +6,13 @@ No assertion depends on the machine's jitter: the injected overruns are 2.5 ms, 
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
+from support.paths import REPO
 FLEXARM = REPO / "tools" / "flexarm"
 INJECT_US, EVERY = 2500, 200
 DURATION_S = 3.0

@@ -3,13 +3,11 @@ C++ program's run info say the same, and CHANGELOG.md has its entry."""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
+from support.paths import BUILD_DIR, REPO
 VERSION = (REPO / "VERSION").read_text().strip()
 
 

@@ -39,7 +39,7 @@ import zlib
 from pathlib import Path
 from typing import Any, Callable, Optional
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "tools"))
 from flexarm_py.supervisor import network  # noqa: E402
 
 SAMPLE, COMMAND, CONTROL = "FLEXARM_SAMPLE", "FLEXARM_COMMAND", "FLEXARM_RUN_CONTROL"

@@ -37,7 +37,7 @@ from typing import Any, Optional
 
 import can
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "tools"))
 from flexarm_py.can import dbc as can_dbc  # noqa: E402
 from flexarm_py.logs.lcmlog import CAN, events, lcm_types  # noqa: E402
 
