@@ -1,3 +1,6 @@
+# The gtests are test_*.cpp here; support/ holds the code they share (malloc counting, the FIFO
+# of CAN frames of their in-memory buses); tools/ the programs the Python tests drive
+# (flexarm_can_probe, det_math_dump), which are not tests themselves.
 include(GoogleTest)
 
 # flexarm_gtest(name SOURCES ... LIBS ... [LABELS ...])
@@ -22,9 +25,9 @@ target_compile_definitions(test_config PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOU
 
 # Malloc counting interposes malloc: not under ASan, which owns it.
 if(NOT FLEXARM_SANITIZE)
-  flexarm_gtest(test_no_allocation SOURCES test_no_allocation.cpp malloc_counter.cpp LIBS flexarm_sim_run
+  flexarm_gtest(test_no_allocation SOURCES test_no_allocation.cpp support/malloc_counter.cpp LIBS flexarm_sim_run
                 LABELS no_asan)
-  flexarm_gtest(test_executive_no_allocation SOURCES test_executive_no_allocation.cpp malloc_counter.cpp
+  flexarm_gtest(test_executive_no_allocation SOURCES test_executive_no_allocation.cpp support/malloc_counter.cpp
                 LIBS flexarm_closed_loop flexarm_fsw LABELS no_asan)
 endif()
 
@@ -48,19 +51,19 @@ flexarm_gtest(test_can_socketcan SOURCES test_can_socketcan.cpp LIBS flexarm_can
 flexarm_gtest(test_can_faults SOURCES test_can_faults.cpp LIBS flexarm_can)
 flexarm_gtest(test_can_bus_off SOURCES test_can_bus_off.cpp LIBS flexarm_can)
 if(NOT FLEXARM_SANITIZE)
-  flexarm_gtest(test_can_no_allocation SOURCES test_can_no_allocation.cpp malloc_counter.cpp LIBS flexarm_can
+  flexarm_gtest(test_can_no_allocation SOURCES test_can_no_allocation.cpp support/malloc_counter.cpp LIBS flexarm_can
                 LABELS no_asan)
 endif()
 # The flight computer on the arm's CAN bus (firmware/fsw/can_flight_computer.*) over a scripted bus.
 flexarm_gtest(test_can_flight_computer SOURCES test_can_flight_computer.cpp LIBS flexarm_closed_loop flexarm_fsw)
 flexarm_gtest(test_can_sync_plausibility SOURCES test_can_sync_plausibility.cpp LIBS flexarm_plant_sil_lib)
 if(NOT FLEXARM_SANITIZE)
-  flexarm_gtest(test_can_fc_no_allocation SOURCES test_can_fc_no_allocation.cpp malloc_counter.cpp
+  flexarm_gtest(test_can_fc_no_allocation SOURCES test_can_fc_no_allocation.cpp support/malloc_counter.cpp
                 LIBS flexarm_closed_loop flexarm_fsw LABELS no_asan)
 endif()
 # The C++ end of the Python interop tests (tests/py/test_can_*.py).
-add_executable(flexarm_can_probe test_can_probe.cpp)
+add_executable(flexarm_can_probe tools/can_probe.cpp)
 target_link_libraries(flexarm_can_probe PRIVATE flexarm_can flexarm_options)
 # The C++ end of tests/py/test_det_math.py: the core's elementary functions, bits in, bits out.
-add_executable(det_math_dump det_math_dump.cpp)
+add_executable(det_math_dump tools/det_math_dump.cpp)
 target_link_libraries(det_math_dump PRIVATE flexarm_det_math flexarm_options)

@@ -25,8 +25,8 @@
 #include "drivers/can/udp_multicast_bus.hpp"
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
-#include "frame_fifo.hpp"
-#include "malloc_counter.hpp"
+#include "support/frame_fifo.hpp"
+#include "support/malloc_counter.hpp"
 
 namespace flexarm {
 namespace {

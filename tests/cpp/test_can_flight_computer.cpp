@@ -23,7 +23,7 @@
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "flexarm_can_dbc.hpp"
-#include "frame_fifo.hpp"
+#include "support/frame_fifo.hpp"
 
 namespace flexarm {
 namespace {

@@ -14,7 +14,7 @@
 #include "drivers/can/can_messages.hpp"
 #include "drivers/can/fault_injector.hpp"
 #include "drivers/can/udp_multicast_bus.hpp"
-#include "malloc_counter.hpp"
+#include "support/malloc_counter.hpp"
 
 namespace flexarm::can {
 namespace {

@@ -14,7 +14,7 @@
 #include "config/controller_config.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/message_crc.hpp"
-#include "malloc_counter.hpp"
+#include "support/malloc_counter.hpp"
 
 namespace flexarm {
 namespace {

@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "malloc_counter.hpp"
+#include "support/malloc_counter.hpp"
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "plant_config.hpp"
