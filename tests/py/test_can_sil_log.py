@@ -44,7 +44,7 @@ def _netns_problem() -> Optional[str]:
     """Why `flexarm run` could not make its private network namespace here (None: it can)."""
     if shutil.which("unshare") is None or shutil.which("ip") is None:
         return "`unshare` or `ip` not installed"
-    cmd = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]  # as cmd_run.netns_prefix
+    cmd = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]  # as commands/run.py netns_prefix
     try:
         r = subprocess.run([*cmd, "true"], capture_output=True, text=True, timeout=20)
     except (OSError, subprocess.TimeoutExpired) as e:
