@@ -1,5 +1,5 @@
 # The gtests are test_*.cpp here; support/ holds the code they share (malloc counting, the FIFO
-# of CAN frames of their in-memory buses); tools/ the programs the Python tests drive
+# of CAN frames of their in-memory buses); programs/ the programs the Python tests drive
 # (flexarm_can_probe, det_math_dump), which are not tests themselves.
 include(GoogleTest)
 
@@ -62,8 +62,8 @@ if(NOT FLEXARM_SANITIZE)
                 LIBS flexarm_closed_loop flexarm_fsw LABELS no_asan)
 endif()
 # The C++ end of the Python interop tests (tests/py/test_can_*.py).
-add_executable(flexarm_can_probe tools/can_probe.cpp)
+add_executable(flexarm_can_probe programs/can_probe.cpp)
 target_link_libraries(flexarm_can_probe PRIVATE flexarm_can flexarm_options)
 # The C++ end of tests/py/test_det_math.py: the core's elementary functions, bits in, bits out.
-add_executable(det_math_dump tools/det_math_dump.cpp)
+add_executable(det_math_dump programs/det_math_dump.cpp)
 target_link_libraries(det_math_dump PRIVATE flexarm_det_math flexarm_options)
