@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "malloc_counter.hpp"
+#include "support/malloc_counter.hpp"
 #include "closed_loop.hpp"
 #include "core/cycle/flight_cycle.hpp"
 #include "config/controller_config.hpp"

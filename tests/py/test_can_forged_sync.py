@@ -6,7 +6,7 @@ lockstep, the run meets its requirements (payload within 1 mm after 0.6 s, full 
 and the forged frame is counted where it arrived: as implausible by the nodes, as foreign by the
 flight computer, and in metrics.json's `faults.detected`.
 
-The forger is python-can (udp_multicast) with the E2E CRC of tools/flexarm_py/can_dbc.py; the
+The forger is python-can (udp_multicast) with the E2E CRC of tools/flexarm_py/can/dbc.py; the
 SYNC's id and data id come from the DBC.
 """
 
@@ -19,13 +19,14 @@ from pathlib import Path
 
 import pytest
 
-from test_sil_lcm import REPO, check_paper_bounds, flexarm_run, front_door, needs_netns
+from support.paths import REPO
+from support.sil import check_paper_bounds, flexarm_run, front_door, needs_netns, netns_name
 
 FORGER = r"""
 import json, sys, time
 import can
 sys.path.insert(0, sys.argv[1])
-from flexarm_py import can_dbc
+from flexarm_py.can import dbc as can_dbc
 db = can_dbc.load("fd")
 sync = db.get_message_by_name("SYNC")
 data_id = can_dbc.data_id(sync)
@@ -59,7 +60,7 @@ AHEAD = 5000
 @pytest.mark.parametrize("clock, duration, at_tick", [("realtime", "3", 1000), ("lockstep", "5", 700)])
 def test_a_forged_sync_from_the_future_changes_nothing_but_counters(tmp_path: Path, clock: str, duration: str,
                                                                      at_tick: int) -> None:
-    name = f"flexarm-forge-{tmp_path.name[-8:]}"
+    name = netns_name("forge")
     up = front_door("netns", "up", name, timeout=60)
     if up.rc != 0:
         pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")

@@ -22,15 +22,11 @@ from typing import Any, Dict, Iterator, List, Optional, Tuple
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
-sys.path.insert(0, str(REPO / "tools"))
+from support.paths import BUILD_DIR, FRONT_DOOR, LCM_PY
 sys.path.insert(0, str(LCM_PY))
 
-from flexarm_py import can_dbc  # noqa: E402
-from flexarm_py.can_export import export_can_log  # noqa: E402
+from flexarm_py.can import dbc as can_dbc  # noqa: E402
+from flexarm_py.can.export import export_can_log  # noqa: E402
 
 can = pytest.importorskip("can")
 lcm = pytest.importorskip("lcm")
@@ -48,7 +44,7 @@ def _netns_problem() -> Optional[str]:
     """Why `flexarm run` could not make its private network namespace here (None: it can)."""
     if shutil.which("unshare") is None or shutil.which("ip") is None:
         return "`unshare` or `ip` not installed"
-    cmd = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]  # as cmd_run.netns_prefix
+    cmd = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]  # as commands/run.py netns_prefix
     try:
         r = subprocess.run([*cmd, "true"], capture_output=True, text=True, timeout=20)
     except (OSError, subprocess.TimeoutExpired) as e:

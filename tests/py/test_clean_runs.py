@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from test_sil_lcm import front_door, needs_netns
-from flexarm_py.metrics import _add_can_frame_faults
+from flexarm_py.analysis.metrics import _add_can_frame_faults
+from support.sil import front_door, needs_netns
 
 
 @needs_netns

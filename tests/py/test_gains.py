@@ -2,7 +2,7 @@
 gain compiled into the firmware (build/<tree>/generated/avsc_gain_generated.hpp, written by
 the same command from FLEXARM_GAINS_CONFIG, see firmware/CMakeLists.txt).
 
-The CARE is checked independently of tools/flexarm_py/gains.py: the modal model, the
+The CARE is checked independently of tools/flexarm_py/analysis/gains.py: the modal model, the
 Riccati residual and a Hamiltonian (stable invariant subspace) CARE solver are written
 here with numpy only. Reference numbers: docs/model.md §6.
 """
@@ -23,9 +23,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import BUILD_DIR, FRONT_DOOR, REPO
 PAPER_TOML = REPO / "config" / "paper.toml"
 GAIN_HEADER = BUILD_DIR / "generated" / "avsc_gain_generated.hpp"
 
@@ -104,7 +102,7 @@ def sorted_poles(z: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="module")
 def flexarm_py() -> ModuleType:
     sys.path.insert(0, str(REPO / "tools"))
-    from flexarm_py import gains
+    from flexarm_py.analysis import gains
     return gains
 
 

@@ -1,4 +1,4 @@
-"""`tools/flexarm lcm logger|spy` (tools/flexarm_py/cmd_lcm.py): the logger records, in a named
+"""`tools/flexarm lcm logger|spy` (tools/flexarm_py/commands/lcm.py): the logger records, in a named
 namespace made by `tools/flexarm netns up`, what is published on its URL and nothing of another
 URL, and stops on SIGINT with its log whole; lcm-spy, with no display, finds every project type
 on its class path (its own "Found N LCM types") and then fails only for the display
@@ -18,10 +18,7 @@ from typing import Iterator
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import FRONT_DOOR, LCM_PY, REPO
 OTHER_URL = "udpm://239.255.76.99:7699?ttl=0"
 
 lcm = pytest.importorskip("lcm")

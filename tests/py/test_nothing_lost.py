@@ -1,4 +1,4 @@
-"""Nothing lost (docs/sil.md, "Start, stop, failure"; tools/flexarm_py/run_dir.py):
+"""Nothing lost (docs/sil.md, "Start, stop, failure"; tools/flexarm_py/runs/directory.py):
 
 - SIGTERM to either SIL process, over LCM and over CAN: it stops at a tick boundary with
   exit code INTERRUPTED, its stats file is whole JSON, the log has no torn event and holds the
@@ -29,18 +29,14 @@ from typing import Any, Optional
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
-LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD / "lcm_gen" / "python"))
-FRONT_DOOR = REPO / "tools" / "flexarm"
-PLANT = BUILD / "plant_sil" / "flexarm_plant_sil"
-FIRMWARE = BUILD / "firmware" / "flexarm_firmware"
-SIM = BUILD / "plant_sil" / "flexarm_sim"
-sys.path.insert(0, str(REPO / "tools"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from support.netns import netns_problem  # noqa: E402
+from support.paths import BUILD_DIR, FRONT_DOOR
+LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
+PLANT = BUILD_DIR / "plant_sil" / "flexarm_plant_sil"
+FIRMWARE = BUILD_DIR / "firmware" / "flexarm_firmware"
+SIM = BUILD_DIR / "plant_sil" / "flexarm_sim"
 
 from flexarm_py import exit_codes  # noqa: E402
-from netns_probe import netns_problem  # noqa: E402
 
 NETNS_SETUP = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo || exit 99\n"
 _NETNS = netns_problem()
@@ -251,7 +247,7 @@ def test_a_used_out_is_refused_before_anything_runs(tmp_path: Path, command: lis
 
 
 def test_default_run_directories_are_unique(tmp_path: Path) -> None:
-    from flexarm_py.run_dir import unique_dir
+    from flexarm_py.runs.directory import unique_dir
     dirs = [unique_dir(tmp_path, "paper-lockstep") for _ in range(200)]
     assert len(set(dirs)) == 200 and all(d.is_dir() for d in dirs)
     assert all(d.name.split("-", 1)[1].startswith("paper-lockstep-") for d in dirs), dirs[0].name
@@ -259,7 +255,7 @@ def test_default_run_directories_are_unique(tmp_path: Path) -> None:
 
 def test_atomic_write_leaves_no_partial_file(tmp_path: Path) -> None:
     from flexarm_py.errors import FlexarmError
-    from flexarm_py.run_dir import write_atomic
+    from flexarm_py.runs.directory import write_atomic
     with pytest.raises(FlexarmError) as e:
         write_atomic(Path("/dev/full/x") if Path("/dev/full").exists() else tmp_path / "no" / "x", "text")
     assert e.value.exit_code == exit_codes.IO and "write failed" in str(e.value)

@@ -1,11 +1,10 @@
-"""Pass/fail runs (flexarm_py/requirements.py) and the configuration a run resolves before it
-starts (flexarm_py/run_config.py): --requirements, [requirements], --set, exit code 8 on FAIL,
+"""Pass/fail runs (flexarm_py/analysis/requirements.py) and the configuration a run resolves before it
+starts (flexarm_py/runs/config.py): --requirements, [requirements], --set, exit code 8 on FAIL,
 and every refusal before any process or run directory exists."""
 
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,14 +12,12 @@ from typing import Any
 
 import pytest
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-FRONT_DOOR = REPO / "tools" / "flexarm"
+from support.paths import FRONT_DOOR, REPO
 PAPER_REQ = REPO / "config" / "requirements" / "paper.toml"
-sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py import exit_codes  # noqa: E402
 from flexarm_py.errors import FlexarmError  # noqa: E402
-from flexarm_py.requirements import parse_requirements  # noqa: E402
+from flexarm_py.analysis.requirements import parse_requirements  # noqa: E402
 
 
 def front_door(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:

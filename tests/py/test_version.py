@@ -3,13 +3,11 @@ C++ program's run info say the same, and CHANGELOG.md has its entry."""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
 
-REPO = Path(os.environ.get("FLEXARM_REPO", Path(__file__).resolve().parents[2]))
-BUILD_DIR = Path(os.environ.get("FLEXARM_BUILD_DIR", REPO / "build" / "release"))
+from support.paths import BUILD_DIR, REPO
 VERSION = (REPO / "VERSION").read_text().strip()
 
 
@@ -21,7 +19,7 @@ def test_the_front_door_says_its_version() -> None:
 
 def test_every_run_records_the_version_and_the_changelog_has_it(tmp_path: Path) -> None:
     sys.path.insert(0, str(REPO / "tools"))
-    from flexarm_py.lcmlog import read_log
+    from flexarm_py.logs.lcmlog import read_log
 
     out = tmp_path / "sim"
     r = subprocess.run([sys.executable, str(REPO / "tools" / "flexarm"), "sim", "--duration", "0.5", "--out",
