@@ -18,6 +18,7 @@ def test_paper_toml_states_the_python_defaults() -> None:
     assert cfg["transport"]["lcm_url"] == network.LCM_URL
     assert cfg["transport"]["can"]["group"] == network.CAN_GROUP
     assert cfg["transport"]["can"]["port"] == network.CAN_PORT
+    assert cfg["transport"]["peer_timeout_s"] == network.PEER_TIMEOUT_S
 
 
 def test_the_cxx_defaults_are_the_same_literals() -> None:
@@ -26,6 +27,19 @@ def test_the_cxx_defaults_are_the_same_literals() -> None:
     assert f'kDefaultLcmUrl = "{network.LCM_URL}"' in lcm
     assert f'kDefaultGroup = "{network.CAN_GROUP}"' in udp
     assert f"kDefaultPort = {network.CAN_PORT};" in udp
+    transport = (REPO / "firmware" / "config" / "transport_config.hpp").read_text()
+    assert f"kDefaultPeerTimeoutS = {network.PEER_TIMEOUT_S};" in transport
+
+
+def test_no_other_source_states_the_peer_timeout() -> None:
+    """The peer timeout's default is one constant per language: no `peer_timeout_s = 2.0` or
+    `.get("peer_timeout_s", 2.0)` elsewhere."""
+    spelled = re.compile(r"peer[-_]timeout[^\n]{0,40}\b2\.0\b")
+    homes = {"tools/flexarm_py/supervisor/network.py", "firmware/config/transport_config.hpp"}
+    offenders = [rel for top in ("tools/flexarm_py", "firmware", "plant_sil")
+                 for p in (REPO / top).rglob("*") if p.suffix in (".py", ".hpp", ".cpp")
+                 for rel in [str(p.relative_to(REPO))] if rel not in homes and spelled.search(p.read_text())]
+    assert offenders == []
 
 
 def test_no_other_python_source_spells_an_address() -> None:

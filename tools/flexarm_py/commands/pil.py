@@ -11,6 +11,7 @@ from typing import Any, Optional
 
 from ..errors import FlexarmError
 from ..runs.options import add_config, add_duration, add_out
+from ..supervisor.network import PEER_TIMEOUT_S
 
 _DESCRIPTION = """\
 Feed the sensor samples (FLEXARM_SAMPLE) of a recorded run through the controller step of the
@@ -251,7 +252,7 @@ def run_closed_loop(args: argparse.Namespace) -> int:
               "--rate-hz", repr(float(pil_replay.paper_rate_hz()))]
     spec = out / "sil_spec.json"
     write_json_atomic(spec, {"plant": plant, "firmware": bridge, "wall_limit_s": 60.0 + 5.0 * args.duration,
-                             "process_faults": [], "peer_timeout_s": 2.0, "floods": [],
+                             "process_faults": [], "peer_timeout_s": PEER_TIMEOUT_S, "floods": [],
                              "progress": {"label": "pil run", "duration_s": args.duration}})
     cmd = [*netns_prefix(args.netns), sys.executable, "-m", "flexarm_py.supervisor.supervise", "--spec", str(spec),
            "--result", str(out / "supervisor.json")]

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional
 
 from ..runs.options import add_config, add_duration, add_law_options, add_out, add_overrides
+from ..supervisor.network import PEER_TIMEOUT_S
 
 if TYPE_CHECKING:
     from ..runs.config import RunConfig
@@ -215,16 +216,16 @@ def process_faults_of(config: Optional[Path]) -> tuple[list[dict[str, Any]], flo
     import tomllib
 
     if config is None:
-        return [], 2.0
+        return [], PEER_TIMEOUT_S
     try:
         doc = tomllib.loads(config.read_text())
     except (OSError, tomllib.TOMLDecodeError):
-        return [], 2.0  # the processes report it, naming the file
+        return [], PEER_TIMEOUT_S  # the processes report it, naming the file
     entries = doc.get("faults", {}).get("process", [])
     faults = [{k: e[k] for k in ("target", "kind", "at_s", "duration_s") if k in e}
               for e in entries if isinstance(e, dict)] if isinstance(entries, list) else []
-    timeout = doc.get("transport", {}).get("peer_timeout_s", 2.0)
-    return faults, float(timeout) if isinstance(timeout, (int, float)) else 2.0
+    timeout = doc.get("transport", {}).get("peer_timeout_s", PEER_TIMEOUT_S)
+    return faults, float(timeout) if isinstance(timeout, (int, float)) else PEER_TIMEOUT_S
 
 
 def floods_of_config(config: Optional[Path], out: Path) -> list[dict[str, Any]]:

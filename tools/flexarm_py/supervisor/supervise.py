@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from .. import exit_codes
+from .network import PEER_TIMEOUT_S
 
 POLL_S = 0.05
 GRACE_S = 2.0
@@ -198,7 +199,7 @@ class ProcessFaults:
 
 def supervise(plant_cmd: list[str], firmware_cmd: list[str], wall_limit_s: float,
               result: Optional[Path] = None, process_faults: Optional[list[dict[str, Any]]] = None,
-              peer_timeout_s: float = 2.0, plant_fds: tuple[int, ...] = ()) -> int:
+              peer_timeout_s: float = PEER_TIMEOUT_S, plant_fds: tuple[int, ...] = ()) -> int:
     for sig in (signal.SIGTERM, signal.SIGINT):  # a CI timeout, `kill` or Ctrl-C still stops the children
         signal.signal(sig, _on_signal)
     plant = subprocess.Popen(plant_cmd, pass_fds=plant_fds)
@@ -334,7 +335,7 @@ def main(argv: Optional[list[str]] = None) -> int:
                 fd = stack.enter_context(progress_pipe(spec["progress"]["label"], spec["progress"]["duration_s"]))
                 plant, fds = [*plant, "--progress-fd", str(fd)], (fd,)
             return supervise(plant, spec["firmware"], float(spec["wall_limit_s"]), args.result,
-                             spec.get("process_faults"), float(spec.get("peer_timeout_s", 2.0)), fds)
+                             spec.get("process_faults"), float(spec.get("peer_timeout_s", PEER_TIMEOUT_S)), fds)
     finally:
         stop_flooders(flooders)
 

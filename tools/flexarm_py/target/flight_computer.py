@@ -278,7 +278,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--lcm-py", required=True, type=Path, help="the generated python package `flexarm` (its parent)")
     ap.add_argument("--image", required=True, type=Path, help="the PIL image (build/m7/flexarm_m7_pil.elf)")
     ap.add_argument("--run-id", required=True, type=int)
-    ap.add_argument("--peer-timeout", type=float, default=2.0, metavar="S")
+    ap.add_argument("--peer-timeout", type=float, default=network.PEER_TIMEOUT_S, metavar="S")
     ap.add_argument("--rate-hz", type=float, default=1000.0, help="the control rate (the image's: the paper's)")
     ap.add_argument("--stats", required=True, type=Path, help="write the bridge's counts and the image's figures here")
     args = ap.parse_args(argv)
