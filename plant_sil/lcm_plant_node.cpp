@@ -41,7 +41,7 @@ bool LcmPlantNode::boot(std::string& err) {
 void LcmPlantNode::on_command(const char* ch, const std::uint8_t* data, std::uint32_t size, void* self) {
   auto* node = static_cast<LcmPlantNode*>(self);
   ++node->stats_.commands_received;
-  const bool crc_ok = sealed(data, static_cast<int>(size));
+  const bool crc_ok = message_crc_ok(data, static_cast<int>(size));
   if (!crc_ok) ++node->stats_.crc_failures;
   if (!crc_ok || node->m_cmd_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
     // The run's own garbage (corrupted) stays where it came; another sender's bytes (a flood)
@@ -100,11 +100,11 @@ bool LcmPlantNode::publish_sample(const PlantState& state, std::int64_t k, std::
   t_pub_ns = monotonic_ns();
   const int n = bus_.encode(m_sample_);
   if (n <= 0) return false;
-  seal(bus_.encoded(), n);
+  write_message_crc(bus_.encoded(), n);
   published_tick_ = k;
   last_send_ns_ = t_pub_ns;
   // What goes on the wire goes to the log (after the message faults: as the firmware sees it).
-  const FaultySender::Sent sent = samples_.send(bus_.last_encoded(), n, [&](const std::uint8_t* p, int size) {
+  const FaultInjectingSender::Sent sent = samples_.send(bus_.last_encoded(), n, [&](const std::uint8_t* p, int size) {
     log_.write_raw(kChannelSample, p, static_cast<std::uint32_t>(size), wall_time_us());
   });
   if (!sent.ok) return false;
@@ -118,8 +118,8 @@ bool LcmPlantNode::publish_sample(const PlantState& state, std::int64_t k, std::
 bool LcmPlantNode::resend_sample() {
   const int n = bus_.encode(m_sample_);  // still the sample of published_tick_
   if (n <= 0) return false;
-  seal(bus_.encoded(), n);
-  const FaultySender::Sent sent = samples_.send(bus_.last_encoded(), n, [&](const std::uint8_t* p, int size) {
+  write_message_crc(bus_.encoded(), n);
+  const FaultInjectingSender::Sent sent = samples_.send(bus_.last_encoded(), n, [&](const std::uint8_t* p, int size) {
     log_.write_raw(kChannelSample, p, static_cast<std::uint32_t>(size), wall_time_us());
   });
   if (sent.ok) ++stats_.samples_resent;
@@ -130,7 +130,7 @@ bool LcmPlantNode::retransmit_sample() {
   last_send_ns_ = monotonic_ns();
   const int n = bus_.encode(m_sample_);  // still the sample of published_tick_
   if (n <= 0) return false;
-  seal(bus_.encoded(), n);
+  write_message_crc(bus_.encoded(), n);
   if (!bus_.publish_raw(kChannelSample, bus_.encoded(), n)) return false;
   ++stats_.samples_retransmitted;
   return true;

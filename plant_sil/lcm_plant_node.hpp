@@ -26,7 +26,7 @@
 #include <flexarm/sensor_sample_t.hpp>
 
 #include "actuator_hold.hpp"
-#include "drivers/lcm/faulty_sender.hpp"
+#include "drivers/lcm/fault_injecting_sender.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/run_identity.hpp"
 #include "event_log.hpp"
@@ -115,7 +115,7 @@ class LcmPlantNode {
   bool resync_;
   bool restarted_ = false;  // the firmware restarted and the policy is to stop
   bool resend_ = false;     // the firmware restarted (resync): lockstep sends the current sample again
-  FaultySender samples_;    // the sample channel, through the [faults] message faults
+  FaultInjectingSender samples_;    // the sample channel, through the [faults] message faults
   bool faults_active_;      // [faults] message faults in the run: both sides mark every tick's end
   bool retransmit_;         // lockstep without message faults: a quiet firmware gets the sample again
                             // (with them: the TICK marker again)

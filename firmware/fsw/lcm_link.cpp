@@ -18,7 +18,7 @@ bool LcmLink::boot(std::string& err) {
 void LcmLink::on_sample(const char*, const std::uint8_t* data, std::uint32_t size, void* self) {
   auto* link = static_cast<LcmLink*>(self);
   ++link->stats_.samples_received;
-  if (!sealed(data, static_cast<int>(size))) {
+  if (!message_crc_ok(data, static_cast<int>(size))) {
     ++link->stats_.crc_failures;  // corrupted (or not a sample at all)
     ++link->stats_.rejected_samples;
     return;
@@ -188,8 +188,8 @@ void LcmLink::send(const ActuatorCommand& c) {
   to_lcm(c, m_cmd_);
   stamp(m_cmd_, peer_.self());
   const int n = bus_.encode(m_cmd_);
-  if (n > 0) seal(bus_.encoded(), n);
-  const FaultySender::Sent sent = commands_.send(bus_.last_encoded(), n, [](const std::uint8_t*, int) {});
+  if (n > 0) write_message_crc(bus_.encoded(), n);
+  const FaultInjectingSender::Sent sent = commands_.send(bus_.last_encoded(), n, [](const std::uint8_t*, int) {});
   if (sent.ok)
     ++stats_.commands_sent;
   else
@@ -213,7 +213,7 @@ void LcmLink::send_tick_done(std::int64_t tick) {
 void LcmLink::resend_command() {
   resend_pending_ = false;
   const int n = bus_.encode(m_cmd_);  // still the command of sent_tick_, stamped and sealed alike
-  if (n > 0) seal(bus_.encoded(), n);
+  if (n > 0) write_message_crc(bus_.encoded(), n);
   if (n > 0 && bus_.publish_raw(kChannelCommand, bus_.encoded(), n))
     ++stats_.commands_resent;
   else

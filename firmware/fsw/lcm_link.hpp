@@ -19,7 +19,7 @@
 
 #include <string>
 
-#include "drivers/lcm/faulty_sender.hpp"
+#include "drivers/lcm/fault_injecting_sender.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/run_identity.hpp"
@@ -109,7 +109,7 @@ class LcmLink final : public ControlLink {
   bool current_new_ = false;
   bool stop_ = false;
   bool restarted_ = false;  // the peer's new epoch, until a collect reports it
-  FaultySender commands_;
+  FaultInjectingSender commands_;
   bool lockstep_faults_;
   bool retransmit_;               // lockstep, no message faults: answer a sample's copy (its command was lost)
   bool resend_pending_ = false;   // a copy of the answered sample came: send its command again

@@ -50,7 +50,7 @@ TEST(ExecutiveNoAllocation, LockstepCycleOverLcm) {
   std::int64_t copies = 0;
   auto tick = [&](size_t k) {
     const int n = plant_side.encode(samples[k]);
-    seal(plant_side.encoded(), n);  // the E2E CRC, as the plant sends it
+    write_message_crc(plant_side.encoded(), n);  // the E2E CRC, as the plant sends it
     if (!plant_side.publish_raw(kChannelSample, plant_side.encoded(), n)) return false;
     for (int tries = 0; tries < 100; ++tries) {
       if (!exec.lockstep_tick(static_cast<std::int64_t>(k), 100000)) continue;

@@ -254,7 +254,7 @@ std::vector<std::uint8_t> sealed_sample(const SensorSample& s, std::int64_t run_
   m.epoch = epoch;
   std::vector<std::uint8_t> b(static_cast<std::size_t>(m.getEncodedSize()));
   EXPECT_EQ(m.encode(b.data(), 0, static_cast<int>(b.size())), static_cast<int>(b.size()));
-  seal(b.data(), static_cast<int>(b.size()));
+  write_message_crc(b.data(), static_cast<int>(b.size()));
   return b;
 }
 

@@ -41,12 +41,12 @@ bool plant_accepts(const std::uint8_t* raw, std::uint32_t n) {
     LcmPlantNode as_is(side.plant, side.sensors, side.cfg.scenario.rate_hz, /*lockstep=*/true, 10, side.bus, side.log);
     as_is.assume_published(INT64_MAX / 2);
     LcmPlantNode::on_command(kChannelCommand, raw, n, &as_is);
-    FUZZ_CHECK(as_is.stats().commands_rejected == 1 || sealed(raw, static_cast<int>(n)));
+    FUZZ_CHECK(as_is.stats().commands_rejected == 1 || message_crc_ok(raw, static_cast<int>(n)));
   }
   // Sealed with a valid CRC, so that the fuzzer gets past it to the decoder and the checks.
   static std::uint8_t data[1 << 16];
   std::memcpy(data, raw, n);
-  if (n > static_cast<std::uint32_t>(kCrcBytes)) seal(data, static_cast<int>(n));
+  if (n > static_cast<std::uint32_t>(kCrcBytes)) write_message_crc(data, static_cast<int>(n));
   LcmPlantNode node(side.plant, side.sensors, side.cfg.scenario.rate_hz, /*lockstep=*/true, 10, side.bus, side.log);
   node.assume_published(INT64_MAX / 2);  // any tick may be answered
   LcmPlantNode::on_command(kChannelCommand, data, n, &node);

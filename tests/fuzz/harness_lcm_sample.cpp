@@ -29,11 +29,11 @@ bool fuzz_one(const std::uint8_t* raw, std::size_t size) {
   {
     LcmLink as_is(bus, rate_hz);
     LcmLink::on_sample(kChannelSample, raw, n, &as_is);
-    FUZZ_CHECK(as_is.stats().rejected_samples == 1 || sealed(raw, static_cast<int>(n)));
+    FUZZ_CHECK(as_is.stats().rejected_samples == 1 || message_crc_ok(raw, static_cast<int>(n)));
   }
   static std::uint8_t data[1 << 16];
   std::memcpy(data, raw, size);
-  if (n > static_cast<std::uint32_t>(kCrcBytes)) seal(data, static_cast<int>(n));
+  if (n > static_cast<std::uint32_t>(kCrcBytes)) write_message_crc(data, static_cast<int>(n));
   LcmLink link(bus, rate_hz);
   LcmLink::on_sample(kChannelSample, data, n, &link);
   const LcmLinkStats first = link.stats();

@@ -38,7 +38,7 @@ class LcmBus {
   int encode(const Msg& msg) {
     return msg.encode(buf_, 0, kBufSize);
   }
-  // The buffer of the last encode(), to seal it (message_crc.hpp) before publish_raw.
+  // The buffer of the last encode(), to write its CRC (message_crc.hpp) before publish_raw.
   std::uint8_t* encoded() { return buf_; }
   // The bytes of the last publish() or encode() (for a co-located log writer).
   const std::uint8_t* last_encoded() const { return buf_; }

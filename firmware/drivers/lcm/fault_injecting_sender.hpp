@@ -12,7 +12,7 @@
 
 namespace flexarm {
 
-class FaultySender {
+class FaultInjectingSender {
  public:
   static constexpr int kMaxMessage = 1024;  // the control messages' encoded size is ~200 bytes
   // What sending one message did; on_wire is called for each copy that went on the bus.
@@ -22,7 +22,7 @@ class FaultySender {
     bool data_missing = true;  // this message did not go out intact now (drop, corrupt, delay, reorder)
   };
 
-  FaultySender(LcmBus& bus, const char* channel, const MessageFaultConfig& cfg, std::uint64_t stream)
+  FaultInjectingSender(LcmBus& bus, const char* channel, const MessageFaultConfig& cfg, std::uint64_t stream)
       : bus_(bus), channel_(channel), faults_(cfg, stream) {}
 
   // Sends the encoded message data[0, size) (size <= kMaxMessage) as its fate says; on_wire(user,
