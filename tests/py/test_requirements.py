@@ -34,14 +34,15 @@ def test_a_passing_run_says_pass_and_exits_0(tmp_path: Path) -> None:
     r = front_door("sim", "--duration", "3", "--out", str(out), "--requirements", str(PAPER_REQ))
     assert r.returncode == 0, r.stderr
     req = metrics(out)["requirements"]
-    assert req["passed"] is True and req["failed"] == [] and req["checked"] == 5
+    assert req["passed"] is True and req["failed"] == [] and req["checked"] == 6
     res = req["results"]
     assert res["settle_1mm"]["verdict"] == "PASS" and 0.3 < res["settle_1mm"]["value"] < 1.0
     lo, hi = res["grasp_band"]["value"]
     assert 9.5 <= lo <= hi <= 10.5
-    # In process there is no safety layer and no deadline: those two do not apply.
-    assert res["no_safe_state"]["verdict"] == res["no_deadline_miss"]["verdict"] == "n/a"
-    assert "requirements: PASS (5 checked)" in r.stdout
+    # In process the flight cycle runs (its modes are checked), but there is no deadline.
+    assert res["no_safe_state"]["verdict"] == "PASS" and res["no_safe_state"]["value"] == 0
+    assert res["no_deadline_miss"]["verdict"] == "n/a"
+    assert "requirements: PASS (6 checked)" in r.stdout
     assert "PASS  settle_1mm" in r.stdout
 
 
