@@ -90,7 +90,9 @@ def test_a_forged_sync_from_the_future_changes_nothing_but_counters(tmp_path: Pa
         check_paper_bounds(m)  # deterministic: every bound of the paper scenario
         assert pl["syncs"] == m["ticks"] and pl["skipped_sync_ticks"] == 0, pl
     # The forged frame, counted where it arrived, and in the log (a received frame).
-    assert pl["implausible_syncs"] == 1 and pl["duplicate_syncs"] == 0, pl
+    # A loaded machine may make the flight computer send a SYNC again (lockstep, kSyncResendNs);
+    # each copy is a duplicate at the nodes, never implausible.
+    assert pl["implausible_syncs"] == 1 and pl["duplicate_syncs"] == fw["syncs_resent"], (pl, fw)
     assert fw["foreign_syncs"] == 1, fw
     # Its counter was never taken: the genuine SYNC with that counter was not refused as repeated
     # (in lockstep, where no frame is lost, no counter gap either).

@@ -80,7 +80,8 @@ def test_a_restarted_firmware_is_resynchronized_over_lcm(tmp_path: Path, clock: 
     else:
         safe = [t for t, _, to, _ in ev if to == MODE_SAFE and t > AT_TICK]
         assert safe and safe[0] <= AT_TICK + 10 + 25, ev  # hold_ticks, then safe while the firmware was down
-        back = [t for t, f, to, _ in ev if f == MODE_SAFE and to == MODE_NORMAL and t > safe[0]]
+        # Normal again once the new firmware's commands come; a late first one may be held on the way.
+        back = [t for t, _, to, _ in ev if to == MODE_NORMAL and t > safe[0]]
         assert back and back[0] >= AT_TICK + DOWN_S * 1000 * 0.9, ev  # normal with the new firmware's commands
         print(f"plant safe at tick {safe[0]}, normal at {back[0]}")
     print(f"{clock}: plant peer_restarts {pl['peer_restarts']}, safe {pl['safe_ticks']}; "
