@@ -4,7 +4,7 @@
 # Floating point is deliberately strict so that Release and sanitizer builds, every process
 # and every target (with the core's own sin, cos, pow: docs/determinism.md) compute
 # bit-identical trajectories: no FMA contraction, no fast-math, for every target of the tree
-# (tests/py/test_det_math.py checks the compile commands).
+# (tests/py/test_reproducible_math.py checks the compile commands).
 set(FLEXARM_FP_FLAGS -ffp-contract=off -fno-fast-math)
 add_compile_options(${FLEXARM_FP_FLAGS})
 # Eigen's SIMD kernels sum products in another order than its scalar code, the only code a

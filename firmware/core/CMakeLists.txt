@@ -4,16 +4,16 @@ get_filename_component(_repo "${CMAKE_CURRENT_LIST_DIR}/../.." ABSOLUTE)
 
 # The core's deterministic elementary functions (sin, cos, pow): no libm, the same bits on
 # every IEEE-754 target (docs/determinism.md).
-add_library(flexarm_det_math STATIC math/det_math.cpp)
-target_include_directories(flexarm_det_math PUBLIC "${_repo}/firmware")
-target_link_libraries(flexarm_det_math PUBLIC flexarm_options)
+add_library(flexarm_reproducible_math STATIC math/reproducible_math.cpp)
+target_include_directories(flexarm_reproducible_math PUBLIC "${_repo}/firmware")
+target_link_libraries(flexarm_reproducible_math PUBLIC flexarm_options)
 
 # The arm model, shared by the plant (truth parameters) and the controller (nominal ones).
 add_library(flexarm_model STATIC
   model/arm_model.cpp
   model/inverse_kinematics.cpp)
 target_include_directories(flexarm_model PUBLIC "${_repo}/firmware")
-target_link_libraries(flexarm_model PUBLIC Eigen3::Eigen flexarm_det_math flexarm_options)
+target_link_libraries(flexarm_model PUBLIC Eigen3::Eigen flexarm_reproducible_math flexarm_options)
 
 # AVSC gain: designed offline from FLEXARM_GAINS_CONFIG by `tools/flexarm gains` and compiled in.
 set(FLEXARM_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated")

@@ -1,5 +1,5 @@
 # Google Benchmark suite behind `tools/flexarm bench`.
-add_executable(flexarm_bench bench_plant.cpp bench_controller.cpp bench_det_math.cpp)
+add_executable(flexarm_bench bench_plant.cpp bench_controller.cpp bench_reproducible_math.cpp)
 target_link_libraries(flexarm_bench PRIVATE flexarm_closed_loop flexarm_fsw benchmark::benchmark_main flexarm_options)
 
 # Deterministic cost (instructions per step) under callgrind.

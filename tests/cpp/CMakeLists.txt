@@ -1,6 +1,6 @@
 # The gtests are test_*.cpp here; support/ holds the code they share (malloc counting, the FIFO
 # of CAN frames of their in-memory buses); programs/ the programs the Python tests drive
-# (flexarm_can_probe, det_math_dump), which are not tests themselves.
+# (flexarm_can_probe, reproducible_math_dump), which are not tests themselves.
 include(GoogleTest)
 
 # flexarm_gtest(name SOURCES ... LIBS ... [LABELS ...])
@@ -39,7 +39,7 @@ flexarm_gtest(test_stop_signals SOURCES test_stop_signals.cpp LIBS flexarm_close
 flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_config)
 flexarm_gtest(test_onboard_model SOURCES test_onboard_model.cpp LIBS flexarm_config flexarm_plant)
 flexarm_gtest(test_closed_loop SOURCES test_closed_loop.cpp LIBS flexarm_closed_loop)
-flexarm_gtest(test_det_math SOURCES test_det_math.cpp LIBS flexarm_closed_loop)
+flexarm_gtest(test_reproducible_math SOURCES test_reproducible_math.cpp LIBS flexarm_closed_loop)
 target_compile_definitions(test_closed_loop PRIVATE FLEXARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 flexarm_gtest(test_gain_table SOURCES test_gain_table.cpp LIBS flexarm_config)
 
@@ -65,6 +65,6 @@ endif()
 # The C++ end of the Python interop tests (tests/py/test_can_*.py).
 add_executable(flexarm_can_probe programs/can_probe.cpp)
 target_link_libraries(flexarm_can_probe PRIVATE flexarm_can flexarm_options)
-# The C++ end of tests/py/test_det_math.py: the core's elementary functions, bits in, bits out.
-add_executable(det_math_dump programs/det_math_dump.cpp)
-target_link_libraries(det_math_dump PRIVATE flexarm_det_math flexarm_options)
+# The C++ end of tests/py/test_reproducible_math.py: the core's elementary functions, bits in, bits out.
+add_executable(reproducible_math_dump programs/reproducible_math_dump.cpp)
+target_link_libraries(reproducible_math_dump PRIVATE flexarm_reproducible_math flexarm_options)

@@ -3,7 +3,7 @@
 // Xc^d = [c0 + a0 cos(w t), c1 + a1 sin(w t), c2 + a2 cos(w t)] and its derivatives.
 
 #include "core/control/scenario.hpp"
-#include "core/math/det_math.hpp"
+#include "core/math/reproducible_math.hpp"
 
 namespace flexarm {
 
@@ -13,7 +13,7 @@ struct DesiredPose {
 
 inline DesiredPose desired_pose(const ScenarioParams& s, double t) {
   const double w = s.traj_omega_rad_s;
-  const det::SinCos sc = det::sincos(w * t);  // w t <= det::kTrigMax: t up to 8e5 s at w = 2 rad/s
+  const reproducible::SinCos sc = reproducible::sincos(w * t);  // w t <= reproducible::kTrigMax: t up to 8e5 s at w = 2 rad/s
   const double c = sc.c, sn = sc.s;
   const Eigen::Vector3d& a = s.traj_amplitude;
   DesiredPose d;

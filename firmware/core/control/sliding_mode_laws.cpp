@@ -20,7 +20,7 @@ SlidingModeOutput ntsmc_law(const TrackingError& te, const NtsmcParams& p, const
     o.s(i) = te.e(i) + sig_pow(ed, r) / p.Ke(i);
     // sig(ed)^(2 - r) = ed |ed|^(1 - r); the regularized form bounds the gain near 0.
     const double mag = p.regularized ? std::abs(ed) + p.eps : std::abs(ed);
-    const double term = mag > 0.0 ? ed * det::pow_pos(mag, 1.0 - r) : 0.0;
+    const double term = mag > 0.0 ? ed * reproducible::pow_pos(mag, 1.0 - r) : 0.0;
     F2(i) = (1.0 / r) * p.Ke(i) * term;
   }
   o.u1 = -te.f1_hat + te.xdd_des - F2 + switching_term(sw, o.s);

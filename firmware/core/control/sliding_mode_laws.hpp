@@ -12,12 +12,12 @@
 #include <cmath>
 
 #include "core/control/switching_law.hpp"
-#include "core/math/det_math.hpp"
+#include "core/math/reproducible_math.hpp"
 
 namespace flexarm {
 
 // sig(x)^r = sign(x) |x|^r, real for negative x (the core's own power: the same bits on every target).
-inline double sig_pow(double x, double r) { return std::copysign(det::pow_pos(std::abs(x), r), x); }
+inline double sig_pow(double x, double r) { return std::copysign(reproducible::pow_pos(std::abs(x), r), x); }
 
 struct SmcParams {
   Eigen::Vector3d K1 = Eigen::Vector3d::Constant(10.0 / 6.0);

@@ -3,7 +3,7 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 
-#include "core/math/det_math.hpp"
+#include "core/math/reproducible_math.hpp"
 
 namespace flexarm {
 namespace {
@@ -90,7 +90,7 @@ void ArmModel::kinematics(const Vec8& q, const Vec8& qd, ArmKinematics& k) const
     k.omega[i] = k.omega[i - 1] + qd(kThb + i);
   }
   for (int i = 0; i < 4; ++i) {
-    const det::SinCos sc = det::sincos(k.phi[i]);  // the core's own: the same bits on every target
+    const reproducible::SinCos sc = reproducible::sincos(k.phi[i]);  // the core's own: the same bits on every target
     k.e[i] = Vec2(sc.c, sc.s);
     k.n[i] = Vec2(-sc.s, sc.c);
   }

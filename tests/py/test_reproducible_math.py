@@ -1,9 +1,9 @@
-"""The core's deterministic elementary functions (firmware/core/math/det_math.*,
+"""The core's deterministic elementary functions (firmware/core/math/reproducible_math.*,
 docs/determinism.md) against a 200-bit reference (mpmath): at most 1 ulp everywhere on their
 domains, for random arguments over the domain and the hard cases (multiples of pi/2, tiny,
 subnormal, the domain's ends, the controller step's own arguments and exponents).
 
-tests/cpp/det_math_dump evaluates the functions: lines of hex bit patterns in, out.
+tests/cpp/reproducible_math_dump evaluates the functions: lines of hex bit patterns in, out.
 """
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ import mpmath
 import pytest
 
 from support.paths import BUILD_DIR, REPO
-DUMP = BUILD_DIR / "tests" / "cpp" / "det_math_dump"
-SOURCE = REPO / "firmware" / "core" / "math" / "det_math.cpp"
+DUMP = BUILD_DIR / "tests" / "cpp" / "reproducible_math_dump"
+SOURCE = REPO / "firmware" / "core" / "math" / "reproducible_math.cpp"
 
 mpmath.mp.prec = 200
-TRIG_MAX = float.fromhex("0x1.921fb5p+20")  # det::kTrigMax
+TRIG_MAX = float.fromhex("0x1.921fb5p+20")  # reproducible::kTrigMax
 PIO2 = mpmath.pi / 2
 OVERFLOW = mpmath.ldexp(2**54 - 1, 1024 - 54)  # from here on, a result rounds to +inf
 
@@ -230,7 +230,7 @@ def test_every_target_compiles_without_contraction_or_fast_math() -> None:
     """The same arithmetic on every target: -ffp-contract=off -fno-fast-math in every compile
     command of the build (CMakeLists.txt FLEXARM_FP_FLAGS), no -march, no -ffast-math."""
     commands = json.loads((BUILD_DIR / "compile_commands.json").read_text())
-    assert any(c["file"].endswith("core/math/det_math.cpp") for c in commands)
+    assert any(c["file"].endswith("core/math/reproducible_math.cpp") for c in commands)
     for c in commands:
         flags = c["command"].split()
         assert "-ffp-contract=off" in flags and "-fno-fast-math" in flags, c["file"]

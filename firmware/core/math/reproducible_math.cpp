@@ -1,10 +1,10 @@
-#include "core/math/det_math.hpp"
+#include "core/math/reproducible_math.hpp"
 
 #include <cstdint>
 #include <cstring>
 #include <limits>
 
-namespace flexarm::det {
+namespace flexarm::reproducible {
 namespace {
 
 // ---- exact building blocks (Knuth's two-sum, Dekker's product): IEEE + - * only ----------
@@ -376,4 +376,4 @@ double pow_pos(double x, double r) {
   return exp_dd(yh, yl + r * l.lo);
 }
 
-}  // namespace flexarm::det
+}  // namespace flexarm::reproducible

@@ -8,7 +8,7 @@
 #include <cmath>
 #include <cstddef>
 
-#include "core/math/det_math.hpp"
+#include "core/math/reproducible_math.hpp"
 
 namespace {
 
@@ -40,21 +40,21 @@ void trig(benchmark::State& state) {
 
 double std_sin(double x) { return std::sin(x); }
 double std_cos(double x) { return std::cos(x); }
-BENCHMARK_TEMPLATE(trig, flexarm::det::sin)->Name("BM_DetSin");
+BENCHMARK_TEMPLATE(trig, flexarm::reproducible::sin)->Name("BM_ReproducibleSin");
 BENCHMARK_TEMPLATE(trig, std_sin)->Name("BM_StdSin");
-BENCHMARK_TEMPLATE(trig, flexarm::det::cos)->Name("BM_DetCos");
+BENCHMARK_TEMPLATE(trig, flexarm::reproducible::cos)->Name("BM_ReproducibleCos");
 BENCHMARK_TEMPLATE(trig, std_cos)->Name("BM_StdCos");
 
-void BM_DetSinCos(benchmark::State& state) {
+void BM_ReproducibleSinCos(benchmark::State& state) {
   std::size_t i = 0;
   for (auto _ : state) {
-    const flexarm::det::SinCos sc = flexarm::det::sincos(kAngles[i]);
+    const flexarm::reproducible::SinCos sc = flexarm::reproducible::sincos(kAngles[i]);
     benchmark::DoNotOptimize(sc.s);
     benchmark::DoNotOptimize(sc.c);
     i = (i + 1) % kN;
   }
 }
-BENCHMARK(BM_DetSinCos);
+BENCHMARK(BM_ReproducibleSinCos);
 
 void BM_StdSinAndCos(benchmark::State& state) {
   std::size_t i = 0;
@@ -76,7 +76,7 @@ void power(benchmark::State& state) {
 }
 
 double std_pow(double x, double r) { return std::pow(x, r); }
-BENCHMARK_TEMPLATE(power, flexarm::det::pow_pos)->Name("BM_DetPow");
+BENCHMARK_TEMPLATE(power, flexarm::reproducible::pow_pos)->Name("BM_ReproduciblePow");
 BENCHMARK_TEMPLATE(power, std_pow)->Name("BM_StdPow");
 
 }  // namespace

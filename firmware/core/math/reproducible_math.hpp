@@ -1,13 +1,14 @@
 #pragma once
-// Deterministic elementary functions of the controller core (docs/determinism.md).
+// Reproducible elementary functions of the controller core (docs/determinism.md): the same bits on
+// every target.
 //
 // The controller step's commands must be the same bits on every IEEE-754 double machine (the
 // host's glibc build, the Cortex-M7's newlib build), so the core does not call libm: these
 // functions use only IEEE double + - * / and integer operations, never FMA (the core is built
 // with -ffp-contract=off), constant tables, no heap, no exceptions. Each is within 1 ulp of the exact value over its domain, measured against a
-// 200-bit reference (tests/py/test_det_math.py).
+// 200-bit reference (tests/py/test_reproducible_math.py).
 
-namespace flexarm::det {
+namespace flexarm::reproducible {
 
 // |x| up to kTrigMax: Cody-Waite reduction by pi/2 in four parts (33 + 33 + 33 + 53 bits of
 // pi/2), exact for every double of the domain; beyond it (and for infinities, NaN) NaN.
@@ -26,4 +27,4 @@ SinCos sincos(double x);
 // double-double; r finite, |r| < 2^900. x < 0 or NaN: NaN.
 double pow_pos(double x, double r);
 
-}  // namespace flexarm::det
+}  // namespace flexarm::reproducible

@@ -1,6 +1,6 @@
 // The core's own elementary functions (firmware/core/math) on the controller step's real
 // arguments, along the paper scenario: each agrees with libm to 2 ulp (both are within 1 ulp
-// of the exact value: tests/py/test_det_math.py measures ours), so the step computes the same
+// of the exact value: tests/py/test_reproducible_math.py measures ours), so the step computes the same
 // law as before, only reproducibly. The closed-loop bounds are test_closed_loop's.
 
 #include <gtest/gtest.h>
@@ -13,7 +13,7 @@
 
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
-#include "core/math/det_math.hpp"
+#include "core/math/reproducible_math.hpp"
 
 namespace flexarm {
 namespace {
@@ -29,7 +29,7 @@ std::int64_t ulps_apart(double a, double b) {
   return d < 0 ? -d : d;
 }
 
-TEST(DetMath, AgreesWithLibmOnTheStepsArgumentsAlongThePaperScenario) {
+TEST(ReproducibleMath, AgreesWithLibmOnTheStepsArgumentsAlongThePaperScenario) {
   PlantConfig pc;
   ControllerParams cp;
   ConfigErrors errors;
@@ -47,14 +47,14 @@ TEST(DetMath, AgreesWithLibmOnTheStepsArgumentsAlongThePaperScenario) {
     double angles[5] = {phi, 0, 0, 0, cp.scenario.traj_omega_rad_s * s.t_s};
     for (int i = 0; i < 3; ++i) angles[i + 1] = phi += s.joint_angle[i];
     for (const double a : angles) {
-      const det::SinCos sc = det::sincos(a);
+      const reproducible::SinCos sc = reproducible::sincos(a);
       worst_trig = std::max({worst_trig, ulps_apart(sc.s, std::sin(a)), ulps_apart(sc.c, std::cos(a))});
     }
     for (int i = 0; i < 3; ++i) {
       const double ed = std::abs(loop.telemetry().err_dot(i));
       nonzero_rates += ed > 0.0;
-      worst_pow = std::max({worst_pow, ulps_apart(det::pow_pos(ed, r), std::pow(ed, r)),
-                            ulps_apart(det::pow_pos(ed + cp.ntsmc.eps, 1.0 - r), std::pow(ed + cp.ntsmc.eps, 1.0 - r))});
+      worst_pow = std::max({worst_pow, ulps_apart(reproducible::pow_pos(ed, r), std::pow(ed, r)),
+                            ulps_apart(reproducible::pow_pos(ed + cp.ntsmc.eps, 1.0 - r), std::pow(ed + cp.ntsmc.eps, 1.0 - r))});
     }
   }
   EXPECT_GT(nonzero_rates, 8000);
@@ -62,13 +62,13 @@ TEST(DetMath, AgreesWithLibmOnTheStepsArgumentsAlongThePaperScenario) {
   EXPECT_LE(worst_pow, 2);
 }
 
-TEST(DetMath, SigPowKeepsTheSignAndIsThePowerOfTheMagnitude) {
-  EXPECT_EQ(sig_pow(-0.25, 5.0 / 3.0), -det::pow_pos(0.25, 5.0 / 3.0));
-  EXPECT_EQ(sig_pow(0.25, 5.0 / 3.0), det::pow_pos(0.25, 5.0 / 3.0));
+TEST(ReproducibleMath, SigPowKeepsTheSignAndIsThePowerOfTheMagnitude) {
+  EXPECT_EQ(sig_pow(-0.25, 5.0 / 3.0), -reproducible::pow_pos(0.25, 5.0 / 3.0));
+  EXPECT_EQ(sig_pow(0.25, 5.0 / 3.0), reproducible::pow_pos(0.25, 5.0 / 3.0));
   EXPECT_EQ(sig_pow(0.0, 5.0 / 3.0), 0.0);
-  EXPECT_EQ(det::pow_pos(8.0, 1.0 / 3.0), 2.0);  // exact results come out exact
-  EXPECT_EQ(det::pow_pos(4.0, 1.5), 8.0);
-  EXPECT_EQ(det::pow_pos(0.25, -0.5), 2.0);
+  EXPECT_EQ(reproducible::pow_pos(8.0, 1.0 / 3.0), 2.0);  // exact results come out exact
+  EXPECT_EQ(reproducible::pow_pos(4.0, 1.5), 8.0);
+  EXPECT_EQ(reproducible::pow_pos(0.25, -0.5), 2.0);
 }
 
 }  // namespace
