@@ -21,6 +21,16 @@ struct ActuatorHoldStats {
   std::int64_t safe_entries = 0;
   std::int64_t recoveries = 0;    // safe -> normal
   std::int64_t lost_fc_ticks = 0; // safe because the flight computer was lost
+
+  // Each counter with its key in the stats files, the one place the two are paired
+  // (platform/json_file.hpp add_fields).
+  template <class F> void visit_fields(F&& f) const {
+    f("held_ticks", held_ticks);
+    f("safe_ticks", safe_ticks);
+    f("safe_entries", safe_entries);
+    f("recoveries", recoveries);
+    f("lost_fc_ticks", lost_fc_ticks);
+  }
 };
 
 // Finite in every field: a command that is not must never reach an actuator.

@@ -112,6 +112,27 @@ struct CanPlantStats {
   std::int64_t unknown_frames = 0;
   std::vector<double> rtt_us;          // lockstep: answer sent -> command complete (preallocated)
   TimingHistogram sync_interval_us;    // between consecutive SYNCs as the nodes receive them (real time: the jitter)
+
+  // Each counter with its key in the stats files (the frame counters:
+  // "frames", can_link_json.hpp; rtt_us and sync_interval_us: their percentiles), the one place the two are paired
+  // (platform/json_file.hpp add_fields).
+  template <class F> void visit_fields(F&& f) const {
+    f("steps", ticks);
+    f("syncs", syncs);
+    f("stale_syncs", stale_syncs);
+    f("duplicate_syncs", duplicate_syncs);
+    f("implausible_syncs", implausible_syncs);
+    f("tick_done_resent", tick_done_resent);
+    f("skipped_sync_ticks", skipped_sync_ticks);
+    f("commands_complete", commands_complete);
+    f("fc_safe_ticks", fc_safe_ticks);
+    f("non_finite_commands", non_finite_commands);
+    f("fc_heartbeats", fc_heartbeats);
+    f("peer_restarts", peer_restarts);
+    f("rejoin_starts", rejoin_starts);
+    f("rejoined_at_tick", rejoined_at_tick);
+    f("fc_heartbeat_losses", fc_heartbeat_losses);
+  }
 };
 
 class CanArmNodes {

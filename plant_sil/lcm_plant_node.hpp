@@ -54,6 +54,27 @@ struct LcmPlantStats {
   std::int64_t stale_ticks = 0;            // real time: ticks that applied an older command
   std::int64_t max_command_age_ticks = 0;
   std::vector<double> rtt_us;              // lockstep: sample published -> command k received (preallocated)
+
+  // Each counter with its key in the stats files (rtt_us: its percentiles,
+  // json_file.hpp add_percentiles), the one place the two are paired
+  // (platform/json_file.hpp add_fields).
+  template <class F> void visit_fields(F&& f) const {
+    f("samples_sent", samples_sent);
+    f("samples_resent", samples_resent);
+    f("samples_retransmitted", samples_retransmitted);
+    f("markers_resent", markers_resent);
+    f("commands_received", commands_received);
+    f("duplicate_commands", duplicate_commands);
+    f("commands_rejected", commands_rejected);
+    f("foreign_messages", foreign_messages);
+    f("peer_restarts", peer_restarts);
+    f("suspect_messages", suspect_messages);
+    f("crc_failures", crc_failures);
+    f("control_rejected", control_rejected);
+    f("control_foreign", control_foreign);
+    f("stale_ticks", stale_ticks);
+    f("max_command_age_ticks", max_command_age_ticks);
+  }
 };
 
 class LcmPlantNode {

@@ -37,7 +37,8 @@ void read_sensor_faults(const toml::table& root, PlantConfig& c, ConfigErrors& e
       continue;
     }
     TableReader f(t, path, errors);
-    std::vector<std::string> channels(std::begin(kSampleChannelNames), std::end(kSampleChannelNames));
+    std::vector<std::string> channels;
+    for (const SampleChannel& ch : kSampleChannelTable) channels.emplace_back(ch.name);
     const std::string channel = f.choice("channel", channels[0], channels);
     std::vector<std::string> kinds(std::begin(kSensorFaultKindNames), std::end(kSensorFaultKindNames));
     const std::string kind = f.choice("kind", kinds[0], kinds);

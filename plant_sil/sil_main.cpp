@@ -153,20 +153,12 @@ int run_over_can(const Run& r) {
   const flexarm::CanPlantStats& st = nodes.stats();
   std::vector<double> rtt = st.rtt_us;
   std::sort(rtt.begin(), rtt.end());
-  nlohmann::json j = {{"transport", "can"}, {"profile", flexarm::can::to_string(can.profile)},
-                      {"steps", st.ticks}, {"syncs", st.syncs}, {"stale_syncs", st.stale_syncs},
-                      {"duplicate_syncs", st.duplicate_syncs}, {"implausible_syncs", st.implausible_syncs},
-                      {"tick_done_resent", st.tick_done_resent},
-                      {"skipped_sync_ticks", st.skipped_sync_ticks}, {"commands_complete", st.commands_complete},
-                      {"held_ticks", nodes.hold().held_ticks}, {"safe_ticks", nodes.hold().safe_ticks},
-                      {"safe_entries", nodes.hold().safe_entries}, {"recoveries", nodes.hold().recoveries},
-                      {"fc_safe_ticks", st.fc_safe_ticks}, {"fc_heartbeats", st.fc_heartbeats}, {"peer_restarts", st.peer_restarts},
-                      {"rejoin_starts", st.rejoin_starts}, {"rejoined_at_tick", st.rejoined_at_tick},
-                      {"fc_heartbeat_losses", st.fc_heartbeat_losses}, {"lost_fc_ticks", nodes.hold().lost_fc_ticks},
-                      {"non_finite_commands", st.non_finite_commands},
-                      {"send_failures", nodes.send_failures()}, {"frames_recorded", recorder.frames_recorded()},
-                      {"bus_load_max_pct", 100.0 * recorder.max_period_load()},
-                      {"bus_load_mean_pct", 100.0 * recorder.mean_period_load()}};
+  nlohmann::json j = flexarm::fields_json(st);
+  flexarm::add_fields(j, nodes.hold());
+  j.update({{"transport", "can"}, {"profile", flexarm::can::to_string(can.profile)},
+            {"send_failures", nodes.send_failures()}, {"frames_recorded", recorder.frames_recorded()},
+            {"bus_load_max_pct", 100.0 * recorder.max_period_load()},
+            {"bus_load_mean_pct", 100.0 * recorder.mean_period_load()}});
   flexarm::add_percentiles(j, "rtt_us_", rtt.data(), rtt.size());
   flexarm::add_can_link_json(j, nodes.commands(), nodes.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
   const flexarm::TimingHistogram& si = st.sync_interval_us;
@@ -194,19 +186,11 @@ int run_over_lcm(const Run& r) {
   const flexarm::LcmPlantStats& st = node.stats();
   std::vector<double> rtt = st.rtt_us;
   std::sort(rtt.begin(), rtt.end());
-  nlohmann::json j = {{"samples_sent", st.samples_sent}, {"samples_resent", st.samples_resent},
-                      {"samples_retransmitted", st.samples_retransmitted}, {"duplicate_commands", st.duplicate_commands},
-                      {"markers_resent", st.markers_resent},
-                      {"commands_received", st.commands_received},
-                      {"commands_rejected", st.commands_rejected}, {"stale_ticks", st.stale_ticks},
-                      {"max_command_age_ticks", st.max_command_age_ticks},
-                      {"foreign_messages", st.foreign_messages + r.downlink.foreign_messages()},
-                      {"peer_restarts", st.peer_restarts}, {"suspect_messages", st.suspect_messages},
-                      {"crc_failures", st.crc_failures}, {"control_rejected", st.control_rejected},
-                      {"control_foreign", st.control_foreign},
-                      {"message_faults_injected", flexarm::fates_json("sample_", node.sample_faults())},
-                      {"held_ticks", node.hold().held_ticks}, {"safe_ticks", node.hold().safe_ticks},
-                      {"safe_entries", node.hold().safe_entries}, {"recoveries", node.hold().recoveries}};
+  nlohmann::json j = flexarm::fields_json(st);
+  flexarm::add_fields(j, node.hold());
+  j["transport"] = "lcm";
+  j["foreign_messages"] = st.foreign_messages + r.downlink.foreign_messages();  // and the downlink's
+  j["message_faults_injected"] = flexarm::fates_json("sample_", node.sample_faults());
   flexarm::add_percentiles(j, "rtt_us_", rtt.data(), rtt.size());
   return finish(r, code, err, j, wall, "");
 }

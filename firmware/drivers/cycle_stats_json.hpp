@@ -6,26 +6,15 @@
 #include <nlohmann/json.hpp>
 
 #include "core/cycle/flight_cycle.hpp"
+#include "platform/json_file.hpp"
 
 namespace flexarm {
 
 inline nlohmann::json safety_json(const ModeStats& m, const MonitorStats& mon) {
-  return {{"hold_ticks", m.held_ticks},
-          {"safe_ticks", m.safe_ticks},
-          {"safe_entries", m.safe_entries},
-          {"recoveries", m.recoveries},
-          {"recovering_ticks", m.recovering_ticks},
-          {"stale_data_ticks", m.stale_data_ticks},
-          {"invalid_samples", m.invalid_samples},
-          {"lost_node_ticks", m.lost_node_ticks},
-          {"bad_outputs", m.bad_outputs},
-          {"mode_changes", m.mode_changes},
-          {"monitor",
-           {{"checked", mon.checked},
-            {"non_finite", mon.non_finite},
-            {"out_of_range", mon.out_of_range},
-            {"jump", mon.jumps},
-            {"frozen", mon.frozen}}}};
+  nlohmann::json j = fields_json(m);
+  j["hold_ticks"] = m.held_ticks;  // kept: held_ticks' key here in 0.6 (read by older tools)
+  j["monitor"] = fields_json(mon);
+  return j;
 }
 
 inline nlohmann::json safety_json(const FlightCycle& c) { return safety_json(c.mode_stats(), c.monitor_stats()); }

@@ -42,6 +42,24 @@ struct CanLinkStats {
   std::int64_t syncs_resent = 0;        // lockstep: SYNC k again after kSyncResendNs without the tick's end
   std::int64_t e2e_rejected_other = 0;  // SYNC-less frames (heartbeats, run control) failing E2E
   std::int64_t unknown_frames = 0;      // ids that are not the profile's
+
+  // Each counter with its key in the stats files (the last two are the link's frame
+  // counters: "frames", drivers/can/can_link_json.hpp), the one place the two are paired
+  // (platform/json_file.hpp add_fields).
+  template <class F> void visit_fields(F&& f) const {
+    f("syncs_sent", syncs_sent);
+    f("complete_samples", complete_samples);
+    f("node_losses", node_losses);
+    f("commands_sent", commands_sent);
+    f("send_failures", send_failures);
+    f("heartbeats_received", heartbeats_received);
+    f("foreign_run_control", foreign_run_control);
+    f("peer_restarts", peer_restarts);
+    f("nmt_not_operational", nmt_not_operational);
+    f("foreign_syncs", foreign_syncs);
+    f("implausible_run_control", implausible_run_control);
+    f("syncs_resent", syncs_resent);
+  }
 };
 
 class CanLink final : public ControlLink {

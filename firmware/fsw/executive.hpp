@@ -39,6 +39,15 @@ struct ExecutiveStats : RateGroupStats {
   std::int64_t cycles = 0;                 // ticks that ended in a command
   std::int64_t cycles_without_sample = 0;  // real time: deadlines with no new data (no command)
   std::int64_t last_tick = -1;             // tick of the last command
+
+  // Each counter with its key in the stats files, the one place the two are paired
+  // (platform/json_file.hpp add_fields).
+  template <class F> void visit_fields(F&& f) const {
+    RateGroupStats::visit_fields(f);
+    f("cycles", cycles);
+    f("cycles_without_sample", cycles_without_sample);
+    f("last_tick", last_tick);
+  }
 };
 
 // kInterrupted: SIGINT/SIGTERM (platform/signals.hpp), seen at a tick boundary.

@@ -101,10 +101,7 @@ struct FirmwareSetup {
 };
 
 // The process faults this firmware injected (metrics.json faults.injected; a kill leaves none).
-nlohmann::json process_faults_json(const ProcessFaultInjector& f) {
-  return {{"stalls", f.stalls()}, {"stalled_s", f.stalled_s()}, {"last_stall_tick", f.last_stall_tick()},
-          {"restarts", f.restarts()}};
-}
+nlohmann::json process_faults_json(const ProcessFaultInjector& f) { return fields_json(f); }
 
 // What every transport's flight software shares: the setup, the process faults (armed at boot,
 // checked by the executive at every tick boundary), and the LCM bus (the control transport over
@@ -184,12 +181,9 @@ std::string read_setup(const FirmwareArgs& a, FirmwareSetup& b) {
 
 // The mode manager's and the sample monitor's counters (metrics.json "modes" / "faults").
 nlohmann::json executive_json(const ExecutiveStats& st) {
-  return {{"cycles", st.cycles},
-          {"cycle_slips", st.cycle_slips},
-          {"deadline_misses", st.deadline_misses},
-          {"max_exec_us", st.max_exec_us},
-          {"last_tick", st.last_tick},
-          {"histogram", histogram_json(st)}};
+  nlohmann::json j = fields_json(st);
+  j["histogram"] = histogram_json(st);
+  return j;
 }
 
 int exit_code(ExecutiveExit why, const std::string& lost, const std::string& bus_error, std::int64_t last_tick,
@@ -250,15 +244,10 @@ int run_over_can(Process& p) {
   const CanFcStats st = fc.stats();
   if (!a.stats.empty()) {
     nlohmann::json j = executive_json(st);
-    j.update({{"transport", "can"}, {"syncs_sent", st.syncs_sent}, {"complete_samples", st.complete_samples},
-              {"held_ticks", st.held_ticks}, {"safe_ticks", st.safe_ticks}, {"safe_entries", st.safe_entries},
-              {"stale_data_ticks", st.stale_data_ticks}, {"invalid_samples", st.invalid_samples},
-              {"node_losses", st.node_losses}, {"lost_node_ticks", st.lost_node_ticks},
-              {"commands_sent", st.commands_sent}, {"send_failures", st.send_failures},
-              {"publish_failures", telemetry.publish_failures()}, {"heartbeats_received", st.heartbeats_received},
-              {"peer_restarts", st.peer_restarts}, {"nmt_not_operational", st.nmt_not_operational},
-              {"foreign_run_control", st.foreign_run_control}, {"foreign_syncs", st.foreign_syncs},
-              {"implausible_run_control", st.implausible_run_control}, {"syncs_resent", st.syncs_resent}});
+    add_fields(j, static_cast<const CanLinkStats&>(st));
+    add_fields(j, static_cast<const ModeStats&>(st));  // also at the top, as before "safety" existed
+    j["transport"] = "can";
+    j["publish_failures"] = telemetry.publish_failures();
     j["safety"] = safety_json(st, st.monitor);
     j["process_faults"] = process_faults_json(p.faults);
     add_can_link_json(j, fc.assembler(), fc.e2e_other(), st.e2e_rejected_other, st.unknown_frames, wire);
@@ -303,19 +292,8 @@ int run_over_lcm(Process& p) {
   const LcmLinkStats& ls = link.stats();
   if (!a.stats.empty()) {
     nlohmann::json j = executive_json(exec.stats());
-    j.update({{"samples_received", ls.samples_received}, {"rejected_samples", ls.rejected_samples},
-              {"lost_samples", ls.lost_samples}, {"commands_sent", ls.commands_sent},
-              {"publish_failures", ls.publish_failures + telemetry.publish_failures()},
-              {"cycles_without_sample", exec.stats().cycles_without_sample},
-              {"superseded_samples", ls.superseded_samples}, {"last_tick", ls.last_tick},
-              {"future_samples", ls.future_samples}, {"foreign_messages", ls.foreign_messages},
-              {"peer_restarts", ls.peer_restarts}, {"quiet_heartbeats", ls.quiet_heartbeats},
-              {"duplicate_samples", ls.duplicate_samples}, {"commands_resent", ls.commands_resent},
-              {"tick_done_resent", ls.tick_done_resent},
-              {"late_samples", ls.late_samples},
-              {"suspect_messages", ls.suspect_messages}, {"crc_failures", ls.crc_failures},
-              {"control_rejected", ls.control_rejected},
-              {"ticks_without_sample", ls.ticks_without_sample},
+    add_fields(j, ls);  // last_tick: the link's, the last sample accepted
+    j.update({{"transport", "lcm"}, {"publish_failures", ls.publish_failures + telemetry.publish_failures()},
               {"faults_injected", fates_json("command_", link.command_faults())},
               {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())},
               {"process_faults", process_faults_json(p.faults)}});

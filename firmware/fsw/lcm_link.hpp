@@ -48,6 +48,30 @@ struct LcmLinkStats {
   std::int64_t commands_resent = 0;     // lockstep: the last command again, for a copy of its sample
   std::int64_t tick_done_resent = 0;    // lockstep, message faults: TICK_DONE again, for a copy of its marker
   std::int64_t last_tick = -1;          // last accepted sample
+
+  // Each counter with its key in the stats files, the one place the two are paired
+  // (platform/json_file.hpp add_fields).
+  template <class F> void visit_fields(F&& f) const {
+    f("samples_received", samples_received);
+    f("rejected_samples", rejected_samples);
+    f("future_samples", future_samples);
+    f("foreign_messages", foreign_messages);
+    f("peer_restarts", peer_restarts);
+    f("suspect_messages", suspect_messages);
+    f("crc_failures", crc_failures);
+    f("control_rejected", control_rejected);
+    f("late_samples", late_samples);
+    f("ticks_without_sample", ticks_without_sample);
+    f("lost_samples", lost_samples);
+    f("superseded_samples", superseded_samples);
+    f("commands_sent", commands_sent);
+    f("publish_failures", publish_failures);
+    f("quiet_heartbeats", quiet_heartbeats);
+    f("duplicate_samples", duplicate_samples);
+    f("commands_resent", commands_resent);
+    f("tick_done_resent", tick_done_resent);
+    f("last_tick", last_tick);
+  }
 };
 
 class LcmLink final : public ControlLink {

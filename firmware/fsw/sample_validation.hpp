@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "core/interfaces.hpp"
+#include "core/sample_channels.hpp"
 
 namespace flexarm {
 
@@ -17,12 +18,10 @@ enum class SampleVerdict {
 };
 
 inline bool all_finite(const SensorSample& s) {
-  bool ok = std::isfinite(s.t_s) && std::isfinite(s.grip_force_N) && std::isfinite(s.hook_pos_m) &&
-            std::isfinite(s.hook_rate_mps);
-  for (int i = 0; i < 3; ++i)
-    ok = ok && std::isfinite(s.base_pose[i]) && std::isfinite(s.base_rate[i]) && std::isfinite(s.joint_angle[i]) &&
-         std::isfinite(s.joint_rate[i]);
-  for (int i = 0; i < 2; ++i) ok = ok && std::isfinite(s.modal_coord[i]) && std::isfinite(s.modal_rate[i]);
+  bool ok = std::isfinite(s.t_s);
+  for_each_sample_field(s, [&ok](SampleField, const double* values, int length) {
+    for (int i = 0; i < length; ++i) ok = ok && std::isfinite(values[i]);
+  });
   return ok;
 }
 

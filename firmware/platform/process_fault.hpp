@@ -50,6 +50,13 @@ class ProcessFaultInjector {
   double stalled_s() const { return stalled_s_; }     // wall time stopped, summed
   std::int64_t last_stall_tick() const { return last_stall_tick_; }
   std::int64_t restarts() const { return restarts_; }  // 1: this process is a restart
+  // The counters with their keys in the stats files ("process_faults").
+  template <class F> void visit_fields(F&& f) const {
+    f("stalls", stalls_);
+    f("stalled_s", stalled_s_);
+    f("last_stall_tick", last_stall_tick_);
+    f("restarts", restarts_);
+  }
 
  private:
   std::int64_t fire(std::int64_t k);

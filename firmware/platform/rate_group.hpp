@@ -21,6 +21,14 @@ struct RateGroupStats {
   TimingHistogram exec_us;           // per cycle, fixed buffers
   TimingHistogram wake_latency_us;   // real time only (0 in lockstep)
 
+  // Each counter (the histograms: json_file.hpp histogram_json) with its key in the stats files, the one place the two are paired
+  // (platform/json_file.hpp add_fields).
+  template <class F> void visit_fields(F&& f) const {
+    f("cycle_slips", cycle_slips);
+    f("deadline_misses", deadline_misses);
+    f("max_exec_us", max_exec_us);
+  }
+
   // One cycle's execution time and wake-up latency.
   void record(double exec_time_us, double latency_us) {
     if (exec_time_us > max_exec_us) max_exec_us = exec_time_us;

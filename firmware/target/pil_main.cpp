@@ -46,7 +46,9 @@ char* next_word(char* line, std::size_t& pos) {
 void decode(const std::uint64_t (&w)[pil::kSampleWords], SensorSample& s) {
   std::memcpy(&s.tick, &w[0], sizeof s.tick);
   std::memcpy(&s.t_s, &w[1], sizeof s.t_s);
-  for (int c = 0; c < kSampleChannels; ++c) std::memcpy(&sample_channel(s, c), &w[2 + c], sizeof(double));
+  for_each_sample_field(s, [&w](SampleField f, double* values, int length) {
+    std::memcpy(values, &w[2 + first_channel(f)], sizeof(double) * static_cast<std::size_t>(length));
+  });
 }
 
 void encode(const ActuatorCommand& c, std::uint64_t (&w)[pil::kCommandWords]) {

@@ -20,6 +20,7 @@ PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
 GENERATED = BUILD_DIR / "generated" / "can"
 
 from flexarm_py.can import dbc as can_dbc  # noqa: E402
+from flexarm_py.sample_layout import SAMPLE_CHANNELS  # noqa: E402
 
 cantools = pytest.importorskip("cantools")
 
@@ -30,10 +31,7 @@ CLASSIC_FRAMES = (FD_FRAMES - {"BASE_STATE", "SGU_STATE", "ACT_CMD"}) | {
     "BASE_POS", "BASE_ATT", "BASE_VEL", "SGU_ETA", "SGU_RATE", "GRIP_HOOK", "CMD_TAU12", "CMD_TAU3_UJ", "CMD_FM"}
 
 FIELDS = can_dbc.SIGNAL_FIELDS
-SAMPLE_FIELDS = {"joint_angle[0]", "joint_angle[1]", "joint_angle[2]", "joint_rate[0]", "joint_rate[1]",
-                 "joint_rate[2]", "base_pose[0]", "base_pose[1]", "base_pose[2]", "base_rate[0]", "base_rate[1]",
-                 "base_rate[2]", "modal_coord[0]", "modal_coord[1]", "modal_rate[0]", "modal_rate[1]",
-                 "grip_force_N", "hook_pos_m", "hook_rate_mps"}
+SAMPLE_FIELDS = set(SAMPLE_CHANNELS)  # the sample's one table (firmware/core/sample_channels.hpp)
 COMMAND_FIELDS = {"tau_Nm[0]", "tau_Nm[1]", "tau_Nm[2]", "fm_N[0]", "fm_N[1]", "uj_N"}
 
 

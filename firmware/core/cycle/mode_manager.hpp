@@ -37,6 +37,21 @@ struct ModeStats {
   std::int64_t lost_node_ticks = 0;   // safe because a node was lost
   std::int64_t bad_outputs = 0;       // controller commands refused by the output check
   std::int64_t mode_changes = 0;
+
+  // Each counter with its key in the stats files, the one place the two are paired
+  // (platform/json_file.hpp add_fields).
+  template <class F> void visit_fields(F&& f) const {
+    f("held_ticks", held_ticks);
+    f("safe_ticks", safe_ticks);
+    f("safe_entries", safe_entries);
+    f("recoveries", recoveries);
+    f("recovering_ticks", recovering_ticks);
+    f("stale_data_ticks", stale_data_ticks);
+    f("invalid_samples", invalid_samples);
+    f("lost_node_ticks", lost_node_ticks);
+    f("bad_outputs", bad_outputs);
+    f("mode_changes", mode_changes);
+  }
 };
 
 struct ModeChange {

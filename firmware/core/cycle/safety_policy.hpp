@@ -5,6 +5,8 @@
 
 #include <cstdint>
 
+#include "core/sample_channels.hpp"  // SensorGroup
+
 namespace flexarm {
 
 // Plausibility limits of one group of sensor channels: no |value| above max_abs, and no change
@@ -13,13 +15,6 @@ struct ChannelLimit {
   double max_abs = 0.0;
   double max_step = 0.0;
 };
-
-// The sensor groups of a sample, in SensorSample's field order (sample_monitor.hpp).
-enum class SensorGroup : std::uint8_t {
-  kBasePosition, kBaseAttitude, kBaseSpeed, kBaseRate, kJointAngle, kJointRate, kModalCoord, kModalRate,
-  kGripForce, kHookPos, kHookRate, kCount
-};
-constexpr int kSensorGroups = static_cast<int>(SensorGroup::kCount);
 
 struct SafetyPolicy {
   // Good data missing or implausible: the last good data is used this many ticks, then the

@@ -3,28 +3,6 @@
 #include <cmath>
 
 namespace flexarm {
-namespace {
-
-// Group and rate channel of each sample channel (core/sample_channels.hpp's order).
-struct Channel {
-  SensorGroup group;
-  int rate;  // the channel measuring this one's rate of change, -1 if none
-};
-
-constexpr Channel kChannels[kSampleChannels] = {
-    {SensorGroup::kBasePosition, 3},  {SensorGroup::kBasePosition, 4},
-    {SensorGroup::kBaseAttitude, 5},  {SensorGroup::kBaseSpeed, -1},
-    {SensorGroup::kBaseSpeed, -1},    {SensorGroup::kBaseRate, -1},
-    {SensorGroup::kJointAngle, 9},  {SensorGroup::kJointAngle, 10},
-    {SensorGroup::kJointAngle, 11}, {SensorGroup::kJointRate, -1},
-    {SensorGroup::kJointRate, -1},   {SensorGroup::kJointRate, -1},
-    {SensorGroup::kModalCoord, 14}, {SensorGroup::kModalCoord, 15},
-    {SensorGroup::kModalRate, -1},   {SensorGroup::kModalRate, -1},
-    {SensorGroup::kGripForce, -1},    {SensorGroup::kHookPos, 18},
-    {SensorGroup::kHookRate, -1},
-};
-
-}  // namespace
 
 const char* to_string(Plausibility p) {
   switch (p) {
@@ -39,26 +17,16 @@ const char* to_string(Plausibility p) {
 
 SampleMonitor::SampleMonitor(const SafetyPolicy& cfg, double rate_hz)
     : freeze_ticks_(cfg.freeze_ticks), dt_(1.0 / rate_hz) {
-  for (int c = 0; c < kSampleChannels; ++c) limit_[c] = cfg.limits[static_cast<int>(kChannels[c].group)];
+  for (int c = 0; c < kSampleChannels; ++c) limit_[c] = cfg.limits[static_cast<int>(kSampleChannelTable[c].group)];
 }
 
 MonitorVerdict SampleMonitor::check(const SensorSample& s) {
   ++stats_.checked;
   // The channels in order (core/sample_channels.hpp), copied field by field: one pass below.
   double x[kSampleChannels];
-  for (int i = 0; i < 3; ++i) {
-    x[i] = s.base_pose[i];
-    x[3 + i] = s.base_rate[i];
-    x[6 + i] = s.joint_angle[i];
-    x[9 + i] = s.joint_rate[i];
-  }
-  for (int i = 0; i < 2; ++i) {
-    x[12 + i] = s.modal_coord[i];
-    x[14 + i] = s.modal_rate[i];
-  }
-  x[16] = s.grip_force_N;
-  x[17] = s.hook_pos_m;
-  x[18] = s.hook_rate_mps;
+  for_each_sample_field(s, [&x](SampleField f, const double* values, int length) {
+    for (int i = 0; i < length; ++i) x[first_channel(f) + i] = values[i];
+  });
   bool finite = true;
   for (double v : x) finite = finite && std::isfinite(v);
   if (!finite) {
@@ -85,7 +53,7 @@ MonitorVerdict SampleMonitor::check(const SensorSample& s) {
     // sample, so a frozen channel stays refused.
     if (!first && d == 0.0) {
       ++same_[c];
-      const int r = kChannels[c].rate;
+      const int r = kSampleChannelTable[c].rate;
       if (r >= 0) moved_[c] += std::fabs(x[r]) * dt_ * gap;
       if (v.good() && same_[c] >= freeze_ticks_ &&
           (r >= 0 ? moved_[c] > 1e-6 * std::fabs(x[c]) + 1e-15 : x[c] != 0.0))

@@ -29,6 +29,16 @@ struct MonitorStats {
   std::int64_t out_of_range = 0;
   std::int64_t jumps = 0;
   std::int64_t frozen = 0;
+
+  // Each counter with its key in the stats files, the one place the two are paired
+  // (platform/json_file.hpp add_fields).
+  template <class F> void visit_fields(F&& f) const {
+    f("checked", checked);
+    f("non_finite", non_finite);
+    f("out_of_range", out_of_range);
+    f("jump", jumps);
+    f("frozen", frozen);
+  }
 };
 
 

@@ -12,6 +12,7 @@
 #include "core/control/composite_controller.hpp"
 #include "core/cycle/flight_cycle.hpp"
 #include "core/interfaces.hpp"
+#include "core/sample_channels.hpp"
 
 namespace flexarm {
 
@@ -50,41 +51,19 @@ static_assert(sizeof(ctrl_telemetry_batch_t::records) / sizeof(ctrl_telemetry_ba
                   sizeof(timing_batch_t::records) / sizeof(timing_batch_t::records[0]) == kMaxTelemetryBatch,
               "kMaxTelemetryBatch is the capacity of the LCM batch messages");
 
+// The sample's fields by the one table (core/sample_channels.hpp): a field the LCM type lacks,
+// or of another length, does not compile.
 inline void to_lcm(const SensorSample& s, sensor_sample_t& m) {
   m.tick = s.tick;
   m.t_s = s.t_s;
-  for (int i = 0; i < 3; ++i) {
-    m.base_pose[i] = s.base_pose[i];
-    m.base_rate[i] = s.base_rate[i];
-    m.joint_angle[i] = s.joint_angle[i];
-    m.joint_rate[i] = s.joint_rate[i];
-  }
-  for (int i = 0; i < 2; ++i) {
-    m.modal_coord[i] = s.modal_coord[i];
-    m.modal_rate[i] = s.modal_rate[i];
-  }
-  m.grip_force_N = s.grip_force_N;
-  m.hook_pos_m = s.hook_pos_m;
-  m.hook_rate_mps = s.hook_rate_mps;
+  copy_sample_fields(m, s);
   m.status_flags = 0;
 }
 
 inline void from_lcm(const sensor_sample_t& m, SensorSample& s) {
   s.tick = m.tick;
   s.t_s = m.t_s;
-  for (int i = 0; i < 3; ++i) {
-    s.base_pose[i] = m.base_pose[i];
-    s.base_rate[i] = m.base_rate[i];
-    s.joint_angle[i] = m.joint_angle[i];
-    s.joint_rate[i] = m.joint_rate[i];
-  }
-  for (int i = 0; i < 2; ++i) {
-    s.modal_coord[i] = m.modal_coord[i];
-    s.modal_rate[i] = m.modal_rate[i];
-  }
-  s.grip_force_N = m.grip_force_N;
-  s.hook_pos_m = m.hook_pos_m;
-  s.hook_rate_mps = m.hook_rate_mps;
+  copy_sample_fields(s, m);
 }
 
 inline void to_lcm(const ActuatorCommand& c, actuator_cmd_t& m) {

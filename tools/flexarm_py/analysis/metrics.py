@@ -16,6 +16,7 @@ from ..errors import FlexarmError
 from ..logs.lcmlog import CAN, COMMAND, MODE, SAMPLE, TELEMETRY, TIMING, TRUTH, RunLog
 from ..paths import REPO
 from ..runs.provenance import config_toml_of
+from ..runs.stats import Stats
 
 WINDOW_START_S = 2.0  # after the initial transient (the paper scenario settles in well under 1 s)
 
@@ -171,7 +172,7 @@ def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dic
     out: dict[str, Any] = {}
     if timing is not None and timing["exec_us"].size:
         ex = timing["exec_us"]
-        lat = None if plant_stats.get("clock") == "lockstep" else timing["wake_latency_us"]
+        lat = None if plant_stats["clock"] == "lockstep" else timing["wake_latency_us"]
         out["timing"] = {
             "exec_us_p50": float(np.percentile(ex, 50)),
             "exec_us_p99": float(np.percentile(ex, 99)),
@@ -181,28 +182,30 @@ def timing_metrics(log: RunLog, firmware_stats: dict[str, Any], plant_stats: dic
             "wake_latency_us_p99": None if lat is None else float(np.percentile(lat, 99)),
             "wake_latency_us_p999": None if lat is None else float(np.percentile(lat, 99.9)),
             "wake_latency_us_max": None if lat is None else float(lat.max()),
-            "cycle_slips": int(firmware_stats.get("cycle_slips", timing["cycle_slips"][-1])),
-            "deadline_misses": int(firmware_stats.get("deadline_misses", timing["deadline_misses"][-1])),
+            "cycle_slips": int(firmware_stats["cycle_slips"]),
+            "deadline_misses": int(firmware_stats["deadline_misses"]),
         }
     out.update(safety_metrics(log, firmware_stats, plant_stats))
-    if firmware_stats.get("transport") == "can":
+    if firmware_stats["transport"] == "can":
         out["transport"] = can_transport_metrics(log, firmware_stats, plant_stats)
         return out
     out["transport"] = {
-        "sent": int(plant_stats.get("samples_sent", 0)) + int(firmware_stats.get("commands_sent", 0)),
-        "received": int(firmware_stats.get("samples_received", 0)) + int(plant_stats.get("commands_received", 0)),
-        "rejected": int(firmware_stats.get("rejected_samples", 0)) + int(plant_stats.get("commands_rejected", 0)),
-        "lost": int(firmware_stats.get("lost_samples", 0)),
-        "command_stale_ticks": int(plant_stats.get("stale_ticks", 0)),
-        "max_command_age_ticks": int(plant_stats.get("max_command_age_ticks", 0)),
+        "sent": int(plant_stats["samples_sent"]) + int(firmware_stats["commands_sent"]),
+        "received": int(firmware_stats["samples_received"]) + int(plant_stats["commands_received"]),
+        "rejected": int(firmware_stats["rejected_samples"]) + int(plant_stats["commands_rejected"]),
+        "lost": int(firmware_stats["lost_samples"]),
+        "command_stale_ticks": int(plant_stats["stale_ticks"]),
+        "max_command_age_ticks": int(plant_stats["max_command_age_ticks"]),
     }
-    if plant_stats.get("rtt_us_p50"):  # lockstep: sample -> command round trip seen by the plant
+    if plant_stats["rtt_us_p50"]:  # lockstep: sample -> command round trip seen by the plant
         out["transport"].update({k: float(plant_stats[k]) for k in
                                  ("rtt_us_p50", "rtt_us_p99", "rtt_us_p999", "rtt_us_max")})
     return out
 
 
 _MODE_KEYS = ("hold_ticks", "safe_ticks", "safe_entries", "recoveries")
+# metrics.json's "hold_ticks" is the stats files' "held_ticks" (ModeStats, ActuatorHoldStats).
+_HOLD_KEY = {"hold_ticks": "held_ticks"}
 # The flight cycle's mode counters, as every host's stats write them ("safety",
 # firmware/drivers/cycle_stats_json.hpp).
 _CYCLE_MODE_KEYS = (*_MODE_KEYS, "recovering_ticks", "stale_data_ticks", "invalid_samples", "lost_node_ticks",
@@ -211,7 +214,8 @@ _CYCLE_MODE_KEYS = (*_MODE_KEYS, "recovering_ticks", "stale_data_ticks", "invali
 
 def cycle_modes(safety: dict[str, Any]) -> dict[str, int]:
     """The flight cycle's mode counters of a stats file's "safety" (a missing key is an error)."""
-    return {k: int(safety[k]) for k in _CYCLE_MODE_KEYS}
+    s = safety if isinstance(safety, Stats) else Stats(safety, "safety")
+    return {k: int(s[_HOLD_KEY.get(k, k)]) for k in _CYCLE_MODE_KEYS}
 
 
 def sim_modes(log: RunLog, safety: dict[str, Any]) -> dict[str, Any]:
@@ -244,30 +248,36 @@ def safety_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -> dict[
     """`modes` (the flight software's mode manager and the plant's actuators: hold, safe, entries,
     recoveries) and `faults` (what was injected and what detected it, counts per kind) of a SIL run
     (docs/sil.md, "Safety")."""
-    safety = fw.get("safety", {})  # none: the firmware left no stats (killed)
-    firmware = cycle_modes(safety) if safety else {k: 0 for k in _CYCLE_MODE_KEYS}
-    plant = {k: int(pl.get("held_ticks" if k == "hold_ticks" else k, 0)) for k in _MODE_KEYS}
-    injected = {k: int(v) for side in (pl, fw) for k, v in side.get("faults_injected", {}).items()}
+    safety = fw["safety"]
+    firmware = cycle_modes(safety)
+    plant = {k: int(pl[_HOLD_KEY.get(k, k)]) for k in _MODE_KEYS}
+    # The message and sensor faults (the CAN flight computer's are its sender's frame faults, below).
+    injected = {k: int(v) for side in (pl, fw) if "faults_injected" in side for k, v in side["faults_injected"].items()}
     for side, name in ((fw, "firmware"), (pl, "plant")):  # [[faults.process]]: the stalls each process took
-        if int(side.get("process_faults", {}).get("stalls", 0)) > 0:
+        if int(side["process_faults"]["stalls"]) > 0:
             injected[f"stall_{name}"] = int(side["process_faults"]["stalls"])
-        if int(side.get("process_faults", {}).get("restarts", 0)) > 0:  # the stats of the restarted process
+        if int(side["process_faults"]["restarts"]) > 0:  # the stats of the restarted process
             injected[f"restart_{name}"] = int(side["process_faults"]["restarts"])
     for side in (fw, pl):  # the CAN senders' frame faults
         if "injected" in side:
             _add_can_frame_faults(side["injected"], injected)
-    detected = {k: int(v) for k, v in safety.get("monitor", {}).items() if k != "checked"}
-    detected["rejected_samples"] = int(fw.get("rejected_samples", 0))
-    detected["late_samples"] = int(fw.get("late_samples", 0))
-    detected["ticks_without_sample"] = int(fw.get("ticks_without_sample", 0))
-    detected["rejected_commands"] = int(pl.get("commands_rejected", 0)) + int(pl.get("non_finite_commands", 0))
-    detected["rejected_control"] = int(fw.get("control_rejected", 0)) + int(pl.get("control_rejected", 0))
-    detected["foreign_messages"] = int(fw.get("foreign_messages", 0)) + int(pl.get("foreign_messages", 0))
-    if "e2e" in fw:  # CAN: the E2E verdicts, and the SYNC and run control frames refused for their content
+    detected = {k: int(v) for k, v in safety["monitor"].items() if k != "checked"}
+    if fw["transport"] == "lcm":  # what the LCM links refused
+        for k in ("rejected_samples", "late_samples", "ticks_without_sample"):
+            detected[k] = int(fw[k])
+        detected["rejected_commands"] = int(pl["commands_rejected"])
+        detected["rejected_control"] = int(fw["control_rejected"]) + int(pl["control_rejected"])
+        detected["foreign_messages"] = int(fw["foreign_messages"]) + int(pl["foreign_messages"])
+    else:  # CAN: the E2E verdicts, and the SYNC and run control frames refused for their content
+        # The LCM links' refusals have no CAN counterpart (CAN refuses frames, by E2E verdict):
+        # their keys stay, as 0, so every run's metrics.json has the same "detected".
+        for k in ("rejected_samples", "late_samples", "ticks_without_sample", "rejected_control", "foreign_messages"):
+            detected[k] = 0
+        detected["rejected_commands"] = int(pl["non_finite_commands"])
         for k in ("foreign_syncs", "implausible_run_control"):
-            detected[k] = int(fw.get(k, 0))
+            detected[k] = int(fw[k])
         for k in ("implausible_syncs", "duplicate_syncs"):
-            detected[k] = int(pl.get(k, 0))
+            detected[k] = int(pl[k])
         for side in (fw, pl):
             for k, v in side["e2e"].items():
                 if k != "ok":
@@ -283,7 +293,7 @@ def can_transport_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -
     state on both sides, bus load measured by the plant, and the CAN log's digest."""
     out: dict[str, Any] = {
         "kind": "can",
-        "profile": pl.get("profile", ""),
+        "profile": pl["profile"],
         "sent": int(fw["bus"]["frames_sent"]) + int(pl["bus"]["frames_sent"]),
         "received": int(fw["bus"]["frames_received"]) + int(pl["bus"]["frames_received"]),
         "rejected": sum(int(s["frames"]["e2e_rejected"]) + int(s["frames"]["wrong_tick"]) +
@@ -306,6 +316,6 @@ def can_transport_metrics(log: RunLog, fw: dict[str, Any], pl: dict[str, Any]) -
     }
     if "sync_interval_us" in pl:  # SYNC period as the nodes saw it (real time: its jitter; 1 us bins)
         out["sync_interval_us"] = {k: float(v) for k, v in pl["sync_interval_us"].items()}
-    if pl.get("rtt_us_p50"):
+    if pl["rtt_us_p50"]:
         out.update({k: float(pl[k]) for k in ("rtt_us_p50", "rtt_us_p99", "rtt_us_p999", "rtt_us_max")})
     return out

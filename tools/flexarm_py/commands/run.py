@@ -187,8 +187,8 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     logs = [str(f["log"]) for f in outcome.get("process_faults", []) if f.get("kind") == "restart" and "log" in f]
     runlog = read_log(out / (logs[-1] if logs else "run.lcmlog"), build)
     metrics = compute_metrics(runlog)
-    fw_stats = json.loads((out / "firmware_stats.json").read_text())
-    pl_stats = json.loads((out / "plant_stats.json").read_text())
+    from ..runs.stats import load_stats
+    fw_stats, pl_stats = load_stats(out / "firmware_stats.json"), load_stats(out / "plant_stats.json")
     metrics.update(timing_metrics(runlog, fw_stats, pl_stats))
     metrics["realtime_factor"] = pl_stats["realtime_factor"]
     from ..supervisor.flood import add_flood_records

@@ -32,6 +32,7 @@ from typing import Any, Iterator, Sequence
 import numpy as np
 
 from ..errors import FlexarmError
+from ..sample_layout import SAMPLE_FIELDS
 
 SAMPLE = "FLEXARM_SAMPLE"
 COMMAND = "FLEXARM_COMMAND"
@@ -120,8 +121,7 @@ def lcm_types(build_dir: Path) -> ModuleType:
 
 # Fields decoded per channel (their shapes and types: the LCM type's, lcm_arrays.py).
 _FIELDS: dict[str, tuple[str, ...]] = {
-    SAMPLE: ("tick", "t_s", "base_pose", "base_rate", "joint_angle", "joint_rate", "modal_coord", "modal_rate",
-             "grip_force_N", "hook_pos_m", "hook_rate_mps"),
+    SAMPLE: ("tick", "t_s", *(name for name, _ in SAMPLE_FIELDS)),
     COMMAND: ("tick", "t_s", "tau_Nm", "fm_N", "uj_N", "mode"),
     TELEMETRY: ("tick", "t_s", "xc", "xc_des", "err", "err_dot", "s", "u1", "f1_hat", "tau_tracking", "tau_avsc",
                 "fm_unsat", "grip_integral", "saturated"),

@@ -31,6 +31,7 @@ import numpy as np
 from ..errors import FlexarmError
 from ..logs.lcmlog import COMMAND, MODE, SAMPLE, TELEMETRY, RunLog
 from ..paths import REPO
+from .. import sample_layout
 
 TARGET = "cortex-m7"
 MACHINE = "mps2-an500"
@@ -54,8 +55,7 @@ MISMATCH, BAD_INPUT, UNRUNNABLE = 1, 2, 3  # exit codes of `flexarm pil replay` 
 # firmware/target/pil_format.hpp
 HEADER_MAGIC = 0x314C495058454C46
 TRAILER_MAGIC = 0x31444E4558454C46
-SAMPLE_FIELDS = (("base_pose", 3), ("base_rate", 3), ("joint_angle", 3), ("joint_rate", 3), ("modal_coord", 2),
-                 ("modal_rate", 2), ("grip_force_N", 1), ("hook_pos_m", 1), ("hook_rate_mps", 1))
+SAMPLE_FIELDS = sample_layout.SAMPLE_FIELDS  # the sample record's channels after tick and t_s
 COMMAND_FIELDS = ("t_s", "tau_Nm[0]", "tau_Nm[1]", "tau_Nm[2]", "fm_N[0]", "fm_N[1]", "uj_N")
 TRAILER_FIELDS = ("magic", "steps", "counts_total", "counts_max", "counts_min", "overruns", "core_clock_hz",
                   "stack_size", "stack_used", "step_stack")
