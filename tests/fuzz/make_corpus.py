@@ -47,7 +47,8 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
 
 from flexarm_py.can import dbc as can_dbc  # noqa: E402
-from flexarm_py.logs.lcmlog import CAN, COMMAND, SAMPLE, lcm_types  # noqa: E402
+from flexarm_py.lcm_gen import lcm_types  # noqa: E402
+from flexarm_py.logs.lcmlog import CAN, COMMAND, SAMPLE  # noqa: E402
 
 CORPUS = REPO / "tests" / "fuzz" / "corpus"
 FLEXARM = REPO / "tools" / "flexarm"

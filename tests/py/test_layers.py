@@ -1,4 +1,5 @@
-"""The dependency rule (README, "Architecture") as a test over every C++ include.
+"""The dependency rule (README, "Architecture") as a test over every C++ include, and over every
+import of the Python side (at the end).
 
 Each folder is one layer and arrows point down only:
 
@@ -158,3 +159,135 @@ def test_the_plant_links_no_flight_software() -> None:
     for above in ("flexarm_platform", "flexarm_lcm_bus", "flexarm_can", "flexarm_config", "flexarm_fsw",
                   "tomlplusplus"):
         assert above not in core, f"the core links {above}"
+
+
+# The Python side (tools/flexarm_py), the same rule over its packages and top-level modules:
+#
+#     base modules < supervisor, dev < can < logs < analysis < report < runs, target < campaign
+#                  < commands < cli, api
+#
+# (base: errors, exit codes, paths, version, output paths, processes, progress, the sample layout,
+# the generated LCM types). Lazy imports inside functions count: an arrow is an arrow.
+PY = REPO / "tools" / "flexarm_py"
+PY_BASE = ("errors", "exit_codes", "paths", "version", "out_path", "proc", "progress", "sample_layout", "lcm_gen")
+PY_RANK: dict[str, float] = {**{m: 0 for m in PY_BASE}, "supervisor": 1, "dev": 1, "can": 2, "logs": 3,
+                             "analysis": 4, "report": 5, "runs": 6, "target": 6, "campaign": 7, "commands": 8,
+                             "cli": 9, "api": 9, "__init__": 9}
+
+
+def py_layer(path: Path, root: Path = PY) -> str:
+    """The layer of a module of tools/flexarm_py: its package, or its own name at the top."""
+    rel = path.relative_to(root).parts
+    return rel[0] if len(rel) > 1 else rel[0].removesuffix(".py")
+
+
+def py_imports(path: Path, root: Path = PY) -> list[tuple[int, str, list[str]]]:
+    """(line, the flexarm_py module imported, the names taken from it) of every import of a
+    flexarm_py module in the file, relative or absolute, at any depth."""
+    import ast
+
+    tree = ast.parse(path.read_text(), str(path))
+    package = path.relative_to(root.parent).with_suffix("").parts[:-1]  # e.g. ("flexarm_py", "runs")
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[:len(package) - node.level + 1]
+                module = ".".join((*base, node.module)) if node.module else ".".join(base)
+            else:
+                module = node.module or ""
+            if module.split(".")[0] == "flexarm_py":
+                out.append((node.lineno, module, [a.name for a in node.names]))
+        elif isinstance(node, ast.Import):
+            out += [(node.lineno, a.name, []) for a in node.names if a.name.split(".")[0] == "flexarm_py"]
+    return out
+
+
+def py_module_file(module: str, root: Path = PY) -> Optional[Path]:
+    parts = module.split(".")[1:]
+    f = root.joinpath(*parts)
+    if (f / "__init__.py").is_file():
+        return f / "__init__.py"
+    return f.with_suffix(".py") if f.with_suffix(".py").is_file() else None
+
+
+def py_defines(path: Path) -> set[str]:
+    """The names a module defines or imports at its top level (what `from it import x` can take)."""
+    import ast
+
+    names: set[str] = set()
+    for node in ast.parse(path.read_text(), str(path)).body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            for t in (node.targets if isinstance(node, ast.Assign) else [node.target]):
+                names |= {n.id for n in ast.walk(t) if isinstance(n, ast.Name)}
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            names |= {(a.asname or a.name).split(".")[0] for a in node.names}
+        elif isinstance(node, ast.If):  # `if TYPE_CHECKING:` and the like
+            for sub in ast.walk(node):
+                if isinstance(sub, (ast.Import, ast.ImportFrom)):
+                    names |= {(a.asname or a.name).split(".")[0] for a in sub.names}
+    return names
+
+
+def py_violations(root: Path = PY) -> list[str]:
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        layer = py_layer(path, root)
+        where0 = path.relative_to(root.parent)
+        if layer not in PY_RANK:
+            found.append(f"{where0}: layer {layer!r} has no rank (add it to PY_RANK)")
+            continue
+        for line, module, names in py_imports(path, root):
+            where = f"{where0}:{line}"
+            target = py_module_file(module, root)
+            submodules = [py_module_file(f"{module}.{n}", root) for n in names]
+            if target is None and not (names and all(submodules)):
+                found.append(f"{where}: imports {module}, which does not exist")
+                continue
+            if target is not None:
+                defined = py_defines(target)
+                missing = [n for n, sub in zip(names, submodules) if n not in defined and sub is None]
+                if missing:
+                    found.append(f"{where}: {module} has no {', '.join(missing)}")
+            # The layers reached: the module's, or for `from package import module` each module's.
+            reached = {py_layer(sub, root) for sub in submodules if sub is not None}
+            if target is not None and target.name != "__init__.py" or not reached:
+                reached = {py_layer(target, root)} if target is not None else reached
+            for t in reached:
+                if t != layer and PY_RANK.get(t, 99) > PY_RANK[layer]:
+                    found.append(f"{where}: {layer} (rank {PY_RANK[layer]}) imports {t} (rank {PY_RANK.get(t)}): "
+                                 "arrows point down")
+    return found
+
+
+def test_no_python_import_points_up_or_is_broken() -> None:
+    assert py_violations() == []
+
+
+def test_the_python_rule_sees_every_package_and_catches_what_it_forbids(tmp_path: Path) -> None:
+    assert {py_layer(p) for p in PY.rglob("*.py")} == set(PY_RANK), "every module has a rank, every rank a module"
+    assert PY_RANK["analysis"] < PY_RANK["runs"] < PY_RANK["commands"]  # metrics below the runs below the CLI
+    root = tmp_path / "flexarm_py"
+    for f in ("__init__.py", "errors.py", "logs/__init__.py", "logs/lcmlog.py", "analysis/__init__.py",
+              "commands/__init__.py", "commands/run.py"):
+        (root / f).parent.mkdir(parents=True, exist_ok=True)
+        (root / f).write_text("")
+    (root / "errors.py").write_text("class FlexarmError(Exception):\n    pass\n")
+    (root / "commands" / "run.py").write_text("def main():\n    pass\n")
+    (root / "logs" / "lcmlog.py").write_text("from ..errors import FlexarmError\n\ndef read_log():\n    pass\n")
+    assert py_violations(root) == []
+    (root / "analysis" / "metrics.py").write_text(
+        "from ..logs.lcmlog import read_log\n"            # down: fine
+        "def f():\n"
+        "    from ..commands.run import main\n"            # up, lazily: refused
+        "    from ..logs.lcmlog import nothing\n"          # a name the module lacks
+        "    from ..logs import gone\n"                   # a module that does not exist
+        "    from flexarm_py.commands import run\n")      # up, absolute, a module of a package
+    found = py_violations(root)
+    assert len(found) == 4, found
+    assert found[0].endswith("metrics.py:3: analysis (rank 4) imports commands (rank 8): arrows point down"), found
+    assert found[1].endswith("metrics.py:4: flexarm_py.logs.lcmlog has no nothing"), found
+    assert found[2].endswith("metrics.py:5: flexarm_py.logs has no gone"), found
+    assert found[3].endswith("metrics.py:6: analysis (rank 4) imports commands (rank 8): arrows point down"), found

@@ -180,7 +180,7 @@ def test_overhead_of_a_10s_run(native: ModuleType, tmp_path: Path) -> None:
     paper run. Compute: the loop's wall time (flexarm_sim's sim_info.json wall_s, the module's
     wall_s); overhead: the rest, in process (configuration, the bytes to Python, decode, digest,
     metrics) or through flexarm_sim (check, process, log file, read_log, metrics). Best of 5."""
-    from flexarm_py.commands.sim import sim_metrics, simulate
+    from flexarm_py.runs.sim import sim_metrics, simulate
 
     rc = resolve(BUILD_DIR, None)
     run_native(BUILD_DIR, rc, 10.0)  # warm: imports, the module, the provenance

@@ -255,7 +255,7 @@ def test_default_run_directories_are_unique(tmp_path: Path) -> None:
 
 def test_atomic_write_leaves_no_partial_file(tmp_path: Path) -> None:
     from flexarm_py.errors import FlexarmError
-    from flexarm_py.runs.directory import write_atomic
+    from flexarm_py.out_path import write_atomic
     with pytest.raises(FlexarmError) as e:
         write_atomic(Path("/dev/full/x") if Path("/dev/full").exists() else tmp_path / "no" / "x", "text")
     assert e.value.exit_code == exit_codes.IO and "write failed" in str(e.value)

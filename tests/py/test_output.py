@@ -338,7 +338,7 @@ def test_every_json_of_a_failing_run_is_strict(tmp_path: Path) -> None:
 
 
 def test_a_payload_that_never_settles_is_null_in_strict_json(tmp_path: Path) -> None:
-    from flexarm_py.runs.directory import write_json_atomic
+    from flexarm_py.out_path import write_json_atomic
     path = write_json_atomic(tmp_path / "m.json", {"tracking": {"t_settle_1mm_s": float("nan")},
                                                    "x": [float("inf"), 1.0]})
     assert strict_json(path) == {"tracking": {"t_settle_1mm_s": None}, "x": [None, 1.0]}

@@ -16,7 +16,7 @@ import pytest
 
 from flexarm_py.analysis.metrics import timing_metrics
 from flexarm_py.logs.lcmlog import read_log
-from flexarm_py.runs.stats import Stats, StatsError, load_stats
+from flexarm_py.logs.stats import Stats, StatsError, load_stats
 from support.paths import BUILD_DIR
 from support.sil import front_door, needs_netns
 

@@ -87,7 +87,7 @@ def simulate(config: Union[str, Path, dict[str, Any], None] = None, duration: fl
     configuration's); out: the run directory, new or empty (None: a new temporary directory, kept);
     build: the build tree (None: build/release, built first when needed)."""
     from .dev.build import ensure_built
-    from .commands.sim import simulate as run_sim
+    from .runs.sim import simulate as run_sim
     from .runs.options import check_config, check_duration, check_out
 
     check_duration(duration)

@@ -39,7 +39,8 @@ import can
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "tools"))
 from flexarm_py.can import dbc as can_dbc  # noqa: E402
-from flexarm_py.logs.lcmlog import CAN, events, lcm_types  # noqa: E402
+from flexarm_py.lcm_gen import lcm_types  # noqa: E402
+from flexarm_py.logs.lcmlog import CAN, events  # noqa: E402
 
 LOST_FOR_S = 0.025  # a quiet firmware sends SYNC again after 20 ms
 WAIT_S = 5.0

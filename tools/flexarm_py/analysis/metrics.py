@@ -13,10 +13,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import FlexarmError
-from ..logs.lcmlog import CAN, COMMAND, MODE, SAMPLE, TELEMETRY, TIMING, TRUTH, RunLog
+from ..logs.lcmlog import CAN, COMMAND, MODE, SAMPLE, TELEMETRY, TIMING, TRUTH, RunLog, config_toml_of
 from ..paths import REPO
-from ..runs.provenance import config_toml_of
-from ..runs.stats import Stats
+from ..logs.stats import Stats
 
 WINDOW_START_S = 2.0  # after the initial transient (the paper scenario settles in well under 1 s)
 

@@ -16,7 +16,7 @@ from .runner import CampaignSpec
 
 def per_run_split(spec: CampaignSpec, build: Path, runs: int, batch: int) -> dict[str, float]:
     """Median seconds per run of each step, over `runs` runs in this process."""
-    from ..commands.sim import sim_metrics
+    from ..runs.sim import sim_metrics
     from ..runs.native_sim import run_log, run_native
     from ..runs.config import config_text, resolve_doc
     from .results import columns_of, write_part

@@ -11,8 +11,8 @@ from .runner import CampaignSpec
 
 
 def check_extremes(build: Path, spec: CampaignSpec) -> None:
-    from ..commands.run import check_programs
-    from ..commands.sim import sim_program
+    from ..runs.sil import check_programs
+    from ..runs.sim import sim_program
     from ..runs.config import check, resolve_doc
 
     programs = ([([str(sim_program(build))], True)] if spec.transport == "inproc" else

@@ -132,7 +132,7 @@ def nominal_row(spec: CampaignSpec, build: Path) -> dict[str, Any]:
 def write_spec(out: Path, spec: CampaignSpec, columns: list[tuple[str, str]], nominal: dict[str, Any],
                batch: int) -> None:
     from ..runs.provenance import git_commit
-    from ..runs.directory import write_json_atomic
+    from ..out_path import write_json_atomic
     from ..version import version
 
     write_json_atomic(out / SPEC_FILE, {

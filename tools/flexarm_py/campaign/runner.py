@@ -112,9 +112,9 @@ def _execute(build: Path, rc: Any, duration: float, transport: str, out: Optiona
     with tempfile.TemporaryDirectory(prefix="flexarm-mc-") as tmp:
         where = out if out is not None else Path(tmp) / "run"
         if transport == "inproc":
-            from ..commands.sim import simulate
+            from ..runs.sim import simulate
             return simulate(build, where, None, None, None, duration, rc.base, quiet=True, run_config=rc)
-        from ..commands.run import sil_run
+        from ..runs.sil import sil_run
         return sil_run(build, where, controller=None, switching=None, avsc=None, clock="lockstep",
                        duration=duration, config=rc.base, netns=None, peer_timeout=None, quiet=True,
                        transport=transport, run_config=rc)

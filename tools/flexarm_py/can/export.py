@@ -111,7 +111,7 @@ def read_can_frames(log: Path, build_dir: Path) -> Tuple[List[Frame], Dict[str, 
     rate_hz (from the run info), skipped (undecodable events), can_events."""
     import lcm
 
-    from ..logs.lcmlog import lcm_types
+    from ..lcm_gen import lcm_types
 
     types = lcm_types(build_dir)
     fingerprint, size, fast = _frame_decoder(types)

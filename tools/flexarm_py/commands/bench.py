@@ -103,7 +103,7 @@ def lcm_pingpong(build: Path, round_trips: int = PINGPONG_ROUND_TRIPS) -> dict[s
     liblcm, URL and message sizes, in a private network namespace. Its JSON line."""
     from ..errors import FlexarmError
     from ..supervisor.network import LCM_URL
-    from .run import netns_prefix
+    from ..runs.sil import netns_prefix
 
     exe = build / "tests" / "bench" / "flexarm_lcm_pingpong"
     pin = (os.cpu_count() or 1) >= 2
@@ -123,7 +123,7 @@ def add_sil_medians(build: Path, transport: str, runs: int, result: dict[str, An
     import statistics
     import tempfile
 
-    from .run import sil_run
+    from ..runs.sil import sil_run
     from ..proc import log
 
     rtf, p50, p99, load_max, load_mean, ceiling, ratio = [], [], [], [], [], [], []
@@ -198,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     result["benchmark_context"] = data.get("context", {})
     print_table(result)
     if args.out:
-        from ..runs.directory import write_json_atomic
+        from ..out_path import write_json_atomic
         args.out.parent.mkdir(parents=True, exist_ok=True)
         write_json_atomic(args.out, result)
     if args.readme:

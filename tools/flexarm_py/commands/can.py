@@ -345,7 +345,7 @@ def _run_export(args: argparse.Namespace) -> int:
 def _json_line(msg: Any, d: Any) -> str:
     import json
 
-    from ..runs.directory import json_safe
+    from ..out_path import json_safe
 
     def plain(v: Any) -> Any:
         return v if isinstance(v, (int, float)) else str(v)  # named choices as their names

@@ -85,22 +85,23 @@ def _cases(build: Path, args: argparse.Namespace) -> list[Case]:
             cases.append((slug, label, controller, switching, avsc, rc))
     for _, _, law, sw, av, case_rc in cases:
         if args.transport in ("lcm", "can"):
-            from .run import check_programs
+            from ..runs.sil import check_programs
             check(case_rc, check_programs(build, "lockstep", args.transport, law, sw, av))
         else:
-            from .sim import sim_program
+            from ..runs.sim import sim_program
             from ..runs.options import law_argv
             check(case_rc, [([str(sim_program(build)), *law_argv(law, sw, av)], True)])
     return cases
 
 
 def _compare(args: argparse.Namespace, build: Path, cases: list[Case]) -> int:
-    from .run import sil_run
-    from .sim import HEADER, simulate, summary_line
+    from ..runs.sil import sil_run
+    from ..runs.sim import simulate
+    from .sim import HEADER, summary_line
     from ..logs.lcmlog import read_log
     from ..proc import log
     from ..report import write_compare_report
-    from ..runs.directory import write_json_atomic
+    from ..out_path import write_json_atomic
 
     results: list[tuple[str, Any, dict[str, Any]]] = []
     for i, (slug, label, controller, switching, avsc, rc) in enumerate(cases):

@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     result = design_gain(read_design(args.config))
     source = str(args.config) if args.config else "built-in paper defaults"
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    from ..runs.directory import write_json_atomic
+    from ..out_path import write_json_atomic
     write_json_atomic(args.out, to_json(result, source))
     if args.header:
         args.header.parent.mkdir(parents=True, exist_ok=True)

@@ -128,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     from ..target import replay as pil_replay, stack_usage
     from ..dev.build import ensure_built
     from .replay import log_of
-    from ..logs.lcmlog import COMMAND, SAMPLE, lcm_types, read_log
+    from ..lcm_gen import lcm_types
+    from ..logs.lcmlog import COMMAND, SAMPLE, read_log
 
     log_path = log_of(args.log)
     if args.json is not None:
@@ -207,12 +208,13 @@ def run_closed_loop(args: argparse.Namespace) -> int:
 
     from ..target import replay as pil_replay
     from ..dev.build import ensure_built
-    from .run import netns_prefix
+    from ..runs.sil import netns_prefix
     from ..logs.lcmlog import read_log
     from ..paths import REPO
     from ..proc import log
     from ..runs.config import check, materialize
-    from ..runs.directory import RunStatus, unique_dir, write_json_atomic
+    from ..out_path import write_json_atomic
+    from ..runs.directory import RunStatus, unique_dir
     from ..runs.options import check_config, check_duration, check_out, resolve_config
 
     check_duration(args.duration)

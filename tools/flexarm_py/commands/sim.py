@@ -5,16 +5,10 @@ new or empty, its results are written atomically and status.json says how the ru
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ..analysis.compare_cases import CASES
 from ..runs.options import add_config, add_duration, add_law_options, add_out, add_overrides
-
-if TYPE_CHECKING:
-    from ..logs.lcmlog import RunLog
-    from ..runs.config import RunConfig
 
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
@@ -33,73 +27,6 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.add_argument("--compare", action="store_true",
                    help="run the SMC / NTSMC x AVSC on / off matrix into DIR/<case>/ and print a table")
     p.set_defaults(func=run, needs_venv=True)
-
-
-def sim_program(build: Path) -> Path:
-    return build / "plant_sil" / "flexarm_sim"
-
-
-def simulate(build: Path, out: Path, controller: str | None, switching: str | None, avsc: str | None,
-             duration: float, config: Path | None, quiet: bool = False,
-             run_config: "RunConfig | None" = None) -> dict[str, Any]:
-    """Runs flexarm_sim into out/ and returns the metrics (also written to out/metrics.json);
-    out/status.json follows the run from start to end. run_config: the resolved configuration
-    (flexarm_py/runs/config.py; default: `config` alone), checked before out is created."""
-    from ..runs.config import check, materialize, resolve
-    from ..runs.directory import RunStatus
-    from ..runs.options import law_argv
-
-    rc = run_config or resolve(build, config)
-    check(rc, [([str(sim_program(build)), *law_argv(controller, switching, avsc)], True)])
-    out.mkdir(parents=True, exist_ok=True)
-    materialize(rc, out)
-    with RunStatus(out) as status:
-        return status.judge(_simulate(build, out, status, controller, switching, avsc, duration, rc, quiet))
-
-
-def _simulate(build: Path, out: Path, status: Any, controller: str | None, switching: str | None,
-              avsc: str | None, duration: float, cfg: "RunConfig", quiet: bool) -> dict[str, Any]:
-    from .. import exit_codes
-    from ..errors import FlexarmError
-    from ..logs.lcmlog import read_log
-    from ..progress import run_with_progress
-    from ..runs.provenance import git_commit, tool_versions
-    from ..runs.directory import write_json_atomic
-    from ..runs.options import law_argv
-
-    commit = git_commit()
-    argv: list[str] = [str(sim_program(build)), "--out", str(out), "--duration", repr(duration),
-                       "--git-commit", commit, "--tool-versions", tool_versions()]
-    argv += law_argv(controller, switching, avsc) + cfg.config_argv() + cfg.gain_argv()
-    rc = run_with_progress(argv, "sim", duration, quiet)
-    status.set_exit_codes({"sim": rc})
-    if rc != 0:
-        code = exit_codes.CRASHED if rc < 0 else rc if rc in exit_codes.CODES.values() else exit_codes.TOOL_ERROR
-        raise FlexarmError(f"flexarm_sim failed: {exit_codes.meaning(rc)} (exit {rc}); see its message above", code)
-    log = read_log(out / "sim.lcmlog", build)
-    info = json.loads((out / "sim_info.json").read_text())
-    metrics = sim_metrics(log, cfg, cfg.path, duration, commit, info["realtime_factor"], info["safety"])
-    write_json_atomic(out / "metrics.json", metrics)
-    return metrics
-
-
-def sim_metrics(log: "RunLog", cfg: "RunConfig", config: Path | None, duration: float, commit: str,
-                realtime_factor: float, safety: dict[str, Any]) -> dict[str, Any]:
-    """metrics.json of an in-process run (flexarm_sim's log, or flexarm_native's payloads:
-    runs/native_sim.py): the metrics, the flight cycle's `modes` (safety: its counters, sim_info.json's
-    "safety"), the requirements' verdicts and the configuration block (config: the file the run
-    read, None for the built-in defaults)."""
-    from ..analysis.metrics import compute_metrics, sim_modes
-    from ..runs.provenance import law_configuration, role_of
-    from ..analysis.requirements import apply as apply_requirements
-
-    metrics = compute_metrics(log)
-    metrics["modes"] = sim_modes(log, safety)
-    metrics["realtime_factor"] = realtime_factor
-    apply_requirements(metrics, cfg.requirements(), log)
-    metrics["configuration"] = {"mode": "sim", **law_configuration(log, role_of(log), duration, config, commit),
-                                **cfg.info()}
-    return metrics
 
 
 def summary_line(label: str, m: dict[str, Any]) -> str:
@@ -121,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from ..analysis.metrics import window_label
     from ..analysis.requirements import exit_code, print_verdict
     from ..runs.options import check_config, check_duration, check_out, resolve_config
+    from ..runs.sim import simulate
 
     check_duration(args.duration)
     if args.compare and (args.controller or args.switching or args.avsc):
@@ -157,6 +85,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"\nAVSC: first-mode RMS over {window_label(ref)} {off['vibration']['eta1_rms_mm'] / ref['vibration']['eta1_rms_mm']:.1f}x "
           f"smaller with AVSC on (NTSMC); torque TV NTSMC / SMC-sat = "
           f"{ref['effort']['tau_tv_Nm_per_s'] / smc['effort']['tau_tv_Nm_per_s']:.2f}")
-    from ..runs.directory import write_json_atomic
+    from ..out_path import write_json_atomic
     write_json_atomic(args.out / "compare.json", results)
     return 0

@@ -21,9 +21,7 @@ repeated, so a run that retransmitted keeps the clean run's digest (docs/sil.md,
 from __future__ import annotations
 
 import hashlib
-import importlib
 import struct
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
@@ -32,6 +30,7 @@ from typing import Any, Iterator, Sequence
 import numpy as np
 
 from ..errors import FlexarmError
+from ..lcm_gen import lcm_types
 from ..sample_layout import SAMPLE_FIELDS
 
 SAMPLE = "FLEXARM_SAMPLE"
@@ -106,17 +105,6 @@ def log_digest(kinds: Sequence[tuple[str, np.ndarray]], order: np.ndarray) -> st
         _records(rec, head, rows)
         stream[starts[order == i][:, None] + np.arange(widths[i])] = rec
     return hashlib.sha256(stream.data).hexdigest()
-
-
-def lcm_types(build_dir: Path) -> ModuleType:
-    """The generated Python package `flexarm` of LCM types of a build tree."""
-    path = str(build_dir / "lcm_gen" / "python")
-    if path not in sys.path:
-        sys.path.insert(0, path)
-    try:
-        return importlib.import_module("flexarm")
-    except ImportError as e:
-        raise FlexarmError(f"generated LCM types not found under {path}: build first ({e})") from e
 
 
 # Fields decoded per channel (their shapes and types: the LCM type's, lcm_arrays.py).
@@ -240,3 +228,8 @@ def read_log(path: Path, build_dir: Path) -> RunLog:
             continue  # no timing channel (in-process run), no CAN frames (not a CAN run), no mode change
         out.channels[ch] = channel_columns(ch, decode(classes[ch], b"".join(rows)))
     return out
+
+
+def config_toml_of(log: RunLog) -> str:
+    """The configuration text the run used (the first run info carrying one; "" if none does)."""
+    return next((i["config_toml"] for i in log.run_info if i["config_toml"]), "")

@@ -1,6 +1,6 @@
 """A run's LCM log as tables, one per channel: the one place that turns log events into
 columns, for the exporters (`tools/flexarm export`: MCAP and CSV) and the notebook API
-(flexarm_py.api). Decoding is the generated Python LCM types' (lcmlog.lcm_types), each event
+(flexarm_py.api). Decoding is the generated Python LCM types' (lcm_gen.lcm_types), each event
 by its type's fingerprint.
 
 A table's columns (numpy arrays, one row per message; a batch: one row per valid record):
@@ -35,7 +35,8 @@ import numpy as np
 
 from ..errors import FlexarmError
 from ..exit_codes import BAD_CONFIGURATION
-from .lcmlog import CAN, RUN_INFO, events, lcm_types, types_by_fingerprint
+from ..lcm_gen import lcm_types
+from .lcmlog import CAN, RUN_INFO, events, types_by_fingerprint
 
 LOG_NAMES = ("run.lcmlog", "sim.lcmlog")  # written by `tools/flexarm run`, by `tools/flexarm sim`
 DEFAULT_RATE_HZ = 1000.0

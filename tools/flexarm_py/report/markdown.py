@@ -120,7 +120,7 @@ def embed(lines: list[str], plots: list[Plot]) -> None:
 
 def write_md(path: Path, lines: list[str]) -> Path:
     """Writes the report whole or not at all (run_dir.write_atomic)."""
-    from ..runs.directory import write_atomic
+    from ..out_path import write_atomic
     return write_atomic(path, "\n".join(lines).rstrip() + "\n")
 
 

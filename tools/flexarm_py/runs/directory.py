@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import datetime
 import json
-import math
 import os
 import secrets
 from pathlib import Path
@@ -36,6 +35,7 @@ from typing import Any, Optional, Type
 
 from .. import exit_codes
 from ..errors import FlexarmError, os_error_text
+from ..out_path import json_safe, write_atomic
 
 STATUS_FILE = "status.json"
 STATUS_RESERVE = 4096  # bytes: status.json is padded with blanks to this size (still JSON)
@@ -75,41 +75,6 @@ def claim(out: Path) -> Path:
     check_fresh(out)
     out.mkdir(parents=True, exist_ok=True)
     return out
-
-
-def write_atomic(path: Path, text: str) -> Path:
-    """Writes text to path whole or not at all (path.tmp, flushed and synced, then renamed)."""
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as e:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
-        raise FlexarmError(f"{path}: write failed ({e.strerror or e})", exit_codes.IO) from e
-    return path
-
-
-def json_safe(value: Any) -> Any:
-    """value with every non-finite float as None: JSON has no NaN, and a bare NaN (e.g. the
-    settle time of a payload that never settles) makes the file unreadable to strict parsers."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    return value
-
-
-def write_json_atomic(path: Path, value: Any) -> Path:
-    """path as strict JSON (non-finite numbers written as null), whole or not at all."""
-    return write_atomic(path, json.dumps(json_safe(value), indent=2, allow_nan=False) + "\n")
 
 
 class RunStatus:

@@ -2,7 +2,7 @@
 module flexarm_native (plant_sil/native_module.cpp, built into build/release/python) runs the
 code of flexarm_sim (plant_sil/sim_run.hpp) and hands back each channel's encoded messages,
 which decode here as flexarm_sim's log does in lcmlog.read_log: the same channels, run info,
-log_digest and metrics.json (cmd_sim.sim_metrics).
+log_digest and metrics.json (runs/sim.py sim_metrics).
 
     from flexarm_py.runs.config import resolve
     metrics, log = simulate_metrics(resolve(build, None, sets=["plant.modal_damping_ratio=0.004"]), 10.0)
@@ -73,8 +73,9 @@ def run_log(build: Path, result: dict[str, Any]) -> "RunLog":
     import numpy as np
 
     from ..logs.lcm_arrays import decode, fixed_dtype
+    from ..lcm_gen import lcm_types
     from ..logs.lcmlog import (COMMAND, MODE, RUN_INFO, SAMPLE, TELEMETRY, TRUTH, TYPE_OF, RunLog, channel_columns,
-                         lcm_types, log_digest, run_info_of)
+                               log_digest, run_info_of)
 
     types = lcm_types(build)
     # read_log's order; the mode events only when there are some (read_log has no empty channel)
@@ -95,7 +96,7 @@ def simulate_metrics(run_config: "RunConfig", duration: float, controller: Optio
                      build: Optional[Path] = None) -> tuple[dict[str, Any], "RunLog"]:
     """metrics.json of `tools/flexarm sim` of the configuration (realtime_factor: of this run) and
     the run's RunLog, in process. A plant that diverged: FlexarmError with flexarm_sim's exit code."""
-    from ..commands.sim import sim_metrics
+    from .sim import sim_metrics
     from ..exit_codes import meaning
     from ..paths import build_dir
 

@@ -48,11 +48,6 @@ def role_of(log: RunLog, process: str = "") -> dict[str, str]:
     return dict(kv.split("=", 1) for kv in role.split()[1:])
 
 
-def config_toml_of(log: RunLog) -> str:
-    """The configuration text the run used (the first run info carrying one; "" if none does)."""
-    return next((i["config_toml"] for i in log.run_info if i["config_toml"]), "")
-
-
 def gain_hash_of(log: RunLog) -> str:
     """The AVSC gain hash the run's processes report ("" if none does)."""
     return next((i["gain_hash"] for i in log.run_info if i["gain_hash"]), "")
