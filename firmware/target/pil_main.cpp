@@ -1,7 +1,9 @@
-// The processor-in-the-loop image: the paper scenario's controller (ControllerParams'
-// defaults, the AVSC gain compiled in) stepped once per recorded sensor sample read from the
-// host over semihosting; the commands, then the step's SysTick counts and stack, written back
-// (target/pil_format.hpp). The host steps it: each sample is stepped as soon as it is read,
+// The processor-in-the-loop image: the flight software's cycle (core/cycle/flight_cycle.hpp:
+// the sample monitor, the mode manager, the paper scenario's controller with ControllerParams'
+// defaults and the AVSC gain compiled in, the output check), with the run's [safety] policy read
+// first, stepped once per recorded sensor sample read from the host over semihosting, each a new
+// sample complete at its tick; the commands, then the cycle's SysTick counts and stack, written
+// back (target/pil_format.hpp). The host steps it: each sample is stepped as soon as it is read,
 // SysTick (1 kHz) only times the steps (its counts within the frame) and counts the steps that
 // cross two frame boundaries (longer than a frame: overruns; their counts are then modulo a frame).
 //
@@ -11,7 +13,7 @@
 
 #include <cstring>
 
-#include "core/control/composite_controller.hpp"
+#include "core/cycle/flight_cycle.hpp"
 #include "core/sample_channels.hpp"
 #include "target/board.hpp"
 #include "target/pil_format.hpp"
@@ -49,6 +51,19 @@ void decode(const std::uint64_t (&w)[pil::kSampleWords], SensorSample& s) {
   for_each_sample_field(s, [&w](SampleField f, double* values, int length) {
     std::memcpy(values, &w[2 + first_channel(f)], sizeof(double) * static_cast<std::size_t>(length));
   });
+}
+
+// The policy record (pil_format.hpp); false if it is not one.
+bool decode_policy(const std::uint64_t (&w)[pil::kPolicyWords], SafetyPolicy& p) {
+  if (w[0] != pil::kPolicyMagic) return false;
+  std::memcpy(&p.hold_ticks, &w[1], sizeof p.hold_ticks);
+  std::memcpy(&p.recover_ticks, &w[2], sizeof p.recover_ticks);
+  std::memcpy(&p.freeze_ticks, &w[3], sizeof p.freeze_ticks);
+  for (int g = 0; g < kSensorGroups; ++g) {
+    std::memcpy(&p.limits[g].max_abs, &w[4 + 2 * g], sizeof(double));
+    std::memcpy(&p.limits[g].max_step, &w[5 + 2 * g], sizeof(double));
+  }
+  return p.hold_ticks >= 0 && p.recover_ticks >= 1 && p.freeze_ticks > p.hold_ticks;
 }
 
 void encode(const ActuatorCommand& c, std::uint64_t (&w)[pil::kCommandWords]) {
@@ -110,9 +125,14 @@ void target_main() {
   const int out = sh::open(out_path, sh::Mode::kWriteBinary);
   if (out < 0) fail("cannot create the commands file ", out_path);
 
-  const CompositeController controller(params, compiled_avsc_gain());
-  ControllerState state;
-  ControllerTelemetry tm;
+  std::uint64_t policy_words[pil::kPolicyWords];
+  std::size_t got_policy = 0;
+  SafetyPolicy policy;
+  if (!sh::read_exact(in, policy_words, sizeof policy_words, got_policy) || got_policy != sizeof policy_words ||
+      !decode_policy(policy_words, policy))
+    fail("no valid policy record at the start of ", in_path);
+  FlightCycle cycle(params, compiled_avsc_gain(), policy);
+  CycleInput input;
   const std::uint64_t header[3] = {pil::kHeaderMagic, compiled_avsc_design_hash(), avsc_design_hash(params.avsc_design)};
   if (!sh::write_all(out, header, sizeof header)) fail("cannot write ", out_path);
 
@@ -126,13 +146,13 @@ void target_main() {
     if (!sh::read_exact(in, raw, sizeof raw, got)) fail("cannot read ", in_path);
     if (got == 0) break;
     if (got != sizeof raw) fail("a partial sample record at the end of ", in_path);
-    SensorSample s;
-    decode(raw, s);
-    ActuatorCommand cmd;
+    decode(raw, input.sample);
+    input.tick = input.sample.tick;
+    input.age = DataAge{true, input.tick, false};
     const std::uint32_t f0 = systick_frames(), v0 = systick_value();
-    controller.step(state, s, cmd, tm);
+    const ActuatorCommand& cmd = cycle.step(input).command;
     const std::uint32_t v1 = systick_value(), f1 = systick_frames();
-    const std::uint64_t counts = systick_elapsed(v0, v1);  // a step longer than a frame is an overrun
+    const std::uint64_t counts = systick_elapsed(v0, v1);  // a cycle longer than a frame is an overrun
     std::uint64_t rec[pil::kCommandWords];
     encode(cmd, rec);
     if (!sh::write_all(out, rec, sizeof rec)) fail("cannot write ", out_path);

@@ -108,6 +108,36 @@ def test_the_image_links_no_heap_exceptions_or_rtti() -> None:
     assert not planted.exists()  # removed, so a failed build stays failed
 
 
+def test_the_image_flies_the_runs_safety_policy_and_refuses_a_file_without_one(tmp_path: Path) -> None:
+    """The image's flight cycle takes the run's [safety] from the policy record ahead of the
+    samples (flexarm_pil_policy, the flight software's reader): its fields are the configured ones,
+    a bad [safety] is refused naming the key, and a samples file without the record stops the
+    image with exit 2 and the reason."""
+    import struct
+
+    from flexarm_py.errors import FlexarmError
+
+    release = REPO / "build" / "release"
+    cfg = tmp_path / "safety.toml"
+    cfg.write_text("[safety]\nhold_ticks = 7\nrecover_ticks = 3\nfreeze_ticks = 40\n"
+                   "[safety.limits]\njoint_angle_rad = [6.0, 0.5]\n")
+    rec = pil_replay.policy_record(release, cfg)
+    words = struct.unpack("<Qqqq22d", rec)
+    assert words[:4] == (0x314C4F5058454C46, 7, 3, 40), words[:4]
+    assert words[4 + 2 * 4:6 + 2 * 4] == (6.0, 0.5), words  # SensorGroup::kJointAngle
+    assert pil_replay.policy_record(release, None, "") != rec  # the defaults differ
+    cfg.write_text("[safety]\nhold_ticks = -1\n")
+    with pytest.raises(FlexarmError, match="hold_ticks") as e:
+        pil_replay.policy_record(release, cfg)
+    assert e.value.exit_code == pil_replay.BAD_INPUT
+    image = REPO / "build" / "m7" / pil_replay.IMAGE
+    assert image.exists(), "build/m7 not built (the pil replay fixture builds it)"
+    (tmp_path / "samples.bin").write_bytes(b"\0" * 8 * 21)  # one sample record, no policy record
+    r = subprocess.run(pil_replay.qemu_argv(image, "samples.bin", "commands.bin"), cwd=tmp_path,
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=60)
+    assert r.returncode == 2 and "no valid policy record" in r.stdout, r.stdout
+
+
 def test_a_run_of_another_controller_is_refused_with_the_reason(tmp_path: Path) -> None:
     out = tmp_path / "smc"
     r = front_door("sim", "--duration", "0.2", "--controller", "smc", "--out", str(out))

@@ -136,6 +136,12 @@ def test_a_can_fd_run_replays_on_the_image_bit_for_bit_as_on_the_host(fd_run: Pa
     assert f"replay: {TICKS} commands reproduced bit for bit" in h.stdout, h.stdout
 
 
+def _policy(log: Any) -> bytes:
+    """The image's policy record of the run's [safety] (its run info's configuration)."""
+    from flexarm_py.logs.lcmlog import config_toml_of
+    return pil_replay.policy_record(BUILD_DIR, None, config_toml_of(log))
+
+
 def test_without_the_codec_the_images_commands_are_not_the_recorded_ones(fd_run: Path) -> None:
     """The codec is what makes them equal: the image's float64 commands differ from the ones the
     actuator nodes decoded (float32), so a replay that skipped the codec would fail."""
@@ -143,7 +149,7 @@ def test_without_the_codec_the_images_commands_are_not_the_recorded_ones(fd_run:
     from flexarm_py.logs.lcmlog import read_log
     log = read_log(fd_run / "run.lcmlog", BUILD_DIR)
     index = pil_replay.stepped_samples(log)
-    rep = pil_replay.run_image(ensure_built("m7") / pil_replay.IMAGE, log, index, 300.0)
+    rep = pil_replay.run_image(ensure_built("m7") / pil_replay.IMAGE, log, index, 300.0, _policy(log))
     res = pil_replay.compare(log, rep)
     assert res["commands"] == TICKS and res["mismatching_commands"] > TICKS // 2, res
     assert 0 < res["max_rel_diff"] < 1e-6, res  # float32 rounding, nothing else
@@ -277,8 +283,9 @@ def test_the_image_is_given_the_runs_rate(classic_run: Path) -> None:
     index = pil_replay.stepped_samples(log)
     codec = pil_replay.CanCodec(BUILD_DIR / pil_replay.CAN_COMMANDS_TOOL, "classic", 250.0)
     image = ensure_built("m7") / pil_replay.IMAGE
-    assert pil_replay.compare(log, pil_replay.run_image(image, log, index, 300.0, codec, 250))["identical"]
-    assert not pil_replay.compare(log, pil_replay.run_image(image, log, index, 300.0, codec, None))["identical"]
+    policy = _policy(log)
+    assert pil_replay.compare(log, pil_replay.run_image(image, log, index, 300.0, policy, codec, 250))["identical"]
+    assert not pil_replay.compare(log, pil_replay.run_image(image, log, index, 300.0, policy, codec, None))["identical"]
 
 
 def test_the_image_refuses_a_bad_rate(classic_run: Path) -> None:
@@ -287,7 +294,8 @@ def test_the_image_refuses_a_bad_rate(classic_run: Path) -> None:
     from flexarm_py.logs.lcmlog import read_log
     log = read_log(classic_run / "run.lcmlog", BUILD_DIR)
     with pytest.raises(FlexarmError, match="RATE_HZ is not a whole number of hertz"):
-        pil_replay.run_image(ensure_built("m7") / pil_replay.IMAGE, log, pil_replay.stepped_samples(log)[:5], 60.0, None, 5)
+        pil_replay.run_image(ensure_built("m7") / pil_replay.IMAGE, log, pil_replay.stepped_samples(log)[:5], 60.0,
+                             _policy(log), None, 5)
 
 
 def test_a_can_run_with_bus_faults_is_refused_with_the_reason(tmp_path: Path) -> None:

@@ -14,8 +14,8 @@ from ..runs.options import add_config, add_duration, add_out
 from ..supervisor.network import PEER_TIMEOUT_S
 
 _DESCRIPTION = """\
-Feed the sensor samples (FLEXARM_SAMPLE) of a recorded run through the controller step of the
-Cortex-M7 image (build/m7/flexarm_m7_pil.elf: the core cross-built with arm-none-eabi GCC for
+Feed the sensor samples (FLEXARM_SAMPLE) of a recorded run through the flight cycle (with the
+run's [safety]) of the Cortex-M7 image (build/m7/flexarm_m7_pil.elf: the core cross-built with arm-none-eabi GCC for
 FPv5-D16 hard float) running bare metal on QEMU's mps2-an500 board, and compare its commands
 with the recorded ones (FLEXARM_COMMAND) bit for bit.
 
@@ -73,13 +73,15 @@ flown by the flight CPU's arithmetic, are the host's bit for bit.
 
 The image flies the paper's controller (its gain compiled in): the plant may be configured
 (--config, --set: masses, stiffness, disturbances, sensors, initial state), the controller not,
-and no [faults] (the host firmware's safety layer, which they exercise, is not on the image).
+and no [faults] (the bridge carries the image's commands, not its mode events: a faulted run's
+log could not be the host's).
 
 Exit status: 0 the digests are equal (or --no-reference); 1 they differ; 2 a bad or refused
 configuration; 3 the image, QEMU or the run failed (the reason)."""
 
 _RUN_EPILOG = """\
-The run directory holds run.lcmlog, config.toml, plant_stats.json, pil_bridge.json (the bridge's
+The run directory holds run.lcmlog, config.toml, plant_stats.json, pil_policy.bin (the image's
+[safety] policy record), pil_bridge.json (the bridge's
 counts and the image's trailer: steps, SysTick counts, stack) and pil_run.json: {"target",
 "board", "ticks", "commands", "log_digest", "host_log_digest", "identical" (null with
 --no-reference), "wall_s", "instructions", "stack"}.
@@ -129,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     from ..dev.build import ensure_built
     from .replay import log_of
     from ..lcm_gen import lcm_types
-    from ..logs.lcmlog import COMMAND, SAMPLE, read_log
+    from ..logs.lcmlog import COMMAND, SAMPLE, config_toml_of, read_log
 
     log_path = log_of(args.log)
     if args.json is not None:
@@ -174,7 +176,8 @@ def run(args: argparse.Namespace) -> int:
         codec = pil_replay.CanCodec(tool, profile, float(rate_hz))
 
     index = pil_replay.stepped_samples(log)
-    rep = pil_replay.run_image(m7 / pil_replay.IMAGE, log, index, args.timeout, codec, rate_hz)
+    policy = pil_replay.policy_record(release, None, config_toml_of(log))  # the run's [safety]
+    rep = pil_replay.run_image(m7 / pil_replay.IMAGE, log, index, args.timeout, policy, codec, rate_hz)
     if f"{rep.hashes[0]:016x}" != compiled or rep.hashes[0] != rep.hashes[1]:
         raise FlexarmError(f"the image's gain design {rep.hashes[0]:016x} and parameters' design {rep.hashes[1]:016x} "
                            f"are not the compiled {compiled}: rebuild build/m7", pil_replay.UNRUNNABLE)
@@ -234,7 +237,8 @@ def run_closed_loop(args: argparse.Namespace) -> int:
         raise FlexarmError(str(e), pil_replay.UNRUNNABLE)
     rc = resolve_config(release, args)
     why = pil_replay.controller_refusal(rc.doc) or (
-        "it has [faults]: the host firmware's safety layer, which they exercise, is not on the image"
+        "it has [faults]: the closed loop carries the image's commands, not its mode events, so a faulted "
+        "run's log could not be the host's"
         if rc.doc.get("faults") else None)
     if why is None and rc.gain_table is not None:
         why = "its AVSC gain is not the one compiled into the image"
@@ -246,11 +250,13 @@ def run_closed_loop(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     materialize(rc, out)
     run_id = int.from_bytes(os.urandom(8), "big") & 0x7FFF_FFFF_FFFF_FFFF or 1
+    (out / "pil_policy.bin").write_bytes(pil_replay.policy_record(release, rc.path))  # the image's [safety]
     plant = [str(plant_bin), "--clock", "lockstep", "--transport", "lcm", "--run-id", str(run_id),
              *rc.config_argv(), "--duration", repr(args.duration), "--log", str(out / "run.lcmlog"),
              "--stats", str(out / "plant_stats.json")]
     bridge = [sys.executable, "-m", "flexarm_py.target.flight_computer", "--lcm-py", str(release / "lcm_gen" / "python"),
               "--image", str(m7 / pil_replay.IMAGE), "--run-id", str(run_id), "--stats", str(out / "pil_bridge.json"),
+              "--policy", str(out / "pil_policy.bin"),
               "--rate-hz", repr(float(pil_replay.paper_rate_hz()))]
     spec = out / "sil_spec.json"
     write_json_atomic(spec, {"plant": plant, "firmware": bridge, "wall_limit_s": 60.0 + 5.0 * args.duration,

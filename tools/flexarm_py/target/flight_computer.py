@@ -14,9 +14,10 @@ again, and a heartbeat after 20 ms of silence (docs/sil.md, "Retransmission"); S
 It computes nothing: the sample's values go to the image as the bits the plant sent, the
 command's come back as the image computed them.
 
-The safety layer (sample monitor, mode manager, command check) is the host firmware's and does
-not run on this image: a run that would need it (sensor or message faults) is not what the
-closed loop is for; its configuration is refused by `flexarm pil run`.
+The image runs the whole flight cycle (sample monitor, mode manager, controller, command check)
+with the run's [safety] (--policy: its policy record, written ahead of the samples). Faulted
+runs are refused by `flexarm pil run`: this bridge carries the image's commands, not its mode
+events, so their log could not be the host's.
 
 Exit codes (exit_codes.py): 0 the plant's STOP came and the image finished; 3 no sample for
 --peer-timeout (10 s before the first); 4 the image died or stopped answering; 6 SIGINT/SIGTERM.
@@ -68,13 +69,14 @@ def seal(data: bytes) -> bytes:
 class Image:
     """The image under QEMU, fed through two named pipes."""
 
-    def __init__(self, elf: Path) -> None:
+    def __init__(self, elf: Path, policy: bytes) -> None:
         self.dir = Path(tempfile.mkdtemp(prefix="flexarm-pil-loop-"))
         os.mkfifo(self.dir / "samples.fifo")
         os.mkfifo(self.dir / "commands.fifo")
         self.qemu = subprocess.Popen(qemu_argv(elf, "samples.fifo", "commands.fifo"), cwd=self.dir,
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         self.out = self._open(self.dir / "samples.fifo", os.O_WRONLY)  # the image opens its input first
+        os.write(self.out, policy)  # the run's [safety], read before the image opens its output (< PIPE_BUF)
         self.inp = self._open(self.dir / "commands.fifo", os.O_RDONLY)
         self.header = self._read(HEADER_BYTES, "its header")
         self.steps = 0
@@ -281,6 +283,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--peer-timeout", type=float, default=network.PEER_TIMEOUT_S, metavar="S")
     ap.add_argument("--rate-hz", type=float, default=1000.0, help="the control rate (the image's: the paper's)")
     ap.add_argument("--stats", required=True, type=Path, help="write the bridge's counts and the image's figures here")
+    ap.add_argument("--policy", required=True, type=Path,
+                    help="the image's policy record of the run's [safety] (tools/ground/pil_policy.cpp)")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(args.lcm_py))
     import lcm
@@ -294,7 +298,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     code, reason, trailer = exit_codes.OK, "", {}
     image: Optional[Image] = None
     try:
-        image = Image(args.image)
+        image = Image(args.image, args.policy.read_bytes())
         bridge.run(image)
         if _stop["signal"]:
             code, reason = exit_codes.INTERRUPTED, f"signal {_stop['signal']}"

@@ -49,6 +49,8 @@ FRAME_S = 1e-3  # the 1 kHz control frame
 CAN_PROFILES = ("fd", "classic")
 RATE_MIN_HZ, RATE_MAX_HZ = 10, 10000  # the image's RATE_HZ (firmware/target/pil_main.cpp), [scenario] rate_hz's range
 CAN_COMMANDS_TOOL = Path("firmware") / "flexarm_pil_can_commands"  # in build/release (tools/ground)
+POLICY_TOOL = Path("firmware") / "flexarm_pil_policy"  # in build/release (tools/ground)
+POLICY_BYTES = 8 * 26  # firmware/target/pil_format.hpp kPolicyWords
 
 MISMATCH, BAD_INPUT, UNRUNNABLE = 1, 2, 3  # exit codes of `flexarm pil replay` besides 0
 
@@ -224,7 +226,29 @@ def stepped_samples(log: RunLog) -> np.ndarray:
     return np.asarray(keep, dtype=np.int64)
 
 
-def write_samples(path: Path, log: RunLog, index: np.ndarray) -> None:
+def policy_record(release: Path, config: Optional[Path], config_text: str = "") -> bytes:
+    """The image's policy record (firmware/target/pil_format.hpp) of a run's [safety], as the
+    flight software reads it: flexarm_pil_policy (tools/ground) on the configuration file, or on
+    config_text (a log's run info; "" for the defaults)."""
+    tool = release / POLICY_TOOL
+    if not tool.is_file():
+        raise FlexarmError(f"{tool}: not built (it writes the image's [safety] policy record)", UNRUNNABLE)
+    with tempfile.TemporaryDirectory(prefix="flexarm-pil-policy-") as tmp:
+        src = config if config is not None else Path(tmp) / "config.toml"
+        if config is None:
+            src.write_text(config_text)
+        r = subprocess.run([str(tool), str(src), str(Path(tmp) / "policy.bin")], stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True)
+        if r.returncode != 0:
+            raise FlexarmError(f"the run's [safety] policy: {r.stdout.strip()}", BAD_INPUT)
+        data = (Path(tmp) / "policy.bin").read_bytes()
+    if len(data) != POLICY_BYTES:
+        raise FlexarmError(f"{tool} wrote {len(data)} bytes, not a policy record of {POLICY_BYTES}", UNRUNNABLE)
+    return data
+
+
+def write_samples(path: Path, log: RunLog, index: np.ndarray, policy: bytes) -> None:
+    """The image's samples file: the policy record, then the samples `index` of the log."""
     s = log.channels[SAMPLE]
     words = np.empty((len(index), 2 + sum(w for _, w in SAMPLE_FIELDS)), dtype="<f8")
     words[:, 0] = s["tick"][index].astype("<i8").view("<f8")
@@ -233,7 +257,7 @@ def write_samples(path: Path, log: RunLog, index: np.ndarray) -> None:
     for name, width in SAMPLE_FIELDS:
         words[:, col:col + width] = np.asarray(s[name][index], dtype=float).reshape(len(index), width)
         col += width
-    words.tofile(path)
+    path.write_bytes(policy + words.tobytes())
 
 
 def read_commands(path: Path) -> tuple[tuple[int, int], np.ndarray, dict[str, int]]:
@@ -286,13 +310,14 @@ class CanCodec:
         return decoded.reshape(-1, _COMMAND_WORDS)
 
 
-def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float,
+def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float, policy: bytes,
               codec: Optional[CanCodec] = None, rate_hz: Optional[int] = None) -> Replayed:
-    """Runs the image on the samples `index` of the log under QEMU at the control rate rate_hz
-    (default: the paper's); its commands (through the CAN codec for a CAN run) and figures."""
+    """Runs the image's flight cycle, with the run's [safety] policy record, on the samples `index`
+    of the log under QEMU at the control rate rate_hz (default: the paper's); its commands
+    (through the CAN codec for a CAN run) and figures."""
     with tempfile.TemporaryDirectory(prefix="flexarm-pil-") as tmp:
         work = Path(tmp)
-        write_samples(work / "samples.bin", log, index)
+        write_samples(work / "samples.bin", log, index, policy)
         argv = qemu_argv(image, "samples.bin", "commands.bin", rate_hz)
         t0 = time.monotonic()
         try:

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 OBJDUMP = "arm-none-eabi-objdump"
-STEP = "_ZNK7flexarm19CompositeController4stepERNS_15ControllerStateERKNS_12SensorSampleERNS_15ActuatorCommandERNS_19ControllerTelemetryE"
+# The image steps the flight cycle (core/cycle/flight_cycle.hpp): FlightCycle::step.
+STEP = "_ZN7flexarm11FlightCycle4stepERKNS_10CycleInputE"
 
 _NODE = re.compile(r'node: \{ title: "([^"]+)" label: "(?:[^"\\]|\\.)*?(\d+) bytes \((static|dynamic[^)]*)\)"')
 _EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
@@ -113,7 +114,7 @@ def worst_path(g: Graph, root: str) -> tuple[int, list[str]]:
 
 
 def step_stack(build: Path, image: Path) -> dict[str, object]:
-    """The worst-case stack of CompositeController::step, with the path and its dynamic frames."""
+    """The worst-case stack of FlightCycle::step, with the path and its dynamic frames."""
     g = graph(build, image)
     total, path = worst_path(g, STEP)
     return {"bytes": total, "path": path, "frames": [g.frame[f] for f in path],

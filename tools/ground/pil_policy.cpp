@@ -1,0 +1,71 @@
+// flexarm_pil_policy: the policy record of the Cortex-M7 image (firmware/target/pil_format.hpp)
+// from a run's configuration: its [safety] as the flight software reads it (read_safety_config,
+// the one reader, so the image's cycle holds, goes safe and judges plausibility as the host's).
+// Behind `tools/flexarm pil replay` and `pil run`, which put the record ahead of the samples.
+//
+//   flexarm_pil_policy CONFIG OUT
+//
+// CONFIG: a TOML file (the run's configuration text; empty: the defaults). OUT: the record,
+// 26 little-endian 8-byte words. Exit 0, or 2 with the reason (bad arguments, a configuration
+// that does not parse or whose [safety] is invalid, a file that cannot be written).
+
+#include <cerrno>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "config/safety_config.hpp"
+#include "platform/config_reader.hpp"
+#include "target/pil_format.hpp"
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitBadInput = 2;
+
+int fail(const std::string& msg) {
+  std::fprintf(stderr, "flexarm_pil_policy: error: %s\n", msg.c_str());
+  return kExitBadInput;
+}
+
+template <class T>
+std::uint64_t word(T v) {
+  static_assert(sizeof(T) == 8, "a word is 8 bytes");
+  std::uint64_t w;
+  std::memcpy(&w, &v, sizeof w);
+  return w;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace flexarm;
+  if (argc == 2 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0)) {
+    std::printf("usage: flexarm_pil_policy CONFIG OUT\n"
+                "  Writes OUT: the Cortex-M7 image's policy record (firmware/target/pil_format.hpp)\n"
+                "  of CONFIG's [safety] (a TOML file; empty: the defaults).\n");
+    return kExitOk;
+  }
+  if (argc != 3) return fail("usage: flexarm_pil_policy CONFIG OUT (--help)");
+  ConfigErrors errors;
+  ConfigDocument doc;
+  if (!doc.load_file(argv[1], errors)) return fail(errors.joined());
+  SafetyConfig safety;
+  read_safety_config(doc.root(), safety, errors);
+  if (!errors.ok()) return fail(std::string(argv[1]) + ": " + errors.joined());
+  std::uint64_t rec[target::pil::kPolicyWords];
+  rec[0] = target::pil::kPolicyMagic;
+  rec[1] = word(safety.hold_ticks);
+  rec[2] = word(safety.recover_ticks);
+  rec[3] = word(safety.freeze_ticks);
+  for (int g = 0; g < kSensorGroups; ++g) {
+    rec[4 + 2 * g] = word(safety.limits[g].max_abs);
+    rec[5 + 2 * g] = word(safety.limits[g].max_step);
+  }
+  std::FILE* f = std::fopen(argv[2], "wb");
+  if (f == nullptr) return fail(std::string(argv[2]) + ": " + std::strerror(errno));
+  const bool ok = std::fwrite(rec, sizeof rec, 1, f) == 1;
+  if (std::fclose(f) != 0 || !ok) return fail(std::string(argv[2]) + ": write failed");
+  return kExitOk;
+}
