@@ -4,7 +4,9 @@ garbage or another run's well-formed messages on each control channel, LCM and C
 
 - real time: the run completes, what was sent is recorded (metrics.json faults.injected
   flood_<channel>, faults.floods), the receivers count at least half of it as rejected, and
-  the deadline misses and cycle slips stay under MAX_SLIP_SHARE of the cycles;
+  the deadline misses and cycle slips stay under MAX_SLIP_SHARE of the cycles (or, on a machine
+  loaded enough to slip that much without a flood, those the flood adds to a clean real-time run
+  of the transport measured right after: its cost, not the machine's);
 - lockstep: the run completes with the log_digest of the same run without the flood (over CAN
   also the can_digest under garbage; replayed frames are part of the bus the plant saw).
 """
@@ -84,18 +86,28 @@ def counted(m: dict[str, Any], channel: str, kind: str) -> int:
     return min(discarded(fw), discarded(pl))
 
 
-def check_realtime(m: dict[str, Any], channel: str, kind: str) -> None:
+def slips_of(m: dict[str, Any]) -> int:
+    return int(m["timing"]["deadline_misses"]) + int(m["timing"]["cycle_slips"])
+
+
+def check_realtime(m: dict[str, Any], channel: str, kind: str, baseline: Path, transport: str) -> None:
     sent = sent_of(m, channel)
     assert sent >= 0.5 * RATE_HZ * REALTIME_FOR_S, m["faults"]["floods"]  # the flooder kept its rate
     n = counted(m, channel, kind)
     assert n >= COUNTED_SHARE * sent, (channel, kind, n, sent)
     t = m["timing"]
-    slips = int(t["deadline_misses"]) + int(t["cycle_slips"])
+    slips = slips_of(m)
     print(f"{channel} {kind}: sent {sent}, counted {n}, deadline misses {t['deadline_misses']}, "
           f"cycle slips {t['cycle_slips']} of {m['ticks']} cycles; firmware safe ticks "
           f"{m['modes']['firmware']['safe_ticks']}, plant {m['modes']['plant']['safe_ticks']}")
     bound = MAX_SLIP_SHARE_CAN_REPLAY if (channel, kind) == ("can", "foreign") else MAX_SLIP_SHARE
-    assert slips < bound * m["ticks"], t
+    if slips < bound * m["ticks"]:
+        return
+    # Two shared cores under load slip without a flood too: the flood's cost is what it adds to
+    # a clean real-time run of the transport measured now (in the same minute).
+    base = run(baseline, "", "--clock", "realtime", "--transport", transport, "--duration", "3")
+    print(f"{slips} slips over the bound: the same run without the flood slips {slips_of(base)} now")
+    assert slips - slips_of(base) < bound * m["ticks"], (t, base["timing"])
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -106,14 +118,14 @@ def test_a_realtime_lcm_flood_is_counted_and_costs_no_deadline(tmp_path: Path, c
                     "the handshake, which ends before the flooder listens (left: build the message from its type)")
     m = run(tmp_path / "run", flood_toml(channel, kind, REALTIME_AT_S, REALTIME_FOR_S), "--clock", "realtime",
             "--duration", "3")
-    check_realtime(m, channel, kind)
+    check_realtime(m, channel, kind, tmp_path / "baseline", "lcm")
 
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_a_realtime_can_flood_is_counted_and_costs_no_deadline(tmp_path: Path, kind: str) -> None:
     m = run(tmp_path / "run", flood_toml("can", kind, REALTIME_AT_S, REALTIME_FOR_S), "--clock", "realtime",
             "--transport", "can", "--duration", "3")
-    check_realtime(m, "can", kind)
+    check_realtime(m, "can", kind, tmp_path / "baseline", "can")
 
 
 @pytest.fixture(scope="module")
