@@ -179,7 +179,7 @@ std::string read_setup(const FirmwareArgs& a, FirmwareSetup& b) {
   return "";
 }
 
-// The mode manager's and the sample monitor's counters (metrics.json "modes" / "faults").
+// The executive's counters (its rate group's too) and the histograms of its cycle times.
 nlohmann::json executive_json(const ExecutiveStats& st) {
   nlohmann::json j = fields_json(st);
   j["histogram"] = histogram_json(st);

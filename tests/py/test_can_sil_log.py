@@ -32,7 +32,7 @@ can = pytest.importorskip("can")
 lcm = pytest.importorskip("lcm")
 flexarm_types = pytest.importorskip("flexarm")
 
-DURATION_S = 2.5  # > cmd_sim.MIN_DURATION_S (2 s)
+DURATION_S = 2.5  # > 2 s (the run is long enough for its metrics window)
 TICKS = 2500
 STATE_FRAMES = {0x182: "JD1_STATE", 0x183: "JD2_STATE", 0x184: "JD3_STATE", 0x185: "BASE_STATE",
                 0x186: "SGU_STATE", 0x188: "GRIP_STATE"}
@@ -44,7 +44,7 @@ def _netns_problem() -> Optional[str]:
     """Why `flexarm run` could not make its private network namespace here (None: it can)."""
     if shutil.which("unshare") is None or shutil.which("ip") is None:
         return "`unshare` or `ip` not installed"
-    cmd = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]  # as commands/run.py netns_prefix
+    cmd = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]  # as runs/sil.py netns_prefix
     try:
         r = subprocess.run([*cmd, "true"], capture_output=True, text=True, timeout=20)
     except (OSError, subprocess.TimeoutExpired) as e:

@@ -152,7 +152,7 @@ def _netns_problem() -> str:
     """Why `flexarm run` could not make its private network namespace here ("": it can)."""
     if shutil.which("unshare") is None or shutil.which("ip") is None:
         return "`unshare` or `ip` not installed"
-    cmd = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]  # as commands/run.py netns_prefix
+    cmd = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-rn"]  # as runs/sil.py netns_prefix
     r = subprocess.run([*cmd, "true"], capture_output=True, text=True, timeout=20)
     return "" if r.returncode == 0 else f"`{' '.join(cmd)}` failed: {r.stderr.strip()}"
 

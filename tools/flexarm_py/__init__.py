@@ -3,16 +3,19 @@
 The packages, by domain (each one's __init__.py says more):
   commands/    one module per subcommand of tools/flexarm (commands/run.py is `flexarm run`)
   supervisor/  the SIL process supervisor: plant and firmware processes, flooders, network defaults
-  runs/        what every run-like command shares: configuration, options, run directory, provenance
-  logs/        LCM event logs as numpy arrays and tables, and their MCAP / CSV exports
+  runs/        the run engines (runs/sil.py, runs/sim.py) and what they share: configuration,
+               options, run directory, provenance
+  logs/        LCM event logs as numpy arrays and tables, their MCAP / CSV exports, the stats files
   analysis/    figures of merit, requirements, the comparison cases, the AVSC gain design
   can/         the arm's CAN bus on the Python side: the DBC files, a run's frames as BLF / ASC
   target/      the Cortex-M7 image: PIL replay, the image as flight computer, its stack
   campaign/    Monte Carlo campaigns on Dask
   report/      the run and comparison reports and their plots
   dev/         the development machinery: bootstrap, build trees, README's generated sections
-The modules at the top are the front door's own: cli, api, errors, exit_codes, out_path,
-paths, proc, progress, version.
+The modules at the top are the front door's own and the base every package stands on: cli, api,
+errors, exit_codes, out_path, paths, proc, progress, version, sample_layout, lcm_gen. The
+packages are layered (tests/py/test_layers.py): base < supervisor, dev < can < logs < analysis
+< report < runs, target < campaign < commands < cli, api.
 
 Public helpers for subcommands:
   flexarm_py.paths.REPO, venv_python()              where things are

@@ -15,7 +15,7 @@ Time stamps (`time_base`):
   frames before the first SYNC (tick -1: the start handshake) share the interval of tick 0,
   ahead of its SYNC, so no time is negative (python-can's BLF writer clamps negative offsets).
 
-Top level: standard library only (cmd_can and cmd_run import this module for --help);
+Top level: standard library only (commands/can.py and commands/run.py import this module for --help);
 python-can, lcm and the generated LCM types are imported in the functions.
 """
 
