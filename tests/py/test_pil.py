@@ -132,10 +132,15 @@ def test_the_image_flies_the_runs_safety_policy_and_refuses_a_file_without_one(t
     assert e.value.exit_code == pil_replay.BAD_INPUT
     image = REPO / "build" / "m7" / pil_replay.IMAGE
     assert image.exists(), "build/m7 not built (the pil replay fixture builds it)"
-    (tmp_path / "samples.bin").write_bytes(b"\0" * 8 * 21)  # one sample record, no policy record
-    r = subprocess.run(pil_replay.qemu_argv(image, "samples.bin", "commands.bin"), cwd=tmp_path,
-                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=60)
-    assert r.returncode == 2 and "no valid policy record" in r.stdout, r.stdout
+    tool = subprocess.run([str(release / pil_replay.POLICY_TOOL)], capture_output=True, text=True)
+    assert tool.returncode == 2 and "usage: flexarm_pil_policy CONFIG OUT" in tool.stderr, tool.stderr
+    sample = b"\0" * 8 * 21  # one sample record
+    inconsistent = struct.pack("<Qqqq22d", 0x314C4F5058454C46, 10, 10, 5, *words[4:])  # freeze_ticks <= hold_ticks
+    for name, data in (("none", sample), ("inconsistent", inconsistent + sample)):
+        (tmp_path / "samples.bin").write_bytes(data)
+        r = subprocess.run(pil_replay.qemu_argv(image, "samples.bin", "commands.bin"), cwd=tmp_path,
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=60)
+        assert r.returncode == 2 and "no valid policy record" in r.stdout, (name, r.stdout)
 
 
 def test_a_run_of_another_controller_is_refused_with_the_reason(tmp_path: Path) -> None:

@@ -50,7 +50,6 @@ CAN_PROFILES = ("fd", "classic")
 RATE_MIN_HZ, RATE_MAX_HZ = 10, 10000  # the image's RATE_HZ (firmware/target/pil_main.cpp), [scenario] rate_hz's range
 CAN_COMMANDS_TOOL = Path("firmware") / "flexarm_pil_can_commands"  # in build/release (tools/ground)
 POLICY_TOOL = Path("firmware") / "flexarm_pil_policy"  # in build/release (tools/ground)
-POLICY_BYTES = 8 * 26  # firmware/target/pil_format.hpp kPolicyWords
 
 MISMATCH, BAD_INPUT, UNRUNNABLE = 1, 2, 3  # exit codes of `flexarm pil replay` besides 0
 
@@ -241,10 +240,8 @@ def policy_record(release: Path, config: Optional[Path], config_text: str = "") 
                            stderr=subprocess.STDOUT, text=True)
         if r.returncode != 0:
             raise FlexarmError(f"the run's [safety] policy: {r.stdout.strip()}", BAD_INPUT)
-        data = (Path(tmp) / "policy.bin").read_bytes()
-    if len(data) != POLICY_BYTES:
-        raise FlexarmError(f"{tool} wrote {len(data)} bytes, not a policy record of {POLICY_BYTES}", UNRUNNABLE)
-    return data
+        # Its layout is pil_format.hpp's alone: the tool writes it, the image checks it.
+        return (Path(tmp) / "policy.bin").read_bytes()
 
 
 def write_samples(path: Path, log: RunLog, index: np.ndarray, policy: bytes) -> None:
