@@ -48,6 +48,7 @@ target_link_libraries(flexarm_control PUBLIC flexarm_model)
 add_library(flexarm_cycle STATIC
   cycle/sample_monitor.cpp
   cycle/mode_manager.cpp
-  cycle/flight_cycle.cpp)
+  cycle/flight_cycle.cpp
+  cycle/cycle_records.cpp)
 target_include_directories(flexarm_cycle PUBLIC "${_repo}/firmware")
 target_link_libraries(flexarm_cycle PUBLIC flexarm_control)

@@ -3,6 +3,7 @@
 add_library(flexarm_fsw STATIC
   executive.cpp
   lcm_link.cpp
+  image_cycle.cpp
   can_link.cpp
   can_flight_computer.cpp
   telemetry_link.cpp

@@ -7,7 +7,10 @@ namespace flexarm {
 
 FlightExecutive::FlightExecutive(const ControllerParams& params, const AvscGain& gain, ControlLink& link,
                                  TelemetryLink* telemetry, const SafetyPolicy& safety)
-    : cycle_(params, gain, safety), link_(link), telemetry_(telemetry) {}
+    : own_(std::in_place, params, gain, safety), cycle_(*own_), link_(link), telemetry_(telemetry) {}
+
+FlightExecutive::FlightExecutive(CycleRunner& cycle, ControlLink& link, TelemetryLink* telemetry)
+    : cycle_(cycle), link_(link), telemetry_(telemetry) {}
 
 void FlightExecutive::downlink_events(const CycleOutput& out) {
   if (telemetry_ == nullptr) return;
@@ -16,6 +19,7 @@ void FlightExecutive::downlink_events(const CycleOutput& out) {
 
 void FlightExecutive::run_cycle(const CycleInput& in, std::int64_t ready_ns, double latency_us, double period_us) {
   const CycleOutput& out = cycle_.step(in);
+  if (cycle_.failure() != nullptr) return;  // no output: the run ends (kCycleFailed)
   no_data_ticks_ = 0;
   link_.send(out.command);
   ++stats_.cycles;
@@ -78,7 +82,9 @@ ExecutiveExit FlightExecutive::run_lockstep(const ExecutiveOptions& opts) {
   for (std::int64_t k = opts.first_tick;; ++k) {
     if (opts.faults != nullptr) opts.faults->at_tick(k);  // a stall: the peer waits for this tick
     if (stop_signalled()) return ExecutiveExit::kInterrupted;
-    if (lockstep_tick(k, timeout_us)) {
+    const bool ran = lockstep_tick(k, timeout_us);
+    if (cycle_.failure() != nullptr) return ExecutiveExit::kCycleFailed;
+    if (ran) {
       if (renumber_ >= 0) k = renumber_ - 1;  // the loop's ++k makes it the restart's tick
       renumber_ = -1;
       continue;
@@ -126,6 +132,7 @@ ExecutiveExit FlightExecutive::run_realtime(const ExecutiveOptions& opts) {
     } else {
       no_data_cycle();  // nothing to command: the actuators' hold and safe state apply
     }
+    if (cycle_.failure() != nullptr) return ExecutiveExit::kCycleFailed;
     rate_group.finish(monotonic_ns());
   }
 }

@@ -12,10 +12,11 @@
 // After construction nothing allocates, locks or throws.
 
 #include <cstdint>
+#include <optional>
 
-#include "core/cycle/flight_cycle.hpp"
 #include "config/transport_config.hpp"
 #include "fsw/control_link.hpp"
+#include "fsw/cycle_runner.hpp"
 #include "fsw/telemetry_link.hpp"
 #include "platform/process_fault.hpp"
 #include "platform/rate_group.hpp"
@@ -52,7 +53,8 @@ struct ExecutiveStats : RateGroupStats {
 
 // kInterrupted: SIGINT/SIGTERM (platform/signals.hpp), seen at a tick boundary.
 // kPeerRestarted: the peer came back with a new boot epoch and the policy is to stop.
-enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError, kInterrupted, kPeerRestarted };
+// kCycleFailed: the cycle cannot run (a remote one: CycleRunner::failure says why).
+enum class ExecutiveExit { kStopped, kPeerTimeout, kBusError, kInterrupted, kPeerRestarted, kCycleFailed };
 
 class FlightExecutive {
  public:
@@ -60,10 +62,12 @@ class FlightExecutive {
   // hold / recovery policy and the plausibility limits (core/cycle/flight_cycle.hpp).
   FlightExecutive(const ControllerParams& params, const AvscGain& gain, ControlLink& link, TelemetryLink* telemetry,
                   const SafetyPolicy& safety);
+  // The same over a cycle that runs elsewhere (fsw/cycle_runner.hpp), which outlives the executive.
+  FlightExecutive(CycleRunner& cycle, ControlLink& link, TelemetryLink* telemetry);
 
   ExecutiveExit run(const ExecutiveOptions& opts);
   // One lockstep tick: begin, collect up to timeout_us, run the cycle. False if no cycle ran
-  // (timeout, stop or a transport error: last_status() says which).
+  // (timeout, stop or a transport error: last_status() says which; or the cycle failed).
   bool lockstep_tick(std::int64_t k, std::int64_t timeout_us);
   ControlLink::Status last_status() const { return last_status_; }
 
@@ -96,7 +100,8 @@ class FlightExecutive {
   ExecutiveExit run_lockstep(const ExecutiveOptions& opts);
   ExecutiveExit run_realtime(const ExecutiveOptions& opts);
 
-  FlightCycle cycle_;
+  std::optional<InProcessCycle> own_;  // the cycle, when it runs in this process
+  CycleRunner& cycle_;
   ControlLink& link_;
   TelemetryLink* telemetry_;
   bool resync_on_restart_ = false;

@@ -19,6 +19,7 @@
 #include "drivers/lcm/message_faults_json.hpp"
 #include "drivers/lcm/run_info.hpp"
 #include "fsw/can_flight_computer.hpp"
+#include "fsw/image_cycle.hpp"
 #include "fsw/lcm_link.hpp"
 #include "platform/clock.hpp"
 #include "platform/command_line.hpp"
@@ -58,7 +59,9 @@ void usage(FILE* out) {
                "                        [--gain FILE] [--peer-timeout S] [--stats FILE] [--git-commit SHA] [--cpu N]\n"
                "                        [--run-id ID] [--check-config]   (validate the configuration and exit)\n"
                "                        [--inject-load US:EVERY]   (test hook: overload every EVERY-th cycle)\n"
-               "                        [--restarted]   (started again after an injected restart: not injected again)\n");
+               "                        [--restarted]   (started again after an injected restart: not injected again)\n"
+               "                        [--cycle-image ELF [--qemu PROGRAM]]   (lockstep LCM: the flight cycle on the\n"
+               "                        Cortex-M7 image under QEMU mps2-an500, behind `tools/flexarm pil run`)\n");
 }
 
 // Test hook of the overload test: a link that burns inject_us before every every-th command,
@@ -115,19 +118,29 @@ struct Process {
 };
 
 // The flight software over LCM, wired: the link (behind the overload test hook when it is on),
-// the downlink and the executive. Built once at boot.
+// the downlink, the cycle (in this process, or on the image: --cycle-image) and the executive.
+// Built once at boot.
 struct LcmTopology {
   explicit LcmTopology(Process& p)
       : link(p.lcm, p.setup.params.scenario.rate_hz, p.setup.transport.peer_timeout_s, p.setup.id,
              p.setup.message_faults, p.args.clock != "realtime"),
         loaded(link, p.args.inject_load_us, p.args.inject_every),
         telemetry(p.lcm, p.setup.transport.telemetry_batch, p.setup.id),
-        exec(p.setup.params, p.setup.gain.gain,
-             p.args.inject_every > 0 ? static_cast<ControlLink&>(loaded) : static_cast<ControlLink&>(link), &telemetry,
-             p.setup.safety) {}
+        cycle(make_cycle(p, image)),
+        exec(*cycle, p.args.inject_every > 0 ? static_cast<ControlLink&>(loaded) : static_cast<ControlLink&>(link),
+             &telemetry) {}
+  static std::unique_ptr<CycleRunner> make_cycle(const Process& p, ImageCycle*& image) {
+    const FirmwareSetup& b = p.setup;
+    if (p.args.cycle_image.empty()) return std::make_unique<InProcessCycle>(b.params, b.gain.gain, b.safety);
+    auto on_image = std::make_unique<ImageCycle>(b.params, b.safety, b.gain.design_hash);
+    image = on_image.get();
+    return on_image;
+  }
   LcmLink link;
   LoadInjectingLink loaded;
   TelemetryLink telemetry;
+  ImageCycle* image = nullptr;  // the cycle, when it runs on the image
+  std::unique_ptr<CycleRunner> cycle;
   FlightExecutive exec;
 };
 
@@ -179,6 +192,22 @@ std::string read_setup(const FirmwareArgs& a, FirmwareSetup& b) {
   return "";
 }
 
+// Why the image cannot fly this configuration's cycle ("" if it can): it computes ControllerParams'
+// defaults at the run's rate with its compiled gain, stepped by the host in lockstep over LCM.
+std::string cycle_image_refusal(const FirmwareArgs& a, const FirmwareSetup& b) {
+  if (a.cycle_image.empty()) return "";
+  if (a.clock != "lockstep") return "--cycle-image: lockstep only (QEMU's step time is not the flight CPU's)";
+  if (b.transport.kind != "lcm") return "--cycle-image: over LCM only (not --transport can)";
+  ControllerParams image;
+  image.scenario.rate_hz = b.params.scenario.rate_hz;
+  const ScenarioParams &run = b.params.scenario, &paper = image.scenario;
+  if (controller_role(b.params) != controller_role(image) || run.traj_center != paper.traj_center ||
+      run.traj_amplitude != paper.traj_amplitude || run.traj_omega_rad_s != paper.traj_omega_rad_s)
+    return "--cycle-image: the image flies the paper's controller and trajectory (" + controller_role(image) +
+           "), not this configuration's (" + controller_role(b.params) + ")";
+  return "";
+}
+
 // The executive's counters (its rate group's too) and the histograms of its cycle times.
 nlohmann::json executive_json(const ExecutiveStats& st) {
   nlohmann::json j = fields_json(st);
@@ -197,6 +226,8 @@ int exit_code(ExecutiveExit why, const std::string& lost, const std::string& bus
                                         std::to_string(last_tick) + "; last telemetry and stats written");
     case ExecutiveExit::kPeerRestarted:
       return fail(kExitPeerLost, restarted);
+    case ExecutiveExit::kCycleFailed:  // the cycle's reason was given by the caller
+      return kExitTransport;
   }
   return kExitTransport;
 }
@@ -205,6 +236,8 @@ int run_over_can(Process& p) {
   const FirmwareArgs& a = p.args;
   const FirmwareSetup& b = p.setup;
   if (a.inject_every > 0) return fail(kExitBadConfiguration, "--inject-load is a test hook of the LCM executive, not of the CAN flight computer");
+  if (!a.cycle_image.empty())
+    return fail(kExitBadConfiguration, "--cycle-image runs the image's cycle over LCM only (not --transport can)");
   const CanTransportConfig& cfg = b.transport.can;
   std::string err;
   std::unique_ptr<can::CanBus> backend = open_can_backend(cfg, err);
@@ -274,6 +307,7 @@ int run_over_lcm(Process& p) {
   // any safe state, rather than at full torque from a controller with no history.
   if (a.restarted) exec.start_in_safe_state();
   std::string err;
+  if (t->image != nullptr && !t->image->boot(a.cycle_image, a.qemu, err)) return fail(kExitTransport, err);
   if (!link.boot(err)) return fail(kExitTransport, err);
   unblock_stop_signals();  // the LCM thread exists: signals now interrupt this one
   if (!link.wait_for_plant(b.transport.peer_timeout_s)) {
@@ -287,8 +321,12 @@ int run_over_lcm(Process& p) {
   opts.peer_timeout_s = b.transport.peer_timeout_s;
   opts.first_deadline_periods = b.transport.firmware_phase;
   opts.faults = &p.faults;
-  const ExecutiveExit why = exec.run(opts);
+  ExecutiveExit why = exec.run(opts);
   telemetry.flush();
+  std::string cycle_error;
+  if (why == ExecutiveExit::kCycleFailed) cycle_error = t->cycle->failure();
+  if (t->image != nullptr && why != ExecutiveExit::kCycleFailed && !t->image->finish(cycle_error))
+    why = ExecutiveExit::kCycleFailed;
   const LcmLinkStats& ls = link.stats();
   if (!a.stats.empty()) {
     nlohmann::json j = executive_json(exec.stats());
@@ -297,8 +335,11 @@ int run_over_lcm(Process& p) {
               {"faults_injected", fates_json("command_", link.command_faults())},
               {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())},
               {"process_faults", process_faults_json(p.faults)}});
+    if (t->image != nullptr)
+      j["cycle_image"] = {{"image", a.cycle_image}, {"figures", fields_json(t->image->stats())}, {"error", cycle_error}};
     if (!write_json_file(a.stats, j, err)) return fail(kExitIo, err);
   }
+  if (why == ExecutiveExit::kCycleFailed) return fail(kExitTransport, cycle_error);
   return exit_code(why,
                    "no sample from the plant for " + std::to_string(b.transport.peer_timeout_s) + " s (last tick " +
                        std::to_string(ls.last_tick) + "): peer lost",
@@ -326,6 +367,8 @@ int parse_firmware_args(int argc, char** argv, FirmwareArgs& a) {
   cl.text("--git-commit", &a.git_commit, "a value");
   cl.integer("--run-id", &a.run_id, 0LL, 0x7fffffffffffffffLL, "a non-negative integer");
   cl.toggle("--restarted", &a.restarted);
+  cl.text("--cycle-image", &a.cycle_image, "an ELF file (build/m7/flexarm_m7_pil.elf)");
+  cl.text("--qemu", &a.qemu, "a program");
   return cl.parse_for_main(argc, argv, usage, [](const std::string& msg) { return fail(kExitBadConfiguration, msg); });
 }
 
@@ -336,6 +379,8 @@ int run_firmware(const FirmwareArgs& args) {
   const auto p = std::make_unique<Process>(args);
   const std::string why = read_setup(args, p->setup);
   if (!why.empty()) return fail(kExitBadConfiguration, why);
+  const std::string refused = cycle_image_refusal(args, p->setup);
+  if (!refused.empty()) return fail(kExitBadConfiguration, refused);
   if (args.check_config) return kExitOk;
   p->faults.arm(p->setup.faults, "firmware", args.restarted);
   apply_realtime_setup(p->setup.transport.firmware_rt, "flexarm firmware");  // before LCM starts its receive thread

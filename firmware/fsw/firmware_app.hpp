@@ -5,8 +5,8 @@
 // one executive, and the stats file at stop. SIGINT/SIGTERM stop it at a tick boundary
 // (platform/signals.hpp): the last telemetry batch and the stats file are still written.
 // Exit codes (platform/exit_codes.hpp): 0 stopped normally (the plant's STOP), 2 bad
-// configuration or arguments, 3 peer lost, 4 transport error, 6 interrupted, 7 the stats
-// file could not be written.
+// configuration or arguments, 3 peer lost, 4 transport error (or the image's cycle failed,
+// --cycle-image), 6 interrupted, 7 the stats file could not be written.
 
 #include <string>
 
@@ -23,6 +23,8 @@ struct FirmwareArgs {
   int inject_every = 0;
   long long run_id = 0;  // the run's identity (drivers/lcm/run_identity.hpp); 0: started by hand
   bool restarted = false;  // started again by the supervisor after an injected restart ([[faults.process]])
+  // The flight cycle on the Cortex-M7 image under QEMU (fsw/image_cycle.hpp): its ELF, and QEMU.
+  std::string cycle_image, qemu = "qemu-system-arm";
 };
 
 // Reads argv into args. Returns -1 to go on, else the exit code (usage printed).

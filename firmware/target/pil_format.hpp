@@ -1,34 +1,27 @@
 #pragma once
-// The files of the processor-in-the-loop replay (`tools/flexarm pil replay`; its reader and
-// writer: tools/flexarm_py/target/replay.py). Little-endian 8-byte words throughout: int64,
-// uint64 or IEEE-754 float64.
+// The files of the processor-in-the-loop image (`tools/flexarm pil replay` writes and reads them
+// as files: tools/flexarm_py/target/replay.py; `flexarm_firmware --cycle-image` as named pipes:
+// fsw/image_cycle.hpp). Little-endian 8-byte words throughout: int64, uint64 or IEEE-754 float64.
+// The records are the flight cycle's seam (core/cycle/cycle_records.hpp):
 //
-//   samples file:  the policy record: kPolicyMagic, hold_ticks, recover_ticks, freeze_ticks
-//                  (int64), then max_abs and max_step of each sensor group in SensorGroup's
-//                  order (float64): the run's [safety] (core/cycle/safety_policy.hpp), written
-//                  by flexarm_pil_policy (tools/ground) from the run's configuration: 26 words;
-//                  then one record per sample: tick (int64), t_s, then the 19 channels of
-//                  core/sample_channels.hpp in their order (float64): 21 words
+//   samples file:  the policy record (the run's [safety], written by flexarm_pil_policy in
+//                  tools/ground from the run's configuration, or by the firmware), then one
+//                  input record per operation (a tick's input, a restart, a boot in the safe state)
 //   commands file: a header: kHeaderMagic, the compiled AVSC gain's design hash, the design
-//                  hash of the image's controller parameters (uint64);
-//                  one record per sample: tick (int64), t_s, tau_Nm[3], fm_N[2], uj_N
-//                  (float64), mode (int64): 9 words;
-//                  a trailer: kTrailerMagic, then the Trailer fields (uint64)
+//                  hash of the image's controller parameters (uint64), the input and the output
+//                  records' sizes in words; one output record per input record; a trailer:
+//                  kTrailerMagic, then the Trailer fields (uint64)
 
 #include <cstddef>
 #include <cstdint>
 
-#include "core/cycle/safety_policy.hpp"
-#include "core/sample_channels.hpp"
+#include "core/cycle/cycle_records.hpp"
 
 namespace flexarm::target::pil {
 
-constexpr std::size_t kPolicyWords = 4 + 2 * kSensorGroups;
-constexpr std::size_t kSampleWords = 2 + kSampleChannels;
-constexpr std::size_t kCommandWords = 9;
+constexpr std::size_t kHeaderWords = 5;
 constexpr std::uint64_t kHeaderMagic = 0x314C495058454C46ull;   // "FLEXPIL1"
 constexpr std::uint64_t kTrailerMagic = 0x31444E4558454C46ull;  // "FLEXEND1"
-constexpr std::uint64_t kPolicyMagic = 0x314C4F5058454C46ull;   // "FLEXPOL1"
 
 struct Trailer {
   std::uint64_t magic = kTrailerMagic;

@@ -1,11 +1,12 @@
 // The processor-in-the-loop image: the flight software's cycle (core/cycle/flight_cycle.hpp:
 // the sample monitor, the mode manager, the paper scenario's controller with ControllerParams'
 // defaults and the AVSC gain compiled in, the output check), with the run's [safety] policy read
-// first, stepped once per recorded sensor sample read from the host over semihosting, each a new
-// sample complete at its tick; the commands, then the cycle's SysTick counts and stack, written
-// back (target/pil_format.hpp). The host steps it: each sample is stepped as soon as it is read,
-// SysTick (1 kHz) only times the steps (its counts within the frame) and counts the steps that
-// cross two frame boundaries (longer than a frame: overruns; their counts are then modulo a frame).
+// first, driven by the host over semihosting one input record at a time (a tick's input, a
+// restart, a boot in the safe state: core/cycle/cycle_records.hpp), each answered with the
+// cycle's output record; then the cycle's SysTick counts and stack (target/pil_format.hpp). The
+// host steps it: each record is run as soon as it is read, SysTick (1 kHz) only times the steps
+// (its counts within the frame) and counts the steps that cross two frame boundaries (longer than
+// a frame: overruns; their counts are then modulo a frame).
 //
 // Command line (semihosting): NAME SAMPLES COMMANDS [RATE_HZ]. RATE_HZ, a whole number of
 // hertz, is the run's control rate ([scenario] rate_hz: 250 for the classical CAN profile); by
@@ -13,8 +14,8 @@
 
 #include <cstring>
 
+#include "core/cycle/cycle_records.hpp"
 #include "core/cycle/flight_cycle.hpp"
-#include "core/sample_channels.hpp"
 #include "target/board.hpp"
 #include "target/pil_format.hpp"
 
@@ -25,6 +26,7 @@ namespace {
 using namespace flexarm;
 using namespace flexarm::target;
 namespace sh = flexarm::target::semihosting;
+namespace rec = flexarm::cycle_records;
 
 constexpr std::size_t kCommandLine = 512;
 
@@ -43,35 +45,6 @@ char* next_word(char* line, std::size_t& pos) {
   while (line[pos] != ' ' && line[pos] != '\0') ++pos;
   if (line[pos] == ' ') line[pos++] = '\0';
   return word;
-}
-
-void decode(const std::uint64_t (&w)[pil::kSampleWords], SensorSample& s) {
-  std::memcpy(&s.tick, &w[0], sizeof s.tick);
-  std::memcpy(&s.t_s, &w[1], sizeof s.t_s);
-  for_each_sample_field(s, [&w](SampleField f, double* values, int length) {
-    std::memcpy(values, &w[2 + first_channel(f)], sizeof(double) * static_cast<std::size_t>(length));
-  });
-}
-
-// The policy record (pil_format.hpp); false if it is not one.
-bool decode_policy(const std::uint64_t (&w)[pil::kPolicyWords], SafetyPolicy& p) {
-  if (w[0] != pil::kPolicyMagic) return false;
-  std::memcpy(&p.hold_ticks, &w[1], sizeof p.hold_ticks);
-  std::memcpy(&p.recover_ticks, &w[2], sizeof p.recover_ticks);
-  std::memcpy(&p.freeze_ticks, &w[3], sizeof p.freeze_ticks);
-  for (int g = 0; g < kSensorGroups; ++g) {
-    std::memcpy(&p.limits[g].max_abs, &w[4 + 2 * g], sizeof(double));
-    std::memcpy(&p.limits[g].max_step, &w[5 + 2 * g], sizeof(double));
-  }
-  return p.hold_ticks >= 0 && p.recover_ticks >= 1 && p.freeze_ticks > p.hold_ticks;
-}
-
-void encode(const ActuatorCommand& c, std::uint64_t (&w)[pil::kCommandWords]) {
-  const double values[7] = {c.t_s, c.tau_Nm[0], c.tau_Nm[1], c.tau_Nm[2], c.fm_N[0], c.fm_N[1], c.uj_N};
-  const std::int64_t mode = static_cast<std::int64_t>(c.mode);
-  std::memcpy(&w[0], &c.tick, sizeof c.tick);
-  std::memcpy(&w[1], values, sizeof values);
-  std::memcpy(&w[8], &mode, sizeof mode);
 }
 
 // A whole number of hertz in [10, 10000] (the range [scenario] rate_hz takes), or 0.
@@ -125,15 +98,17 @@ void target_main() {
   const int out = sh::open(out_path, sh::Mode::kWriteBinary);
   if (out < 0) fail("cannot create the commands file ", out_path);
 
-  std::uint64_t policy_words[pil::kPolicyWords];
+  rec::Word policy_words[rec::kPolicyWords];
   std::size_t got_policy = 0;
   SafetyPolicy policy;
   if (!sh::read_exact(in, policy_words, sizeof policy_words, got_policy) || got_policy != sizeof policy_words ||
-      !decode_policy(policy_words, policy))
+      !rec::decode_policy(policy_words, policy))
     fail("no valid policy record at the start of ", in_path);
   FlightCycle cycle(params, compiled_avsc_gain(), policy);
   CycleInput input;
-  const std::uint64_t header[3] = {pil::kHeaderMagic, compiled_avsc_design_hash(), avsc_design_hash(params.avsc_design)};
+  const std::uint64_t header[pil::kHeaderWords] = {pil::kHeaderMagic, compiled_avsc_design_hash(),
+                                                   avsc_design_hash(params.avsc_design), rec::kInputWords,
+                                                   rec::kOutputWords};
   if (!sh::write_all(out, header, sizeof header)) fail("cannot write ", out_path);
 
   pil::Trailer trailer;
@@ -141,26 +116,33 @@ void target_main() {
   const std::uintptr_t loop_sp = stack_pointer();
   stack_paint();  // the construction above is not the step's
   for (;;) {
-    std::uint64_t raw[pil::kSampleWords];
+    rec::Word raw[rec::kInputWords];
     std::size_t got = 0;
     if (!sh::read_exact(in, raw, sizeof raw, got)) fail("cannot read ", in_path);
     if (got == 0) break;
-    if (got != sizeof raw) fail("a partial sample record at the end of ", in_path);
-    decode(raw, input.sample);
-    input.tick = input.sample.tick;
-    input.age = DataAge{true, input.tick, false};
-    const std::uint32_t f0 = systick_frames(), v0 = systick_value();
-    const ActuatorCommand& cmd = cycle.step(input).command;
-    const std::uint32_t v1 = systick_value(), f1 = systick_frames();
-    const std::uint64_t counts = systick_elapsed(v0, v1);  // a cycle longer than a frame is an overrun
-    std::uint64_t rec[pil::kCommandWords];
-    encode(cmd, rec);
-    if (!sh::write_all(out, rec, sizeof rec)) fail("cannot write ", out_path);
-    ++trailer.steps;
-    trailer.counts_total += counts;
-    trailer.counts_max = counts > trailer.counts_max ? counts : trailer.counts_max;
-    trailer.counts_min = counts < trailer.counts_min ? counts : trailer.counts_min;
-    trailer.overruns += f1 - f0 > 1u ? 1u : 0u;  // two frame boundaries crossed: longer than a frame
+    if (got != sizeof raw) fail("a partial input record at the end of ", in_path);
+    rec::Op op;
+    if (!rec::decode_input(raw, op, input)) fail("not an input record (core/cycle/cycle_records.hpp) in ", in_path);
+    if (op == rec::Op::kStep) {
+      const std::uint32_t f0 = systick_frames(), v0 = systick_value();
+      cycle.step(input);
+      const std::uint32_t v1 = systick_value(), f1 = systick_frames();
+      const std::uint64_t counts = systick_elapsed(v0, v1);  // a cycle longer than a frame is an overrun
+      ++trailer.steps;
+      trailer.counts_total += counts;
+      trailer.counts_max = counts > trailer.counts_max ? counts : trailer.counts_max;
+      trailer.counts_min = counts < trailer.counts_min ? counts : trailer.counts_min;
+      trailer.overruns += f1 - f0 > 1u ? 1u : 0u;  // two frame boundaries crossed: longer than a frame
+    } else if (op == rec::Op::kRestart) {
+      cycle.restart(input.tick);
+    } else if (op == rec::Op::kBootSafe) {
+      cycle.boot_safe();
+    } else {
+      cycle.set_policy(input.tick, input.age.oldest_tick);  // kSetPolicy (cycle_records.hpp)
+    }
+    rec::Word out_words[rec::kOutputWords];
+    rec::encode_output(cycle, out_words);
+    if (!sh::write_all(out, out_words, sizeof out_words)) fail("cannot write ", out_path);
   }
   const std::uintptr_t low = stack_low_water();
   trailer.core_clock_hz = kCoreClockHz;

@@ -36,6 +36,7 @@ flexarm_gtest(test_stats_fields SOURCES test_stats_fields.cpp LIBS flexarm_plant
 flexarm_gtest(test_sample_layout SOURCES test_sample_layout.cpp LIBS flexarm_fsw)
 flexarm_gtest(test_safety SOURCES test_safety.cpp LIBS flexarm_closed_loop flexarm_fsw)
 flexarm_gtest(test_flight_cycle SOURCES test_flight_cycle.cpp LIBS flexarm_closed_loop)
+flexarm_gtest(test_cycle_records SOURCES test_cycle_records.cpp LIBS flexarm_closed_loop)
 # SIGINT/SIGTERM end the executive at a tick boundary; the run log's writes are checked.
 flexarm_gtest(test_stop_signals SOURCES test_stop_signals.cpp LIBS flexarm_closed_loop flexarm_fsw)
 flexarm_gtest(test_control_laws SOURCES test_control_laws.cpp LIBS flexarm_config)

@@ -54,7 +54,7 @@ SKIP: dict[str, str] = {
     "tools/flexarm fuzz --time 180": "three minutes per harness, a fuzzing session; `tools/flexarm test` fuzzes "
                                      "each harness for a bounded time in build/fuzz, and the one-target form runs here",
     "qemu-system-arm -M mps2-an500 -nographic -monitor none -serial none -icount shift=0 -semihosting-config "
-    "enable=on,target=native,arg=flexarm_m7_pil,arg=samples.bin,arg=commands.bin -kernel build/m7/flexarm_m7_pil.elf":
+    "enable=on,target=native,arg=flexarm_m7_pil,arg=samples.bin,arg=commands.bin,arg=1000 -kernel build/m7/flexarm_m7_pil.elf":
         "the raw invocation `pil replay` makes with its own samples.bin; `tools/flexarm pil replay` runs it (this block's "
         "neighbour above and tests/py/test_pil.py)",
 }

@@ -17,7 +17,8 @@ Each folder is one layer and arrows point down only:
 - the LCM types (`<flexarm/...>`) and the generated CAN codec start at the drivers;
 - `target/` (the Cortex-M7 board support and image, docs/target.md) includes the core and
   itself only, and its system headers are the core's freestanding ones.
-  Nothing includes it but the ground tools, and those only its file format (`pil_format.hpp`).
+  Nothing includes it but the ground tools and the host firmware's cycle on the image
+  (`fsw/image_cycle.hpp`), and those only its file format (`pil_format.hpp`).
 
 Standard library only: runs without a build.
 """
@@ -38,7 +39,8 @@ RANK = {"core/math": -1, "core/model": 0, "core": 1, "core/control": 1, "core/cy
 # Headers of the C++ library a freestanding (bare-metal) build of the core may use.
 CORE_STD = {"cmath", "cstdint", "cstddef", "cstring", "cfloat", "climits", "limits", "type_traits",
             "array", "utility", "algorithm"}
-# The image's file format: the ground tools that write and read its records include it too.
+# The image's file format: the ground tools that read its files, and the host firmware's cycle on
+# the image (fsw/image_cycle.hpp), include it too.
 PIL_FORMAT = "target/pil_format.hpp"
 # The only C++ library headers of core/math: no libm there.
 MATH_STD = {"cstdint", "cstring", "limits"}
@@ -86,7 +88,7 @@ def violation(includer: str, quoted: bool, name: str) -> Optional[str]:
             return f"{includer} includes <{name}>: only Eigen and freestanding C++ headers"
     if target is None:
         return None
-    if target == "target" and includer != "target" and not (includer == "ground" and name == PIL_FORMAT):
+    if target == "target" and includer != "target" and not (includer in ("ground", "fsw") and name == PIL_FORMAT):
         return f"{includer} includes target: the board support is the image's alone"
     if includer == "target" and not (target.startswith("core") or target == "target"):
         return f"target includes {target}: the image is the core and its board support only"
@@ -140,7 +142,7 @@ def test_the_rule_catches_what_it_forbids() -> None:
     assert violation("fsw", True, "target/board.hpp")
     assert violation("ground", True, "target/board.hpp")
     assert violation("ground", True, "target/pil_format.hpp") is None  # the file format, shared
-    assert violation("fsw", True, "target/pil_format.hpp")
+    assert violation("plant_sil", True, "target/pil_format.hpp")
     assert violation("core/control", True, "core/cycle/flight_cycle.hpp")  # the law knows no cycle
     assert violation("core/cycle", True, "config/safety_config.hpp")
     assert violation("core/cycle", True, "platform/clock.hpp")
@@ -148,6 +150,8 @@ def test_the_rule_catches_what_it_forbids() -> None:
     assert violation("core/cycle", True, "core/control/composite_controller.hpp") is None
     assert violation("plant_sil", True, "core/cycle/flight_cycle.hpp") is None  # the in-process host
     assert violation("target", True, "core/cycle/flight_cycle.hpp") is None
+    assert violation("fsw", True, PIL_FORMAT) is None  # the host's end of the image's files
+    assert violation("drivers", True, PIL_FORMAT)
 
 
 def test_every_layer_has_sources() -> None:

@@ -1,7 +1,8 @@
 """Tests of the Cortex-M7 image, `tools/flexarm pil replay` and `pil run` (docs/target.md): the
 core cross-built for arm-none-eabi (build/m7) runs bare metal under QEMU's mps2-an500 and steps a
-fresh `tools/flexarm sim --duration 3` run's samples; in `pil run` it is the flight computer of a
-lockstep SIL run over LCM, whose log must be the host firmware's run's.
+fresh `tools/flexarm sim --duration 3` run's samples; in `pil run` it computes the flight cycle of
+a lockstep SIL run over LCM (the host firmware's --cycle-image), whose log must be the host
+firmware's run's, with sensor and message faults too.
 
 Bit identity with the host is required: the core computes its elementary functions itself
 (firmware/core/math/, docs/determinism.md) and Eigen runs scalar on both sides, so the image
@@ -186,19 +187,61 @@ def pil_run(tmp_path: Path, *args: str) -> tuple[subprocess.CompletedProcess[str
 
 
 def test_the_image_flies_the_closed_loop_and_its_log_is_the_host_firmwares(tmp_path: Path) -> None:
-    """The image as the flight computer of a lockstep SIL run: the same log_digest as the host
-    firmware's lockstep run over LCM of the same configuration, and as the in-process run."""
+    """The image computing the cycle of a lockstep SIL run: the same log_digest as the host
+    firmware's lockstep run over LCM of the same configuration (pil run's reference), and as the
+    in-process run (`flexarm sim`, run here apart)."""
     r, res = pil_run(tmp_path, "--duration", "2")
     assert r.returncode == 0, r.stdout + r.stderr
     assert res["target"] == "cortex-m7" and res["ticks"] == 2000 and res["commands"] == 2000, res
     assert res["identical"] is True and res["log_digest"] == res["host_log_digest"], res
-    host = tmp_path / "host"
-    h = front_door("run", "--duration", "2", "--out", str(host), "--no-report")
+    sim = tmp_path / "sim"
+    h = front_door("sim", "--duration", "2", "--out", str(sim))
     assert h.returncode == 0, h.stderr
-    assert json.loads((host / "metrics.json").read_text())["log_digest"] == res["log_digest"]
+    assert json.loads((sim / "metrics.json").read_text())["log_digest"] == res["log_digest"]
     bridge = json.loads((tmp_path / "loop" / "pil_bridge.json").read_text())
     assert bridge["steps"] == 2000 and bridge["trailer"]["steps"] == 2000 and bridge["exit_code"] == 0, bridge
     assert res["instructions"]["frame_share_max"] < FRAME_SHARE_BUDGET, res["instructions"]
+    # The firmware handed the image the run's [safety]: the record the ground tool writes.
+    assert (tmp_path / "loop" / "pil_policy.bin").stat().st_size == 26 * 8
+
+
+FAULTED = """
+[[faults.sensor]]
+channel = "joint_angle[1]"
+kind = "nan"
+start_s = 0.5
+duration_s = 0.05
+
+[faults]
+drop_rate = 0.02
+corrupt_rate = 0.01
+delay_rate = 0.01
+duplicate_rate = 0.01
+reorder_rate = 0.01
+seed = 3
+"""
+
+
+def test_a_faulted_closed_loop_on_the_image_is_the_host_firmwares(tmp_path: Path) -> None:
+    """Sensor and message faults: the image's cycle holds, goes safe and recovers as the host's
+    does, tick for tick: the same log_digest, the same mode events and the same [safety] counts."""
+    cfg = tmp_path / "faults.toml"
+    cfg.write_text(FAULTED)
+    r, res = pil_run(tmp_path, "--duration", "2", "--config", str(cfg))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert res["identical"] is True, res
+    fw = res["modes"]["firmware"]
+    assert fw["safe_entries"] >= 1 and fw["recoveries"] >= 1 and fw["invalid_samples"] >= 40, fw
+    injected = res["faults"]["injected"]
+    assert injected.get("sample_drop", 0) > 0 and injected.get("command_drop", 0) > 0, injected
+    loop, host = (json.loads((tmp_path / "loop" / d / "firmware_stats.json").read_text())["safety"]
+                  for d in (".", "host"))
+    assert loop == host, (loop, host)
+    from support.faults import mode_events
+    events = [mode_events(tmp_path / "loop" / d / "run.lcmlog") for d in (".", "host")]
+    for source in (0, 1):  # the firmware's and the plant's, each in its order (they interleave by timing)
+        loop_events, host_events = ([e for e in ev if e["source"] == source] for ev in events)
+        assert loop_events == host_events and loop_events, source
 
 
 def test_a_configured_plant_flies_with_the_image(tmp_path: Path) -> None:
@@ -210,15 +253,48 @@ def test_a_configured_plant_flies_with_the_image(tmp_path: Path) -> None:
     assert default["identical"] is None and default["log_digest"] != res["log_digest"]
 
 
-@pytest.mark.parametrize("args,why", [
-    (("--set", "controller.arm.link3_EI_Nm2=100.0"), "controller.arm.link3_EI_Nm2"),
-    (("--set", "faults.sample_drop=0.01"), "[faults]"),
+@pytest.mark.parametrize("args,config,why", [
+    (("--set", "controller.arm.link3_EI_Nm2=100.0"), "", "controller.arm.link3_EI_Nm2"),
+    ((), '[[faults.process]]\ntarget = "firmware"\nkind = "kill"\nat_s = 0.5\n', "[[faults.process]]"),
 ])
 def test_a_closed_loop_the_image_cannot_fly_is_refused_before_it_starts(tmp_path: Path, args: tuple[str, ...],
-                                                                        why: str) -> None:
+                                                                        config: str, why: str) -> None:
+    if config:
+        (tmp_path / "config.toml").write_text(config)
+        args = (*args, "--config", str(tmp_path / "config.toml"))
     r, _ = pil_run(tmp_path, "--duration", "1", *args)
     assert r.returncode == pil_replay.BAD_INPUT and why in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not (tmp_path / "loop").exists()
+
+
+FIRMWARE = REPO / "build" / "release" / "firmware" / "flexarm_firmware"
+
+
+@pytest.mark.parametrize("args,config,why", [
+    (("--clock", "realtime"), "", "lockstep only"),
+    (("--transport", "can"), "", "over LCM only"),
+    (("--controller", "smc"), "", "the paper's controller"),
+    ((), "[scenario]\ntraj_omega_rad_s = 1.0\n", "the paper's controller and trajectory"),
+])
+def test_the_firmware_refuses_a_cycle_the_image_cannot_fly(tmp_path: Path, args: tuple[str, ...], config: str,
+                                                           why: str) -> None:
+    """--cycle-image with a configuration the image does not compute: exit 2 at --check-config,
+    before QEMU or a bus is touched."""
+    cfg = tmp_path / "config.toml"
+    cfg.write_text(config)
+    r = subprocess.run([str(FIRMWARE), "--check-config", "--config", str(cfg), "--cycle-image",
+                        str(REPO / "build" / "m7" / pil_replay.IMAGE), *args], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and why in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("args,why", [
+    (("--cycle-image", "/etc/hostname"), "Cortex-M7 image"),
+    (("--cycle-image", str(REPO / "build" / "m7" / pil_replay.IMAGE), "--qemu", "/nonexistent/qemu"), "cannot start"),
+])
+def test_an_image_that_cannot_run_ends_the_firmware_with_the_reason(args: tuple[str, ...], why: str) -> None:
+    """Not an image, or no QEMU: exit 4 (transport) with the reason, at boot, before any sample."""
+    r = subprocess.run([str(FIRMWARE), *args, "--peer-timeout", "1"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 4 and why in r.stderr and "image" in r.stderr, r.stderr
 
 
 HOSTILE = r'''
@@ -250,7 +326,8 @@ print("SENT", sent)
 
 def test_the_closed_loop_survives_hostile_messages_on_its_channels(tmp_path: Path) -> None:
     """Another sender in the namespace seals garbage, messages of another type and another run's
-    samples with valid CRCs: the bridge counts and drops them, and the loop computes the host's run."""
+    samples with valid CRCs: the host firmware's link counts and drops them, and the loop computes
+    the host's run."""
     from support.paths import LCM_PY
     from flexarm_py.supervisor import network
     name = f"flexarm-pil-{os.getpid()}"

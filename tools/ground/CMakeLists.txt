@@ -8,5 +8,5 @@ target_link_libraries(flexarm_pil_can_commands PRIVATE flexarm_can flexarm_platf
 set_target_properties(flexarm_pil_can_commands PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/firmware")
 # The Cortex-M7 image's policy record of a run's [safety] (`tools/flexarm pil replay`, `pil run`).
 add_executable(flexarm_pil_policy pil_policy.cpp)
-target_link_libraries(flexarm_pil_policy PRIVATE flexarm_config flexarm_platform flexarm_options)
+target_link_libraries(flexarm_pil_policy PRIVATE flexarm_config flexarm_cycle flexarm_platform flexarm_options)
 set_target_properties(flexarm_pil_policy PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/firmware")

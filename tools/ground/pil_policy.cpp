@@ -1,4 +1,4 @@
-// flexarm_pil_policy: the policy record of the Cortex-M7 image (firmware/target/pil_format.hpp)
+// flexarm_pil_policy: the policy record of the Cortex-M7 image (core/cycle/cycle_records.hpp)
 // from a run's configuration: its [safety] as the flight software reads it (read_safety_config,
 // the one reader, so the image's cycle holds, goes safe and judges plausibility as the host's).
 // Behind `tools/flexarm pil replay` and `pil run`, which put the record ahead of the samples.
@@ -17,7 +17,7 @@
 
 #include "config/safety_config.hpp"
 #include "platform/config_reader.hpp"
-#include "target/pil_format.hpp"
+#include "core/cycle/cycle_records.hpp"
 
 namespace {
 
@@ -29,21 +29,13 @@ int fail(const std::string& msg) {
   return kExitBadInput;
 }
 
-template <class T>
-std::uint64_t word(T v) {
-  static_assert(sizeof(T) == 8, "a word is 8 bytes");
-  std::uint64_t w;
-  std::memcpy(&w, &v, sizeof w);
-  return w;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace flexarm;
   if (argc == 2 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0)) {
     std::printf("usage: flexarm_pil_policy CONFIG OUT\n"
-                "  Writes OUT: the Cortex-M7 image's policy record (firmware/target/pil_format.hpp)\n"
+                "  Writes OUT: the Cortex-M7 image's policy record (core/cycle/cycle_records.hpp)\n"
                 "  of CONFIG's [safety] (a TOML file; empty: the defaults).\n");
     return kExitOk;
   }
@@ -54,15 +46,8 @@ int main(int argc, char** argv) {
   SafetyConfig safety;
   read_safety_config(doc.root(), safety, errors);
   if (!errors.ok()) return fail(std::string(argv[1]) + ": " + errors.joined());
-  std::uint64_t rec[target::pil::kPolicyWords];
-  rec[0] = target::pil::kPolicyMagic;
-  rec[1] = word(safety.hold_ticks);
-  rec[2] = word(safety.recover_ticks);
-  rec[3] = word(safety.freeze_ticks);
-  for (int g = 0; g < kSensorGroups; ++g) {
-    rec[4 + 2 * g] = word(safety.limits[g].max_abs);
-    rec[5 + 2 * g] = word(safety.limits[g].max_step);
-  }
+  cycle_records::Word rec[cycle_records::kPolicyWords];
+  cycle_records::encode_policy(safety, rec);
   std::FILE* f = std::fopen(argv[2], "wb");
   if (f == nullptr) return fail(std::string(argv[2]) + ": " + std::strerror(errno));
   const bool ok = std::fwrite(rec, sizeof rec, 1, f) == 1;

@@ -39,10 +39,13 @@ struct ControllerState {
 
 struct ControllerTelemetry {
   std::int64_t tick = 0;
-  Vec3 xc, xc_des, err, err_dot, s, u1, f1_hat;
-  Vec3 tau_tracking;   // A_k u1
-  Vec3 tau_avsc;       // H2 N2^-1 F_m
-  Vec2 fm_unsat;       // F_m before saturation
+  // Zero until the controller first runs (Eigen leaves a vector uninitialized): a record is
+  // the same bits wherever it is copied (core/cycle/cycle_records.hpp).
+  Vec3 xc = Vec3::Zero(), xc_des = Vec3::Zero(), err = Vec3::Zero(), err_dot = Vec3::Zero(), s = Vec3::Zero(),
+       u1 = Vec3::Zero(), f1_hat = Vec3::Zero();
+  Vec3 tau_tracking = Vec3::Zero();  // A_k u1
+  Vec3 tau_avsc = Vec3::Zero();      // H2 N2^-1 F_m
+  Vec2 fm_unsat = Vec2::Zero();      // F_m before saturation
   double grip_integral_Ns = 0.0;
   std::int32_t saturated = 0;  // bit i: tau_i (0-2), fm_i (3-4), uj (5)
 };

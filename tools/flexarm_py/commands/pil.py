@@ -62,29 +62,33 @@ Examples:
 
 
 _RUN_DESCRIPTION = """\
-Run the SIL with the Cortex-M7 image as its flight computer: the plant (flexarm_plant_sil,
-lockstep, LCM) in a private network namespace, and in place of flexarm_firmware a bridge
-(tools/flexarm_py/target/flight_computer.py) that hands each sample to the image under QEMU mps2-an500
-through a named pipe and publishes the command the image computed. The plant's log is the
-run's (run.lcmlog); its log_digest is compared with the host's: the in-process run of the same
-configuration (`flexarm sim`), whose digest is the host firmware's lockstep run's
-(docs/verification.md). Equal digests mean every sample and every command of the closed loop,
-flown by the flight CPU's arithmetic, are the host's bit for bit.
+Run the SIL with the Cortex-M7 image computing the flight cycle: the plant (flexarm_plant_sil,
+lockstep, LCM) and the host firmware (flexarm_firmware --cycle-image) in a private network
+namespace, the firmware keeping the LCM link (its protocol, retransmission, message faults), the
+telemetry and the stats, and handing every tick's input to the image under QEMU mps2-an500
+through a named pipe (fsw/image_cycle.hpp): the image's cycle (sample monitor, mode manager,
+controller, output check, with the run's [safety]) computes every command and mode change.
+The plant's log is the run's (run.lcmlog); its log_digest is compared with the host's: the same
+configuration run again with the cycle in the host firmware (into DIR/host). Equal digests mean
+every sample and every command of the closed loop, flown by the flight CPU's arithmetic, are the
+host's bit for bit.
 
-The image flies the paper's controller (its gain compiled in): the plant may be configured
-(--config, --set: masses, stiffness, disturbances, sensors, initial state), the controller not,
-and no [faults] (the bridge carries the image's commands, not its mode events: a faulted run's
-log could not be the host's).
+The image flies the paper's controller (its gain compiled in) at the run's control rate: the
+plant may be configured (--config, --set: masses, stiffness, disturbances, sensors, initial
+state, [safety]), the controller not. [[faults.sensor]] and the [faults] message faults fly as
+on the host; [[faults.process]] and [[faults.flood]] are refused.
 
 Exit status: 0 the digests are equal (or --no-reference); 1 they differ; 2 a bad or refused
 configuration; 3 the image, QEMU or the run failed (the reason)."""
 
 _RUN_EPILOG = """\
-The run directory holds run.lcmlog, config.toml, plant_stats.json, pil_policy.bin (the image's
-[safety] policy record), pil_bridge.json (the bridge's
-counts and the image's trailer: steps, SysTick counts, stack) and pil_run.json: {"target",
-"board", "ticks", "commands", "log_digest", "host_log_digest", "identical" (null with
---no-reference), "wall_s", "instructions", "stack"}.
+The run directory is a SIL run's (run.lcmlog, config.toml, metrics.json, firmware_stats.json
+with the image's figures under "cycle_image", plant_stats.json, status.json) with
+pil_policy.bin (the image's [safety] policy record), pil_bridge.json (the link's counts and the
+image's trailer: steps, SysTick counts, stack), host/ (the host's reference run) and
+pil_run.json: {"target", "board", "ticks", "commands", "log_digest", "host_log_digest",
+"identical" (null with --no-reference), "wall_s", "instructions", "stack", "retransmissions",
+"modes", "faults"}.
 
 Examples:
   tools/flexarm pil run --duration 10
@@ -105,7 +109,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                    help="give the image under QEMU at most S seconds (default 300)")
     r.set_defaults(func=run, needs_venv=True)
 
-    c = sub.add_parser("run", help="the image as the flight computer of a lockstep SIL run over LCM",
+    c = sub.add_parser("run", help="the image computing the flight cycle of a lockstep SIL run over LCM",
                        description=_RUN_DESCRIPTION, epilog=_RUN_EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     add_duration(c, 10.0)
@@ -206,19 +210,25 @@ def run(args: argparse.Namespace) -> int:
     return pil_replay.MISMATCH
 
 
-def run_closed_loop(args: argparse.Namespace) -> int:
-    import os
+def _fault_refusal(doc: dict[str, Any]) -> Optional[str]:
+    """Why the closed loop does not fly this configuration's [faults], or None: sensor and message
+    faults fly as on the host (the plant and the host firmware inject them); process faults and
+    floods are not flown on the image (a killed or restarted firmware would restart QEMU)."""
+    faults = doc.get("faults", {})
+    kinds = [k for k in ("process", "flood") if faults.get(k)]
+    return f"it has [[faults.{kinds[0]}]]: the closed loop flies sensor and message faults only" if kinds else None
 
+
+def run_closed_loop(args: argparse.Namespace) -> int:
     from ..target import replay as pil_replay
     from ..dev.build import ensure_built
-    from ..runs.sil import netns_prefix
-    from ..logs.lcmlog import read_log
+    from ..errors import ConfigError
     from ..paths import REPO
-    from ..proc import log
-    from ..runs.config import check, materialize
     from ..out_path import write_json_atomic
-    from ..runs.directory import RunStatus, unique_dir
+    from ..runs.directory import unique_dir
     from ..runs.options import check_config, check_duration, check_out, resolve_config
+    from ..runs.sil import sil_run
+    from ..logs.stats import load_stats
 
     check_duration(args.duration)
     check_config(args.config)
@@ -236,66 +246,57 @@ def run_closed_loop(args: argparse.Namespace) -> int:
     except FlexarmError as e:
         raise FlexarmError(str(e), pil_replay.UNRUNNABLE)
     rc = resolve_config(release, args)
-    why = pil_replay.controller_refusal(rc.doc) or (
-        "it has [faults]: the closed loop carries the image's commands, not its mode events, so a faulted "
-        "run's log could not be the host's"
-        if rc.doc.get("faults") else None)
+    why = pil_replay.controller_refusal(rc.doc, any_rate=True) or _fault_refusal(rc.doc)
     if why is None and rc.gain_table is not None:
         why = "its AVSC gain is not the one compiled into the image"
     if why:
         raise FlexarmError(f"not run on the {pil_replay.TARGET} image: {why}", pil_replay.BAD_INPUT)
-    plant_bin = release / "plant_sil" / "flexarm_plant_sil"
-    check(rc, [([str(plant_bin), "--clock", "lockstep", "--transport", "lcm"], False)])
     out: Path = args.out or unique_dir(REPO / "runs", "pil-m7")
-    out.mkdir(parents=True, exist_ok=True)
-    materialize(rc, out)
-    run_id = int.from_bytes(os.urandom(8), "big") & 0x7FFF_FFFF_FFFF_FFFF or 1
+    image = m7 / pil_replay.IMAGE
+    common = dict(controller=None, switching=None, avsc=None, clock="lockstep", duration=args.duration, config=None,
+                  netns=args.netns, peer_timeout=None, transport="lcm", run_config=rc)
+    import time
+    t0 = time.monotonic()
+    try:
+        m = sil_run(release, out, firmware_args=["--cycle-image", str(image), "--qemu", pil_replay.QEMU],
+                    label="pil run", **common)
+    except ConfigError as e:
+        raise FlexarmError(str(e), pil_replay.BAD_INPUT)
+    except FlexarmError as e:
+        raise FlexarmError(f"PIL closed loop failed: {e}", pil_replay.UNRUNNABLE)
+    wall_s = round(time.monotonic() - t0, 3)
     (out / "pil_policy.bin").write_bytes(pil_replay.policy_record(release, rc.path))  # the image's [safety]
-    plant = [str(plant_bin), "--clock", "lockstep", "--transport", "lcm", "--run-id", str(run_id),
-             *rc.config_argv(), "--duration", repr(args.duration), "--log", str(out / "run.lcmlog"),
-             "--stats", str(out / "plant_stats.json")]
-    bridge = [sys.executable, "-m", "flexarm_py.target.flight_computer", "--lcm-py", str(release / "lcm_gen" / "python"),
-              "--image", str(m7 / pil_replay.IMAGE), "--run-id", str(run_id), "--stats", str(out / "pil_bridge.json"),
-              "--policy", str(out / "pil_policy.bin"),
-              "--rate-hz", repr(float(pil_replay.paper_rate_hz()))]
-    spec = out / "sil_spec.json"
-    write_json_atomic(spec, {"plant": plant, "firmware": bridge, "wall_limit_s": 60.0 + 5.0 * args.duration,
-                             "process_faults": [], "peer_timeout_s": PEER_TIMEOUT_S, "floods": [],
-                             "progress": {"label": "pil run", "duration_s": args.duration}})
-    cmd = [*netns_prefix(args.netns), sys.executable, "-m", "flexarm_py.supervisor.supervise", "--spec", str(spec),
-           "--result", str(out / "supervisor.json")]
-    if not args.netns:
-        cmd.append("--setup-netns")
-    log(f"PIL closed loop: plant over LCM + the {pil_replay.TARGET} image under QEMU {pil_replay.MACHINE} for "
-        f"{args.duration:g} s -> {out}")
-    import subprocess
-    with RunStatus(out) as status:
-        code = subprocess.run(cmd, env={**os.environ, "PYTHONPATH": str(REPO / "tools")}).returncode
-        outcome = json.loads((out / "supervisor.json").read_text()) if (out / "supervisor.json").is_file() else {}
-        status.set_exit_codes(outcome.get("exit_codes", {}))
-        if code != 0:
-            raise FlexarmError(f"PIL closed loop failed: {outcome.get('reason', f'the supervisor exited {code}')}; "
-                               f"the log so far is in {out / 'run.lcmlog'}", pil_replay.UNRUNNABLE)
-        runlog = read_log(out / "run.lcmlog", release)
-        bridge_stats = json.loads((out / "pil_bridge.json").read_text())
-        host = None
-        if not args.no_reference:
-            from ..runs.native_sim import run_log, run_native
-            host = run_log(release, run_native(release, rc, args.duration)).digest
-        trailer = bridge_stats["trailer"]
-        result = {"target": pil_replay.TARGET, "board": pil_replay.MACHINE, "ticks": int(runlog.counts.get("FLEXARM_SAMPLE", 0)),
-                  "commands": int(runlog.counts.get("FLEXARM_COMMAND", 0)), "log_digest": runlog.digest,
-                  "host_log_digest": host, "identical": None if host is None else host == runlog.digest,
-                  "wall_s": bridge_stats["wall_s"], "instructions": pil_replay.instruction_figures(trailer),
-                  "stack": pil_replay.stack_figures(trailer),
-                  "retransmissions": {"commands_resent": bridge_stats["commands_resent"],
-                                      "duplicate_samples": bridge_stats["duplicate_samples"]}}
-        write_json_atomic(out / "pil_run.json", result)
-        _write_json(args.json, result)
+    fw = load_stats(out / "firmware_stats.json")
+    cycle = fw["cycle_image"]
+    trailer = {"magic": pil_replay.TRAILER_MAGIC, **cycle["figures"]}
+    bridge = {"target": pil_replay.TARGET, "board": pil_replay.MACHINE,
+              **{k: fw[k] for k in ("samples_received", "commands_sent", "commands_resent", "duplicate_samples",
+                                    "rejected_samples", "crc_failures", "foreign_messages", "suspect_messages",
+                                    "control_rejected", "quiet_heartbeats", "last_tick")},
+              "steps": cycle["figures"]["steps"], "trailer": {k: trailer[k] for k in pil_replay.TRAILER_FIELDS},
+              "wall_s": wall_s,
+              "exit_code": 0, "reason": ""}
+    write_json_atomic(out / "pil_bridge.json", bridge)
+    host = None
+    if not args.no_reference:
+        try:
+            host = sil_run(release, out / "host", label="pil run: the host's", **common)["log_digest"]
+        except FlexarmError as e:
+            raise FlexarmError(f"the host's reference run failed: {e}", pil_replay.UNRUNNABLE)
+    result = {"target": pil_replay.TARGET, "board": pil_replay.MACHINE, "ticks": int(m["ticks"]),
+              "commands": int(fw["commands_sent"]), "log_digest": m["log_digest"],
+              "host_log_digest": host, "identical": None if host is None else host == m["log_digest"],
+              "wall_s": bridge["wall_s"], "instructions": pil_replay.instruction_figures(bridge["trailer"]),
+              "stack": pil_replay.stack_figures(bridge["trailer"]),
+              "retransmissions": {"commands_resent": fw["commands_resent"],
+                                  "duplicate_samples": fw["duplicate_samples"]},
+              "modes": m.get("modes"), "faults": m.get("faults")}
+    write_json_atomic(out / "pil_run.json", result)
+    _write_json(args.json, result)
     ins = result["instructions"]
     head = (f"pil run: {result['ticks']} ticks in closed loop with the {pil_replay.TARGET} image ({pil_replay.MACHINE}) in "
             f"{result['wall_s']:.1f} s; {ins['instructions_per_step_mean']:.0f} instructions per step; "
-            f"log_digest {runlog.digest[:16]}")
+            f"log_digest {m['log_digest'][:16]}")
     if host is None:
         print(head)
         return 0

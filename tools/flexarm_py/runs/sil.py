@@ -13,7 +13,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional
+from typing import TYPE_CHECKING, Any, Optional, Sequence
 
 from ..supervisor.network import PEER_TIMEOUT_S
 
@@ -43,24 +43,27 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
             peer_timeout: Optional[float], quiet: bool = False, pin: bool = True,
             inject_load: Optional[str] = None, transport: str = "lcm",
             report_title: Optional[str] = None, run_config: Optional["RunConfig"] = None,
-            run_id: Optional[int] = None) -> dict[str, Any]:
+            run_id: Optional[int] = None, firmware_args: Sequence[str] = (),
+            label: str = "run") -> dict[str, Any]:
     """Runs one SIL into out (new or empty) and returns its metrics (also written to
     out/metrics.json; with report_title, where "{controller}" is replaced by the run's law, also
     report.md and plots/). out/status.json follows
     the run from start to end, whatever ends it. run_config: the resolved configuration
     (flexarm_py/runs/config.py; default: `config` alone), checked before out is created. run_id:
-    the run's identity (default: random)."""
+    the run's identity (default: random). firmware_args: more options of flexarm_firmware (e.g.
+    `pil run`'s --cycle-image), checked with the configuration. label: the progress line's."""
     from .config import check, materialize, resolve
     from .directory import RunStatus
 
     rc = run_config or resolve(build, config)
-    check(rc, check_programs(build, clock, transport, controller, switching, avsc))
+    check(rc, check_programs(build, clock, transport, controller, switching, avsc, firmware_args))
     out.mkdir(parents=True, exist_ok=True)
     materialize(rc, out)
     with RunStatus(out) as status:
         m = _sil_run(build, out, status, controller=controller, switching=switching, avsc=avsc, clock=clock,
                      duration=duration, cfg=rc, netns=netns, peer_timeout=peer_timeout, quiet=quiet,
-                     pin=pin, inject_load=inject_load, transport=transport, run_id=run_id)
+                     pin=pin, inject_load=inject_load, transport=transport, run_id=run_id,
+                     firmware_args=firmware_args, label=label)
         if report_title is not None:
             from ..logs.lcmlog import read_log
             from ..report import write_run_report
@@ -70,19 +73,21 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
 
 
 def check_programs(build: Path, clock: str, transport: str, controller: Optional[str], switching: Optional[str],
-                   avsc: Optional[str]) -> list[tuple[list[str], bool]]:
+                   avsc: Optional[str], firmware_args: Sequence[str] = ()) -> list[tuple[list[str], bool]]:
     """The plant's and the firmware's command lines for run_config.check (which adds --check-config)."""
     from .options import law_argv
 
     common = ["--clock", clock, "--transport", transport]
     return [([str(build / "plant_sil" / "flexarm_plant_sil"), *common], False),
-            ([str(build / "firmware" / "flexarm_firmware"), *common, *law_argv(controller, switching, avsc)], True)]
+            ([str(build / "firmware" / "flexarm_firmware"), *common, *law_argv(controller, switching, avsc),
+              *firmware_args], True)]
 
 
 def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], switching: Optional[str],
              avsc: Optional[str], clock: str, duration: float, cfg: "RunConfig", netns: Optional[str],
              peer_timeout: Optional[float], quiet: bool, pin: bool, inject_load: Optional[str],
-             transport: str, run_id: Optional[int] = None) -> dict[str, Any]:
+             transport: str, run_id: Optional[int] = None, firmware_args: Sequence[str] = (),
+             label: str = "run") -> dict[str, Any]:
     from .. import exit_codes
     from ..errors import ConfigError, FlexarmError
     from ..logs.lcmlog import read_log
@@ -107,7 +112,7 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     if quiet:
         plant.append("--quiet")
     firmware = [str(build / "firmware" / "flexarm_firmware"), *common, "--stats", str(out / "firmware_stats.json")]
-    firmware += law_argv(controller, switching, avsc) + cfg.gain_argv()
+    firmware += law_argv(controller, switching, avsc) + cfg.gain_argv() + list(firmware_args)
     if inject_load:
         firmware += ["--inject-load", inject_load]
     if pin and (os.cpu_count() or 1) >= 2:  # plant on CPU 0, firmware on CPU 1
@@ -119,7 +124,7 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     write_json_atomic(spec, {"plant": plant, "firmware": firmware, "wall_limit_s": wall_limit,
                              "process_faults": faults, "peer_timeout_s": peer_timeout or config_timeout,
                              "floods": floods_of_config(config, out),
-                             "progress": None if quiet else {"label": "run", "duration_s": duration}})
+                             "progress": None if quiet else {"label": label, "duration_s": duration}})
     result = out / "supervisor.json"
     from ..supervisor.supervise import RESULT_RESERVE
     write_atomic(result, "{}".ljust(RESULT_RESERVE - 1) + "\n")  # reserves the blocks of the outcome

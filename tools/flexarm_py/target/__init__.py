@@ -1,3 +1,3 @@
 """The Cortex-M7 image (build/m7, firmware/target) under QEMU: processor-in-the-loop replay of a
-recorded run (replay.py), the image as the flight computer of a lockstep SIL run
-(flight_computer.py), and the worst-case stack of its functions (stack_usage.py)."""
+recorded run (replay.py; `pil run`'s closed loop is the host firmware's --cycle-image,
+fsw/image_cycle.hpp), and the worst-case stack of its functions (stack_usage.py)."""

@@ -17,6 +17,7 @@ ns of virtual time), so a SysTick count of the core clock (the AN500's 25 MHz) i
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import tempfile
@@ -56,12 +57,28 @@ MISMATCH, BAD_INPUT, UNRUNNABLE = 1, 2, 3  # exit codes of `flexarm pil replay` 
 # firmware/target/pil_format.hpp
 HEADER_MAGIC = 0x314C495058454C46
 TRAILER_MAGIC = 0x31444E4558454C46
-SAMPLE_FIELDS = sample_layout.SAMPLE_FIELDS  # the sample record's channels after tick and t_s
+SAMPLE_FIELDS = sample_layout.SAMPLE_FIELDS  # the input record's channels after its head
 COMMAND_FIELDS = ("t_s", "tau_Nm[0]", "tau_Nm[1]", "tau_Nm[2]", "fm_N[0]", "fm_N[1]", "uj_N")
 TRAILER_FIELDS = ("magic", "steps", "counts_total", "counts_max", "counts_min", "overruns", "core_clock_hz",
                   "stack_size", "stack_used", "step_stack")
-_HEADER_WORDS, _COMMAND_WORDS = 3, 9
-HEADER_BYTES, COMMAND_RECORD_BYTES = 8 * _HEADER_WORDS, 8 * _COMMAND_WORDS
+_HEADER_WORDS = 5
+RECORDS_HEADER = REPO / "firmware" / "core" / "cycle" / "cycle_records.hpp"
+
+
+def _record_words() -> tuple[int, int, int, int]:
+    """The cycle records' sizes in words (core/cycle/cycle_records.hpp, their one source): the
+    input record's head and whole, the command at the output record's start, the output record."""
+    text = RECORDS_HEADER.read_text()
+    sizes = [re.search(rf"constexpr std::size_t {name} = (\d+);", text)
+             for name in ("kInputHeadWords", "kInputWords", "kCommandWords", "kOutputWords")]
+    if any(m is None for m in sizes):
+        raise FlexarmError(f"{RECORDS_HEADER}: the record sizes are not found")
+    head, inp, cmd, out = (int(m.group(1)) for m in sizes if m is not None)
+    return head, inp, cmd, out
+
+
+_INPUT_HEAD_WORDS, INPUT_WORDS, _COMMAND_WORDS, OUTPUT_WORDS = _record_words()
+_OP_STEP = 1  # cycle_records::Op::kStep
 
 PAPER = REPO / "config" / "paper.toml"
 # The scenario keys the controller reads (config/scenario_config.cpp): the trajectory and rate.
@@ -245,28 +262,41 @@ def policy_record(release: Path, config: Optional[Path], config_text: str = "") 
 
 
 def write_samples(path: Path, log: RunLog, index: np.ndarray, policy: bytes) -> None:
-    """The image's samples file: the policy record, then the samples `index` of the log."""
+    """The image's samples file: the policy record, then one input record per sample `index` of
+    the log: a step of its tick with the sample new and complete (core/cycle/cycle_records.hpp)."""
     s = log.channels[SAMPLE]
-    words = np.empty((len(index), 2 + sum(w for _, w in SAMPLE_FIELDS)), dtype="<f8")
-    words[:, 0] = s["tick"][index].astype("<i8").view("<f8")
-    words[:, 1] = s["t_s"][index]
-    col = 2
+    ticks = s["tick"][index].astype("<i8")
+    words = np.zeros((len(index), INPUT_WORDS), dtype="<i8")
+    words[:, 0] = _OP_STEP
+    words[:, 1] = ticks     # the tick
+    words[:, 2] = 0         # CycleInput::Data::kSample
+    words[:, 3] = 1         # age.complete
+    words[:, 4] = ticks     # age.oldest_tick
+    words[:, 7] = ticks     # the sample's tick
+    values = words.view("<f8")
+    values[:, 8] = s["t_s"][index]
+    col = _INPUT_HEAD_WORDS
     for name, width in SAMPLE_FIELDS:
-        words[:, col:col + width] = np.asarray(s[name][index], dtype=float).reshape(len(index), width)
+        values[:, col:col + width] = np.asarray(s[name][index], dtype=float).reshape(len(index), width)
         col += width
+    assert col == INPUT_WORDS
     path.write_bytes(policy + words.tobytes())
 
 
 def read_commands(path: Path) -> tuple[tuple[int, int], np.ndarray, dict[str, int]]:
-    """The header's hashes, the records (uint64 words, N x 9) and the trailer of a commands file."""
+    """The header's hashes, the commands of the output records (uint64 words, N x 9: tick, t_s,
+    the 6 commands, the actuator mode) and the trailer of a commands file."""
     w = np.fromfile(path, dtype="<u8")
     n_trailer = len(TRAILER_FIELDS)
     body = len(w) - _HEADER_WORDS - n_trailer
-    if len(w) < _HEADER_WORDS + n_trailer or int(w[0]) != HEADER_MAGIC or body % _COMMAND_WORDS \
-            or int(w[-n_trailer]) != TRAILER_MAGIC:
+    if len(w) < _HEADER_WORDS + n_trailer or int(w[0]) != HEADER_MAGIC or int(w[-n_trailer]) != TRAILER_MAGIC:
         raise FlexarmError(f"{path}: not a complete commands file of the image ({len(w) * 8} bytes)", UNRUNNABLE)
+    if (int(w[3]), int(w[4])) != (INPUT_WORDS, OUTPUT_WORDS) or body % OUTPUT_WORDS:
+        raise FlexarmError(f"{path}: the image's records are {int(w[3])} and {int(w[4])} words, "
+                           f"{RECORDS_HEADER.name}'s {INPUT_WORDS} and {OUTPUT_WORDS}: rebuild build/m7", UNRUNNABLE)
     trailer = {k: int(v) for k, v in zip(TRAILER_FIELDS, w[-n_trailer:])}
-    return (int(w[1]), int(w[2])), w[_HEADER_WORDS:-n_trailer].reshape(-1, _COMMAND_WORDS), trailer
+    records = w[_HEADER_WORDS:-n_trailer].reshape(-1, OUTPUT_WORDS)
+    return (int(w[1]), int(w[2])), np.ascontiguousarray(records[:, :_COMMAND_WORDS]), trailer
 
 
 def qemu_argv(image: Path, samples: str, commands: str, rate_hz: Optional[int] = None) -> list[str]:
