@@ -74,9 +74,10 @@ void ImageCycle::fail(const char* what) {
     std::fclose(f);
     tail[std::strcspn(tail, "\n")] = '\0';
   }
-  const bool exited = !qemu_alive() && WIFEXITED(status_);
-  std::snprintf(failure_, sizeof failure_, "the Cortex-M7 image: %s%s%s; console: %s", what,
-                exited ? ", QEMU exited " : "", exited ? std::to_string(WEXITSTATUS(status_)).c_str() : "", tail);
+  char ended[48] = "";
+  if (!qemu_alive() && WIFEXITED(status_)) std::snprintf(ended, sizeof ended, ", QEMU exited %d", WEXITSTATUS(status_));
+  if (!qemu_alive() && WIFSIGNALED(status_)) std::snprintf(ended, sizeof ended, ", QEMU killed by signal %d", WTERMSIG(status_));
+  std::snprintf(failure_, sizeof failure_, "the Cortex-M7 image: %s%s; console: %s", what, ended, tail);
 }
 
 bool ImageCycle::boot(const std::string& image, const std::string& qemu, std::string& err) {

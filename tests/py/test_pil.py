@@ -297,6 +297,34 @@ def test_an_image_that_cannot_run_ends_the_firmware_with_the_reason(args: tuple[
     assert r.returncode == 4 and why in r.stderr and "image" in r.stderr, r.stderr
 
 
+def test_an_image_that_dies_mid_run_ends_the_run_with_the_reason(tmp_path: Path) -> None:
+    """QEMU killed while the loop flies: the firmware's cycle fails (exit 4 naming the image), the
+    run ends, and `pil run` exits 3 with the reason; nothing says ok."""
+    import time
+    out = tmp_path / "loop"
+    p = subprocess.Popen([sys.executable, str(FRONT_DOOR), "pil", "run", "--duration", "30", "--no-reference",
+                          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    killed = False
+    end = time.monotonic() + 60
+    while not killed and time.monotonic() < end and p.poll() is None:
+        time.sleep(0.5)
+        for pid in os.listdir("/proc"):
+            try:
+                cmd = (Path("/proc") / pid / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if cmd[0].endswith(b"qemu-system-arm") and any(b"flexarm-cycle-" in a for a in cmd):
+                os.kill(int(pid), 9)  # the image's QEMU, started by the run's firmware
+                killed = True
+    _, err = p.communicate(timeout=120)
+    assert killed, "no QEMU of the run was seen"
+    assert p.returncode == pil_replay.UNRUNNABLE, err
+    assert "flexarm firmware: error: the Cortex-M7 image: it" in err and "QEMU killed by signal 9" in err, err
+    assert "Traceback" not in err, err
+    assert not (out / "pil_run.json").exists()
+    assert json.loads((out / "status.json").read_text())["exit_codes"]["firmware"] == 4
+
+
 HOSTILE = r'''
 import os, sys, time, zlib
 sys.path.insert(0, sys.argv[1])
