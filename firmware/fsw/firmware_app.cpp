@@ -15,6 +15,7 @@
 #include "config/transport_config.hpp"
 #include "drivers/can/can_link_json.hpp"
 #include "drivers/cycle_stats_json.hpp"
+#include "drivers/lcm/fault_injecting_sender.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
 #include "drivers/lcm/message_faults_json.hpp"
 #include "drivers/lcm/run_info.hpp"
@@ -117,13 +118,15 @@ struct Process {
   LcmBus lcm;
 };
 
-// The flight software over LCM, wired: the link (behind the overload test hook when it is on),
+// The flight software over LCM, wired: the link (its commands through the fault injector when
+// [faults] has rates; behind the overload test hook when it is on),
 // the downlink, the cycle (in this process, or on the image: --cycle-image) and the executive.
 // Built once at boot.
 struct LcmTopology {
   explicit LcmTopology(Process& p)
-      : link(p.lcm, p.setup.params.scenario.rate_hz, p.setup.transport.peer_timeout_s, p.setup.id,
-             p.setup.message_faults, p.args.clock != "realtime"),
+      : faulty(p.lcm, kChannelCommand, p.setup.message_faults, /*stream=*/2),
+        link(p.lcm, p.setup.params.scenario.rate_hz, p.setup.transport.peer_timeout_s, p.setup.id,
+             p.args.clock != "realtime", p.setup.message_faults.any() ? &faulty : nullptr),
         loaded(link, p.args.inject_load_us, p.args.inject_every),
         telemetry(p.lcm, p.setup.transport.telemetry_batch, p.setup.id),
         cycle(make_cycle(p, image)),
@@ -136,6 +139,7 @@ struct LcmTopology {
     image = on_image.get();
     return on_image;
   }
+  FaultInjectingSender faulty;  // the commands' faults ([faults]), decorating the bus when it has rates
   LcmLink link;
   LoadInjectingLink loaded;
   TelemetryLink telemetry;
@@ -332,7 +336,7 @@ int run_over_lcm(Process& p) {
     nlohmann::json j = executive_json(exec.stats());
     add_fields(j, ls);  // last_tick: the link's, the last sample accepted
     j.update({{"transport", "lcm"}, {"publish_failures", ls.publish_failures + telemetry.publish_failures()},
-              {"faults_injected", fates_json("command_", link.command_faults())},
+              {"faults_injected", fates_json("command_", t->faulty.faults())},
               {"safety", safety_json(exec.mode_stats(), exec.monitor_stats())},
               {"process_faults", process_faults_json(p.faults)}});
     if (t->image != nullptr)

@@ -35,11 +35,7 @@ void LcmLink::on_sample(const char*, const std::uint8_t* data, std::uint32_t siz
       return;
     case PeerIdentity::Verdict::kRestarted:
       ++link->stats_.peer_restarts;  // a new plant: its ticks start again, from this sample
-      link->restarted_ = true;
-      link->stats_.last_tick = -1;
-      link->current_new_ = false;
-      link->next_tick_ = -1;
-      link->tick_marker_ = -1;
+      link->forget_peer();
       break;
     case PeerIdentity::Verdict::kForeign:
     case PeerIdentity::Verdict::kOwn:
@@ -65,26 +61,27 @@ void LcmLink::on_control(const char*, const std::uint8_t* data, std::uint32_t si
     return;  // another run's (or a corrupted) STOP is never obeyed
   }
   if (m.command == run_control_t::CMD_STOP && m.seq >= 0) link->stop_ = true;
-  if (m.command == run_control_t::CMD_TICK && m.tick > link->tick_marker_ && m.tick <= link->stats_.last_tick + link->max_gap_)
-    link->tick_marker_ = m.tick;
-  else if (m.command == run_control_t::CMD_TICK && link->lockstep_faults_ && m.tick == link->tick_marker_ &&
-           m.tick == link->done_tick_)
-    link->resend_done_ = true;  // the plant sent it again: our TICK_DONE was lost
+  if (m.command == run_control_t::CMD_TICK) link->lockstep_.marker(m.tick, link->stats_.last_tick + link->max_gap_);
+}
+
+void LcmLink::forget_peer() {
+  restarted_ = true;
+  stats_.last_tick = -1;
+  current_new_ = false;
+  lockstep_.forget_peer();
 }
 
 void LcmLink::accept(const SensorSample& in) {
-  if (retransmit_ && stats_.last_tick >= 0 && in.tick == stats_.last_tick) {
-    // The plant sent it again: it heard our quiet heartbeat, so its command (or it) was lost.
-    // A copy is not a second sample; answered already, its command goes again.
-    --stats_.samples_received;
-    ++stats_.duplicate_samples;
-    if (!current_new_ && sent_tick_ == in.tick) resend_pending_ = true;
-    return;
-  }
-  if (next_tick_ >= 0 && in.tick < next_tick_ && in.tick > stats_.last_tick) {
-    ++stats_.late_samples;  // lockstep: its tick already ran without it (a delayed sample)
-    stats_.last_tick = in.tick;
-    return;
+  switch (lockstep_.arrival(in.tick, stats_.last_tick, current_new_)) {
+    case LcmLockstep::Arrival::kNew: break;
+    case LcmLockstep::Arrival::kCopy:  // the plant sent it again: not a second sample
+      --stats_.samples_received;
+      ++stats_.duplicate_samples;
+      return;
+    case LcmLockstep::Arrival::kLate:  // its tick already ran without it (a delayed sample)
+      ++stats_.late_samples;
+      stats_.last_tick = in.tick;
+      return;
   }
   const SampleVerdict v = check_sequence(in, stats_.last_tick, rate_hz_, max_gap_);
   if (v != SampleVerdict::kAccept) {
@@ -155,23 +152,23 @@ ControlLink::Collected LcmLink::collect(std::int64_t, std::int64_t until_ns, boo
   // Lockstep: a sample that arrived with the STOP is still computed (the plant waits for it).
   // Ticks follow the samples; a TICK marker ends a tick whose sample was lost (message faults).
   for (;;) {
-    if (resend_pending_) resend_command();
-    if (resend_done_) {
-      resend_done_ = false;
-      send_tick_done(done_tick_);
+    if (lockstep_.take_resend()) resend_command();
+    std::int64_t done = -1;
+    if (lockstep_.take_done_resend(done)) {
+      send_tick_done(done);
       ++stats_.tick_done_resent;
     }
     if (current_new_) {
       current_new_ = false;
-      next_tick_ = current_.tick + 1;
+      lockstep_.ran(current_.tick);
       Collected c = data(monotonic_ns(), true, current_.tick, true, current_, age_at(current_.tick));
       c.input.peer_restarted = restarted_;
       restarted_ = false;
       return c;
     }
-    if (next_tick_ >= 0 && tick_marker_ >= next_tick_) {
+    std::int64_t k = -1;
+    if (lockstep_.tick_without_sample(k)) {
       ++stats_.ticks_without_sample;
-      const std::int64_t k = next_tick_++;
       return data(monotonic_ns(), true, k, false, current_, age_at(k));  // the cycle holds the last good one
     }
     if (stop_) return Collected{Status::kStop, 0, false};
@@ -189,16 +186,11 @@ void LcmLink::send(const ActuatorCommand& c) {
   stamp(m_cmd_, peer_.self());
   const int n = bus_.encode(m_cmd_);
   if (n > 0) write_message_crc(bus_.encoded(), n);
-  const FaultInjectingSender::Sent sent = commands_.send(bus_.last_encoded(), n, [](const std::uint8_t*, int) {});
-  if (sent.ok)
+  if (commands_.send(bus_.last_encoded(), n))
     ++stats_.commands_sent;
   else
     ++stats_.publish_failures;
-  sent_tick_ = c.tick;
-  if (lockstep_faults_) {  // under message faults every tick ends with TICK_DONE, after every copy
-    done_tick_ = c.tick;
-    send_tick_done(c.tick);
-  }
+  if (lockstep_.sent(c.tick)) send_tick_done(c.tick);  // markers: TICK_DONE ends the tick, after every copy
 }
 
 void LcmLink::send_tick_done(std::int64_t tick) {
@@ -211,7 +203,6 @@ void LcmLink::send_tick_done(std::int64_t tick) {
 }
 
 void LcmLink::resend_command() {
-  resend_pending_ = false;
   const int n = bus_.encode(m_cmd_);  // still the command of sent_tick_, stamped and sealed alike
   if (n > 0) write_message_crc(bus_.encoded(), n);
   if (n > 0 && bus_.publish_raw(kChannelCommand, bus_.encoded(), n))

@@ -8,10 +8,10 @@
 // on RUN_CONTROL every 20 ms, as at boot: a restarted plant starts its run when it hears the
 // firmware (docs/sil.md, "Restart"); its first sample, of tick 0 with a new epoch, is the restart.
 // In lockstep that heartbeat is also the plant's cue that a datagram was lost (UDP drops under
-// load): without message faults the plant sends the sample again, and a sample of the tick last
-// answered makes the link send that command again; under message faults the plant sends the
-// TICK marker again, and a marker of the tick last ended makes the link send TICK_DONE again
-// (docs/sil.md, "Retransmission").
+// load); the protocol that recovers it (retransmission, or markers under message faults) is
+// LcmLockstep's (lcm_lockstep.hpp): this link does its I/O. The commands go out through a
+// MessageSender: the bus itself, or the fault injector of [faults] decorating it
+// (drivers/lcm/message_sender.hpp).
 // After boot() nothing allocates.
 
 #include <flexarm/actuator_cmd_t.hpp>
@@ -19,12 +19,13 @@
 
 #include <string>
 
-#include "drivers/lcm/fault_injecting_sender.hpp"
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/lcm_messages.hpp"
+#include "drivers/lcm/message_sender.hpp"
 #include "drivers/lcm/run_identity.hpp"
 #include "config/transport_config.hpp"
 #include "fsw/control_link.hpp"
+#include "fsw/lcm_lockstep.hpp"
 
 namespace flexarm {
 
@@ -77,19 +78,18 @@ struct LcmLinkStats {
 class LcmLink final : public ControlLink {
  public:
   // peer_timeout_s: the plant cannot run further ahead unheard (ticks beyond are refused).
-  // id: this process's identity (run_identity.hpp).
-  // faults: the message faults of the commands ([faults]; lockstep: a faulted command is
-  // followed by TICK_DONE, so the plant's tick ends without it).
+  // id: this process's identity (run_identity.hpp). lockstep: the run's clock.
+  // commands: where the commands go (a faulted sender: the markers protocol in lockstep); by
+  // default straight to the bus.
   LcmLink(LcmBus& bus, double rate_hz, double peer_timeout_s = kDefaultPeerTimeoutS, const RunIdentity& id = RunIdentity{},
-          const MessageFaultConfig& faults = MessageFaultConfig{}, bool lockstep = true)
+          bool lockstep = true, MessageSender* commands = nullptr)
       : bus_(bus),
         rate_hz_(rate_hz),
         max_gap_(static_cast<std::int64_t>(peer_timeout_s * rate_hz) + 1),
         peer_(id),
-        commands_(bus, kChannelCommand, faults, /*stream=*/2),
-        lockstep_faults_(lockstep && faults.any()),
-        retransmit_(lockstep && !faults.any()) {}
-  const MessageFaults& command_faults() const { return commands_.faults(); }
+        to_bus_(bus, kChannelCommand),
+        commands_(commands != nullptr ? *commands : to_bus_),
+        lockstep_(lockstep, commands_.faulted()) {}
   bool boot(std::string& err);  // subscribes; may allocate
   // Publishes heartbeats until the first sample arrives (or timeout_s passes).
   bool wait_for_plant(double timeout_s);
@@ -119,6 +119,7 @@ class LcmLink final : public ControlLink {
   // The last command's message again, as sent (retransmission: its sample came twice).
   void resend_command();
   void send_tick_done(std::int64_t tick);
+  void forget_peer();
   static constexpr std::int64_t kHeartbeatPeriodNs = 20000000;  // 50 Hz, as at boot
 
   LcmBus& bus_;
@@ -133,15 +134,9 @@ class LcmLink final : public ControlLink {
   bool current_new_ = false;
   bool stop_ = false;
   bool restarted_ = false;  // the peer's new epoch, until a collect reports it
-  FaultInjectingSender commands_;
-  bool lockstep_faults_;
-  bool retransmit_;               // lockstep, no message faults: answer a sample's copy (its command was lost)
-  bool resend_pending_ = false;   // a copy of the answered sample came: send its command again
-  std::int64_t sent_tick_ = -1;   // the tick of the last command sent
-  std::int64_t done_tick_ = -1;   // message faults: the tick of the last TICK_DONE sent
-  bool resend_done_ = false;      // a copy of that tick's marker came: send TICK_DONE again
-  std::int64_t next_tick_ = -1;    // lockstep: the tick to compute next (-1: the first sample's)
-  std::int64_t tick_marker_ = -1;  // lockstep: the plant's last TICK marker
+  ChannelSender to_bus_;
+  MessageSender& commands_;
+  LcmLockstep lockstep_;
   std::int64_t control_seq_ = 0;
   std::int64_t last_sample_ns_ = 0;     // when a sample was last accepted (monotonic)
   std::int64_t last_heartbeat_ns_ = 0;  // when the last quiet heartbeat went out

@@ -35,6 +35,7 @@ flexarm_gtest(test_json_file SOURCES test_json_file.cpp LIBS flexarm_platform)
 flexarm_gtest(test_stats_fields SOURCES test_stats_fields.cpp LIBS flexarm_plant_sil_lib flexarm_fsw)
 flexarm_gtest(test_sample_layout SOURCES test_sample_layout.cpp LIBS flexarm_fsw)
 flexarm_gtest(test_safety SOURCES test_safety.cpp LIBS flexarm_closed_loop flexarm_fsw)
+flexarm_gtest(test_lcm_lockstep SOURCES test_lcm_lockstep.cpp LIBS flexarm_fsw)
 flexarm_gtest(test_flight_cycle SOURCES test_flight_cycle.cpp LIBS flexarm_closed_loop)
 flexarm_gtest(test_cycle_records SOURCES test_cycle_records.cpp LIBS flexarm_closed_loop)
 # SIGINT/SIGTERM end the executive at a tick boundary; the run log's writes are checked.

@@ -68,7 +68,7 @@ bool fuzz_one(const std::uint8_t* raw, std::size_t size) {
   FUZZ_CHECK(second.samples_received == 1 && second.duplicate_samples == 1 && second.rejected_samples == 0);
   FUZZ_CHECK(second.last_tick == first.last_tick && second.lost_samples == 0 && second.commands_resent == 0);
   // Real time: a duplicate, rejected.
-  LcmLink rt(bus, rate_hz, 2.0, RunIdentity{}, MessageFaultConfig{}, /*lockstep=*/false);
+  LcmLink rt(bus, rate_hz, 2.0, RunIdentity{}, /*lockstep=*/false);
   LcmLink::on_sample(kChannelSample, data, n, &rt);
   LcmLink::on_sample(kChannelSample, data, n, &rt);
   FUZZ_CHECK(rt.stats().samples_received == 2 && rt.stats().rejected_samples == 1 && rt.stats().duplicate_samples == 0);

@@ -2,17 +2,19 @@
 // A sender of one control channel under message faults (message_faults.hpp): it sends each
 // encoded message according to its fate, holds a delayed or reordered one until the next, and
 // reports what went on the wire (for the sender's log). Both the plant (samples) and the
-// flight software (commands) send through one. Fixed buffers: nothing allocates.
+// flight software (commands) send through one; to a link it is a MessageSender decorating the
+// bus (message_sender.hpp). Fixed buffers: nothing allocates.
 
 #include <cstdint>
 #include <cstring>
 
 #include "drivers/lcm/lcm_bus.hpp"
 #include "drivers/lcm/message_faults.hpp"
+#include "drivers/lcm/message_sender.hpp"
 
 namespace flexarm {
 
-class FaultInjectingSender {
+class FaultInjectingSender final : public MessageSender {
  public:
   static constexpr int kMaxMessage = 1024;  // the control messages' encoded size is ~200 bytes
   // What sending one message did; on_wire is called for each copy that went on the bus.
@@ -67,6 +69,11 @@ class FaultInjectingSender {
     if (prev.size > 0 && prev.fate == MessageFate::kReorder) put(prev.bytes, prev.size);  // after a newer one
     return s;
   }
+  // As a link's MessageSender: no wire tap.
+  bool send(const std::uint8_t* data, int size) override {
+    return send(data, size, [](const std::uint8_t*, int) {}).ok;
+  }
+  bool faulted() const override { return faults_.active(); }
   const MessageFaults& faults() const { return faults_; }
   bool active() const { return faults_.active(); }
 
