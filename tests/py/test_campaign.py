@@ -18,6 +18,7 @@ from typing import Any
 import pytest
 
 from support.paths import FRONT_DOOR, REPO
+from support.front_door import front_door
 PAPER_MC = REPO / "config" / "dispersions" / "paper-mc.toml"
 VENV_BIN = Path(sys.executable).parent
 
@@ -32,8 +33,6 @@ LONG_DURATION = "20"
 VOLATILE = ("worker", "wall_s", "realtime_factor")  # where and how fast: not what a run computed
 
 
-def front_door(*args: str, timeout: float = 900) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], capture_output=True, text=True, timeout=timeout)
 
 
 def table(d: Path) -> list[dict[str, Any]]:

@@ -9,14 +9,14 @@ from __future__ import annotations
 import json
 import struct
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from support.paths import BUILD_DIR, FRONT_DOOR, REPO
+from support.paths import BUILD_DIR, REPO
+from support.front_door import front_door
 COMPILED = json.loads((BUILD_DIR / "generated" / "avsc_gain.json").read_text())
 
 # EI x 0.5 and payload mass x 2 in the controller's model, and other LQR weights.
@@ -24,8 +24,6 @@ MISMATCH = ["--set", "controller.arm.link3_EI_Nm2=100.0", "--set", "controller.a
             "--set", "controller.lqr.R_diag=[0.15, 0.15]"]
 
 
-def front_door(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], capture_output=True, text=True, timeout=timeout)
 
 
 def ok(r: subprocess.CompletedProcess[str]) -> subprocess.CompletedProcess[str]:

@@ -14,7 +14,6 @@ import math
 import os
 import re
 import struct
-import subprocess
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -23,7 +22,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from support.paths import BUILD_DIR, FRONT_DOOR, REPO
+from support.paths import BUILD_DIR, REPO
+from support.front_door import front_door
 PAPER_TOML = REPO / "config" / "paper.toml"
 GAIN_HEADER = BUILD_DIR / "generated" / "avsc_gain_generated.hpp"
 
@@ -45,9 +45,6 @@ POLES_REF_C0 = [complex(-1.0004, 34.880), complex(-1.0004, -34.880),
 RATE_GAINS_REF_PAPER = (1.682, 1.043)  # zeta = 0.005
 
 
-def front_door(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True, timeout=300)
 
 
 def run_gains(out: Path, *args: str) -> dict[str, Any]:

@@ -31,6 +31,7 @@ import pytest
 
 from support.netns import netns_problem  # noqa: E402
 from support.paths import BUILD_DIR, FRONT_DOOR
+from support.front_door import front_door
 LCM_PY = Path(os.environ.get("FLEXARM_LCM_PY", BUILD_DIR / "lcm_gen" / "python"))
 PLANT = BUILD_DIR / "plant_sil" / "flexarm_plant_sil"
 FIRMWARE = BUILD_DIR / "firmware" / "flexarm_firmware"
@@ -98,8 +99,6 @@ def count(events: list[tuple[str, bytes]], channel: str) -> int:
     return sum(1 for ch, _ in events if ch == channel)
 
 
-def front_door(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], capture_output=True, text=True, timeout=timeout)
 
 
 # --- SIGTERM to one process -------------------------------------------------------------------

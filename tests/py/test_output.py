@@ -23,6 +23,7 @@ import pytest
 
 from support.netns import netns_problem  # noqa: E402
 from support.paths import BUILD_DIR, FRONT_DOOR, REPO
+from support.front_door import front_door
 SIM = BUILD_DIR / "plant_sil" / "flexarm_sim"
 
 from flexarm_py import cli, exit_codes, progress  # noqa: E402
@@ -36,9 +37,6 @@ needs_netns = pytest.mark.skipif(_NETNS_PROBLEM is not None,
 PROGRESS_LINE = re.compile(r"^flexarm: (sim|run) +(\d+) % \(t = [0-9.]+ of [0-9.]+ s\)$")
 
 
-def front_door(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], capture_output=True, text=True, timeout=600,
-                          env=None if env is None else {**os.environ, **env})
 
 
 def without_verbose() -> dict[str, str]:

@@ -22,7 +22,8 @@ from typing import Any
 
 import pytest
 
-from support.paths import FRONT_DOOR, REPO
+from support.paths import FIRMWARE, FRONT_DOOR, REPO
+from support.front_door import front_door
 
 from flexarm_py.target import replay as pil_replay  # noqa: E402  (standard library at import; numpy inside the venv)
 
@@ -35,9 +36,6 @@ pytestmark = pytest.mark.skipif(pil_replay.tools_missing() is not None,
                                 reason=f"the Cortex-M7 image cannot be built or run here: {pil_replay.tools_missing()}")
 
 
-def front_door(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                          text=True, timeout=1800)
 
 
 @pytest.fixture(scope="module")
@@ -265,9 +263,6 @@ def test_a_closed_loop_the_image_cannot_fly_is_refused_before_it_starts(tmp_path
     r, _ = pil_run(tmp_path, "--duration", "1", *args)
     assert r.returncode == pil_replay.BAD_INPUT and why in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not (tmp_path / "loop").exists()
-
-
-FIRMWARE = REPO / "build" / "release" / "firmware" / "flexarm_firmware"
 
 
 @pytest.mark.parametrize("args,config,why", [

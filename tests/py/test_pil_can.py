@@ -28,7 +28,8 @@ from typing import Any, Callable
 
 import pytest
 
-from support.paths import BUILD_DIR, FRONT_DOOR, LCM_PY
+from support.paths import BUILD_DIR, LCM_PY
+from support.front_door import front_door
 PROBE = BUILD_DIR / "tests" / "cpp" / "flexarm_can_probe"
 sys.path.insert(0, str(LCM_PY))
 
@@ -86,9 +87,6 @@ pytestmark = [
 ]
 
 
-def front_door(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                          text=True, timeout=1800)
 
 
 def can_run_of(tmp: Path, name: str, *args: str) -> Path:

@@ -13,7 +13,6 @@ import math
 import os
 import re
 import subprocess
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional, Sequence
@@ -21,7 +20,8 @@ from typing import Optional, Sequence
 import numpy as np
 import pytest
 
-from support.paths import BUILD_DIR, FRONT_DOOR
+from support.paths import BUILD_DIR
+from support.front_door import front_door
 DRIVER = BUILD_DIR / "plant_sil" / "flexarm_plant_open"
 
 RATE_HZ = 1000.0
@@ -142,9 +142,6 @@ def runner(tmp_path: Path, driver: Path) -> Runner:
     return Runner(tmp_path, driver)
 
 
-def front_door(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True, timeout=600)
 
 
 # --- Output format -----------------------------------------------------------------------

@@ -13,7 +13,6 @@ from __future__ import annotations
 import importlib
 import json
 import os
-import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,8 @@ from typing import Any, Callable, Optional
 
 import pytest
 
-from support.paths import BUILD_DIR, FRONT_DOOR
+from support.paths import BUILD_DIR
+from support.front_door import front_door
 
 SAMPLE = "FLEXARM_SAMPLE"
 COMMAND = "FLEXARM_COMMAND"
@@ -32,9 +32,6 @@ TICKS_3S = 3000
 SIL_ARGS = ("--duration", "3", "--no-report", "--peer-timeout", "10")
 
 
-def front_door(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(FRONT_DOOR), *args], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True, timeout=timeout)
 
 
 @dataclass
