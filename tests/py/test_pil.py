@@ -242,6 +242,16 @@ def test_a_faulted_closed_loop_on_the_image_is_the_host_firmwares(tmp_path: Path
         assert loop_events == host_events and loop_events, source
 
 
+def test_a_closed_loop_that_fails_its_requirements_says_so(tmp_path: Path) -> None:
+    """Bit-identical to the host, and the run fails a [requirements] bound: exit 8 naming it, as
+    `flexarm run` would (the identity is not the run's verdict)."""
+    cfg = tmp_path / "req.toml"
+    cfg.write_text('[requirements]\ntight = { metric = "eta1_mm", stat = "rms", max = 1e-9 }\n')
+    r, res = pil_run(tmp_path, "--duration", "1", "--config", str(cfg), "--no-reference")
+    assert r.returncode == 8 and "requirements failed: tight" in r.stderr, r.stderr
+    assert res["log_digest"], res
+
+
 def test_a_configured_plant_flies_with_the_image(tmp_path: Path) -> None:
     """The plant's configuration reaches the closed loop (another digest), the commands still the host's."""
     r, res = pil_run(tmp_path, "--duration", "1", "--set", "plant.arm.payload_mass_kg=6.0")

@@ -79,7 +79,8 @@ state, [safety]), the controller not. [[faults.sensor]] and the [faults] message
 on the host; [[faults.process]] and [[faults.flood]] are refused.
 
 Exit status: 0 the digests are equal (or --no-reference); 1 they differ; 2 a bad or refused
-configuration; 3 the image, QEMU or the run failed (the reason)."""
+configuration; 3 the image, QEMU or the run failed (the reason); 8 the digests are equal and the
+run fails its [requirements] (named)."""
 
 _RUN_EPILOG = """\
 The run directory is a SIL run's (run.lcmlog, config.toml, metrics.json, firmware_stats.json
@@ -297,11 +298,12 @@ def run_closed_loop(args: argparse.Namespace) -> int:
     head = (f"pil run: {result['ticks']} ticks in closed loop with the {pil_replay.TARGET} image ({pil_replay.MACHINE}) in "
             f"{result['wall_s']:.1f} s; {ins['instructions_per_step_mean']:.0f} instructions per step; "
             f"log_digest {m['log_digest'][:16]}")
-    if host is None:
-        print(head)
-        return 0
-    if result["identical"]:
-        print(f"{head}, the host's (bit-identical samples and commands)")
-        return 0
-    print(f"{head}, the host's is {host[:16]}: the closed loop differs from the host's run", file=sys.stderr)
-    return pil_replay.MISMATCH
+    if host is not None and not result["identical"]:
+        print(f"{head}, the host's is {host[:16]}: the closed loop differs from the host's run", file=sys.stderr)
+        return pil_replay.MISMATCH
+    print(head if host is None else f"{head}, the host's (bit-identical samples and commands)")
+    from ..analysis.requirements import exit_code
+    code = exit_code(m)
+    if code:  # the closed loop is the host's, and the run it flew fails its [requirements]
+        print(f"pil run: requirements failed: {', '.join(m['requirements']['failed'])}", file=sys.stderr)
+    return code
