@@ -482,4 +482,12 @@ def test_foreign_frames_during_a_run_are_counted_not_fatal(tmp_path: Path) -> No
     assert fw["e2e"]["wrong_crc"] == n, fw["e2e"]
     assert fw["e2e"]["repeated"] == 0 and fw["e2e"]["skipped"] == 0, fw["e2e"]
     assert pl["e2e"]["repeated"] == 0 and pl["e2e"]["skipped"] == 0 and pl["e2e"]["wrong_crc"] == 0, pl["e2e"]
-    assert run.metrics["tracking"]["pos_max_after_0p6s_mm"] < 1.0
+    modes, timing = run.metrics["modes"]["firmware"], run.metrics["timing"]
+    assert modes["invalid_samples"] == 0 and modes["lost_node_ticks"] == 0, modes  # no frame of theirs got in
+    if modes["safe_entries"] == 0:
+        assert run.metrics["tracking"]["pos_max_after_0p6s_mm"] < 1.0
+    else:
+        # A loaded machine (ci10: 154 cycle slips, wake-up p99 563 us) made frames late, and the
+        # flight computer went safe on stale data: the machine's doing, not the intruder's (its
+        # frames moved no E2E counter above), and a bound on the tracking would judge the machine.
+        assert timing["cycle_slips"] > 0 and modes["stale_data_ticks"] > 0, (modes, timing)
