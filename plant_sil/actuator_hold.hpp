@@ -19,7 +19,7 @@ struct ActuatorHoldStats {
   std::int64_t held_ticks = 0;
   std::int64_t safe_ticks = 0;
   std::int64_t safe_entries = 0;
-  std::int64_t recoveries = 0;    // safe -> normal
+  std::int64_t recoveries = 0;    // back to normal after the safe state, directly or through hold
   std::int64_t lost_fc_ticks = 0; // safe because the flight computer was lost
 
   // Each counter with its key in the stats files, the one place the two are paired
@@ -71,7 +71,13 @@ class ActuatorHold {
       if (fc_lost) ++stats_.lost_fc_ticks;
       applied_ = safe_command(k, rate_hz_, last_good_tick_ >= 0 ? last_good_.uj_N : 0.0);
     }
-    if (before == ActuatorState::kSafe && state_ == ActuatorState::kNormal) ++stats_.recoveries;
+    // A firmware back from a stall may first deliver a late command (safe -> hold -> normal):
+    // that is a recovery too, counted when normal comes back.
+    if (state_ == ActuatorState::kSafe) safe_since_normal_ = true;
+    if (state_ == ActuatorState::kNormal && safe_since_normal_) {
+      ++stats_.recoveries;
+      safe_since_normal_ = false;
+    }
     changed_ = state_ != before;
     from_ = before;
     fc_lost_ = fc_lost;
@@ -96,6 +102,7 @@ class ActuatorHold {
   ActuatorState from_ = ActuatorState::kNormal;
   bool changed_ = false;
   bool fc_lost_ = false;
+  bool safe_since_normal_ = false;
   ActuatorHoldStats stats_;
 };
 

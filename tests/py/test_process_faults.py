@@ -85,7 +85,8 @@ def test_a_stalled_firmware_in_real_time_leaves_the_actuators_safe_then_normal(t
     assert safe, ev
     # Safe within hold_ticks (and the margin of a late last command) of the stall's start.
     assert AT_TICK < safe[0] <= AT_TICK + HOLD_TICKS + SAFE_MARGIN_TICKS, (safe[0], ev)
-    back = [t for t, f, to in ev if f == MODE_SAFE and to == MODE_NORMAL and t > safe[0]]
+    # Back to normal, directly or through hold (the firmware's first command after the stall may be late).
+    back = [t for t, _, to in ev if to == MODE_NORMAL and t > safe[0]]
     assert back and back[0] >= AT_TICK + STALL_S * RATE_HZ * 0.9, (back, ev)  # left safe when the firmware was back
     fc = log.channels["FLEXARM_TRUTH"]["contact_force_N"]
     assert fc[AT_TICK:].min() > GRASP_MIN_N, "the payload was released"

@@ -163,7 +163,7 @@ def test_a_restarted_flight_computer_rejoins_the_running_nodes_over_can(tmp_path
         pl_ev = events(log, SOURCE_PLANT)
         safe = [t for t, _, to, _ in pl_ev if to == MODE_SAFE and t >= AT_TICK]
         assert safe and safe[0] <= AT_TICK + 10 + 25, pl_ev
-        back = [t for t, f, to, _ in pl_ev if f == MODE_SAFE and to == MODE_NORMAL and t > safe[0]]
+        back = [t for t, _, to, _ in pl_ev if to == MODE_NORMAL and t > safe[0]]  # directly or through hold
         assert back and back[0] >= pl["rejoined_at_tick"], pl_ev
     # The new flight computer booted safe (cause restarted) and recovered from its first samples.
     first = [e for e in fw_ev if e[0] >= pl["rejoined_at_tick"]]
