@@ -14,6 +14,7 @@
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "core/cycle/cycle_records.hpp"
+#include "support/paper_samples.hpp"
 #include "plant_config.hpp"
 
 namespace flexarm {
@@ -21,19 +22,7 @@ namespace {
 
 namespace rec = cycle_records;
 
-std::vector<SensorSample> paper_samples(int n, ControllerParams& cp) {
-  PlantConfig pc;
-  ConfigErrors errors;
-  EXPECT_TRUE(load_plant_config("", pc, errors)) << errors.joined();
-  EXPECT_TRUE(load_controller_config("", cp, errors)) << errors.joined();
-  ClosedLoop loop(pc, cp, compiled_avsc_gain());
-  std::vector<SensorSample> out;
-  for (int k = 0; k < n; ++k) {
-    loop.step();
-    out.push_back(loop.sample());
-  }
-  return out;
-}
+using test_support::paper_samples;
 
 template <class T>
 bool same_bytes(const T& a, const T& b) {

@@ -14,6 +14,7 @@
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "core/cycle/flight_cycle.hpp"
+#include "support/paper_samples.hpp"
 #include "plant_config.hpp"
 
 namespace flexarm {
@@ -27,15 +28,7 @@ struct Scenario {
 // Samples of the paper scenario's closed loop (the plant driven by the cycle itself).
 Scenario paper(int n) {
   Scenario s;
-  PlantConfig pc;
-  ConfigErrors errors;
-  EXPECT_TRUE(load_plant_config("", pc, errors)) << errors.joined();
-  EXPECT_TRUE(load_controller_config("", s.cp, errors)) << errors.joined();
-  ClosedLoop loop(pc, s.cp, compiled_avsc_gain());
-  for (int k = 0; k < n; ++k) {
-    loop.step();
-    s.samples.push_back(loop.sample());
-  }
+  s.samples = test_support::paper_samples(n, s.cp);
   return s;
 }
 

@@ -13,6 +13,7 @@
 #include "fsw/executive.hpp"
 #include "platform/clock.hpp"
 #include "platform/signals.hpp"
+#include "support/paper_samples.hpp"
 
 #include <flexarm/plant_truth_t.hpp>
 
@@ -47,19 +48,7 @@ class SignallingLink final : public ControlLink {
   std::int64_t k_ = 0;
 };
 
-std::vector<SensorSample> paper_samples(int n, ControllerParams& cp) {
-  PlantConfig pc;
-  ConfigErrors errors;
-  EXPECT_TRUE(load_plant_config("", pc, errors)) << errors.joined();
-  EXPECT_TRUE(load_controller_config("", cp, errors)) << errors.joined();
-  ClosedLoop loop(pc, cp, compiled_avsc_gain());
-  std::vector<SensorSample> samples;
-  for (int k = 0; k < n; ++k) {
-    loop.step();
-    samples.push_back(loop.sample());
-  }
-  return samples;
-}
+using test_support::paper_samples;
 
 class StopSignals : public testing::TestWithParam<bool> {
  protected:
