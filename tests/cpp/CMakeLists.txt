@@ -29,6 +29,8 @@ if(NOT FLEXARM_SANITIZE)
                 LABELS no_asan)
   flexarm_gtest(test_executive_no_allocation SOURCES test_executive_no_allocation.cpp support/malloc_counter.cpp
                 LIBS flexarm_closed_loop flexarm_fsw LABELS no_asan)
+  flexarm_gtest(test_image_cycle_no_allocation SOURCES test_image_cycle_no_allocation.cpp support/malloc_counter.cpp
+                LIBS flexarm_closed_loop flexarm_fsw LABELS no_asan)
 endif()
 
 flexarm_gtest(test_json_file SOURCES test_json_file.cpp LIBS flexarm_platform)

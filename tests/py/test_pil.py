@@ -107,6 +107,18 @@ def test_the_image_links_no_heap_exceptions_or_rtti() -> None:
     assert not planted.exists()  # removed, so a failed build stays failed
 
 
+def test_the_image_cycle_allocates_nothing_in_steady_state(result: tuple[int, dict[str, Any], str]) -> None:
+    """The host's side of the cycle on the image (fsw/image_cycle.hpp), counted by the malloc
+    interposer of the gtest test_image_cycle_no_allocation, run here on the built image: nothing
+    allocated over 2000 steps, and every command the in-process cycle's, bit for bit."""
+    binary = REPO / "build" / "release" / "tests" / "cpp" / "test_image_cycle_no_allocation"
+    image = REPO / "build" / "m7" / pil_replay.IMAGE
+    assert binary.exists() and image.exists(), (binary, image)
+    r = subprocess.run([str(binary)], capture_output=True, text=True, timeout=300,
+                       env={**os.environ, "FLEXARM_M7_IMAGE": str(image)})
+    assert r.returncode == 0 and "[  PASSED  ] 1 test." in r.stdout and "SKIPPED" not in r.stdout, r.stdout + r.stderr
+
+
 def test_the_image_flies_the_runs_safety_policy_and_refuses_a_file_without_one(tmp_path: Path) -> None:
     """The image's flight cycle takes the run's [safety] from the policy record ahead of the
     samples (flexarm_pil_policy, the flight software's reader): its fields are the configured ones,
@@ -199,7 +211,7 @@ def test_the_image_flies_the_closed_loop_and_its_log_is_the_host_firmwares(tmp_p
     bridge = json.loads((tmp_path / "loop" / "pil_bridge.json").read_text())
     assert bridge["steps"] == 2000 and bridge["trailer"]["steps"] == 2000 and bridge["exit_code"] == 0, bridge
     assert res["instructions"]["frame_share_max"] < FRAME_SHARE_BUDGET, res["instructions"]
-    # The firmware handed the image the run's [safety]: the record the ground tool writes.
+    # The image's [safety] policy record, as the ground tool writes it (its fields: the faulted test).
     assert (tmp_path / "loop" / "pil_policy.bin").stat().st_size == 26 * 8
 
 
@@ -217,6 +229,10 @@ delay_rate = 0.01
 duplicate_rate = 0.01
 reorder_rate = 0.01
 seed = 3
+
+[safety]
+hold_ticks = 7          # not the defaults: the image must fly the policy the firmware sent it
+recover_ticks = 5
 """
 
 
@@ -235,6 +251,9 @@ def test_a_faulted_closed_loop_on_the_image_is_the_host_firmwares(tmp_path: Path
     loop, host = (json.loads((tmp_path / "loop" / d / "firmware_stats.json").read_text())["safety"]
                   for d in (".", "host"))
     assert loop == host, (loop, host)
+    import struct
+    policy = struct.unpack("<Qqqq22d", (tmp_path / "loop" / "pil_policy.bin").read_bytes())
+    assert policy[:3] == (0x314C4F5058454C46, 7, 5), policy[:4]
     from support.faults import mode_events
     events = [mode_events(tmp_path / "loop" / d / "run.lcmlog") for d in (".", "host")]
     for source in (0, 1):  # the firmware's and the plant's, each in its order (they interleave by timing)
