@@ -41,8 +41,9 @@ if(FLEXARM_FUZZ)
   target_compile_definitions(flexarm_options INTERFACE FLEXARM_SANITIZE=1 FLEXARM_FUZZ=1)
 endif()
 
-if(NOT FLEXARM_SANITIZE AND NOT FLEXARM_FUZZ)
-  set(CMAKE_POSITION_INDEPENDENT_CODE ON)  # the static libraries link into the Python module flexarm_native too
+if(NOT FLEXARM_FUZZ)
+  # The static libraries link into shared objects too: the Python module flexarm_native and the FMUs.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -68,4 +69,5 @@ add_subdirectory(lcm_types)
 add_subdirectory(firmware)
 add_subdirectory(plant_sil)
 add_subdirectory(tools/ground)
+add_subdirectory(tools/fmu)
 add_subdirectory(tests)
