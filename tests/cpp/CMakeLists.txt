@@ -75,3 +75,21 @@ target_link_libraries(flexarm_can_probe PRIVATE flexarm_can flexarm_options)
 # The C++ end of tests/py/test_reproducible_math.py: the core's elementary functions, bits in, bits out.
 add_executable(reproducible_math_dump programs/reproducible_math_dump.cpp)
 target_link_libraries(reproducible_math_dump PRIVATE flexarm_reproducible_math flexarm_options)
+
+# The FMUs through their C interface (tools/fmu, docs/fmi.md), when the FMI headers were found.
+if(TARGET flexarm_fmu_units)
+  foreach(t test_fmu_api test_fmu_no_allocation)
+    if(t STREQUAL test_fmu_no_allocation)
+      if(FLEXARM_SANITIZE)
+        continue()
+      endif()
+      flexarm_gtest(${t} SOURCES ${t}.cpp support/malloc_counter.cpp LIBS flexarm_fmu_units flexarm_closed_loop ${CMAKE_DL_LIBS}
+                    LABELS no_asan)
+    else()
+      flexarm_gtest(${t} SOURCES ${t}.cpp LIBS flexarm_fmu_units flexarm_closed_loop ${CMAKE_DL_LIBS})
+    endif()
+    target_include_directories(${t} PRIVATE ${FLEXARM_FMI_HEADERS})
+    target_compile_definitions(${t} PRIVATE FLEXARM_FMU_DIR="${PROJECT_BINARY_DIR}/fmu")
+    add_dependencies(${t} flexarm_fmu2_plant flexarm_fmu3_plant flexarm_fmu2_controller flexarm_fmu3_controller)
+  endforeach()
+endif()
