@@ -3,7 +3,8 @@ import of the Python side (at the end).
 
 Each folder is one layer and arrows point down only:
 
-    core/math < core/model < core/control < core/cycle < platform < drivers < config < fsw | plant_sil < tools/ground
+    core/math < core/model < core/control < core/cycle < platform < drivers < config < fsw | plant_sil < tools/ground,
+    tools/fmu
 
 - `core/cycle/` (the flight software's cycle, every host's) sits on the laws and knows no
   platform, transport or configuration parser;
@@ -19,6 +20,9 @@ Each folder is one layer and arrows point down only:
   itself only, and its system headers are the core's freestanding ones.
   Nothing includes it but the ground tools and the host firmware's cycle on the image
   (`fsw/image_cycle.hpp`), and those only its file format (`pil_format.hpp`).
+- `tools/fmu/` (the FMUs, docs/fmi.md) is a host on top: its plant unit sits on `plant_sil/`, its
+  controller unit on the flight software's cycle and configuration, and neither sees the other's
+  side (files named `plant*` include no cycle, `controller*` no plant).
 
 Standard library only: runs without a build.
 """
@@ -30,12 +34,12 @@ from pathlib import Path
 from typing import Optional
 
 REPO = Path(__file__).resolve().parents[2]
-SOURCES = ("firmware", "plant_sil", "tools/ground")
+SOURCES = ("firmware", "plant_sil", "tools/ground", "tools/fmu")
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]', re.M)
 
 # Rank of each layer: a file may include its own layer and those of lower rank.
 RANK = {"core/math": -1, "core/model": 0, "core": 1, "core/control": 1, "core/cycle": 1.5, "platform": 2,
-        "drivers": 3, "config": 4, "fsw": 5, "plant_sil": 5, "ground": 6, "target": 2}
+        "drivers": 3, "config": 4, "fsw": 5, "plant_sil": 5, "ground": 6, "fmu": 6, "target": 2}
 # Headers of the C++ library a freestanding (bare-metal) build of the core may use.
 CORE_STD = {"cmath", "cstdint", "cstddef", "cstring", "cfloat", "climits", "limits", "type_traits",
             "array", "utility", "algorithm"}
@@ -55,6 +59,8 @@ def layer_of_file(path: Path) -> str:
         return "plant_sil"
     if rel.startswith("tools/ground/"):
         return "ground"
+    if rel.startswith("tools/fmu/"):
+        return "fmu"
     parts = rel.split("/")
     assert parts[0] == "firmware", rel
     if parts[1] == "core":
@@ -70,6 +76,10 @@ def layer_of_include(quoted: bool, name: str, includer: str) -> Optional[str]:
         return "drivers" if name.startswith("flexarm/") else None  # LCM types, or a system header
     if includer in ("plant_sil", "ground") and "/" not in name:
         return includer  # a header of its own folder
+    if includer == "fmu" and "/" not in name:
+        if (REPO / "tools" / "fmu" / name).exists() or name.startswith("fmi"):
+            return None  # its own folder, or the FMI standard's headers
+        return "plant_sil"  # the plant's headers, by their bare names
     head = name.split("/")
     if head[0] == "core":
         return "core/" + head[1] if len(head) > 2 else "core"
@@ -99,6 +109,21 @@ def violation(includer: str, quoted: bool, name: str) -> Optional[str]:
     return None
 
 
+def fmu_side_violation(path: Path, quoted: bool, name: str) -> Optional[str]:
+    """The FMUs' two units keep to their sides: the plant's files no flight software, the
+    controller's no plant."""
+    if not quoted:
+        return None
+    target = layer_of_include(True, name, "fmu")
+    stem = path.name
+    if stem.startswith("plant") and target in ("core/cycle", "fsw") or stem.startswith("plant") and name.startswith(
+            ("config/controller", "controller_")):
+        return f"{stem} (the plant FMU) includes {name}: flight software"
+    if stem.startswith("controller") and (target == "plant_sil" or name.startswith("plant")):
+        return f"{stem} (the controller FMU) includes {name}: the plant"
+    return None
+
+
 def all_violations() -> list[str]:
     found = []
     for top in SOURCES:
@@ -108,6 +133,8 @@ def all_violations() -> list[str]:
             includer = layer_of_file(path)
             for m in INCLUDE.finditer(path.read_text()):
                 why = violation(includer, m.group(1) == '"', m.group(2))
+                if why is None and includer == "fmu":
+                    why = fmu_side_violation(path, m.group(1) == '"', m.group(2))
                 if why:
                     found.append(f"{path.relative_to(REPO)}: {why}")
     return found
@@ -152,13 +179,18 @@ def test_the_rule_catches_what_it_forbids() -> None:
     assert violation("target", True, "core/cycle/flight_cycle.hpp") is None
     assert violation("fsw", True, PIL_FORMAT) is None  # the host's end of the image's files
     assert violation("drivers", True, PIL_FORMAT)
+    assert violation("fmu", True, "plant.hpp") is None and violation("fmu", True, "core/cycle/flight_cycle.hpp") is None
+    fmu = REPO / "tools" / "fmu"
+    assert fmu_side_violation(fmu / "plant_unit.cpp", True, "core/cycle/flight_cycle.hpp")
+    assert fmu_side_violation(fmu / "controller_unit.cpp", True, "plant.hpp")
+    assert fmu_side_violation(fmu / "controller_unit.cpp", True, "core/cycle/flight_cycle.hpp") is None
 
 
 def test_every_layer_has_sources() -> None:
     """The scan sees every layer (a moved folder would otherwise pass vacuously)."""
     seen = {layer_of_file(p) for top in SOURCES for p in (REPO / top).rglob("*.cpp")}
     assert {"core/math", "core/model", "core/control", "core/cycle", "platform", "drivers", "config", "fsw", "plant_sil",
-            "ground", "target"} <= seen, seen
+            "ground", "fmu", "target"} <= seen, seen
 
 
 def test_the_plant_links_no_flight_software() -> None:
@@ -181,7 +213,7 @@ def test_the_plant_links_no_flight_software() -> None:
 PY = REPO / "tools" / "flexarm_py"
 PY_BASE = ("errors", "exit_codes", "paths", "version", "out_path", "proc", "progress", "sample_layout", "lcm_gen")
 PY_RANK: dict[str, float] = {**{m: 0 for m in PY_BASE}, "supervisor": 1, "dev": 1, "can": 2, "logs": 3,
-                             "analysis": 4, "report": 5, "runs": 6, "target": 6, "campaign": 7, "commands": 8,
+                             "analysis": 4, "report": 5, "runs": 6, "target": 6, "campaign": 7, "fmu": 7, "commands": 8,
                              "cli": 9, "api": 9, "__init__": 9}
 
 
