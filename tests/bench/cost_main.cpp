@@ -4,10 +4,14 @@
 // counts only the loop. Instruction counts are repeatable, unlike seconds.
 //   WHAT: controller | plant | cycle (the flight cycle's step, core/cycle/flight_cycle.hpp: the
 //   sample monitor, the mode manager, the controller step, the output check; docs/sil.md "Safety")
+//   | plant_fmu | controller_fmu (the FMUs' SetFloat64 of their inputs + doStep of one control
+//   period through the FMI 3.0 C interface, docs/fmi.md "Cost"; when the FMUs are built)
 
 #include <valgrind/callgrind.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <iterator>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -15,11 +19,14 @@
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
 #include "core/cycle/flight_cycle.hpp"
+#ifdef FLEXARM_FMU_DIR
+#include "fmu3_instance.hpp"
+#endif
 
 int main(int argc, char** argv) {
-  if (argc != 3 || (std::string(argv[1]) != "controller" && std::string(argv[1]) != "plant" &&
-                    std::string(argv[1]) != "cycle")) {
-    std::fprintf(stderr, "usage: flexarm_cost controller|plant|cycle N\n");
+  const std::string modes[] = {"controller", "plant", "cycle", "plant_fmu", "controller_fmu"};
+  if (argc != 3 || std::find(std::begin(modes), std::end(modes), std::string(argv[1])) == std::end(modes)) {
+    std::fprintf(stderr, "usage: flexarm_cost controller|plant|cycle|plant_fmu|controller_fmu N\n");
     return 2;
   }
   const std::string what = argv[1];
@@ -73,6 +80,39 @@ int main(int argc, char** argv) {
       sink += cycle.step(in).command.tau_Nm[0];
     }
     CALLGRIND_STOP_INSTRUMENTATION;
+  } else if (what == "plant_fmu" || what == "controller_fmu") {
+#ifdef FLEXARM_FMU_DIR
+    const std::string unit = what == "plant_fmu" ? "plant" : "controller";
+    const std::string res = flexarm::bench::resources();
+    flexarm::bench::Fmu3 f(unit, flexarm::bench::fmu_token(unit, res), res);
+    if (!flexarm::bench::ready(f)) {
+      std::fprintf(stderr, "flexarm_cost: the %s FMU did not instantiate\n", unit.c_str());
+      return 1;
+    }
+    fmi3ValueReference vr[19];
+    for (fmi3ValueReference i = 0; i < 19; ++i) vr[i] = (unit == "plant" ? 100 : 1) + i;
+    bool ok = true;
+    CALLGRIND_START_INSTRUMENTATION;
+    for (long k = 0; k < n; ++k) {
+      const std::size_t i = static_cast<std::size_t>(k);
+      if (unit == "plant") {
+        const flexarm::PlantInput& u = inputs[i];
+        const double v[6] = {u.tau_Nm(0), u.tau_Nm(1), u.tau_Nm(2), u.fm_N(0), u.fm_N(1), u.uj_N};
+        f.set(f.c, vr, 6, v, 6);
+      } else {
+        f.set(f.c, vr, 19, &samples[i].base_pose[0], 19);
+      }
+      ok = ok && f.do_step(static_cast<double>(k) / 1000.0, 1e-3);
+    }
+    CALLGRIND_STOP_INSTRUMENTATION;
+    if (!ok) {
+      std::fprintf(stderr, "flexarm_cost: a doStep failed\n");
+      return 1;
+    }
+#else
+    std::fprintf(stderr, "flexarm_cost: built without the FMUs\n");
+    return 2;
+#endif
   } else {
     CALLGRIND_START_INSTRUMENTATION;
     for (long k = 0; k < n; ++k) {

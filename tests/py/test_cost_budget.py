@@ -52,3 +52,17 @@ def test_the_flight_cycle_costs_the_step_and_under_a_tenth_more() -> None:
     cycle, step = instructions_per_step("cycle"), instructions_per_step("controller")
     print(f"cycle {cycle:.0f} instructions = the step's {step:.0f} + {100 * (cycle - step) / step:.1f} %")
     assert step + 50 < cycle < 1.10 * step, (cycle, step)
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
+def test_an_fmus_dostep_costs_at_most_a_fifth_more_than_what_it_wraps() -> None:
+    """Issue 21's bound, in instructions (repeatable, unlike seconds; `tools/flexarm bench` has the
+    times): the plant FMU's doStep of one control period, its inputs set through the FMI 3.0 C
+    interface, at most 1.2x the plant tick; the controller FMU's, its 19 sample inputs set, at most
+    1.2x the flight cycle."""
+    plant, plant_fmu = instructions_per_step("plant"), instructions_per_step("plant_fmu")
+    cycle, controller_fmu = instructions_per_step("cycle"), instructions_per_step("controller_fmu")
+    print(f"plant FMU doStep {plant_fmu:.0f} = {plant_fmu / plant:.3f}x the plant tick's {plant:.0f}; controller FMU "
+          f"doStep {controller_fmu:.0f} = {controller_fmu / cycle:.3f}x the cycle's {cycle:.0f} instructions")
+    assert plant < plant_fmu <= 1.2 * plant, (plant_fmu, plant)
+    assert cycle < controller_fmu <= 1.2 * cycle, (controller_fmu, cycle)

@@ -122,7 +122,7 @@ bool ControllerUnit::get_float64(std::uint32_t vr, double& v) const {
   if (vr == kVrTime) {
     v = time();
   } else if (vr >= kVrSample && vr < kVrSample + kSampleChannels) {
-    v = sample_channel(in_.sample, static_cast<int>(vr - kVrSample));
+    v = sample_channels(in_.sample)[vr - kVrSample];
   } else if (vr >= kVrCommand && vr < kVrCommand + kVrCommandCount) {
     const std::uint32_t i = vr - kVrCommand;
     const ActuatorCommand& c = out_.command;
@@ -176,7 +176,7 @@ bool ControllerUnit::set_float64(std::uint32_t vr, double v, bool, std::string& 
     return false;
   }
   // Any value, NaN too: what the flight software does with it is its sample monitor's call.
-  sample_channel(in_.sample, static_cast<int>(vr - kVrSample)) = v;
+  sample_channels(in_.sample)[vr - kVrSample] = v;
   return true;
 }
 

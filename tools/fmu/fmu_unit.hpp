@@ -131,6 +131,13 @@ std::string instantiation_token(const char* model_identifier, const std::string&
 // Reads resources_dir/name ("" and true when absent and optional).
 bool read_resource(const std::string& resources_dir, const char* name, bool optional, std::string& text,
                    std::string& err);
+// The sample's 19 channels in table order: SensorSample holds them contiguous after tick and t_s
+// (core/sample_channels.hpp asserts it), so channel c is element c, without the field lookup.
+template <class Sample>
+auto sample_channels(Sample& s) -> decltype(&s.base_pose[0]) {
+  return &s.base_pose[0];
+}
+
 // The common variables: the command's six and the sample's nineteen, named as in the sample
 // (core/sample_channels.hpp) and the command (core/interfaces.hpp).
 void add_command_variables(std::vector<Variable>& v, Causality causality);

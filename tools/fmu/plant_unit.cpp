@@ -84,7 +84,6 @@ class PlantSnapshot final : public UnitState {
   PlantState state;
   PlantInput input;
   SensorSample sample;
-  PlantOutputs outputs;
   std::int64_t tick;
   std::optional<SensorModel> sensors;
 };
@@ -151,14 +150,22 @@ bool PlantUnit::exit_initialization(double start_time, std::string& err) {
 
 void PlantUnit::measure() {
   sensors_->measure(*plant_, state_, tick_, cfg_.scenario.tick_time(tick_), sample_);
-  plant_->outputs(state_, outputs_);
+  outputs_fresh_ = false;
+}
+
+const PlantOutputs& PlantUnit::outputs() const {
+  if (!outputs_fresh_ && plant_) {
+    plant_->outputs(state_, outputs_);  // energy and momentum need the mass matrix: only when read
+    outputs_fresh_ = true;
+  }
+  return outputs_;
 }
 
 bool PlantUnit::get_float64(std::uint32_t vr, double& v) const {
   if (vr == kVrTime) {
     v = time();
   } else if (vr >= kVrSample && vr < kVrSample + kSampleChannels) {
-    v = sample_channel(sample_, static_cast<int>(vr - kVrSample));
+    v = sample_channels(sample_)[vr - kVrSample];
   } else if (vr >= kVrCommand && vr < kVrCommand + kVrCommandCount) {
     const std::uint32_t i = vr - kVrCommand;
     v = i < 3 ? input_.tau_Nm(i) : (i < 5 ? input_.fm_N(i - 3) : input_.uj_N);
@@ -167,18 +174,18 @@ bool PlantUnit::get_float64(std::uint32_t vr, double& v) const {
   } else if (vr >= kVrQd && vr < kVrPayloadPose) {
     v = state_.qd(vr - kVrQd);
   } else if (vr >= kVrPayloadPose && vr < kVrPayloadError) {
-    v = outputs_.payload_pose(vr - kVrPayloadPose);
+    v = outputs().payload_pose(vr - kVrPayloadPose);
   } else if (vr >= kVrPayloadError && vr < kVrModal) {
     const int i = static_cast<int>(vr - kVrPayloadError);
-    v = outputs_.payload_pose(i) - desired_pose(cfg_.scenario, time()).x(i);
+    v = outputs().payload_pose(i) - desired_pose(cfg_.scenario, time()).x(i);
   } else if (vr >= kVrModal && vr < kVrContact) {
     v = state_.q(6 + static_cast<int>(vr - kVrModal));
   } else if (vr == kVrContact) {
-    v = outputs_.contact_force_N;
+    v = outputs().contact_force_N;
   } else if (vr == kVrEnergy) {
-    v = outputs_.kinetic_energy_J + outputs_.potential_energy_J;
+    v = outputs().kinetic_energy_J + outputs().potential_energy_J;
   } else if (vr >= kVrMomentum && vr < kVrTruthEnd) {
-    v = outputs_.momentum(vr - kVrMomentum);
+    v = outputs().momentum(vr - kVrMomentum);
   } else if (const double* p = const_cast<PlantUnit*>(this)->parameter(vr)) {
     v = *p;
   } else {
@@ -298,7 +305,6 @@ std::unique_ptr<UnitState> PlantUnit::save() const {
   s->state = state_;
   s->input = input_;
   s->sample = sample_;
-  s->outputs = outputs_;
   s->tick = tick_;
   s->sensors = sensors_;
   return s;
@@ -309,7 +315,7 @@ void PlantUnit::restore(const UnitState& u) {
   state_ = s.state;
   input_ = s.input;
   sample_ = s.sample;
-  outputs_ = s.outputs;
+  outputs_fresh_ = false;
   tick_ = s.tick;
   sensors_ = s.sensors;
 }

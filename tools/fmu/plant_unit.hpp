@@ -41,6 +41,7 @@ class PlantUnit final : public Unit {
 
  private:
   void measure();
+  const PlantOutputs& outputs() const;
   double* parameter(std::uint32_t vr);
 
   std::vector<Variable> vars_;
@@ -50,7 +51,8 @@ class PlantUnit final : public Unit {
   PlantState state_;
   PlantInput input_;
   SensorSample sample_;
-  PlantOutputs outputs_{};
+  mutable PlantOutputs outputs_{};  // of tick_, computed when a truth output is first read
+  mutable bool outputs_fresh_ = false;
   std::int64_t tick_ = 0;
   bool initialized_ = false;
   std::int32_t seed_ = 1;

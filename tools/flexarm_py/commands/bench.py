@@ -82,7 +82,31 @@ def timing_result(data: dict[str, Any]) -> dict[str, Any]:
         "plant_tick_us_median": medians.get("BM_PlantTick"),
         "inproc_tick_us_median": medians.get("BM_InProcessTick"),
         "inproc_rtf": 1000.0 / medians["BM_InProcessTick"] if "BM_InProcessTick" in medians else None,
+        "flight_cycle_us_median": medians.get("BM_FlightCycle"),
+        "plant_fmu_dostep_us_median": medians.get("BM_PlantFmuDoStep"),
+        "controller_fmu_dostep_us_median": medians.get("BM_ControllerFmuDoStep"),
     }
+
+
+def fmu_cosim(build: Path, duration_s: float = 10.0) -> dict[str, Any]:
+    """The FMPy-stepped co-simulation of the paper's FMUs (flexarm_py/fmu/master.py): its real-time
+    factor, the Python master's overhead included."""
+    import tempfile
+
+    from ..fmu.master import cosimulate
+    from ..fmu.package import build_fmus, fmu_path
+    from ..proc import log
+    from ..runs.config import resolve
+
+    log(f"co-simulating the FMUs for {duration_s:g} s (FMPy's FMU3Slave / FMU2Slave)")
+    out: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory(prefix="flexarm-bench-fmu-") as tmp:
+        build_fmus(build, resolve(build, None), Path(tmp), "bench", "")
+        for v in (3, 2):
+            r = cosimulate(fmu_path(Path(tmp), v, "plant"), fmu_path(Path(tmp), v, "controller"), v, duration_s,
+                           Path(tmp) / f"co{v}")
+            out[f"fmu{v}_cosim_rtf"] = duration_s / r["wall_s"]
+    return out
 
 
 def add_instruction_counts(build: Path, result: dict[str, Any]) -> None:
@@ -164,6 +188,13 @@ def print_table(result: dict[str, Any]) -> None:
         instr = f"{result[ikey]:13.0f}" if ikey and ikey in result else f"{'':>13}"
         print(f"{label:<30} {result[key]:12.2f} {instr}  {target}")
     print(f"in-process real-time factor: {result['inproc_rtf']:.0f}x (target >= 100x)")
+    if result.get("plant_fmu_dostep_us_median") is not None:
+        print(f"plant FMU doStep (FMI 3.0): {result['plant_fmu_dostep_us_median']:.2f} us = "
+              f"{result['plant_fmu_dostep_us_median'] / result['plant_tick_us_median']:.2f}x the plant tick (<= 1.2x); "
+              f"controller FMU doStep: {result['controller_fmu_dostep_us_median']:.2f} us = "
+              f"{result['controller_fmu_dostep_us_median'] / result['flight_cycle_us_median']:.2f}x the flight cycle "
+              f"(<= 1.2x); FMPy co-simulation {result['fmu3_cosim_rtf']:.1f}x (FMI 3.0), "
+              f"{result['fmu2_cosim_rtf']:.1f}x (FMI 2.0) real time")
     if "lcm_lockstep_rtf" in result:
         print(f"lockstep SIL over LCM: {result['lcm_lockstep_rtf']:.1f}x real time (target >= 15x); sample->command "
               f"round trip p50 {result['lcm_rtt_us_p50']:.1f} us, p99 {result['lcm_rtt_us_p99']:.1f} us")
@@ -188,6 +219,8 @@ def run(args: argparse.Namespace) -> int:
     build = ensure_built("release")
     data = google_benchmark(build, args.repetitions)
     result = timing_result(data)
+    if result["plant_fmu_dostep_us_median"] is not None:
+        result.update(fmu_cosim(build))
     if not args.no_callgrind:
         add_instruction_counts(build, result)
     if not args.no_sil:
@@ -231,6 +264,16 @@ def readme_table(r: dict[str, Any]) -> str:
         f"| in-process closed-loop tick | {us('inproc_tick_us_median')} ({r['inproc_rtf']:.0f}x real time) | | "
         "<= 10 us (>= 100x) |",
     ]
+    if r.get("plant_fmu_dostep_us_median") is not None:
+        lines += [f"| plant FMU doStep of one control period (FMI 3.0 C interface, its 6 inputs set) | "
+                  f"{us('plant_fmu_dostep_us_median')} "
+                  f"({r['plant_fmu_dostep_us_median'] / r['plant_tick_us_median']:.2f}x the plant tick) | | <= 1.2x |",
+                  f"| controller FMU doStep (FMI 3.0, its 19 sample inputs set) | "
+                  f"{us('controller_fmu_dostep_us_median')} "
+                  f"({r['controller_fmu_dostep_us_median'] / r['flight_cycle_us_median']:.2f}x the flight cycle, "
+                  f"{us('flight_cycle_us_median')}) | | <= 1.2x |",
+                  f"| FMPy co-simulation of the two FMUs (FMU3Slave / FMU2Slave, Python master included) | "
+                  f"{r['fmu3_cosim_rtf']:.1f}x / {r['fmu2_cosim_rtf']:.1f}x real time | | |"]
     if "lcm_lockstep_rtf" in r:
         lines += [f"| lockstep SIL over LCM, logging included | {r['lcm_lockstep_rtf']:.1f}x real time | | >= 15x |",
                   f"| LCM sample -> command round trip (plant's view) | p50 {r['lcm_rtt_us_p50']:.1f} us, "
