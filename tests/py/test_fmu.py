@@ -224,3 +224,14 @@ def test_misuse_through_fmpy_is_an_error_status_with_the_fmus_message(fmus: Path
         s.freeInstance()
         text = capfd.readouterr().out
         assert "not a whole number of plant steps" in text and "unknown value reference 9999" in text, text
+
+
+def test_the_variables_tables_of_docs_fmi_md_are_the_generated_ones() -> None:
+    from flexarm_py.fmu.package import UNITS as units, docs_marker, variables_markdown
+
+    text = (REPO / "docs" / "fmi.md").read_text()
+    for unit in units:
+        begin, end = docs_marker(unit)
+        shown = text.split(begin, 1)[1].split(end, 1)[0].strip()
+        assert shown == variables_markdown(BUILD_DIR, unit).strip(), f"{unit}: run tools/flexarm fmu --out DIR --docs"
+        assert shown.count("\n| `") >= (60 if unit == "plant" else 40), shown[:200]

@@ -38,6 +38,8 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                    help="override one configuration key (repeatable), as for `run`")
     p.add_argument("--out", type=Path, required=True, metavar="DIR",
                    help="output directory (created; existing FMUs in it are replaced)")
+    p.add_argument("--docs", action="store_true",
+                   help="also rewrite the generated variables tables of docs/fmi.md")
     p.set_defaults(func=run, needs_venv=True)
 
 
@@ -61,4 +63,9 @@ def run(args: argparse.Namespace) -> int:
     write_json_atomic(args.out / "fmu.json", {"fmus": [str(p.relative_to(args.out)) for p in fmus],
                                               "configuration": label(rc), "avsc_design_hash": rc.design_hash,
                                               "version": version()})
+    if args.docs:
+        from ..fmu.package import update_docs
+        from ..paths import REPO
+        update_docs(build, REPO / "docs" / "fmi.md")
+        print(f"flexarm: rewrote the variables tables of {REPO / 'docs' / 'fmi.md'}")
     return 0
