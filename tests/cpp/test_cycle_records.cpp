@@ -23,6 +23,7 @@ namespace {
 namespace rec = cycle_records;
 
 using test_support::paper_samples;
+using test_support::sample_input;
 
 template <class T>
 bool same_bytes(const T& a, const T& b) {
@@ -112,15 +113,6 @@ struct Pair {
   }
 };
 
-CycleInput input(const SensorSample& s, CycleInput::Data data = CycleInput::Data::kSample) {
-  CycleInput in;
-  in.tick = s.tick;
-  in.data = data;
-  in.sample = s;
-  in.age = DataAge{true, s.tick, false};
-  return in;
-}
-
 TEST(CycleRecords, ACycleBehindRecordsIsTheDirectOneBitForBit) {
   ControllerParams cp;
   const std::vector<SensorSample> samples = paper_samples(1200, cp);
@@ -130,7 +122,7 @@ TEST(CycleRecords, ACycleBehindRecordsIsTheDirectOneBitForBit) {
     SensorSample s = s0;
     const std::int64_t k = s.tick;
     if (k >= 200 && k < 240) s.joint_angle[1] = std::numeric_limits<double>::quiet_NaN();  // implausible: hold, safe
-    CycleInput in = input(s);
+    CycleInput in = sample_input(s);
     if (k >= 400 && k < 415) {  // held parts of an older tick (a CAN frame missing)
       in.data = CycleInput::Data::kHeld;
       in.age = DataAge{false, 399, false};
@@ -165,7 +157,7 @@ TEST(CycleRecords, ACycleBehindRecordsIsTheDirectOneBitForBit) {
   safe.through_records(rec::Op::kBootSafe, CycleInput{});
   safe.expect_equal("boot_safe");
   EXPECT_EQ(safe.got.mode, Mode::kSafe);
-  for (int k = 0; k < 30; ++k) safe.step(input(samples[static_cast<std::size_t>(k)]));
+  for (int k = 0; k < 30; ++k) safe.step(sample_input(samples[static_cast<std::size_t>(k)]));
   EXPECT_EQ(safe.got.mode, Mode::kNormal);
 }
 

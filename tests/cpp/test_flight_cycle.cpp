@@ -20,6 +20,8 @@
 namespace flexarm {
 namespace {
 
+using test_support::sample_input;
+
 struct Scenario {
   ControllerParams cp;
   std::vector<SensorSample> samples;
@@ -30,15 +32,6 @@ Scenario paper(int n) {
   Scenario s;
   s.samples = test_support::paper_samples(n, s.cp);
   return s;
-}
-
-CycleInput sample_input(const SensorSample& s) {
-  CycleInput in;
-  in.tick = s.tick;
-  in.data = CycleInput::Data::kSample;
-  in.sample = s;
-  in.age = DataAge{true, s.tick, false};
-  return in;
 }
 
 bool same_bits(const ActuatorCommand& a, const ActuatorCommand& b) {

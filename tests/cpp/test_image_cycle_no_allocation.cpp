@@ -20,14 +20,7 @@
 namespace flexarm {
 namespace {
 
-CycleInput sample_input(const SensorSample& s) {
-  CycleInput in;
-  in.tick = s.tick;
-  in.data = CycleInput::Data::kSample;
-  in.sample = s;
-  in.age = DataAge{true, s.tick, false};
-  return in;
-}
+using test_support::sample_input;
 
 bool same(const ActuatorCommand& a, const ActuatorCommand& b) {  // bit for bit, field by field (not the padding)
   const auto eq = [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0; };

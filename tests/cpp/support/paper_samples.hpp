@@ -1,6 +1,7 @@
 #pragma once
 // The first n sensor samples of the paper's closed loop (default configuration), for tests that
-// drive a flight cycle with realistic data. cp receives the controller's parameters.
+// drive a flight cycle with realistic data (cp receives the controller's parameters), and a
+// sample as the tick's input of a cycle: new, whole, of its own tick.
 
 #include <gtest/gtest.h>
 
@@ -8,6 +9,7 @@
 
 #include "closed_loop.hpp"
 #include "config/controller_config.hpp"
+#include "core/cycle/flight_cycle.hpp"
 #include "plant_config.hpp"
 
 namespace flexarm::test_support {
@@ -24,6 +26,15 @@ inline std::vector<SensorSample> paper_samples(int n, ControllerParams& cp) {
     samples.push_back(loop.sample());
   }
   return samples;
+}
+
+inline CycleInput sample_input(const SensorSample& s, CycleInput::Data data = CycleInput::Data::kSample) {
+  CycleInput in;
+  in.tick = s.tick;
+  in.data = data;
+  in.sample = s;
+  in.age = DataAge{true, s.tick, false};
+  return in;
 }
 
 }  // namespace flexarm::test_support
