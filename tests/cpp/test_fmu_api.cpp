@@ -118,7 +118,16 @@ TEST_P(FmuApi, MisuseIsAnErrorWithAMessageNeverACrash) {
   EXPECT_EQ(m, 0);
   EXPECT_GE(p->log.errors, 9);
   EXPECT_GE(c->log.errors, 2);
-  for (const std::string& s : p->log.messages) EXPECT_FALSE(s.empty());
+  // Each message names the function as the version's header spells it.
+  const std::string ver = std::to_string(GetParam());
+  auto logged = [&](const std::string& text) {
+    for (const std::string& s : p->log.messages)
+      if (s.find(text) != std::string::npos) return true;
+    return false;
+  };
+  EXPECT_TRUE(logged("fmi" + ver + "DoStep: communication step 0.0015")) << p->log.messages[0];
+  EXPECT_TRUE(logged(std::string(GetParam() == 2 ? "fmi2GetReal" : "fmi3GetFloat64") + ": unknown value reference 9999"));
+  EXPECT_TRUE(logged("fmi" + ver + "ExitInitializationMode: not allowed in instantiated"));
   // The refused calls changed nothing: the pair still steps from t = 0 (with the heavier payload).
   double cmd[6];
   for (int k = 0; k < 10; ++k) tick(*p, *c, k, cmd);

@@ -93,7 +93,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
   if (!resource_dir(fmuResourceLocation, dir))
     return fail(std::string("fmuResourceLocation ") + (fmuResourceLocation ? fmuResourceLocation : "(null)") +
                 ": not a file: URI of the FMU's resources folder");
-  comp->in = Instance::create(instanceName, fmuGUID, dir, sink, comp.get(), loggingOn != fmi2False, err);
+  comp->in = Instance::create(2, instanceName, fmuGUID, dir, sink, comp.get(), loggingOn != fmi2False, err);
   if (comp->in == nullptr) return fail(err);
   return comp.release();
 }

@@ -92,7 +92,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     return fail(std::string("resourcePath ") + (resourcePath ? resourcePath : "(null)") +
                 ": not the absolute path of the FMU's resources folder");
   std::string err;
-  comp->in = Instance::create(instanceName, instantiationToken, resourcePath, sink, comp.get(), loggingOn, err);
+  comp->in = Instance::create(3, instanceName, instantiationToken, resourcePath, sink, comp.get(), loggingOn, err);
   if (comp->in == nullptr) return fail(err);
   return comp.release();
 }

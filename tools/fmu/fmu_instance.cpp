@@ -27,15 +27,19 @@ const char* type_name(VarType t) {
 }
 }  // namespace
 
-Instance::Instance(const char* name, std::string resources, LogSink sink, void* env, bool logging_on)
-    : name_(name), resources_(std::move(resources)), sink_(sink), env_(env), logging_on_(logging_on) {
+Instance::Instance(int fmi_version, const char* name, std::string resources, LogSink sink, void* env,
+                   bool logging_on)
+    : version_(fmi_version),
+      name_(name), resources_(std::move(resources)), sink_(sink), env_(env), logging_on_(logging_on) {
   for (bool& e : enabled_) e = logging_on;
   enabled_[static_cast<int>(LogCategory::kError)] = true;  // errors are reported unless switched off by name
 }
 
-std::unique_ptr<Instance> Instance::create(const char* name, const char* token, const std::string& resources_dir,
-                                           LogSink sink, void* env, bool logging_on, std::string& err) {
-  std::unique_ptr<Instance> in(new Instance(name != nullptr ? name : "", resources_dir, sink, env, logging_on));
+std::unique_ptr<Instance> Instance::create(int fmi_version, const char* name, const char* token,
+                                           const std::string& resources_dir, LogSink sink, void* env, bool logging_on,
+                                           std::string& err) {
+  std::unique_ptr<Instance> in(
+      new Instance(fmi_version, name != nullptr ? name : "", resources_dir, sink, env, logging_on));
   in->unit_ = make_unit();
   if (!in->unit_->configure(resources_dir, err)) return nullptr;
   if (token == nullptr || in->unit_->token() != token) {
@@ -59,13 +63,35 @@ void Instance::log(LogCategory category, const char* message) {
   sink_(env_, name_.c_str(), st, kLogCategoryName[static_cast<int>(category)], message);
 }
 
+void Instance::function_name(char* out, std::size_t size) const {
+  // The names FMI 2.0 spells otherwise; the rest only differ in their prefix.
+  static constexpr const char* kFmi2[][2] = {
+      {"GetFloat64", "GetReal"},       {"SetFloat64", "SetReal"},         {"GetInt32", "GetInteger"},
+      {"SetInt32", "SetInteger"},      {"GetFMUState", "GetFMUstate"},    {"SetFMUState", "SetFMUstate"},
+      {"FreeFMUState", "FreeFMUstate"}};
+  const char* base = current_;
+  if (version_ == 2) {
+    for (const auto& m : kFmi2)
+      if (std::strcmp(m[0], base) == 0) base = m[1];
+  } else if (std::strcmp(base, "SetupExperiment") == 0) {
+    base = "EnterInitializationMode";  // FMI 3.0 has no SetupExperiment: its arguments come there
+  }
+  std::snprintf(out, size, "fmi%d%s", version_, base);
+}
+
 void Instance::call(const char* function) {
   current_ = function;
-  if (enabled_[static_cast<int>(LogCategory::kCalls)]) log(LogCategory::kCalls, function);
+  if (enabled_[static_cast<int>(LogCategory::kCalls)]) {
+    char m[96];
+    function_name(m, sizeof m);
+    log(LogCategory::kCalls, m);
+  }
 }
 
 Status Instance::error(const std::string& message) {
-  const std::string m = std::string(current_) + ": " + message;
+  char fn[96];
+  function_name(fn, sizeof fn);
+  const std::string m = std::string(fn) + ": " + message;
   log(LogCategory::kError, m.c_str());
   return Status::kError;
 }
@@ -226,15 +252,17 @@ Status Instance::set_string(const std::uint32_t vr[], std::size_t n, const char*
 Status Instance::do_step(double t, double h) {
   if (!allowed("DoStep", {Phase::kStepping})) return Status::kError;
   if (!std::isfinite(t) || !std::isfinite(h) || h <= 0.0) {
-    char m[128];
-    std::snprintf(m, sizeof m, "currentCommunicationPoint %g, communicationStepSize %g: finite, h > 0", t, h);
+    char fn[96], m[200];
+    function_name(fn, sizeof fn);
+    std::snprintf(m, sizeof m, "%s: currentCommunicationPoint %g, communicationStepSize %g: finite, h > 0", fn, t, h);
     log(LogCategory::kError, m);
     return Status::kError;
   }
   const Status s = unit_->do_step(t, h, step_error_, sizeof step_error_);
   if (s == Status::kError) {
-    char m[300];
-    std::snprintf(m, sizeof m, "DoStep: %s", step_error_);
+    char fn[96], m[360];
+    function_name(fn, sizeof fn);
+    std::snprintf(m, sizeof m, "%s: %s", fn, step_error_);
     log(LogCategory::kError, m);
     // A step refused for its time or length leaves the unit as it was; a diverged plant does not.
     if (std::strstr(step_error_, "diverged") != nullptr) phase_ = Phase::kError;

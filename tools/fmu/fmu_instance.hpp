@@ -27,8 +27,10 @@ class Instance final : public Logger {
   enum class Phase : std::uint8_t { kInstantiated, kInitialization, kStepping, kTerminated, kError };
 
   // The unit configured from resources_dir, its token checked; nullptr with err otherwise.
-  static std::unique_ptr<Instance> create(const char* name, const char* token, const std::string& resources_dir,
-                                          LogSink sink, void* env, bool logging_on, std::string& err);
+  // fmi_version (2 or 3) names the functions in messages as that version's header does.
+  static std::unique_ptr<Instance> create(int fmi_version, const char* name, const char* token,
+                                          const std::string& resources_dir, LogSink sink, void* env, bool logging_on,
+                                          std::string& err);
 
   Status set_debug_logging(bool on, std::size_t n, const char* const categories[]);
   Status setup_experiment(bool start_defined, double start_time);
@@ -64,12 +66,15 @@ class Instance final : public Logger {
   Unit& unit() { return *unit_; }
 
  private:
-  Instance(const char* name, std::string resources, LogSink sink, void* env, bool logging_on);
+  Instance(int fmi_version, const char* name, std::string resources, LogSink sink, void* env, bool logging_on);
+  // The FMI function's name for a message ("GetFloat64" -> "fmi2GetReal" or "fmi3GetFloat64").
+  void function_name(char* out, std::size_t size) const;
   bool allowed(const char* function, std::initializer_list<Phase> phases);
   // Checks a variable of the unit's: exists, of that type; logs otherwise.
   bool known(const char* function, std::uint32_t vr, VarType type);
   Status error(const std::string& message);
 
+  int version_;
   std::string name_;
   std::string resources_;
   LogSink sink_;
