@@ -2,7 +2,9 @@
 
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -62,6 +64,33 @@ void read_sensor_faults(const toml::table& root, PlantConfig& c, ConfigErrors& e
   }
 }
 
+// Every desired pose of a maneuver within the arm's reach (docs/model.md §9): the closed-form IK
+// from the base's initial pose on the configured elbow branch, with th2 at least
+// [scenario.limits] reach_margin_rad from stretched (0) or folded (pi), sampled every 10 ms and at
+// each segment's ends. The base drifts a few mm in a maneuver: the margin covers it.
+void check_maneuver_reach(const PlantConfig& c, ConfigErrors& errors) {
+  const Maneuver& m = c.scenario.maneuver;
+  const double margin = c.scenario.limits.reach_margin_rad;
+  for (int i = 0; i < m.count; ++i) {
+    const Segment& g = m.segments[i];
+    const int n = static_cast<int>(std::ceil(g.duration_s / 0.01));
+    for (int j = 0; j <= n; ++j) {
+      const double t = g.start_s + std::min(g.duration_s, 0.01 * j);
+      const Vec3 x = segment_pose(g, t - g.start_s).x;
+      const IkResult ik = payload_inverse_kinematics(c.params.arm, c.base_pose0, x, c.elbow);
+      const double th2 = ik.ok ? std::fabs(ik.theta(1)) : 0.0;
+      if (ik.ok && th2 >= margin && th2 <= M_PI - margin) continue;
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "at t = %.3f s the payload pose (%.4g, %.4g, %.4g) is %s", t, x(0), x(1), x(2),
+                    ik.ok ? "within reach_margin_rad of the arm's stretched or folded limit (|th2| = " : "out of the arm's reach");
+      std::string what = buf;
+      if (ik.ok) what += std::to_string(th2) + " rad)";
+      errors.add(segment_where(c.scenario, i), what);
+      break;  // one message per segment
+    }
+  }
+}
+
 }  // namespace
 
 void read_plant_config(const toml::table& root, PlantConfig& c, ConfigErrors& errors) {
@@ -118,6 +147,7 @@ void read_plant_config(const toml::table& root, PlantConfig& c, ConfigErrors& er
   }
   r.finish();
   read_sensor_faults(root, c, errors);
+  if (errors.ok()) check_maneuver_reach(c, errors);
   // Stability of the explicit integrator: omega h <= ~0.3 for the stiffest mode (hook contact).
   const double h = c.params.tick_s / c.params.substeps;
   const double w_contact = std::sqrt(c.params.gripper.contact_stiffness_N_m / c.params.gripper.hook_mass_kg);

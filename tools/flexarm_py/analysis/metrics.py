@@ -72,16 +72,11 @@ def settle_time(t: np.ndarray, err: np.ndarray, bound: float) -> float:
 
 
 def desired_pose(log: RunLog, t: np.ndarray) -> np.ndarray:
-    """Xc^d(t) of the run's [scenario] (from its run info; the paper's when absent)."""
-    import tomllib
+    """Xc^d(t) of the run's [scenario] (from its run info; the paper's when absent): the circle or
+    the maneuver (analysis/maneuver.py)."""
+    from .maneuver import desired, scenario_of
 
-    # The built-in defaults are config/paper.toml's (a test holds the C++ defaults to it).
-    scenario: dict[str, Any] = dict(tomllib.loads((REPO / "config" / "paper.toml").read_text())["scenario"])
-    scenario.update(tomllib.loads(config_toml_of(log)).get("scenario", {}))
-    c = np.asarray(scenario["traj_center"], dtype=float)
-    a = np.asarray(scenario["traj_amplitude"], dtype=float)
-    w = float(scenario["traj_omega_rad_s"])
-    return np.column_stack([c[0] + a[0] * np.cos(w * t), c[1] + a[1] * np.sin(w * t), c[2] + a[2] * np.cos(w * t)])
+    return desired(scenario_of(config_toml_of(log)), t)
 
 
 def compute_metrics(log: RunLog) -> dict[str, Any]:
