@@ -36,7 +36,8 @@ class Segment:
         if self.kind == "hold":
             return self.start
         if self.kind == "sinusoid":
-            return _sinusoid(self.start, self.end_or_amp, self.omega, np.array([self.duration_s]))[0]
+            end: np.ndarray = _sinusoid(self.start, self.end_or_amp, self.omega, np.array([self.duration_s]))[0]
+            return end
         return self.end_or_amp
 
 
@@ -96,7 +97,8 @@ def _segment_pose(g: Segment, tau: np.ndarray) -> np.ndarray:
         r = T - tau
         p = np.where(tau < b, 0.5 * acc * tau * tau,
                      np.where(tau < T - b, 0.5 * acc * b * b + v * (tau - b), 1.0 - 0.5 * acc * r * r))
-    return g.start + p[:, None] * (g.end_or_amp - g.start)
+    pose: np.ndarray = g.start + p[:, None] * (g.end_or_amp - g.start)
+    return pose
 
 
 def desired(scenario: dict[str, Any], t: np.ndarray) -> np.ndarray:

@@ -108,7 +108,7 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
     wc = cmd["t_s"] >= start
     tau = cmd["tau_Nm"]
     fm = cmd["fm_N"]
-    return {
+    out = {
         "tracking": {
             "pos_rms_mm": rms(pos_mm[w]),
             "pos_max_mm": float(pos_mm[w].max()),
@@ -143,6 +143,30 @@ def compute_metrics(log: RunLog) -> dict[str, Any]:
         "log_digest": log.digest,
         "log_events": log_events(log),
     }
+    figures = segment_figures(log, t, pos_mm, att_mrad, eta_mm[:, 0])
+    if figures:
+        out["maneuver"] = {"segments": figures}
+    return out
+
+
+def segment_figures(log: RunLog, t: np.ndarray, pos_mm: np.ndarray, att_mrad: np.ndarray,
+                    eta1_mm: np.ndarray) -> list[dict[str, Any]]:
+    """Each segment's figures over its own window [start, end) of the run ([] without a maneuver)."""
+    from .maneuver import scenario_of, segments
+
+    out = []
+    for g in segments(scenario_of(config_toml_of(log))):
+        w = (t >= g.start_s) & (t < g.end_s)
+        end = np.flatnonzero(t >= g.end_s)
+        row: dict[str, Any] = {"index": g.index, "kind": g.kind, "start_s": g.start_s, "end_s": g.end_s,
+                               "flown": bool(w.any())}
+        if w.any():
+            row.update({"pos_rms_mm": rms(pos_mm[w]), "pos_max_mm": float(pos_mm[w].max()),
+                        "att_max_mrad": float(att_mrad[w].max()), "eta1_rms_mm": rms(eta1_mm[w]),
+                        "eta1_max_mm": float(np.abs(eta1_mm[w]).max()),
+                        "pos_err_at_end_mm": float(pos_mm[end[0]]) if end.size else None})
+        out.append(row)
+    return out
 
 
 def log_events(log: RunLog) -> dict[str, int]:

@@ -13,6 +13,15 @@ the run, e.g. `timing.*` in process, is "n/a": neither pass nor fail), or one of
 quantity of the plant's truth at every tick over [after_s, T] (default 0), reduced by `stat`:
 "all" (default: every value within [min, max]), "rms" or "mean". A figure without a value (a
 payload that never settles: null) fails. Exit code 8 (exit_codes.REQUIREMENTS_FAIL) when any fails.
+
+A series requirement can be bound to a maneuver's segments ([[scenario.segment]], docs/model.md §9):
+`segment` is a kind ("min_jerk", "hold", ...: every segment of it) or an index (0-based); its window
+is the segment's own [start, end), or with `from_end_s` the time after it ends, [end + from_end_s,
+the next segment's end] (the end of the run after the last). Each window is judged; the worst
+decides:
+
+    settled  = { metric = "pos_err_mm", segment = "min_jerk", from_end_s = 0.5, max = 1.0 }
+    still    = { metric = "eta1_mm", stat = "rms", segment = "hold", max = 0.01 }
 """
 
 from __future__ import annotations
@@ -35,8 +44,9 @@ SERIES = {
 STATS = ("all", "rms", "mean")
 # metrics.json's groups (a dotted metric must start with one).
 GROUPS = ("tracking", "vibration", "grasp", "effort", "momentum_drift", "timing", "transport", "modes", "faults",
-          "ticks", "realtime_factor")
-_KEYS = {"metric", "min", "max", "after_s", "stat"}
+          "ticks", "realtime_factor", "maneuver")
+_KEYS = {"metric", "min", "max", "after_s", "stat", "segment", "from_end_s"}
+SEGMENT_KINDS = ("hold", "min_jerk", "line", "sinusoid")
 
 
 @dataclass
@@ -47,6 +57,8 @@ class Requirement:
     max: Optional[float]
     after_s: Optional[float]
     stat: str
+    segment: Optional[Any] = None       # a kind (str) or an index (int)
+    from_end_s: Optional[float] = None
 
     def bound_text(self) -> str:
         if self.min is not None and self.max is not None:
@@ -57,6 +69,10 @@ class Requirement:
         if self.metric not in SERIES:
             return self.metric
         stat = {"all": "", "rms": "RMS of ", "mean": "mean of "}[self.stat]
+        if self.segment is not None:
+            which = f"segment {self.segment}" if isinstance(self.segment, int) else f"each {self.segment} segment"
+            when = f"from {self.from_end_s:g} s after {which} ends" if self.from_end_s is not None else f"during {which}"
+            return f"{stat}{self.metric} {when}"
         return f"{stat}{self.metric} after {self.after_s or 0:g} s"
 
 
@@ -107,7 +123,22 @@ def parse_requirements(table: Any) -> list[Requirement]:
             raise ConfigError(f"{where}.after_s: must be >= 0")
         if stat not in STATS:
             raise ConfigError(f"{where}.stat: {stat!r} is not one of {', '.join(STATS)}{_near(str(stat), STATS)}")
-        out.append(Requirement(name, metric, lo, hi, after, stat))
+        segment = spec.get("segment")
+        from_end = _number(spec["from_end_s"], f"{where}.from_end_s") if "from_end_s" in spec else None
+        if (segment is not None or from_end is not None) and not series:
+            raise ConfigError(f"{where}: segment and from_end_s apply to the series ({', '.join(SERIES)})")
+        if from_end is not None and segment is None:
+            raise ConfigError(f"{where}.from_end_s: give the segment it counts from (segment = a kind or an index)")
+        if segment is not None:
+            if after is not None:
+                raise ConfigError(f"{where}: after_s or segment, not both (a segment has its own window)")
+            if isinstance(segment, bool) or not (isinstance(segment, str) and segment in SEGMENT_KINDS or
+                                                 isinstance(segment, int) and segment >= 0):
+                raise ConfigError(f"{where}.segment: {segment!r} is neither a kind ({', '.join(SEGMENT_KINDS)}) nor "
+                                   f"a segment index >= 0{_near(str(segment), SEGMENT_KINDS)}")
+        if from_end is not None and from_end < 0:
+            raise ConfigError(f"{where}.from_end_s: must be >= 0")
+        out.append(Requirement(name, metric, lo, hi, after, stat, segment, from_end))
     return out
 
 
@@ -124,6 +155,28 @@ def series_of(log: Any) -> dict[str, tuple[Any, Any]]:
     return {"pos_err_mm": (t, position_error_mm(err)), "att_err_mrad": (t, 1e3 * np.abs(err[:, 2])),
             "eta1_mm": (t, 1e3 * np.abs(truth["q"][:, 6])), "eta2_mm": (t, 1e3 * np.abs(truth["q"][:, 7])),
             "contact_force_N": (t, truth["contact_force_N"])}
+
+
+def segment_windows(r: Requirement, log: Any, t_end: float) -> list[tuple[float, float]]:
+    """The windows of r's segments in the run's maneuver: during each, or from_end_s after each ends."""
+    from ..logs.lcmlog import config_toml_of
+    from .maneuver import scenario_of, segments
+
+    segs = segments(scenario_of(config_toml_of(log)))
+    if not segs:
+        raise FlexarmError(f"requirements.{r.name}.segment: the run's scenario has no maneuver "
+                           "([[scenario.segment]])")
+    if isinstance(r.segment, int) and r.segment >= len(segs):
+        raise FlexarmError(f"requirements.{r.name}.segment: {r.segment} but the maneuver has {len(segs)} segments")
+    chosen = [g for g in segs if (g.index == r.segment if isinstance(r.segment, int) else g.kind == r.segment)]
+    out = []
+    for g in chosen:
+        if r.from_end_s is None:
+            out.append((g.start_s, g.end_s - 1e-12))
+        else:
+            until = segs[g.index + 1].end_s if g.index + 1 < len(segs) else t_end
+            out.append((g.end_s + r.from_end_s, until))
+    return out
 
 
 def _dotted(metrics: dict[str, Any], name: str) -> tuple[bool, Any]:
@@ -153,17 +206,25 @@ def evaluate(reqs: list[Requirement], metrics: dict[str, Any], log: Any) -> dict
         entry: dict[str, Any] = {"metric": r.metric, "min": r.min, "max": r.max, "what": r.what(),
                                  "bound": r.bound_text()}
         if r.metric in SERIES:
-            t, y = series[r.metric]
-            y = y[t >= (r.after_s or 0.0)]
+            t, y_all = series[r.metric]
             entry.update({"after_s": r.after_s or 0.0, "stat": r.stat})
-            if y.size == 0:
-                entry.update({"verdict": "FAIL", "value": None, "why": f"the run ends before {r.after_s:g} s"})
+            windows = segment_windows(r, log, float(t[-1])) if r.segment is not None else [(r.after_s or 0.0, math.inf)]
+            if r.segment is not None:
+                entry.update({"segment": r.segment, "from_end_s": r.from_end_s,
+                              "windows": [[a, b] for a, b in windows]})
+            parts = [y_all[(t >= a) & (t <= b)] for a, b in windows]
+            parts = [p for p in parts if p.size]
+            if not parts:
+                why = (f"the run ends before {r.after_s or 0:g} s" if r.segment is None else
+                       f"no tick of the run in a window of segment {r.segment!r} (none, or not reached)")
+                entry.update({"verdict": "FAIL", "value": None, "why": why})
                 results[r.name] = entry
                 continue
             if r.stat == "all":
-                lo, hi = float(y.min()), float(y.max())
+                lo, hi = min(float(p.min()) for p in parts), max(float(p.max()) for p in parts)
             else:
-                lo = hi = float(np.sqrt(np.mean(np.square(y)))) if r.stat == "rms" else float(y.mean())
+                vals = [float(np.sqrt(np.mean(np.square(p)))) if r.stat == "rms" else float(p.mean()) for p in parts]
+                lo, hi = min(vals), max(vals)
             value: Any = [lo, hi] if (r.stat == "all" and r.min is not None and r.max is not None) else (
                 lo if (r.max is None) else hi)
         else:
