@@ -15,6 +15,9 @@ namespace {
 
 const char* const kKindNames[] = {"hold", "min_jerk", "line", "sinusoid"};
 constexpr double kMaxSegmentS = 3600.0;
+constexpr double kMaxOmega = 100.0;
+// A sinusoid's phase counts from its own start: w tau stays within the core's trig domain.
+static_assert(kMaxOmega * kMaxSegmentS < reproducible::kTrigMax, "the sinusoid's phase within sincos' domain");
 constexpr double kContinuityTol = 1e-9;  // [m, rad]: a pose written twice, as the reader would
 
 std::string fmt(double v) {
@@ -99,7 +102,7 @@ void read_segments(const toml::table& scenario, ScenarioConfig& s, ConfigErrors&
       g.to = s.traj_amplitude;
       r.numbers("center", g.from.data(), 3, -100.0, 100.0);
       r.numbers("amplitude", g.to.data(), 3, -10.0, 10.0);
-      g.omega_rad_s = r.number("omega_rad_s", s.traj_omega_rad_s, 0.0, 100.0);
+      g.omega_rad_s = r.number("omega_rad_s", s.traj_omega_rad_s, 0.0, kMaxOmega);
     }
     r.finish();
     m.segments[m.count++] = g;
@@ -112,9 +115,6 @@ void read_segments(const toml::table& scenario, ScenarioConfig& s, ConfigErrors&
         errors.add(where, "starts at (" + fmt(first(0)) + ", " + fmt(first(1)) + ", " + fmt(first(2)) +
                               "), not where the maneuver is at t = " + fmt(t) + " s (" + fmt(pose(0)) + ", " +
                               fmt(pose(1)) + ", " + fmt(pose(2)) + "): centre + amplitude (x, phi) must be it");
-      if (g.omega_rad_s * g.duration_s > reproducible::kTrigMax)
-        errors.add(where, "omega_rad_s * duration_s = " + fmt(g.omega_rad_s * g.duration_s) +
-                              " rad: beyond the core's trig domain (" + fmt(reproducible::kTrigMax) + ")");
     }
     // A kind that starts at rest after one that ends moving: a velocity jump.
     if (g.kind != SegmentKind::kSinusoid && i > 0) {

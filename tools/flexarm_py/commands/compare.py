@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional
 
 from ..analysis.compare_cases import CASES
-from ..runs.options import add_config, add_duration, add_out, add_overrides
+from ..runs.options import add_config, add_scenario, add_duration, add_out, add_overrides
 
 if TYPE_CHECKING:
     from ..runs.config import RunConfig
@@ -26,6 +26,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                         "CAN bus; inproc: `flexarm sim`")
     add_duration(p, 10.0, what="simulated seconds per case")
     add_config(p, what="base configuration")
+    add_scenario(p)
     p.add_argument("--configs", type=Path, nargs="+", metavar="FILE",
                    help="compare these configurations instead (e.g. a controller model that differs from the "
                         "plant: config/mismatch/*.toml), each with its own law; one case per file")

@@ -14,7 +14,7 @@ import math
 from pathlib import Path
 from typing import Any, Optional
 
-from ..runs.options import add_config, add_duration, add_law_options, add_out, add_overrides
+from ..runs.options import add_config, add_scenario, add_duration, add_law_options, add_out, add_overrides
 from ..runs.sil import MAX_RUN_ID
 
 DEFAULT_DURATION_S = 20.0
@@ -38,6 +38,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                    help="lockstep (deterministic, as fast as possible) or realtime (paced to wall time)")
     add_duration(p, DEFAULT_DURATION_S)
     add_config(p)
+    add_scenario(p)
     p.add_argument("--faults", type=Path, metavar="FILE",
                    help="a TOML file of [faults] (message faults, [[faults.sensor]], [[faults.process]], "
                         "[[faults.flood]]) and/or [safety], added to the configuration for this run "

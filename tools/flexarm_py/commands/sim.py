@@ -8,7 +8,7 @@ import argparse
 from typing import Any
 
 from ..analysis.compare_cases import CASES
-from ..runs.options import add_config, add_duration, add_law_options, add_out, add_overrides
+from ..runs.options import add_config, add_scenario, add_duration, add_law_options, add_out, add_overrides
 
 
 def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
@@ -22,6 +22,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     add_law_options(p)
     add_duration(p, 10.0)
     add_config(p)
+    add_scenario(p)
     add_overrides(p)
     add_out(p, "output directory, new or empty (created)")
     p.add_argument("--compare", action="store_true",

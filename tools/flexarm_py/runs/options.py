@@ -52,13 +52,48 @@ def add_overrides(p: argparse.ArgumentParser) -> None:
                         "config/requirements/paper.toml: every run is then PASS or FAIL (exit 8)")
 
 
+SCENARIOS = "config/scenarios"
+
+
+def add_scenario(p: argparse.ArgumentParser) -> None:
+    """--scenario NAME_OR_FILE: a maneuver of the mission library (config/scenarios/NAME.toml) or a
+    file holding [scenario] (docs/model.md §9)."""
+    p.add_argument("--scenario", metavar="NAME_OR_FILE",
+                   help=f"the scenario to fly: a name of the library ({SCENARIOS}/NAME.toml: "
+                        f"{', '.join(scenario_names()) or 'none'}) or a TOML file holding [scenario]")
+
+
+def scenario_names() -> list[str]:
+    from ..paths import REPO
+    return sorted(p.stem for p in (REPO / SCENARIOS).glob("*.toml"))
+
+
+def scenario_path(name_or_file: str) -> Path:
+    """The file of --scenario: the file itself, else the library's NAME; an error listing the names."""
+    from ..paths import REPO
+    given = Path(name_or_file)
+    if given.suffix == ".toml" or "/" in name_or_file:
+        if not given.is_file():
+            raise ConfigError(f"--scenario {name_or_file}: no such file")
+        return given
+    lib = REPO / SCENARIOS / f"{name_or_file}.toml"
+    if not lib.is_file():
+        import difflib
+        near = difflib.get_close_matches(name_or_file, scenario_names(), n=1)
+        raise ConfigError(f"--scenario {name_or_file}: not a scenario of the library ({', '.join(scenario_names())})"
+                          + (f"; did you mean '{near[0]}'?" if near else "") + ", nor a file")
+    return lib
+
+
 def resolve_config(build: Path, args: argparse.Namespace, faults: Optional[Path] = None,
                    extra: Optional[dict[str, object]] = None) -> "RunConfig":
-    """The run's configuration from --config, --faults, --requirements and --set (and a
-    command's own `extra` keys)."""
+    """The run's configuration from --config, --scenario, --faults, --requirements and --set (and
+    a command's own `extra` keys)."""
     from .config import Fragment, resolve
 
     fragments = []
+    if getattr(args, "scenario", None):
+        fragments.append(Fragment("--scenario", scenario_path(args.scenario), ("scenario",)))
     if faults is not None:
         fragments.append(Fragment("--faults", faults, ("faults", "safety")))
     if getattr(args, "requirements", None) is not None:
