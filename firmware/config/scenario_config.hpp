@@ -32,8 +32,8 @@ struct ScenarioConfig : ScenarioParams {
 
 // Reads [scenario]: the rate, and either the paper's circle (traj_*) or a maneuver
 // ([[scenario.segment]], checked: kinds, durations, count, continuity, peaks within
-// [scenario.limits], the sinusoid's phase within the core's trig domain; every error names the
-// segment and its start time).
+// [scenario.limits]; every error names the segment and its start time; a sinusoid's phase stays
+// within the core's trig domain by the bounds of omega_rad_s and duration_s).
 void read_scenario(const toml::table& root, ScenarioConfig& out, ConfigErrors& errors);
 // The segment's name in messages: "scenario.segment[i] (min_jerk from t = 0.5 s)".
 std::string segment_where(const ScenarioParams& s, int i);
