@@ -197,7 +197,8 @@ std::string read_setup(const FirmwareArgs& a, FirmwareSetup& b) {
 }
 
 // Why the image cannot fly this configuration's cycle ("" if it can): it computes ControllerParams'
-// defaults at the run's rate with its compiled gain, stepped by the host in lockstep over LCM.
+// defaults at the run's rate with its compiled gain, on the run's maneuver (sent with the policy)
+// or the paper's circle, stepped by the host in lockstep over LCM.
 std::string cycle_image_refusal(const FirmwareArgs& a, const FirmwareSetup& b) {
   if (a.cycle_image.empty()) return "";
   if (a.clock != "lockstep") return "--cycle-image: lockstep only (QEMU's step time is not the flight CPU's)";
@@ -205,10 +206,13 @@ std::string cycle_image_refusal(const FirmwareArgs& a, const FirmwareSetup& b) {
   ControllerParams image;
   image.scenario.rate_hz = b.params.scenario.rate_hz;
   const ScenarioParams &run = b.params.scenario, &paper = image.scenario;
-  if (controller_role(b.params) != controller_role(image) || run.traj_center != paper.traj_center ||
-      run.traj_amplitude != paper.traj_amplitude || run.traj_omega_rad_s != paper.traj_omega_rad_s)
-    return "--cycle-image: the image flies the paper's controller and trajectory (" + controller_role(image) +
-           "), not this configuration's (" + controller_role(b.params) + ")";
+  const bool other_circle = run.maneuver.count == 0 && (run.traj_center != paper.traj_center ||
+                                                        run.traj_amplitude != paper.traj_amplitude ||
+                                                        run.traj_omega_rad_s != paper.traj_omega_rad_s);
+  if (controller_role(b.params) != controller_role(image) || other_circle)
+    return "--cycle-image: the image flies the paper's controller (" + controller_role(image) +
+           ") on a maneuver or the paper's circle, not this configuration's (" + controller_role(b.params) +
+           (other_circle ? ", another circle)" : ")");
   return "";
 }
 

@@ -154,6 +154,13 @@ bool ImageCycle::boot(const std::string& image, const std::string& qemu, std::st
     err = failure_;
     return false;
   }
+  rec::Word maneuver[rec::kManeuverWords];  // the run's trajectory (the circle: count 0)
+  rec::encode_maneuver(params_.scenario.maneuver, maneuver);
+  if (::write(out_fd_, maneuver, sizeof maneuver) != static_cast<ssize_t>(sizeof maneuver)) {
+    fail("it did not take the maneuver record");
+    err = failure_;
+    return false;
+  }
   std::uint64_t header[target::pil::kHeaderWords];
   if (!read_exact(header, sizeof header, "its header")) {
     err = failure_;

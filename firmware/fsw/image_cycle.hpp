@@ -7,9 +7,11 @@
 // (core/cycle/cycle_records.hpp, target/pil_format.hpp), so the image computes every command,
 // mode change and telemetry record of the run with the flight CPU's arithmetic.
 //
-// boot() starts QEMU and hands the image the run's [safety] policy; the image's header must name
+// boot() starts QEMU and hands the image the run's [safety] policy and its maneuver (the
+// trajectory's segments, core/control/scenario.hpp); the image's header must name
 // the host's AVSC gain design and record sizes. The image flies ControllerParams' defaults at the
-// host's control rate (a whole number of hertz); the firmware refuses any other law. An image
+// host's control rate (a whole number of hertz) on the run's maneuver; the firmware refuses any
+// other law, or a circle other than the paper's. An image
 // that dies, answers garbage or stays silent for kAnswerTimeoutS is the cycle's failure(): the
 // executive ends the run (ExecutiveExit::kCycleFailed).
 // After boot() nothing allocates: each operation is one write and one read.

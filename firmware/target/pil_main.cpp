@@ -1,7 +1,7 @@
 // The processor-in-the-loop image: the flight software's cycle (core/cycle/flight_cycle.hpp:
 // the sample monitor, the mode manager, the paper scenario's controller with ControllerParams'
-// defaults and the AVSC gain compiled in, the output check), with the run's [safety] policy read
-// first, driven by the host over semihosting one input record at a time (a tick's input, a
+// defaults and the AVSC gain compiled in, the output check), with the run's [safety] policy and
+// its maneuver (the trajectory's segments) read first, driven by the host over semihosting one input record at a time (a tick's input, a
 // restart, a boot in the safe state: core/cycle/cycle_records.hpp), each answered with the
 // cycle's output record; then the cycle's SysTick counts and stack (target/pil_format.hpp). The
 // host steps it: each record is run as soon as it is read, SysTick (1 kHz) only times the steps
@@ -87,7 +87,7 @@ void target_main() {
   const char* rate_word = next_word(line, pos);
   if (*in_path == '\0' || *out_path == '\0')
     fail("usage: NAME SAMPLES COMMANDS [RATE_HZ] on the semihosting command line", "");
-  ControllerParams params;  // the paper scenario
+  static ControllerParams params;  // the paper scenario (static: its maneuver table, 1.4 KB, off the stack)
   if (*rate_word != '\0') {
     const std::uint32_t rate_hz = parse_rate_hz(rate_word);
     if (rate_hz == 0) fail("RATE_HZ is not a whole number of hertz in [10, 10000]: ", rate_word);
@@ -104,7 +104,12 @@ void target_main() {
   if (!sh::read_exact(in, policy_words, sizeof policy_words, got_policy) || got_policy != sizeof policy_words ||
       !rec::decode_policy(policy_words, policy))
     fail("no valid policy record at the start of ", in_path);
-  FlightCycle cycle(params, compiled_avsc_gain(), policy);
+  static rec::Word maneuver_words[rec::kManeuverWords];  // static: 1.4 KB off the stack
+  std::size_t got_maneuver = 0;
+  if (!sh::read_exact(in, maneuver_words, sizeof maneuver_words, got_maneuver) ||
+      got_maneuver != sizeof maneuver_words || !rec::decode_maneuver(maneuver_words, params.scenario.maneuver))
+    fail("no valid maneuver record after the policy in ", in_path);
+  static FlightCycle cycle(params, compiled_avsc_gain(), policy);  // static: it holds params' copy
   CycleInput input;
   const std::uint64_t header[pil::kHeaderWords] = {pil::kHeaderMagic, compiled_avsc_design_hash(),
                                                    avsc_design_hash(params.avsc_design), rec::kInputWords,

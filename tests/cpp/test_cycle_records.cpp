@@ -2,7 +2,8 @@
 // through encoded input records, its answers decoded, gives what a cycle driven directly gives,
 // bit for bit, on a run with every kind of input (good, implausible, held and absent data, a
 // restart with and without its sample, a policy change, a boot in the safe state); the policy
-// record carries [safety] whole; malformed records are refused, not misread.
+// record carries [safety] whole and the maneuver record the segments; malformed records are
+// refused, not misread.
 
 #include <gtest/gtest.h>
 
@@ -177,6 +178,50 @@ TEST(CycleRecords, ThePolicyRecordCarriesSafetyWholeAndRefusesAnyOther) {
   p.freeze_ticks = p.hold_ticks;  // a frozen channel could never be held first
   rec::encode_policy(p, w);
   EXPECT_FALSE(rec::decode_policy(w, q));
+}
+
+bool same_segment(const Segment& a, const Segment& b) {  // field by field: Segment has padding
+  return a.kind == b.kind && a.start_s == b.start_s && a.duration_s == b.duration_s && a.from == b.from &&
+         a.to == b.to && a.omega_rad_s == b.omega_rad_s && a.blend_s == b.blend_s;
+}
+
+TEST(CycleRecords, TheManeuverRecordCarriesTheSegmentsWholeAndRefusesAnyOther) {
+  Maneuver m;
+  m.count = 4;
+  const SegmentKind kinds[] = {SegmentKind::kHold, SegmentKind::kMinJerk, SegmentKind::kLine, SegmentKind::kSinusoid};
+  for (int i = 0; i < m.count; ++i) {
+    Segment& s = m.segments[i];
+    s.kind = kinds[i];
+    s.start_s = 0.5 * i;
+    s.duration_s = 0.5 + 0.125 * i;
+    s.from = Eigen::Vector3d(2.5 + i, 4.0 - i, 0.1 * i);
+    s.to = Eigen::Vector3d(2.7, 3.6 + i, -0.3);
+    s.omega_rad_s = i == 3 ? 2.0 : 0.0;
+    s.blend_s = i == 2 ? 0.1 : 0.0;
+  }
+  rec::Word w[rec::kManeuverWords];
+  rec::encode_maneuver(m, w);
+  Maneuver q;
+  ASSERT_TRUE(rec::decode_maneuver(w, q));
+  ASSERT_EQ(q.count, m.count);
+  for (int i = 0; i < kMaxSegments; ++i) EXPECT_TRUE(same_segment(m.segments[i], q.segments[i])) << i;
+
+  const auto refused = [&](const char* what, auto&& spoil) {
+    rec::encode_maneuver(m, w);
+    spoil();
+    Maneuver r;
+    EXPECT_FALSE(rec::decode_maneuver(w, r)) << what;
+  };
+  const std::size_t seg1 = 2 + rec::kSegmentWords;  // the second segment's first word (its kind)
+  refused("not the magic", [&] { w[0] ^= 1u; });
+  refused("a negative count", [&] { w[1] = static_cast<rec::Word>(-1); });
+  refused("more than kMaxSegments", [&] { w[1] = kMaxSegments + 1; });
+  refused("an unknown kind", [&] { w[seg1] = 9; });
+  refused("a zero duration", [&] { w[seg1 + 2] = 0; });  // the bits of +0.0
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  refused("a NaN pose", [&] { std::memcpy(&w[seg1 + 3], &nan, 8); });
+  refused("an infinite omega", [&] { std::memcpy(&w[2 + 3 * rec::kSegmentWords + 9], &inf, 8); });
+  refused("a line without its blend", [&] { w[2 + 2 * rec::kSegmentWords + 10] = 0; });
 }
 
 TEST(CycleRecords, MalformedRecordsAreRefused) {

@@ -133,7 +133,8 @@ def test_the_image_flies_the_runs_safety_policy_and_refuses_a_file_without_one(t
     cfg.write_text("[safety]\nhold_ticks = 7\nrecover_ticks = 3\nfreeze_ticks = 40\n"
                    "[safety.limits]\njoint_angle_rad = [6.0, 0.5]\n")
     rec = pil_replay.policy_record(release, cfg)
-    words = struct.unpack("<Qqqq22d", rec)
+    assert len(rec) == (26 + 178) * 8  # the policy record, then the maneuver record (none: the circle)
+    words = struct.unpack("<Qqqq22d", rec[:26 * 8])
     assert words[:4] == (0x314C4F5058454C46, 7, 3, 40), words[:4]
     assert words[4 + 2 * 4:6 + 2 * 4] == (6.0, 0.5), words  # SensorGroup::kJointAngle
     assert pil_replay.policy_record(release, None, "") != rec  # the defaults differ
@@ -212,7 +213,7 @@ def test_the_image_flies_the_closed_loop_and_its_log_is_the_host_firmwares(tmp_p
     assert bridge["steps"] == 2000 and bridge["trailer"]["steps"] == 2000 and bridge["exit_code"] == 0, bridge
     assert res["instructions"]["frame_share_max"] < FRAME_SHARE_BUDGET, res["instructions"]
     # The image's [safety] policy record, as the ground tool writes it (its fields: the faulted test).
-    assert (tmp_path / "loop" / "pil_policy.bin").stat().st_size == 26 * 8
+    assert (tmp_path / "loop" / "pil_policy.bin").stat().st_size == (26 + 178) * 8
 
 
 FAULTED = """
@@ -252,7 +253,7 @@ def test_a_faulted_closed_loop_on_the_image_is_the_host_firmwares(tmp_path: Path
                   for d in (".", "host"))
     assert loop == host, (loop, host)
     import struct
-    policy = struct.unpack("<Qqqq22d", (tmp_path / "loop" / "pil_policy.bin").read_bytes())
+    policy = struct.unpack("<Qqqq22d", (tmp_path / "loop" / "pil_policy.bin").read_bytes()[:26 * 8])
     assert policy[:3] == (0x314C4F5058454C46, 7, 5), policy[:4]
     from support.faults import mode_events
     events = [mode_events(tmp_path / "loop" / d / "run.lcmlog") for d in (".", "host")]
@@ -280,6 +281,31 @@ def test_a_configured_plant_flies_with_the_image(tmp_path: Path) -> None:
     assert default["identical"] is None and default["log_digest"] != res["log_digest"]
 
 
+def test_a_multi_segment_maneuver_is_bit_identical_on_the_image(tmp_path: Path) -> None:
+    """The library's stowage transfer (hold, min_jerk, hold: config/scenarios/stowage.toml): its
+    samples replayed on the image give every command of the in-process run bit for bit, and the
+    image flying the closed loop gives the host firmware's log_digest and the in-process run's;
+    the maneuver record carries its three segments."""
+    sim = tmp_path / "sim"
+    h = front_door("sim", "--duration", "3", "--scenario", "stowage", "--out", str(sim))
+    assert h.returncode == 0, h.stderr
+    out = tmp_path / "replay.json"
+    r = front_door("pil", "replay", str(sim), "--json", str(out))
+    assert r.returncode == 0, r.stdout + r.stderr
+    rep = json.loads(out.read_text())
+    assert rep["identical"] is True and rep["commands"] == 3000, rep
+    r, res = pil_run(tmp_path, "--duration", "3", "--scenario", "stowage")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert res["identical"] is True and res["ticks"] == 3000, res
+    assert res["log_digest"] == json.loads((sim / "metrics.json").read_text())["log_digest"]
+    import struct
+    maneuver = (tmp_path / "loop" / "pil_policy.bin").read_bytes()[26 * 8:]
+    magic, count, kind0, kind1 = struct.unpack_from("<QqQ", maneuver) + struct.unpack_from("<Q", maneuver, 8 * 13)
+    assert (magic, count, kind0, kind1) == (0x314E414D58454C46, 3, 0, 1)  # "FLEXMAN1", hold then min_jerk
+    # Not the paper's circle: the maneuver changed what flew.
+    assert res["log_digest"] != pil_run(tmp_path / "paper", "--duration", "3", "--no-reference")[1]["log_digest"]
+
+
 @pytest.mark.parametrize("args,config,why", [
     (("--set", "controller.arm.link3_EI_Nm2=100.0"), "", "controller.arm.link3_EI_Nm2"),
     ((), '[[faults.process]]\ntarget = "firmware"\nkind = "kill"\nat_s = 0.5\n', "[[faults.process]]"),
@@ -298,7 +324,8 @@ def test_a_closed_loop_the_image_cannot_fly_is_refused_before_it_starts(tmp_path
     (("--clock", "realtime"), "", "lockstep only"),
     (("--transport", "can"), "", "over LCM only"),
     (("--controller", "smc"), "", "the paper's controller"),
-    ((), "[scenario]\ntraj_omega_rad_s = 1.0\n", "the paper's controller and trajectory"),
+    ((), "[scenario]\ntraj_omega_rad_s = 1.0\n", "on a maneuver or the paper's circle, not this configuration's "
+                                                 "(controller=ntsmc"),
 ])
 def test_the_firmware_refuses_a_cycle_the_image_cannot_fly(tmp_path: Path, args: tuple[str, ...], config: str,
                                                            why: str) -> None:

@@ -1,12 +1,13 @@
-// flexarm_pil_policy: the policy record of the Cortex-M7 image (core/cycle/cycle_records.hpp)
-// from a run's configuration: its [safety] as the flight software reads it (read_safety_config,
-// the one reader, so the image's cycle holds, goes safe and judges plausibility as the host's).
-// Behind `tools/flexarm pil replay` and `pil run`, which put the record ahead of the samples.
+// flexarm_pil_policy: the policy and maneuver records of the Cortex-M7 image
+// (core/cycle/cycle_records.hpp) from a run's configuration: its [safety] and its trajectory as
+// the flight software reads them (read_safety_config, read_scenario: the one reader each, so the
+// image's cycle holds, goes safe, judges plausibility and flies the maneuver as the host's).
+// Behind `tools/flexarm pil replay` and `pil run`, which put the records ahead of the samples.
 //
 //   flexarm_pil_policy CONFIG OUT
 //
-// CONFIG: a TOML file (the run's configuration text; empty: the defaults). OUT: the record,
-// 26 little-endian 8-byte words. Exit 0, or 2 with the reason (bad arguments, a configuration
+// CONFIG: a TOML file (the run's configuration text; empty: the defaults). OUT: the records,
+// 26 + 178 little-endian 8-byte words. Exit 0, or 2 with the reason (bad arguments, a configuration
 // that does not parse or whose [safety] is invalid, a file that cannot be written).
 
 #include <cerrno>
@@ -16,6 +17,7 @@
 #include <string>
 
 #include "config/safety_config.hpp"
+#include "config/scenario_config.hpp"
 #include "platform/config_reader.hpp"
 #include "core/cycle/cycle_records.hpp"
 
@@ -45,12 +47,16 @@ int main(int argc, char** argv) {
   if (!doc.load_file(argv[1], errors)) return fail(errors.joined());
   SafetyConfig safety;
   read_safety_config(doc.root(), safety, errors);
+  ScenarioConfig scenario;
+  read_scenario(doc.root(), scenario, errors);
   if (!errors.ok()) return fail(std::string(argv[1]) + ": " + errors.joined());
   cycle_records::Word rec[cycle_records::kPolicyWords];
   cycle_records::encode_policy(safety, rec);
+  cycle_records::Word maneuver[cycle_records::kManeuverWords];
+  cycle_records::encode_maneuver(scenario.maneuver, maneuver);
   std::FILE* f = std::fopen(argv[2], "wb");
   if (f == nullptr) return fail(std::string(argv[2]) + ": " + std::strerror(errno));
-  const bool ok = std::fwrite(rec, sizeof rec, 1, f) == 1;
+  const bool ok = std::fwrite(rec, sizeof rec, 1, f) == 1 && std::fwrite(maneuver, sizeof maneuver, 1, f) == 1;
   if (std::fclose(f) != 0 || !ok) return fail(std::string(argv[2]) + ": write failed");
   return kExitOk;
 }

@@ -120,6 +120,47 @@ bool decode_policy(const Word (&w)[kPolicyWords], SafetyPolicy& p) {
   return p.hold_ticks >= 0 && p.recover_ticks >= 1 && p.freeze_ticks > p.hold_ticks;
 }
 
+void encode_maneuver(const Maneuver& m, Word (&w)[kManeuverWords]) {
+  Put put{w, 0};
+  put(kManeuverMagic);
+  put(static_cast<std::int64_t>(m.count));
+  for (const Segment& g : m.segments) {
+    put(static_cast<Word>(g.kind));
+    put(g.start_s);
+    put(g.duration_s);
+    put.vec<3>(g.from);
+    put.vec<3>(g.to);
+    put(g.omega_rad_s);
+    put(g.blend_s);
+  }
+}
+
+bool decode_maneuver(const Word (&w)[kManeuverWords], Maneuver& m) {
+  Get g{w, 0};
+  if (g.next() != kManeuverMagic) return false;
+  const std::int64_t count = g.i64();
+  if (count < 0 || count > kMaxSegments) return false;
+  m.count = static_cast<int>(count);
+  bool ok = true;
+  for (Segment& s : m.segments) {
+    ok = enumerator(g.next(), SegmentKind::kSinusoid, s.kind) && ok;
+    s.start_s = g.f64();
+    s.duration_s = g.f64();
+    g.vec<3>(s.from);
+    g.vec<3>(s.to);
+    s.omega_rad_s = g.f64();
+    s.blend_s = g.f64();
+  }
+  for (int i = 0; i < m.count; ++i) {
+    const Segment& s = m.segments[i];
+    const double v[] = {s.start_s, s.duration_s, s.omega_rad_s, s.blend_s, s.from(0), s.from(1), s.from(2),
+                        s.to(0), s.to(1), s.to(2)};
+    for (double x : v) ok = ok && x == x && x - x == 0.0;  // finite (no <cmath> on every target)
+    ok = ok && s.duration_s > 0.0 && (s.kind != SegmentKind::kLine || (s.blend_s > 0.0 && 2.0 * s.blend_s <= s.duration_s));
+  }
+  return ok;
+}
+
 void encode_input(Op op, const CycleInput& in, Word (&w)[kInputWords]) {
   Put put{w, 0};
   put(static_cast<Word>(op));

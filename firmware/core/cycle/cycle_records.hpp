@@ -7,6 +7,10 @@
 //
 //   policy record (kPolicyWords): kPolicyMagic, hold_ticks, recover_ticks, freeze_ticks, then
 //       max_abs and max_step of each sensor group in SensorGroup's order: the run's [safety].
+//   maneuver record (kManeuverWords), right after the policy: kManeuverMagic, the segment count
+//       (0: the paper's circle), then kMaxSegments segments of kSegmentWords (kind, start_s,
+//       duration_s, from[3], to[3], omega_rad_s, blend_s; unused ones zero): the run's
+//       [[scenario.segment]] (core/control/scenario.hpp).
 //   input record (kInputWords): the operation (Op), then for kStep the CycleInput: tick, data
 //       (CycleInput::Data), age.complete, age.oldest_tick, age.peer_lost, peer_restarted, the
 //       sample's tick and t_s, its 19 channels in core/sample_channels.hpp's order; for kRestart
@@ -33,6 +37,10 @@ enum class Op : std::uint64_t { kStep = 1, kRestart = 2, kBootSafe = 3, kSetPoli
 constexpr Word kPolicyMagic = 0x314C4F5058454C46ull;  // "FLEXPOL1"
 constexpr std::size_t kPolicyWords = 26;
 static_assert(kPolicyWords == 4 + 2 * kSensorGroups, "the policy record's layout");
+
+constexpr Word kManeuverMagic = 0x314E414D58454C46ull;  // "FLEXMAN1"
+constexpr std::size_t kSegmentWords = 11;
+constexpr std::size_t kManeuverWords = 2 + kMaxSegments * kSegmentWords;
 
 constexpr std::size_t kInputHeadWords = 9;  // op ... the sample's t_s
 constexpr std::size_t kInputWords = 28;
@@ -71,6 +79,10 @@ struct CycleRecord {
 void encode_policy(const SafetyPolicy& p, Word (&w)[kPolicyWords]);
 // False if w is not a policy record, or not a valid policy.
 bool decode_policy(const Word (&w)[kPolicyWords], SafetyPolicy& p);
+
+void encode_maneuver(const Maneuver& m, Word (&w)[kManeuverWords]);
+// False if w is not a maneuver record, or its count, a kind or a number is out of range.
+bool decode_maneuver(const Word (&w)[kManeuverWords], Maneuver& m);
 
 void encode_input(Op op, const CycleInput& in, Word (&w)[kInputWords]);
 void encode_set_policy(std::int64_t hold_ticks, std::int64_t recover_ticks, Word (&w)[kInputWords]);

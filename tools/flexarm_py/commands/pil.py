@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from ..errors import FlexarmError
-from ..runs.options import add_config, add_duration, add_out
+from ..runs.options import add_config, add_duration, add_out, add_scenario
 from ..supervisor.network import PEER_TIMEOUT_S
 
 _DESCRIPTION = """\
@@ -20,7 +20,8 @@ FPv5-D16 hard float) running bare metal on QEMU's mps2-an500 board, and compare 
 with the recorded ones (FLEXARM_COMMAND) bit for bit.
 
 LOG is an LCM event log (DIR/sim.lcmlog of `flexarm sim`, DIR/run.lcmlog of `flexarm run`) or
-the run directory. The image flies the paper scenario: only a run of the default controller is
+the run directory. The image flies the paper's controller on the run's maneuver (its
+[[scenario.segment]]) or the paper's circle: only a run of the default controller is
 replayed (its run info's gain_hash is the compiled gain's design, its [controller] and the
 controller's [scenario] keys are the defaults but for rate_hz, its role's controller=,
 switching=, avsc= too);
@@ -73,9 +74,10 @@ configuration run again with the cycle in the host firmware (into DIR/host). Equ
 every sample and every command of the closed loop, flown by the flight CPU's arithmetic, are the
 host's bit for bit.
 
-The image flies the paper's controller (its gain compiled in) at the run's control rate: the
-plant may be configured (--config, --set: masses, stiffness, disturbances, sensors, initial
-state, [safety]), the controller not. [[faults.sensor]] and the [faults] message faults fly as
+The image flies the paper's controller (its gain compiled in) at the run's control rate, on the
+run's maneuver (--scenario, [[scenario.segment]]) or the paper's circle: the plant may be
+configured (--config, --set: masses, stiffness, disturbances, sensors, initial state, [safety])
+and the trajectory, the controller not. [[faults.sensor]] and the [faults] message faults fly as
 on the host; [[faults.process]] and [[faults.flood]] are refused.
 
 Exit status: 0 the digests are equal (or --no-reference); 1 they differ; 2 a bad or refused
@@ -85,8 +87,8 @@ run fails its [requirements] (named)."""
 _RUN_EPILOG = """\
 The run directory is a SIL run's (run.lcmlog, config.toml, metrics.json, firmware_stats.json
 with the image's figures under "cycle_image", plant_stats.json, status.json) with
-pil_policy.bin (the image's [safety] policy record), pil_bridge.json (the link's counts and the
-image's trailer: steps, SysTick counts, stack), host/ (the host's reference run) and
+pil_policy.bin (the image's [safety] policy and maneuver records), pil_bridge.json (the link's
+counts and the image's trailer: steps, SysTick counts, stack), host/ (the host's reference run) and
 pil_run.json: {"target", "board", "ticks", "commands", "log_digest", "host_log_digest",
 "identical" (null with --no-reference), "wall_s", "instructions", "stack", "retransmissions",
 "modes", "faults"}.
@@ -94,6 +96,7 @@ pil_run.json: {"target", "board", "ticks", "commands", "log_digest", "host_log_d
 Examples:
   tools/flexarm pil run --duration 10
   tools/flexarm pil run --duration 3 --set plant.arm.payload_mass_kg=6.0 --json pil_run.json
+  tools/flexarm pil run --duration 3 --scenario stowage
 """
 
 
@@ -115,6 +118,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     add_duration(c, 10.0)
     add_config(c, "TOML configuration of the plant (the controller must be the default one)")
+    add_scenario(c)
     c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
                    help="override one configuration key (repeatable; checked like the file)")
     add_out(c, "run directory, new or empty (default runs/<UTC time>-pil-m7-<random>)", required=False)
@@ -266,7 +270,7 @@ def run_closed_loop(args: argparse.Namespace) -> int:
     except FlexarmError as e:
         raise FlexarmError(f"PIL closed loop failed: {e}", pil_replay.UNRUNNABLE)
     wall_s = round(time.monotonic() - t0, 3)
-    (out / "pil_policy.bin").write_bytes(pil_replay.policy_record(release, rc.path))  # the image's [safety]
+    (out / "pil_policy.bin").write_bytes(pil_replay.policy_record(release, rc.path))  # [safety], maneuver
     fw = load_stats(out / "firmware_stats.json")
     cycle = fw["cycle_image"]
     trailer = {"magic": pil_replay.TRAILER_MAGIC, **cycle["figures"]}

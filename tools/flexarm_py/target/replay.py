@@ -243,12 +243,12 @@ def stepped_samples(log: RunLog) -> np.ndarray:
 
 
 def policy_record(release: Path, config: Optional[Path], config_text: str = "") -> bytes:
-    """The image's policy record (firmware/target/pil_format.hpp) of a run's [safety], as the
-    flight software reads it: flexarm_pil_policy (tools/ground) on the configuration file, or on
-    config_text (a log's run info; "" for the defaults)."""
+    """The image's policy and maneuver records (core/cycle/cycle_records.hpp) of a run's [safety]
+    and trajectory, as the flight software reads them: flexarm_pil_policy (tools/ground) on the
+    configuration file, or on config_text (a log's run info; "" for the defaults)."""
     tool = release / POLICY_TOOL
     if not tool.is_file():
-        raise FlexarmError(f"{tool}: not built (it writes the image's [safety] policy record)", UNRUNNABLE)
+        raise FlexarmError(f"{tool}: not built (it writes the image's policy and maneuver records)", UNRUNNABLE)
     with tempfile.TemporaryDirectory(prefix="flexarm-pil-policy-") as tmp:
         src = config if config is not None else Path(tmp) / "config.toml"
         if config is None:
@@ -256,13 +256,13 @@ def policy_record(release: Path, config: Optional[Path], config_text: str = "") 
         r = subprocess.run([str(tool), str(src), str(Path(tmp) / "policy.bin")], stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, text=True)
         if r.returncode != 0:
-            raise FlexarmError(f"the run's [safety] policy: {r.stdout.strip()}", BAD_INPUT)
-        # Its layout is pil_format.hpp's alone: the tool writes it, the image checks it.
+            raise FlexarmError(f"the run's [safety] policy or maneuver: {r.stdout.strip()}", BAD_INPUT)
+        # Their layout is cycle_records.hpp's alone: the tool writes it, the image checks it.
         return (Path(tmp) / "policy.bin").read_bytes()
 
 
 def write_samples(path: Path, log: RunLog, index: np.ndarray, policy: bytes) -> None:
-    """The image's samples file: the policy record, then one input record per sample `index` of
+    """The image's samples file: the policy and maneuver records, then one input record per sample `index` of
     the log: a step of its tick with the sample new and complete (core/cycle/cycle_records.hpp)."""
     s = log.channels[SAMPLE]
     ticks = s["tick"][index].astype("<i8")
@@ -339,7 +339,7 @@ class CanCodec:
 
 def run_image(image: Path, log: RunLog, index: np.ndarray, timeout_s: float, policy: bytes,
               codec: Optional[CanCodec] = None, rate_hz: Optional[int] = None) -> Replayed:
-    """Runs the image's flight cycle, with the run's [safety] policy record, on the samples `index`
+    """Runs the image's flight cycle, with the run's policy and maneuver records, on the samples `index`
     of the log under QEMU at the control rate rate_hz (default: the paper's); its commands
     (through the CAN codec for a CAN run) and figures."""
     with tempfile.TemporaryDirectory(prefix="flexarm-pil-") as tmp:
