@@ -32,6 +32,13 @@ class Segment:
     def end_s(self) -> float:
         return self.start_s + self.duration_s
 
+    def start_pose(self) -> np.ndarray:
+        """Where the desired pose is at start_s (a sinusoid's start is not its centre)."""
+        if self.kind == "sinusoid":
+            start: np.ndarray = _sinusoid(self.start, self.end_or_amp, self.omega, np.array([0.0]))[0]
+            return start
+        return self.start
+
     def end_pose(self) -> np.ndarray:
         if self.kind == "hold":
             return self.start

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 
@@ -14,6 +14,7 @@ from .markdown import Plot
 
 DPI = 110
 MAX_PLOT_POINTS = 40_000    # longer series are thinned for plotting
+SEGMENT_GID = "segment"     # the gid of a maneuver's segment marks (lines and labels)
 
 _STYLE = {
     "font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "legend.fontsize": 8,
@@ -80,3 +81,27 @@ def log_limits(ax: Any, values: Iterable[np.ndarray]) -> None:
 def positive(y: np.ndarray) -> np.ndarray:
     """y with non-positive values as nan (gaps on a log axis)."""
     return np.where(y > 0, y, np.nan)
+
+
+def plot_path(ax: Any, x: np.ndarray, y: np.ndarray, *args: Any, **kw: Any) -> None:
+    """A curve y(x) of at most MAX_PLOT_POINTS points, every k-th and the last kept: thin's
+    min/max buckets would pair an x with another sample's y."""
+    k = max(1, int(math.ceil(x.size / MAX_PLOT_POINTS)))
+    i = np.unique(np.append(np.arange(0, x.size, k), x.size - 1)) if x.size else np.arange(0)
+    ax.plot(x[i], y[i], *args, **kw)
+
+
+def segment_lines(axes: Sequence[Any], starts: Sequence[tuple[float, str]]) -> None:
+    """A thin vertical line at each (start time, kind) on every axis given, the kind written small
+    at the top of the first: where the maneuver changes what it asks for. Only the starts within
+    an axis' data (a line outside would stretch a zoom)."""
+    for k, ax in enumerate(axes):
+        lo, hi = ax.dataLim.intervalx
+        for s, kind in starts:
+            if not lo <= s <= hi:
+                continue
+            ax.axvline(s, color="0.45", lw=0.6, alpha=0.8, zorder=0.5, gid=SEGMENT_GID)
+            if k == 0:
+                ax.text(s, 0.97, f" {kind}", transform=ax.get_xaxis_transform(), fontsize=6, color="0.3",
+                        va="top", ha="left", clip_on=True, gid=SEGMENT_GID,
+                        bbox={"fc": "white", "ec": "none", "alpha": 0.7, "pad": 0.5})

@@ -1,5 +1,6 @@
 """The report of one run: run_dir/report.md with its configuration, every metric of its
-metrics.json (grouped, with units) and the run's figures (run_plots.py) under run_dir/plots/.
+metrics.json (grouped, with units; a maneuver's per-segment figures in their own section) and the
+run's figures (run_plots.py) under run_dir/plots/.
 """
 
 from __future__ import annotations
@@ -13,12 +14,13 @@ from ..logs.lcmlog import CAN, COMMAND, RunLog
 from ..analysis.metrics import run_length, window_label
 from ..analysis.requirements import report_lines
 from . import faults as rf
+from . import maneuver as rm
 from . import run_plots as rp
 from .markdown import Plot, clear_stale, embed, fmt, fmt_metric, make_dirs, table, unit, write_md
 from .plotting import style
 from .series import extract
 
-RUN_PLOTS = ("base_pose", "payload_tracking", "tracking_error", "modal_force", "modal_coords",
+RUN_PLOTS = ("base_pose", "payload_tracking", "payload_path", "tracking_error", "modal_force", "modal_coords",
              "grasp_force", "joint_torques", "timing", "can_bus")
 _GROUPS = ("tracking", "vibration", "grasp", "effort", "momentum_drift", "timing", "transport", "modes", "faults")
 
@@ -53,6 +55,9 @@ def _metrics_rows(metrics: dict[str, Any]) -> list[tuple[str, str, str, str]]:
         sub = metrics.get(g)
         if not isinstance(sub, dict):
             continue
+        if g == "maneuver":  # a table of its own (report/maneuver.py)
+            rows.append((g, "segments", f"{len(rm.segment_rows(metrics))} (section Maneuver)", ""))
+            continue
         for k, v in sub.items():
             if isinstance(v, dict):  # e.g. transport.e2e: one row per entry
                 rows += [(g, f"{k}.{kk}", fmt(vv), unit(kk)) for kk, vv in v.items()]
@@ -77,6 +82,7 @@ def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title:
     makers: list[tuple[str, Callable[[Path], Plot]]] = [
         ("base_pose", lambda p: rp.fig_base(r, f_base, label, p)),
         ("payload_tracking", lambda p: rp.fig_tracking(r, f_track, label, p, metrics)),
+        ("payload_path", lambda p: rp.fig_path(r, label, p)),
         ("tracking_error", lambda p: rp.fig_error(r, f_err, label, p)),
         ("modal_force", lambda p: rp.fig_modal_force(r, label, p)),
         ("modal_coords", lambda p: rp.fig_modal_coords(r, label, p)),
@@ -86,12 +92,12 @@ def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title:
     timing = r.timing
     if timing is not None:
         lockstep = config.get("clock") == "lockstep"
-        makers.append(("timing", lambda p: rp.fig_timing(timing, p, lockstep)))
+        makers.append(("timing", lambda p: rp.fig_timing(timing, p, lockstep, rp.starts(r))))
     frames = log.channels.get(CAN)
     if frames is not None and frames["tick"].size:
         rate = float(round(1.0 / float(np.median(np.diff(r.tc))))) if r.tc.size > 1 else 1000.0  # the control rate
         mode = np.asarray(log.channels[COMMAND]["mode"])
-        makers.append(("can_bus", lambda p: rp.fig_can_bus(frames, mode, r.tc, rate, p)))
+        makers.append(("can_bus", lambda p: rp.fig_can_bus(frames, mode, r.tc, rate, p, rp.starts(r))))
     clear_stale(plots_dir, RUN_PLOTS, (n for n, _ in makers))
     with style():
         plots = [make(plots_dir / f"{name}.png") for name, make in makers]
@@ -107,7 +113,10 @@ def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title:
     lines += rf.section(log, metrics, rate)
     req = metrics.get("requirements")
     lines += report_lines(req if isinstance(req, dict) else None)
+    path_plot = next(p for p in plots if p.name == "payload_path")
+    maneuver = rm.section(metrics, path_plot)
+    lines += maneuver
     lines += ["", "## Plots", ""]
-    embed(lines, plots)
+    embed(lines, [p for p in plots if not (maneuver and p is path_plot)])  # a maneuver's path: in its section
     return write_md(run_dir / "report.md", lines)
 

@@ -8,13 +8,14 @@ desired pose, at every truth tick), so a plot and the metrics table never disagr
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
 import numpy as np
 
 from ..errors import FlexarmError
-from ..logs.lcmlog import COMMAND, TELEMETRY, TIMING, TRUTH, RunLog
+from ..logs.lcmlog import COMMAND, TELEMETRY, TIMING, TRUTH, RunLog, config_toml_of
+from ..analysis.maneuver import Segment, scenario_of, segments
 from ..analysis.metrics import desired_pose, position_error_mm, run_length, window_start
 
 GRASP_TARGET_N = 10.0       # F_d of the grasp loop
@@ -70,6 +71,7 @@ class Run:
     tt: np.ndarray         # telemetry time [s]
     fm_unsat: np.ndarray   # (n, 2) [N]
     timing: Optional[dict[str, np.ndarray]]
+    segments: list[Segment] = field(default_factory=list)  # the maneuver's; [] for the paper's circle
 
     @property
     def err(self) -> np.ndarray:
@@ -112,7 +114,7 @@ def extract(log: RunLog, what: str) -> Run:
                tc=np.asarray(cm["t_s"], dtype=float), tau=_cols(cm["tau_Nm"], 3, "tau_Nm", what),
                fm=_cols(cm["fm_N"], 2, "fm_N", what),
                tt=np.asarray(tm["t_s"], dtype=float), fm_unsat=_cols(tm["fm_unsat"], 2, "fm_unsat", what),
-               timing=_timing(log, what))
+               timing=_timing(log, what), segments=segments(scenario_of(config_toml_of(log))))
 
 
 def window(t: np.ndarray, start: float) -> np.ndarray:
