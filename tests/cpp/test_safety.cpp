@@ -153,6 +153,16 @@ TEST_F(SampleMonitorTest, AFrozenChannelIsRefusedAfterFreezeTicks) {
   }
 }
 
+TEST_F(SampleMonitorTest, AGripForceHeldAtItsSetPointIsNotFrozen) {
+  // The grasp loop regulates it: a still payload over CAN repeats its float32 for seconds.
+  const SafetyPolicy cfg;
+  const int grip = 16;  // grip_force_N
+  ASSERT_STREQ(kSampleChannelTable[grip].name, "grip_force_N");
+  auto v = run(grip, 2000, [](double& x, int) { x = 10.0; });
+  for (std::size_t k = 2000; k < v.size(); ++k) ASSERT_TRUE(v[k].good()) << k;
+  ASSERT_GT(v.size(), static_cast<std::size_t>(2000 + 3 * cfg.freeze_ticks));
+}
+
 // A link replaying recorded samples; ticks in [gap_from, gap_to) come without their sample
 // (as an LCM tick whose sample was lost).
 class GapLink final : public ControlLink {

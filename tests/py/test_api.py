@@ -76,6 +76,20 @@ print(json.dumps({{"x_des_max": r.channels["FLEXARM_TELEMETRY"]["xc_des"][:, 0].
     assert abs(got["x_des_max"] - 2.55) < 1e-12  # x_des = 2.5 + 0.05 cos(2 t): the dict was the run's
 
 
+def test_simulate_flies_a_scenario_of_the_library_as_the_front_door_does(tmp_path: Path) -> None:
+    got = python(f"""
+import json, os
+import flexarm_py
+r = flexarm_py.simulate(duration=3, scenario="stowage", out={str(tmp_path / "api")!r}, build=os.environ["BUILD"])
+print(json.dumps({{"digest": r.metrics["log_digest"], "segments": len(r.metrics["maneuver"]["segments"])}}))
+""")
+    r = subprocess.run([sys.executable, str(FRONT_DOOR), "sim", "--duration", "3", "--scenario", "stowage", "--out",
+                        str(tmp_path / "cli")], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert got["digest"] == json.loads((tmp_path / "cli" / "metrics.json").read_text())["log_digest"]
+    assert got["segments"] == 3
+
+
 def test_load_run_of_a_sil_run_and_dataframe_without_pandas(tmp_path: Path) -> None:
     out = tmp_path / "lcm"
     r = subprocess.run([sys.executable, str(FRONT_DOOR), "run", "--duration", "3", "--no-report", "--out", str(out)],

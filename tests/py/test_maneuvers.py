@@ -34,16 +34,43 @@ def test_the_library_is_the_documented_one() -> None:
         assert (REPO / "config" / "requirements" / f"{name}.toml").is_file(), name
 
 
-@pytest.mark.parametrize("name", sorted(LIBRARY))
-def test_a_library_scenario_passes_its_requirements_in_process(tmp_path: Path, name: str) -> None:
-    m = sim(tmp_path / name, "--scenario", name, "--duration", str(LIBRARY[name]),
-            "--requirements", str(REPO / "config" / "requirements" / f"{name}.toml"))
+def verdict(m: dict) -> str:
     req = m["requirements"]
-    assert req["passed"] and req["checked"] >= 5, req
-    if name != "paper":
-        segs = m["maneuver"]["segments"]
-        assert all(s["flown"] for s in segs), segs
-        print(name, [(s["kind"], round(s["pos_max_mm"], 4), round(s["eta1_rms_mm"], 5)) for s in segs])
+    return f"{'PASS' if req['passed'] else 'FAIL'} ({req['checked'] - len(req['failed'])} of {req['checked']})"
+
+
+def readme_row(name: str, m: dict, lcm: str, can: str) -> str:
+    """The README's row of a library scenario ("Maneuvers: the mission library"): its segments,
+    the verdict of its requirements in process, over LCM and over CAN, and the worst segment's
+    figures in process (= over LCM: the same log_digest)."""
+    import tomllib
+    segs = tomllib.loads((REPO / "config" / "scenarios" / f"{name}.toml").read_text())["scenario"]["segment"]
+    kinds = ", ".join(f"{g.get('kind', 'hold')} {g['duration_s']:g} s" for g in segs)
+    figures = m["maneuver"]["segments"]
+    worst = [max(s[k] for s in figures if s["flown"]) for k in ("pos_max_mm", "att_max_mrad", "eta1_rms_mm")]
+    return (f"| `{name}` | {kinds} | {LIBRARY[name]:g} | {verdict(m)} | {lcm} | {can} | "
+            + " | ".join(f"{x:.3g}" for x in worst) + " |")
+
+
+@needs_netns
+@pytest.mark.parametrize("name", sorted(LIBRARY))
+def test_a_library_scenario_passes_its_requirements_in_process_over_lcm_and_over_can(tmp_path: Path,
+                                                                                     name: str) -> None:
+    """In process, over LCM (the in-process log_digest) and over CAN, each with the scenario's
+    requirements file; the README's row is what was measured."""
+    req = str(REPO / "config" / "requirements" / f"{name}.toml")
+    dur = str(LIBRARY[name])
+    m = sim(tmp_path / "sim", "--scenario", name, "--duration", dur, "--requirements", req)
+    assert m["requirements"]["passed"] and m["requirements"]["checked"] >= 5, m["requirements"]
+    assert all(s["flown"] for s in m["maneuver"]["segments"]), m["maneuver"]
+    lcm = flexarm_run(tmp_path / "lcm", "--scenario", name, "--duration", dur, "--requirements", req)
+    assert lcm.metrics["log_digest"] == m["log_digest"]
+    can = flexarm_run(tmp_path / "can", "--transport", "can", "--scenario", name, "--duration", dur,
+                      "--requirements", req)
+    assert [s["kind"] for s in can.metrics["maneuver"]["segments"]] == [s["kind"] for s in m["maneuver"]["segments"]]
+    row = readme_row(name, m, verdict(lcm.metrics), verdict(can.metrics))
+    assert row in (REPO / "README.md").read_text(), f"README.md's row of {name} is not what was measured:\n{row}"
+    assert lcm.metrics["requirements"]["passed"] and can.metrics["requirements"]["passed"], row
 
 
 def test_the_python_desired_pose_is_the_controllers_own(tmp_path: Path) -> None:
@@ -73,21 +100,6 @@ def test_a_maneuver_replays_bit_for_bit(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stdout + r.stderr
     res = json.loads((tmp_path / "replay.json").read_text())
     assert res["identical"] is True and res["mismatching_commands"] == 0 and res["commands"] == 3000, res
-
-
-@needs_netns
-@pytest.mark.parametrize("name", ["stowage", "line_pass"])
-def test_a_library_scenario_flies_over_lcm_with_the_in_process_digest_and_over_can(tmp_path: Path, name: str) -> None:
-    req = str(REPO / "config" / "requirements" / f"{name}.toml")
-    dur = str(LIBRARY[name])
-    ref = sim(tmp_path / "sim", "--scenario", name, "--duration", dur)
-    lcm = flexarm_run(tmp_path / "lcm", "--scenario", name, "--duration", dur, "--requirements", req)
-    assert lcm.metrics["log_digest"] == ref["log_digest"]
-    assert lcm.metrics["requirements"]["passed"], lcm.metrics["requirements"]
-    can = flexarm_run(tmp_path / "can", "--transport", "can", "--scenario", name, "--duration", dur,
-                      "--requirements", req)
-    assert can.metrics["requirements"]["passed"], can.metrics["requirements"]
-    assert can.metrics["maneuver"]["segments"][1]["kind"] in ("min_jerk", "line")
 
 
 BAD = {

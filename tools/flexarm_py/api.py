@@ -2,6 +2,7 @@
 
     import flexarm_py
     r = flexarm_py.simulate(duration=3, controller="smc")   # or flexarm_py.load_run("runs/<dir>")
+    r = flexarm_py.simulate(duration=8, scenario="stowage") # a maneuver of config/scenarios/
     r.channels["FLEXARM_SAMPLE"]["joint_angle"]             # (ticks, 3) float64
     r.channels["FLEXARM_SAMPLE"]["tick_time_s"]             # tick / rate [s]
     r.metrics["tracking"]["pos_rms_mm"]                      # metrics.json
@@ -79,16 +80,19 @@ def load_run(dir: Union[str, Path], build: Optional[Union[str, Path]] = None) ->
 
 def simulate(config: Union[str, Path, dict[str, Any], None] = None, duration: float = 10.0, *,
              controller: Optional[str] = None, switching: Optional[str] = None, avsc: Optional[str] = None,
-             out: Union[str, Path, None] = None, build: Optional[Union[str, Path]] = None) -> Run:
+             scenario: Optional[str] = None, out: Union[str, Path, None] = None,
+             build: Optional[Union[str, Path]] = None) -> Run:
     """Runs the in-process closed loop (`tools/flexarm sim`: flexarm_sim) and returns load_run of it.
 
     config: a TOML file, or a dict written as DIR/config.toml (None: the built-in `paper` scenario);
     controller "ntsmc" | "smc", switching "fuzzy" | "sat" | "sgn", avsc "on" | "off" (None: the
-    configuration's); out: the run directory, new or empty (None: a new temporary directory, kept);
+    configuration's); scenario: a name of the mission library (config/scenarios/) or a file
+    holding [scenario], as `--scenario` (docs/model.md §9); out: the run directory, new or empty (None: a new temporary directory, kept);
     build: the build tree (None: build/release, built first when needed)."""
     from .dev.build import ensure_built
     from .runs.sim import simulate as run_sim
-    from .runs.options import check_config, check_duration, check_out
+    from .runs.config import resolve
+    from .runs.options import check_config, check_duration, check_out, scenario_fragment
 
     check_duration(duration)
     d = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="flexarm-sim-"))
@@ -102,5 +106,6 @@ def simulate(config: Union[str, Path, dict[str, Any], None] = None, duration: fl
         path.write_text(tomli_w.dumps(config))
     check_config(path)
     tree = Path(build) if build else ensure_built("release")
-    run_sim(tree, d, controller, switching, avsc, duration, path, quiet=True)
+    rc = resolve(tree, path, [], [scenario_fragment(scenario)]) if scenario else None
+    run_sim(tree, d, controller, switching, avsc, duration, path, quiet=True, run_config=rc)
     return load_run(d, tree)

@@ -49,14 +49,17 @@ MonitorVerdict SampleMonitor::check(const SensorSample& s) {
     }
     // Frozen: repeats while its rate channel says it moved (positions; by more than a few
     // float32 steps of the value: CAN carries float32, where a slow channel repeats while it
-    // moves less than one step), or while non-zero (the rest). The counts run on every finite
-    // sample, so a frozen channel stays refused.
+    // moves less than one step), or while non-zero (rates). Not the grip force: the grasp loop
+    // holds it at its set point, and a payload held still (station keeping) gives the same
+    // float32 for seconds over CAN. The counts run on every finite sample, so a frozen channel
+    // stays refused.
     if (!first && d == 0.0) {
       ++same_[c];
       const int r = kSampleChannelTable[c].rate;
       if (r >= 0) moved_[c] += std::fabs(x[r]) * dt_ * gap;
       if (v.good() && same_[c] >= freeze_ticks_ &&
-          (r >= 0 ? moved_[c] > 1e-6 * std::fabs(x[c]) + 1e-15 : x[c] != 0.0))
+          (r >= 0 ? moved_[c] > 1e-6 * std::fabs(x[c]) + 1e-15
+                  : x[c] != 0.0 && kSampleChannelTable[c].group != SensorGroup::kGripForce))
         v = MonitorVerdict{Plausibility::kFrozen, c};
     } else {
       same_[c] = 0;

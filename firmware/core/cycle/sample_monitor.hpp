@@ -2,7 +2,8 @@
 // Physical plausibility of each new sensor sample, before the controller may use it
 // (docs/sil.md, "Safety"): every channel finite, within its group's range, not jumping by more
 // than its group's step limit per tick since the previous sample, and not frozen (bit-identical
-// for freeze_ticks samples while its own rate says it moved). The same checks over LCM and CAN;
+// for freeze_ticks samples while its own rate says it moved, or while non-zero for a rate; a
+// grip force regulated to its set point may hold steady). The same checks over LCM and CAN;
 // the transport's own checks (decode, E2E, sequence) come first. No allocation, no clock.
 
 #include <cstdint>

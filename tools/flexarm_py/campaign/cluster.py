@@ -26,7 +26,6 @@ from dataclasses import replace
 from typing import Any, Callable, Iterator, Optional
 
 from ..errors import ConfigError
-from .dispersions import Dispersions
 from .runner import CampaignSpec
 
 PROBE_DURATION_S = 0.2  # the trivial run of each worker: 200 ticks, in process
@@ -122,8 +121,7 @@ def check_cluster(client: Any, spec: CampaignSpec) -> int:
     # The base configuration undispersed (the nominal run, which the client has run already): a
     # run that fails by its draw is the campaign's result, not the cluster's fault.
     d = spec.dispersions
-    nominal = Dispersions(d.path, d.duration_s, dict(d.fixed), [], d.requirements, seeds_noise=False)
-    trivial = replace(spec, runs=1, duration_s=PROBE_DURATION_S, transport="inproc", dispersions=nominal)
+    trivial = replace(spec, runs=1, duration_s=PROBE_DURATION_S, transport="inproc", dispersions=d.nominal())
     answers: dict[str, Any] = client.run(probe, pickle.dumps(trivial), on_error="return")
     if not answers:
         problems.append("the scheduler has no workers")

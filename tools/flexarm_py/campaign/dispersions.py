@@ -20,6 +20,15 @@
     mean = 0.0
     sigma = [0.002, 0.0005]
 
+    [dispersions.scenario]           # the maneuver flown, per run: names of config/scenarios/
+    dist = "choice"                  # or files holding [scenario] (its [scenario] replaces the
+    values = ["stowage", "slew"]     # base's trajectory; the rate and limits stay the base's)
+
+    [dispersions."scenario.segment[1].duration_s"]   # a key a segment writes (runs/scenario_keys.py),
+    dist = "uniform"                 # or one component: "scenario.segment[1].to[0]"; with the
+    low = 3.5                        # scenario chosen, every choice must write it, and the values
+    high = 5.0                       # are absolute (no relative)
+
     [requirements]                   # as in a configuration (flexarm_py/analysis/requirements.py)
 
 Keys are those of the configuration (config/paper.toml states every one). Run i's values come
@@ -40,12 +49,14 @@ from pathlib import Path
 from typing import Any, Optional
 
 from ..errors import ConfigError, FlexarmError
+from ..runs.scenario_keys import SCENARIO_KEY, scenario_table, segment_key, segment_value
 
 DISTS = {"uniform": ("low", "high"), "normal": ("mean", "sigma"), "choice": ("values",)}
 OPTIONAL = {"uniform": ("relative",), "normal": ("low", "high", "relative"), "choice": ("weights",)}
 NORMAL_UNTRUNCATED_SIGMAS = 6.0  # an untruncated normal is checked at mean +- 6 sigma
 SEED_KEY = "plant.sensors.seed"
-_INDEXED = re.compile(r"^(?P<key>[A-Za-z0-9_.\-]+)\[(?P<i>\d+)\]$")
+# A component of a vector key: "plant.base_pose0[2]", "scenario.segment[1].to[0]".
+_INDEXED = re.compile(r"^(?P<key>[A-Za-z0-9_.\-]+(?:\[\d+\]\.[A-Za-z0-9_]+)?)\[(?P<i>\d+)\]$")
 
 
 @dataclass
@@ -130,6 +141,12 @@ class Dispersions:
     columns: list[str] = field(default_factory=list)
     pass_rate_min: Optional[float] = None  # [campaign] pass_rate_min: the acceptance criterion
 
+    def nominal(self) -> "Dispersions":
+        """No draw: the fixed keys, with the scenario chosen per run its first choice."""
+        fixed = dict(self.fixed)
+        fixed.update({d.path: d.nominal for d in self.items if d.path == SCENARIO_KEY})
+        return Dispersions(self.path, self.duration_s, fixed, [], self.requirements, seeds_noise=False)
+
     def draw(self, seed: int, index: int) -> tuple[int, dict[str, Any], dict[str, Any]]:
         """Run index's (run seed, configuration overrides by key, values by result column)."""
         import numpy as np
@@ -210,6 +227,8 @@ def _parse_item(key: str, spec: Any, known: dict[str, Any], fixed: dict[str, Any
         raise ConfigError(f"{where}.relative: expected true or false")
     if dist == "choice":
         return _parse_choice(key, path, index, spec, nominal, where)
+    if path == SCENARIO_KEY:
+        raise ConfigError(f"{where}: the scenario is chosen (dist = \"choice\", values = library names or files)")
     numbers = component if isinstance(component, list) else [component]
     if not all(isinstance(x, float) for x in numbers):
         kind = "an integer" if all(isinstance(x, int) and not isinstance(x, bool) for x in numbers) else \
@@ -237,6 +256,14 @@ def _parse_choice(key: str, path: str, index: Optional[int], spec: dict[str, Any
     if not isinstance(values, list) or not values:
         raise ConfigError(f"{where}.values: expected a non-empty array")
     ref = nominal[index] if index is not None else nominal
+    if path == SCENARIO_KEY:
+        for v in values:
+            if not isinstance(v, str):
+                raise ConfigError(f"{where}.values: {v!r} is not a scenario name or file")
+            try:
+                scenario_table(v)
+            except ConfigError as e:
+                raise ConfigError(f"{where}.values: {e}") from e
     for v in values:
         same = type(v) is type(ref) or (isinstance(ref, float) and _is_number(v))
         if not same or (isinstance(ref, list) and len(v) != len(ref)):
@@ -249,8 +276,53 @@ def _parse_choice(key: str, path: str, index: Optional[int], spec: dict[str, Any
     if spec.get("relative"):
         raise ConfigError(f"{where}.relative: a choice names values, not factors")
     values = [float(v) if isinstance(ref, float) else v for v in values]
+    if path == SCENARIO_KEY:
+        nominal = values[0]  # the nominal run flies the first scenario (engine.nominal_row)
     return Dispersion(key, path, index, 1, "choice", {"values": values, **({"weights": w} if w else {})},
                       False, nominal)
+
+
+def _scenario_keys(base_doc: dict[str, Any]) -> dict[str, Any]:
+    """The maneuver's keys a campaign may disperse, with the base's values: the scenario (its
+    name) and each key its segments write (runs/scenario_keys.py)."""
+    scenario = base_doc.get("scenario", {})
+    keys: dict[str, Any] = {SCENARIO_KEY: str(scenario.get("name", "paper"))}
+    for i, seg in enumerate(scenario.get("segment", [])):
+        keys.update({f"scenario.segment[{i}].{k}": v for k, v in seg.items() if k != "kind"})
+    return keys
+
+
+def _chosen_scenario_keys(disp: dict[str, Any]) -> dict[str, Any]:
+    """The keys of the scenarios a choice names (values: the first scenario's, else the first
+    to write each); a choice that does not read is refused when it is parsed, naming it."""
+    spec = disp.get(SCENARIO_KEY)
+    keys: dict[str, Any] = {}
+    for name in spec.get("values", []) if isinstance(spec, dict) and isinstance(spec.get("values"), list) else []:
+        try:
+            table = scenario_table(name) if isinstance(name, str) else {}
+        except ConfigError:
+            continue
+        keys.update({k: v for k, v in _scenario_keys({"scenario": table}).items() if k not in keys})
+    return keys
+
+
+def _check_segments_of_choices(items: list[Dispersion], where: str) -> None:
+    """With the scenario chosen per run, a dispersed segment key must be written by every choice,
+    and be absolute (a factor would multiply the base's value, not the run's scenario's)."""
+    choice = next((d for d in items if d.path == SCENARIO_KEY), None)
+    if choice is None:
+        return
+    for d in items:
+        if segment_key(d.path) is None:
+            continue
+        if d.relative:
+            raise ConfigError(f"{where}: dispersions.\"{d.key}\": relative = true with the scenario chosen per run: "
+                              "give absolute values")
+        for name in choice.params["values"]:
+            try:
+                segment_value({"scenario": scenario_table(name)}, d.path)
+            except ConfigError as e:
+                raise ConfigError(f"{where}: dispersions.\"{d.key}\": scenario {name}: {e}") from e
 
 
 def parse_dispersions(path: Path, base_doc: dict[str, Any]) -> Dispersions:
@@ -280,6 +352,7 @@ def parse_dispersions(path: Path, base_doc: dict[str, Any]) -> Dispersions:
         raise ConfigError(f"--dispersions {path}: campaign.duration_s must be a number in (0, 1e5]")
     known = _flatten(tomllib.loads((REPO / "config" / "paper.toml").read_text()))
     known.update({k: v for k, v in _flatten(base_doc).items() if k in known})
+    known.update(_scenario_keys(base_doc))
     fixed = doc.get("set", {})
     if not isinstance(fixed, dict):
         raise ConfigError(f"--dispersions {path}: [set] is a table of \"dotted.key\" = value")
@@ -290,11 +363,13 @@ def parse_dispersions(path: Path, base_doc: dict[str, Any]) -> Dispersions:
     disp = doc.get("dispersions", {})
     if not isinstance(disp, dict) or not disp:
         raise ConfigError(f"--dispersions {path}: no [dispersions.\"key\"] entries: nothing to disperse")
+    known.update(_chosen_scenario_keys(disp))  # a choice's nominal run flies its first scenario
     items = [_parse_item(k, v, known, fixed) for k, v in disp.items()]
     paths = [d.path for d in items]
     for p in set(paths):
         if paths.count(p) > 1 and any(d.index is None for d in items if d.path == p):
             raise ConfigError(f"--dispersions {path}: {p} is dispersed twice (whole and by component)")
+    _check_segments_of_choices(items, f"--dispersions {path}")
     req = doc.get("requirements")
     if req is not None:
         from ..analysis.requirements import parse_requirements

@@ -111,13 +111,11 @@ def run_campaign(out: Path, spec: CampaignSpec, client: Any, *, batch: int,
 
 
 def nominal_row(spec: CampaignSpec, build: Path) -> dict[str, Any]:
-    """The base configuration's own run (no draw): it fixes the table's columns and is the
-    reference of the report."""
-    from .dispersions import Dispersions
+    """The base configuration's own run (no draw; with the scenario chosen per run, the first
+    choice's): it fixes the table's columns and is the reference of the report."""
 
-    nominal = Dispersions(spec.dispersions.path, spec.dispersions.duration_s, dict(spec.dispersions.fixed), [],
-                          spec.dispersions.requirements, seeds_noise=False)
-    probe = CampaignSpec(spec.seed, 1, spec.duration_s, spec.transport, spec.base_path, spec.base_doc, nominal)
+    probe = CampaignSpec(spec.seed, 1, spec.duration_s, spec.transport, spec.base_path, spec.base_doc,
+                         spec.dispersions.nominal())
     row, metrics = run_one(probe, 0, build)
     if metrics is None:
         raise FlexarmError(f"the nominal run of the base configuration fails ({row['status']}): fix it first",

@@ -3,7 +3,7 @@ from DIR/campaign.json and DIR/results.parquet alone (no build, no rerun).
 
 Sections: a summary (runs, failures to run by reason, wall time, workers); the pass rate overall
 and per requirement with 95 % intervals (Wilson score, and Clopper-Pearson for the overall
-rate); a histogram of every metric that varies (nominal value and requirement bounds marked);
+rate); the same by scenario (the maneuver each run flew); a histogram of every metric that varies (nominal value and requirement bounds marked);
 each requirement's figure against each dispersed parameter; the Spearman rank correlation of
 every requirement figure and key metric with every dispersed parameter, sorted by |rho|; the
 worst runs by each of those figures, with the command that reruns each with its full logs.
@@ -73,6 +73,7 @@ class Campaign:
     status: list[str] = field(default_factory=list)
     workers: list[Optional[str]] = field(default_factory=list)
     passed: Optional[np.ndarray] = None      # float: 1, 0, nan (null)
+    scenario: list[Optional[str]] = field(default_factory=list)  # the maneuver each run flew
 
     def num(self, name: str) -> np.ndarray:
         return self.cols[name]
@@ -115,6 +116,7 @@ def _load(directory: Path) -> Campaign:
     c = Campaign(directory, rec, t.num_rows, np.asarray(t.column("index").to_numpy(), dtype=np.int64),
                  np.array([s == "ok" for s in status]), status=status)
     c.workers = t.column("worker").to_pylist() if "worker" in names else [None] * c.n
+    c.scenario = t.column("scenario").to_pylist() if "scenario" in names else [None] * c.n
     for name in names:
         typ = str(t.schema.field(name).type)
         c.types[name] = typ
@@ -511,6 +513,36 @@ def _pass_rates(c: Campaign, reqs: list[Any]) -> tuple[list[str], list[str]]:
     return lines, out
 
 
+def _by_scenario(c: Campaign, req_figs: list[Figure], key_figs: list[Figure]) -> tuple[list[str], list[str]]:
+    """Each maneuver's runs apart (the scenario column: a choice among scenarios, or the one the
+    campaign flew): how many, the pass rate with its Wilson interval, and each requirement's figure
+    (else the key tracking figures) as median and worst."""
+    names = sorted({s for s in c.scenario if s is not None})
+    lines = ["", "## By scenario", ""]
+    if not names:
+        return lines + ["The table has no `scenario` column (a campaign of an earlier flexarm)."], []
+    figs = req_figs or [f for f in key_figs if f.column in ("tracking.pos_rms_mm", "vibration.eta1_rms_mm")]
+    passed = c.passed if c.passed is not None else np.full(c.n, math.nan)
+    rows: list[tuple[Any, ...]] = []
+    out: list[str] = []
+    for name in names:
+        mine = np.array([s == name for s in c.scenario])
+        ran = mine & c.ok
+        k, n = int((passed[mine] == 1.0).sum()), int(mine.sum())
+        p, wil, cnt = _rate_text(k, n) if np.isfinite(passed[mine]).any() else ("-", "-", "no requirements")
+        cells: list[Any] = [f"`{name}`", n, int(ran.sum()), p, wil]
+        for f in figs:
+            x = _ranked(f, c)[ran]
+            finite = x[np.isfinite(x)]
+            worst = (float(finite.min()) if f.worst == "low" else float(finite.max())) if finite.size else math.nan
+            cells.append(f"{fmt(float(np.median(finite)))} / {fmt(worst)}" if finite.size else "-")
+        rows.append(tuple(cells))
+        out.append(f"scenario {name}: {n} runs, pass rate {p} ({cnt})")
+    lines += [f"{len(names)} scenario(s). Each figure as median / worst over the runs of the scenario that ran.", ""]
+    lines += table(["scenario", "runs", "ran", "pass rate", "95 % Wilson", *[f.label for f in figs]], rows)
+    return lines, out
+
+
 def _histograms(c: Campaign, reqs: list[Any], req_figs: list[Figure], plots_dir: Path) -> tuple[list[str], list[Plot]]:
     bounds = _bounds_by_metric(reqs)
     groups: dict[str, list[tuple[str, str, Optional[float], Optional[float]]]] = {}
@@ -640,6 +672,9 @@ def write_report(directory: Path) -> Path:
     rate_lines, rate_out = _pass_rates(c, reqs)
     lines += rate_lines
     out += rate_out
+    scenario_lines, scenario_out = _by_scenario(c, req_figs, key_figs)
+    lines += scenario_lines
+    out += scenario_out
     written: list[Plot] = []
     with style():
         hist_lines, hist_plots = _histograms(c, reqs, req_figs, plots_dir)

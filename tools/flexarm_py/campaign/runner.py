@@ -86,6 +86,8 @@ def run_one(spec: CampaignSpec, index: int, build: Path, out: Optional[Path] = N
     try:
         base = Path(spec.base_path) if spec.base_path else None
         rc = resolve_doc(build, base, spec.base_doc, sets)
+        # The maneuver flown: the drawn choice as written, else the configuration's name.
+        row.setdefault("scenario", str(rc.doc.get("scenario", {}).get("name", "paper")))
         row["config_toml"] = config_text(rc)
         metrics = _execute(build, rc, spec.duration_s, transport or spec.transport, out)
         row.update(flatten_metrics(metrics))

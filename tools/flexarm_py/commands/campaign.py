@@ -7,6 +7,8 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..runs.options import add_scenario
+
 if TYPE_CHECKING:
     from ..campaign.runner import CampaignSpec
 
@@ -36,6 +38,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     _add_cluster(r)
     r.add_argument("--duration", type=float, help="simulated seconds per run (default: the file's, else 10)")
     r.add_argument("--config", type=Path, help="base configuration (default: the paper scenario)")
+    add_scenario(r)
     r.add_argument("--transport", choices=["inproc", "lcm", "can"], default="inproc",
                    help="inproc: the in-process harness (default, fast); lcm / can: the full SIL per run")
     r.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"runs per Dask task (default {DEFAULT_BATCH})")
@@ -102,8 +105,8 @@ def run_new(args: argparse.Namespace) -> int:
     from ..campaign.runner import CampaignSpec
     from ..errors import FlexarmError
     from ..errors import ConfigError
-    from ..runs.config import read_toml
-    from ..runs.options import check_out
+    from ..runs.config import merge_fragment, read_toml
+    from ..runs.options import check_out, scenario_fragment
 
     if not 1 <= args.runs <= 10_000_000:
         raise FlexarmError("--runs must be in [1, 1e7]", 2)
@@ -116,6 +119,8 @@ def run_new(args: argparse.Namespace) -> int:
     _check_cluster_args(args)
     check_out(args.out)
     base_doc = read_toml(args.config, "--config")[1] if args.config is not None else {}
+    if args.scenario:
+        merge_fragment(base_doc, scenario_fragment(args.scenario))
     disp = parse_dispersions(args.dispersions, base_doc)
     if base_doc.get("requirements") is not None and disp.requirements is not None:
         raise FlexarmError("[requirements] is in both the --config and the --dispersions file: put it in one", 2)

@@ -103,6 +103,16 @@ class Fragment:
     tables: tuple[str, ...]
 
 
+def merge_fragment(doc: dict[str, Any], frag: Fragment) -> None:
+    """frag's file into doc: only its tables, and no key that doc sets too."""
+    fdoc = read_toml(frag.path, frag.flag)[1]
+    other = sorted(set(fdoc) - set(frag.tables))
+    if other:
+        allowed = " and ".join(f"[{t}]" for t in frag.tables)
+        raise FlexarmError(f"{frag.flag} {frag.path}: only {allowed} belong there, not {', '.join(other)}")
+    _merge(doc, fdoc, f"{frag.flag} {frag.path}")
+
+
 @dataclass
 class RunConfig:
     base: Optional[Path]
@@ -162,12 +172,7 @@ def _resolve(compiled: str, config: Optional[Path], sets: Sequence[str], fragmen
              extra: Optional[dict[str, Any]]) -> RunConfig:
     doc: dict[str, Any] = read_toml(config, "--config")[1] if config is not None else {}
     for frag in fragments:
-        fdoc = read_toml(frag.path, frag.flag)[1]
-        other = sorted(set(fdoc) - set(frag.tables))
-        if other:
-            allowed = " and ".join(f"[{t}]" for t in frag.tables)
-            raise FlexarmError(f"{frag.flag} {frag.path}: only {allowed} belong there, not {', '.join(other)}")
-        _merge(doc, fdoc, f"{frag.flag} {frag.path}")
+        merge_fragment(doc, frag)
     overrides: list[str] = []
     for item in sets:
         key, value = parse_set(item)
@@ -181,8 +186,12 @@ def resolve_doc(build: Path, base: Optional[Path], doc: dict[str, Any], extra: d
     """A run of a campaign: its base document (already read from `base`) with the drawn keys."""
     import copy
 
+    from . import scenario_keys
+
     try:
-        return _finish(compiled_design_hash(build), base, copy.deepcopy(doc), extra, [], ["dispersions"], True)
+        doc = copy.deepcopy(doc)
+        extra = scenario_keys.apply(doc, extra)  # the scenario, a segment's key: not dotted paths
+        return _finish(compiled_design_hash(build), base, doc, extra, [], ["dispersions"], True)
     except FlexarmError as e:
         from ..exit_codes import BAD_CONFIGURATION
         raise FlexarmError(str(e), BAD_CONFIGURATION) from e

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Optional
 from ..errors import ConfigError
 
 if TYPE_CHECKING:
-    from .config import RunConfig
+    from .config import Fragment, RunConfig
 
 CONTROLLERS = ("ntsmc", "smc")
 SWITCHINGS = ("fuzzy", "sat", "sgn")
@@ -56,7 +56,7 @@ SCENARIOS = "config/scenarios"
 
 
 def add_scenario(p: argparse.ArgumentParser) -> None:
-    """--scenario NAME_OR_FILE: a maneuver of the mission library (config/scenarios/NAME.toml) or a
+    """--scenario NAME_OR_FILE: a maneuver of the mission library (a file of config/scenarios/, by its name) or a
     file holding [scenario] (docs/model.md §9)."""
     p.add_argument("--scenario", metavar="NAME_OR_FILE",
                    help=f"the scenario to fly: a name of the library ({SCENARIOS}/NAME.toml: "
@@ -85,6 +85,13 @@ def scenario_path(name_or_file: str) -> Path:
     return lib
 
 
+def scenario_fragment(name_or_file: str) -> "Fragment":
+    """--scenario as a fragment of the configuration: its [scenario] only."""
+    from .config import Fragment
+
+    return Fragment("--scenario", scenario_path(name_or_file), ("scenario",))
+
+
 def resolve_config(build: Path, args: argparse.Namespace, faults: Optional[Path] = None,
                    extra: Optional[dict[str, object]] = None) -> "RunConfig":
     """The run's configuration from --config, --scenario, --faults, --requirements and --set (and
@@ -93,7 +100,7 @@ def resolve_config(build: Path, args: argparse.Namespace, faults: Optional[Path]
 
     fragments = []
     if getattr(args, "scenario", None):
-        fragments.append(Fragment("--scenario", scenario_path(args.scenario), ("scenario",)))
+        fragments.append(scenario_fragment(args.scenario))
     if faults is not None:
         fragments.append(Fragment("--faults", faults, ("faults", "safety")))
     if getattr(args, "requirements", None) is not None:
