@@ -21,7 +21,7 @@ from .plotting import style
 from .series import extract
 
 RUN_PLOTS = ("base_pose", "payload_tracking", "payload_path", "tracking_error", "modal_force", "modal_coords",
-             "grasp_force", "joint_torques", "timing", "can_bus")
+             "grasp_force", "joint_torques", "timing", "can_bus", "filmstrip")
 _GROUPS = ("tracking", "vibration", "grasp", "effort", "momentum_drift", "timing", "transport", "modes", "faults")
 
 
@@ -71,6 +71,25 @@ def _metrics_rows(metrics: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     return rows
 
 
+def _animate(run_dir: Path, log: RunLog, r: Any, plots_dir: Path) -> Plot:
+    """run_dir/arm.gif and plots/filmstrip.png (report/animation.py); the filmstrip as a Plot."""
+    from ..analysis.arm_geometry import ArmDimensions
+    from ..analysis.metrics import config_toml_of
+    from . import animation as an
+
+    dims = ArmDimensions.of_config(config_toml_of(log))
+    mode = np.asarray(log.channels[COMMAND]["mode"])
+    s = an.scene(r.t, r.q, r.pose, r.des, r.tc, mode, dims, r.segments)
+    done = an.render(run_dir, s, dims, plots_dir)
+    moments = ", ".join(f"{t:.2f}" for t in done.moments)
+    return Plot(an.FILMSTRIP, "The arm at key moments",
+                f"The arm drawn from the truth channel at t = {moments} s (the start, the end, the largest "
+                f"link-3 deflection, changes of mode, segment starts); link 3's deflection is drawn times "
+                f"{s.arm.exaggeration:g}, the mode is the flight software's. The whole run: [{an.ANIMATION}]"
+                f"({an.ANIMATION}), {done.frames} frames at {done.fps} per simulated second, "
+                f"{done.size[0]} x {done.size[1]} px, rendered in {done.render_s:.1f} s.")
+
+
 def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title: str) -> Path:
     """run_dir/report.md + run_dir/plots/*.png for one run; returns the report's path."""
     r = extract(log, f"report {run_dir}")
@@ -98,14 +117,16 @@ def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title:
         rate = float(round(1.0 / float(np.median(np.diff(r.tc))))) if r.tc.size > 1 else 1000.0  # the control rate
         mode = np.asarray(log.channels[COMMAND]["mode"])
         makers.append(("can_bus", lambda p: rp.fig_can_bus(frames, mode, r.tc, rate, p, rp.starts(r))))
-    clear_stale(plots_dir, RUN_PLOTS, (n for n, _ in makers))
+    clear_stale(plots_dir, RUN_PLOTS, [*(n for n, _ in makers), "filmstrip"])
     with style():
         plots = [make(plots_dir / f"{name}.png") for name, make in makers]
+    film = _animate(run_dir, log, r, plots_dir)
 
     lines = [f"# {title}", "",
              f"Run of {fmt(run_length(r.t))} s ({r.t.size} truth samples), controller: {label}. "
-             f"Windowed figures are over {window_label(metrics)}.", "",
-             "## Configuration", ""]
+             f"Windowed figures are over {window_label(metrics)}.", ""]
+    embed(lines, [film])
+    lines += ["## Configuration", ""]
     lines += table(("key", "value"), config.items()) if config else ["(no configuration in the metrics)"]
     lines += ["", "## Metrics", ""]
     lines += table(("group", "metric", "value", "unit"), _metrics_rows(metrics))
