@@ -36,7 +36,7 @@ def stowage(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_the_geometry_gives_the_plants_payload_pose(stowage: Path) -> None:
     """Independent of the C++: the model's text, on a configured arm (other link lengths, another
     payload radius), with the flexible link deflected."""
-    from flexarm_py.analysis.metrics import config_toml_of
+    from flexarm_py.logs.lcmlog import config_toml_of
     from flexarm_py.logs.lcmlog import TRUTH
     log = _log(stowage / "sim.lcmlog")
     truth = log.channels[TRUTH]  # type: ignore[attr-defined]

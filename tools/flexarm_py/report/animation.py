@@ -78,11 +78,13 @@ class _Drawing:
 
     def __init__(self, s: Scene, dims: ArmDimensions, path_panel: bool = True, size: tuple[float, float] = (8.0, 4.2),
                  dpi: int = 80) -> None:
-        import matplotlib.pyplot as plt
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
         from matplotlib.patches import Circle
 
         self.s = s
-        self.fig = plt.figure(figsize=size, dpi=dpi)
+        self.fig = Figure(figsize=size, dpi=dpi)  # no pyplot: nothing global, nothing to close
+        self.canvas: Any = FigureCanvasAgg(self.fig)  # Agg: blitting and the pixel buffer
         self.ax = self.fig.add_axes((0.02, 0.04, 0.5, 0.86) if path_panel else (0.04, 0.04, 0.92, 0.86))
         xl, yl = _bounds(s)
         self.ax.set_xlim(*xl)
@@ -110,12 +112,15 @@ class _Drawing:
         if path_panel:
             self._path_panel()
         # Blitting: the still parts drawn once; a frame redraws only the moving artists.
-        self.moving = [self.base, self.base_mark, self.rigid, self.flex, self.chord, self.joints, self.payload,
-                       self.payload_mark, self.time, self.mode] + ([self.actual, self.now] if path_panel else [])
-        for artist in self.moving:
+        arm = [self.base, self.base_mark, self.rigid, self.flex, self.chord, self.joints, self.payload,
+               self.payload_mark, self.time, self.mode]
+        self.moving: list[tuple[Any, Any]] = [(self.ax, a) for a in arm]
+        if self.path_ax is not None:
+            self.moving += [(self.path_ax, self.actual), (self.path_ax, self.now)]
+        for _, artist in self.moving:
             artist.set_animated(True)
-        self.fig.canvas.draw()
-        self.background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
+        self.canvas.draw()
+        self.background = self.canvas.copy_from_bbox(self.fig.bbox)
 
     def _path_panel(self) -> None:
         s = self.s
@@ -152,7 +157,9 @@ class _Drawing:
         self.time.set_text(f"t = {s.t[i]:6.2f} s")
         m = int(s.mode[i]) if 0 <= int(s.mode[i]) < len(MODE_NAMES) else 0
         self.mode.set_text(MODE_NAMES[m])
-        self.mode.get_bbox_patch().set_facecolor(MODE_COLOURS[m])
+        badge = self.mode.get_bbox_patch()
+        if badge is not None:
+            badge.set_facecolor(MODE_COLOURS[m])
         if self.path_ax is not None:
             self.actual.set_data(s.pose[: i + 1, 0], s.pose[: i + 1, 1])
             self.now.set_data([s.pose[i, 0]], [s.pose[i, 1]])
@@ -160,16 +167,11 @@ class _Drawing:
     def image(self) -> Any:
         from PIL import Image
 
-        canvas = self.fig.canvas
-        canvas.restore_region(self.background)
-        for artist in self.moving:
-            artist.axes.draw_artist(artist)
-        rgba = np.asarray(canvas.buffer_rgba())
+        self.canvas.restore_region(self.background)
+        for ax, artist in self.moving:
+            ax.draw_artist(artist)
+        rgba = np.asarray(self.canvas.buffer_rgba())
         return Image.fromarray(rgba[:, :, :3].copy())
-
-    def close(self) -> None:
-        import matplotlib.pyplot as plt
-        plt.close(self.fig)
 
 
 @dataclass
@@ -207,12 +209,9 @@ def render(run_dir: Path, s: Scene, dims: ArmDimensions, plots_dir: Path) -> Ren
     t0 = time.perf_counter()
     d = _Drawing(s, dims)
     frames = []
-    try:
-        for i in frame_ticks(s.t):
-            d.draw(int(i))
-            frames.append(d.image().quantize(colors=64, method=2))
-    finally:
-        d.close()
+    for i in frame_ticks(s.t):
+        d.draw(int(i))
+        frames.append(d.image().quantize(colors=64, method=2))
     gif = run_dir / ANIMATION
     tmp = gif.with_suffix(".gif.tmp")
     frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=int(1000 / FPS), loop=0)
@@ -227,13 +226,10 @@ def _filmstrip(s: Scene, dims: ArmDimensions, moments: np.ndarray, out: Path) ->
     from PIL import Image
 
     d = _Drawing(s, dims, path_panel=False, size=(3.2, 3.2), dpi=80)
-    try:
-        tiles = []
-        for i in moments:
-            d.draw(int(i))
-            tiles.append(d.image())
-    finally:
-        d.close()
+    tiles = []
+    for i in moments:
+        d.draw(int(i))
+        tiles.append(d.image())
     cols = min(3, len(tiles))
     rows = (len(tiles) + cols - 1) // cols
     w, h = tiles[0].size

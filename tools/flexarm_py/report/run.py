@@ -74,7 +74,7 @@ def _metrics_rows(metrics: dict[str, Any]) -> list[tuple[str, str, str, str]]:
 def _animate(run_dir: Path, log: RunLog, r: Any, plots_dir: Path) -> Plot:
     """run_dir/arm.gif and plots/filmstrip.png (report/animation.py); the filmstrip as a Plot."""
     from ..analysis.arm_geometry import ArmDimensions
-    from ..analysis.metrics import config_toml_of
+    from ..logs.lcmlog import config_toml_of
     from . import animation as an
 
     dims = ArmDimensions.of_config(config_toml_of(log))
