@@ -84,7 +84,8 @@ class _Drawing:
 
         self.s = s
         self.fig = Figure(figsize=size, dpi=dpi)  # no pyplot: nothing global, nothing to close
-        self.canvas: Any = FigureCanvasAgg(self.fig)  # Agg: blitting and the pixel buffer
+        canvas: Any = FigureCanvasAgg(self.fig)  # Agg: blitting and the pixel buffer (untyped)
+        self.canvas = canvas
         self.ax = self.fig.add_axes((0.02, 0.04, 0.5, 0.86) if path_panel else (0.04, 0.04, 0.92, 0.86))
         xl, yl = _bounds(s)
         self.ax.set_xlim(*xl)
@@ -119,8 +120,8 @@ class _Drawing:
             self.moving += [(self.path_ax, self.actual), (self.path_ax, self.now)]
         for _, artist in self.moving:
             artist.set_animated(True)
-        self.canvas.draw()
-        self.background = self.canvas.copy_from_bbox(self.fig.bbox)
+        canvas.draw()
+        self.background = canvas.copy_from_bbox(self.fig.bbox)
 
     def _path_panel(self) -> None:
         s = self.s
