@@ -89,6 +89,7 @@ def test_a_run_of_a_maneuver_campaign_reruns_bit_for_bit(campaign: Path, tmp_pat
     r = front_door("campaign", "rerun", str(campaign), str(index), "--out", str(out))
     assert r.returncode == 0, r.stdout + r.stderr[-3000:]
     assert json.loads((out / "metrics.json").read_text())["log_digest"] == rows(campaign)[index]["log_digest"]
+    assert (out / "arm.gif").is_file() and (out / "plots" / "filmstrip.png").is_file()  # the rerun drawn
     assert json.loads((out / "metrics.json").read_text())["maneuver"]["segments"][1]["end_s"] == pytest.approx(
         rows(campaign)[index]["scenario.segment[1].duration_s"] + (1.0 if rows(campaign)[index]["scenario"] == "stowage"
                                                                     else 0.5))

@@ -51,6 +51,8 @@ SKIP: dict[str, str] = {
     "tools/flexarm campaign run --scheduler tcp://SCHEDULER:8786 --runs 100 --dispersions "
     "config/dispersions/paper-mc.toml --out mc/":
         "run line for line by test_campaign.py::test_the_documented_cluster_procedure_works_as_written",
+    "tools/flexarm view RUN": "a server that waits for a Foxglove client, then plays the run to it; "
+                              "test_arm_view.py::test_the_server_plays_the_run_to_a_foxglove_client runs it with one",
     "tools/flexarm fuzz --time 180": "three minutes per harness, a fuzzing session; `tools/flexarm test` fuzzes "
                                      "each harness for a bounded time in build/fuzz, and the one-target form runs here",
     "qemu-system-arm -M mps2-an500 -nographic -monitor none -serial none -icount shift=0 -semihosting-config "

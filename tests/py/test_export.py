@@ -86,15 +86,27 @@ def exported(request: pytest.FixtureRequest, runs: dict[str, Path], types: Modul
 
 
 def _mcap(path: Path) -> tuple[dict[str, Any], dict[str, list[Any]]]:
-    """The channels (topic -> (schema, channel)) and every message's JSON, by topic, in file order."""
+    """The log's channels (topic -> (schema, channel)) and every message's JSON, by topic, in file
+    order; the arm's scene (/arm/*: Foxglove's schemas, protobuf, tests/py/test_arm_view.py reads
+    them) apart, checked for its encoding and counted under SCENE."""
     with open(path, "rb") as f:
         reader = mcap_reader.make_reader(f)
         summary = reader.get_summary()
         channels = {c.topic: (summary.schemas[c.schema_id], c) for c in summary.channels.values()}
         messages: dict[str, list[Any]] = {t: [] for t in channels}
         for _, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.topic.startswith("/arm/"):
+                assert channel.message_encoding == "protobuf" and summary.schemas[channel.schema_id].name.startswith(
+                    "foxglove."), channel
+                messages[channel.topic].append((message.log_time, None))
+                continue
             messages[channel.topic].append((message.log_time, json.loads(message.data)))
-    return channels, messages
+    scene = {t for t in channels if t.startswith("/arm/")}
+    SCENE.update({t: len(messages.pop(t)) for t in scene})
+    return {t: c for t, c in channels.items() if t not in scene}, messages
+
+
+SCENE: dict[str, int] = {}  # the scene topics of the last file read, and their message counts
 
 
 def test_every_channel_has_the_log_s_messages(exported: tuple[str, Path, Path, Expected, str]) -> None:
@@ -119,6 +131,8 @@ def test_every_channel_has_the_log_s_messages(exported: tuple[str, Path, Path, E
         assert all(set(props) == set(m) for _, m in messages[topic]), topic
     assert channels["FLEXARM_SAMPLE"][0].name == "flexarm.sensor_sample_t"
     assert channels["FLEXARM_TELEMETRY"][0].name == "flexarm.ctrl_telemetry_batch_t"
+    assert SCENE["/arm/scene"] == SCENE["/arm/tf"] == 150, SCENE  # 50 frames per simulated second
+    assert "the arm's scene in Foxglove's schemas on /arm/scene, /arm/tf" in stdout
 
 
 def test_the_samples_are_the_log_s_bit_for_bit(exported: tuple[str, Path, Path, Expected, str],

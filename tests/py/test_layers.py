@@ -213,7 +213,7 @@ def test_the_plant_links_no_flight_software() -> None:
 PY = REPO / "tools" / "flexarm_py"
 PY_BASE = ("errors", "exit_codes", "paths", "version", "out_path", "proc", "progress", "sample_layout", "lcm_gen")
 PY_RANK: dict[str, float] = {**{m: 0 for m in PY_BASE}, "supervisor": 1, "dev": 1, "can": 2, "logs": 3,
-                             "analysis": 4, "report": 5, "runs": 6, "target": 6, "campaign": 7, "fmu": 7, "commands": 8,
+                             "analysis": 4, "report": 5, "runs": 6, "target": 6, "view": 6, "campaign": 7, "fmu": 7, "commands": 8,
                              "cli": 9, "api": 9, "__init__": 9}
 
 

@@ -31,6 +31,9 @@ def rerun(directory: Path, spec: CampaignSpec, index: int, transport: str, out: 
         return 0 if row["status"] == want["status"] else 1
     digest = row["log_digest"]
     print(f"run {index}: seed {row['seed']}, log_digest {digest}; full logs in {out}")
+    from ..report import write_animation
+    write_animation(out, out / str(metrics["configuration"].get("log") or "sim.lcmlog"), build)  # SIL or in process
+    print(f"animation: {out / 'arm.gif'}, filmstrip: {out / 'plots' / 'filmstrip.png'}")
     if transport == "can" and spec.transport != "can":
         print("over CAN the commands are float32 on the bus: its own digest, not the table's (by design)")
         return 0

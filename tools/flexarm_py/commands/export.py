@@ -13,8 +13,11 @@ Write the LCM log of a run directory (RUN/run.lcmlog of `tools/flexarm run`, RUN
   --mcap OUT.mcap  one MCAP channel per LCM channel (truth, samples, commands, telemetry, timing,
                    mode events, run info, run control; CAN runs: the raw frames on FLEXARM_CAN and
                    one channel per DBC frame, FLEXARM_CAN/<FRAME>, with its signals by name),
-                   JSON messages with a JSON schema per channel named after the LCM type; open it in
-                   Foxglove (File > Open local file) or PlotJuggler (its MCAP loader);
+                   JSON messages with a JSON schema per channel named after the LCM type; and the
+                   arm's scene in Foxglove's schemas (protobuf): /arm/tf (foxglove.FrameTransforms),
+                   /arm/scene (foxglove.SceneUpdate: base, links, link 3's deflected shape, payload,
+                   paths, mode), /arm/events and /arm/requirements (foxglove.Log); open it in
+                   Foxglove (File > Open local file; its 3D panel shows the arm) or PlotJuggler;
   --csv DIR        one CSV file per channel (DIR/<channel>.csv, FLEXARM_CAN/<FRAME> as
                    FLEXARM_CAN.<FRAME>.csv), a header row of the field names, arrays as name[0],
                    name[1], ...; DIR must be new or empty.
@@ -86,8 +89,16 @@ def run(args: argparse.Namespace) -> int:
     if tables.can_undecoded:
         print(f"{'FLEXARM_CAN':<28} {'(no DBC frame)':<34} {tables.can_undecoded:8d} frames not decoded")
     if args.mcap is not None:
-        counts = write_mcap(tables.tables.values(), args.mcap, _metadata(args.run_dir))
-        print(f"mcap: {args.mcap}: {len(counts)} channels, {sum(counts.values())} messages")
+        from ..logs.lcmlog import TRUTH
+        from ..logs.tables import LOG_TIME
+        from ..report.scene import run_scene
+        truth = tables.tables.get(TRUTH)
+        scene = run_scene(log, args.run_dir, args.build or build_dir("release"),
+                          truth.columns[LOG_TIME] if truth is not None else None)
+        counts = write_mcap(tables.tables.values(), args.mcap, _metadata(args.run_dir), scene)
+        print(f"mcap: {args.mcap}: {len(counts)} channels, {sum(counts.values())} messages"
+              + (f", the arm's scene in Foxglove's schemas on {', '.join(sorted({e.topic for e in scene}))}"
+                 if scene else ", no scene (the log has no truth channel)"))
     if args.csv is not None:
         counts = write_csv(tables.tables.values(), args.csv)
         print(f"csv: {args.csv}: {len(counts)} files ({', '.join(csv_name(t) for t in counts)})")

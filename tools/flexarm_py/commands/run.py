@@ -48,6 +48,11 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     p.add_argument("--netns", help="run inside this existing network namespace (see `flexarm netns`)")
     p.add_argument("--peer-timeout", type=float, help="seconds without the peer before giving up (default 2)")
     p.add_argument("--no-report", action="store_true", help="skip plots and report.md")
+    p.add_argument("--view", action="store_true",
+                   help="stream the run live to Foxglove (ws://127.0.0.1:PORT, --view-port), from a listener "
+                        "beside the processes that only subscribes (LCM only)")
+    p.add_argument("--view-port", type=int, default=8765, metavar="PORT",
+                   help="the live view's port (default 8765, Foxglove's; 0: any free port)")
     p.add_argument("--inject-load", metavar="US:EVERY",
                    help="overload test: the firmware busy-waits US microseconds in every EVERY-th cycle")
     p.add_argument("--no-pin", action="store_true",
@@ -116,6 +121,10 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--peer-timeout must be positive")
     if args.run_id is not None and not 1 <= args.run_id <= MAX_RUN_ID:
         raise ConfigError(f"--run-id {args.run_id}: must be in 1..{MAX_RUN_ID}")
+    if args.view and args.transport != "lcm":
+        raise ConfigError("--view: over LCM only (the listener subscribes to the run's LCM channels)")
+    if not 0 <= args.view_port <= 65535:
+        raise ConfigError("--view-port must be in [0, 65535]")
     if args.out is not None:
         check_out(args.out)  # before the build and before any process: never a reused directory
     build = ensure_built("release")
@@ -127,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     m = sil_run(build, out, controller=args.controller, switching=args.switching, avsc=args.avsc, clock=args.clock,
                 duration=args.duration, config=args.config, netns=args.netns, peer_timeout=args.peer_timeout,
                 pin=not args.no_pin, inject_load=args.inject_load, transport=args.transport, report_title=title,
-                run_config=rc, run_id=args.run_id)
+                run_config=rc, run_id=args.run_id, view_port=args.view_port if args.view else None)
     print_summary(m, out)
     from ..analysis.requirements import exit_code
     return exit_code(m)

@@ -17,7 +17,7 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
         description="Run the firmware's controller step and the plant in one process for the "
                     "scenario of the configuration (default: the `paper` scenario), writing "
                     "DIR/sim.lcmlog (LCM event log: run info, truth, sample, command, telemetry "
-                    "per tick) and DIR/metrics.json. --compare runs SMC and NTSMC with AVSC on "
+                    "per tick), DIR/metrics.json, and the arm as DIR/arm.gif and DIR/plots/filmstrip.png. --compare runs SMC and NTSMC with AVSC on "
                     "and off and prints the paper's comparison.")
     add_law_options(p)
     add_duration(p, 10.0)
@@ -27,6 +27,9 @@ def register(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") 
     add_out(p, "output directory, new or empty (created)")
     p.add_argument("--compare", action="store_true",
                    help="run the SMC / NTSMC x AVSC on / off matrix into DIR/<case>/ and print a table")
+    p.add_argument("--no-animation", action="store_true",
+                   help="skip DIR/arm.gif and DIR/plots/filmstrip.png (the arm drawn from the truth, ~0.13 s "
+                        "per simulated second)")
     p.set_defaults(func=run, needs_venv=True)
 
 
@@ -68,6 +71,10 @@ def run(args: argparse.Namespace) -> int:
         print(summary_line("this run", m))
         print(f"metrics: {args.out / 'metrics.json'}  log_digest {m['log_digest'][:16]}; windowed figures over "
               f"{window_label(m)}")
+        if not args.no_animation:
+            from ..report import write_animation
+            write_animation(args.out, args.out / "sim.lcmlog", build)
+            print(f"animation: {args.out / 'arm.gif'}, filmstrip: {args.out / 'plots' / 'filmstrip.png'}")
         print_verdict(m)
         return exit_code(m)
     results: dict[str, Any] = {}

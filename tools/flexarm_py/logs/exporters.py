@@ -6,7 +6,9 @@ message encoding `json`, schema encoding `jsonschema`, schema name = the table's
 field as a JSON array), log_time and publish_time = the event's log time in nanoseconds, sequence
 = the row's index in its table. A non-finite number is null (JSON has none). Messages are written
 in log-time order (ties: table by table), zstd-compressed chunks, with message indexes and
-statistics. The run's metrics.json and status.json, when present, are metadata records.
+statistics. The run's metrics.json and status.json, when present, are metadata records. Beside
+them, messages already encoded (the run's scene in Foxglove's schemas, report/scene.py) on their
+own topics, message and schema encoding `protobuf`.
 
 CSV: one file per table, DIR/<topic with "/" as ".">.csv: a header row of the flattened column
 names (an array as name[0], name[1], ...), then one row per table row; numbers as Python's repr
@@ -22,7 +24,8 @@ import csv
 import json
 import os
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -58,7 +61,7 @@ def json_schema(table: Table) -> dict[str, Any]:
             "properties": props, "required": list(props)}
 
 
-def _plain(col: np.ndarray) -> list[Any]:
+def json_values(col: np.ndarray) -> list[Any]:
     """A column as Python values for JSON: floats exact, non-finite as None."""
     values: list[Any] = col.tolist()
     if col.dtype.kind == "f" and not np.isfinite(col).all():
@@ -80,15 +83,30 @@ def _written(path: Path, write: Callable[[Path], None]) -> None:
         raise FlexarmError(f"{path}: cannot write: {e.strerror or e}", IO) from e
 
 
-def write_mcap(tables: Iterable[Table], out: Path, metadata: dict[str, str]) -> dict[str, int]:
-    """Writes the tables to out (.mcap) and returns the messages written per topic."""
+@dataclass(frozen=True)
+class Encoded:
+    """A message already encoded, protobuf (report/scene.py's, of Foxglove's schemas)."""
+    topic: str
+    schema_name: str
+    schema_data: bytes    # a protobuf FileDescriptorSet
+    log_time_ns: int
+    data: bytes
+
+
+def write_mcap(tables: Iterable[Table], out: Path, metadata: dict[str, str],
+               encoded: Sequence[Encoded] = ()) -> dict[str, int]:
+    """Writes the tables (and the encoded messages, protobuf, on their own topics) to out (.mcap),
+    all in log-time order; returns the messages written per topic."""
     from mcap.writer import CompressionType, Writer
 
     tables = list(tables)
-    times = np.concatenate([np.zeros(0, np.int64)] + [t.columns[LOG_TIME] for t in tables])
-    which = np.concatenate([np.zeros(0, np.int64)] + [np.full(t.rows, i) for i, t in enumerate(tables)])
-    row = np.concatenate([np.zeros(0, np.int64)] + [np.arange(t.rows) for t in tables])
+    times = np.concatenate([np.zeros(0, np.int64)] + [t.columns[LOG_TIME] * 1000 for t in tables]
+                           + [np.array([e.log_time_ns for e in encoded], dtype=np.int64)])
+    which = np.concatenate([np.zeros(0, np.int64)] + [np.full(t.rows, i) for i, t in enumerate(tables)]
+                           + [np.full(len(encoded), -1)])
+    row = np.concatenate([np.zeros(0, np.int64)] + [np.arange(t.rows) for t in tables] + [np.arange(len(encoded))])
     order = np.argsort(times, kind="stable")
+    topics = sorted({e.topic for e in encoded})
 
     def write(part: Path) -> None:
         with open(part, "wb") as f:
@@ -96,8 +114,17 @@ def write_mcap(tables: Iterable[Table], out: Path, metadata: dict[str, str]) -> 
             w.start(profile="", library="flexarm")
             ids = [w.register_channel(t.topic, "json", w.register_schema(
                 t.schema, "jsonschema", json.dumps(json_schema(t)).encode())) for t in tables]
-            values = [{k: _plain(c) for k, c in t.columns.items()} for t in tables]
-            for i, j, ns in zip(which[order].tolist(), row[order].tolist(), (times[order] * 1000).tolist()):
+            first = {tp: next(e for e in encoded if e.topic == tp) for tp in topics}
+            own = {tp: w.register_channel(tp, "protobuf", w.register_schema(
+                first[tp].schema_name, "protobuf", first[tp].schema_data)) for tp in topics}
+            seq = {tp: 0 for tp in topics}
+            values = [{k: json_values(c) for k, c in t.columns.items()} for t in tables]
+            for i, j, ns in zip(which[order].tolist(), row[order].tolist(), times[order].tolist()):
+                if i < 0:
+                    e = encoded[j]
+                    w.add_message(own[e.topic], log_time=ns, data=e.data, publish_time=ns, sequence=seq[e.topic])
+                    seq[e.topic] += 1
+                    continue
                 payload = json.dumps({k: v[j] for k, v in values[i].items()}, separators=(",", ":"), allow_nan=False)
                 w.add_message(ids[i], log_time=ns, data=payload.encode(), publish_time=ns, sequence=j)
             for name, text in metadata.items():
@@ -105,7 +132,7 @@ def write_mcap(tables: Iterable[Table], out: Path, metadata: dict[str, str]) -> 
             w.finish()
 
     _written(out, write)
-    return {t.topic: t.rows for t in tables}
+    return {**{t.topic: t.rows for t in tables}, **{tp: sum(1 for e in encoded if e.topic == tp) for tp in topics}}
 
 
 def csv_name(topic: str) -> str:

@@ -90,6 +90,15 @@ def _animate(run_dir: Path, log: RunLog, r: Any, plots_dir: Path) -> Plot:
                 f"{done.size[0]} x {done.size[1]} px, rendered in {done.render_s:.1f} s.")
 
 
+def write_animation(run_dir: Path, log_path: Path, build: Path) -> Plot:
+    """arm.gif and plots/filmstrip.png of a run directory without its report (`sim`, a campaign's
+    `rerun`): what write_run_report draws first."""
+    from ..logs.lcmlog import read_log
+
+    log = read_log(log_path, build)
+    return _animate(run_dir, log, extract(log, f"animation {run_dir}"), make_dirs(run_dir))
+
+
 def write_run_report(run_dir: Path, log: RunLog, metrics: dict[str, Any], title: str) -> Path:
     """run_dir/report.md + run_dir/plots/*.png for one run; returns the report's path."""
     r = extract(log, f"report {run_dir}")

@@ -44,14 +44,15 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
             inject_load: Optional[str] = None, transport: str = "lcm",
             report_title: Optional[str] = None, run_config: Optional["RunConfig"] = None,
             run_id: Optional[int] = None, firmware_args: Sequence[str] = (),
-            label: str = "run") -> dict[str, Any]:
+            label: str = "run", view_port: Optional[int] = None) -> dict[str, Any]:
     """Runs one SIL into out (new or empty) and returns its metrics (also written to
     out/metrics.json; with report_title, where "{controller}" is replaced by the run's law, also
     report.md and plots/). out/status.json follows
     the run from start to end, whatever ends it. run_config: the resolved configuration
     (flexarm_py/runs/config.py; default: `config` alone), checked before out is created. run_id:
     the run's identity (default: random). firmware_args: more options of flexarm_firmware (e.g.
-    `pil run`'s --cycle-image), checked with the configuration. label: the progress line's."""
+    `pil run`'s --cycle-image), checked with the configuration. label: the progress line's.
+    view_port: stream the run live to Foxglove on that port (view/live.py; LCM only)."""
     from .config import check, materialize, resolve
     from .directory import RunStatus
 
@@ -63,7 +64,7 @@ def sil_run(build: Path, out: Path, *, controller: Optional[str], switching: Opt
         m = _sil_run(build, out, status, controller=controller, switching=switching, avsc=avsc, clock=clock,
                      duration=duration, cfg=rc, netns=netns, peer_timeout=peer_timeout, quiet=quiet,
                      pin=pin, inject_load=inject_load, transport=transport, run_id=run_id,
-                     firmware_args=firmware_args, label=label)
+                     firmware_args=firmware_args, label=label, view_port=view_port)
         if report_title is not None:
             from ..logs.lcmlog import read_log
             from ..report import write_run_report
@@ -87,7 +88,7 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
              avsc: Optional[str], clock: str, duration: float, cfg: "RunConfig", netns: Optional[str],
              peer_timeout: Optional[float], quiet: bool, pin: bool, inject_load: Optional[str],
              transport: str, run_id: Optional[int] = None, firmware_args: Sequence[str] = (),
-             label: str = "run") -> dict[str, Any]:
+             label: str = "run", view_port: Optional[int] = None) -> dict[str, Any]:
     from .. import exit_codes
     from ..errors import ConfigError, FlexarmError
     from ..logs.lcmlog import read_log
@@ -121,9 +122,13 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     wall_limit = 60.0 + (3.0 if clock == "lockstep" else 1.5) * duration
     spec = out / "sil_spec.json"
     faults, config_timeout = process_faults_of(config)
+    view = _live_view(cfg, view_port, duration) if view_port is not None else None
+    view_fd = view.start() if view is not None else -1
+    listeners = [] if view is None else [{"argv": view.listener_argv(_lcm_url(cfg), view_fd, build / "lcm_gen" / "python"),
+                                          "fd": view_fd}]
     write_json_atomic(spec, {"plant": plant, "firmware": firmware, "wall_limit_s": wall_limit,
                              "process_faults": faults, "peer_timeout_s": peer_timeout or config_timeout,
-                             "floods": floods_of_config(config, out),
+                             "floods": floods_of_config(config, out), "listeners": listeners,
                              "progress": None if quiet else {"label": label, "duration_s": duration}})
     result = out / "supervisor.json"
     from ..supervisor.supervise import RESULT_RESERVE
@@ -133,7 +138,12 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
         cmd.append("--setup-netns")
     env = {**os.environ, "PYTHONPATH": str(REPO / "tools")}
     log(f"SIL {clock}: plant + firmware ({controller or 'config'}) over {transport.upper()} for {duration:g} s -> {out}")
-    rc = _run_forwarding_signals(cmd, env)
+    try:
+        rc = _run_forwarding_signals(cmd, env, (view_fd,) if view is not None else ())
+    finally:
+        if view is not None:
+            os.close(view_fd)  # the listener's copy is the last: its exit ends the reader
+            _record_view(out, view.stop())
     outcome = json.loads(result.read_text()) if result.is_file() else {}
     status.set_exit_codes(outcome.get("exit_codes", {}))
     if faults:
@@ -170,6 +180,37 @@ def _sil_run(build: Path, out: Path, status: Any, *, controller: Optional[str], 
     return metrics
 
 
+def _lcm_url(cfg: "RunConfig") -> str:
+    from ..supervisor.network import LCM_URL
+    url = cfg.doc.get("transport", {}).get("lcm_url", LCM_URL)
+    return str(url)
+
+
+def _live_view(cfg: "RunConfig", port: int, duration: float) -> Any:
+    """The run's live view (view/live.py): its arm's dimensions, rate and desired path from the
+    configuration the programs read."""
+    import numpy as np
+
+    from ..analysis.arm_geometry import ArmDimensions
+    from ..analysis.maneuver import desired, scenario_of
+    from ..view.live import LiveView
+    from .config import config_text
+
+    text = config_text(cfg)
+    scenario = scenario_of(text)
+    rate = float(scenario.get("rate_hz", 1000.0))
+    t = np.arange(0.0, duration, 0.1)
+    return LiveView("127.0.0.1", port, ArmDimensions.of_config(text), rate, desired(scenario, t)[:, :2])
+
+
+def _record_view(out: Path, stats: Any) -> None:
+    """out/view.json: what the live view served (frames, the listener's counts, the modes seen)."""
+    from dataclasses import asdict
+
+    from ..out_path import write_json_atomic
+    write_json_atomic(out / "view.json", {k: v for k, v in asdict(stats).items() if k != "first_frame_wall_s"})
+
+
 def process_faults_of(config: Optional[Path]) -> tuple[list[dict[str, Any]], float]:
     """The configuration's [[faults.process]] entries and its [transport] peer_timeout_s, for the
     supervisor (the processes validate both: a bad entry stops them before the run)."""
@@ -202,12 +243,12 @@ def floods_of_config(config: Optional[Path], out: Path) -> list[dict[str, Any]]:
         return []  # the processes report it, naming the file
 
 
-def _run_forwarding_signals(cmd: list[str], env: dict[str, str]) -> int:
+def _run_forwarding_signals(cmd: list[str], env: dict[str, str], pass_fds: tuple[int, ...] = ()) -> int:
     """Runs the supervisor; SIGTERM or SIGINT to us is passed on, so it stops its children."""
     import signal
     import threading
 
-    proc = subprocess.Popen(cmd, env=env)
+    proc = subprocess.Popen(cmd, env=env, pass_fds=pass_fds)
 
     def forward(signum: int, frame: object) -> None:
         proc.send_signal(signal.SIGTERM)

@@ -326,6 +326,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     if args.setup_netns:
         setup_loopback_multicast()
     flooders = start_flooders(spec.get("floods", []))
+    # The live view's listener (view/listen.py): it only subscribes; its pipe leads out of the namespace.
+    listeners = [subprocess.Popen(v["argv"], pass_fds=(int(v["fd"]),)) for v in spec.get("listeners", [])]
     try:
         with contextlib.ExitStack() as stack:
             plant: list[str] = spec["plant"]
@@ -337,7 +339,7 @@ def main(argv: Optional[list[str]] = None) -> int:
             return supervise(plant, spec["firmware"], float(spec["wall_limit_s"]), args.result,
                              spec.get("process_faults"), float(spec.get("peer_timeout_s", PEER_TIMEOUT_S)), fds)
     finally:
-        stop_flooders(flooders)
+        stop_beside(flooders + listeners)
 
 
 def start_flooders(floods: list[dict[str, Any]]) -> list[subprocess.Popen[bytes]]:
@@ -346,12 +348,13 @@ def start_flooders(floods: list[dict[str, Any]]) -> list[subprocess.Popen[bytes]
     return [subprocess.Popen([sys.executable, "-m", "flexarm_py.supervisor.flood", "--flood", json.dumps(f)]) for f in floods]
 
 
-def stop_flooders(flooders: list[subprocess.Popen[bytes]]) -> None:
-    """Stops the flooders still sending (SIGTERM: each writes its record) once the run is over."""
-    for p in flooders:
+def stop_beside(procs: list[subprocess.Popen[bytes]]) -> None:
+    """Stops what ran beside the run once it is over (SIGTERM): the flooders still sending (each
+    writes its record), the live view's listener (it writes its counts)."""
+    for p in procs:
         if p.poll() is None:
             p.send_signal(signal.SIGTERM)
-    for p in flooders:
+    for p in procs:
         try:
             p.wait(GRACE_S)
         except subprocess.TimeoutExpired:
