@@ -6,6 +6,7 @@ plots/filmstrip.png, which report.md embeds; the drawing shows the flight softwa
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 import pytest
@@ -186,71 +187,6 @@ def test_view_refuses_what_it_cannot_show(tmp_path: Path) -> None:
     assert r.returncode == 2 and "must end in .mcap" in r.stderr, r.stderr
 
 
-@needs_netns
-def test_the_server_plays_the_run_to_a_foxglove_client(faulted: Path) -> None:
-    """`view RUN` serves the recording over Foxglove's WebSocket protocol: a client (here the test's,
-    with the `websockets` library) gets the channels advertised and, subscribed, the scene's
-    messages, which decode with the advertised schema as the recording's do."""
-    import asyncio
-    import base64
-    import json
-    import socket
-    import subprocess
-    import sys
-    import time
-
-    import websockets
-    from mcap.records import Schema
-    from mcap_protobuf.decoder import DecoderFactory
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    from support.paths import FRONT_DOOR
-    p = subprocess.Popen([sys.executable, str(FRONT_DOOR), "view", str(faulted), "--port", str(port), "--speed", "6"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-    async def client() -> list[object]:
-        for _ in range(100):
-            try:
-                ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"])  # type: ignore[list-item]
-                break
-            except OSError:
-                await asyncio.sleep(0.1)
-        async with ws:
-            while True:
-                m = json.loads(await asyncio.wait_for(ws.recv(), 10))
-                if m["op"] == "advertise":
-                    chans = {c["topic"]: c for c in m["channels"]}
-                    break
-            assert {"/arm/scene", "/arm/tf", "FLEXARM_TRUTH"} <= set(chans), sorted(chans)
-            sc = chans["/arm/scene"]
-            decode = DecoderFactory().decoder_for("protobuf", Schema(id=1, name=sc["schemaName"], encoding="protobuf",
-                                                                     data=base64.b64decode(sc["schema"])))
-            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": sc["id"]}]}))
-            got = []
-            while len(got) < 20:
-                m = await asyncio.wait_for(ws.recv(), 10)
-                if isinstance(m, bytes) and m[0] == 1:
-                    assert int.from_bytes(m[1:5], "little") == 7
-                    assert decode is not None
-                    got.append(decode(m[13:]))
-            return got
-
-    try:
-        t0 = time.monotonic()
-        got = asyncio.run(client())
-        out, err = p.communicate(timeout=60)
-    finally:
-        p.kill()
-    assert p.returncode == 0, out + err
-    assert all({"base", "links", "payload"} <= {e.id for e in g.entities} for g in got)  # type: ignore[attr-defined]
-    assert "played" in out and "3.0 s of the run" in out, out
-    assert time.monotonic() - t0 > 3.0 / 6 * 0.8  # paced by the simulated time, not dumped at once
-
-
-# --- live: `run --view` ----------------------------------------------------------------------------
-
 def _free_port() -> int:
     import socket
     with socket.socket() as s:
@@ -258,9 +194,9 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-async def _live_client(port: int, want: int, timeout_s: float) -> list[object]:
-    """A Foxglove WebSocket client: subscribes to every channel advertised, returns the decoded
-    /arm/scene messages (at most `want`)."""
+async def _live_client(port: int, want: int, timeout_s: float, advertised: Optional[set[str]] = None) -> list[object]:
+    """A Foxglove WebSocket client: subscribes to the scene's channels as they are advertised and
+    returns the /arm/scene messages, decoded with the schema the server advertised (at most `want`)."""
     import asyncio
     import base64
     import json
@@ -287,18 +223,52 @@ async def _live_client(port: int, want: int, timeout_s: float) -> list[object]:
                 break
             if isinstance(m, str):
                 d = json.loads(m)
-                if d["op"] == "advertise":
-                    for c in d["channels"]:
+                if d["op"] == "advertise":  # the scene's channels (protobuf; the log's are JSON)
+                    if advertised is not None:
+                        advertised.update(c["topic"] for c in d["channels"])
+                    scene = [c for c in d["channels"] if c["encoding"] == "protobuf"]
+                    for c in scene:
                         decoders[c["id"]] = (c["topic"], DecoderFactory().decoder_for("protobuf", Schema(
                             id=c["id"], name=c["schemaName"], encoding="protobuf", data=base64.b64decode(c["schema"]))))
                     await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                        {"id": c["id"], "channelId": c["id"]} for c in d["channels"]]}))
+                        {"id": c["id"], "channelId": c["id"]} for c in scene]}))
             elif m[0] == 1:
                 topic, decode = decoders[int.from_bytes(m[1:5], "little")]
                 if topic == "/arm/scene":
                     got.append(decode(m[13:]))  # type: ignore[operator]
     return got
 
+
+@needs_netns
+def test_the_server_plays_the_run_to_a_foxglove_client(faulted: Path) -> None:
+    """`view RUN` serves the recording over Foxglove's WebSocket protocol: a client (here the test's,
+    with the `websockets` library) gets the channels advertised and, subscribed, the scene's
+    messages, which decode with the advertised schema as the recording's do."""
+    import asyncio
+    import subprocess
+    import sys
+    import time
+
+    from support.paths import FRONT_DOOR
+    port = _free_port()
+    p = subprocess.Popen([sys.executable, str(FRONT_DOOR), "view", str(faulted), "--port", str(port), "--speed", "6"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.monotonic()
+        topics: set[str] = set()
+        got = asyncio.run(_live_client(port, 20, 60.0, topics))
+        out, err = p.communicate(timeout=60)
+    finally:
+        p.kill()
+    assert len(got) == 20, len(got)
+    assert {"/arm/scene", "/arm/tf", "/arm/events", "FLEXARM_TRUTH", "FLEXARM_SAMPLE"} <= topics, sorted(topics)
+    assert p.returncode == 0, out + err
+    assert all({"base", "links", "payload"} <= {e.id for e in g.entities} for g in got)  # type: ignore[attr-defined]
+    assert "played" in out and "3.0 s of the run" in out, out
+    assert time.monotonic() - t0 > 3.0 / 6 * 0.8  # paced by the simulated time, not dumped at once
+
+
+# --- live: `run --view` ----------------------------------------------------------------------------
 
 @needs_netns
 def test_a_live_view_streams_the_running_sil_and_changes_nothing_in_it(tmp_path: Path) -> None:
