@@ -101,7 +101,7 @@ def _compare(args: argparse.Namespace, build: Path, cases: list[Case]) -> int:
     from .sim import HEADER, summary_line
     from ..logs.lcmlog import read_log
     from ..proc import log
-    from ..report import write_compare_report
+    from ..report import write_animation, write_compare_report
     from ..out_path import write_json_atomic
 
     results: list[tuple[str, Any, dict[str, Any]]] = []
@@ -116,6 +116,7 @@ def _compare(args: argparse.Namespace, build: Path, cases: list[Case]) -> int:
         else:
             m = simulate(build, out, controller, switching, avsc, args.duration, rc.base, run_config=rc)
             logfile = out / "sim.lcmlog"
+        write_animation(out, logfile, build)  # each case's run directory: arm.gif, plots/filmstrip.png
         results.append((label, read_log(logfile, build), m))
     what = "configurations" if args.configs else "SMC vs NTSMC, AVSC on vs off"
     report = write_compare_report(args.out, results, title=f"{what} ({args.transport}, {args.duration:g} s)")
