@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import FlexarmError
-from ..runs.scenario_keys import SCENARIO_KEY, segment_key
+from ..runs.scenarios import SCENARIO_KEY, segment_key
 from .runner import CampaignSpec
 
 

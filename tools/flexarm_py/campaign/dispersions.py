@@ -24,7 +24,7 @@
     dist = "choice"                  # or files holding [scenario] (its [scenario] replaces the
     values = ["stowage", "slew"]     # base's trajectory; the rate and limits stay the base's)
 
-    [dispersions."scenario.segment[1].duration_s"]   # a key a segment writes (runs/scenario_keys.py),
+    [dispersions."scenario.segment[1].duration_s"]   # a key a segment writes (runs/scenarios.py),
     dist = "uniform"                 # or one component: "scenario.segment[1].to[0]"; with the
     low = 3.5                        # scenario chosen, every choice must write it, and the values
     high = 5.0                       # are absolute (no relative)
@@ -49,7 +49,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from ..errors import ConfigError, FlexarmError
-from ..runs.scenario_keys import SCENARIO_KEY, scenario_table, segment_key, segment_value
+from ..runs.scenarios import SCENARIO_KEY, scenario_table, segment_key, segment_value
 
 DISTS = {"uniform": ("low", "high"), "normal": ("mean", "sigma"), "choice": ("values",)}
 OPTIONAL = {"uniform": ("relative",), "normal": ("low", "high", "relative"), "choice": ("weights",)}
@@ -284,7 +284,7 @@ def _parse_choice(key: str, path: str, index: Optional[int], spec: dict[str, Any
 
 def _scenario_keys(base_doc: dict[str, Any]) -> dict[str, Any]:
     """The maneuver's keys a campaign may disperse, with the base's values: the scenario (its
-    name) and each key its segments write (runs/scenario_keys.py)."""
+    name) and each key its segments write (runs/scenarios.py)."""
     scenario = base_doc.get("scenario", {})
     keys: dict[str, Any] = {SCENARIO_KEY: str(scenario.get("name", "paper"))}
     for i, seg in enumerate(scenario.get("segment", [])):

@@ -186,11 +186,11 @@ def resolve_doc(build: Path, base: Optional[Path], doc: dict[str, Any], extra: d
     """A run of a campaign: its base document (already read from `base`) with the drawn keys."""
     import copy
 
-    from . import scenario_keys
+    from . import scenarios
 
     try:
         doc = copy.deepcopy(doc)
-        extra = scenario_keys.apply(doc, extra)  # the scenario, a segment's key: not dotted paths
+        extra = scenarios.apply(doc, extra)  # the scenario, a segment's key: not dotted paths
         return _finish(compiled_design_hash(build), base, doc, extra, [], ["dispersions"], True)
     except FlexarmError as e:
         from ..exit_codes import BAD_CONFIGURATION

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Optional
 
 from ..errors import ConfigError
+from .scenarios import SCENARIOS, scenario_names, scenario_path
 
 if TYPE_CHECKING:
     from .config import Fragment, RunConfig
@@ -52,7 +53,6 @@ def add_overrides(p: argparse.ArgumentParser) -> None:
                         "config/requirements/paper.toml: every run is then PASS or FAIL (exit 8)")
 
 
-SCENARIOS = "config/scenarios"
 
 
 def add_scenario(p: argparse.ArgumentParser) -> None:
@@ -61,28 +61,6 @@ def add_scenario(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", metavar="NAME_OR_FILE",
                    help=f"the scenario to fly: a name of the library ({SCENARIOS}/NAME.toml: "
                         f"{', '.join(scenario_names()) or 'none'}) or a TOML file holding [scenario]")
-
-
-def scenario_names() -> list[str]:
-    from ..paths import REPO
-    return sorted(p.stem for p in (REPO / SCENARIOS).glob("*.toml"))
-
-
-def scenario_path(name_or_file: str) -> Path:
-    """The file of --scenario: the file itself, else the library's NAME; an error listing the names."""
-    from ..paths import REPO
-    given = Path(name_or_file)
-    if given.suffix == ".toml" or "/" in name_or_file:
-        if not given.is_file():
-            raise ConfigError(f"--scenario {name_or_file}: no such file")
-        return given
-    lib = REPO / SCENARIOS / f"{name_or_file}.toml"
-    if not lib.is_file():
-        import difflib
-        near = difflib.get_close_matches(name_or_file, scenario_names(), n=1)
-        raise ConfigError(f"--scenario {name_or_file}: not a scenario of the library ({', '.join(scenario_names())})"
-                          + (f"; did you mean '{near[0]}'?" if near else "") + ", nor a file")
-    return lib
 
 
 def scenario_fragment(name_or_file: str) -> "Fragment":

@@ -1,7 +1,8 @@
-"""The keys of a maneuver that a dotted `--set` path cannot name: the scenario as a whole, and one
-segment's key. A campaign disperses them (campaign/dispersions.py):
+"""The mission library's scenarios by name (`--scenario NAME_OR_FILE`), and the keys of a maneuver
+that a dotted `--set` path cannot name: the scenario as a whole, and one segment's key. A campaign
+disperses them (campaign/dispersions.py):
 
-    "scenario"                         a library name or a file (runs/options.scenario_path): its
+    "scenario"                         a library name or a file (scenario_path): its
                                        [scenario] replaces the base configuration's
     "scenario.segment[I].KEY"          KEY of the I-th [[scenario.segment]] (duration_s, to, ...)
     "scenario.segment[I].KEY[J]"       one component of a vector KEY (to[0])
@@ -12,14 +13,38 @@ first; everything else stays for the dotted keys."""
 from __future__ import annotations
 
 import re
+from pathlib import Path
 from typing import Any, Optional
 
 from ..errors import ConfigError
 
+SCENARIOS = "config/scenarios"  # the mission library, one file per scenario
 SCENARIO_KEY = "scenario"
 # What a scenario file's [scenario] replaces in the base's: the trajectory and its name.
 _TRAJECTORY_KEYS = ("name", "segment", "start_pose", "traj_center", "traj_amplitude", "traj_omega_rad_s")
 _SEGMENT = re.compile(r"^scenario\.segment\[(?P<i>\d+)\]\.(?P<key>[A-Za-z0-9_]+)(?:\[(?P<j>\d+)\])?$")
+
+
+def scenario_names() -> list[str]:
+    from ..paths import REPO
+    return sorted(p.stem for p in (REPO / SCENARIOS).glob("*.toml"))
+
+
+def scenario_path(name_or_file: str) -> Path:
+    """The file of --scenario: the file itself, else the library's NAME; an error listing the names."""
+    from ..paths import REPO
+    given = Path(name_or_file)
+    if given.suffix == ".toml" or "/" in name_or_file:
+        if not given.is_file():
+            raise ConfigError(f"--scenario {name_or_file}: no such file")
+        return given
+    lib = REPO / SCENARIOS / f"{name_or_file}.toml"
+    if not lib.is_file():
+        import difflib
+        near = difflib.get_close_matches(name_or_file, scenario_names(), n=1)
+        raise ConfigError(f"--scenario {name_or_file}: not a scenario of the library ({', '.join(scenario_names())})"
+                          + (f"; did you mean '{near[0]}'?" if near else "") + ", nor a file")
+    return lib
 
 
 def segment_key(key: str) -> Optional[tuple[int, str, Optional[int]]]:
@@ -37,8 +62,6 @@ def is_scenario_key(key: str) -> bool:
 def scenario_table(name_or_file: str) -> dict[str, Any]:
     """The [scenario] of a library name or file (a file holding anything else is refused)."""
     import tomllib
-
-    from .options import scenario_path
 
     path = scenario_path(name_or_file)
     try:
