@@ -169,9 +169,13 @@ void read_scenario(const toml::table& root, ScenarioConfig& s, ConfigErrors& err
   s.traj_omega_rad_s = r.number("traj_omega_rad_s", s.traj_omega_rad_s, 0.0, 100.0);
   // A maneuver starts at start_pose (default: where the paper's circle starts, c + a (1, 0, 1)).
   s.start_pose = sinusoid_pose(s.traj_center, s.traj_amplitude, s.traj_omega_rad_s, 0.0).x;
-  if (table != nullptr && table->get("start_pose") != nullptr && !segments)
-    errors.add("scenario.start_pose", "only with [[scenario.segment]] (the circle starts where it starts)");
-  r.numbers("start_pose", s.start_pose.data(), 3, -100.0, 100.0);
+  if (segments) {
+    r.numbers("start_pose", s.start_pose.data(), 3, -100.0, 100.0);
+  } else {  // not a key of the circle (config/paper.toml states every key the circle has)
+    if (table != nullptr && table->get("start_pose") != nullptr)
+      errors.add("scenario.start_pose", "only with [[scenario.segment]] (the circle starts where it starts)");
+    r.elsewhere("start_pose");
+  }
   read_limits(r, s.limits, errors);
   r.elsewhere("segment");
   r.finish();
