@@ -138,7 +138,10 @@ def test_sigterm_stops_a_process_with_its_files_written(tmp_path: Path, victim: 
 def test_sigterm_stops_the_in_process_harness_with_its_log_whole(tmp_path: Path) -> None:
     p = subprocess.Popen([str(SIM), "--out", str(tmp_path), "--duration", "10000", "--quiet"],
                          stderr=subprocess.PIPE, text=True)
-    time.sleep(1.0)
+    # Stopped well before t = 145.7 s: there the paper scenario's drifting base brings the arm to a
+    # joint rate out of its [safety.limits] range, and the flight cycle holds, then goes safe (no
+    # controller record for those ticks). This machine reaches it in about a second.
+    time.sleep(0.3)
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=30)
     assert p.returncode == exit_codes.INTERRUPTED, err
