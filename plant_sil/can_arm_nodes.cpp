@@ -407,8 +407,9 @@ int CanArmNodes::run(PlantState& state, std::int64_t n_ticks, double timeout_s, 
       rx_other_.receiver(kSyncId)->reset();
       wire_.set_armed(true);
     }
-    // Advance to t_j: the command of each tick held over its tick.
-    if (answered_ >= 0) stats_.skipped_sync_ticks += j - answered_ - 1;
+    // Advance to t_j: the command of each tick held over its tick. The ticks skipped are those
+    // of the run (a flight computer that slipped past the end skipped no tick after it).
+    if (answered_ >= 0) stats_.skipped_sync_ticks += std::min(j, n_ticks) - answered_ - 1;
     while (plant_tick_ < j && plant_tick_ < n_ticks) {
       apply_and_step(state, plant_tick_);
       if (!state.q.allFinite()) {

@@ -41,7 +41,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, Dict, Iterator, List, Sequence, Tuple
+from typing import Any, Dict, Iterator, List, Sequence, Set, Tuple
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
@@ -124,7 +124,21 @@ def _by_tick(payloads: Iterator[bytes], decode: Any) -> Dict[int, bytes]:
 
 def _frames(log: Path, types: Any) -> List[Any]:
     """The CAN frames of a run from its first SYNC on, in the order the plant saw them."""
-    return [f for f in (types.can_frame_t.decode(d) for d in _events(log, CAN)) if f.tick >= 0]
+    return without_copies([f for f in (types.can_frame_t.decode(d) for d in _events(log, CAN)) if f.tick >= 0])
+
+
+def without_copies(frames: List[Any]) -> List[Any]:
+    """The frames without the retransmitted copies (a SYNC again, TICK_DONE again: the same bytes
+    in the same tick), which a loaded machine adds where a peer was slow (docs/sil.md,
+    "Retransmission"), so that the seeds do not depend on the machine's load."""
+    seen: Set[Tuple[int, int, bytes]] = set()
+    out: List[Any] = []
+    for f in frames:
+        key = (f.tick, f.id, _frame_bytes(f))
+        if key not in seen:
+            seen.add(key)
+            out.append(f)
+    return out
 
 
 def _frame_bytes(f: Any) -> bytes:

@@ -7,7 +7,11 @@ run's bit for bit, and the plant's log keeps the clean run's log_digest and can_
 is left out of can_digest).
 
 Each side is tested against a scripted peer (tests/py/support/lossy_can_peer.py) that replays a clean
-run and loses the frames at chosen ticks, so the losses are where the test says.
+run and loses the frames at chosen ticks, so the losses are where the test says. The peer is a
+Python process: on a loaded machine it can be quiet for 20 ms where nothing was lost, and the
+flight computer then sends a SYNC again that nobody needed. Such a copy is the protocol working
+(it changes no command, which the tests check); so the tests require a copy at each loss and
+accept others, printed.
 """
 
 from __future__ import annotations
@@ -66,13 +70,24 @@ def against_peer(tmp_path: Path, role: str, lose: str, dut: list[str]) -> tuple[
 FIRMWARE = [str(BUILD_DIR / "firmware" / "flexarm_firmware")]
 
 
+def check_copies(peer: dict[str, Any], fw: dict[str, Any], needed: set[int]) -> None:
+    """A SYNC copy at every tick in `needed`, each copy sent counted by the flight computer."""
+    copies = peer["sync_copy_ticks"]
+    assert needed <= set(copies), (sorted(needed), copies)
+    assert fw["syncs_resent"] == len(copies) == peer["sync_copies"], (fw["syncs_resent"], copies)
+    unneeded = [k for k in copies if k not in needed]
+    if unneeded:
+        print(f"SYNC copies nobody needed (a slow peer on a loaded machine): ticks {unneeded}")
+
+
 @needs_netns
 def test_the_firmware_sends_a_lost_sync_again_and_computes_the_clean_run(tmp_path: Path) -> None:
     clean_run(tmp_path / "clean")
     peer, fw = against_peer(tmp_path, "nodes", "sync:300,sync:600", FIRMWARE)
-    assert peer["syncs_lost"] == 2 and peer["sync_copies"] == 2, peer
+    assert peer["syncs_lost"] == 2, peer
+    check_copies(peer, fw, {300, 600})
     assert peer["commands"] == TICKS and peer["identical"] == TICKS, peer  # every command the clean run's
-    assert fw["syncs_resent"] == 2 and fw["syncs_sent"] == TICKS + 1, fw  # a copy is no tick
+    assert fw["syncs_sent"] == TICKS + 1, fw  # a copy is no tick
     assert fw["complete_samples"] == TICKS and fw["held_ticks"] == 0 and fw["safe_ticks"] == 0, fw
     assert fw["foreign_syncs"] == 0 and fw["implausible_run_control"] == 0, fw
 
@@ -85,12 +100,12 @@ def test_a_lost_tick_done_is_recovered_and_the_commands_are_those_of_the_tick_do
     clean_run(tmp_path / "clean")
     ref, fw_ref = against_peer(tmp_path, "nodes", "drop:400", FIRMWARE)
     peer, fw = against_peer(tmp_path, "nodes", "done:400", FIRMWARE)
-    assert peer["sync_copies"] == 1 and peer["tick_done_again"] == 1, peer
-    assert ref["sync_copies"] == 0 and ref["tick_done_again"] == 0, ref
+    check_copies(peer, fw, {400})
+    check_copies(ref, fw_ref, set())
+    assert peer["tick_done_again"] == 1 and ref["tick_done_again"] == 0, (peer, ref)
     assert ref["first_difference"] == 400 and peer["first_difference"] == 400, (ref, peer)  # the held frame
     assert peer["command_frames"] == ref["command_frames"], "the commands differ from the run whose TICK_DONE came"
     assert peer["commands"] == TICKS, peer
-    assert fw["syncs_resent"] == 1 and fw_ref["syncs_resent"] == 0, (fw, fw_ref)
     for k in ("held_ticks", "complete_samples", "safe_ticks", "cycles"):
         assert fw[k] == fw_ref[k], (k, fw, fw_ref)
     assert fw["held_ticks"] == 2, fw  # tick 400 and the counter gap at 401

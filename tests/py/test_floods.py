@@ -4,9 +4,9 @@ garbage or another run's well-formed messages on each control channel, LCM and C
 
 - real time: the run completes, what was sent is recorded (metrics.json faults.injected
   flood_<channel>, faults.floods), the receivers count at least half of it as rejected, and
-  the deadline misses and cycle slips stay under MAX_SLIP_SHARE of the cycles (or, on a machine
-  loaded enough to slip that much without a flood, those the flood adds to a clean real-time run
-  of the transport measured right after: its cost, not the machine's);
+  the deadline misses and cycle slips stay under MAX_SLIP_SHARE of the cycles, judged against
+  the machine (tests/py/support/realtime.py: on a machine that slips that much without a
+  flood, measured right after, the figures are not the flood's and the test is skipped);
 - lockstep: the run completes with the log_digest of the same run without the flood (over CAN
   also the can_digest under garbage; replayed frames are part of the bus the plant saw).
 """
@@ -23,6 +23,7 @@ import pytest
 
 from support.netns import netns_problem  # noqa: E402
 from support.paths import FRONT_DOOR
+from support.realtime import judged
 
 _NETNS_PROBLEM = netns_problem()
 pytestmark = pytest.mark.skipif(_NETNS_PROBLEM is not None, reason=f"no private network namespace: {_NETNS_PROBLEM}")
@@ -90,7 +91,7 @@ def slips_of(m: dict[str, Any]) -> int:
     return int(m["timing"]["deadline_misses"]) + int(m["timing"]["cycle_slips"])
 
 
-def check_realtime(m: dict[str, Any], channel: str, kind: str, baseline: Path, transport: str) -> None:
+def check_realtime(m: dict[str, Any], channel: str, kind: str) -> None:
     sent = sent_of(m, channel)
     assert sent >= 0.5 * RATE_HZ * REALTIME_FOR_S, m["faults"]["floods"]  # the flooder kept its rate
     n = counted(m, channel, kind)
@@ -101,13 +102,8 @@ def check_realtime(m: dict[str, Any], channel: str, kind: str, baseline: Path, t
           f"cycle slips {t['cycle_slips']} of {m['ticks']} cycles; firmware safe ticks "
           f"{m['modes']['firmware']['safe_ticks']}, plant {m['modes']['plant']['safe_ticks']}")
     bound = MAX_SLIP_SHARE_CAN_REPLAY if (channel, kind) == ("can", "foreign") else MAX_SLIP_SHARE
-    if slips < bound * m["ticks"]:
-        return
-    # Two shared cores under load slip without a flood too: the flood's cost is what it adds to
-    # a clean real-time run of the transport measured now (in the same minute).
-    base = run(baseline, "", "--clock", "realtime", "--transport", transport, "--duration", "3")
-    print(f"{slips} slips over the bound: the same run without the flood slips {slips_of(base)} now")
-    assert slips - slips_of(base) < bound * m["ticks"], (t, base["timing"])
+    assert slips < bound * m["ticks"], (f"{slips} deadline misses and cycle slips in {m['ticks']} cycles under the "
+                                        f"flood", t)
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -116,16 +112,17 @@ def test_a_realtime_lcm_flood_is_counted_and_costs_no_deadline(tmp_path: Path, c
     if (channel, kind) == ("FLEXARM_RUN_CONTROL", "foreign"):
         pytest.skip("the flooder captures its template from the run, and real time has no run control after "
                     "the handshake, which ends before the flooder listens (left: build the message from its type)")
-    m = run(tmp_path / "run", flood_toml(channel, kind, REALTIME_AT_S, REALTIME_FOR_S), "--clock", "realtime",
-            "--duration", "3")
-    check_realtime(m, channel, kind, tmp_path / "baseline", "lcm")
+    judged(lambda m: check_realtime(m, channel, kind),
+           lambda out: run(out, flood_toml(channel, kind, REALTIME_AT_S, REALTIME_FOR_S), "--clock", "realtime",
+                           "--duration", "3"), tmp_path, "lcm", always=lambda m: sent_of(m, channel))
 
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_a_realtime_can_flood_is_counted_and_costs_no_deadline(tmp_path: Path, kind: str) -> None:
-    m = run(tmp_path / "run", flood_toml("can", kind, REALTIME_AT_S, REALTIME_FOR_S), "--clock", "realtime",
-            "--transport", "can", "--duration", "3")
-    check_realtime(m, "can", kind, tmp_path / "baseline", "can")
+    judged(lambda m: check_realtime(m, "can", kind),
+           lambda out: run(out, flood_toml("can", kind, REALTIME_AT_S, REALTIME_FOR_S), "--clock", "realtime",
+                           "--transport", "can", "--duration", "3"), tmp_path, "can",
+           always=lambda m: sent_of(m, "can"))
 
 
 @pytest.fixture(scope="module")

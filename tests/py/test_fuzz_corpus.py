@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Callable, Dict
 
 import pytest
@@ -183,6 +184,30 @@ def test_make_corpus_is_deterministic_and_reproduces_the_committed_corpus(tmp_pa
     assert _differing(outs[0], outs[1]) == [], "two runs of make_corpus.py differ"
     assert _differing(outs[0], _tree(CORPUS)) == [], \
         "make_corpus.py does not reproduce tests/fuzz/corpus: regenerate it (docs/fuzzing.md) and commit"
+
+
+def test_retransmitted_copies_leave_the_can_seeds_as_they_are() -> None:
+    """A loaded machine makes a lockstep CAN run retransmit (SYNC k again, TICK_DONE k again, the
+    same bytes): the seed windows are those of the run without the copies (ci: fd-tick1069 once,
+    fd-tick1070 else)."""
+    sys.path.insert(0, str(FUZZ))
+    try:
+        import make_corpus
+    finally:
+        sys.path.remove(str(FUZZ))
+    SYNC, STATE, DONE = 0x080, 0x181, 0x0F0
+
+    def frame(tick: int, can_id: int, byte: int) -> SimpleNamespace:
+        return SimpleNamespace(tick=tick, id=can_id, data=bytes([byte, tick & 0xFF]) + bytes(62), len=2, fd=1, brs=1)
+
+    clean = [frame(k, i, b) for k in range(40) for i, b in ((SYNC, 1), (STATE, 2), (DONE, 3))]
+    copies = list(clean)
+    copies.insert(3 * 5 + 2, frame(5, SYNC, 1))   # SYNC 5 again before TICK_DONE 5
+    copies.insert(3 * 9 + 4, frame(9, DONE, 3))   # TICK_DONE 9 again after it
+    assert make_corpus.without_copies(copies) == clean
+    assert make_corpus.without_copies(clean) == clean
+    windows = make_corpus._can_windows(make_corpus.without_copies(copies), "fd", SYNC, 8)
+    assert windows == make_corpus._can_windows(clean, "fd", SYNC, 8) and len(windows) == 8
 
 
 @pytest.mark.parametrize("value", ["0", "-5", str(2 ** 63)])

@@ -27,6 +27,7 @@ import numpy as np
 import pytest
 
 from support.paths import BUILD_DIR, REPO
+from support.realtime import judged
 from support.sil import (NETNS_PROBLEM, SilRun, check_paper_bounds, check_required_keys, config_with, flexarm_run,
                          front_door, in_netns, needs_netns, netns_name, script_values)
 
@@ -242,18 +243,26 @@ def test_a_lost_flight_computer_heartbeat_keeps_the_actuators_safe_until_it_is_b
 
 @needs_netns
 def test_can_realtime_run_completes(tmp_path: Path) -> None:
-    run = can_run(tmp_path / "rt", "--duration", "3", "--clock", "realtime")
-    m = run.metrics
-    check_required_keys(m)
-    tp = m["transport"]
-    assert m["ticks"] == 3000 and tp["bus_load_max_pct"] < 60.0, tp
-    fw, pl = stats(run)
-    # Every tick has a SYNC (skipped ones are stepped through and counted) and the loop holds.
-    assert pl["steps"] == 3000 and pl["syncs"] + pl["skipped_sync_ticks"] == 3000, pl
-    assert fw["complete_samples"] > 0.95 * fw["cycles"], fw
-    si = tp["sync_interval_us"]  # the flight computer's rate group as the nodes see it
-    assert 900 <= si["p50"] <= 1100 and si["p001"] <= si["p50"] <= si["p99"] <= si["max"], si
-    assert m["tracking"]["pos_max_after_0p6s_mm"] < 1.0, m["tracking"]
+    def accounted(run: SilRun) -> None:
+        check_required_keys(run.metrics)
+        assert run.metrics["ticks"] == 3000
+        _, pl = stats(run)
+        # Every tick has a SYNC (skipped ones are stepped through and counted), whatever the machine.
+        assert pl["steps"] == 3000 and pl["syncs"] + pl["skipped_sync_ticks"] == 3000, pl
+
+    def check(run: SilRun) -> None:
+        m = run.metrics
+        tp = m["transport"]
+        assert tp["bus_load_max_pct"] < 60.0, tp
+        fw, _ = stats(run)
+        # The loop holds: samples complete, the rate group at its period.
+        assert fw["complete_samples"] > 0.95 * fw["cycles"], fw
+        si = tp["sync_interval_us"]  # the flight computer's rate group as the nodes see it
+        assert 900 <= si["p50"] <= 1100 and si["p001"] <= si["p50"] <= si["p99"] <= si["max"], si
+        assert m["tracking"]["pos_max_after_0p6s_mm"] < 1.0, m["tracking"]
+
+    judged(check, lambda out: can_run(out, "--duration", "3", "--clock", "realtime"), tmp_path, "can",
+           always=accounted)
 
 
 @needs_netns
@@ -454,40 +463,47 @@ def test_foreign_frames_during_a_run_are_counted_not_fatal(tmp_path: Path) -> No
     and garbage datagrams during a real-time run: the flight computer and the nodes count them,
     and the loop does not notice: no genuine frame is lost to them."""
     import subprocess
-    name = netns_name("canbad")
-    up = front_door("netns", "up", name, timeout=60)
-    if up.rc != 0:
-        pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")
     n = 100
-    try:
-        script = tmp_path / "intrude.py"
-        script.write_text(INTRUDER)
-        p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(script), "0.5", str(n)],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
-        run = flexarm_run(tmp_path / "run", "--transport", "can", "--clock", "realtime", "--duration", "3",
-                          "--netns", name)
-        out, err = p.communicate(timeout=60)
-        assert p.returncode == 0 and f"sent {n}" in out, err
-    finally:
-        front_door("netns", "down", name, timeout=60)
-    fw, pl = stats(run)
-    assert fw["frames"]["unknown"] >= n and pl["frames"]["unknown"] >= n, (fw["frames"], pl["frames"])
-    assert fw["e2e"]["wrong_crc"] >= n and fw["frames"]["e2e_rejected"] >= n, fw
-    assert fw["bus"]["rejected"] >= n and pl["bus"]["rejected"] >= n, (fw["bus"], pl["bus"])
-    # The only CRC failures are the forged frames, and every E2E counter stayed in step (a forged
-    # frame that moved a receiver would make the next genuine frame look repeated or skipped).
-    # The few held or safe ticks a real-time run can have anyway (a late frame on 2 shared cores)
-    # are not theirs, so they are not counted here; the tracking shows the loop did not notice.
-    assert fw["e2e"]["wrong_crc"] == n, fw["e2e"]
-    assert fw["e2e"]["repeated"] == 0 and fw["e2e"]["skipped"] == 0, fw["e2e"]
-    assert pl["e2e"]["repeated"] == 0 and pl["e2e"]["skipped"] == 0 and pl["e2e"]["wrong_crc"] == 0, pl["e2e"]
-    modes, timing = run.metrics["modes"]["firmware"], run.metrics["timing"]
-    assert modes["invalid_samples"] == 0 and modes["lost_node_ticks"] == 0, modes  # no frame of theirs got in
-    if modes["safe_entries"] == 0:
-        assert run.metrics["tracking"]["pos_max_after_0p6s_mm"] < 1.0
-    else:
-        # A loaded machine (ci10: 154 cycle slips, wake-up p99 563 us) made frames late, and the
-        # flight computer went safe on stale data: the machine's doing, not the intruder's (its
-        # frames moved no E2E counter above), and a bound on the tracking would judge the machine.
-        assert timing["cycle_slips"] > 0 and modes["stale_data_ticks"] > 0, (modes, timing)
+
+    def make(run_dir: Path) -> SilRun:
+        name = netns_name("canbad")
+        up = front_door("netns", "up", name, timeout=60)
+        if up.rc != 0:
+            pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")
+        try:
+            script = tmp_path / "intrude.py"
+            script.write_text(INTRUDER)
+            p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(script), "0.5", str(n)],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
+            run = flexarm_run(run_dir, "--transport", "can", "--clock", "realtime", "--duration", "3",
+                              "--netns", name)
+            out, err = p.communicate(timeout=60)
+            assert p.returncode == 0 and f"sent {n}" in out, err
+        finally:
+            front_door("netns", "down", name, timeout=60)
+        return run
+
+    def check(run: SilRun) -> None:
+        fw, pl = stats(run)
+        assert fw["frames"]["unknown"] >= n and pl["frames"]["unknown"] >= n, (fw["frames"], pl["frames"])
+        assert fw["e2e"]["wrong_crc"] >= n and fw["frames"]["e2e_rejected"] >= n, fw
+        assert fw["bus"]["rejected"] >= n and pl["bus"]["rejected"] >= n, (fw["bus"], pl["bus"])
+        # The only CRC failures are the forged frames, and every E2E counter stayed in step (a forged
+        # frame that moved a receiver would make the next genuine frame look repeated or skipped).
+        # The few held or safe ticks a real-time run can have anyway (a late frame on 2 shared cores)
+        # are not theirs, so they are not counted here; the tracking shows the loop did not notice.
+        assert fw["e2e"]["wrong_crc"] == n, fw["e2e"]
+        assert fw["e2e"]["repeated"] == 0 and fw["e2e"]["skipped"] == 0, fw["e2e"]
+        assert pl["e2e"]["repeated"] == 0 and pl["e2e"]["skipped"] == 0 and pl["e2e"]["wrong_crc"] == 0, pl["e2e"]
+        modes, timing = run.metrics["modes"]["firmware"], run.metrics["timing"]
+        assert modes["invalid_samples"] == 0 and modes["lost_node_ticks"] == 0, modes  # no frame of theirs got in
+        if modes["safe_entries"] == 0:
+            assert run.metrics["tracking"]["pos_max_after_0p6s_mm"] < 1.0
+        else:
+            # A loaded machine (ci10: 154 cycle slips, wake-up p99 563 us) made frames late, and the
+            # flight computer went safe on stale data: the machine's doing, not the intruder's (its
+            # frames moved no E2E counter above), and a bound on the tracking would judge the machine.
+            assert timing["cycle_slips"] > 0 and modes["stale_data_ticks"] > 0, (modes, timing)
+
+    judged(check, make, tmp_path, "can")

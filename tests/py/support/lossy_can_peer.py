@@ -95,7 +95,8 @@ class Peer:
 def play_nodes(tx: dict[int, list[Frame]], rx: dict[int, list[Frame]], lose: set[tuple[str, int]]) -> dict[str, Any]:
     p = Peer({f[0] for frames in tx.values() for f in frames})
     command_ids = {f[0] for k, frames in rx.items() if k >= 0 for f in frames} - {p.ids["SYNC"], p.ids["HB_FC"]}
-    out: dict[str, Any] = {"sync_copies": 0, "tick_done_again": 0, "commands": {}, "syncs_lost": 0}
+    out: dict[str, Any] = {"sync_copies": 0, "sync_copy_ticks": [], "tick_done_again": 0, "commands": {},
+                           "syncs_lost": 0}
     print("ready", flush=True)
     while True:  # the firmware's announcement, then the boot-up heartbeats and START
         f = p.recv(time.monotonic() + 60)
@@ -126,6 +127,7 @@ def play_nodes(tx: dict[int, list[Frame]], rx: dict[int, list[Frame]], lose: set
             k = int(p.field(f, "Tick"))
             if k == last_k:  # the firmware's copy of SYNC k
                 out["sync_copies"] += 1
+                out["sync_copy_ticks"].append(k)
                 if not answered:
                     answered = True
                     answer(k)
