@@ -29,6 +29,7 @@ import pytest
 from support.paths import BUILD_DIR
 from support.process_faults import (AT_S, AT_TICK, GRASP_MIN_N, MODE_HOLD, MODE_NORMAL, MODE_RECOVERING, MODE_SAFE,
                                     RATE_HZ, SAFE_MARGIN_TICKS, SOURCE_FIRMWARE, SOURCE_PLANT, Run, completed, run)
+from support.realtime import judged
 from support.sil import needs_netns
 
 from flexarm_py import exit_codes  # noqa: E402
@@ -71,28 +72,33 @@ def stall_seen(r: Run, target: str) -> dict[str, Any]:
 @needs_netns
 @pytest.mark.parametrize("transport", ["lcm", "can"])
 def test_a_stalled_firmware_in_real_time_leaves_the_actuators_safe_then_normal(tmp_path: Path, transport: str) -> None:
-    r = run(tmp_path / "run", "--transport", transport, "--clock", "realtime", "--duration", "2.5",
-            config=fault_config(tmp_path / "f.toml", "firmware", "stall"))
-    m = completed(r)
-    assert stall_seen(r, "firmware")["continued_after_s"] >= STALL_S
-    assert r.json("firmware_stats.json")["process_faults"]["stalls"] == 1
-    assert m["faults"]["injected"]["stall_firmware"] == 1, m["faults"]
-    plant = m["modes"]["plant"]
-    assert plant["safe_entries"] >= 1 and plant["recoveries"] >= 1, plant
-    log = read_log(r.dir / "run.lcmlog", BUILD_DIR)
-    ev = mode_events(log, SOURCE_PLANT)
-    safe = [t for t, _, to in ev if to == MODE_SAFE and t >= AT_TICK - HOLD_TICKS]
-    assert safe, ev
-    # Safe within hold_ticks (and the margin of a late last command) of the stall's start.
-    assert AT_TICK < safe[0] <= AT_TICK + HOLD_TICKS + SAFE_MARGIN_TICKS, (safe[0], ev)
-    # Back to normal, directly or through hold (the firmware's first command after the stall may be late).
-    back = [t for t, _, to in ev if to == MODE_NORMAL and t > safe[0]]
-    assert back and back[0] >= AT_TICK + STALL_S * RATE_HZ * 0.9, (back, ev)  # left safe when the firmware was back
-    fc = log.channels["FLEXARM_TRUTH"]["contact_force_N"]
-    assert fc[AT_TICK:].min() > GRASP_MIN_N, "the payload was released"
-    print(f"{transport}: plant safe at tick {safe[0]} (stall at {AT_TICK}), normal again at {back[0]}; "
-          f"plant hold {plant['hold_ticks']} safe {plant['safe_ticks']} entries {plant['safe_entries']}; "
-          f"min grasp {fc[AT_TICK:].min():.2f} N")
+    def make(out: Path) -> Run:
+        return run(out, "--transport", transport, "--clock", "realtime", "--duration", "2.5",
+                   config=fault_config(tmp_path / "f.toml", "firmware", "stall"))
+
+    def check(r: Run) -> None:
+        m = completed(r)
+        assert stall_seen(r, "firmware")["continued_after_s"] >= STALL_S
+        assert r.json("firmware_stats.json")["process_faults"]["stalls"] == 1
+        assert m["faults"]["injected"]["stall_firmware"] == 1, m["faults"]
+        plant = m["modes"]["plant"]
+        assert plant["safe_entries"] >= 1 and plant["recoveries"] >= 1, plant
+        log = read_log(r.dir / "run.lcmlog", BUILD_DIR)
+        ev = mode_events(log, SOURCE_PLANT)
+        safe = [t for t, _, to in ev if to == MODE_SAFE and t >= AT_TICK - HOLD_TICKS]
+        assert safe, ev
+        # Safe within hold_ticks (and the margin of a late last command) of the stall's start.
+        assert AT_TICK < safe[0] <= AT_TICK + HOLD_TICKS + SAFE_MARGIN_TICKS, (safe[0], ev)
+        # Back to normal, directly or through hold (the firmware's first command after the stall may be late).
+        back = [t for t, _, to in ev if to == MODE_NORMAL and t > safe[0]]
+        assert back and back[0] >= AT_TICK + STALL_S * RATE_HZ * 0.9, (back, ev)  # left safe when the firmware was back
+        fc = log.channels["FLEXARM_TRUTH"]["contact_force_N"]
+        assert fc[AT_TICK:].min() > GRASP_MIN_N, "the payload was released"
+        print(f"{transport}: plant safe at tick {safe[0]} (stall at {AT_TICK}), normal again at {back[0]}; "
+              f"plant hold {plant['hold_ticks']} safe {plant['safe_ticks']} entries {plant['safe_entries']}; "
+              f"min grasp {fc[AT_TICK:].min():.2f} N")
+
+    judged(check, make, tmp_path, transport)
 
 
 @needs_netns
@@ -158,29 +164,34 @@ def test_a_long_stall_in_lockstep_ends_the_run_naming_the_stalled_peer(tmp_path:
 
 @needs_netns
 def test_a_stalled_plant_in_real_time_takes_the_firmware_to_safe_and_back(tmp_path: Path) -> None:
-    r = run(tmp_path / "run", "--clock", "realtime", "--duration", "2.5",
-            config=fault_config(tmp_path / "f.toml", "plant", "stall"))
-    m = completed(r)
-    assert stall_seen(r, "plant")["continued_after_s"] >= STALL_S
-    assert m["faults"]["injected"]["stall_plant"] == 1, m["faults"]
-    fw = m["modes"]["firmware"]
-    # No data for the stall: hold_ticks on the last good sample, then safe until the plant is back.
-    assert fw["safe_entries"] >= 1 and fw["recoveries"] >= 1, fw
-    assert fw["stale_data_ticks"] >= STALL_S * RATE_HZ * 0.8, fw
-    log = read_log(r.dir / "run.lcmlog", BUILD_DIR)
-    ev = log.channels["FLEXARM_MODE"]
-    changes = [(int(to), int(c)) for s, to, c in zip(ev["source"], ev["to_mode"], ev["cause"]) if int(s) == SOURCE_FIRMWARE]
-    order = [to for to, _ in changes]
-    i = order.index(MODE_SAFE)
-    assert order[i - 1: i + 2] == [MODE_HOLD, MODE_SAFE, MODE_RECOVERING], order
-    # Then normal. On the way only a sample missing in the recovery (a late one: 2 shared cores)
-    # may send it back to safe, from where it recovers again.
-    j = order.index(MODE_NORMAL, i)
-    assert all(to == MODE_RECOVERING or (to == MODE_SAFE and cause == CAUSE_MISSING_DATA)
-               for to, cause in changes[i + 1:j]), changes[i - 1:j + 1]
-    assert m["tracking"]["pos_max_mm"] < 1.0, m["tracking"]  # over [2 s, T]: tracking is back
-    print(f"firmware hold {fw['hold_ticks']} safe {fw['safe_ticks']} recovering {fw['recovering_ticks']}; "
-          f"modes {order}")
+    def make(out: Path) -> Run:
+        return run(out, "--clock", "realtime", "--duration", "2.5",
+                   config=fault_config(tmp_path / "f.toml", "plant", "stall"))
+
+    def check(r: Run) -> None:
+        m = completed(r)
+        assert stall_seen(r, "plant")["continued_after_s"] >= STALL_S
+        assert m["faults"]["injected"]["stall_plant"] == 1, m["faults"]
+        fw = m["modes"]["firmware"]
+        # No data for the stall: hold_ticks on the last good sample, then safe until the plant is back.
+        assert fw["safe_entries"] >= 1 and fw["recoveries"] >= 1, fw
+        assert fw["stale_data_ticks"] >= STALL_S * RATE_HZ * 0.8, fw
+        log = read_log(r.dir / "run.lcmlog", BUILD_DIR)
+        ev = log.channels["FLEXARM_MODE"]
+        changes = [(int(to), int(c)) for s, to, c in zip(ev["source"], ev["to_mode"], ev["cause"]) if int(s) == SOURCE_FIRMWARE]
+        order = [to for to, _ in changes]
+        i = order.index(MODE_SAFE)
+        assert order[i - 1: i + 2] == [MODE_HOLD, MODE_SAFE, MODE_RECOVERING], order
+        # Then normal. On the way only a sample missing in the recovery (a late one: 2 shared cores)
+        # may send it back to safe, from where it recovers again.
+        j = order.index(MODE_NORMAL, i)
+        assert all(to == MODE_RECOVERING or (to == MODE_SAFE and cause == CAUSE_MISSING_DATA)
+                   for to, cause in changes[i + 1:j]), changes[i - 1:j + 1]
+        assert m["tracking"]["pos_max_mm"] < 1.0, m["tracking"]  # over [2 s, T]: tracking is back
+        print(f"firmware hold {fw['hold_ticks']} safe {fw['safe_ticks']} recovering {fw['recovering_ticks']}; "
+              f"modes {order}")
+
+    judged(check, make, tmp_path, "lcm")
 
 
 # --- a killed process: the survivor stops by itself, naming it --------------------------------
