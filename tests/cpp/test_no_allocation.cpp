@@ -109,6 +109,46 @@ TEST(NoAllocation, FlightCycleThroughEveryMode) {
   EXPECT_GT(cycle.mode_stats().recoveries, 3);
 }
 
+// A maneuver of every segment kind (docs/model.md §9): the closed loop flies hold, min_jerk,
+// line and sinusoid, crossing each boundary, with no allocation; the desired pose comes from
+// the segment table, evaluated from the tick's time alone.
+TEST(NoAllocation, ClosedLoopFliesAManeuverOfEverySegmentKind) {
+  SimRequest r;
+  r.config_text = R"([scenario]
+name = "all_kinds"
+[[scenario.segment]]
+kind = "hold"
+duration_s = 0.3
+[[scenario.segment]]
+kind = "min_jerk"
+to = [2.4, 3.8, 0.2]
+duration_s = 1.5
+[[scenario.segment]]
+kind = "line"
+to = [2.4, 3.6, 0.2]
+duration_s = 1.0
+blend_s = 0.4
+[[scenario.segment]]
+kind = "sinusoid"
+center = [2.35, 3.6, 0.15]
+amplitude = [0.05, 0.05, 0.05]
+omega_rad_s = 2.0
+duration_s = 60.0
+)";
+  SimSetup setup;
+  ASSERT_EQ(configure_sim(r, setup), "");
+  ASSERT_EQ(setup.ctrl.scenario.maneuver.count, 4);
+  ClosedLoop loop(setup.plant, setup.ctrl, setup.gain.gain, setup.safety);
+  ASSERT_TRUE(loop.ok());
+  for (int k = 0; k < 100; ++k) loop.step();  // init and warm-up may allocate
+  MallocCounter counter;
+  for (int k = 100; k < 4500; ++k) loop.step();  // through t = 0.3, 1.8 and 2.8 s, into the sinusoid
+  EXPECT_EQ(counter.allocations(), 0u);
+  EXPECT_EQ(counter.frees(), 0u);
+  EXPECT_EQ(loop.tick(), 4500);
+  EXPECT_EQ(loop.cycle().mode_stats().safe_entries, 0);
+}
+
 // The run of flexarm_sim and flexarm_native (sim_run.hpp): the loop with its per-tick messages
 // into the payload buffers, reserved once before it, allocates nothing; the reservation is exact.
 TEST(NoAllocation, SimLoopIntoReservedPayloads) {
