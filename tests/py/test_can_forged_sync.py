@@ -16,11 +16,13 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from support.paths import REPO
-from support.sil import check_paper_bounds, flexarm_run, front_door, needs_netns, netns_name
+from support.realtime import judged_when
+from support.sil import SilRun, check_paper_bounds, flexarm_run, front_door, needs_netns, netns_name
 
 FORGER = r"""
 import json, sys, time
@@ -60,23 +62,34 @@ AHEAD = 5000
 @pytest.mark.parametrize("clock, duration, at_tick", [("realtime", "3", 1000), ("lockstep", "5", 700)])
 def test_a_forged_sync_from_the_future_changes_nothing_but_counters(tmp_path: Path, clock: str, duration: str,
                                                                      at_tick: int) -> None:
-    name = netns_name("forge")
-    up = front_door("netns", "up", name, timeout=60)
-    if up.rc != 0:
-        pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")
-    try:
-        script = tmp_path / "forge.py"
-        script.write_text(FORGER)
-        p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(script), str(REPO / "tools"),
-                              str(at_tick), str(AHEAD)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
-        run = flexarm_run(tmp_path / "run", "--transport", "can", "--clock", clock, "--duration", duration,
-                          "--netns", name)
-        out, err = p.communicate(timeout=120)
-        assert p.returncode == 0, err
-    finally:
-        front_door("netns", "down", name, timeout=60)
-    forger = json.loads(out.strip().splitlines()[-1])
+    def make(run_dir: Path) -> tuple[SilRun, dict[str, Any]]:
+        name = netns_name("forge")
+        up = front_door("netns", "up", name, timeout=60)
+        if up.rc != 0:
+            pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")
+        try:
+            script = tmp_path / "forge.py"
+            script.write_text(FORGER)
+            p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(script), str(REPO / "tools"),
+                                  str(at_tick), str(AHEAD)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                 text=True)
+            assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
+            run = flexarm_run(run_dir, "--transport", "can", "--clock", clock, "--duration", duration,
+                              "--netns", name)
+            out, err = p.communicate(timeout=120)
+            assert p.returncode == 0, err
+        finally:
+            front_door("netns", "down", name, timeout=60)
+        return run, json.loads(out.strip().splitlines()[-1])
+
+    def check(got: tuple[SilRun, dict[str, Any]]) -> None:
+        run, forger = got
+        checks(run, forger, clock, duration)
+
+    judged_when(clock, check, make, tmp_path, "can")
+
+
+def checks(run: SilRun, forger: dict[str, Any], clock: str, duration: str) -> None:
     assert forger["forged"] is not None, forger  # it saw the run and sent its SYNC
     m = run.metrics
     fw = json.loads((run.dir / "firmware_stats.json").read_text())

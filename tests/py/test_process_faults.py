@@ -115,9 +115,11 @@ def test_a_firmware_stall_past_the_peer_timeout_ends_the_run_naming_the_firmware
     assert "the plant exited with code 3" in st["reason"] and "firmware was stalled" in st["reason"], st
     pl = r.json("plant_stats.json")
     assert pl["exit_code"] == exit_codes.PEER_LOST and named in pl["exit_reason"], pl
-    # The actuators went safe before the plant gave up (CAN: no SYNC, no tick: nothing to apply).
+    # The actuators went safe before the plant gave up (CAN: no SYNC, no tick: nothing to apply);
+    # a late command before the stall may have sent them safe and back once already (real time).
     if transport == "lcm":
-        assert pl["safe_entries"] == 1 and pl["safe_ticks"] > 0, pl
+        assert pl["safe_entries"] >= 1 and pl["safe_ticks"] > 0, pl
+        assert pl["safe_ticks"] >= PEER_TIMEOUT_S * RATE_HZ * 0.5, pl  # safe through the stall, to the end
 
 
 # --- lockstep: the peer waits; a short stall changes no bit ------------------------------------

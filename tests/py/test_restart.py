@@ -23,6 +23,7 @@ Counts and ticks are asserted, wall-clock numbers only loosely (2 shared cores).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -60,6 +61,21 @@ def events(log: object, source: int) -> list[tuple[int, int, int, int]]:
         return []
     return [(int(t), int(f), int(to), int(c)) for t, s, f, to, c in
             zip(ev["tick"], ev["source"], ev["from_mode"], ev["to_mode"], ev["cause"]) if int(s) == source]
+
+
+def restarted_plant_seen(r: Run, fw: dict[str, Any], clock: str) -> list[tuple[int, int, int, int]]:
+    """The firmware's side of a plant restart, either transport: the first plant's log kept to its
+    last flush before the kill, the new one a whole run; the firmware safe from the new tick 0
+    (real time: from the first sample it got, tick 0's may be late), then recovered. Its events."""
+    first = read_log(r.dir / "run.lcmlog", BUILD_DIR)
+    assert 900 <= int(first.channels["FLEXARM_SAMPLE"]["tick"].max()) < AT_TICK
+    ev = events(read_log(r.dir / "run.restart1.lcmlog", BUILD_DIR), SOURCE_FIRMWARE)
+    restart = [(t, f, to) for t, f, to, c in ev if c == CAUSE_PEER_RESTART]
+    assert restart and restart[0][0] <= (0 if clock == "lockstep" else SAFE_MARGIN_TICKS), ev
+    assert restart[0][2] == MODE_SAFE, ev
+    assert any(to == MODE_NORMAL for t, _, to, _ in ev if t >= restart[0][0]), ev
+    assert fw["safety"]["recoveries"] >= 1, fw["safety"]
+    return ev
 
 
 @needs_netns
@@ -109,17 +125,7 @@ def test_a_restarted_plant_is_resynchronized_over_lcm(tmp_path: Path, clock: str
         assert pl["process_faults"]["restarts"] == 1, pl
         assert m["faults"]["injected"]["restart_plant"] == 1, m["faults"]
         assert m["configuration"]["log"] == "run.restart1.lcmlog"
-        # The first plant's log is kept, to its last flush before the kill; the new one is a whole run.
-        first = read_log(r.dir / "run.lcmlog", BUILD_DIR)
-        assert 900 <= int(first.channels["FLEXARM_SAMPLE"]["tick"].max()) < AT_TICK
-        again = read_log(r.dir / "run.restart1.lcmlog", BUILD_DIR)
-        ev = events(again, SOURCE_FIRMWARE)
-        restart = [(t, f, to) for t, f, to, c in ev if c == CAUSE_PEER_RESTART]
-        # Safe from the new tick 0 (real time: from the first sample it got, tick 0's may be late).
-        assert restart and restart[0][0] <= (0 if clock == "lockstep" else SAFE_MARGIN_TICKS), ev
-        assert restart[0][2] == MODE_SAFE, ev
-        assert any(to == MODE_NORMAL for t, _, to, _ in ev if t > restart[0][0]), ev  # then recovered
-        assert fw["safety"]["recoveries"] >= 1, fw["safety"]
+        ev = restarted_plant_seen(r, fw, clock)
         assert m["grasp"]["fg_min_after_1s_N"] > GRASP_MIN_N, m["grasp"]
         print(f"{clock}: firmware events {ev}; min grasp {m['grasp']['fg_min_after_1s_N']:.2f} N")
 
@@ -217,16 +223,7 @@ def test_a_restarted_plant_is_resynchronized_over_can(tmp_path: Path, clock: str
         assert m["configuration"]["log"] == "run.restart1.lcmlog"
         if clock == "lockstep":
             assert fw["syncs_resent"] >= 1, fw  # it waited for the lost tick, sending its SYNC again
-        first = read_log(r.dir / "run.lcmlog", BUILD_DIR)
-        assert 900 <= int(first.channels["FLEXARM_SAMPLE"]["tick"].max()) < AT_TICK
-        again = read_log(r.dir / "run.restart1.lcmlog", BUILD_DIR)
-        ev = events(again, SOURCE_FIRMWARE)
-        restart = [(t, f, to) for t, f, to, c in ev if c == CAUSE_PEER_RESTART]
-        # Safe from the new tick 0 (real time: from the first samples it got, tick 0's may be late).
-        assert restart and restart[0][0] <= (0 if clock == "lockstep" else SAFE_MARGIN_TICKS), ev
-        assert restart[0][2] == MODE_SAFE, ev
-        assert any(to == MODE_NORMAL for t, _, to, _ in ev if t >= restart[0][0]), ev  # then recovered
-        assert fw["safety"]["recoveries"] >= 1, fw["safety"]
+        ev = restarted_plant_seen(r, fw, clock)
         assert m["grasp"]["fg_min_after_1s_N"] > GRASP_MIN_N, m["grasp"]
         print(f"{clock}: firmware events {ev[:4]}; min grasp {m['grasp']['fg_min_after_1s_N']:.2f} N")
 

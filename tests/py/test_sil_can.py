@@ -357,12 +357,14 @@ def test_a_python_can_script_in_the_run_namespace_sees_the_run(tmp_path: Path) -
         seen = json.loads(out.strip().splitlines()[-1])
         c = seen["counts"]
         assert seen["undecodable"] == 0
-        fw, _ = stats(run)
-        # Every SYNC and command of the run, and the state frames of every node.
+        fw, pl = stats(run)
+        # Every SYNC and command of the run, and the state frames every node sent in answer to the
+        # SYNCs it answered (a real-time flight computer that slipped sent fewer than 2500).
         assert c.get("0x80", 0) >= fw["syncs_sent"] - 5, c
         assert c.get("0x181", 0) >= fw["commands_sent"] - 5, c
+        assert pl["syncs"] >= 1000, pl
         for node_frame in ("0x182", "0x183", "0x184", "0x185", "0x186", "0x188"):
-            assert c.get(node_frame, 0) >= 2400, (node_frame, c)
+            assert c.get(node_frame, 0) >= pl["syncs"] - 5, (node_frame, c, pl["syncs"])
         assert run.metrics["configuration"]["netns"] == name
     finally:
         front_door("netns", "down", name, timeout=60)
