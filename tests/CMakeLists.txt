@@ -11,7 +11,8 @@ add_subdirectory(fuzz)
 add_test(NAME pytest
   # -p no:cacheprovider: keep the source tree free of .pytest_cache. -rs: every skip's reason in
   # the log (a real-time test the machine could not judge says so, README "Tests of real time").
-  COMMAND "${FLEXARM_PYTHON}" -m pytest -q -rs -p no:cacheprovider "${CMAKE_SOURCE_DIR}/tests/py"
+  # --durations: the slowest tests, so that the suite's time is seen where it goes.
+  COMMAND "${FLEXARM_PYTHON}" -m pytest -q -rs --durations=25 -p no:cacheprovider "${CMAKE_SOURCE_DIR}/tests/py"
   WORKING_DIRECTORY "${CMAKE_BINARY_DIR}")
 # Its own timeout: the whole Python suite (SIL runs, campaigns on Dask, the Cortex-M7 image
 # under QEMU, every command the docs show) takes ~30 min here, past ctest's default for one test
