@@ -109,9 +109,6 @@ def check_realtime(m: dict[str, Any], channel: str, kind: str) -> None:
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("channel", LCM_CHANNELS)
 def test_a_realtime_lcm_flood_is_counted_and_costs_no_deadline(tmp_path: Path, channel: str, kind: str) -> None:
-    if (channel, kind) == ("FLEXARM_RUN_CONTROL", "foreign"):
-        pytest.skip("the flooder captures its template from the run, and real time has no run control after "
-                    "the handshake, which ends before the flooder listens (left: build the message from its type)")
     judged(lambda m: check_realtime(m, channel, kind),
            lambda out: run(out, flood_toml(channel, kind, REALTIME_AT_S, REALTIME_FOR_S), "--clock", "realtime",
                            "--duration", "3"), tmp_path, "lcm", always=lambda m: sent_of(m, channel))

@@ -6,8 +6,9 @@ writes what it sent to its record file (JSON), also when it is stopped early (SI
 
 - LCM channel (FLEXARM_SAMPLE, FLEXARM_COMMAND, FLEXARM_RUN_CONTROL), kind "garbage": random
   bytes (24 to 200) that are no message of any type (their type hash is random);
-  kind "foreign": the first message the run sends on the channel (captured from the
-  flooder's start, before at_s), with another
+  kind "foreign": the first message the run sends on the channel (the flooders listen
+  before the processes start: the supervisor waits until each says so, `listening` on its
+  stdout, so the capture sees the handshake's run control too), with another
   run_id written into its identity bytes and, on the sealed channels, its CRC-32 made valid
   again: a well-formed message of another run.
 - channel "can" (the udp_multicast bus), kind "garbage": datagrams that are not python-can's
@@ -41,6 +42,7 @@ IDENTITY_OFFSET = 8  # run_id after LCM's 8-byte type hash (lcm_messages.hpp kId
 KEYS = ("channel", "kind", "rate_hz", "at_s", "duration_s")
 CAPTURE_TIMEOUT_S = 30.0
 MAX_CAN_TEMPLATES = 16
+LISTENING = "listening"  # the flooder's one line on stdout: it hears the channel (supervise.py waits for it)
 
 _stop: list[int] = []
 
@@ -102,7 +104,7 @@ def _garbage(rng: random.Random) -> bytes:
     return bytes(rng.getrandbits(8) for _ in range(rng.randint(24, 200)))
 
 
-def _lcm_sender(f: dict[str, Any], rng: random.Random, deadline: float) -> _Sender:
+def _lcm_sender(f: dict[str, Any], rng: random.Random, deadline: float, listening: Callable[[], None]) -> _Sender:
     import lcm
 
     lc = lcm.LCM(f["lcm_url"])
@@ -111,6 +113,7 @@ def _lcm_sender(f: dict[str, Any], rng: random.Random, deadline: float) -> _Send
         return _Sender(lambda: lc.publish(channel, _garbage(rng)))
     captured: list[bytes] = []
     sub = lc.subscribe(channel, lambda ch, data: captured.append(bytes(data)) if not captured else None)
+    listening()
     while not captured and not _stop and time.monotonic() < deadline:
         lc.handle_timeout(20)
     lc.unsubscribe(sub)
@@ -125,7 +128,7 @@ def _lcm_sender(f: dict[str, Any], rng: random.Random, deadline: float) -> _Send
     return _Sender(lambda: lc.publish(channel, data))
 
 
-def _can_sender(f: dict[str, Any], rng: random.Random, deadline: float) -> _Sender:
+def _can_sender(f: dict[str, Any], rng: random.Random, deadline: float, listening: Callable[[], None]) -> _Sender:
     to = (f["can_group"], int(f["can_port"]))
     if f["kind"] == "garbage":
         raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -134,6 +137,7 @@ def _can_sender(f: dict[str, Any], rng: random.Random, deadline: float) -> _Send
     import can
 
     bus = can.Bus(interface="udp_multicast", channel=f["can_group"], port=int(f["can_port"]))
+    listening()
     templates: dict[int, Any] = {}
     first = 0.0
     while not _stop and time.monotonic() < deadline and len(templates) < MAX_CAN_TEMPLATES:
@@ -157,19 +161,32 @@ def _can_sender(f: dict[str, Any], rng: random.Random, deadline: float) -> _Send
     return _Sender(send)
 
 
-def flood(f: dict[str, Any]) -> dict[str, Any]:
-    """Sends the flood f and returns its record."""
+def flood(f: dict[str, Any], say_listening: Callable[[], None] = lambda: None) -> dict[str, Any]:
+    """Sends the flood f and returns its record. say_listening() is called once, as soon as the
+    flooder hears the channel (or needs not: garbage), or fails to; at_s counts from then, when
+    the supervisor starts the processes."""
     t0 = time.monotonic()
+    said: list[bool] = []
+
+    def listening() -> None:
+        nonlocal t0
+        if not said:
+            said.append(True)
+            t0 = time.monotonic()
+            say_listening()
+
     rng = random.Random(f"{f['channel']}/{f['kind']}")
     rate, at, duration = float(f["rate_hz"]), float(f["at_s"]), float(f["duration_s"])
     record: dict[str, Any] = {k: f[k] for k in KEYS}
     record.update({"sent": 0, "send_errors": 0})
     try:  # a foreign flood captures its templates from the start: the run's first messages
         make = _can_sender if f["channel"] == "can" else _lcm_sender
-        sender = make(f, rng, t0 + at + min(duration, CAPTURE_TIMEOUT_S))
+        sender = make(f, rng, t0 + at + min(duration, CAPTURE_TIMEOUT_S), listening)
     except (RuntimeError, OSError, ImportError) as e:
+        listening()
         record["error"] = str(e)
         return record
+    listening()
     while not _stop and time.monotonic() - t0 < at:
         time.sleep(min(0.01, max(0.0, at - (time.monotonic() - t0))))
     start = time.monotonic()
@@ -192,7 +209,10 @@ def main(argv: Optional[list[str]] = None) -> int:
     f = json.loads(args.flood)
     signal.signal(signal.SIGTERM, lambda signum, frame: _stop.append(signum))
     signal.signal(signal.SIGINT, lambda signum, frame: _stop.append(signum))
-    record = flood(f)
+    def say_listening() -> None:
+        sys.stdout.write(LISTENING + "\n")
+        sys.stdout.flush()
+    record = flood(f, say_listening)
     Path(f["record"]).write_text(json.dumps(record) + "\n")
     return 0
 

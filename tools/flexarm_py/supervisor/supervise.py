@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import select
 import signal
 import subprocess
 import sys
@@ -342,10 +343,27 @@ def main(argv: Optional[list[str]] = None) -> int:
         stop_beside(flooders + listeners)
 
 
+FLOODERS_LISTENING_S = 10.0  # the longest the processes wait for the flooders to listen
+
+
 def start_flooders(floods: list[dict[str, Any]]) -> list[subprocess.Popen[bytes]]:
-    """[[faults.flood]]: one flooder (flexarm_py/supervisor/flood.py) per entry, in this namespace, started
-    with the processes; each writes its record file when its flood ends or it is stopped."""
-    return [subprocess.Popen([sys.executable, "-m", "flexarm_py.supervisor.flood", "--flood", json.dumps(f)]) for f in floods]
+    """[[faults.flood]]: one flooder (flexarm_py/supervisor/flood.py) per entry, in this namespace,
+    started before the processes: they start once every flooder hears its channel (its line
+    `listening`), so that a foreign flood captures the run's first messages, or after
+    FLOODERS_LISTENING_S. Each writes its record file when its flood ends or it is stopped."""
+    from .flood import LISTENING
+
+    procs = [subprocess.Popen([sys.executable, "-m", "flexarm_py.supervisor.flood", "--flood", json.dumps(f)],
+                              stdout=subprocess.PIPE) for f in floods]
+    until = time.monotonic() + FLOODERS_LISTENING_S
+    for p in procs:
+        assert p.stdout is not None
+        ready, _, _ = select.select([p.stdout], [], [], max(0.0, until - time.monotonic()))
+        line = p.stdout.readline() if ready else b""
+        if line.strip() != LISTENING.encode():
+            print(f"flexarm run: warning: a flooder did not say it listens within {FLOODERS_LISTENING_S:.0f} s "
+                  "(its record says why)", file=sys.stderr)
+    return procs
 
 
 def stop_beside(procs: list[subprocess.Popen[bytes]]) -> None:
