@@ -13,8 +13,9 @@ writes what it sent to its record file (JSON), also when it is stopped early (SI
   again: a well-formed message of another run.
 - channel "can" (the udp_multicast bus), kind "garbage": datagrams that are not python-can's
   format (a first byte no msgpack value starts with, then random bytes); kind "foreign": the
-  first frames the run sends on the bus (up to 16 distinct ids), captured and sent again as
-  they were: well-formed frames with valid E2E CRCs but stale counters.
+  first frames the run sends on the bus from its first SYNC on (up to 16 distinct ids; not the
+  boot-up and pre-operational announcements before it, whose replay is a restart), captured and
+  sent again as they were: well-formed frames with valid E2E CRCs but stale counters.
 
 The entries are validated by both processes at boot (firmware/config/flood_fault_config.hpp);
 the flooder only reads them. It needs the lcm and python-can packages of the venv, not the
@@ -42,6 +43,7 @@ IDENTITY_OFFSET = 8  # run_id after LCM's 8-byte type hash (lcm_messages.hpp kId
 KEYS = ("channel", "kind", "rate_hz", "at_s", "duration_s")
 CAPTURE_TIMEOUT_S = 30.0
 MAX_CAN_TEMPLATES = 16
+SYNC_ID = 0x080  # the flight computer's SYNC in both profiles (firmware/drivers/can/flexarm*.dbc)
 LISTENING = "listening"  # the flooder's one line on stdout: it hears the channel (supervise.py waits for it)
 
 _stop: list[int] = []
@@ -147,6 +149,8 @@ def _can_sender(f: dict[str, Any], rng: random.Random, deadline: float, listenin
                 break
             continue
         if not templates:
+            if m.arbitration_id != SYNC_ID or m.is_extended_id:
+                continue  # before the run's first tick
             first = time.monotonic()
         templates.setdefault(m.arbitration_id, m)
     if not templates:
