@@ -32,6 +32,8 @@ _FUZZ_TREE: tuple[str, tuple[str, ...]] = ("fuzz", ())
 _DEFAULT_TEST_TIMEOUT_S = 600
 
 _CTEST_SUMMARY = re.compile(r"(\d+)% tests passed, (\d+) tests? failed out of (\d+)")
+_PYTEST_SUMMARY = re.compile(r"^=*\s*(\d+ (?:passed|failed)[^\n]*? in [\d.]+s)", re.MULTILINE)
+_PYTEST_SKIP = re.compile(r"^SKIPPED \[\d+\] (.*)$", re.MULTILINE)
 
 
 @dataclass
@@ -81,6 +83,17 @@ def _ctest(tree: str, extra: tuple[str, ...], regex: Optional[str]) -> Result:
     return Result(tree, total - failed, failed, rc == 0)
 
 
+def pytest_outcome(ctest_log: str) -> list[str]:
+    """pytest's summary and every skip's reason, from a ctest log that ran it (LastTest.log;
+    ctest shows pytest's output only on failure): a real-time test the machine could not judge
+    is a skip, and the CI log says so."""
+    summary = _PYTEST_SUMMARY.findall(ctest_log)
+    if not summary:
+        return []
+    skips = _PYTEST_SKIP.findall(ctest_log)
+    return [f"pytest: {summary[-1]}"] + [f"pytest skipped: {reason}" for reason in skips]
+
+
 def _cross_build_determinism() -> Result:
     """The in-process harness of the Release and the sanitizer build write byte-identical
     logs: floating-point contraction and fast-math are off, no -march (docs/model.md)."""
@@ -124,6 +137,11 @@ def run(args: argparse.Namespace) -> int:
         except FlexarmError as e:
             raise FlexarmError(str(e), e.exit_code or 1)
     results = [_ctest(name, extra, args.regex) for name, extra in trees]
+    try:
+        outcome = pytest_outcome((build_dir("release") / "Testing" / "Temporary" / "LastTest.log")
+                                 .read_text(errors="replace"))
+    except OSError:
+        outcome = []
     if not args.release_only:
         results.append(_fuzz_tree(args.regex))
     if not args.release_only and args.regex is None:
@@ -136,6 +154,8 @@ def run(args: argparse.Namespace) -> int:
             log(f"build/{r.tree}: {r.note}")
         print(f"{r.tree}: SKIPPED ({r.note})" if r.skipped else
               f"{r.tree}: {r.passed} passed, {r.failed} failed")
+    for line in outcome:
+        print(line)
     print(f"total: {sum(r.passed for r in results)} passed, "
           f"{sum(r.failed for r in results)} failed")
     return 0 if all(r.ok for r in results) else 1
