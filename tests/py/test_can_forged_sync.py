@@ -13,8 +13,6 @@ SYNC's id and data id come from the DBC.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +20,7 @@ import pytest
 
 from support.paths import REPO
 from support.realtime import judged_when
-from support.sil import SilRun, check_paper_bounds, flexarm_run, front_door, needs_netns, netns_name
+from support.sil import SilRun, check_paper_bounds, needs_netns, run_beside
 
 FORGER = r"""
 import json, sys, time
@@ -63,23 +61,8 @@ AHEAD = 5000
 def test_a_forged_sync_from_the_future_changes_nothing_but_counters(tmp_path: Path, clock: str, duration: str,
                                                                      at_tick: int) -> None:
     def make(run_dir: Path) -> tuple[SilRun, dict[str, Any]]:
-        name = netns_name("forge")
-        up = front_door("netns", "up", name, timeout=60)
-        if up.rc != 0:
-            pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")
-        try:
-            script = tmp_path / "forge.py"
-            script.write_text(FORGER)
-            p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(script), str(REPO / "tools"),
-                                  str(at_tick), str(AHEAD)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                 text=True)
-            assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
-            run = flexarm_run(run_dir, "--transport", "can", "--clock", clock, "--duration", duration,
-                              "--netns", name)
-            out, err = p.communicate(timeout=120)
-            assert p.returncode == 0, err
-        finally:
-            front_door("netns", "down", name, timeout=60)
+        run, out = run_beside("forge", FORGER, [str(REPO / "tools"), str(at_tick), str(AHEAD)], run_dir,
+                              "--transport", "can", "--clock", clock, "--duration", duration)
         return run, json.loads(out.strip().splitlines()[-1])
 
     def check(got: tuple[SilRun, dict[str, Any]]) -> None:

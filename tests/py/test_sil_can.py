@@ -29,7 +29,7 @@ import pytest
 from support.paths import BUILD_DIR, REPO
 from support.realtime import judged
 from support.sil import (NETNS_PROBLEM, SilRun, check_paper_bounds, check_required_keys, config_with, flexarm_run,
-                         front_door, in_netns, needs_netns, netns_name, script_values)
+                         front_door, in_netns, needs_netns, run_beside, script_values)
 
 from flexarm_py.logs.lcmlog import read_log  # noqa: E402
 
@@ -338,36 +338,21 @@ print(json.dumps({"counts": {hex(k): v for k, v in counts.items()}, "undecodable
 def test_a_python_can_script_in_the_run_namespace_sees_the_run(tmp_path: Path) -> None:
     """`--netns NAME`: an unmodified python-can bus in that namespace receives the run's frames
     and cantools decodes every one with flexarm.dbc (real time: python-can keeps up at 1 kHz)."""
-    import subprocess
-    name = netns_name("cansil")
-    up = front_door("netns", "up", name, timeout=60)
-    if up.rc != 0:
-        pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")
-    try:
-        script = tmp_path / "listen.py"
-        script.write_text(LISTENER)
-        p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(script),
-                              str(REPO / "firmware" / "drivers" / "can" / "flexarm.dbc")],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
-        run = flexarm_run(tmp_path / "run", "--transport", "can", "--clock", "realtime", "--duration", "2.5",
-                          "--netns", name)
-        out, err = p.communicate(timeout=60)
-        assert p.returncode == 0, err
-        seen = json.loads(out.strip().splitlines()[-1])
-        c = seen["counts"]
-        assert seen["undecodable"] == 0
-        fw, pl = stats(run)
-        # Every SYNC and command of the run, and the state frames every node sent in answer to the
-        # SYNCs it answered (a real-time flight computer that slipped sent fewer than 2500).
-        assert c.get("0x80", 0) >= fw["syncs_sent"] - 5, c
-        assert c.get("0x181", 0) >= fw["commands_sent"] - 5, c
-        assert pl["syncs"] >= 1000, pl
-        for node_frame in ("0x182", "0x183", "0x184", "0x185", "0x186", "0x188"):
-            assert c.get(node_frame, 0) >= pl["syncs"] - 5, (node_frame, c, pl["syncs"])
-        assert run.metrics["configuration"]["netns"] == name
-    finally:
-        front_door("netns", "down", name, timeout=60)
+    run, out = run_beside("cansil", LISTENER, [str(REPO / "firmware" / "drivers" / "can" / "flexarm.dbc")],
+                          tmp_path / "run", "--transport", "can", "--clock", "realtime", "--duration", "2.5",
+                          timeout=60)
+    seen = json.loads(out.strip().splitlines()[-1])
+    c = seen["counts"]
+    assert seen["undecodable"] == 0
+    fw, pl = stats(run)
+    # Every SYNC and command of the run, and the state frames every node sent in answer to the
+    # SYNCs it answered (a real-time flight computer that slipped sent fewer than 2500).
+    assert c.get("0x80", 0) >= fw["syncs_sent"] - 5, c
+    assert c.get("0x181", 0) >= fw["commands_sent"] - 5, c
+    assert pl["syncs"] >= 1000, pl
+    for node_frame in ("0x182", "0x183", "0x184", "0x185", "0x186", "0x188"):
+        assert c.get(node_frame, 0) >= pl["syncs"] - 5, (node_frame, c, pl["syncs"])
+    assert run.metrics["configuration"]["netns"].startswith("flexarm-cansil-"), run.metrics["configuration"]
 
 
 # --- a lost peer --------------------------------------------------------------------------------
@@ -464,26 +449,12 @@ def test_foreign_frames_during_a_run_are_counted_not_fatal(tmp_path: Path) -> No
     """A python-can script on the run's bus sends unknown ids, a node frame with a wrong E2E CRC
     and garbage datagrams during a real-time run: the flight computer and the nodes count them,
     and the loop does not notice: no genuine frame is lost to them."""
-    import subprocess
     n = 100
 
     def make(run_dir: Path) -> SilRun:
-        name = netns_name("canbad")
-        up = front_door("netns", "up", name, timeout=60)
-        if up.rc != 0:
-            pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")
-        try:
-            script = tmp_path / "intrude.py"
-            script.write_text(INTRUDER)
-            p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(script), "0.5", str(n)],
-                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
-            run = flexarm_run(run_dir, "--transport", "can", "--clock", "realtime", "--duration", "3",
-                              "--netns", name)
-            out, err = p.communicate(timeout=60)
-            assert p.returncode == 0 and f"sent {n}" in out, err
-        finally:
-            front_door("netns", "down", name, timeout=60)
+        run, out = run_beside("canbad", INTRUDER, ["0.5", str(n)], run_dir, "--transport", "can", "--clock",
+                              "realtime", "--duration", "3", timeout=60)
+        assert f"sent {n}" in out, out
         return run
 
     def check(run: SilRun) -> None:

@@ -101,6 +101,33 @@ def flexarm_run(out: Path, *args: str) -> SilRun:
     return SilRun(out, json.loads((out / "metrics.json").read_text()), r)
 
 
+def run_beside(kind: str, script: str, script_args: list[str], run_dir: Path, *run_args: str,
+               timeout: float = 120) -> tuple[SilRun, str]:
+    """A `flexarm run` in a named namespace (netns_name(kind)) with a Python script beside it,
+    started first and saying "ready" once it listens: the run and the script's stdout. The
+    script must end by itself, with exit 0; the namespace is removed afterwards."""
+    name = netns_name(kind)
+    up = front_door("netns", "up", name, timeout=60)
+    if up.rc != 0:
+        pytest.skip(f"cannot create a named network namespace: {up.stderr.strip()}")
+    p: Optional[subprocess.Popen[str]] = None
+    try:
+        path = run_dir.parent / f"{kind}.py"
+        path.write_text(script)
+        p = subprocess.Popen(["ip", "netns", "exec", name, sys.executable, str(path), *script_args],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert p.stdout is not None and p.stdout.readline().strip() == "ready", p.stderr
+        run = flexarm_run(run_dir, *run_args, "--netns", name)
+        out, err = p.communicate(timeout=timeout)
+        assert p.returncode == 0, err
+    finally:
+        if p is not None and p.poll() is None:
+            p.kill()
+            p.communicate()
+        front_door("netns", "down", name, timeout=60)
+    return run, out
+
+
 REQUIRED: dict[str, dict[str, int]] = {  # key -> 1 (a number) or the length of a list
     "tracking": {"pos_rms_mm": 1, "pos_max_mm": 1, "att_rms_mrad": 1, "att_max_mrad": 1, "t_settle_1mm_s": 1},
     "vibration": {"eta1_rms_mm": 1, "eta1_max_mm": 1, "eta2_rms_mm": 1},
