@@ -230,17 +230,23 @@ def process_faults_of(config: Optional[Path]) -> tuple[list[dict[str, Any]], flo
 
 
 def floods_of_config(config: Optional[Path], out: Path) -> list[dict[str, Any]]:
-    """The configuration's [[faults.flood]] entries for the supervisor's flooders (supervisor/flood.py)."""
+    """The configuration's [[faults.flood]] entries for the supervisor's flooders (supervisor/flood.py),
+    each with the SYNC id from the DBC (a common frame: the same in both profiles)."""
     import tomllib
 
+    from ..can import dbc
     from ..supervisor.flood import floods_of
 
     if config is None:
         return []
     try:
-        return floods_of(tomllib.loads(config.read_text()), out)
+        floods = floods_of(tomllib.loads(config.read_text()), out)
     except (OSError, tomllib.TOMLDecodeError):
         return []  # the processes report it, naming the file
+    if any(f["channel"] == "can" for f in floods):
+        sync_id = int(dbc.load("fd").get_message_by_name("SYNC").frame_id)
+        floods = [{**f, "can_sync_id": sync_id} if f["channel"] == "can" else f for f in floods]
+    return floods
 
 
 def _run_forwarding_signals(cmd: list[str], env: dict[str, str], pass_fds: tuple[int, ...] = ()) -> int:

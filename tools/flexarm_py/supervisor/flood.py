@@ -43,7 +43,6 @@ IDENTITY_OFFSET = 8  # run_id after LCM's 8-byte type hash (lcm_messages.hpp kId
 KEYS = ("channel", "kind", "rate_hz", "at_s", "duration_s")
 CAPTURE_TIMEOUT_S = 30.0
 MAX_CAN_TEMPLATES = 16
-SYNC_ID = 0x080  # the flight computer's SYNC in both profiles (firmware/drivers/can/flexarm*.dbc)
 LISTENING = "listening"  # the flooder's one line on stdout: it hears the channel (supervise.py waits for it)
 
 _stop: list[int] = []
@@ -138,6 +137,7 @@ def _can_sender(f: dict[str, Any], rng: random.Random, deadline: float, listenin
         return _Sender(lambda: raw.sendto(b"\xc1" + _garbage(rng), to))
     import can
 
+    sync_id = int(f["can_sync_id"])  # from the DBC (runs/sil.py floods_of_config)
     bus = can.Bus(interface="udp_multicast", channel=f["can_group"], port=int(f["can_port"]))
     listening()
     templates: dict[int, Any] = {}
@@ -149,7 +149,7 @@ def _can_sender(f: dict[str, Any], rng: random.Random, deadline: float, listenin
                 break
             continue
         if not templates:
-            if m.arbitration_id != SYNC_ID or m.is_extended_id:
+            if m.arbitration_id != sync_id or m.is_extended_id:
                 continue  # before the run's first tick
             first = time.monotonic()
         templates.setdefault(m.arbitration_id, m)
